@@ -1,0 +1,27 @@
+"""flutter_gym: fluttering 2-D panels on an airplane in a pull-up (Sipcic & Morino 1991).
+
+A fast simulator of the paper's Eq. 20-21, analysis tools, and the Gymnasium environment
+``PanelFlutterPullUp-v0``.
+"""
+
+from __future__ import annotations
+
+from .maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPullUp
+from .params import Coefficients, PanelParams, coefficients
+from .simulate import DivergenceWarning, SimulationDiverged, Trajectory, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Coefficients",
+    "ConstantPullUp",
+    "DivergenceWarning",
+    "Maneuver",
+    "PanelParams",
+    "ScheduledPullUp",
+    "SimulationDiverged",
+    "SinusoidalPullUp",
+    "Trajectory",
+    "coefficients",
+    "simulate",
+]

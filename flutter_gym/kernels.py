@@ -1,0 +1,628 @@
+"""Compiled RK4 kernels for Eq. 20 (the only module that compiles anything).
+
+For each number of modes ``N`` a small module is generated from the templates below: the
+RK4 step is written out as straight-line scalar code (loops over modes unrolled, only the
+structurally non-zero entries of ``G`` kept: ``g_rs`` vanishes for even ``r + s``), so a
+single trajectory lives in registers, and the batched kernel runs the *same* text in a loop
+over a block of lanes that LLVM vectorises (AVX2/AVX-512) -- batch and single results agree
+bit for bit. The generated source is written to a cache directory (``FLUTTER_GYM_CACHE``,
+default ``~/.cache/flutter_gym``) and compiled with ``numba`` ``cache=True``, so only the
+first use of an ``N`` on a machine pays the compile time.
+
+State layout: ``x = (a_1..a_N, a_1'..a_N')``. Packed coefficients (see :func:`pack`):
+``G (N*N, row-major), p, d, v, cubic, s2, sensor (N each), delta, gamma``.
+Maneuvers: ``(kind, table)`` from :mod:`flutter_gym.maneuvers`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+from .params import Coefficients
+
+__all__ = ["BLOCK", "coef_size", "kernels_for", "pack", "rk4_stability_limit"]
+
+#: Lanes integrated together by the batched kernels (one SIMD-friendly block).
+BLOCK = 8
+
+#: Integer codes returned by the kernels in ``status``.
+STATUS_OK = 0
+STATUS_DIVERGED = 1
+
+
+def coef_size(n: int) -> int:
+    """Length of the packed coefficient vector for ``n`` modes."""
+    return n * n + 7 * n + 2
+
+
+def pack(c: Coefficients) -> np.ndarray:
+    """Pack :class:`~flutter_gym.params.Coefficients` into the kernels' flat layout."""
+    return np.concatenate(
+        (c.G.ravel(), c.p, c.d, c.v, c.cubic, c.s2, c.sensor, [c.delta, c.gamma])
+    ).astype(np.float64)
+
+
+def rk4_stability_limit(eigenvalues: np.ndarray) -> float:
+    """Largest ``dt`` with ``|R(z dt)| <= 1`` for the given eigenvalue(s) of largest modulus.
+
+    ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24`` is RK4's amplification factor. Eigenvalues
+    with a positive real part (growing modes) are taken on the imaginary axis, whose limit
+    is ``2 sqrt 2/|z|``.
+    """
+    lam = np.asarray(eigenvalues, dtype=complex).ravel()
+    z = lam[np.argmax(np.abs(lam))]
+    if abs(z) == 0.0:
+        return np.inf
+    if z.real > 0.0:
+        z = 1j * abs(z)
+
+    def amp(h: float) -> float:
+        w = z * h
+        return abs(1 + w + w**2 / 2 + w**3 / 6 + w**4 / 24)
+
+    lo, hi = 0.0, 3.0 / abs(z)
+    if amp(hi) <= 1.0 + 1e-12:
+        return hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if amp(mid) <= 1.0 + 1e-12 else (lo, mid)
+    return lo
+
+
+# ----------------------------------------------------------------------------------------
+# Source generation
+# ----------------------------------------------------------------------------------------
+
+def _g_nonzero(n: int) -> list[tuple[int, int]]:
+    """Structurally non-zero entries of G: the diagonal and r + s odd."""
+    return [(r, s) for r in range(n) for s in range(n) if r == s or (r + s) % 2 == 1]
+
+
+def _load_coef_lines(n: int, src: str, indent: str) -> list[str]:
+    """Read the packed coefficients ``src`` (a 1-D view) into scalar locals."""
+    lines = []
+    for r, s in _g_nonzero(n):
+        lines.append(f"g{r}_{s} = {src}[{r * n + s}]")
+    off = n * n
+    for name in ("p", "d", "v", "c", "q", "e"):
+        for r in range(n):
+            lines.append(f"{name}{r} = {src}[{off + r}]")
+        off += n
+    lines.append(f"dl = {src}[{off}]")
+    lines.append(f"gm = {src}[{off + 1}]")
+    return [indent + line for line in lines]
+
+
+def _acc_lines(n: int, a: list[str], v: list[str], om: str, omd: str, out: str) -> list[str]:
+    """Lines computing ``out{r}`` = a_r'' at stage state (a, v) and Omega, Omega'."""
+    lines = ["S = " + " + ".join(f"q{s} * {a[s]} * {a[s]}" for s in range(n))]
+    lines.append(f"W = gm * {om} * {om}")
+    for r in range(n):
+        stiff = " + ".join(f"g{r}_{s} * {a[s]}" for rr, s in _g_nonzero(n) if rr == r)
+        lines.append(
+            f"{out}{r} = p{r} + {omd} * d{r} + {om} * v{r} - dl * {v[r]} - ({stiff})"
+            f" - c{r} * {a[r]} * S - W * {a[r]}"
+        )
+    return lines
+
+
+def _step_lines(n: int, indent: str) -> list[str]:
+    """One classical RK4 step from locals x0..x{2n-1} to y0..y{2n-1}.
+
+    Expects ``h``, ``om0, omd0`` (t), ``om1, omd1`` (t + h/2), ``om2, omd2`` (t + h) and the
+    coefficient locals.
+    """
+    x = [f"x{i}" for i in range(2 * n)]
+    a, v = x[:n], x[n:]
+    L: list[str] = ["hh = 0.5 * h", "h6 = h / 6.0"]
+    L += _acc_lines(n, a, v, "om0", "omd0", "k1v")
+    for i in range(n):
+        L.append(f"s2a{i} = {a[i]} + hh * {v[i]}")
+        L.append(f"s2v{i} = {v[i]} + hh * k1v{i}")
+    L += _acc_lines(n, [f"s2a{i}" for i in range(n)], [f"s2v{i}" for i in range(n)], "om1", "omd1", "k2v")
+    for i in range(n):
+        L.append(f"s3a{i} = {a[i]} + hh * s2v{i}")
+        L.append(f"s3v{i} = {v[i]} + hh * k2v{i}")
+    L += _acc_lines(n, [f"s3a{i}" for i in range(n)], [f"s3v{i}" for i in range(n)], "om1", "omd1", "k3v")
+    for i in range(n):
+        L.append(f"s4a{i} = {a[i]} + h * s3v{i}")
+        L.append(f"s4v{i} = {v[i]} + h * k3v{i}")
+    L += _acc_lines(n, [f"s4a{i}" for i in range(n)], [f"s4v{i}" for i in range(n)], "om2", "omd2", "k4v")
+    for i in range(n):
+        L.append(f"y{i} = {a[i]} + h6 * ({v[i]} + 2.0 * s2v{i} + 2.0 * s3v{i} + s4v{i})")
+        L.append(f"y{n + i} = {v[i]} + h6 * (k1v{i} + 2.0 * k2v{i} + 2.0 * k3v{i} + k4v{i})")
+    return [indent + line for line in L]
+
+
+_TEMPLATE = '''\
+# Generated by flutter_gym.kernels for N = {N}. Do not edit: regenerated when stale.
+import math
+import numpy as np
+from numba import njit, prange
+
+N = {N}
+NX = {NX}
+BLOCK = {BLOCK}
+SENSOR = {SENSOR}
+
+
+@njit(cache=True, inline="always")
+def maneuver(kind, tab, t):
+    """Omega(t), Omega'(t) of an encoded maneuver."""
+    if kind == 0:
+        return tab[0], 0.0
+    if kind == 1:
+        t1 = tab[1]
+        t2 = tab[2]
+        if t > t1 and t < t2:
+            k = math.pi / (t2 - t1)
+            ph = k * (t - t1)
+            return tab[0] * math.sin(ph), tab[0] * k * math.cos(ph)
+        return 0.0, 0.0
+    m = int(tab[0])
+    if t < tab[1]:
+        return tab[1 + m], 0.0
+    if t >= tab[m]:
+        return tab[2 * m], 0.0
+    lo = 0
+    hi = m - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if tab[1 + mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    t0 = tab[1 + lo]
+    t1 = tab[2 + lo]
+    w0 = tab[1 + m + lo]
+    w1 = tab[2 + m + lo]
+    slope = (w1 - w0) / (t1 - t0)
+    return w0 + slope * (t - t0), slope
+
+
+@njit(cache=True)
+def integrate_single(coef, kind, tab, xinit, t0, h, nsteps, rec_every, out):
+    """RK4 from xinit at t0; writes the state every rec_every steps into out (T, NX), row 0 = xinit.
+
+    Returns the number of completed steps (== nsteps unless the state turned non-finite).
+"""
+{LOAD_SINGLE}
+{X_FROM_X0}
+    for i in range(NX):
+        out[0, i] = xinit[i]
+    om2, omd2 = maneuver(kind, tab, t0)
+    row = 1
+    for step in range(nsteps):
+        t = t0 + step * h
+        om0 = om2
+        omd0 = omd2
+        om1, omd1 = maneuver(kind, tab, t + 0.5 * h)
+        om2, omd2 = maneuver(kind, tab, t0 + (step + 1) * h)
+{STEP_SINGLE}
+{X_FROM_Y}
+        if (step + 1) % rec_every == 0:
+{STORE_ROW}
+            ok = True
+            for i in range(NX):
+                if not math.isfinite(out[row, i]):
+                    ok = False
+            row += 1
+            if not ok:
+                return step + 1
+        elif (step + 1) % 64 == 0:
+            if not math.isfinite({SUMX}):
+                return step + 1
+    return nsteps
+
+
+@njit(cache=True, parallel=True)
+def integrate_batch(coefs, kinds, tabs, x0s, t0, h, nsteps, rec_every, out, done):
+    """B independent trajectories, lanes in blocks of BLOCK, blocks in parallel.
+
+    out (B, T, NX); done (B,) receives the completed steps per lane (< nsteps: diverged).
+    The arithmetic is the text of integrate_single: results agree bit for bit.
+    """
+    nb = x0s.shape[0]
+    nblocks = (nb + BLOCK - 1) // BLOCK
+    for blk in prange(nblocks):
+        lo = blk * BLOCK
+        w = min(BLOCK, nb - lo)
+        X = np.empty((NX, BLOCK))
+        C = np.empty((coefs.shape[1], BLOCK))
+        OM = np.zeros((6, BLOCK))
+        alive = np.ones(BLOCK, dtype=np.bool_)
+        for l in range(BLOCK):
+            src = lo + (l if l < w else 0)
+            for i in range(NX):
+                X[i, l] = x0s[src, i]
+            for i in range(coefs.shape[1]):
+                C[i, l] = coefs[src, i]
+            om, omd = maneuver(kinds[src], tabs[src], t0)
+            OM[4, l] = om
+            OM[5, l] = omd
+        for l in range(w):
+            done[lo + l] = nsteps
+            for i in range(NX):
+                out[lo + l, 0, i] = x0s[lo + l, i]
+        row = 1
+        for step in range(nsteps):
+            t = t0 + step * h
+            for l in range(w):
+                OM[0, l] = OM[4, l]
+                OM[1, l] = OM[5, l]
+                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t + 0.5 * h)
+                OM[2, l] = om
+                OM[3, l] = omd
+                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t0 + (step + 1) * h)
+                OM[4, l] = om
+                OM[5, l] = omd
+            for l in range(BLOCK):
+{LOAD_LANE}
+{X_FROM_LANE}
+                om0 = OM[0, l]
+                omd0 = OM[1, l]
+                om1 = OM[2, l]
+                omd1 = OM[3, l]
+                om2 = OM[4, l]
+                omd2 = OM[5, l]
+{STEP_LANE}
+{LANE_FROM_Y}
+            if (step + 1) % rec_every == 0:
+                for l in range(w):
+                    if alive[l]:
+                        for i in range(NX):
+                            out[lo + l, row, i] = X[i, l]
+                        for i in range(NX):
+                            if not math.isfinite(X[i, l]):
+                                alive[l] = False
+                        if not alive[l]:
+                            done[lo + l] = step + 1
+                    else:
+                        for i in range(NX):
+                            out[lo + l, row, i] = np.nan
+                row += 1
+            elif (step + 1) % 64 == 0:
+                for l in range(w):
+                    if alive[l]:
+                        for i in range(NX):
+                            if not math.isfinite(X[i, l]):
+                                alive[l] = False
+                        if not alive[l]:
+                            done[lo + l] = step + 1
+
+
+@njit(cache=True, parallel=True)
+def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section, max_points,
+                x_final, wmin, wmax, wms, npeaks, peaks, ncross, cross, done):
+    """Integrate without storing trajectories; reduce over the last n_measure steps.
+
+    Per lane: min/max/mean-square of the sensor deflection w, local maxima of w (count and
+    the first max_points values), upward zero crossings of state component ``section``
+    (count and the linearly interpolated w there), the final state; done as in
+    integrate_batch.
+    """
+    nb = x0s.shape[0]
+    nblocks = (nb + BLOCK - 1) // BLOCK
+    nsteps = n_transient + n_measure
+    for blk in prange(nblocks):
+        lo = blk * BLOCK
+        w = min(BLOCK, nb - lo)
+        X = np.empty((NX, BLOCK))
+        C = np.empty((coefs.shape[1], BLOCK))
+        OM = np.zeros((6, BLOCK))
+        WP = np.zeros((3, BLOCK))  # w two steps ago, w one step ago, section value one step ago
+        alive = np.ones(BLOCK, dtype=np.bool_)
+        for l in range(BLOCK):
+            src = lo + (l if l < w else 0)
+            for i in range(NX):
+                X[i, l] = x0s[src, i]
+            for i in range(coefs.shape[1]):
+                C[i, l] = coefs[src, i]
+            om, omd = maneuver(kinds[src], tabs[src], t0)
+            OM[4, l] = om
+            OM[5, l] = omd
+        for l in range(w):
+            done[lo + l] = nsteps
+            wmin[lo + l] = np.inf
+            wmax[lo + l] = -np.inf
+            wms[lo + l] = 0.0
+            npeaks[lo + l] = 0
+            ncross[lo + l] = 0
+        for step in range(nsteps):
+            t = t0 + step * h
+            for l in range(w):
+                OM[0, l] = OM[4, l]
+                OM[1, l] = OM[5, l]
+                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t + 0.5 * h)
+                OM[2, l] = om
+                OM[3, l] = omd
+                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t0 + (step + 1) * h)
+                OM[4, l] = om
+                OM[5, l] = omd
+            for l in range(BLOCK):
+{LOAD_LANE}
+{X_FROM_LANE}
+                om0 = OM[0, l]
+                omd0 = OM[1, l]
+                om1 = OM[2, l]
+                omd1 = OM[3, l]
+                om2 = OM[4, l]
+                omd2 = OM[5, l]
+{STEP_LANE}
+{LANE_FROM_Y}
+            for l in range(w):
+                if not alive[l]:
+                    continue
+                b = lo + l
+                wn = 0.0
+                for r in range(N):
+                    wn += C[SENSOR + r, l] * X[r, l]
+                sn = X[section, l]
+                if not math.isfinite(wn + sn):
+                    alive[l] = False
+                    done[b] = step + 1
+                    continue
+                if step >= n_transient:
+                    if wn < wmin[b]:
+                        wmin[b] = wn
+                    if wn > wmax[b]:
+                        wmax[b] = wn
+                    wms[b] += wn * wn
+                    if step >= n_transient + 2 and WP[1, l] > WP[0, l] and WP[1, l] >= wn:
+                        k = npeaks[b]
+                        if k < max_points:
+                            peaks[b, k] = WP[1, l]
+                        npeaks[b] = k + 1
+                    if step >= n_transient + 1 and WP[2, l] < 0.0 and sn >= 0.0:
+                        k = ncross[b]
+                        if k < max_points:
+                            frac = -WP[2, l] / (sn - WP[2, l])
+                            cross[b, k] = WP[1, l] + frac * (wn - WP[1, l])
+                        ncross[b] = k + 1
+                WP[0, l] = WP[1, l]
+                WP[1, l] = wn
+                WP[2, l] = sn
+        for l in range(w):
+            b = lo + l
+            for i in range(NX):
+                x_final[b, i] = X[i, l]
+            if n_measure > 0:
+                wms[b] /= n_measure
+
+
+@njit(cache=True, inline="always")
+def _acc(c, om, omd, xs, out):
+    """a'' into out (N,) for the state xs (NX,) -- the loop form used by the tangent kernel."""
+    S = 0.0
+    for s in range(N):
+        S += c[N * N + 4 * N + s] * xs[s] * xs[s]
+    W = c[N * N + 6 * N + 1] * om * om
+    for r in range(N):
+        g = 0.0
+        for s in range(N):
+            g += c[r * N + s] * xs[s]
+        out[r] = (c[N * N + r] + omd * c[N * N + N + r] + om * c[N * N + 2 * N + r]
+                  - c[N * N + 6 * N] * xs[N + r] - g - c[N * N + 3 * N + r] * xs[r] * S - W * xs[r])
+
+
+@njit(cache=True, inline="always")
+def _jac_vec(c, om, xs, y, out):
+    """(d a''/d x) y into out (N,) for tangent vector y (NX,) at state xs."""
+    S = 0.0
+    Sy = 0.0
+    for s in range(N):
+        q = c[N * N + 4 * N + s]
+        S += q * xs[s] * xs[s]
+        Sy += q * xs[s] * y[s]
+    W = c[N * N + 6 * N + 1] * om * om
+    for r in range(N):
+        g = 0.0
+        for s in range(N):
+            g += c[r * N + s] * y[s]
+        cr = c[N * N + 3 * N + r]
+        out[r] = (-c[N * N + 6 * N] * y[N + r] - g - cr * (S * y[r] + 2.0 * xs[r] * Sy) - W * y[r])
+
+
+@njit(cache=True)
+def _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky):
+    """One RK4 step of the state x and of k tangent columns Y (NX, k), the exact
+    linearisation of the RK4 map (each stage's tangent uses that stage's state).
+    ws (12, NX) and ky (4, NX, k) are work arrays."""
+    xs = ws[0]
+    acc = ws[1]
+    kx = ws[2:6]
+    stx = ws[6:10]
+    yst = ws[10]
+    jy = ws[11]
+    for i in range(NX):
+        stx[0, i] = x[i]
+    oms = (om0, om1, om1, om2)
+    omds = (omd0, omd1, omd1, omd2)
+    fr = (0.5, 0.5, 1.0, 0.0)
+    for st in range(4):
+        for i in range(NX):
+            xs[i] = stx[st, i]
+        _acc(c, oms[st], omds[st], xs, acc)
+        for i in range(N):
+            kx[st, i] = xs[N + i]
+            kx[st, N + i] = acc[i]
+        for j in range(k):
+            for i in range(NX):
+                yst[i] = Y[i, j]
+                if st > 0:
+                    yst[i] += fr[st - 1] * h * ky[st - 1, i, j]
+            _jac_vec(c, oms[st], xs, yst, jy)
+            for i in range(N):
+                ky[st, i, j] = yst[N + i]
+                ky[st, N + i, j] = jy[i]
+        if st < 3:
+            for i in range(NX):
+                stx[st + 1, i] = x[i] + fr[st] * h * kx[st, i]
+    for i in range(NX):
+        x[i] += h / 6.0 * (kx[0, i] + 2.0 * kx[1, i] + 2.0 * kx[2, i] + kx[3, i])
+        for j in range(k):
+            Y[i, j] += h / 6.0 * (ky[0, i, j] + 2.0 * ky[1, i, j] + 2.0 * ky[2, i, j] + ky[3, i, j])
+
+
+@njit(cache=True)
+def _mgs(Y, logs):
+    """Modified Gram-Schmidt in place on the columns of Y; adds log of the norms to logs."""
+    k = Y.shape[1]
+    for j in range(k):
+        for p in range(j):
+            dot = 0.0
+            for i in range(NX):
+                dot += Y[i, p] * Y[i, j]
+            for i in range(NX):
+                Y[i, j] -= dot * Y[i, p]
+        nrm = 0.0
+        for i in range(NX):
+            nrm += Y[i, j] * Y[i, j]
+        nrm = math.sqrt(nrm)
+        logs[j] += math.log(nrm)
+        for i in range(NX):
+            Y[i, j] /= nrm
+
+
+@njit(cache=True, parallel=True)
+def tangent_batch(coefs, kinds, tabs, x0s, Y0s, t0, h, n_transient, n_measure, renorm_every,
+                  x_final, logs, done):
+    """Benettin / QR Lyapunov integration per lane: the state and k tangent columns.
+
+    The columns are re-orthonormalised every renorm_every steps throughout; the logs of the
+    norms are summed only after n_transient steps. logs (B, k) receives the sums (divide by
+    the measured time for the exponents); done as in integrate_batch.
+    """
+    nb = x0s.shape[0]
+    k = Y0s.shape[2]
+    nsteps = n_transient + n_measure
+    for b in prange(nb):
+        c = coefs[b]
+        x = x0s[b].copy()
+        Y = Y0s[b].copy()
+        ws = np.empty((12, NX))
+        ky = np.empty((4, NX, k))
+        sink = np.zeros(k)
+        for j in range(k):
+            logs[b, j] = 0.0
+        done[b] = nsteps
+        om2, omd2 = maneuver(kinds[b], tabs[b], t0)
+        for step in range(nsteps):
+            t = t0 + step * h
+            om0 = om2
+            omd0 = omd2
+            om1, omd1 = maneuver(kinds[b], tabs[b], t + 0.5 * h)
+            om2, omd2 = maneuver(kinds[b], tabs[b], t0 + (step + 1) * h)
+            _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky)
+            if (step + 1) % renorm_every == 0 or step + 1 == nsteps:
+                if step + 1 > n_transient:
+                    _mgs(Y, logs[b])
+                else:
+                    _mgs(Y, sink)
+                fin = True
+                for i in range(NX):
+                    if not math.isfinite(x[i]):
+                        fin = False
+                if not fin or not math.isfinite(logs[b, 0]):
+                    done[b] = step + 1
+                    break
+        for i in range(NX):
+            x_final[b, i] = x[i]
+
+
+@njit(cache=True)
+def rhs(c, om, omd, x, out):
+    """x' of Eq. 20 into out (NX,) (loop form; for tests, scipy and equilibria)."""
+    acc = np.empty(N)
+    _acc(c, om, omd, x, acc)
+    for i in range(N):
+        out[i] = x[N + i]
+        out[N + i] = acc[i]
+'''
+
+
+def _indent_block(lines: list[str]) -> str:
+    return "\n".join(lines)
+
+
+def _source(n: int) -> str:
+    nx = 2 * n
+    sensor_offset = n * n + 5 * n
+    single_x = [f"    x{i} = xinit[{i}]" for i in range(nx)]
+    x_from_y = [f"        x{i} = y{i}" for i in range(nx)]
+    store_row = [f"            out[row, {i}] = x{i}" for i in range(nx)]
+    lane_load = _load_coef_lines_lane(n, "                ")
+    lane_x = [f"                x{i} = X[{i}, l]" for i in range(nx)]
+    lane_store = [f"                X[{i}, l] = y{i}" for i in range(nx)]
+    return _TEMPLATE.format(
+        N=n,
+        NX=nx,
+        BLOCK=BLOCK,
+        SENSOR=sensor_offset,
+        LOAD_SINGLE=_indent_block(_load_coef_lines(n, "coef", "    ")),
+        X_FROM_X0=_indent_block(single_x),
+        STEP_SINGLE=_indent_block(_step_lines(n, "        ")),
+        X_FROM_Y=_indent_block(x_from_y),
+        STORE_ROW=_indent_block(store_row),
+        SUMX=" + ".join(f"x{i}" for i in range(nx)),
+        LOAD_LANE=_indent_block(lane_load),
+        X_FROM_LANE=_indent_block(lane_x),
+        STEP_LANE=_indent_block(_step_lines(n, "                ")),
+        LANE_FROM_Y=_indent_block(lane_store),
+    )
+
+
+def _load_coef_lines_lane(n: int, indent: str) -> list[str]:
+    """As :func:`_load_coef_lines`, reading lane ``l`` of the block's coefficient array C."""
+    lines = _load_coef_lines(n, "C", indent)
+    out = []
+    for line in lines:
+        head, idx = line.rsplit("[", 1)
+        out.append(f"{head}[{idx[:-1]}, l]")
+    return out
+
+
+def _cache_dir() -> Path:
+    root = os.environ.get("FLUTTER_GYM_CACHE")
+    path = Path(root) if root else Path.home() / ".cache" / "flutter_gym"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".write_test"
+        probe.touch()
+        probe.unlink()
+    except OSError:
+        path = Path(tempfile.gettempdir()) / "flutter_gym_kernels"
+        path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@lru_cache(maxsize=None)
+def kernels_for(n: int) -> ModuleType:
+    """The compiled kernel module for ``n`` modes (generated, cached on disk)."""
+    if not isinstance(n, (int, np.integer)) or not 1 <= int(n) <= 32:
+        raise ValueError(f"kernels_for: n must be an int in 1..32, got {n!r}")
+    n = int(n)
+    src = _source(n)
+    digest = hashlib.sha256(src.encode()).hexdigest()[:12]
+    name = f"flutter_gym_kernels_n{n}_{digest}"
+    path = _cache_dir() / f"{name}.py"
+    if not path.exists() or path.read_text() != src:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(src)
+        os.replace(tmp, path)
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
