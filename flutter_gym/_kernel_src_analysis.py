@@ -1,19 +1,35 @@
 """Kernel source of the analysis toolkit (reductions, tangent-linear), appended to the
 generated kernel module by :mod:`flutter_gym.kernels` and formatted with the same fields as
 its core template ({N}, {STEP_LANE}, ...; literal braces doubled). Names available:
-N, NX, BLOCK, SENSOR, math, np, njit, prange, maneuver, _acc, _jac_vec, rhs.
+N, NX, BLOCK, SENSOR, math, np, njit, prange, maneuver, maneuver_side, load_block,
+block_maneuver, _acc, _jac_vec, rhs.
+
+Kernels defined here:
+
+- ``batch_stats``: integrate a batch without storing trajectories; in-kernel reductions
+  (sensor min/max/mean/mean-square, parabola-interpolated local maxima of ``w``,
+  interpolated upward crossings of a plane ``x[section] = level`` with the full state and
+  time there, final state). The step is the exact RK4 text of ``integrate_batch``.
+- ``tangent_batch`` / ``lorenz_tangent_batch``: Benettin / QR (modified Gram-Schmidt)
+  Lyapunov integration. Both run the *same* driver ``_benettin_lane``; only the model's
+  tangent RK4 step differs (``model`` 0 = panel, 1 = Lorenz 1963), so the Lorenz check
+  tests the panel code path.
+- ``jacobian``: the analytic state Jacobian ``d x'/d x`` (2N x 2N).
 """
 
 TEMPLATE = '''
 @njit(cache=True, parallel=True)
-def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section, max_points,
-                x_final, wmin, wmax, wms, npeaks, peaks, ncross, cross, done):
+def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section, level,
+                max_points, x_final, wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross,
+                done):
     """Integrate without storing trajectories; reduce over the last n_measure steps.
 
-    Per lane: min/max/mean-square of the sensor deflection w, local maxima of w (count and
-    the first max_points values), upward zero crossings of state component ``section``
-    (count and the linearly interpolated w there), the final state; done as in
-    integrate_batch.
+    Per lane b: min/max/mean/mean-square of the sensor deflection w; local maxima of w
+    (count npeaks[b], the first max_points values in peaks[b], vertex of the parabola
+    through the three samples); upward crossings of x[section] = level (count ncross[b];
+    the first max_points in cross[b, k] = (t, w, x_0..x_{{NX-1}}), linearly interpolated
+    within the step); the final state x_final[b]. done[b] = completed steps (< total:
+    the state turned non-finite, the reductions then cover what was computed).
     """
     nb = x0s.shape[0]
     nblocks = (nb + BLOCK - 1) // BLOCK
@@ -22,37 +38,33 @@ def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section,
         lo = blk * BLOCK
         w = min(BLOCK, nb - lo)
         X = np.empty((NX, BLOCK))
+        XP = np.empty((NX, BLOCK))
         C = np.empty((coefs.shape[1], BLOCK))
         OM = np.zeros((6, BLOCK))
-        WP = np.zeros((3, BLOCK))  # w two steps ago, w one step ago, section value one step ago
+        WP = np.zeros((2, BLOCK))  # w two steps ago, w one step ago
         alive = np.ones(BLOCK, dtype=np.bool_)
-        for l in range(BLOCK):
-            src = lo + (l if l < w else 0)
-            for i in range(NX):
-                X[i, l] = x0s[src, i]
-            for i in range(coefs.shape[1]):
-                C[i, l] = coefs[src, i]
-            om, omd = maneuver(kinds[src], tabs[src], t0)
-            OM[4, l] = om
-            OM[5, l] = omd
+        varying = load_block(coefs, kinds, tabs, x0s, lo, w, t0, X, C, OM)
         for l in range(w):
-            done[lo + l] = nsteps
-            wmin[lo + l] = np.inf
-            wmax[lo + l] = -np.inf
-            wms[lo + l] = 0.0
-            npeaks[lo + l] = 0
-            ncross[lo + l] = 0
+            b = lo + l
+            done[b] = nsteps
+            wmin[b] = np.inf
+            wmax[b] = -np.inf
+            wmean[b] = 0.0
+            wms[b] = 0.0
+            npeaks[b] = 0
+            ncross[b] = 0
+            w0 = 0.0
+            for r in range(N):
+                w0 += C[SENSOR + r, l] * X[r, l]
+            WP[0, l] = w0
+            WP[1, l] = w0
         for step in range(nsteps):
             t = t0 + step * h
-            for l in range(w):
-                OM[0, l] = OM[4, l]
-                OM[1, l] = OM[5, l]
-                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t + 0.5 * h)
-                OM[2, l] = om
-                OM[3, l] = omd
-                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t0 + (step + 1) * h)
-                OM[4, l] = om
-                OM[5, l] = omd
+            if varying:
+                block_maneuver(kinds, tabs, lo, w, t, h, OM)
+            for i in range(NX):
+                for l in range(BLOCK):
+                    XP[i, l] = X[i, l]
             for l in range(BLOCK):
 {LOAD_LANE}
 {X_FROM_LANE}
@@ -71,7 +83,8 @@ def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section,
                 wn = 0.0
                 for r in range(N):
                     wn += C[SENSOR + r, l] * X[r, l]
-                sn = X[section, l]
+                sn = X[section, l] - level
+                sp = XP[section, l] - level
                 if not math.isfinite(wn + sn):
                     alive[l] = False
                     done[b] = step + 1
@@ -81,32 +94,57 @@ def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section,
                         wmin[b] = wn
                     if wn > wmax[b]:
                         wmax[b] = wn
+                    wmean[b] += wn
                     wms[b] += wn * wn
-                    if step >= n_transient + 2 and WP[1, l] > WP[0, l] and WP[1, l] >= wn:
+                    y0 = WP[0, l]
+                    y1 = WP[1, l]
+                    if step >= n_transient + 2 and y1 > y0 and y1 >= wn:
                         k = npeaks[b]
                         if k < max_points:
-                            peaks[b, k] = WP[1, l]
+                            den = y0 - 2.0 * y1 + wn
+                            pk = y1
+                            if den < 0.0:
+                                pk = y1 - 0.125 * (y0 - wn) * (y0 - wn) / den
+                            peaks[b, k] = pk
                         npeaks[b] = k + 1
-                    if step >= n_transient + 1 and WP[2, l] < 0.0 and sn >= 0.0:
+                    if step >= n_transient + 1 and sp < 0.0 and sn >= 0.0:
                         k = ncross[b]
                         if k < max_points:
-                            frac = -WP[2, l] / (sn - WP[2, l])
-                            cross[b, k] = WP[1, l] + frac * (wn - WP[1, l])
+                            frac = -sp / (sn - sp)
+                            cross[b, k, 0] = t + frac * h
+                            cross[b, k, 1] = y1 + frac * (wn - y1)
+                            for i in range(NX):
+                                cross[b, k, 2 + i] = XP[i, l] + frac * (X[i, l] - XP[i, l])
                         ncross[b] = k + 1
                 WP[0, l] = WP[1, l]
                 WP[1, l] = wn
-                WP[2, l] = sn
         for l in range(w):
             b = lo + l
             for i in range(NX):
                 x_final[b, i] = X[i, l]
-            if n_measure > 0:
-                wms[b] /= n_measure
+            m = done[b] - n_transient
+            if m > 0:
+                wmean[b] /= m
+                wms[b] /= m
+
+
+@njit(cache=True)
+def jacobian(c, om, x, out):
+    """Analytic Jacobian d x'/d x of Eq. 20 at state x (NX,) into out (NX, NX)."""
+    y = np.zeros(NX)
+    jy = np.empty(N)
+    for j in range(NX):
+        y[:] = 0.0
+        y[j] = 1.0
+        _jac_vec(c, om, x, y, jy)
+        for i in range(N):
+            out[i, j] = y[N + i]
+            out[N + i, j] = jy[i]
 
 
 @njit(cache=True)
 def _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky):
-    """One RK4 step of the state x and of k tangent columns Y (NX, k), the exact
+    """One RK4 step of the panel state x and of k tangent columns Y (NX, k): the exact
     linearisation of the RK4 map (each stage's tangent uses that stage's state).
     ws (12, NX) and ky (4, NX, k) are work arrays."""
     xs = ws[0]
@@ -146,69 +184,142 @@ def _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky):
 
 
 @njit(cache=True)
+def _lorenz_tangent_step(c, h, x, Y, k, ws, ky):
+    """One RK4 step of Lorenz (c = sigma, rho, beta) and its exact RK4 linearisation."""
+    sg = c[0]
+    rh = c[1]
+    bt = c[2]
+    kx = ws[2:6]
+    stx = ws[6:10]
+    fr = (0.5, 0.5, 1.0, 0.0)
+    for i in range(3):
+        stx[0, i] = x[i]
+    for st in range(4):
+        p = stx[st, 0]
+        q = stx[st, 1]
+        r = stx[st, 2]
+        kx[st, 0] = sg * (q - p)
+        kx[st, 1] = p * (rh - r) - q
+        kx[st, 2] = p * q - bt * r
+        for j in range(k):
+            y0 = Y[0, j]
+            y1 = Y[1, j]
+            y2 = Y[2, j]
+            if st > 0:
+                y0 += fr[st - 1] * h * ky[st - 1, 0, j]
+                y1 += fr[st - 1] * h * ky[st - 1, 1, j]
+                y2 += fr[st - 1] * h * ky[st - 1, 2, j]
+            ky[st, 0, j] = sg * (y1 - y0)
+            ky[st, 1, j] = (rh - r) * y0 - y1 - p * y2
+            ky[st, 2, j] = q * y0 + p * y1 - bt * y2
+        if st < 3:
+            for i in range(3):
+                stx[st + 1, i] = x[i] + fr[st] * h * kx[st, i]
+    for i in range(3):
+        x[i] += h / 6.0 * (kx[0, i] + 2.0 * kx[1, i] + 2.0 * kx[2, i] + kx[3, i])
+        for j in range(k):
+            Y[i, j] += h / 6.0 * (ky[0, i, j] + 2.0 * ky[1, i, j] + 2.0 * ky[2, i, j] + ky[3, i, j])
+
+
+@njit(cache=True)
 def _mgs(Y, logs):
     """Modified Gram-Schmidt in place on the columns of Y; adds log of the norms to logs."""
+    nx = Y.shape[0]
     k = Y.shape[1]
     for j in range(k):
         for p in range(j):
             dot = 0.0
-            for i in range(NX):
+            for i in range(nx):
                 dot += Y[i, p] * Y[i, j]
-            for i in range(NX):
+            for i in range(nx):
                 Y[i, j] -= dot * Y[i, p]
         nrm = 0.0
-        for i in range(NX):
+        for i in range(nx):
             nrm += Y[i, j] * Y[i, j]
         nrm = math.sqrt(nrm)
         logs[j] += math.log(nrm)
-        for i in range(NX):
+        for i in range(nx):
             Y[i, j] /= nrm
+
+
+@njit(cache=True)
+def _benettin_lane(model, c, kind, tab, x, Y, t0, h, n_transient, n_measure, renorm_every,
+                   logs):
+    """Benettin / QR driver shared by every model: advance x and the tangent columns Y
+    (nx, k) by RK4; re-orthonormalise (MGS) every renorm_every steps and at the end; sum
+    the logs of the norms only after n_transient steps. model 0 = panel (c packed
+    coefficients, maneuver (kind, tab)), 1 = Lorenz (c = sigma, rho, beta).
+    Returns the completed steps (< total: non-finite state or tangent)."""
+    nx = x.shape[0]
+    k = Y.shape[1]
+    nsteps = n_transient + n_measure
+    ws = np.zeros((12, nx))
+    ky = np.zeros((4, nx, k))
+    sink = np.zeros(k)
+    for j in range(k):
+        logs[j] = 0.0
+    om0, omd0 = 0.0, 0.0
+    if model == 0:
+        om0, omd0 = maneuver(kind, tab, t0)
+    om1, omd1 = om0, omd0
+    om2, omd2 = om0, omd0
+    for step in range(nsteps):
+        if model == 0:
+            if kind != 0:
+                t = t0 + step * h
+                om0, omd0 = maneuver_side(kind, tab, t, 1)
+                om1, omd1 = maneuver_side(kind, tab, t + 0.5 * h, 1)
+                om2, omd2 = maneuver_side(kind, tab, t + h, -1)
+            _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky)
+        else:
+            _lorenz_tangent_step(c, h, x, Y, k, ws, ky)
+        if (step + 1) % renorm_every == 0 or step + 1 == nsteps:
+            if step + 1 > n_transient:
+                _mgs(Y, logs)
+            else:
+                _mgs(Y, sink)
+            fin = True
+            for i in range(nx):
+                if not math.isfinite(x[i]):
+                    fin = False
+            for j in range(k):
+                if not math.isfinite(logs[j]) or not math.isfinite(sink[j]):
+                    fin = False
+            if not fin:
+                return step + 1
+    return nsteps
 
 
 @njit(cache=True, parallel=True)
 def tangent_batch(coefs, kinds, tabs, x0s, Y0s, t0, h, n_transient, n_measure, renorm_every,
                   x_final, logs, done):
-    """Benettin / QR Lyapunov integration per lane: the state and k tangent columns.
+    """Benettin / QR Lyapunov integration of the panel per lane (lanes in parallel).
 
-    The columns are re-orthonormalised every renorm_every steps throughout; the logs of the
-    norms are summed only after n_transient steps. logs (B, k) receives the sums (divide by
-    the measured time for the exponents); done as in integrate_batch.
+    Y0s (B, NX, k) initial tangent columns. logs (B, k) receives the sums of the logs of
+    the MGS norms after n_transient steps (divide by n_measure * h for the exponents);
+    x_final (B, NX); done (B,) completed steps as in integrate_batch.
     """
     nb = x0s.shape[0]
-    k = Y0s.shape[2]
-    nsteps = n_transient + n_measure
     for b in prange(nb):
-        c = coefs[b]
         x = x0s[b].copy()
         Y = Y0s[b].copy()
-        ws = np.empty((12, NX))
-        ky = np.empty((4, NX, k))
-        sink = np.zeros(k)
-        for j in range(k):
-            logs[b, j] = 0.0
-        done[b] = nsteps
-        om2, omd2 = maneuver(kinds[b], tabs[b], t0)
-        for step in range(nsteps):
-            t = t0 + step * h
-            om0 = om2
-            omd0 = omd2
-            om1, omd1 = maneuver(kinds[b], tabs[b], t + 0.5 * h)
-            om2, omd2 = maneuver(kinds[b], tabs[b], t0 + (step + 1) * h)
-            _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky)
-            if (step + 1) % renorm_every == 0 or step + 1 == nsteps:
-                if step + 1 > n_transient:
-                    _mgs(Y, logs[b])
-                else:
-                    _mgs(Y, sink)
-                fin = True
-                for i in range(NX):
-                    if not math.isfinite(x[i]):
-                        fin = False
-                if not fin or not math.isfinite(logs[b, 0]):
-                    done[b] = step + 1
-                    break
+        done[b] = _benettin_lane(0, coefs[b], kinds[b], tabs[b], x, Y, t0, h, n_transient,
+                                 n_measure, renorm_every, logs[b])
         for i in range(NX):
             x_final[b, i] = x[i]
 
 
+@njit(cache=True, parallel=True)
+def lorenz_tangent_batch(cs, x0s, Y0s, h, n_transient, n_measure, renorm_every, x_final,
+                         logs, done):
+    """As tangent_batch for the Lorenz system (cs (B, 3) = sigma, rho, beta; x (B, 3))."""
+    nb = x0s.shape[0]
+    tab = np.zeros(1)
+    for b in prange(nb):
+        x = x0s[b].copy()
+        Y = Y0s[b].copy()
+        done[b] = _benettin_lane(1, cs[b], 0, tab, x, Y, 0.0, h, n_transient, n_measure,
+                                 renorm_every, logs[b])
+        for i in range(3):
+            x_final[b, i] = x[i]
 '''
