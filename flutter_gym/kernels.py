@@ -154,31 +154,45 @@ N = {N}
 NX = {NX}
 BLOCK = {BLOCK}
 SENSOR = {SENSOR}
+NC = {NC}
+OMR = NX + NC
+ROWS = OMR + 6
 
 
 @njit(cache=True, inline="always")
-def maneuver(kind, tab, t):
-    """Omega(t), Omega'(t) of an encoded maneuver."""
+def maneuver_side(kind, tab, t, side):
+    """Omega(t), Omega'(t) of an encoded maneuver.
+
+    At a breakpoint side > 0 takes the right limit (a step's start), side < 0 the left
+    limit (a step's end), so a breakpoint on the step grid keeps RK4 fourth order.
+    """
     if kind == 0:
         return tab[0], 0.0
     if kind == 1:
         t1 = tab[1]
         t2 = tab[2]
-        if t > t1 and t < t2:
+        if side > 0:
+            inside = t >= t1 and t < t2
+        else:
+            inside = t > t1 and t <= t2
+        if inside:
             k = math.pi / (t2 - t1)
             ph = k * (t - t1)
             return tab[0] * math.sin(ph), tab[0] * k * math.cos(ph)
         return 0.0, 0.0
     m = int(tab[0])
-    if t < tab[1]:
+    first = tab[1]
+    last = tab[m]
+    if (side > 0 and t < first) or (side < 0 and t <= first):
         return tab[1 + m], 0.0
-    if t >= tab[m]:
+    if (side > 0 and t >= last) or (side < 0 and t > last):
         return tab[2 * m], 0.0
     lo = 0
     hi = m - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if tab[1 + mid] <= t:
+        knot = tab[1 + mid]
+        if knot < t or (side > 0 and knot == t):
             lo = mid
         else:
             hi = mid
@@ -188,6 +202,77 @@ def maneuver(kind, tab, t):
     w1 = tab[2 + m + lo]
     slope = (w1 - w0) / (t1 - t0)
     return w0 + slope * (t - t0), slope
+
+
+@njit(cache=True, inline="always")
+def maneuver(kind, tab, t):
+    """Omega(t), Omega'(t), right limit at breakpoints."""
+    return maneuver_side(kind, tab, t, 1)
+
+
+@njit(cache=True)
+def load_block(coefs, kinds, tabs, x0s, lo, w, t0, X, C, OM):
+    """Fill a block's state X (NX, BLOCK), coefficients C (ncoef, BLOCK) and stage values
+    OM (6, BLOCK) from lanes lo..lo+w-1 (padding lanes copy lane lo). Returns whether any
+    lane's maneuver varies in time (else OM holds for the whole run)."""
+    varying = False
+    for l in range(BLOCK):
+        src = lo + (l if l < w else 0)
+        for i in range(NX):
+            X[i, l] = x0s[src, i]
+        for i in range(coefs.shape[1]):
+            C[i, l] = coefs[src, i]
+        om, omd = maneuver(kinds[src], tabs[src], t0)
+        for j in range(3):
+            OM[2 * j, l] = om
+            OM[2 * j + 1, l] = omd
+        if kinds[src] != 0:
+            varying = True
+    return varying
+
+
+@njit(cache=True)
+def block_maneuver(kinds, tabs, lo, w, t, h, OM):
+    """Omega, Omega' of the block's lanes at the RK4 stage times of the step [t, t + h]."""
+    for l in range(w):
+        k = kinds[lo + l]
+        if k != 0:
+            tab = tabs[lo + l]
+            om, omd = maneuver_side(k, tab, t, 1)
+            OM[0, l] = om
+            OM[1, l] = omd
+            om, omd = maneuver_side(k, tab, t + 0.5 * h, 1)
+            OM[2, l] = om
+            OM[3, l] = omd
+            om, omd = maneuver_side(k, tab, t + h, -1)
+            OM[4, l] = om
+            OM[5, l] = omd
+
+
+@njit(cache=True, inline="always")
+def stage_maneuver(kind, tab, t, h):
+    """Omega, Omega' at the RK4 stage times t (right limit), t + h/2, t + h (left limit).
+
+    Inside a sinusoidal pulse one sin/cos pair serves the whole step (angle addition).
+    """
+    if kind == 1 and t >= tab[1] and t + h <= tab[2]:
+        k = math.pi / (tab[2] - tab[1])
+        ph = k * (t - tab[1])
+        s0 = math.sin(ph)
+        c0 = math.cos(ph)
+        sh = math.sin(0.5 * k * h)
+        ch = math.cos(0.5 * k * h)
+        s1 = s0 * ch + c0 * sh
+        c1 = c0 * ch - s0 * sh
+        s2 = s1 * ch + c1 * sh
+        c2 = c1 * ch - s1 * sh
+        a = tab[0]
+        ak = a * k
+        return a * s0, ak * c0, a * s1, ak * c1, a * s2, ak * c2
+    om0, omd0 = maneuver_side(kind, tab, t, 1)
+    om1, omd1 = maneuver_side(kind, tab, t + 0.5 * h, 1)
+    om2, omd2 = maneuver_side(kind, tab, t + h, -1)
+    return om0, omd0, om1, omd1, om2, omd2
 
 
 @njit(cache=True)
@@ -200,14 +285,14 @@ def integrate_single(coef, kind, tab, xinit, t0, h, nsteps, rec_every, out):
 {X_FROM_X0}
     for i in range(NX):
         out[0, i] = xinit[i]
-    om2, omd2 = maneuver(kind, tab, t0)
+    om0, omd0 = maneuver(kind, tab, t0)
+    om1, omd1 = om0, omd0
+    om2, omd2 = om0, omd0
     row = 1
     for step in range(nsteps):
-        t = t0 + step * h
-        om0 = om2
-        omd0 = omd2
-        om1, omd1 = maneuver(kind, tab, t + 0.5 * h)
-        om2, omd2 = maneuver(kind, tab, t0 + (step + 1) * h)
+        if kind != 0:
+            t = t0 + step * h
+            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)
 {STEP_SINGLE}
 {X_FROM_Y}
         if (step + 1) % rec_every == 0:
@@ -225,80 +310,98 @@ def integrate_single(coef, kind, tab, xinit, t0, h, nsteps, rec_every, out):
     return nsteps
 
 
+@njit(cache=True)
+def load_wk(coefs, kinds, tabs, x0s, lo, w, t0, WK):
+    """Fill a block's flat work array WK (ROWS * BLOCK; row r of lane l at r * BLOCK + l):
+    rows 0..NX-1 the state, then the packed coefficients, then Omega, Omega' at the three
+    stage times. Returns whether any lane's maneuver varies in time (else the Omega rows
+    hold for the whole run)."""
+    varying = False
+    for l in range(w):
+        src = lo + l
+        for i in range(NX):
+            WK[i * BLOCK + l] = x0s[src, i]
+        for i in range(NC):
+            WK[(NX + i) * BLOCK + l] = coefs[src, i]
+        om, omd = maneuver(kinds[src], tabs[src], t0)
+        for j in range(3):
+            WK[(OMR + 2 * j) * BLOCK + l] = om
+            WK[(OMR + 2 * j + 1) * BLOCK + l] = omd
+        if kinds[src] != 0:
+            varying = True
+    return varying
+
+
+@njit(cache=True)
+def wk_maneuver(kinds, tabs, lo, w, t, h, WK):
+    """Omega, Omega' of the block's lanes at the RK4 stage times of the step [t, t + h]."""
+    for l in range(w):
+        k = kinds[lo + l]
+        if k != 0:
+            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(k, tabs[lo + l], t, h)
+            WK[OMR * BLOCK + l] = om0
+            WK[(OMR + 1) * BLOCK + l] = omd0
+            WK[(OMR + 2) * BLOCK + l] = om1
+            WK[(OMR + 3) * BLOCK + l] = omd1
+            WK[(OMR + 4) * BLOCK + l] = om2
+            WK[(OMR + 5) * BLOCK + l] = omd2
+
+
+@njit(cache=True)
+def wk_step(WK, w, h):
+    """One RK4 step of the block's w lanes in place. The lane loop has a runtime trip count
+    and constant row strides, so LLVM vectorises it without alias checks."""
+    for l in range(w):
+{LOAD_WK}
+{STEP_WK}
+{WK_FROM_Y}
+
+
+@njit(cache=True)
+def wk_finite(WK, l):
+    """Whether lane l's state in WK is finite."""
+    for i in range(NX):
+        if not math.isfinite(WK[i * BLOCK + l]):
+            return False
+    return True
+
+
 @njit(cache=True, parallel=True)
 def integrate_batch(coefs, kinds, tabs, x0s, t0, h, nsteps, rec_every, out, done):
     """B independent trajectories, lanes in blocks of BLOCK, blocks in parallel.
 
-    out (B, T, NX); done (B,) receives the completed steps per lane (< nsteps: diverged).
-    The arithmetic is the text of integrate_single: results agree bit for bit.
+    out (B, T, NX); done (B,) receives the completed steps per lane (< nsteps: diverged,
+    records from then on NaN). The arithmetic is the text of integrate_single: results
+    agree bit for bit.
     """
     nb = x0s.shape[0]
     nblocks = (nb + BLOCK - 1) // BLOCK
     for blk in prange(nblocks):
         lo = blk * BLOCK
         w = min(BLOCK, nb - lo)
-        X = np.empty((NX, BLOCK))
-        C = np.empty((coefs.shape[1], BLOCK))
-        OM = np.zeros((6, BLOCK))
+        WK = np.empty(ROWS * BLOCK)
         alive = np.ones(BLOCK, dtype=np.bool_)
-        for l in range(BLOCK):
-            src = lo + (l if l < w else 0)
-            for i in range(NX):
-                X[i, l] = x0s[src, i]
-            for i in range(coefs.shape[1]):
-                C[i, l] = coefs[src, i]
-            om, omd = maneuver(kinds[src], tabs[src], t0)
-            OM[4, l] = om
-            OM[5, l] = omd
+        varying = load_wk(coefs, kinds, tabs, x0s, lo, w, t0, WK)
         for l in range(w):
             done[lo + l] = nsteps
             for i in range(NX):
                 out[lo + l, 0, i] = x0s[lo + l, i]
         row = 1
         for step in range(nsteps):
-            t = t0 + step * h
-            for l in range(w):
-                OM[0, l] = OM[4, l]
-                OM[1, l] = OM[5, l]
-                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t + 0.5 * h)
-                OM[2, l] = om
-                OM[3, l] = omd
-                om, omd = maneuver(kinds[lo + l], tabs[lo + l], t0 + (step + 1) * h)
-                OM[4, l] = om
-                OM[5, l] = omd
-            for l in range(BLOCK):
-{LOAD_LANE}
-{X_FROM_LANE}
-                om0 = OM[0, l]
-                omd0 = OM[1, l]
-                om1 = OM[2, l]
-                omd1 = OM[3, l]
-                om2 = OM[4, l]
-                omd2 = OM[5, l]
-{STEP_LANE}
-{LANE_FROM_Y}
-            if (step + 1) % rec_every == 0:
+            if varying:
+                wk_maneuver(kinds, tabs, lo, w, t0 + step * h, h, WK)
+            wk_step(WK, w, h)
+            record = (step + 1) % rec_every == 0
+            if record or (step + 1) % 64 == 0:
                 for l in range(w):
-                    if alive[l]:
+                    if alive[l] and not wk_finite(WK, l):
+                        alive[l] = False
+                        done[lo + l] = step + 1
+                    if record:
                         for i in range(NX):
-                            out[lo + l, row, i] = X[i, l]
-                        for i in range(NX):
-                            if not math.isfinite(X[i, l]):
-                                alive[l] = False
-                        if not alive[l]:
-                            done[lo + l] = step + 1
-                    else:
-                        for i in range(NX):
-                            out[lo + l, row, i] = np.nan
-                row += 1
-            elif (step + 1) % 64 == 0:
-                for l in range(w):
-                    if alive[l]:
-                        for i in range(NX):
-                            if not math.isfinite(X[i, l]):
-                                alive[l] = False
-                        if not alive[l]:
-                            done[lo + l] = step + 1
+                            out[lo + l, row, i] = WK[i * BLOCK + l] if alive[l] else np.nan
+                if record:
+                    row += 1
 
 
 @njit(cache=True, inline="always")
@@ -358,6 +461,12 @@ def _source(n: int) -> str:
     lane_load = _load_coef_lines_lane(n, "                ")
     lane_x = [f"                x{i} = X[{i}, l]" for i in range(nx)]
     lane_store = [f"                X[{i}, l] = y{i}" for i in range(nx)]
+    wk_load = [f"        x{i} = WK[{i * BLOCK} + l]" for i in range(nx)]
+    wk_load += _load_coef_lines_wk(n, "        ")
+    omr = nx + coef_size(n)
+    wk_load += [f"        {name} = WK[{(omr + j) * BLOCK} + l]"
+                for j, name in enumerate(("om0", "omd0", "om1", "omd1", "om2", "omd2"))]
+    wk_store = [f"        WK[{i * BLOCK} + l] = y{i}" for i in range(nx)]
     fields = dict(
         N=n,
         NX=nx,
@@ -373,6 +482,10 @@ def _source(n: int) -> str:
         X_FROM_LANE=_indent_block(lane_x),
         STEP_LANE=_indent_block(_step_lines(n, "                ")),
         LANE_FROM_Y=_indent_block(lane_store),
+        NC=coef_size(n),
+        LOAD_WK=_indent_block(wk_load),
+        STEP_WK=_indent_block(_step_lines(n, "        ")),
+        WK_FROM_Y=_indent_block(wk_store),
     )
     parts = (_TEMPLATE, _kernel_src_analysis.TEMPLATE, _kernel_src_env.TEMPLATE)
     return "\n\n".join(part.format(**fields) for part in parts if part)
@@ -385,6 +498,15 @@ def _load_coef_lines_lane(n: int, indent: str) -> list[str]:
     for line in lines:
         head, idx = line.rsplit("[", 1)
         out.append(f"{head}[{idx[:-1]}, l]")
+    return out
+
+
+def _load_coef_lines_wk(n: int, indent: str) -> list[str]:
+    """As :func:`_load_coef_lines`, reading lane ``l`` of a block's flat work array WK."""
+    out = []
+    for line in _load_coef_lines(n, "C", indent):
+        head, idx = line.rsplit("[", 1)
+        out.append(f"{head.replace('C', 'WK')}[{(2 * n + int(idx[:-1])) * BLOCK} + l]")
     return out
 
 

@@ -1,0 +1,235 @@
+"""flutter_gym benchmarks: every speed claim of the project, printed as ratios side by side.
+
+    python scripts/bench.py            # full run (a few minutes on 2 cores)
+    python scripts/bench.py --quick    # smaller sizes, same comparisons
+    python scripts/bench.py --only core
+
+Sections: ``core`` (this file: the RK4 integrator against a plain-numpy RK4, scipy's
+DOP853 at matched accuracy, and a straightforward numba RK4), then the sections that other
+features add in ``scripts/bench_*.py`` (each exposes ``run(quick)``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import flutter_gym as fg
+from flutter_gym import kernels
+from flutter_gym.maneuvers import encode_maneuvers
+from flutter_gym.simulate import default_initial_state
+
+HERE = Path(__file__).resolve().parent
+CASE = fg.PanelParams(lam=150.0, rx=-3.0 * np.pi**2)   # the paper's base case
+MANEUVER = fg.SinusoidalPullUp(load_factor=2.0, t_start=1.0, t_end=6.0)
+
+
+def best_time(fn, repeats: int = 5, min_time: float = 0.2) -> float:
+    """Best wall time of one call of ``fn`` over ``repeats`` rounds (each >= min_time)."""
+    fn()
+    best = math.inf
+    for _ in range(repeats):
+        calls, t0 = 0, time.perf_counter()
+        while True:
+            fn()
+            calls += 1
+            el = time.perf_counter() - t0
+            if el >= min_time:
+                break
+        best = min(best, el / calls)
+    return best
+
+
+# ---------------------------------------------------------------- baselines ------------
+
+def numpy_rhs(c: fg.Coefficients, man: fg.Maneuver, scale: float):
+    """Eq. 20 as plain vectorised numpy (the reference a user would write first)."""
+    n = c.n_modes
+
+    def f(t: float, x: np.ndarray) -> np.ndarray:
+        a, v = x[:n], x[n:]
+        om = float(man.omega(t, scale))
+        omd = float(man.omega_rate(t, scale))
+        acc = (c.p + omd * c.d + om * c.v - c.delta * v - c.G @ a
+               - c.cubic * a * (c.s2 @ (a * a)) - c.gamma * om * om * a)
+        return np.concatenate((v, acc))
+
+    return f
+
+
+def numpy_rk4(f, x0: np.ndarray, t0: float, dt: float, nsteps: int) -> np.ndarray:
+    x, t = x0.copy(), t0
+    for _ in range(nsteps):
+        k1 = f(t, x)
+        k2 = f(t + dt / 2, x + dt / 2 * k1)
+        k3 = f(t + dt / 2, x + dt / 2 * k2)
+        k4 = f(t + dt, x + dt * k3)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        t = t0 + (_ + 1) * dt
+    return x
+
+
+@numba.njit(cache=True)
+def _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, omd, x, out):
+    n = G.shape[0]
+    S = 0.0
+    for s in range(n):
+        S += s2[s] * x[s] * x[s]
+    for r in range(n):
+        g = 0.0
+        for s in range(n):
+            g += G[r, s] * x[s]
+        out[r] = x[n + r]
+        out[n + r] = (p[r] + omd * d[r] + om * v[r] - delta * x[n + r] - g
+                      - cubic[r] * x[r] * S - gamma * om * om * x[r])
+
+
+@numba.njit(cache=True)
+def naive_numba_rk4(G, p, d, v, cubic, s2, delta, gamma, om, x0, dt, nsteps):
+    """A straightforward numba RK4 (arrays, runtime N, constant maneuver): the baseline."""
+    nx = x0.size
+    x = x0.copy()
+    k1 = np.empty(nx); k2 = np.empty(nx); k3 = np.empty(nx); k4 = np.empty(nx); tmp = np.empty(nx)
+    for _ in range(nsteps):
+        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, x, k1)
+        for i in range(nx):
+            tmp[i] = x[i] + 0.5 * dt * k1[i]
+        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, tmp, k2)
+        for i in range(nx):
+            tmp[i] = x[i] + 0.5 * dt * k2[i]
+        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, tmp, k3)
+        for i in range(nx):
+            tmp[i] = x[i] + dt * k3[i]
+        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, tmp, k4)
+        for i in range(nx):
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return x
+
+
+# ---------------------------------------------------------------- core section ---------
+
+def run_core(quick: bool) -> None:
+    p, man = CASE, MANEUVER
+    n = p.n_modes
+    c = fg.coefficients(p)
+    x0 = default_initial_state(n)
+    mod = kernels.kernels_for(n)
+    coef = kernels.pack(c)
+    kind, tab = man.encode(p.ag_over_v0sq)
+    t_end = 10.0
+
+    def ours(dt: float) -> np.ndarray:
+        steps = round(t_end / dt)
+        out = np.empty((2, 2 * n))
+        mod.integrate_single(coef, kind, tab, x0, 0.0, dt, steps, steps, out)
+        return out[1]
+
+    # accuracy: reference from DOP853 at rtol 1e-13
+    f = numpy_rhs(c, man, p.ag_over_v0sq)
+    ref = solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-13, atol=1e-13).y[:, -1]
+    dop = lambda: solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-9, atol=1e-12)  # noqa: E731
+    sol = dop()
+    err_dop = np.max(np.abs(sol.y[:, -1] - ref))
+    # the largest RK4 step (among halvings of 1e-3) that matches DOP853's accuracy
+    dt = 1e-3
+    while np.max(np.abs(ours(dt) - ref)) > err_dop and dt > 1e-6:
+        dt /= 2
+    err_rk4 = np.max(np.abs(ours(dt) - ref))
+    steps = round(t_end / dt)
+
+    t_ours = best_time(lambda: ours(dt))
+    t_dop = best_time(dop, repeats=3 if quick else 5, min_time=0.1)
+    n_np = 2000 if quick else 10000
+    t_np = best_time(lambda: numpy_rk4(f, x0, 0.0, dt, n_np), repeats=3, min_time=0.1) / n_np * steps
+    om = float(p.omega(2.0))
+    naive = lambda: naive_numba_rk4(c.G, c.p, c.d, c.v, c.cubic, c.s2, c.delta, c.gamma, om, x0, dt, steps)  # noqa: E731
+    t_naive = best_time(naive)
+
+    ns_step = t_ours / steps * 1e9
+    print(f"[core] single trajectory, {n} modes, tau = {t_end:g}, {MANEUVER}")
+    print(f"  DOP853 rtol=1e-9: {sol.nfev} rhs evaluations, max error {err_dop:.2e}; "
+          f"RK4 dt={dt:g} ({steps} steps) error {err_rk4:.2e}")
+    print(f"  {'implementation':<36}{'time [ms]':>12}{'ns/step':>10}{'ours faster by':>16}")
+    for name, tt in (("flutter_gym RK4 (compiled kernel)", t_ours),
+                     ("straightforward numba RK4", t_naive),
+                     ("plain-numpy RK4 (same equations)", t_np),
+                     ("scipy solve_ivp DOP853 rtol=1e-9", t_dop)):
+        per = f"{tt / steps * 1e9:10.1f}" if "DOP853" not in name else f"{'-':>10}"
+        print(f"  {name:<36}{tt * 1e3:12.3f}{per}{tt / t_ours:15.0f}x")
+
+    # batched throughput
+    b = 64 if quick else 256
+    steps_b = 2000 if quick else 10000
+    params = [fg.PanelParams(lam=150.0 + i * 0.1, rx=-3.0 * np.pi**2) for i in range(b)]
+    coefs = np.stack([kernels.pack(fg.coefficients(q)) for q in params])
+    kinds, tabs = encode_maneuvers([fg.ConstantPullUp(2.0)] * b, [q.ag_over_v0sq for q in params])
+    x0s = np.tile(x0, (b, 1))
+    out = np.empty((b, 2, 2 * n))
+    done = np.empty(b, dtype=np.int64)
+    batch = lambda: mod.integrate_batch(coefs, kinds, tabs, x0s, 0.0, 1e-3, steps_b, steps_b, out, done)  # noqa: E731
+    t_batch = best_time(batch, repeats=3)
+    naive_b = lambda: naive_numba_rk4(c.G, c.p, c.d, c.v, c.cubic, c.s2, c.delta, c.gamma, om, x0, 1e-3, steps_b)  # noqa: E731
+    t_naive_b = best_time(naive_b, repeats=3)
+    single_b = lambda: mod.integrate_single(coefs[0], kinds[0], tabs[0], x0, 0.0, 1e-3, steps_b, steps_b, out[0])  # noqa: E731
+    t_single_b = best_time(single_b, repeats=3)
+    ns_panel = t_batch / (b * steps_b) * 1e9
+    print(f"[core] batched, B = {b}, {numba.get_num_threads()} threads, constant pull-up n = 2")
+    print(f"  {'implementation':<36}{'ns/panel-step':>14}{'Mpanel-steps/s':>16}{'batched faster by':>19}")
+    for name, per in (("flutter_gym batched kernel", ns_panel),
+                      ("flutter_gym single kernel", t_single_b / steps_b * 1e9),
+                      ("straightforward numba RK4", t_naive_b / steps_b * 1e9)):
+        print(f"  {name:<36}{per:14.2f}{1e3 / per:16.1f}{per / ns_panel:18.1f}x")
+    print(f"  summary: {ns_step:.1f} ns per RK4 step (single), {ns_panel:.2f} ns per panel-step (batched)")
+
+
+SECTIONS = {
+    "core": None,
+    "flutter": "bench_analysis_flutter.py",
+    "sweeps": "bench_analysis_sweeps.py",
+    "env": "bench_env.py",
+}
+
+
+def _load(path: Path):
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    assert spec.loader is not None
+    spec.loader.exec_module(module)
+    return module
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="smaller sizes (same comparisons)")
+    ap.add_argument("--only", choices=sorted(SECTIONS), action="append", help="run only these sections")
+    args = ap.parse_args(argv)
+    print(f"flutter_gym {fg.__version__} | {platform.processor() or platform.machine()} | "
+          f"{os.cpu_count()} cores | numpy {np.__version__} | numba {numba.__version__} | python {sys.version.split()[0]}")
+    t0 = time.perf_counter()
+    for name, file in SECTIONS.items():
+        if args.only and name not in args.only:
+            continue
+        if file is None:
+            run_core(args.quick)
+            continue
+        path = HERE / file
+        if not path.exists():
+            print(f"[{name}] (not present: {file})")
+            continue
+        _load(path).run(quick=args.quick)
+    print(f"bench done in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
