@@ -7,9 +7,21 @@ from __future__ import annotations
 
 from .equilibria import Equilibrium, equilibria
 from .flutter import flutter_boundary, linear_eigenvalues
+from .classify import Response, classify
 from .lyapunov import lorenz_lyapunov_spectrum, lyapunov_exponent, lyapunov_spectrum
+from .poincare import PeakMap, PoincareSection, count_distinct, peak_map, poincare_section
+from .spectra import PowerSpectrum, power_spectrum
 
 __all__ = [
+    "power_spectrum",
+    "poincare_section",
+    "peak_map",
+    "count_distinct",
+    "classify",
+    "Response",
+    "PowerSpectrum",
+    "PoincareSection",
+    "PeakMap",
     "Equilibrium",
     "equilibria",
     "flutter_boundary",
