@@ -6,6 +6,8 @@ A fast simulator of the paper's Eq. 20-21, analysis tools, and the Gymnasium env
 
 from __future__ import annotations
 
+from .analysis.classify import Response, classify
+from .analysis.lyapunov import lyapunov_exponent
 from .maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPullUp
 from .params import Coefficients, PanelParams, coefficients
 from .simulate import DivergenceWarning, SimulationDiverged, Trajectory, simulate
@@ -17,11 +19,14 @@ __all__ = [
     "ConstantPullUp",
     "DivergenceWarning",
     "Maneuver",
+    "Response",
     "PanelParams",
     "ScheduledPullUp",
     "SimulationDiverged",
     "SinusoidalPullUp",
     "Trajectory",
+    "classify",
     "coefficients",
+    "lyapunov_exponent",
     "simulate",
 ]
