@@ -159,7 +159,7 @@ class _TrackResult:
 
 
 def _track_branch(model: _LamModel, a0: np.ndarray, lam0: float, lam_stop: float, *,
-                  h0: float = 0.05, h_max: float = 0.25, h_min: float = 1e-7,
+                  h0: float = 0.05, h_max: float = 0.1, h_min: float = 1e-7,
                   max_steps: int = 2000, xtol: float = 1e-12) -> _TrackResult:
     """Follow the stable branch through ``(a0, lam0)`` towards larger ``lam`` until it loses
     stability (refined by brentq), leaves ``[lam0 / 2, lam_stop]``, or stops converging."""
@@ -252,6 +252,10 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
     if isinstance(lam_max, bool) or not isinstance(lam_max, (int, float)) or not (math.isfinite(lam_max) and lam_max > 0):
         raise ValueError(f"lam_max must be a finite number > 0, got {lam_max!r}")
     model = _LamModel.build(params, load_factor)
+    if model.delta1 <= 0.0:
+        # the trace of every linearisation [[0, I], [-J, -delta I]] is -N delta >= 0: some
+        # eigenvalue has a real part >= 0, so no static state is ever stable
+        return 0.0
 
     # 1. bracket: a lam with a stable equilibrium
     lam_f = flat_plate_flutter_lam(params, lam_max=lam_max)
