@@ -7,6 +7,7 @@ A fast simulator of the paper's Eq. 20-21, analysis tools, and the Gymnasium env
 from __future__ import annotations
 
 from .analysis.classify import Response, classify
+from .analysis.flutter import flutter_boundary
 from .analysis.lyapunov import lyapunov_exponent
 from .maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPullUp
 from .params import Coefficients, PanelParams, coefficients
@@ -27,6 +28,7 @@ __all__ = [
     "Trajectory",
     "classify",
     "coefficients",
+    "flutter_boundary",
     "lyapunov_exponent",
     "simulate",
 ]
