@@ -160,39 +160,35 @@ ROWS = OMR + 6
 
 
 @njit(cache=True, inline="always")
-def maneuver_side(kind, tab, t, side):
-    """Omega(t), Omega'(t) of an encoded maneuver.
+def maneuver_eps(kind, tab, t, side, eps):
+    """Omega(t), Omega'(t) of an encoded maneuver, one-sided at breakpoints.
 
-    At a breakpoint side > 0 takes the right limit (a step's start), side < 0 the left
-    limit (a step's end), so a breakpoint on the step grid keeps RK4 fourth order.
+    Which piece applies is decided at t + side * eps: side > 0 takes the right limit (a
+    step's start), side < 0 the left limit (a step's end), and a breakpoint within eps of t
+    (rounding of the step grid) counts as lying at t, so breakpoints on the step grid keep
+    RK4 fourth order.
     """
     if kind == 0:
         return tab[0], 0.0
+    tt = t + side * eps
     if kind == 1:
         t1 = tab[1]
         t2 = tab[2]
-        if side > 0:
-            inside = t >= t1 and t < t2
-        else:
-            inside = t > t1 and t <= t2
-        if inside:
+        if tt > t1 and tt < t2:
             k = math.pi / (t2 - t1)
             ph = k * (t - t1)
             return tab[0] * math.sin(ph), tab[0] * k * math.cos(ph)
         return 0.0, 0.0
     m = int(tab[0])
-    first = tab[1]
-    last = tab[m]
-    if (side > 0 and t < first) or (side < 0 and t <= first):
+    if tt < tab[1]:
         return tab[1 + m], 0.0
-    if (side > 0 and t >= last) or (side < 0 and t > last):
+    if tt >= tab[m]:
         return tab[2 * m], 0.0
     lo = 0
     hi = m - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        knot = tab[1 + mid]
-        if knot < t or (side > 0 and knot == t):
+        if tab[1 + mid] <= tt:
             lo = mid
         else:
             hi = mid
@@ -206,8 +202,14 @@ def maneuver_side(kind, tab, t, side):
 
 @njit(cache=True, inline="always")
 def maneuver(kind, tab, t):
-    """Omega(t), Omega'(t), right limit at breakpoints."""
-    return maneuver_side(kind, tab, t, 1)
+    """Omega(t), Omega'(t), right-continuous at breakpoints."""
+    return maneuver_eps(kind, tab, t, 1, 0.0)
+
+
+@njit(cache=True, inline="always")
+def maneuver_side(kind, tab, t, side):
+    """One-sided Omega(t), Omega'(t) at an exact breakpoint (see maneuver_eps)."""
+    return maneuver_eps(kind, tab, t, side, 1e-12 * (1.0 + abs(t)))
 
 
 @njit(cache=True)
@@ -237,16 +239,13 @@ def block_maneuver(kinds, tabs, lo, w, t, h, OM):
     for l in range(w):
         k = kinds[lo + l]
         if k != 0:
-            tab = tabs[lo + l]
-            om, omd = maneuver_side(k, tab, t, 1)
-            OM[0, l] = om
-            OM[1, l] = omd
-            om, omd = maneuver_side(k, tab, t + 0.5 * h, 1)
-            OM[2, l] = om
-            OM[3, l] = omd
-            om, omd = maneuver_side(k, tab, t + h, -1)
-            OM[4, l] = om
-            OM[5, l] = omd
+            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(k, tabs[lo + l], t, h)
+            OM[0, l] = om0
+            OM[1, l] = omd0
+            OM[2, l] = om1
+            OM[3, l] = omd1
+            OM[4, l] = om2
+            OM[5, l] = omd2
 
 
 @njit(cache=True, inline="always")
@@ -254,8 +253,10 @@ def stage_maneuver(kind, tab, t, h):
     """Omega, Omega' at the RK4 stage times t (right limit), t + h/2, t + h (left limit).
 
     Inside a sinusoidal pulse one sin/cos pair serves the whole step (angle addition).
+    Breakpoints within 1e-6 h of a stage time count as lying on it.
     """
-    if kind == 1 and t >= tab[1] and t + h <= tab[2]:
+    eps = 1e-6 * h
+    if kind == 1 and t >= tab[1] - eps and t + h <= tab[2] + eps:
         k = math.pi / (tab[2] - tab[1])
         ph = k * (t - tab[1])
         s0 = math.sin(ph)
@@ -269,9 +270,9 @@ def stage_maneuver(kind, tab, t, h):
         a = tab[0]
         ak = a * k
         return a * s0, ak * c0, a * s1, ak * c1, a * s2, ak * c2
-    om0, omd0 = maneuver_side(kind, tab, t, 1)
-    om1, omd1 = maneuver_side(kind, tab, t + 0.5 * h, 1)
-    om2, omd2 = maneuver_side(kind, tab, t + h, -1)
+    om0, omd0 = maneuver_eps(kind, tab, t, 1, eps)
+    om1, omd1 = maneuver_eps(kind, tab, t + 0.5 * h, 1, eps)
+    om2, omd2 = maneuver_eps(kind, tab, t + h, -1, eps)
     return om0, omd0, om1, omd1, om2, omd2
 
 
