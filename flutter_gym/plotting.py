@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from .analysis.equilibria import Equilibrium
+    from .simulate import Trajectory
 
 
 def _figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 5.0),
@@ -25,6 +26,36 @@ def _figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7
     fig = Figure(figsize=figsize, layout="constrained")
     axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
     return fig, axes
+
+
+# --- a single response -----------------------------------------------------------------
+
+
+def plot_response(traj: "Trajectory", *, title: str | None = None, tail: float = 0.25) -> "Figure":
+    """Time history of the sensor deflection ``w/h`` (with the load factor) and the phase
+    plane ``(w, dw/dtau)`` of the last ``tail`` fraction of the run (a single trajectory)."""
+    if traj.batched:
+        raise ValueError("plot_response needs a single trajectory, got a batch")
+
+    fig, axes = _figure(1, 2, figsize=(11.0, 4.2))
+    ax_t, ax_p = axes[0]
+    ax_t.plot(traj.t, traj.w, lw=0.7, color="C0")
+    ax_t.set_xlabel(r"$\tau$")
+    ax_t.set_ylabel(r"$w/h$ at sensor")
+    if np.ptp(traj.load_factor) > 0 or traj.load_factor[0] != 1.0:
+        ax_n = ax_t.twinx()
+        ax_n.plot(traj.t, traj.load_factor, lw=1.0, color="C3", alpha=0.7)
+        ax_n.set_ylabel("load factor n", color="C3")
+    keep = traj.t >= traj.t[0] + (1.0 - tail) * (traj.t[-1] - traj.t[0])
+    ax_t.axvspan(traj.t[keep][0], traj.t[-1], color="0.9", zorder=-1)
+    wdot = np.gradient(traj.w, traj.t)
+    ax_p.plot(traj.w[keep], wdot[keep], lw=0.6, color="C0")
+    ax_p.set_xlabel(r"$w/h$")
+    ax_p.set_ylabel(r"$d(w/h)/d\tau$")
+    ax_p.set_title(f"phase plane, tau >= {traj.t[keep][0]:.4g}", fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
 
 
 # --- equilibria and flutter -----------------------------------------------------------
