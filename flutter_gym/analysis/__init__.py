@@ -11,8 +11,17 @@ from .classify import Response, classify
 from .lyapunov import lorenz_lyapunov_spectrum, lyapunov_exponent, lyapunov_spectrum
 from .poincare import PeakMap, PoincareSection, count_distinct, peak_map, poincare_section
 from .spectra import PowerSpectrum, power_spectrum
+from .sweeps import BasinMap, BifurcationResult, ClassMap, LyapunovMap, basin_map, bifurcation, class_map, lle_map
 
 __all__ = [
+    "lle_map",
+    "class_map",
+    "bifurcation",
+    "basin_map",
+    "LyapunovMap",
+    "ClassMap",
+    "BifurcationResult",
+    "BasinMap",
     "power_spectrum",
     "poincare_section",
     "peak_map",
