@@ -55,7 +55,13 @@ def secular_count(params: fg.PanelParams, n: float, s_max: float = 100.0) -> int
         a = a_of(s)
         return float(c.s2 @ a**2 - s)
 
-    grid = np.concatenate((np.linspace(0.0, 1.0, 2001), np.geomspace(1.0, s_max, 2001)[1:]))
+    grid = [np.linspace(0.0, 1.0, 2001), np.geomspace(1.0, s_max, 2001)[1:]]
+    # refine around the poles (real S > 0 with K + S C singular), where roots crowd
+    sig = scipy.linalg.eigvals(-k, np.diag(c.cubic))
+    for pole in sig.real[(np.abs(sig.imag) < 1e-9 * np.abs(sig)) & (sig.real > 0)]:
+        off = pole * np.geomspace(1e-12, 0.5, 400)
+        grid += [pole - off, pole + off]
+    grid = np.unique(np.clip(np.concatenate(grid), 0.0, s_max))
     vals = np.array([phi(s) for s in grid])
     count = 0
     for i in np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]:
@@ -100,6 +106,16 @@ def test_all_equilibria_found_and_distinct(found):
         for i, e in enumerate(eqs):
             for f in eqs[i + 1:]:
                 assert np.abs(e.a - f.a).max() > 1e-6
+
+
+def test_complete_on_random_cases():
+    """Seeded random (lam, Rx, P, n), buckled to -10 pi^2 and loaded: same count as the reduction."""
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        p = fg.PanelParams(lam=float(rng.uniform(0, 500)), rx=float(rng.uniform(-10, 1) * PI**2),
+                           pressure=float(rng.choice([0.0, rng.uniform(-80, 80)])))
+        n = float(rng.choice([1.0, rng.uniform(0, 4)]))
+        assert len(equilibria(p, n)) == secular_count(p, n), (p, n)
 
 
 def test_eigenvalues_match_full_linearisation(found):

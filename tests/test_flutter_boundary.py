@@ -98,6 +98,21 @@ def test_boundary_separates_stable_from_unstable():
         assert not any(e.stable for e in equilibria(replace(params, lam=lam_c + 0.01), n))
 
 
+@pytest.mark.slow
+def test_boundary_random_cases_against_grid():
+    """Seeded random (Rx, P, n): stable just below lam_c, and no stable equilibrium on a
+    4-wide grid from lam_c + 0.01 to 1.25 lam_c (what a scan would see)."""
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        params = fg.PanelParams(rx=float(rng.uniform(-6, 2) * PI**2),
+                                pressure=float(rng.choice([0.0, rng.uniform(-80, 80)])))
+        n = float(rng.choice([1.0, rng.uniform(0, 5)]))
+        lam_c = flutter_boundary(params, n)
+        assert any(e.stable for e in equilibria(replace(params, lam=lam_c - 0.01), n))
+        for lam in np.arange(lam_c + 0.01, 1.25 * lam_c, 4.0):
+            assert not any(e.stable for e in equilibria(replace(params, lam=float(lam)), n)), (params, n, lam)
+
+
 def test_load_factor_raises_boundary_at_zero_pressure():
     """Paper Sec. III.C: lam_c = 342.2 (n = 1) -> 359.5 (n = 3): the maneuver stabilises."""
     lam1 = lam_c_of(fg.PanelParams(), 1.0)
