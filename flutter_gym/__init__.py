@@ -12,6 +12,10 @@ from .analysis.lyapunov import lyapunov_exponent
 from .maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPullUp
 from .params import Coefficients, PanelParams, coefficients
 from .simulate import DivergenceWarning, SimulationDiverged, Trajectory, simulate
+from . import envs  # noqa: E402  (Gymnasium environments; registers PanelFlutterPullUp-v0)
+from .envs.registration import register_envs as _register_envs
+
+_register_envs()
 
 __version__ = "0.1.0"
 
@@ -28,6 +32,7 @@ __all__ = [
     "Trajectory",
     "classify",
     "coefficients",
+    "envs",
     "flutter_boundary",
     "lyapunov_exponent",
     "simulate",

@@ -2,6 +2,252 @@
 :mod:`flutter_gym.kernels` and formatted with the same fields as its core template
 ({N}, {STEP_LANE}, ...; literal braces doubled). Names available: N, NX, BLOCK, SENSOR,
 math, np, njit, prange, maneuver, _acc, _jac_vec, rhs, and the analysis kernels.
+
+``env_step`` advances B panels (sharing one set of coefficients and one episode
+configuration) over one control interval and does the episode's bookkeeping: command from
+the action, rate-limited load-factor ramp (evaluated at every RK4 stage), reductions over
+the interval, the online Lyapunov estimate, the reward terms, termination / truncation and
+the observation. Each block of up to ``ENV_BLOCK`` panels is integrated as ``2 w`` lanes:
+the ``w`` panels and their *shadow* trajectories started at ``x + eps * y`` (``y`` a unit
+vector) -- the two-trajectory (Benettin) estimate of the largest finite-time Lyapunov
+exponent, with the very RK4 step of the core kernels (``{{STEP_LANE}}``), renormalised at
+the end of every interval. The lane loop has a run-time trip count so LLVM vectorises it
+across lanes (a constant trip count gets fully unrolled into scalar code instead).
+``env_step`` runs the blocks in sequence, ``env_step_parallel`` in a ``prange``; both call
+the same compiled ``_env_block``, whose per-lane arithmetic does not depend on the lane's
+position: the scalar environment (B = 1) and the vector environment agree bit for bit.
 """
 
-TEMPLATE = ""
+#: Entries of the configuration vector ``cfg`` of ``env_step``.
+ENV_CFG = (
+    "dt", "substeps", "eps", "clip", "rec_every", "n_min", "n_max", "rate", "ag",
+    "control_interval", "chaos_alpha", "required_turn", "w_deflection", "w_chaos", "w_effort",
+    "w_turn", "w_termination", "structural_limit", "maneuver_steps", "episode_steps", "limit_steps",
+)
+#: Per-lane episode state ``book`` (B, 4) of ``env_step`` (in/out).
+ENV_BOOK = ("k", "impulse", "chaos", "ncmd_prev")
+#: Columns of the ``stats`` output (B, 18) of ``env_step``.
+ENV_STATS = (
+    "w2_mean", "w_min", "w_max", "lyapunov_step", "impulse_step", "w_end", "done_steps",
+    "reward", "r_deflection", "r_chaos", "r_effort", "r_turn", "r_termination",
+    "terminated", "truncated", "reason", "progress", "ncmd",
+)
+#: Panels per block of the env kernel (2 * ENV_BLOCK lanes with the shadows).
+ENV_BLOCK = 16
+
+TEMPLATE = '''
+ENV_BLOCK = 16
+
+
+@njit(cache=True, inline="always")
+def _ramp(n0, ncmd, rate, t):
+    """Load factor and its rate at local time t of a ramp from n0 towards ncmd at |dn/dt| = rate."""
+    dn = ncmd - n0
+    if dn == 0.0:
+        return n0, 0.0
+    s = rate if dn > 0.0 else -rate
+    tr = dn / s
+    if t < tr:
+        return n0 + s * t, s
+    return ncmd, 0.0
+
+
+@njit(cache=True)
+def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb):
+    """Panels lo0..lo0+nb-1 of env_step in blocks of ENV_BLOCK; in a block of w panels,
+    lanes 0..w-1 are the panels and w..2w-1 their shadows."""
+{LOAD_SINGLE}
+    h = cfg[0]
+    nsteps = int(cfg[1])
+    eps = cfg[2]
+    clip = cfg[3]
+    rec_every = int(cfg[4])
+    n_min = cfg[5]
+    span = cfg[6] - cfg[5]
+    rate = cfg[7]
+    ag = cfg[8]
+    man = cfg[18]
+    ep = cfg[19]
+    lim = cfg[20]
+    T = nsteps * h
+    kst = M.shape[0]
+    X = np.empty((NX, 2 * ENV_BLOCK))
+    OM = np.zeros((6, 2 * ENV_BLOCK))
+    P = np.empty((2, ENV_BLOCK))  # n0, ncmd per panel
+    ACC = np.zeros((4, ENV_BLOCK))  # sum w^2, w min, w max, completed steps
+    for sub in range((nb + ENV_BLOCK - 1) // ENV_BLOCK):
+        lo = lo0 + sub * ENV_BLOCK
+        w = min(ENV_BLOCK, lo0 + nb - lo)
+        nl = 2 * w
+        for j in range(w):
+            b = lo + j
+            for i in range(NX):
+                X[i, j] = xs[b, i]
+                X[i, w + j] = xs[b, i] + eps * ys[b, i]
+            P[0, j] = nload[b]
+            if book[b, 0] < man:
+                P[1, j] = n_min + (act[b] + 1.0) * (0.5 * span)
+            else:
+                P[1, j] = 1.0
+            ACC[0, j] = 0.0
+            ACC[1, j] = np.inf
+            ACC[2, j] = -np.inf
+            ACC[3, j] = nsteps
+            n, nd = _ramp(P[0, j], P[1, j], rate, 0.0)
+            OM[4, j] = (n - 1.0) * ag
+            OM[5, j] = nd * ag
+        for step in range(nsteps):
+            t = step * h
+            for j in range(w):
+                OM[0, j] = OM[4, j]
+                OM[1, j] = OM[5, j]
+                n, nd = _ramp(P[0, j], P[1, j], rate, t + 0.5 * h)
+                OM[2, j] = (n - 1.0) * ag
+                OM[3, j] = nd * ag
+                n, nd = _ramp(P[0, j], P[1, j], rate, (step + 1) * h)
+                OM[4, j] = (n - 1.0) * ag
+                OM[5, j] = nd * ag
+                for k in range(6):
+                    OM[k, w + j] = OM[k, j]
+            for l in range(nl):
+{X_FROM_LANE}
+                om0 = OM[0, l]
+                omd0 = OM[1, l]
+                om1 = OM[2, l]
+                omd1 = OM[3, l]
+                om2 = OM[4, l]
+                omd2 = OM[5, l]
+{STEP_LANE}
+{LANE_FROM_Y}
+            for j in range(w):
+                wn = 0.0
+                for r in range(N):
+                    wn += coef[SENSOR + r] * X[r, j]
+                ACC[0, j] += wn * wn
+                if wn < ACC[1, j]:
+                    ACC[1, j] = wn
+                if wn > ACC[2, j]:
+                    ACC[2, j] = wn
+                if ACC[3, j] == nsteps and not (abs(wn) < 1e6):
+                    ACC[3, j] = step + 1
+                if (step + 1) % rec_every == 0:
+                    k = (step + 1) // rec_every - 1
+                    if k < wrec.shape[1]:
+                        wd = 0.0
+                        for r in range(N):
+                            wd += coef[SENSOR + r] * X[N + r, j]
+                        wrec[lo + j, k, 0] = wn
+                        wrec[lo + j, k, 1] = wd
+        for j in range(w):
+            b = lo + j
+            n0 = P[0, j]
+            n1 = P[1, j]
+            dn = n1 - n0
+            if dn == 0.0:
+                imp = (n0 - 1.0) * T
+                nend = n0
+            else:
+                s = rate if dn > 0.0 else -rate
+                tr = dn / s
+                if tr >= T:
+                    imp = (n0 - 1.0) * T + 0.5 * s * T * T
+                    nend = n0 + s * T
+                else:
+                    imp = (n0 - 1.0) * tr + 0.5 * s * tr * tr + (n1 - 1.0) * (T - tr)
+                    nend = n1
+            d2 = 0.0
+            for i in range(NX):
+                d = X[i, w + j] - X[i, j]
+                d2 += d * d
+            dnorm = math.sqrt(d2)
+            if dnorm > 0.0 and math.isfinite(dnorm):
+                for i in range(NX):
+                    ys[b, i] = (X[i, w + j] - X[i, j]) / dnorm
+                lg = math.log(dnorm / eps)
+            else:
+                lg = 0.0
+            wend = 0.0
+            for r in range(N):
+                wend += coef[SENSOR + r] * X[r, j]
+            for i in range(NX):
+                xs[b, i] = X[i, j]
+            nload[b] = nend
+            # ---- episode bookkeeping (rewards.py documents the terms) ----
+            kk = book[b, 0] + 1.0
+            book[b, 0] = kk
+            impulse = book[b, 1] + imp
+            book[b, 1] = impulse
+            lyap = lg / cfg[9]
+            chaos = book[b, 2] + cfg[10] * (lyap - book[b, 2])
+            book[b, 2] = chaos
+            progress = impulse / cfg[11]
+            w2 = ACC[0, j] / nsteps
+            r0 = -cfg[12] * w2
+            r1 = -cfg[13] * max(chaos, 0.0)
+            dc = (n1 - book[b, 3]) / span
+            r2 = -cfg[14] * (dc * dc)
+            book[b, 3] = n1
+            diverged = ACC[3, j] < nsteps or not math.isfinite(w2)
+            structural = (not diverged) and max(-ACC[1, j], ACC[2, j]) > cfg[17]
+            term = diverged or structural
+            if kk == man or (term and kk < man):
+                r3 = -cfg[15] * max(1.0 - progress, 0.0)
+            else:
+                r3 = 0.0
+            r4 = -cfg[16] if term else 0.0
+            trunc = (kk >= ep or kk >= lim) and not term
+            stats[b, 0] = w2
+            stats[b, 1] = ACC[1, j]
+            stats[b, 2] = ACC[2, j]
+            stats[b, 3] = lyap
+            stats[b, 4] = imp
+            stats[b, 5] = wend
+            stats[b, 6] = ACC[3, j]
+            stats[b, 7] = r0 + r1 + r2 + r3 + r4
+            stats[b, 8] = r0
+            stats[b, 9] = r1
+            stats[b, 10] = r2
+            stats[b, 11] = r3
+            stats[b, 12] = r4
+            stats[b, 13] = 1.0 if term else 0.0
+            stats[b, 14] = 1.0 if trunc else 0.0
+            stats[b, 15] = 1.0 if diverged else (2.0 if structural else (3.0 if trunc else 0.0))
+            stats[b, 16] = progress
+            stats[b, 17] = n1
+            for q in range(kst):
+                acc = 0.0
+                for i in range(NX):
+                    acc += M[q, i] * X[i, j]
+                if diverged:
+                    acc = 0.0
+                elif acc > clip:
+                    acc = clip
+                elif acc < -clip:
+                    acc = -clip
+                obs[b, q] = acc
+            obs[b, kst] = 2.0 * (nend - n_min) / span - 1.0
+            obs[b, kst + 1] = min(max(progress, -1.0), 2.0)
+            obs[b, kst + 2] = max(man - kk, 0.0) / man
+            obs[b, kst + 3] = (ep - kk) / ep
+
+
+@njit(cache=True)
+def env_step(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
+    """One control interval of B panels sharing the packed coefficients coef (C,) and the
+    configuration cfg (ENV_CFG). xs (B, NX) state and ys (B, NX) unit shadow direction,
+    in/out; nload (B,) load factor, in/out; act (B,) actions in [-1, 1]; book (B, 4)
+    episode state (ENV_BOOK), in/out; M (K, NX) observation map; obs (B, K + 4) float32 out;
+    stats (B, 18) out (ENV_STATS); wrec (B, R, 2) out: sensor w and w' after every
+    rec_every-th RK4 step (the first R of them).
+    """
+    _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, 0, xs.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def env_step_parallel(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
+    """env_step with the blocks in a prange (same results, bit for bit)."""
+    nb = xs.shape[0]
+    for blk in prange((nb + ENV_BLOCK - 1) // ENV_BLOCK):
+        lo = blk * ENV_BLOCK
+        _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo, min(ENV_BLOCK, nb - lo))
+'''

@@ -1,0 +1,197 @@
+"""Validated configuration of :class:`~flutter_gym.envs.PanelFlutterPullUpEnv` and presets.
+
+Every ``gym.make`` keyword of the environment is a field of :class:`EnvConfig`; invalid
+values raise ``ValueError`` / ``TypeError`` naming the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..params import PanelParams
+from ..simulate import max_stable_dt
+
+__all__ = [
+    "ALUMINIUM",
+    "EnvConfig",
+    "OBSERVATIONS",
+    "PRESETS",
+    "STARTS",
+    "G0",
+    "panel_time_scale",
+]
+
+#: Starting states (``start=``).
+STARTS = ("large_lco", "small_lco", "random", "paper")
+#: Observation modes (``observation=``).
+OBSERVATIONS = ("full", "sensors")
+#: Standard gravity, m/s^2.
+G0 = 9.80665
+#: The panel assumed for the tau-to-seconds scale: aluminium, chord a = 0.3 m (with the
+#: paper's a g/v0^2 = 1.45e-5 this is v0 = 450 m/s, i.e. M = 1.3 near sea level).
+ALUMINIUM = {"E": 70e9, "rho_m": 2700.0, "a": 0.3}
+
+
+def panel_time_scale(
+    h_over_a: float = 0.008,
+    nu: float = 0.3,
+    E: float = ALUMINIUM["E"],
+    rho_m: float = ALUMINIUM["rho_m"],
+    a: float = ALUMINIUM["a"],
+) -> float:
+    """Seconds per unit of the paper's tau: ``t = tau sqrt(rho_m h a^4 / D)``,
+    ``D = E h^3 / (12 (1 - nu^2))``, ``h = a h_over_a`` (default: 0.0243 s)."""
+    h = a * h_over_a
+    d = E * h**3 / (12.0 * (1.0 - nu**2))
+    return math.sqrt(rho_m * h * a**4 / d)
+
+
+def _real(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"PanelFlutterPullUpEnv: {name} must be a real number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"PanelFlutterPullUpEnv: {name} must be finite, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """All keyword arguments of the environment (see its docstring, section Arguments)."""
+
+    params: PanelParams = field(default_factory=lambda: PanelParams(lam=150.0, rx=-3.0 * np.pi**2))
+    start: str = "large_lco"
+    maneuver_window: float = 20.0
+    coast_window: float = 10.0
+    control_interval: float = 0.1
+    dt: float = 1e-3
+    n_min: float = 1.0
+    n_max: float = 6.0
+    onset_rate_limit: float = 15.0
+    tau_seconds: float | None = None
+    required_turn: float = 10.0
+    w_deflection: float = 1.0
+    w_chaos: float = 0.1
+    w_effort: float = 0.1
+    w_turn: float = 50.0
+    w_termination: float = 100.0
+    chaos_window: float = 5.0
+    structural_limit: float = 2.5
+    observation: str = "full"
+    sensor_points: tuple[float, ...] = (0.25, 0.5, 0.75)
+    history: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.params, PanelParams):
+            raise TypeError(f"PanelFlutterPullUpEnv: params must be a PanelParams, got {self.params!r}")
+        for f in fields(self):
+            if f.name in ("params", "start", "observation", "sensor_points", "tau_seconds"):
+                continue
+            object.__setattr__(self, f.name, _real(f.name, getattr(self, f.name)))
+        if self.tau_seconds is None:
+            object.__setattr__(self, "tau_seconds", panel_time_scale(self.params.h_over_a, self.params.nu))
+        else:
+            object.__setattr__(self, "tau_seconds", _real("tau_seconds", self.tau_seconds))
+        if not isinstance(self.start, str) or self.start not in STARTS:
+            raise ValueError(f"PanelFlutterPullUpEnv: start must be one of {STARTS}, got {self.start!r}")
+        if not isinstance(self.observation, str) or self.observation not in OBSERVATIONS:
+            raise ValueError(
+                f"PanelFlutterPullUpEnv: observation must be one of {OBSERVATIONS}, got {self.observation!r}"
+            )
+        try:
+            pts = tuple(float(z) for z in self.sensor_points)
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"PanelFlutterPullUpEnv: sensor_points must be a sequence of numbers, got {self.sensor_points!r}"
+            ) from None
+        if not pts or not all(0.0 < z < 1.0 for z in pts):
+            raise ValueError(
+                f"PanelFlutterPullUpEnv: sensor_points must be a non-empty sequence in (0, 1), got {self.sensor_points!r}"
+            )
+        object.__setattr__(self, "sensor_points", pts)
+        positive = (
+            "maneuver_window", "control_interval", "dt", "onset_rate_limit", "tau_seconds",
+            "required_turn", "chaos_window", "structural_limit", "history",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"PanelFlutterPullUpEnv: {name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("coast_window", "w_deflection", "w_chaos", "w_effort", "w_turn", "w_termination"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"PanelFlutterPullUpEnv: {name} must be >= 0, got {getattr(self, name)!r}")
+        if not self.n_min >= 0.0:
+            raise ValueError(f"PanelFlutterPullUpEnv: n_min must be >= 0, got {self.n_min!r}")
+        if not self.n_max > self.n_min:
+            raise ValueError(
+                f"PanelFlutterPullUpEnv: n_max must be > n_min={self.n_min!r}, got {self.n_max!r}"
+            )
+        if not self.n_min <= 1.0 <= self.n_max:
+            raise ValueError(
+                f"PanelFlutterPullUpEnv: [n_min, n_max] must contain level flight n = 1, got "
+                f"[{self.n_min!r}, {self.n_max!r}]"
+            )
+        ratio = self.control_interval / self.dt
+        if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(
+                f"PanelFlutterPullUpEnv: control_interval={self.control_interval!r} must be a whole "
+                f"multiple of dt={self.dt!r}"
+            )
+        for name in ("maneuver_window", "coast_window"):
+            k = getattr(self, name) / self.control_interval
+            if abs(k - round(k)) > 1e-9 * max(1.0, k):
+                raise ValueError(
+                    f"PanelFlutterPullUpEnv: {name}={getattr(self, name)!r} must be a whole multiple "
+                    f"of control_interval={self.control_interval!r}"
+                )
+        omega = (self.n_max - 1.0) * self.params.ag_over_v0sq
+        limit = max_stable_dt(self.params, omega)
+        if self.dt > 0.5 * limit:
+            raise ValueError(
+                f"PanelFlutterPullUpEnv: dt={self.dt!r} is beyond half RK4's stability limit "
+                f"{limit:.4g} for {self.params}; use dt <= {0.5 * limit:.3g}"
+            )
+
+    # ---- derived quantities -------------------------------------------------------------
+    @property
+    def substeps(self) -> int:
+        """RK4 steps per control interval."""
+        return int(round(self.control_interval / self.dt))
+
+    @property
+    def maneuver_steps(self) -> int:
+        """Control steps in the maneuver window."""
+        return int(round(self.maneuver_window / self.control_interval))
+
+    @property
+    def episode_steps(self) -> int:
+        """Control steps of a full episode (maneuver + coast window)."""
+        return self.maneuver_steps + int(round(self.coast_window / self.control_interval))
+
+    @property
+    def rate_per_tau(self) -> float:
+        """The g-onset limit in load factor per unit tau: ``onset_rate_limit * tau_seconds``."""
+        return self.onset_rate_limit * float(self.tau_seconds)  # type: ignore[arg-type]
+
+    @property
+    def chaos_alpha(self) -> float:
+        """Smoothing factor of the exponential moving average of the Lyapunov estimate."""
+        return min(1.0, self.control_interval / self.chaos_window)
+
+
+#: Documented scenarios: ``gym.make("PanelFlutterPullUp-v0", **PRESETS[name])``.
+PRESETS: dict[str, dict[str, object]] = {
+    # The paper's base case (Sec. III.G, Figs. 3a/10): two coexisting limit cycles at n = 1;
+    # start on the large one, end on the small one while delivering the turn.
+    "default": {},
+    # Paper Fig. 10 the other way round: start on the small cycle and keep it.
+    "keep_small_lco": {"start": "small_lco"},
+    # A chaotic flight condition (Rx = -4 pi^2, lam = 200): reduce the chaotic response.
+    "chaotic": {"params": PanelParams(lam=200.0, rx=-4.0 * np.pi**2), "start": "paper"},
+    # Paper Fig. 8: P = 60, lam = 355 is a fixed point at n = 1 but periodic at n = 2:
+    # turn without exciting flutter.
+    "maneuver_induced_flutter": {"params": PanelParams(lam=355.0, pressure=60.0), "start": "paper"},
+}

@@ -1,0 +1,196 @@
+"""What the scalar env, the vector env and the SB3 adapter share: the compiled step kernel,
+the observation map, the starting states and the batched episode bookkeeping.
+
+All three call one compiled kernel, ``env_step`` of :mod:`flutter_gym._kernel_src_env`
+(the scalar env with a batch of one), so they agree bit for bit.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from types import ModuleType
+
+import numpy as np
+
+from .. import kernels
+from ..params import PanelParams, coefficients, mode_shapes
+from ..simulate import simulate
+from .._kernel_src_env import ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS
+from .config import EnvConfig
+
+__all__ = [
+    "BatchCore",
+    "OBS_CLIP",
+    "EPS_SHADOW",
+    "POS_SCALE",
+    "RATE_SCALE",
+    "attractor_samples",
+    "observation_map",
+    "observation_bounds",
+    "start_state",
+]
+
+#: Clip of the state part of the observation.
+OBS_CLIP = 10.0
+#: Separation of the shadow trajectory (Benettin two-trajectory Lyapunov estimate).
+EPS_SHADOW = 1e-8
+#: Full observation: ``a_r r^2 / POS_SCALE`` and ``a_r' r^2 / RATE_SCALE``.
+POS_SCALE = 0.5
+RATE_SCALE = 10.0
+#: Sensor observation: ``w/h`` and ``(w/h)' / SENSOR_RATE_SCALE`` at the sensor points.
+SENSOR_RATE_SCALE = 10.0
+#: Number of bookkeeping components appended to the state part of the observation.
+N_EXTRA = 4
+#: Spacing (tau) of the sensor records kept for rendering.
+RECORD_SPACING = 0.01
+#: Status reasons.
+REASONS = ("", "diverged", "structural_limit")
+
+
+def env_kernels(n_modes: int) -> ModuleType:
+    """The compiled kernel module holding ``env_step``."""
+    return kernels.kernels_for(n_modes)
+
+
+def observation_map(cfg: EnvConfig) -> np.ndarray:
+    """Matrix M (K, 2N) of the state part of the observation, ``obs[:K] = M @ x``."""
+    n = cfg.params.n_modes
+    if cfg.observation == "full":
+        r2 = np.arange(1, n + 1, dtype=float) ** 2
+        return np.diag(np.concatenate((r2 / POS_SCALE, r2 / RATE_SCALE)))
+    phi = mode_shapes(n, np.asarray(cfg.sensor_points))  # (k, N)
+    k = phi.shape[0]
+    m = np.zeros((2 * k, 2 * n))
+    m[:k, :n] = phi
+    m[k:, n:] = phi / SENSOR_RATE_SCALE
+    return m
+
+
+def observation_bounds(cfg: EnvConfig, k_state: int) -> tuple[np.ndarray, np.ndarray]:
+    """Low / high of the observation: state part +-OBS_CLIP, then n in [-1, 1], turn
+    progress in [-1, 2], maneuver-window and episode time left in [0, 1]."""
+    low = np.concatenate((np.full(k_state, -OBS_CLIP), [-1.0, -1.0, 0.0, 0.0])).astype(np.float32)
+    high = np.concatenate((np.full(k_state, OBS_CLIP), [1.0, 2.0, 1.0, 1.0])).astype(np.float32)
+    return low, high
+
+
+def _seed_state(n: int, start: str) -> np.ndarray:
+    x = np.zeros(2 * n)
+    x[n] = 1.0 if start in ("large_lco", "paper") else 0.05
+    return x
+
+
+@lru_cache(maxsize=32)
+def attractor_samples(params: PanelParams, dt: float, start: str, t_transient: float = 100.0) -> np.ndarray:
+    """States (L, 2N) sampled every ``dt`` along the attractor reached (level flight) from
+    ``a_1' = 1`` ("large_lco", the paper's initial state) or ``a_1' = 0.05`` ("small_lco").
+
+    One exact period when the response is periodic (first return of the upward zero
+    crossings of w to the same state, to 1e-6), else 10 tau of the attractor. Sampling an
+    index uniformly then gives a uniformly distributed phase.
+    """
+    n = params.n_modes
+    tr = simulate(params, None, t_transient + 10.0, dt=dt, x0=_seed_state(n, start), t_start=0.0)
+    keep = int(round(10.0 / dt))
+    x = np.concatenate((tr.a, tr.adot), axis=1)[-keep:]
+    w = tr.w[-keep:]
+    up = np.flatnonzero((w[:-1] < 0.0) & (w[1:] >= 0.0)) + 1
+    if up.size >= 2:
+        scale = np.max(np.abs(x), axis=0) + 1e-12
+        for j in range(1, up.size):
+            if np.max(np.abs(x[up[j]] - x[up[0]]) / scale) < 1e-6:
+                return np.ascontiguousarray(x[up[0]:up[j]])
+            # tolerance for a period not on the sampling grid: within one step's motion
+            step = np.max(np.abs(x[up[0] + 1] - x[up[0]]) / scale)
+            if np.max(np.abs(x[up[j]] - x[up[0]]) / scale) < 1.5 * step:
+                return np.ascontiguousarray(x[up[0]:up[j]])
+    return np.ascontiguousarray(x)
+
+
+def start_state(cfg: EnvConfig, rng: np.random.Generator, start: str | None = None) -> np.ndarray:
+    """A starting state (2N,) drawn with ``rng`` per ``start`` (default ``cfg.start``)."""
+    start = cfg.start if start is None else start
+    n = cfg.params.n_modes
+    if start == "paper":
+        return _seed_state(n, "paper")
+    if start == "random":
+        r2 = np.arange(1, n + 1, dtype=float) ** 2
+        u = rng.uniform(-1.0, 1.0, size=2 * n)
+        return np.concatenate((u[:n] * 0.5 / r2, u[n:] * 10.0 / r2))
+    if start in ("large_lco", "small_lco"):
+        orbit = attractor_samples(cfg.params, cfg.dt, start)
+        return orbit[int(rng.integers(orbit.shape[0]))].copy()
+    raise ValueError(f"PanelFlutterPullUpEnv: start must be one of large_lco, small_lco, random, paper; got {start!r}")
+
+
+def shadow_direction(n: int) -> np.ndarray:
+    """Initial unit direction of the shadow trajectory (deterministic)."""
+    return np.full(2 * n, 1.0 / np.sqrt(2 * n))
+
+
+def config_vector(cfg: EnvConfig, limit_steps: int) -> np.ndarray:
+    """The ``cfg`` vector of the kernel (order: ``ENV_CFG`` of ``_kernel_src_env``)."""
+    sub = cfg.substeps
+    rec_every = max(1, int(round(RECORD_SPACING / cfg.dt)))
+    values = {
+        "dt": cfg.dt, "substeps": sub, "eps": EPS_SHADOW, "clip": OBS_CLIP, "rec_every": rec_every,
+        "n_min": cfg.n_min, "n_max": cfg.n_max, "rate": cfg.rate_per_tau, "ag": cfg.params.ag_over_v0sq,
+        "control_interval": cfg.control_interval, "chaos_alpha": cfg.chaos_alpha,
+        "required_turn": cfg.required_turn, "w_deflection": cfg.w_deflection, "w_chaos": cfg.w_chaos,
+        "w_effort": cfg.w_effort, "w_turn": cfg.w_turn, "w_termination": cfg.w_termination,
+        "structural_limit": cfg.structural_limit, "maneuver_steps": cfg.maneuver_steps,
+        "episode_steps": cfg.episode_steps, "limit_steps": limit_steps,
+    }
+    return np.array([float(values[name]) for name in ENV_CFG])
+
+
+class BatchCore:
+    """B panels with their episode bookkeeping, stepped by one kernel call.
+
+    Arrays are preallocated and updated in place by the kernel: ``x`` (B, 2N), ``nload``,
+    ``book`` (k, impulse, chaos, previous command), ``obs`` (B, K + 4) float32 and
+    ``stats`` (B, 18) (columns ``ENV_STATS``: reductions, reward and its terms, flags).
+    """
+
+    def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None) -> None:
+        self.cfg = cfg
+        self.num = num
+        n = cfg.params.n_modes
+        self.nx = 2 * n
+        self.mod = env_kernels(n)
+        self.coef = kernels.pack(coefficients(cfg.params))
+        self.M = np.ascontiguousarray(observation_map(cfg))
+        self.k_state = self.M.shape[0]
+        self.obs_dim = self.k_state + N_EXTRA
+        self.limit = cfg.episode_steps if max_episode_steps is None else min(cfg.episode_steps, int(max_episode_steps))
+        self.cfgv = config_vector(cfg, self.limit)
+        self.rec_every = int(self.cfgv[ENV_CFG.index("rec_every")])
+        self.n_rec = max(1, cfg.substeps // self.rec_every)
+        b = num
+        self.x = np.zeros((b, self.nx))
+        self.y = np.tile(shadow_direction(n), (b, 1))
+        self.nload = np.ones(b)
+        self.act = np.zeros(b)
+        self.book = np.zeros((b, len(ENV_BOOK)))
+        self.obs = np.zeros((b, self.obs_dim), dtype=np.float32)
+        self.stats = np.zeros((b, len(ENV_STATS)))
+        self.wrec = np.zeros((b, self.n_rec, 2))
+        self.fn = self.mod.env_step_parallel if num > ENV_BLOCK else self.mod.env_step
+        self.args = (self.coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
+                     self.obs, self.stats, self.wrec)
+
+    def reset_lane(self, i: int, x0: np.ndarray) -> None:
+        """Put lane i at the start of an episode from state x0 and fill its observation."""
+        cfg = self.cfg
+        self.x[i] = x0
+        self.y[i] = shadow_direction(cfg.params.n_modes)
+        self.nload[i] = 1.0
+        self.book[i] = (0.0, 0.0, 0.0, 1.0)
+        k = self.k_state
+        self.obs[i, :k] = np.clip(self.M @ x0, -OBS_CLIP, OBS_CLIP)
+        self.obs[i, k:] = (2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0, 0.0, 1.0, 1.0)
+
+    def step(self, action: np.ndarray) -> None:
+        """Advance every lane one control interval with actions (B,) already in [-1, 1]."""
+        np.copyto(self.act, action)
+        self.fn(*self.args)

@@ -1,0 +1,323 @@
+"""``PanelFlutterPullUp-v0``: fly a pull-up without leaving a fluttering panel on its large
+limit cycle (Sipcic & Morino 1991). The full docstring is on :class:`PanelFlutterPullUpEnv`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..params import coefficients
+from .config import EnvConfig
+from .core import RECORD_SPACING, BatchCore, start_state
+from .rewards import TERM_NAMES
+
+__all__ = ["PanelFlutterPullUpEnv", "check_action", "parse_config"]
+
+_REASONS = ("", "diverged", "structural_limit", "time_limit")
+
+
+def parse_config(kwargs: dict[str, Any]) -> EnvConfig:
+    """An :class:`EnvConfig` from keyword arguments (unknown names raise ``TypeError``)."""
+    known = set(EnvConfig.__dataclass_fields__)
+    unknown = sorted(set(kwargs) - known)
+    if unknown:
+        raise TypeError(
+            f"PanelFlutterPullUpEnv: unknown keyword argument(s) {unknown}; allowed: {sorted(known)}"
+        )
+    return EnvConfig(**kwargs)
+
+
+def check_action(action: Any) -> float:
+    """The scalar action in [-1, 1] (clipped); NaN/inf or a shape other than (1,) raise."""
+    if type(action) is np.ndarray and action.shape == (1,):
+        a = float(action[0])
+    else:
+        try:
+            arr = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"PanelFlutterPullUpEnv: action must be a float array of shape (1,), got {action!r}") from None
+        if arr.shape != (1,):
+            raise ValueError(f"PanelFlutterPullUpEnv: action must have shape (1,), got shape {arr.shape}: {action!r}")
+        a = float(arr[0])
+    if not math.isfinite(a):
+        raise ValueError(f"PanelFlutterPullUpEnv: action must be finite, got {action!r}")
+    return -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
+
+
+class PanelFlutterPullUpEnv(gym.Env):
+    """A supersonic panel fluttering on an airplane that must fly a pull-up.
+
+    ## Description
+    The model is Sipcic & Morino (1991), Eq. 20 (``flutter_gym`` DESIGN §1): a simply
+    supported 2-D panel in supersonic flow (6 Galerkin modes, quasi-steady piston theory,
+    von Karman tension), whose airplane flies a pull-up of load factor ``n(tau)``; the
+    maneuver enters through ``Omega = (n - 1) a g/v0^2`` and ``Omega'``. At the default
+    flight condition (``lam = 150, Rx = -3 pi^2, P = 0``) the level-flight panel has two
+    coexisting limit cycles: a large three-orbit snap-through cycle (max ``|w/h|`` = 0.641 at
+    ``z/a = 0.75``, where the paper's initial state ends) and a small simple-harmonic one
+    (0.365). The episode starts on the large cycle at a random phase. The agent commands the
+    load factor: within the maneuver window it must deliver a required turn, the impulse
+    ``J = int (n - 1) dtau`` (flight-path change ``(g/v0) int (n - 1) dt``); then it flies
+    level for the coast window (the command is ``n = 1`` there, the action is ignored).
+    Whether the pull-up leaves the panel on the small cycle depends on the phase of the
+    oscillation when the load changes: open-loop pulses rarely manage (see the study
+    numbers in ``flutter_gym/envs/README.md``), a closed-loop policy can time it.
+
+    Time scale: ``t = tau sqrt(rho_m h a^4 / D)``. For the assumed aluminium panel
+    (E = 70 GPa, rho_m = 2700 kg/m^3, a = 0.3 m, h = 0.008 a = 2.4 mm, nu = 0.3; with the
+    paper's ``a g/v0^2 = 1.45e-5`` this is v0 = 450 m/s, M = 1.3 near sea level) one tau is
+    0.0243 s (``tau_seconds``), so the default 30-tau episode is 0.73 s of flight.
+
+    ## Action Space
+    ``Box(-1, 1, (1,), float32)``: the commanded load factor
+    ``n_cmd = n_min + (a + 1)/2 (n_max - n_min)`` (default ``[1, 6]``). The airplane follows
+    it at the g-onset limit ``|dn/dt| <= onset_rate_limit`` (g/s; default 15 g/s, i.e.
+    0.365 per tau), exactly (piecewise-linear ``n(tau)``, evaluated at every RK4 stage).
+    Out-of-box actions are clipped; NaN/inf or a shape other than ``(1,)`` raise ``ValueError``.
+
+    ## Observation Space
+    ``Box(float32)``, every component scaled to O(1) (clipped to the bounds):
+
+    | index | component (``observation="full"``) | scaling | bounds |
+    |---|---|---|---|
+    | 0..N-1 | modal amplitudes ``a_r = u_r/h`` | ``a_r r^2 / 0.5`` | +-10 |
+    | N..2N-1 | modal rates ``a_r'`` | ``a_r' r^2 / 10`` | +-10 |
+    | 2N | load factor ``n`` | ``2 (n - n_min)/(n_max - n_min) - 1`` | [-1, 1] |
+    | 2N+1 | turn progress ``J/J_req`` | as is | [-1, 2] |
+    | 2N+2 | maneuver window left | fraction of the window | [0, 1] |
+    | 2N+3 | episode left | fraction of the episode | [0, 1] |
+
+    With ``observation="sensors"`` (partial observation) the first 2N components are
+    replaced by ``w/h`` at the ``sensor_points`` (default z/a = 0.25, 0.5, 0.75; as is) and
+    ``(w/h)'/10`` there. On the large limit cycle the full-state components stay within
+    +-2.7 (max of ``a_2 r^2/0.5``).
+
+    ## Rewards
+    ``reward = deflection + chaos + effort + turn + termination`` with
+    ``deflection = -w_deflection mean((w/h)^2)`` over the step's RK4 steps (fatigue proxy),
+    ``chaos = -w_chaos max(lambda_hat, 0)``, lambda_hat the online finite-time largest
+    Lyapunov exponent (1/tau; a shadow trajectory at distance 1e-8 integrated by the same
+    RK4 step and renormalised every control interval, averaged exponentially over
+    ``chaos_window``), ``effort = -w_effort ((n_cmd - n_cmd_prev)/(n_max - n_min))^2``,
+    ``turn = -w_turn max(1 - J/J_req, 0)`` once, at the end of the maneuver window (or on
+    termination inside it), ``termination = -w_termination`` on termination. Defaults:
+    ``w_deflection = 1, w_chaos = 0.1, w_effort = 0.1, w_turn = 50, w_termination = 100``,
+    ``J_req = required_turn = 10``. ``info["reward_terms"]`` holds the five terms; they sum
+    to the reward.
+
+    ## Starting State
+    ``start="large_lco"`` (default): a state on the large limit cycle at a phase drawn
+    uniformly from ``self.np_random`` (one exact period of the cycle, precomputed per
+    ``params``). ``"small_lco"``: the same on the attractor reached from ``a_1' = 0.05``
+    (the small cycle at the default condition). ``"random"``: ``a_r ~ U(-0.5, 0.5)/r^2``,
+    ``a_r' ~ U(-10, 10)/r^2``. ``"paper"``: ``a_1' = 1``, the rest 0. ``reset(options=...)``
+    accepts ``{"start": ...}`` or ``{"x0": state}``. Level flight ``n = 1`` at the start.
+
+    ## Episode End
+    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (default 2.5;
+    ``info["reason"] = "structural_limit"``) or the state diverges (non-finite or
+    ``|w/h| > 1e6``; ``"diverged"``). Truncated after ``maneuver_window + coast_window``
+    (default 20 + 10 tau = 300 steps of 0.1 tau; registered ``max_episode_steps=300``;
+    pass ``max_episode_steps`` to ``gym.make`` when you change the windows).
+
+    ## Arguments
+    ``gym.make("PanelFlutterPullUp-v0", **kwargs)``, all validated (``ValueError`` naming
+    the value): ``params`` (PanelParams, default ``lam=150, rx=-3 pi^2``), ``start``,
+    ``maneuver_window`` (20 tau), ``coast_window`` (10 tau), ``control_interval`` (0.1 tau),
+    ``dt`` (1e-3, RK4), ``n_min``/``n_max`` (1, 6), ``onset_rate_limit`` (15 g/s),
+    ``tau_seconds`` (None: the aluminium panel above), ``required_turn`` (10),
+    ``w_deflection, w_chaos, w_effort, w_turn, w_termination``, ``chaos_window`` (5 tau),
+    ``structural_limit`` (2.5), ``observation`` ("full" | "sensors"), ``sensor_points``,
+    ``history`` (tau of deflection history drawn by ``render``), ``render_mode``
+    (None | "rgb_array" | "human"). Scenarios: :data:`flutter_gym.envs.PRESETS`.
+
+    ## Vectorized environment
+    ``gym.make_vec("PanelFlutterPullUp-v0", num_envs=K)`` returns the native
+    :class:`~flutter_gym.envs.PanelFlutterPullUpVectorEnv` (NEXT_STEP autoreset, own time
+    limit): all K panels advance in one call of the same compiled kernel this env calls
+    with a batch of one, so lane i equals a scalar env reset with ``seed + i``, bit for bit.
+    :func:`~flutter_gym.envs.make_sb3_vec_env` wraps the same batch as an SB3 ``VecEnv``.
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"PanelFlutterPullUpEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        self.cfg = cfg = parse_config(kwargs)
+        self.render_mode = render_mode
+        self.params = cfg.params
+        self._core = core = BatchCore(cfg, 1)
+        self.observation_space = spaces.Box(*_bounds(core), dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self._span = cfg.n_max - cfg.n_min
+        self._sensor = np.asarray(coefficients(cfg.params).sensor)
+        self._stats_row = core.stats[0]
+        self._obs_row = core.obs[0]
+        self._x_row = core.x[0]
+        self._nload_row = core.nload[0:1]
+        self._act = core.act
+        self._book_row = core.book[0]
+        self._interval = cfg.control_interval
+        self._args = core.args
+        self._fn = core.mod.env_step
+        self._started = False
+        self._renderer = None
+        self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
+        self._hist_len = 0
+        self._human = None
+
+    # ------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        cfg = self.cfg
+        start = None
+        x0 = None
+        if options:
+            bad = sorted(set(options) - {"start", "x0"})
+            if bad:
+                raise ValueError(f"PanelFlutterPullUpEnv.reset: unknown option(s) {bad}; allowed: ['start', 'x0']")
+            start = options.get("start")
+            x0 = options.get("x0")
+        if x0 is not None:
+            x0 = np.asarray(x0, dtype=np.float64)
+            if x0.shape != (self._core.nx,) or not np.all(np.isfinite(x0)):
+                raise ValueError(
+                    f"PanelFlutterPullUpEnv.reset: options['x0'] must be a finite array of shape "
+                    f"({self._core.nx},), got {options['x0']!r}"
+                )
+        else:
+            if start is not None and start not in ("large_lco", "small_lco", "random", "paper"):
+                raise ValueError(
+                    f"PanelFlutterPullUpEnv.reset: options['start'] must be one of large_lco, small_lco, "
+                    f"random, paper; got {start!r}"
+                )
+            x0 = start_state(cfg, self.np_random, start)
+        self._core.reset_lane(0, x0)
+        self._started = True
+        self._hist_len = 0
+        w0 = float(self._sensor @ x0[: cfg.params.n_modes])
+        info = {
+            "panel_state": x0.copy(),
+            "load_factor": 1.0,
+            "turn_progress": 0.0,
+            "turn_impulse": 0.0,
+            "reward_terms": dict.fromkeys(TERM_NAMES, 0.0),
+            "w_min": w0,
+            "w_max": w0,
+            "w_mean_square": w0 * w0,
+            "chaos": 0.0,
+            "lyapunov_step": 0.0,
+            "time": 0.0,
+            "reason": "",
+        }
+        if self.render_mode == "human":
+            self.render()
+        return self._obs_row.copy(), info
+
+    def step(self, action: Any):
+        if not self._started:
+            raise RuntimeError("PanelFlutterPullUpEnv: call reset() before step()")
+        if type(action) is np.ndarray and action.shape == (1,) and -1.0 <= action[0] <= 1.0:
+            self._act[0] = action[0]
+        else:
+            self._act[0] = check_action(action)
+        self._fn(*self._args)
+        (w2, wmin, wmax, lyap, _imp, _wend, _done, reward, r0, r1, r2, r3, r4,
+         term, trunc, code, progress, _ncmd) = self._stats_row.tolist()
+        terminated = term > 0.5
+        truncated = trunc > 0.5
+        k, impulse, chaos, _ = self._book_row.tolist()
+        info = {
+            "panel_state": self._x_row.copy(),
+            "load_factor": self._nload_row.item(),
+            "turn_progress": progress,
+            "turn_impulse": impulse,
+            "reward_terms": {"deflection": r0, "chaos": r1, "effort": r2, "turn": r3, "termination": r4},
+            "w_min": wmin,
+            "w_max": wmax,
+            "w_mean_square": w2,
+            "chaos": chaos,
+            "lyapunov_step": lyap,
+            "time": k * self._interval,
+            "reason": _REASONS[int(code)],
+        }
+        if terminated or truncated:
+            self._started = False
+        if self.render_mode is not None:
+            self._record_history()
+            if self.render_mode == "human":
+                self.render()
+        return self._obs_row.copy(), reward, terminated, truncated, info
+
+    # ---- rendering --------------------------------------------------------------------
+    def _record_history(self) -> None:
+        rec = self._core.wrec[0]
+        h = self._hist
+        m = rec.shape[0]
+        if m >= h.shape[0]:
+            h[:] = rec[-h.shape[0]:]
+        else:
+            h[:-m] = h[m:]
+            h[-m:] = rec
+        self._hist_len = min(h.shape[0], self._hist_len + m)
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("PanelFlutterPullUpEnv.render() called without a render_mode")
+            return None
+        if self._renderer is None:
+            from .rendering import FrameRenderer
+
+            self._renderer = FrameRenderer(self.params.n_modes, self.params.sensor_z, self.cfg.history)
+        cfg = self.cfg
+        title = (
+            f"tau = {self._book_row[0] * cfg.control_interval:5.1f}   n = {float(self._core.nload[0]):4.2f}   "
+            f"turn {100.0 * self._book_row[1] / cfg.required_turn:5.1f} %   lambda_hat = {self._book_row[2]:+.2f}"
+        )
+        hist = self._hist[self._hist.shape[0] - self._hist_len:]
+        frame = self._renderer.frame(self._core.x[0], hist, self._core.rec_every * cfg.dt, title)
+        if self.render_mode == "rgb_array":
+            return frame
+        self._show(frame)
+        return None
+
+    def _show(self, frame: np.ndarray) -> None:
+        import matplotlib.pyplot as plt
+
+        if self._human is None:
+            plt.ion()
+            fig, ax = plt.subplots(figsize=(frame.shape[1] / 100, frame.shape[0] / 100))
+            ax.axis("off")
+            self._human = (fig, ax.imshow(frame))
+        fig, im = self._human
+        im.set_data(frame)
+        fig.canvas.draw_idle()
+        plt.pause(1.0 / self.metadata["render_fps"])
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._human is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._human[0])
+            self._human = None
+
+
+def _bounds(core: BatchCore) -> tuple[np.ndarray, np.ndarray]:
+    from .core import observation_bounds
+
+    return observation_bounds(core.cfg, core.k_state)

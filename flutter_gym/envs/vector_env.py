@@ -1,0 +1,197 @@
+"""The native vector twin of ``PanelFlutterPullUp-v0``: K panels, one kernel call per step."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ..params import coefficients
+from .core import BatchCore, observation_bounds, start_state
+from .panel_env import parse_config
+from .rewards import TERM_NAMES
+
+__all__ = ["PanelFlutterPullUpVectorEnv", "check_actions", "lane_seeds"]
+
+#: info["reason"] by status code (0 ok, 1 diverged, 2 structural limit, 3 time limit).
+REASON_NAMES = np.array(["", "diverged", "structural_limit", "time_limit"], dtype=object)
+
+
+def check_actions(actions: Any, num: int) -> np.ndarray:
+    """Actions (num,) in [-1, 1] (clipped) from shape (num, 1) (or (num,)); NaN/inf or
+    another shape raise ``ValueError``."""
+    try:
+        a = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got {actions!r}") from None
+    if a.shape == (num, 1):
+        a = a[:, 0]
+    elif a.shape != (num,):
+        raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
+    return np.clip(a, -1.0, 1.0)
+
+
+def lane_seeds(seed: int | list[int | None] | None, num: int) -> list[int | None]:
+    """Per-lane seeds as SyncVectorEnv assigns them: ``seed + i``."""
+    if seed is None:
+        return [None] * num
+    if isinstance(seed, (int, np.integer)):
+        return [int(seed) + i for i in range(num)]
+    seeds = list(seed)
+    if len(seeds) != num:
+        raise ValueError(f"PanelFlutterPullUpVectorEnv: need {num} seeds, got {len(seeds)}")
+    return seeds
+
+
+class PanelFlutterPullUpVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`~flutter_gym.envs.PanelFlutterPullUpEnv` stepped by one
+    call of the same compiled kernel (``env_step``; ``env_step_parallel`` across blocks of
+    16 panels when ``num_envs > 16``). NEXT_STEP autoreset: the step after a lane ends
+    resets it (its action ignored, reward 0). Its own time limit: ``max_episode_steps``
+    (default and maximum the episode length). Lane i equals a scalar env reset with
+    ``seed + i``, bit for bit. Keyword arguments as the scalar env.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": [], "render_fps": 30}
+
+    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
+                 **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: num_envs must be an int >= 1, got {num_envs!r}")
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1
+        ):
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}")
+        if render_mode is not None:
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: render_mode must be None (render a scalar env), got {render_mode!r}")
+        self.cfg = cfg = parse_config(kwargs)
+        self.params = cfg.params
+        self.num_envs = int(num_envs)
+        self.render_mode = None
+        self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps)
+        low, high = observation_bounds(cfg, core.k_state)
+        self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs: list[np.random.Generator] = []
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._sensor = np.asarray(coefficients(cfg.params).sensor)
+        self._ones = np.ones(self.num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        seeds = lane_seeds(seed, self.num_envs)
+        if isinstance(seed, (int, np.integer)) or seed is None:
+            self._np_random, self._np_random_seed = seeding.np_random(seed)
+        start = None
+        mask = self._ones
+        if options:
+            bad = sorted(set(options) - {"start", "reset_mask"})
+            if bad:
+                raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', 'start']")
+            start = options.get("start")
+            if "reset_mask" in options:
+                mask = np.asarray(options["reset_mask"], dtype=bool)
+                if mask.shape != (self.num_envs,):
+                    raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: reset_mask must have shape ({self.num_envs},)")
+        if not self._rngs:
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        for i in np.flatnonzero(mask):
+            if seed is not None or len(self._rngs) != self.num_envs:
+                self._rngs[i] = seeding.np_random(seeds[i])[0]
+            self.core.reset_lane(int(i), start_state(self.cfg, self._rngs[i], start))
+        self._autoreset[mask] = False
+        return self.core.obs.copy(), self._reset_info()
+
+    def _reset_info(self) -> dict[str, Any]:
+        core = self.core
+        b = self.num_envs
+        w0 = core.x[:, : self.cfg.params.n_modes] @ self._sensor
+        info: dict[str, Any] = {
+            "panel_state": core.x.copy(),
+            "load_factor": core.nload.copy(),
+            "turn_progress": np.zeros(b),
+            "turn_impulse": np.zeros(b),
+            "reward_terms": {name: np.zeros(b) for name in TERM_NAMES},
+            "w_min": w0,
+            "w_max": w0.copy(),
+            "w_mean_square": w0 * w0,
+            "chaos": np.zeros(b),
+            "lyapunov_step": np.zeros(b),
+            "time": np.zeros(b),
+            "reason": REASON_NAMES[np.zeros(b, dtype=np.int64)],
+        }
+        return _with_masks(info, self._ones)
+
+    def step(self, actions: Any):
+        a = check_actions(actions, self.num_envs)
+        core = self.core
+        core.step(a)
+        st = core.stats
+        reward = st[:, 7].copy()
+        terminated = st[:, 13] > 0.5
+        truncated = st[:, 14] > 0.5
+        info: dict[str, Any] = {
+            "panel_state": core.x.copy(),
+            "load_factor": core.nload.copy(),
+            "turn_progress": st[:, 16].copy(),
+            "turn_impulse": core.book[:, 1].copy(),
+            "reward_terms": {name: st[:, 8 + i].copy() for i, name in enumerate(TERM_NAMES)},
+            "w_min": st[:, 1].copy(),
+            "w_max": st[:, 2].copy(),
+            "w_mean_square": st[:, 0].copy(),
+            "chaos": core.book[:, 2].copy(),
+            "lyapunov_step": st[:, 3].copy(),
+            "time": core.book[:, 0] * self.cfg.control_interval,
+            "reason": REASON_NAMES[st[:, 15].astype(np.int64)],
+        }
+        redo = self._autoreset
+        if redo.any():
+            # NEXT_STEP autoreset: lanes that ended last step start a new episode now
+            # (the integration above of their old state is discarded).
+            idx = np.flatnonzero(redo)
+            for i in idx:
+                core.reset_lane(int(i), start_state(self.cfg, self._rngs[i]))
+            x0 = core.x[idx]
+            w0 = x0[:, : self.cfg.params.n_modes] @ self._sensor
+            reward[idx] = 0.0
+            terminated[idx] = False
+            truncated[idx] = False
+            info["panel_state"][idx] = x0
+            info["load_factor"][idx] = 1.0
+            info["turn_progress"][idx] = 0.0
+            info["turn_impulse"][idx] = 0.0
+            for arr in info["reward_terms"].values():
+                arr[idx] = 0.0
+            info["w_min"][idx] = w0
+            info["w_max"][idx] = w0
+            info["w_mean_square"][idx] = w0 * w0
+            info["chaos"][idx] = 0.0
+            info["lyapunov_step"][idx] = 0.0
+            info["time"][idx] = 0.0
+            info["reason"][idx] = ""
+        self._autoreset = terminated | truncated
+        return core.obs.copy(), reward, terminated, truncated, _with_masks(info, self._ones)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        pass
+
+
+def _with_masks(info: dict[str, Any], ones: np.ndarray) -> dict[str, Any]:
+    """Add gymnasium's ``_key`` masks (every lane has every key)."""
+    for key in list(info):
+        info["_" + key] = ones.copy()
+    info["reward_terms"] = _with_masks_flat(info["reward_terms"], ones)
+    return info
+
+
+def _with_masks_flat(d: dict[str, Any], ones: np.ndarray) -> dict[str, Any]:
+    for key in list(d):
+        d["_" + key] = ones.copy()
+    return d
