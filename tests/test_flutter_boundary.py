@@ -89,6 +89,15 @@ def test_six_mode_flat_plate_within_one_percent_of_paper():
     assert lam_c == pytest.approx(flat_plate_reference(params), abs=1e-6)
 
 
+def test_converged_in_modes():
+    """Paper Sec. III.A / Fig. 2: six modes are converged, two are not."""
+    lam = {n: lam_c_of(fg.PanelParams(n_modes=n)) for n in (2, 4, 6, 8)}
+    assert abs(lam[8] - lam[6]) < 1e-3 * lam[6]            # 343.824 vs 343.590
+    assert abs(lam[2] - lam[6]) > 0.15 * lam[6]            # 274.2: far off
+    assert lam[4] == pytest.approx(341.1154, abs=1e-3)
+    assert lam[8] == pytest.approx(343.8242, abs=1e-3)
+
+
 def test_boundary_separates_stable_from_unstable():
     """Just below lam_c a stable equilibrium exists, just above none (tracking is exact)."""
     for params, n in [(fg.PanelParams(), 3.0), (fg.PanelParams(rx=-1.5 * PI**2), 2.0),

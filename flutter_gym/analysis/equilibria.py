@@ -285,9 +285,10 @@ def equilibria(params: PanelParams, load_factor: float = 1.0, *, n_random: int =
 
     Starts (each solved with deflation by the roots already found, up to two roots per
     start): the flat plate ``a = 0``; the linear response ``K^-1 b``; from the buckling
-    analysis ``K v = -sigma diag(cubic) v``, ``+-sqrt(sigma / v^T diag(s2) v) v`` (real and
-    imaginary parts of each eigenvector; exact buckled states when ``b = 0`` and
-    ``sigma > 0``); ``+-`` each of the first two modal shapes at a reference amplitude (the
+    analysis ``K v = -sigma diag(cubic) v``, for every ``Re(sigma) > 0``,
+    ``+-sqrt(max(Re sigma, 1/4) / u^T diag(s2) u) u`` with ``u`` the real and the imaginary
+    part of ``v`` (exact buckled states when ``b = 0`` and ``sigma`` is real); ``+-`` each of
+    the first two modal shapes at a reference amplitude (the
     largest buckling amplitude, at least 0.5 and the cubic-load balance
     ``(|b|/cubic_1)^(1/3)``); ``n_random`` starts drawn from
     ``np.random.default_rng(seed)`` (mode ``r`` weighted ``1/r``). Roots are polished on the
@@ -295,7 +296,9 @@ def equilibria(params: PanelParams, load_factor: float = 1.0, *, n_random: int =
     ``1e-7 (1 + |a|)``.
 
     The search is thorough, not exhaustive: Newton from finitely many starts can in
-    principle miss an equilibrium with a tiny basin.
+    principle miss an equilibrium with a tiny basin. The tests check the count against an
+    independent reduction to one scalar unknown ``S = sum s2 a^2`` on paper and random cases.
+    Cost: ~30-100 ms for 6 modes.
 
     Args:
         params: the panel.
