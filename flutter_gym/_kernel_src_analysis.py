@@ -1,8 +1,8 @@
 """Kernel source of the analysis toolkit (reductions, tangent-linear), appended to the
 generated kernel module by :mod:`flutter_gym.kernels` and formatted with the same fields as
 its core template ({N}, {STEP_LANE}, ...; literal braces doubled). Names available:
-N, NX, BLOCK, SENSOR, math, np, njit, prange, maneuver, maneuver_side, load_block,
-block_maneuver, _acc, _jac_vec, rhs.
+N, NX, BLOCK, SENSOR, ROWS, math, np, njit, prange, maneuver, maneuver_side,
+stage_maneuver, load_wk, wk_maneuver, wk_step, _acc, _jac_vec, rhs.
 
 Kernels defined here:
 
@@ -18,18 +18,83 @@ Kernels defined here:
 """
 
 TEMPLATE = '''
+@njit(cache=True)
+def _stats_begin(w, WK, XP, WP):
+    """Start of the measured window: previous state and w := the current ones."""
+    for l in range(w):
+        wn = 0.0
+        for r in range(N):
+            wn += WK[(NX + SENSOR + r) * BLOCK + l] * WK[r * BLOCK + l]
+        WP[0, l] = wn
+        WP[1, l] = wn
+        for i in range(NX):
+            XP[i, l] = WK[i * BLOCK + l]
+
+
+@njit(cache=True)
+def _stats_update(step, n_transient, lo, w, t, h, section, level, max_points, WK, XP, WP, alive,
+                  wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross, done):
+    """Reductions of batch_stats after one step of a block (state in WK now, XP one step
+    before); copies the state into XP at the end."""
+    for l in range(w):
+        if not alive[l]:
+            continue
+        b = lo + l
+        wn = 0.0
+        for r in range(N):
+            wn += WK[(NX + SENSOR + r) * BLOCK + l] * WK[r * BLOCK + l]
+        sn = WK[section * BLOCK + l] - level
+        sp = XP[section, l] - level
+        if not math.isfinite(wn + sn):
+            alive[l] = False
+            done[b] = step + 1
+            continue
+        if step >= n_transient:
+            if wn < wmin[b]:
+                wmin[b] = wn
+            if wn > wmax[b]:
+                wmax[b] = wn
+            wmean[b] += wn
+            wms[b] += wn * wn
+            y0 = WP[0, l]
+            y1 = WP[1, l]
+            if step >= n_transient + 1 and y1 > y0 and y1 >= wn:
+                k = npeaks[b]
+                if k < max_points:
+                    den = y0 - 2.0 * y1 + wn
+                    pk = y1
+                    if den < 0.0:
+                        pk = y1 - 0.125 * (y0 - wn) * (y0 - wn) / den
+                    peaks[b, k] = pk
+                npeaks[b] = k + 1
+            if sp < 0.0 and sn >= 0.0:
+                k = ncross[b]
+                if k < max_points:
+                    frac = -sp / (sn - sp)
+                    cross[b, k, 0] = t + frac * h
+                    cross[b, k, 1] = y1 + frac * (wn - y1)
+                    for i in range(NX):
+                        cross[b, k, 2 + i] = XP[i, l] + frac * (WK[i * BLOCK + l] - XP[i, l])
+                ncross[b] = k + 1
+        WP[0, l] = WP[1, l]
+        WP[1, l] = wn
+        for i in range(NX):
+            XP[i, l] = WK[i * BLOCK + l]
+
+
 @njit(cache=True, parallel=True)
 def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section, level,
                 max_points, x_final, wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross,
                 done):
     """Integrate without storing trajectories; reduce over the last n_measure steps.
 
-    Per lane b: min/max/mean/mean-square of the sensor deflection w; local maxima of w
-    (count npeaks[b], the first max_points values in peaks[b], vertex of the parabola
-    through the three samples); upward crossings of x[section] = level (count ncross[b];
-    the first max_points in cross[b, k] = (t, w, x_0..x_{{NX-1}}), linearly interpolated
-    within the step); the final state x_final[b]. done[b] = completed steps (< total:
-    the state turned non-finite, the reductions then cover what was computed).
+    The step is the core's wk_step (the very arithmetic of integrate_batch). Per lane b:
+    min/max/mean/mean-square of the sensor deflection w; local maxima of w (count
+    npeaks[b], the first max_points values in peaks[b], vertex of the parabola through
+    the three samples); upward crossings of x[section] = level (count ncross[b]; the first
+    max_points in cross[b, k] = (t, w, x_0..x_{{NX-1}}), linearly interpolated within the
+    step); the final state x_final[b]. done[b] = completed steps (< total: the state
+    turned non-finite, the reductions then cover what was computed).
     """
     nb = x0s.shape[0]
     nblocks = (nb + BLOCK - 1) // BLOCK
@@ -37,13 +102,11 @@ def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section,
     for blk in prange(nblocks):
         lo = blk * BLOCK
         w = min(BLOCK, nb - lo)
-        X = np.empty((NX, BLOCK))
-        XP = np.empty((NX, BLOCK))
-        C = np.empty((coefs.shape[1], BLOCK))
-        OM = np.zeros((6, BLOCK))
+        WK = np.zeros(ROWS * BLOCK)
+        XP = np.zeros((NX, BLOCK))  # state one step ago (measured window)
         WP = np.zeros((2, BLOCK))  # w two steps ago, w one step ago
         alive = np.ones(BLOCK, dtype=np.bool_)
-        varying = load_block(coefs, kinds, tabs, x0s, lo, w, t0, X, C, OM)
+        varying = load_wk(coefs, kinds, tabs, x0s, lo, w, t0, WK)
         for l in range(w):
             b = lo + l
             done[b] = nsteps
@@ -53,75 +116,26 @@ def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section,
             wms[b] = 0.0
             npeaks[b] = 0
             ncross[b] = 0
-            w0 = 0.0
-            for r in range(N):
-                w0 += C[SENSOR + r, l] * X[r, l]
-            WP[0, l] = w0
-            WP[1, l] = w0
         for step in range(nsteps):
             t = t0 + step * h
             if varying:
-                block_maneuver(kinds, tabs, lo, w, t, h, OM)
-            for i in range(NX):
-                for l in range(BLOCK):
-                    XP[i, l] = X[i, l]
-            for l in range(BLOCK):
-{LOAD_LANE}
-{X_FROM_LANE}
-                om0 = OM[0, l]
-                omd0 = OM[1, l]
-                om1 = OM[2, l]
-                omd1 = OM[3, l]
-                om2 = OM[4, l]
-                omd2 = OM[5, l]
-{STEP_LANE}
-{LANE_FROM_Y}
-            for l in range(w):
-                if not alive[l]:
-                    continue
-                b = lo + l
-                wn = 0.0
-                for r in range(N):
-                    wn += C[SENSOR + r, l] * X[r, l]
-                sn = X[section, l] - level
-                sp = XP[section, l] - level
-                if not math.isfinite(wn + sn):
-                    alive[l] = False
-                    done[b] = step + 1
-                    continue
-                if step >= n_transient:
-                    if wn < wmin[b]:
-                        wmin[b] = wn
-                    if wn > wmax[b]:
-                        wmax[b] = wn
-                    wmean[b] += wn
-                    wms[b] += wn * wn
-                    y0 = WP[0, l]
-                    y1 = WP[1, l]
-                    if step >= n_transient + 2 and y1 > y0 and y1 >= wn:
-                        k = npeaks[b]
-                        if k < max_points:
-                            den = y0 - 2.0 * y1 + wn
-                            pk = y1
-                            if den < 0.0:
-                                pk = y1 - 0.125 * (y0 - wn) * (y0 - wn) / den
-                            peaks[b, k] = pk
-                        npeaks[b] = k + 1
-                    if step >= n_transient + 1 and sp < 0.0 and sn >= 0.0:
-                        k = ncross[b]
-                        if k < max_points:
-                            frac = -sp / (sn - sp)
-                            cross[b, k, 0] = t + frac * h
-                            cross[b, k, 1] = y1 + frac * (wn - y1)
-                            for i in range(NX):
-                                cross[b, k, 2 + i] = XP[i, l] + frac * (X[i, l] - XP[i, l])
-                        ncross[b] = k + 1
-                WP[0, l] = WP[1, l]
-                WP[1, l] = wn
+                wk_maneuver(kinds, tabs, lo, w, t, h, WK)
+            if step == n_transient:
+                _stats_begin(w, WK, XP, WP)
+            wk_step(WK, w, h)
+            if step >= n_transient:
+                _stats_update(step, n_transient, lo, w, t, h, section, level, max_points, WK, XP,
+                              WP, alive, wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross,
+                              done)
+            elif (step + 1) % 64 == 0 or step + 1 == n_transient:
+                for l in range(w):
+                    if alive[l] and not wk_finite(WK, l):
+                        alive[l] = False
+                        done[lo + l] = step + 1
         for l in range(w):
             b = lo + l
             for i in range(NX):
-                x_final[b, i] = X[i, l]
+                x_final[b, i] = WK[i * BLOCK + l]
             m = done[b] - n_transient
             if m > 0:
                 wmean[b] /= m
