@@ -155,11 +155,12 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                 else:
                     imp = (n0 - 1.0) * tr + 0.5 * s * tr * tr + (n1 - 1.0) * (T - tr)
                     nend = n1
-            d2 = 0.0
+            # (no names of the coefficient locals here: d2 would be the d_3 coefficient)
+            sep2 = 0.0
             for i in range(NX):
-                d = X[i, w + j] - X[i, j]
-                d2 += d * d
-            dnorm = math.sqrt(d2)
+                dx = X[i, w + j] - X[i, j]
+                sep2 += dx * dx
+            dnorm = math.sqrt(sep2)
             if dnorm > 0.0 and math.isfinite(dnorm):
                 for i in range(NX):
                     ys[b, i] = (X[i, w + j] - X[i, j]) / dnorm

@@ -147,12 +147,16 @@ def config_vector(cfg: EnvConfig, limit_steps: int) -> np.ndarray:
 class BatchCore:
     """B panels with their episode bookkeeping, stepped by one kernel call.
 
+    ``parallel=True`` uses ``env_step_parallel`` (numba threads over blocks of 16 panels;
+    same results) -- a gain only on idle cores: on a loaded machine the threads wait for
+    each other, so the default is the serial kernel.
+
     Arrays are preallocated and updated in place by the kernel: ``x`` (B, 2N), ``nload``,
     ``book`` (k, impulse, chaos, previous command), ``obs`` (B, K + 4) float32 and
     ``stats`` (B, 18) (columns ``ENV_STATS``: reductions, reward and its terms, flags).
     """
 
-    def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None) -> None:
+    def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None, parallel: bool = False) -> None:
         self.cfg = cfg
         self.num = num
         n = cfg.params.n_modes
@@ -175,7 +179,7 @@ class BatchCore:
         self.obs = np.zeros((b, self.obs_dim), dtype=np.float32)
         self.stats = np.zeros((b, len(ENV_STATS)))
         self.wrec = np.zeros((b, self.n_rec, 2))
-        self.fn = self.mod.env_step_parallel if num > ENV_BLOCK else self.mod.env_step
+        self.fn = self.mod.env_step_parallel if (parallel and num > ENV_BLOCK) else self.mod.env_step
         self.args = (self.coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
                      self.obs, self.stats, self.wrec)
 

@@ -28,7 +28,7 @@ class FrameRenderer:
         self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
         ax1, ax2, ax3 = self.fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.2, 1.4, 1.0]})
-        self.fig.subplots_adjust(left=0.06, right=0.98, bottom=0.15, top=0.84, wspace=0.32)
+        self.fig.subplots_adjust(left=0.075, right=0.985, bottom=0.15, top=0.84, wspace=0.32)
         (self.shape_line,) = ax1.plot(self.z, np.zeros_like(self.z), "C0-", lw=2.5)
         ax1.axhline(0.0, color="0.6", lw=0.8)
         (self.sensor_dot,) = ax1.plot([sensor_z], [0.0], "C3o")
@@ -38,7 +38,7 @@ class FrameRenderer:
                 title="deflection history")
         (self.phase_line,) = ax3.plot([], [], "C2-", lw=0.8)
         (self.phase_dot,) = ax3.plot([], [], "C3o", ms=4)
-        ax3.set(xlim=(-1.2, 1.2), ylim=(-40, 40), xlabel="w / h", ylabel="dw/dtau / h", title="phase plane")
+        ax3.set(xlim=(-1.2, 1.2), ylim=(-20, 20), xlabel="w / h", ylabel="dw/dtau / h", title="phase plane")
         self.title = self.fig.suptitle("")
 
     def frame(self, x: np.ndarray, hist: np.ndarray, spacing: float, title: str) -> np.ndarray:

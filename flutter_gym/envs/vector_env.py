@@ -32,9 +32,12 @@ def check_actions(actions: Any, num: int) -> np.ndarray:
         a = a[:, 0]
     elif a.shape != (num,):
         raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
-    return np.clip(a, -1.0, 1.0)
+    lo, hi = a.min(), a.max()
+    if not (-1.0 <= lo and hi <= 1.0):  # NaN fails both
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
+        a = np.clip(a, -1.0, 1.0)
+    return a
 
 
 def lane_seeds(seed: int | list[int | None] | None, num: int) -> list[int | None]:
@@ -51,8 +54,9 @@ def lane_seeds(seed: int | list[int | None] | None, num: int) -> list[int | None
 
 class PanelFlutterPullUpVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`~flutter_gym.envs.PanelFlutterPullUpEnv` stepped by one
-    call of the same compiled kernel (``env_step``; ``env_step_parallel`` across blocks of
-    16 panels when ``num_envs > 16``). NEXT_STEP autoreset: the step after a lane ends
+    call of the same compiled kernel (``env_step``; with ``parallel=True`` and
+    ``num_envs > 16``, ``env_step_parallel``: numba threads over blocks of 16 panels, worth
+    it on idle cores only). NEXT_STEP autoreset: the step after a lane ends
     resets it (its action ignored, reward 0). Its own time limit: ``max_episode_steps``
     (default and maximum the episode length). Lane i equals a scalar env reset with
     ``seed + i``, bit for bit. Keyword arguments as the scalar env.
@@ -61,7 +65,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": [], "render_fps": 30}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
-                 **kwargs: Any) -> None:
+                 parallel: bool = False, **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"PanelFlutterPullUpVectorEnv: num_envs must be an int >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (
@@ -74,7 +78,9 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         self.params = cfg.params
         self.num_envs = int(num_envs)
         self.render_mode = None
-        self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps)
+        if not isinstance(parallel, bool):
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: parallel must be a bool, got {parallel!r}")
+        self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps, parallel)
         low, high = observation_bounds(cfg, core.k_state)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -184,14 +190,12 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
 
 
 def _with_masks(info: dict[str, Any], ones: np.ndarray) -> dict[str, Any]:
-    """Add gymnasium's ``_key`` masks (every lane has every key)."""
+    """Add gymnasium's ``_key`` masks (every lane has every key; one fresh all-True array
+    per call, shared by the keys)."""
+    mask = ones.copy()
     for key in list(info):
-        info["_" + key] = ones.copy()
-    info["reward_terms"] = _with_masks_flat(info["reward_terms"], ones)
+        info["_" + key] = mask
+    terms = info["reward_terms"]
+    for key in list(terms):
+        terms["_" + key] = mask
     return info
-
-
-def _with_masks_flat(d: dict[str, Any], ones: np.ndarray) -> dict[str, Any]:
-    for key in list(d):
-        d["_" + key] = ones.copy()
-    return d
