@@ -53,7 +53,8 @@ def run(quick: bool = False) -> None:
     ys = np.linspace(-3.0, 3.0, side)
     npts = side * side
     print(f"[sweeps] basin map {side}x{side} over (a1, a1'), lam=150, Rx=-3pi^2, n=1, "
-          f"tau={T_TRANSIENT + T_MEASURE:g} per point (dt={DT:g}), {os.cpu_count()} cores")
+          f"tau={T_TRANSIENT + T_MEASURE:g} per point (dt={DT:g}), {os.cpu_count()} cores, "
+          f"load average {os.getloadavg()[0]:.2f} at start")
     basin_map(CASE, None, "a1", "adot1", xs[:2], ys[:2], t_transient=1.0, t_measure=1.0, progress=False)  # warm
     tracemalloc.start()
     t0 = time.perf_counter()
@@ -80,6 +81,7 @@ def run(quick: bool = False) -> None:
     print(f"  peak memory           : tracemalloc {peak / 2**20:.1f} MiB; maxrss main {rss_self:.0f} MiB, "
           f"largest worker {rss_kids:.0f} MiB")
     share = ", ".join(f"{c / npts:.1%} |w|max={a[1]:.3f}" for a, c in zip(bm.attractors[:4], bm.counts[:4]))
+    print(f"  load average at end   : {os.getloadavg()[0]:.2f} (other jobs share the cores)")
     print(f"  attractors            : {bm.attractors.shape[0]} ({share})")
 
 

@@ -131,3 +131,20 @@ def test_chunk_outputs_are_reductions_only():
     inp = pack_inputs("t", [BASE] * 64, [None] * 64, None, 1e-3, 0.0, 2.0)
     out = _task(s, inp.coefs, inp.kinds, inp.tabs, inp.x0s, 6, None)
     assert sum(a.nbytes for a in out.values()) / 64 < 256
+
+
+def test_cli_sweep_json_and_npz(tmp_path, capsys):
+    import json
+
+    from flutter_gym.cli import main
+
+    out = tmp_path / "bif.npz"
+    rc = main(["sweep", "bifurcation", "--lam-min", "300", "--lam-max", "440", "--lam-num", "3",
+               "--t-transient", "60", "--t-measure", "20", "--no-progress", "--json", "--out", str(out)])
+    assert rc == 0
+    summary = json.loads(capsys.readouterr().out)
+    ref = bifurcation(FLAT, lam=np.linspace(300.0, 440.0, 3), **QUICK)
+    assert summary["w_max"] == ref.w_max.tolist()
+    assert summary["chunks"]["computed"] == 1
+    with np.load(out) as z:
+        np.testing.assert_array_equal(z["w_min"], ref.w_min)

@@ -1,0 +1,196 @@
+"""``flutter-gym sweep``: bifurcation diagrams, Lyapunov / class maps and basin maps.
+
+Registered by :func:`add_sweep_parser` (called from :mod:`flutter_gym.cli`). Examples::
+
+    flutter-gym sweep bifurcation --lam-min 300 --lam-max 450 --lam-num 31 --json
+    flutter-gym sweep lle-map --rx-over-pi2 -3 --lam-min 120 --lam-max 180 --lam-num 13 \\
+        --n-min 1 --n-max 1.6 --n-num 7 --out lle.npz --plot lle.png
+    flutter-gym sweep class-map --rx-over-pi2 -3 ... --checkpoint-dir ck/
+    flutter-gym sweep basin --lam 150 --rx-over-pi2 -3 --x-num 100 --y-num 100 --plot basin.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+
+import numpy as np
+
+from ..maneuvers import ConstantPullUp
+from .sweeps import basin_map, bifurcation, class_map, lle_map
+
+__all__ = ["add_sweep_parser", "run_sweep"]
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    from ..cli import add_params_arguments
+
+    add_params_arguments(p)
+    g = p.add_argument_group("integration, execution and output")
+    g.add_argument("--t-transient", type=float, default=None, help="discarded time (default per sweep)")
+    g.add_argument("--t-measure", type=float, default=None, help="measured window (default per sweep)")
+    g.add_argument("--dt", type=float, default=1e-3, help="RK4 step (default %(default)s)")
+    g.add_argument("--chunk-size", type=int, default=None, help="points per task (default per sweep)")
+    g.add_argument("--checkpoint-dir", type=str, default=None,
+                   help="save each finished chunk here; rerun with the same inputs to resume")
+    g.add_argument("--dask-scheduler", type=str, default=None,
+                   help="run the chunks on this Dask scheduler (address), via client.get_executor()")
+    g.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    g.add_argument("--json", action="store_true", help="print a machine-readable summary")
+    g.add_argument("--out", type=str, default=None, help="save the result arrays to this .npz")
+    g.add_argument("--plot", type=str, default=None, help="save the figure to this .png")
+
+
+def _lam_range(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("lam grid")
+    g.add_argument("--lam-min", type=float, required=True)
+    g.add_argument("--lam-max", type=float, required=True)
+    g.add_argument("--lam-num", type=int, default=31)
+
+
+def _n_range(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("load-factor grid")
+    g.add_argument("--n-min", type=float, default=1.0)
+    g.add_argument("--n-max", type=float, default=2.0)
+    g.add_argument("--n-num", type=int, default=11)
+
+
+def add_sweep_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``sweep {bifurcation,lle-map,class-map,basin}`` on ``subparsers``."""
+    sweep = subparsers.add_parser("sweep", help="bifurcation diagrams, Lyapunov/class maps, basin maps")
+    kinds = sweep.add_subparsers(dest="sweep", required=True)
+    b = kinds.add_parser("bifurcation", help="max/min w/h vs lam (paper Figs. 2, 5-7, 9)")
+    _common(b)
+    _lam_range(b)
+    b.add_argument("--load-factor", type=float, default=1.0)
+    for name, hlp in (("lle-map", "largest Lyapunov exponent over (lam, n)"),
+                      ("class-map", "response class over (lam, n)")):
+        m = kinds.add_parser(name, help=hlp)
+        _common(m)
+        _lam_range(m)
+        _n_range(m)
+    bs = kinds.add_parser("basin", help="basins of attraction over a 2-D slice of initial states")
+    _common(bs)
+    bs.add_argument("--load-factor", type=float, default=1.0)
+    g = bs.add_argument_group("initial-state slice")
+    g.add_argument("--x-coord", default="a1", help="'a1'..'aN' or 'adot1'..'adotN' (default %(default)s)")
+    g.add_argument("--y-coord", default="adot1")
+    g.add_argument("--x-min", type=float, default=-1.5)
+    g.add_argument("--x-max", type=float, default=1.5)
+    g.add_argument("--x-num", type=int, default=41)
+    g.add_argument("--y-min", type=float, default=-3.0)
+    g.add_argument("--y-max", type=float, default=3.0)
+    g.add_argument("--y-num", type=int, default=41)
+    g.add_argument("--attractor-tol", type=float, default=0.02)
+    for p in (b, *kinds.choices.values()):
+        p.set_defaults(func=run_sweep)
+
+
+def _grid(lo: float, hi: float, num: int, what: str) -> np.ndarray:
+    if num < 1:
+        raise ValueError(f"--{what}-num must be >= 1, got {num}")
+    return np.linspace(lo, hi, num)
+
+
+def _jsonable(obj: object) -> object:
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (np.floating, float)):
+        return None if not np.isfinite(obj) else float(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    """Handler of ``flutter-gym sweep ...``."""
+    from ..cli import params_from_args
+
+    params = params_from_args(args)
+    kw: dict = dict(dt=args.dt, checkpoint_dir=args.checkpoint_dir, progress=False if args.no_progress else None)
+    for name in ("t_transient", "t_measure", "chunk_size"):
+        if getattr(args, name) is not None:
+            kw[name] = getattr(args, name)
+    client = None
+    if args.dask_scheduler:
+        try:
+            from distributed import Client
+        except ImportError as exc:  # pragma: no cover
+            raise ValueError("--dask-scheduler needs the 'dask' extra: pip install 'flutter_gym[dask]'") from exc
+        client = Client(args.dask_scheduler)
+        kw["executor"] = client.get_executor()
+    try:
+        if args.sweep == "bifurcation":
+            res = bifurcation(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
+                              load_factor=args.load_factor, **kw)
+            summary = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, load_factor=res.load_factor)
+            arrays = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, w_mean=res.w_mean, peaks=res.peaks,
+                          section_w=res.section_w, x_final=res.x_final, diverged=res.diverged)
+        elif args.sweep in ("lle-map", "class-map"):
+            lam = _grid(args.lam_min, args.lam_max, args.lam_num, "lam")
+            n = _grid(args.n_min, args.n_max, args.n_num, "n")
+            if args.sweep == "lle-map":
+                res = lle_map(params, lam=lam, load_factor=n, **kw)
+                summary = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle,
+                               lle_max=float(np.nanmax(res.lle)))
+                arrays = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle)
+            else:
+                res = class_map(params, lam=lam, load_factor=n, **kw)
+                names = np.array(["diverged", *res.kinds])[res.kind + 1]
+                summary = dict(lam=res.lam, load_factor=res.load_factor, kind=names, n_orbits=res.n_orbits,
+                               lle=res.lle, counts={k: int(np.sum(names == k)) for k in ("diverged", *res.kinds)})
+                arrays = dict(lam=res.lam, load_factor=res.load_factor, kind=res.kind, lle=res.lle,
+                              n_orbits=res.n_orbits, period=res.period, w_max=res.w_max, w_min=res.w_min)
+        else:
+            res = basin_map(params, ConstantPullUp(args.load_factor), args.x_coord, args.y_coord,
+                            _grid(args.x_min, args.x_max, args.x_num, "x"),
+                            _grid(args.y_min, args.y_max, args.y_num, "y"),
+                            attractor_tol=args.attractor_tol, **kw)
+            total = max(int(res.counts.sum()), 1)
+            summary = dict(points=int(res.label.size), attractors=[
+                dict(w_min=a[0], w_max=a[1], w_mean=a[2], fraction=c / total) for a, c in zip(res.attractors, res.counts)
+            ], diverged=int(np.sum(res.label < 0)))
+            arrays = dict(x_values=res.x_values, y_values=res.y_values, label=res.label, attractors=res.attractors,
+                          counts=res.counts, w_min=res.w_min, w_max=res.w_max, w_mean=res.w_mean)
+    finally:
+        if client is not None:
+            client.close()
+    summary = dict(sweep=args.sweep, params=asdict(params), t_transient=res.t_transient, t_measure=res.t_measure,
+                   chunks=dict(total=res.run.n_chunks, computed=len(res.run.computed), loaded=len(res.run.loaded)),
+                   **summary)
+    if args.out:
+        np.savez(args.out, **arrays, params=np.array(json.dumps(asdict(params))),
+                 settings=np.array(json.dumps(_jsonable({k: v for k, v in summary.items() if k in
+                                                         ("sweep", "t_transient", "t_measure")}))))
+        summary["out"] = args.out
+    if args.plot:
+        from .. import plotting
+
+        if args.sweep == "bifurcation":
+            fig = plotting.plot_bifurcation(res)
+        elif args.sweep == "lle-map":
+            fig = plotting.plot_lyapunov_map(res)
+        elif args.sweep == "class-map":
+            fig = plotting.plot_class_map(res)
+        else:
+            fig = plotting.plot_basin_map(res)
+        fig.savefig(args.plot, dpi=120)
+        summary["plot"] = args.plot
+    if args.json:
+        json.dump(_jsonable(summary), sys.stdout)
+        print()
+    else:
+        print(f"sweep {args.sweep}: {res.run.n_chunks} chunks ({len(res.run.computed)} computed, "
+              f"{len(res.run.loaded)} loaded from the checkpoint)")
+        for k, v in summary.items():
+            if k in ("sweep", "params", "chunks"):
+                continue
+            text = np.array2string(np.asarray(v), precision=4, threshold=40) if isinstance(v, np.ndarray) else str(v)
+            print(f"  {k}: {text}")
+    return 0
