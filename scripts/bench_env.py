@@ -48,19 +48,46 @@ def run(quick: bool = False) -> None:
     for _ in range(20):
         env.step(act)
     core = env._core
-    fn, args = core.mod.env_step, core.args
+    kernel, args = core.mod.env_step, core.args
+    clock = time.perf_counter
+    spent = [0.0]
+
+    def timed(*a):  # the kernel call, timed from inside env.step
+        t0 = clock()
+        kernel(*a)
+        spent[0] += clock() - t0
+
+    env._fn = timed
+    t_pair = np.inf  # cost of the two clock() calls the timing adds
+    for _ in range(reps):
+        t0 = clock()
+        for _ in range(1000):
+            clock()
+            clock()
+        t_pair = min(t_pair, (clock() - t0) / 1000)
     n = 100 if quick else 300
-    t_step = np.inf
-    t_kern = np.inf
-    for _ in range(reps):  # interleaved, so both see the same machine load
-        t_step = min(t_step, _best(lambda: env.step(act), n, 1))
-        t_kern = min(t_kern, _best(lambda: fn(*args), n, 1))
+    fracs, steps, kerns = [], [], []
+    for _ in range(reps):  # kernel and overhead measured in the same run: robust to load
+        spent[0] = 0.0
+        t0 = clock()
+        for _ in range(n):
+            env.step(act)
+        total = (clock() - t0) / n
+        k_t = spent[0] / n
+        over = max(total - k_t - t_pair, 0.0)
+        fracs.append(over / (total - t_pair))
+        steps.append(total - t_pair)
+        kerns.append(k_t)
+    i_best = int(np.argmin(steps))
+    t_step, t_kern = steps[i_best], kerns[i_best]
     over = t_step - t_kern
+    env._fn = kernel
     wrapped = gym.make("PanelFlutterPullUp-v0", maneuver_window=1.0e5, max_episode_steps=10**9)
     wrapped.reset(seed=0)
     t_wrapped = _best(lambda: wrapped.step(act), n, reps)
     print(f"scalar env.step      {t_step * 1e6:8.1f} us   integration {t_kern * 1e6:6.1f} us   "
-          f"overhead {over * 1e6:5.1f} us = {100 * over / t_step:4.1f} % of the step (target <= 20 %)")
+          f"overhead {over * 1e6:5.1f} us = {100 * over / t_step:4.1f} % of the step (target <= 20 %); "
+          f"median over {reps} runs {100 * np.median(fracs):4.1f} %")
     print(f"gym.make(...).step   {t_wrapped * 1e6:8.1f} us   (with Gymnasium's wrappers)")
 
     # ---- native vector env vs SyncVectorEnv ---------------------------------------------
@@ -69,12 +96,16 @@ def run(quick: bool = False) -> None:
     venv.reset(seed=0)
     acts = np.full((k, 1), 0.2, dtype=np.float32)
     nv = 10 if quick else 40
-    t_native = _best(lambda: venv.step(acts), nv, reps)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sync = gym.vector.SyncVectorEnv([lambda: gym.make("PanelFlutterPullUp-v0", **kw) for _ in range(k)])
     sync.reset(seed=0)
-    t_sync = _best(lambda: sync.step(acts), max(3, nv // 4), reps)
+    t_native, t_sync, ratios = np.inf, np.inf, []
+    for _ in range(reps):  # interleaved: each ratio from back-to-back runs
+        tn = _best(lambda: venv.step(acts), nv, 1)
+        ts = _best(lambda: sync.step(acts), max(3, nv // 4), 1)
+        ratios.append(ts / tn)
+        t_native, t_sync = min(t_native, tn), min(t_sync, ts)
     # the native env's kernel alone
     vfn, vargs = venv.unwrapped.core.fn, venv.unwrapped.core.args
     t_vkern = _best(lambda: vfn(*vargs), nv, reps)
@@ -91,11 +122,19 @@ def run(quick: bool = False) -> None:
     sps = {name: k / t for name, t in (("native", t_native), ("sync", t_sync), ("sb3", t_sb3))}
     print(f"K = {k}: env-steps/s   native vector {sps['native']:9.0f}   SyncVectorEnv {sps['sync']:9.0f}   "
           f"SB3 adapter {sps['sb3']:9.0f}   scalar env {1.0 / t_step:9.0f}")
-    print(f"ratios: native / Sync = {sps['native'] / sps['sync']:5.1f}x (target >= 10x)   "
+    print(f"ratios: native / Sync = {sps['native'] / sps['sync']:5.1f}x of the best times, median of "
+          f"back-to-back pairs {np.median(ratios):5.1f}x (target >= 10x)   "
           f"SB3 adapter / Sync = {sps['sb3'] / sps['sync']:5.1f}x   native / scalar = {sps['native'] * t_step:5.1f}x")
     print(f"native vector step {t_native * 1e6:8.1f} us, of which its kernel {t_vkern * 1e6:8.1f} us "
           f"(serial kernel); per panel {t_vkern / k * 1e6:5.2f} us "
           f"vs {t_kern * 1e6:5.2f} us for the scalar env's batch of one")
+    par = gym.make_vec("PanelFlutterPullUp-v0", num_envs=k, vectorization_mode="vector_entry_point",
+                       parallel=True, **kw)
+    par.reset(seed=0)
+    par.step(acts)  # compile
+    t_par = _best(lambda: par.step(acts), nv, reps)
+    print(f"native vector with parallel=True (numba threads, {k // 16} blocks of 16): {k / t_par:9.0f} env-steps/s "
+          f"= {t_sync / t_par:5.1f}x Sync (pays only on idle cores)")
     venv.close()
     sync.close()
 

@@ -12,6 +12,7 @@ flutter_gym/envs/README.md and the env docstring).
 5. The online chaos estimate (EMA of the shadow-trajectory FTLE) on periodic, chaotic and
    fixed-point responses for three averaging windows, and the reference largest Lyapunov
    exponent of fg.lyapunov_exponent.
+6. Rendered frames saved as scripts/figures/env_frame_{default,chaotic}.png.
 
     python scripts/study_env_defaults.py [--quick]
 """
@@ -196,6 +197,29 @@ def section_chaos(quick: bool) -> None:
         print(f"{name:42s} {lle:+8.3f} " + "".join(cols))
 
 
+def save_frames() -> None:
+    """Rendered frames of the default env (3 tau into a constant n = 3 pull-up) and of the
+    chaotic preset, as scripts/figures/env_frame_*.png."""
+    from pathlib import Path
+
+    import matplotlib.image as mpimg
+
+    out = Path(__file__).resolve().parent / "figures"
+    out.mkdir(exist_ok=True)
+    print("== 6. rendered frames ==")
+    for name, kw, n in (("default", {}, 3.0), ("chaotic", PRESETS["chaotic"], 1.0)):
+        env = PanelFlutterPullUpEnv(render_mode="rgb_array", **kw)
+        env.reset(seed=0)
+        a = np.array([2.0 * (n - env.cfg.n_min) / (env.cfg.n_max - env.cfg.n_min) - 1.0], np.float32)
+        for _ in range(30):
+            env.step(a)
+        frame = env.render()
+        path = out / f"env_frame_{name}.png"
+        mpimg.imsave(path, frame)
+        print(f"{path.relative_to(out.parent.parent)}: {frame.shape} {frame.dtype}")
+        env.close()
+
+
 def main(quick: bool = False) -> None:
     t0 = time.time()
     cfg = EnvConfig()
@@ -204,6 +228,7 @@ def main(quick: bool = False) -> None:
     section_pulses(cfg, quick)
     section_policies(cfg, quick)
     section_chaos(quick)
+    save_frames()
     print(f"(study took {time.time() - t0:.0f} s)")
 
 

@@ -65,8 +65,11 @@ class PanelFlutterPullUpEnv(gym.Env):
     ``J = int (n - 1) dtau`` (flight-path change ``(g/v0) int (n - 1) dt``); then it flies
     level for the coast window (the command is ``n = 1`` there, the action is ignored).
     Whether the pull-up leaves the panel on the small cycle depends on the phase of the
-    oscillation when the load changes: open-loop pulses rarely manage (see the study
-    numbers in ``flutter_gym/envs/README.md``), a closed-loop policy can time it.
+    oscillation when the load changes: half-sine pulses from 64 phases of the large cycle
+    land on the small one for a median 11 % (best 27 %) of the phases over amplitudes
+    1.5-6 and durations 1-20 tau, and no open-loop policy of the default env does better
+    than 16 % (``scripts/study_env_defaults.py``; tables in ``flutter_gym/envs/README.md``);
+    a closed-loop policy sees the phase.
 
     Time scale: ``t = tau sqrt(rho_m h a^4 / D)``. For the assumed aluminium panel
     (E = 70 GPa, rho_m = 2700 kg/m^3, a = 0.3 m, h = 0.008 a = 2.4 mm, nu = 0.3; with the
@@ -103,12 +106,15 @@ class PanelFlutterPullUpEnv(gym.Env):
     ``chaos = -w_chaos max(lambda_hat, 0)``, lambda_hat the online finite-time largest
     Lyapunov exponent (1/tau; a shadow trajectory at distance 1e-8 integrated by the same
     RK4 step and renormalised every control interval, averaged exponentially over
-    ``chaos_window``), ``effort = -w_effort ((n_cmd - n_cmd_prev)/(n_max - n_min))^2``,
-    ``turn = -w_turn max(1 - J/J_req, 0)`` once, at the end of the maneuver window (or on
+    ``chaos_window`` = 5 tau: on the limit cycles it stays within [-0.40, +0.23], in the
+    chaotic preset within [+0.89, +2.64], reference exponent +1.82),
+    ``effort = -w_effort ((n_cmd - n_cmd_prev)/(n_max - n_min))^2`` (n_cmd the command of
+    the step, 1 before the first), ``turn = -w_turn max(1 - J/J_req, 0)`` once, at the end of the maneuver window (or on
     termination inside it), ``termination = -w_termination`` on termination. Defaults:
     ``w_deflection = 1, w_chaos = 0.1, w_effort = 0.1, w_turn = 50, w_termination = 100``,
-    ``J_req = required_turn = 10``. ``info["reward_terms"]`` holds the five terms; they sum
-    to the reward.
+    ``J_req = required_turn = 10`` (15 % of the 65.8 the window allows at the g-onset
+    limit). Level flight scores -106.8 on average, a constant n = 3 pull-up -46.7 (study).
+    ``info["reward_terms"]`` holds the five terms; they sum to the reward.
 
     ## Starting State
     ``start="large_lco"`` (default): a state on the large limit cycle at a phase drawn
@@ -119,7 +125,8 @@ class PanelFlutterPullUpEnv(gym.Env):
     accepts ``{"start": ...}`` or ``{"x0": state}``. Level flight ``n = 1`` at the start.
 
     ## Episode End
-    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (default 2.5;
+    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (default 2.5, about
+    2.8 times the largest value, 0.886, of the study's open-loop policies;
     ``info["reason"] = "structural_limit"``) or the state diverges (non-finite or
     ``|w/h| > 1e6``; ``"diverged"``). Truncated after ``maneuver_window + coast_window``
     (default 20 + 10 tau = 300 steps of 0.1 tau; registered ``max_episode_steps=300``;

@@ -27,7 +27,7 @@ class FrameRenderer:
         dpi = 100
         self.fig = Figure(figsize=(width / dpi, height / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
-        ax1, ax2, ax3 = self.fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.2, 1.4, 1.0]})
+        self.axes = ax1, ax2, ax3 = self.fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.2, 1.4, 1.0]})
         self.fig.subplots_adjust(left=0.075, right=0.985, bottom=0.15, top=0.84, wspace=0.32)
         (self.shape_line,) = ax1.plot(self.z, np.zeros_like(self.z), "C0-", lw=2.5)
         ax1.axhline(0.0, color="0.6", lw=0.8)
@@ -51,6 +51,12 @@ class FrameRenderer:
             self.hist_line.set_data(t, hist[:, 0])
             self.phase_line.set_data(hist[:, 0], hist[:, 1])
             self.phase_dot.set_data(hist[-1:, 0], hist[-1:, 1])
+            wlim = max(1.2, 1.1 * float(np.max(np.abs(hist[:, 0]))))
+            dlim = max(20.0, 1.1 * float(np.max(np.abs(hist[:, 1]))))
+            _, ax2, ax3 = self.axes
+            ax2.set_ylim(-wlim, wlim)
+            ax3.set_xlim(-wlim, wlim)
+            ax3.set_ylim(-dlim, dlim)
         self.title.set_text(title)
         self.canvas.draw()
         buf = np.asarray(self.canvas.buffer_rgba())
