@@ -10,7 +10,10 @@ default ``~/.cache/flutter_gym``) and compiled with ``numba`` ``cache=True``, so
 first use of an ``N`` on a machine pays the compile time.
 
 State layout: ``x = (a_1..a_N, a_1'..a_N')``. Packed coefficients (see :func:`pack`):
-``G (N*N, row-major), p, d, v, cubic, s2, sensor (N each), delta, gamma``.
+``G (N*N, row-major), p, d, v, cubic, s2, sensor (N each), delta, gamma, lam, kappa``.
+The generated step uses ``G = lam A + diag`` with the constant pattern ``A`` of
+:func:`flutter_gym.params.aero_pattern` and ``cubic = kappa r^2`` written as literals, so
+only the diagonal of ``G``, ``lam`` and ``kappa`` occupy registers.
 Maneuvers: ``(kind, table)`` from :mod:`flutter_gym.maneuvers`.
 """
 
@@ -28,7 +31,7 @@ from types import ModuleType
 import numpy as np
 
 from . import _kernel_src_analysis, _kernel_src_env
-from .params import Coefficients
+from .params import Coefficients, aero_pattern
 
 __all__ = ["BLOCK", "coef_size", "kernels_for", "pack", "rk4_stability_limit"]
 
@@ -42,13 +45,13 @@ STATUS_DIVERGED = 1
 
 def coef_size(n: int) -> int:
     """Length of the packed coefficient vector for ``n`` modes."""
-    return n * n + 7 * n + 2
+    return n * n + 7 * n + 4
 
 
 def pack(c: Coefficients) -> np.ndarray:
     """Pack :class:`~flutter_gym.params.Coefficients` into the kernels' flat layout."""
     return np.concatenate(
-        (c.G.ravel(), c.p, c.d, c.v, c.cubic, c.s2, c.sensor, [c.delta, c.gamma])
+        (c.G.ravel(), c.p, c.d, c.v, c.cubic, c.s2, c.sensor, [c.delta, c.gamma, c.lam, c.kappa])
     ).astype(np.float64)
 
 
@@ -83,23 +86,18 @@ def rk4_stability_limit(eigenvalues: np.ndarray) -> float:
 # Source generation
 # ----------------------------------------------------------------------------------------
 
-def _g_nonzero(n: int) -> list[tuple[int, int]]:
-    """Structurally non-zero entries of G: the diagonal and r + s odd."""
-    return [(r, s) for r in range(n) for s in range(n) if r == s or (r + s) % 2 == 1]
-
-
 def _load_coef_lines(n: int, src: str, indent: str) -> list[str]:
-    """Read the packed coefficients ``src`` (a 1-D view) into scalar locals."""
-    lines = []
-    for r, s in _g_nonzero(n):
-        lines.append(f"g{r}_{s} = {src}[{r * n + s}]")
+    """Read the packed coefficients ``src`` (a 1-D view) into the scalar locals of the step:
+    the diagonal of G (gd{r}), p, d, v (N each), dl, gm, la (lambda), ka (kappa)."""
+    lines = [f"gd{r} = {src}[{r * n + r}]" for r in range(n)]
     off = n * n
-    for name in ("p", "d", "v", "c", "q", "e"):
+    for name in ("p", "d", "v"):
         for r in range(n):
             lines.append(f"{name}{r} = {src}[{off + r}]")
         off += n
-    lines.append(f"dl = {src}[{off}]")
-    lines.append(f"gm = {src}[{off + 1}]")
+    off += 3 * n  # cubic, s2, sensor: not needed by the step
+    for k, name in enumerate(("dl", "gm", "la", "ka")):
+        lines.append(f"{name} = {src}[{off + k}]")
     return [indent + line for line in lines]
 
 
@@ -124,15 +122,21 @@ def _forcing_lines(n: int) -> list[str]:
 
 def _acc_lines(n: int, a: list[str], v: list[str], j: int, out: str) -> list[str]:
     """Lines computing ``out{r}`` = a_r'' at stage state (a, v) with the forcing of stage
-    time j: ``F - (G a + delta v + a (cubic S + W))``, S = sum s2 a^2, in explicit FMAs."""
-    lines = [f"qa{s} = q{s} * {a[s]}" for s in range(n)]
-    even = [(f"qa{s}", a[s]) for s in range(0, n, 2)]
-    odd = [(f"qa{s}", a[s]) for s in range(1, n, 2)]
-    lines.append(f"S = {_fma_chain(even, '0.0')} + {_fma_chain(odd, '0.0')}")
+    time j: ``F - (lam A a + diag(G) a + delta v + a (kappa r^2 S + W))``,
+    ``S = sum s^2 a_s^2``, in explicit FMAs with the structural constants as literals."""
+    pattern = aero_pattern(n)
+    lines = [f"sq{s} = {a[s]} * {a[s]}" for s in range(n)]
+    even = [(repr(float((s + 1) ** 2)), f"sq{s}") for s in range(0, n, 2)]
+    odd = [(repr(float((s + 1) ** 2)), f"sq{s}") for s in range(1, n, 2)]
+    lines.append(f"kS = ka * ({_fma_chain(even, '0.0')} + {_fma_chain(odd, '0.0')})")
     for r in range(n):
-        stiff = [(f"g{r}_{s}", a[s]) for rr, s in _g_nonzero(n) if rr == r]
-        inner = f"fma(dl, {v[r]}, {a[r]} * fma(c{r}, S, W{j}))"
-        lines.append(f"{out}{r} = F{j}_{r} - {_fma_chain(stiff, inner)}")
+        inner = f"fma(gd{r}, {a[r]}, fma(dl, {v[r]}, {a[r]} * fma({float((r + 1) ** 2)!r}, kS, W{j})))"
+        terms = [(repr(float(pattern[r, s])), a[s]) for s in range(n) if pattern[r, s] != 0.0]
+        if terms:
+            first, rest = terms[0], terms[1:]
+            aero = _fma_chain(rest, f"{first[0]} * {first[1]}")
+            inner = f"fma(la, {aero}, {inner})"
+        lines.append(f"{out}{r} = F{j}_{r} - {inner}")
     return lines
 
 

@@ -26,6 +26,7 @@ __all__ = [
     "NegativeDampingWarning",
     "PanelParams",
     "coefficients",
+    "aero_pattern",
     "mode_shapes",
 ]
 
@@ -147,7 +148,7 @@ class Coefficients:
     ``w/h = sensor @ a``.
     """
 
-    G: np.ndarray       # (N, N) aerodynamic + bending + in-plane stiffness
+    G: np.ndarray       # (N, N) aerodynamic + bending + in-plane stiffness = lam A + diag
     delta: float        # aerodynamic damping
     gamma: float        # coefficient of Omega^2 a
     p: np.ndarray       # (N,) static pressure load
@@ -156,6 +157,8 @@ class Coefficients:
     cubic: np.ndarray   # (N,) 3 r^2 pi^4 alpha (1 - nu^2)
     s2: np.ndarray      # (N,) s^2
     sensor: np.ndarray  # (N,) sin(r pi z_sensor)
+    lam: float          # lambda, the factor of the aerodynamic pattern A in G
+    kappa: float        # 3 pi^4 alpha (1 - nu^2), so cubic = kappa r^2
 
     @property
     def n_modes(self) -> int:
@@ -177,6 +180,19 @@ def mode_shapes(n_modes: int, z: float | np.ndarray) -> np.ndarray:
     return np.sin(np.multiply.outer(np.asarray(z, dtype=float), r) * np.pi)
 
 
+def aero_pattern(n_modes: int) -> np.ndarray:
+    """``A_rs = 2 r s/(r^2 - s^2) [1 - (-1)^(r+s)]`` (zero on the diagonal): ``G = lam A + diag``.
+
+    The constant, antisymmetric shape of the aerodynamic stiffness (the compiled kernels
+    embed its entries as constants).
+    """
+    r = np.arange(1, n_modes + 1, dtype=float)
+    rr, ss = np.meshgrid(r, r, indexing="ij")
+    odd = 1.0 - (-1.0) ** (rr + ss)               # 2 where r + s is odd, else 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(rr != ss, 2.0 * rr * ss / (rr**2 - ss**2) * odd, 0.0)
+
+
 def coefficients(params: PanelParams) -> Coefficients:
     """Assemble the coefficients of Eq. 20-21 (the only place the model is written down)."""
     if not isinstance(params, PanelParams):
@@ -196,11 +212,8 @@ def coefficients(params: PanelParams) -> Coefficients:
 def _coefficients_cached(params: PanelParams) -> Coefficients:
     n = params.n_modes
     r = np.arange(1, n + 1, dtype=float)
-    rr, ss = np.meshgrid(r, r, indexing="ij")
-    odd = (1.0 - (-1.0) ** (rr + ss))           # 2 where r + s is odd, else 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = np.where(rr != ss, 2.0 * params.lam * rr * ss / (rr**2 - ss**2) * odd, 0.0)
-    g += np.diag((r * np.pi) ** 2 * params.rx + (r * np.pi) ** 4)
+    g = params.lam * aero_pattern(n) + np.diag((r * np.pi) ** 2 * params.rx + (r * np.pi) ** 4)
+    kappa = 3.0 * np.pi**4 * params.alpha * (1.0 - params.nu**2)
 
     beta, mu, a_over_h = params.beta, params.mu, 1.0 / params.h_over_a
     odd_r = 1.0 - (-1.0) ** r                     # 2 for odd r, 0 for even
@@ -211,9 +224,11 @@ def _coefficients_cached(params: PanelParams) -> Coefficients:
         p=2.0 * params.pressure * odd_r / (np.pi * r),
         d=-2.0 * (-1.0) ** r / (np.pi * r) * math.sqrt(beta * params.lam / mu) * a_over_h,
         v=-2.0 * (beta * params.lam / mu) * a_over_h * odd_r / (np.pi * r),
-        cubic=3.0 * r**2 * np.pi**4 * params.alpha * (1.0 - params.nu**2),
+        cubic=kappa * r**2,
         s2=r**2,
         sensor=mode_shapes(n, params.sensor_z),
+        lam=params.lam,
+        kappa=kappa,
     )
     for arr in (coef.G, coef.p, coef.d, coef.v, coef.cubic, coef.s2, coef.sensor):
         arr.flags.writeable = False
