@@ -31,7 +31,7 @@ from flutter_gym.simulate import default_initial_state
 
 HERE = Path(__file__).resolve().parent
 CASE = fg.PanelParams(lam=150.0, rx=-3.0 * np.pi**2)   # the paper's base case
-MANEUVER = fg.SinusoidalPullUp(load_factor=2.0, t_start=1.0, t_end=6.0)
+MANEUVER = fg.SinusoidalPullUp(load_factor=2.0, t_start=1.0, t_end=6.0)  # breakpoints on the grid
 
 
 def best_time(fn, repeats: int = 5, min_time: float = 0.2) -> float:
@@ -53,18 +53,33 @@ def best_time(fn, repeats: int = 5, min_time: float = 0.2) -> float:
 # ---------------------------------------------------------------- baselines ------------
 
 def numpy_rhs(c: fg.Coefficients, man: fg.Maneuver, scale: float):
-    """Eq. 20 as plain vectorised numpy (the reference a user would write first)."""
+    """Eq. 20 as plain vectorised numpy, written as a user would for scipy: the forcing of a
+    constant pull-up precomputed, the half-sine pulse with ``math``."""
+    G, P, D, V, CU, S2, dl, gm = c.G, c.p, c.d, c.v, c.cubic, c.s2, c.delta, c.gamma
     n = c.n_modes
+    if isinstance(man, fg.ConstantPullUp):
+        om = float(man.omega(0.0, scale))
+        F, W = P + om * V, gm * om * om
 
-    def f(t: float, x: np.ndarray) -> np.ndarray:
-        a, v = x[:n], x[n:]
-        om = float(man.omega(t, scale))
-        omd = float(man.omega_rate(t, scale))
-        acc = (c.p + omd * c.d + om * c.v - c.delta * v - c.G @ a
-               - c.cubic * a * (c.s2 @ (a * a)) - c.gamma * om * om * a)
-        return np.concatenate((v, acc))
+        def f(t: float, x: np.ndarray) -> np.ndarray:
+            a, v = x[:n], x[n:]
+            return np.concatenate((v, F - dl * v - G @ a - (CU * (S2 @ (a * a)) + W) * a))
 
-    return f
+        return f
+    if isinstance(man, fg.SinusoidalPullUp):
+        om0 = (man.load_factor - 1.0) * scale
+        t1, t2 = man.t_start, man.t_end
+        k = math.pi / (t2 - t1)
+
+        def f(t: float, x: np.ndarray) -> np.ndarray:
+            a, v = x[:n], x[n:]
+            om = omd = 0.0
+            if t1 < t < t2:
+                om, omd = om0 * math.sin(k * (t - t1)), om0 * k * math.cos(k * (t - t1))
+            return np.concatenate((v, P + omd * D + om * V - dl * v - G @ a - (CU * (S2 @ (a * a)) + gm * om * om) * a))
+
+        return f
+    raise TypeError(f"no numpy rhs for {man!r}")
 
 
 def numpy_rk4(f, x0: np.ndarray, t0: float, dt: float, nsteps: int) -> np.ndarray:
@@ -118,15 +133,14 @@ def naive_numba_rk4(G, p, d, v, cubic, s2, delta, gamma, om, x0, dt, nsteps):
 
 # ---------------------------------------------------------------- core section ---------
 
-def run_core(quick: bool) -> None:
-    p, man = CASE, MANEUVER
-    n = p.n_modes
+def run_single(name: str, man: fg.Maneuver, quick: bool) -> float:
+    """One maneuver: ours vs plain numpy RK4 vs DOP853 at matched accuracy. Returns ns/step."""
+    p, n, t_end = CASE, CASE.n_modes, 10.0
     c = fg.coefficients(p)
     x0 = default_initial_state(n)
     mod = kernels.kernels_for(n)
     coef = kernels.pack(c)
     kind, tab = man.encode(p.ag_over_v0sq)
-    t_end = 10.0
 
     def ours(dt: float) -> np.ndarray:
         steps = round(t_end / dt)
@@ -134,40 +148,41 @@ def run_core(quick: bool) -> None:
         mod.integrate_single(coef, kind, tab, x0, 0.0, dt, steps, steps, out)
         return out[1]
 
-    # accuracy: reference from DOP853 at rtol 1e-13
     f = numpy_rhs(c, man, p.ag_over_v0sq)
-    ref = solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-13, atol=1e-13).y[:, -1]
+    ref = solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-13, atol=1e-14).y[:, -1]
     dop = lambda: solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-9, atol=1e-12)  # noqa: E731
     sol = dop()
     err_dop = np.max(np.abs(sol.y[:, -1] - ref))
-    # the largest RK4 step (among halvings of 1e-3) that matches DOP853's accuracy
-    dt = 1e-3
-    while np.max(np.abs(ours(dt) - ref)) > err_dop and dt > 1e-6:
+    dt = 1e-3  # the largest step among halvings of 1e-3 that is at least as accurate
+    while np.max(np.abs(ours(dt) - ref)) > err_dop and dt > 1e-7:
         dt /= 2
     err_rk4 = np.max(np.abs(ours(dt) - ref))
     steps = round(t_end / dt)
-
     t_ours = best_time(lambda: ours(dt))
-    t_dop = best_time(dop, repeats=3 if quick else 5, min_time=0.1)
-    n_np = 2000 if quick else 10000
-    t_np = best_time(lambda: numpy_rk4(f, x0, 0.0, dt, n_np), repeats=3, min_time=0.1) / n_np * steps
-    om = float(p.omega(2.0))
-    naive = lambda: naive_numba_rk4(c.G, c.p, c.d, c.v, c.cubic, c.s2, c.delta, c.gamma, om, x0, dt, steps)  # noqa: E731
-    t_naive = best_time(naive)
+    t_dop = best_time(dop, repeats=2 if quick else 3, min_time=0.0)
+    n_np = 1000 if quick else 5000
+    t_np = best_time(lambda: numpy_rk4(f, x0, 0.0, dt, n_np), repeats=2, min_time=0.0) / n_np * steps
 
-    ns_step = t_ours / steps * 1e9
-    print(f"[core] single trajectory, {n} modes, tau = {t_end:g}, {MANEUVER}")
-    print(f"  DOP853 rtol=1e-9: {sol.nfev} rhs evaluations, max error {err_dop:.2e}; "
-          f"RK4 dt={dt:g} ({steps} steps) error {err_rk4:.2e}")
-    print(f"  {'implementation':<36}{'time [ms]':>12}{'ns/step':>10}{'ours faster by':>16}")
-    for name, tt in (("flutter_gym RK4 (compiled kernel)", t_ours),
-                     ("straightforward numba RK4", t_naive),
-                     ("plain-numpy RK4 (same equations)", t_np),
-                     ("scipy solve_ivp DOP853 rtol=1e-9", t_dop)):
-        per = f"{tt / steps * 1e9:10.1f}" if "DOP853" not in name else f"{'-':>10}"
-        print(f"  {name:<36}{tt * 1e3:12.3f}{per}{tt / t_ours:15.0f}x")
+    print(f"[core] single trajectory, {n} modes, lambda=150, Rx=-3 pi^2, tau 0..{t_end:g}, {name}: {man!r}")
+    print(f"  accuracy (max |error| of the final state vs DOP853 rtol=1e-13): DOP853 rtol=1e-9 "
+          f"{err_dop:.2e} ({sol.nfev} rhs calls); RK4 dt={dt:g} ({steps} steps) {err_rk4:.2e}")
+    print(f"  {'implementation':<40}{'time [ms]':>12}{'ns/step':>10}{'ours faster by':>16}")
+    for label, tt in (("flutter_gym RK4 (compiled kernel)", t_ours),
+                      ("plain-numpy RK4, same equations", t_np),
+                      ("scipy solve_ivp DOP853 rtol=1e-9", t_dop)):
+        per = f"{tt / steps * 1e9:10.1f}" if "DOP853" not in label else f"{'-':>10}"
+        print(f"  {label:<40}{tt * 1e3:12.3f}{per}{tt / t_ours:15.0f}x")
+    return t_ours / steps * 1e9
 
-    # batched throughput
+
+def run_core(quick: bool) -> None:
+    ns_level = run_single("level flight", fg.ConstantPullUp(1.0), quick)
+    ns_pulse = run_single("half-sine pull-up", MANEUVER, quick)
+
+    p, n = CASE, CASE.n_modes
+    c = fg.coefficients(p)
+    x0 = default_initial_state(n)
+    mod = kernels.kernels_for(n)
     b = 64 if quick else 256
     steps_b = 2000 if quick else 10000
     params = [fg.PanelParams(lam=150.0 + i * 0.1, rx=-3.0 * np.pi**2) for i in range(b)]
@@ -178,18 +193,20 @@ def run_core(quick: bool) -> None:
     done = np.empty(b, dtype=np.int64)
     batch = lambda: mod.integrate_batch(coefs, kinds, tabs, x0s, 0.0, 1e-3, steps_b, steps_b, out, done)  # noqa: E731
     t_batch = best_time(batch, repeats=3)
+    om = float(p.omega(2.0))
     naive_b = lambda: naive_numba_rk4(c.G, c.p, c.d, c.v, c.cubic, c.s2, c.delta, c.gamma, om, x0, 1e-3, steps_b)  # noqa: E731
     t_naive_b = best_time(naive_b, repeats=3)
     single_b = lambda: mod.integrate_single(coefs[0], kinds[0], tabs[0], x0, 0.0, 1e-3, steps_b, steps_b, out[0])  # noqa: E731
     t_single_b = best_time(single_b, repeats=3)
     ns_panel = t_batch / (b * steps_b) * 1e9
-    print(f"[core] batched, B = {b}, {numba.get_num_threads()} threads, constant pull-up n = 2")
-    print(f"  {'implementation':<36}{'ns/panel-step':>14}{'Mpanel-steps/s':>16}{'batched faster by':>19}")
-    for name, per in (("flutter_gym batched kernel", ns_panel),
-                      ("flutter_gym single kernel", t_single_b / steps_b * 1e9),
-                      ("straightforward numba RK4", t_naive_b / steps_b * 1e9)):
-        print(f"  {name:<36}{per:14.2f}{1e3 / per:16.1f}{per / ns_panel:18.1f}x")
-    print(f"  summary: {ns_step:.1f} ns per RK4 step (single), {ns_panel:.2f} ns per panel-step (batched)")
+    print(f"[core] batched, B = {b}, {numba.get_num_threads()} threads, constant pull-up n = 2, {steps_b} steps")
+    print(f"  {'implementation':<40}{'ns/panel-step':>14}{'Mpanel-steps/s':>16}{'batched faster by':>19}")
+    for label, per in (("flutter_gym batched kernel", ns_panel),
+                       ("flutter_gym single kernel", t_single_b / steps_b * 1e9),
+                       ("straightforward numba RK4 (single)", t_naive_b / steps_b * 1e9)):
+        print(f"  {label:<40}{per:14.2f}{1e3 / per:16.1f}{per / ns_panel:18.1f}x")
+    print(f"  summary: {ns_level:.1f} ns per RK4 step (single, level flight), {ns_pulse:.1f} (half-sine pulse); "
+          f"{ns_panel:.2f} ns per panel-step (batched)")
 
 
 SECTIONS = {
