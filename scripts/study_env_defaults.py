@@ -8,7 +8,8 @@ flutter_gym/envs/README.md and the env docstring).
    phases of the large cycle: the fraction that ends on the small cycle, for a grid of
    amplitudes and durations (marking those the default g-onset limit allows).
 4. Open-loop policies in the default env (64 seeds each): return, turn met, small-cycle
-   fraction, largest |w/h| (for the structural limit), turn impulse achievable.
+   fraction, largest |w/h| (for the structural limit), turn impulse achievable; and how
+   much the timing of the return to level flight matters (8 switch times).
 5. The online chaos estimate (EMA of the shadow-trajectory FTLE) on periodic, chaotic and
    fixed-point responses for three averaging windows, and the reference largest Lyapunov
    exponent of fg.lyapunov_exponent.
@@ -129,6 +130,7 @@ def _policy_rollout(cfg_kw: dict, policy, seeds: int) -> dict[str, float]:
     if ok.any():
         amp[ok] = final_cycle_amplitude(cfg.params, x_end[ok], n_end[ok], cfg.rate_per_tau)
     return {
+        "small_per_seed": amp < SMALL_THRESHOLD,
         "return": float(ret.mean()),
         "turn_met": float(np.mean(progress_at_window >= 1.0)),
         "small": float(np.mean(amp < SMALL_THRESHOLD)),
@@ -162,6 +164,18 @@ def section_policies(cfg: EnvConfig, quick: bool) -> None:
         res = _policy_rollout({}, pol, seeds)
         print(f"{name:34s} {res['return']:9.1f} {res['turn_met']:9.2f} {res['progress']:8.2f} {res['small']:10.2f} "
               f"{res['terminated']:10.2f} {res['wmax']:9.3f}")
+    # Timing matters: n = 3, then level-flight command from t_d; 8 values of t_d one
+    # control step apart (0.8 tau, more than the large cycle's period).
+    delays = 14.0 + 0.1 * np.arange(8)
+    hits = []
+    for td in delays:
+        res = _policy_rollout({}, lambda t, c, td=td: to_action(3.0) if t < td - 1e-9 else -1.0, seeds)
+        hits.append(res["small_per_seed"])
+    hits = np.array(hits)
+    print(f"n = 3 until t_d, then n = 1: small-cycle fraction per t_d in {delays[0]:g}..{delays[-1]:g} tau: "
+          + " ".join(f"{h:.2f}" for h in hits.mean(axis=1)))
+    print(f"  best single t_d {hits.mean(axis=1).max():.2f}; choosing t_d per episode (an oracle that knows the "
+          f"phase) {hits.any(axis=0).mean():.2f} of the seeds")
 
 
 def section_chaos(quick: bool) -> None:

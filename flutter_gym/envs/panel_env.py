@@ -67,9 +67,11 @@ class PanelFlutterPullUpEnv(gym.Env):
     Whether the pull-up leaves the panel on the small cycle depends on the phase of the
     oscillation when the load changes: half-sine pulses from 64 phases of the large cycle
     land on the small one for a median 11 % (best 27 %) of the phases over amplitudes
-    1.5-6 and durations 1-20 tau, and no open-loop policy of the default env does better
-    than 16 % (``scripts/study_env_defaults.py``; tables in ``flutter_gym/envs/README.md``);
-    a closed-loop policy sees the phase.
+    1.5-6 and durations 1-20 tau, and the open-loop policies tried in the default env reach
+    at most 28 % (``scripts/study_env_defaults.py``; tables in ``flutter_gym/envs/README.md``).
+    A closed-loop policy sees the phase: switching from n = 3 back to level flight at the
+    best of 8 times 0.1 tau apart, chosen per episode, lands 69 % of the seeds on the small
+    cycle against 28 % for the best fixed switch time.
 
     Time scale: ``t = tau sqrt(rho_m h a^4 / D)``. For the assumed aluminium panel
     (E = 70 GPa, rho_m = 2700 kg/m^3, a = 0.3 m, h = 0.008 a = 2.4 mm, nu = 0.3; with the
