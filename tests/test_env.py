@@ -321,3 +321,15 @@ def test_presets_construct_and_step():
         env.reset(seed=0)
         _, r, _, _, _ = env.step(np.array([0.0], np.float32))
         assert np.isfinite(r), name
+
+
+def test_sensor_observation_and_explicit_initial_state():
+    env = PanelFlutterPullUpEnv(observation="sensors")
+    obs, _ = env.reset(seed=0, options={"x0": np.r_[0.1, np.zeros(11)]})
+    assert obs.shape == (10,) == env.observation_space.shape
+    # w/h = 0.1 sin(pi z) at z = 0.25, 0.5, 0.75
+    np.testing.assert_allclose(obs[:3], 0.1 * np.sin(np.pi * np.array([0.25, 0.5, 0.75])), rtol=1e-6)
+    with pytest.raises(ValueError, match="x0"):
+        env.reset(options={"x0": np.zeros(3)})
+    with pytest.raises(ValueError, match="middle"):
+        env.reset(options={"start": "middle"})
