@@ -190,7 +190,11 @@ def plot_power_spectrum(spectrum: "PowerSpectrum", *, title: str | None = None, 
     for f, pw in zip(spectrum.dominant, spectrum.dominant_power):
         ax.plot(f, pw, "v", color="C3", ms=6)
         ax.annotate(f"{f:.3g}", (f, pw), textcoords="offset points", xytext=(3, 4), fontsize=7)
-    ax.set_xlim(0, f_max if f_max is not None else float(spectrum.freq.max()))
+    top = f_max if f_max is not None else float(spectrum.freq.max())
+    ax.set_xlim(0, top)
+    vis = spectrum.psd[keep & (spectrum.freq <= top)]
+    if vis.size and vis.max() > 0:
+        ax.set_ylim(max(float(vis[vis > 0].min()), 1e-12 * float(vis.max())), 10.0 * float(vis.max()))
     ax.set_xlabel(r"frequency (cycles per unit $\tau$)")
     ax.set_ylabel(r"PSD of $w/h$")
     ax.grid(alpha=0.3)
@@ -213,8 +217,9 @@ def plot_poincare(section: "PoincareSection", *, peaks: "PeakMap | None" = None,
     ax.plot(coord(x), coord(y), ls="none", marker=".", ms=3, color="C0")
     ax.set_xlabel(x)
     ax.set_ylabel(y)
-    names = {section.coordinate: f"x[{section.coordinate}]"}
-    ax.set_title(f"Poincare section {names[section.coordinate]} = {section.level:g} ({section.direction}), "
+    nm = section.x.shape[1] // 2
+    cname = f"a{section.coordinate + 1}" if section.coordinate < nm else f"a{section.coordinate - nm + 1}'"
+    ax.set_title(f"Poincare section {cname} = {section.level:g} ({section.direction}), "
                  f"{len(section)} points", fontsize=9)
     if peaks is not None:
         ax2 = axes[0, 1]

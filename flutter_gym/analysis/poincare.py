@@ -6,7 +6,7 @@ within the sample interval. The default plane is the upward zero crossing of the
 modal rate ``a_1'`` (each crossing is a local minimum of ``a_1``; its image in the
 ``(a_1, w)`` plane shows the distinct orbits of a limit cycle). :func:`peak_map` gives the
 successive local maxima of the sensor deflection (``scipy.signal.find_peaks``) and the
-return map ``w_k -> w_{{k+1}}``. :func:`count_distinct` counts the distinct points of a
+return map ``w_k -> w_{k+1}``. :func:`count_distinct` counts the distinct points of a
 section (the paper's "one / two / three orbits").
 """
 
