@@ -137,7 +137,8 @@ def test_terminated_on_structural_limit_with_reason():
 def test_bad_actions_raise_and_out_of_box_is_clipped():
     env = PanelFlutterPullUpEnv(**SHORT)
     env.reset(seed=0)
-    for bad in (np.array([np.nan]), np.array([np.inf]), np.array([0.1, 0.2]), np.zeros((1, 1)), 0.3, "x"):
+    for bad in (np.array([np.nan]), np.array([np.inf]), np.array([0.1, 0.2]), np.zeros((1, 1)), 0.3, "x",
+                np.array(["x"]), np.array([None])):
         with pytest.raises(ValueError, match="action"):
             env.step(bad)
     e1, e2 = PanelFlutterPullUpEnv(**SHORT), PanelFlutterPullUpEnv(**SHORT)

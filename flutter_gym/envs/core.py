@@ -169,7 +169,9 @@ class BatchCore:
         self.limit = cfg.episode_steps if max_episode_steps is None else min(cfg.episode_steps, int(max_episode_steps))
         self.cfgv = config_vector(cfg, self.limit)
         self.rec_every = int(self.cfgv[ENV_CFG.index("rec_every")])
-        self.n_rec = max(1, cfg.substeps // self.rec_every)
+        self.rec_every = min(self.rec_every, cfg.substeps)  # at least one record per step
+        self.cfgv[ENV_CFG.index("rec_every")] = self.rec_every
+        self.n_rec = cfg.substeps // self.rec_every
         b = num
         self.x = np.zeros((b, self.nx))
         self.y = np.tile(shadow_direction(n), (b, 1))

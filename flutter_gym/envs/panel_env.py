@@ -33,17 +33,15 @@ def parse_config(kwargs: dict[str, Any]) -> EnvConfig:
 
 
 def check_action(action: Any) -> float:
-    """The scalar action in [-1, 1] (clipped); NaN/inf or a shape other than (1,) raise."""
-    if type(action) is np.ndarray and action.shape == (1,):
-        a = float(action[0])
-    else:
-        try:
-            arr = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"PanelFlutterPullUpEnv: action must be a float array of shape (1,), got {action!r}") from None
-        if arr.shape != (1,):
-            raise ValueError(f"PanelFlutterPullUpEnv: action must have shape (1,), got shape {arr.shape}: {action!r}")
-        a = float(arr[0])
+    """The scalar action in [-1, 1] (clipped); NaN/inf, non-numbers or a shape other than
+    (1,) raise ``ValueError``."""
+    try:
+        arr = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"PanelFlutterPullUpEnv: action must be a float array of shape (1,), got {action!r}") from None
+    if arr.shape != (1,):
+        raise ValueError(f"PanelFlutterPullUpEnv: action must have shape (1,), got shape {arr.shape}: {action!r}")
+    a = float(arr[0])
     if not math.isfinite(a):
         raise ValueError(f"PanelFlutterPullUpEnv: action must be finite, got {action!r}")
     return -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
@@ -238,7 +236,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("PanelFlutterPullUpEnv: call reset() before step()")
-        if type(action) is np.ndarray and action.shape == (1,) and -1.0 <= action[0] <= 1.0:
+        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f" and -1.0 <= action[0] <= 1.0:
             self._act[0] = action[0]
         else:
             self._act[0] = check_action(action)
