@@ -149,3 +149,16 @@ def test_linear_matrix():
     A = c.linear_matrix(omega=0.0)
     assert A.shape == (12, 12)
     assert np.trace(A) == pytest.approx(-6 * c.delta)
+
+
+def test_stiffness_is_lam_times_constant_pattern_plus_diagonal():
+    from flutter_gym.params import aero_pattern
+
+    A2 = aero_pattern(2)
+    assert A2 == pytest.approx(np.array([[0.0, -8 / 3], [8 / 3, 0.0]]))
+    p = fg.PanelParams(lam=321.0, rx=-2.5)
+    c = fg.coefficients(p)
+    r = np.arange(1, 7)
+    assert np.allclose(c.G, 321.0 * aero_pattern(6) + np.diag((r * PI) ** 2 * -2.5 + (r * PI) ** 4), rtol=1e-15)
+    assert c.lam == 321.0 and c.kappa == pytest.approx(3 * PI**4 * (1 - 0.09))
+    assert np.allclose(c.cubic, c.kappa * r**2)
