@@ -7,12 +7,12 @@ compiled kernels (:mod:`flutter_gym.kernels`), which evaluate it at every RK4 st
 
 from __future__ import annotations
 
-import math
-import numbers
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
+
+from .validation import real
 
 __all__ = [
     "KIND_CONSTANT",
@@ -28,15 +28,6 @@ __all__ = [
 KIND_CONSTANT = 0
 KIND_SINUSOIDAL = 1
 KIND_PIECEWISE_LINEAR = 2
-
-
-def _finite(owner: str, name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{owner}.{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
-    return value
 
 
 class Maneuver(ABC):
@@ -70,7 +61,7 @@ class ConstantPullUp(Maneuver):
     load_factor: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "load_factor", _finite("ConstantPullUp", "load_factor", self.load_factor))
+        object.__setattr__(self, "load_factor", real("ConstantPullUp.load_factor", self.load_factor))
 
     def load_factor_at(self, t: float | np.ndarray) -> np.ndarray:
         return np.full(np.shape(t), self.load_factor)
@@ -97,7 +88,7 @@ class SinusoidalPullUp(Maneuver):
 
     def __post_init__(self) -> None:
         for name in ("load_factor", "t_start", "t_end"):
-            object.__setattr__(self, name, _finite("SinusoidalPullUp", name, getattr(self, name)))
+            object.__setattr__(self, name, real(f"SinusoidalPullUp.{name}", getattr(self, name)))
         if not self.t_end > self.t_start:
             raise ValueError(
                 f"SinusoidalPullUp needs t_end > t_start, got t_start={self.t_start!r}, t_end={self.t_end!r}"

@@ -19,6 +19,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from .validation import real
+
 __all__ = [
     "DAMPING_CONVENTIONS",
     "MAX_MODES",
@@ -38,15 +40,6 @@ MAX_MODES = 32
 
 class NegativeDampingWarning(UserWarning):
     """The literal ("signed") aerodynamic damping is negative (M < sqrt 2)."""
-
-
-def _check_real(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"PanelParams.{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"PanelParams.{name} must be finite, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -96,7 +89,7 @@ class PanelParams:
         for f in fields(self):
             if f.name in ("n_modes", "damping"):
                 continue
-            object.__setattr__(self, f.name, _check_real(f.name, getattr(self, f.name)))
+            object.__setattr__(self, f.name, real(f"PanelParams.{f.name}", getattr(self, f.name)))
         bounds = {
             "lam": (self.lam >= 0.0, ">= 0"),
             "mu_over_mach": (self.mu_over_mach > 0.0, "> 0"),

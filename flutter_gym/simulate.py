@@ -18,6 +18,7 @@ import numpy as np
 from . import kernels
 from .maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from .params import PanelParams, coefficients
+from .validation import positive
 
 __all__ = [
     "DivergenceWarning",
@@ -101,12 +102,6 @@ def _as_list(value: object, kind: type, what: str) -> list | None:
     raise TypeError(f"simulate: {what} must be a {kind.__name__} or a non-empty sequence of them, got {value!r}")
 
 
-def _positive(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"simulate: {name} must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
 def simulate(
     params: PanelParams | Sequence[PanelParams],
     maneuver: Maneuver | Sequence[Maneuver] | None = None,
@@ -138,7 +133,7 @@ def simulate(
     """
     plist = _as_list(params, PanelParams, "params")
     mlist = _as_list(maneuver if maneuver is not None else ConstantPullUp(1.0), Maneuver, "maneuver")
-    dt = _positive("dt", dt)
+    dt = positive("simulate: dt", dt)
     if isinstance(t_start, bool) or not isinstance(t_start, numbers.Real) or not math.isfinite(t_start):
         raise ValueError(f"simulate: t_start must be a finite number, got {t_start!r}")
     if isinstance(t_end, bool) or not isinstance(t_end, numbers.Real) or not math.isfinite(t_end) or t_end <= t_start:
@@ -147,7 +142,7 @@ def simulate(
     if record_dt is None:
         rec_every = 1
     else:
-        record_dt = _positive("record_dt", record_dt)
+        record_dt = positive("simulate: record_dt", record_dt)
         ratio = record_dt / dt
         rec_every = round(ratio)
         if rec_every < 1 or abs(ratio - rec_every) > 1e-9 * max(1.0, ratio):

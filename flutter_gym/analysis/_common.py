@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -12,19 +11,14 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from ..params import PanelParams, coefficients
 from ..simulate import default_initial_state, max_stable_dt
+from ..validation import positive
 
 __all__ = ["KernelInputs", "Stats", "check_positive", "pack_inputs", "run_stats", "steps_of"]
 
 
 def check_positive(owner: str, name: str, value: object, allow_zero: bool = False) -> float:
     """A finite float > 0 (or >= 0), else ValueError naming the value."""
-    ok = not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value)
-    if ok:
-        ok = value >= 0 if allow_zero else value > 0
-    if not ok:
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{owner}: {name} must be a finite number {bound}, got {value!r}")
-    return float(value)
+    return positive(f"{owner}: {name}", value, allow_zero=allow_zero)
 
 
 def steps_of(owner: str, name: str, t: float, dt: float, multiple: int = 1, allow_zero: bool = False) -> int:

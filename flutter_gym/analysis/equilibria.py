@@ -40,6 +40,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..params import PanelParams, coefficients
+from ..validation import real
 
 __all__ = [
     "Equilibrium",
@@ -114,12 +115,7 @@ def _check_params(params: object) -> PanelParams:
 
 
 def _check_load_factor(load_factor: object) -> float:
-    if isinstance(load_factor, bool) or not isinstance(load_factor, numbers.Real):
-        raise TypeError(f"load_factor must be a real number, got {load_factor!r}")
-    value = float(load_factor)
-    if not math.isfinite(value):
-        raise ValueError(f"load_factor must be finite, got {load_factor!r}")
-    return value
+    return real("load_factor", load_factor)
 
 
 def _static_terms(params: PanelParams, load_factor: float) -> tuple[np.ndarray, np.ndarray]:
