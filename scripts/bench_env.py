@@ -48,7 +48,7 @@ def run(quick: bool = False) -> None:
     for _ in range(20):
         env.step(act)
     core = env._core
-    kernel, args = core.mod.env_step, core.args
+    kernel = core.mod.env_step
     clock = time.perf_counter
     spent = [0.0]
 

@@ -191,7 +191,6 @@ def test_starting_states_on_the_two_limit_cycles():
     env = PanelFlutterPullUpEnv()
     starts = {tuple(env.reset(seed=s)[1]["panel_state"]) for s in range(5)}
     assert len(starts) == 5  # random phase
-    x, _ = env.reset(seed=0, options={"start": "paper"})
     assert env.reset(seed=0, options={"start": "paper"})[1]["panel_state"][6] == 1.0
 
 

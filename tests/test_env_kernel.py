@@ -76,9 +76,9 @@ def test_no_local_name_clash_with_the_core_template():
     end = body.index("X[11, l] = y11")
     loads = [ln for ln in body.splitlines() if re.match(r"^    \w+ = coef\[", ln)]
     coef_locals = {ln.split("=")[0].strip() for ln in loads}
-    lane = set(re.findall(r"^\s+(\w+) = ", body[start:end], re.M))
+    lane = set(re.findall(r"^\s+(\w+) = ", body[start:end], re.MULTILINE))
     outside = "\n".join(ln for ln in (body[:start] + body[end:]).splitlines() if ln not in loads)
-    mine = set(re.findall(r"^\s+(\w+) = ", outside, re.M)) | set(re.findall(r"for (\w+) in", outside))
-    mine |= {x for pair in re.findall(r"^\s+(\w+), (\w+) = ", outside, re.M) for x in pair}
+    mine = set(re.findall(r"^\s+(\w+) = ", outside, re.MULTILINE)) | set(re.findall(r"for (\w+) in", outside))
+    mine |= {x for pair in re.findall(r"^\s+(\w+), (\w+) = ", outside, re.MULTILINE) for x in pair}
     assert not (mine & coef_locals)
     assert not (mine & lane) - {"om0", "omd0", "om1", "omd1", "om2", "omd2"}

@@ -17,11 +17,11 @@ from ..simulate import max_stable_dt
 
 __all__ = [
     "ALUMINIUM",
-    "EnvConfig",
+    "G0",
     "OBSERVATIONS",
     "PRESETS",
     "STARTS",
-    "G0",
+    "EnvConfig",
     "panel_time_scale",
 ]
 

@@ -13,20 +13,20 @@ from types import ModuleType
 import numpy as np
 
 from .. import kernels
+from .._kernel_src_env import ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS
 from ..params import PanelParams, coefficients, mode_shapes
 from ..simulate import simulate
-from .._kernel_src_env import ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS
 from .config import EnvConfig
 
 __all__ = [
-    "BatchCore",
-    "OBS_CLIP",
     "EPS_SHADOW",
+    "OBS_CLIP",
     "POS_SCALE",
     "RATE_SCALE",
+    "BatchCore",
     "attractor_samples",
-    "observation_map",
     "observation_bounds",
+    "observation_map",
     "start_state",
 ]
 

@@ -44,7 +44,7 @@ def check_action(action: Any) -> float:
     a = float(arr[0])
     if not math.isfinite(a):
         raise ValueError(f"PanelFlutterPullUpEnv: action must be finite, got {action!r}")
-    return -1.0 if a < -1.0 else (1.0 if a > 1.0 else a)
+    return -1.0 if a < -1.0 else (min(a, 1.0))
 
 
 class PanelFlutterPullUpEnv(gym.Env):
