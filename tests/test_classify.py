@@ -84,3 +84,12 @@ def test_transient_rule_and_validation():
         classify(BASE, None, 1.0, 1.0, max_points=1)
     with pytest.raises(TypeError, match="PanelParams"):
         classify("panel")
+
+
+@pytest.mark.parametrize("load_factor", [1.0, 1.5])
+def test_strong_compression_is_broadly_chaotic(load_factor):
+    # Rx = -4 pi^2, lam in 120-220: chaos over most of the (lam, n) plane (the paper: "broadly";
+    # scripts/plot_analysis.py maps it). Here even level flight is chaotic (lle 1.73 at n = 1).
+    r = classify(fg.PanelParams(lam=150.0, rx=-4.0 * np.pi**2), fg.ConstantPullUp(load_factor))
+    assert r.kind == "chaotic"
+    assert r.lle > 0.5

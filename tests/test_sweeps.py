@@ -148,3 +148,37 @@ def test_cli_sweep_json_and_npz(tmp_path, capsys):
     assert summary["chunks"]["computed"] == 1
     with np.load(out) as z:
         np.testing.assert_array_equal(z["w_min"], ref.w_min)
+
+
+_KILL_SCRIPT = """
+import sys, numpy as np, flutter_gym as fg
+from flutter_gym.analysis import bifurcation
+bifurcation(fg.PanelParams(), lam=np.linspace(300.0, 450.0, 24), chunk_size=2, t_transient=100.0,
+            t_measure=50.0, checkpoint_dir=sys.argv[1], progress=False)
+"""
+
+
+@pytest.mark.slow
+def test_checkpoint_survives_sigkill(tmp_path):
+    # A real kill (SIGKILL, no cleanup) mid-sweep, then a resume that runs only the missing chunks.
+    import subprocess
+    import sys
+    import time
+
+    ck = tmp_path / "ck"
+    proc = subprocess.Popen([sys.executable, "-c", _KILL_SCRIPT, str(ck)])
+    try:
+        deadline = time.monotonic() + 120.0
+        while not list(ck.glob("chunk_*.npz")) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.wait()
+    saved = sorted(int(p.stem.split("_")[1]) for p in ck.glob("chunk_*.npz"))
+    assert len(saved) >= 1
+    kw = dict(t_transient=100.0, t_measure=50.0, progress=False)
+    lams = np.linspace(300.0, 450.0, 24)
+    resumed = bifurcation(FLAT, lam=lams, chunk_size=2, checkpoint_dir=ck, **kw)
+    assert resumed.run.loaded == tuple(saved)
+    assert resumed.run.computed == tuple(i for i in range(12) if i not in saved)
+    _same(bifurcation(FLAT, lam=lams, chunk_size=2, **kw), resumed)
