@@ -59,23 +59,21 @@ def _stats_update(step, n_transient, lo, w, t, h, section, level, max_points, WK
             y0 = WP[0, l]
             y1 = WP[1, l]
             if step >= n_transient + 1 and y1 > y0 and y1 >= wn:
-                k = npeaks[b]
-                if k < max_points:
-                    den = y0 - 2.0 * y1 + wn
-                    pk = y1
-                    if den < 0.0:
-                        pk = y1 - 0.125 * (y0 - wn) * (y0 - wn) / den
-                    peaks[b, k] = pk
-                npeaks[b] = k + 1
+                k = npeaks[b] % max_points
+                den = y0 - 2.0 * y1 + wn
+                pk = y1
+                if den < 0.0:
+                    pk = y1 - 0.125 * (y0 - wn) * (y0 - wn) / den
+                peaks[b, k] = pk
+                npeaks[b] += 1
             if sp < 0.0 and sn >= 0.0:
-                k = ncross[b]
-                if k < max_points:
-                    frac = -sp / (sn - sp)
-                    cross[b, k, 0] = t + frac * h
-                    cross[b, k, 1] = y1 + frac * (wn - y1)
-                    for i in range(NX):
-                        cross[b, k, 2 + i] = XP[i, l] + frac * (WK[i * BLOCK + l] - XP[i, l])
-                ncross[b] = k + 1
+                k = ncross[b] % max_points
+                frac = -sp / (sn - sp)
+                cross[b, k, 0] = t + frac * h
+                cross[b, k, 1] = y1 + frac * (wn - y1)
+                for i in range(NX):
+                    cross[b, k, 2 + i] = XP[i, l] + frac * (WK[i * BLOCK + l] - XP[i, l])
+                ncross[b] += 1
         WP[0, l] = WP[1, l]
         WP[1, l] = wn
         for i in range(NX):
@@ -90,9 +88,10 @@ def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section,
 
     The step is the core's wk_step (the very arithmetic of integrate_batch). Per lane b:
     min/max/mean/mean-square of the sensor deflection w; local maxima of w (count
-    npeaks[b], the first max_points values in peaks[b], vertex of the parabola through
-    the three samples); upward crossings of x[section] = level (count ncross[b]; the first
-    max_points in cross[b, k] = (t, w, x_0..x_{{NX-1}}), linearly interpolated within the
+    npeaks[b]; the LAST max_points values kept in peaks[b] as a ring buffer, the k-th at
+    k % max_points; vertex of the parabola through the three samples); upward crossings of
+    x[section] = level (count ncross[b]; ring buffer of the last max_points, the k-th in
+    cross[b, k % max_points] = (t, w, x_0..x_{{NX-1}}), linearly interpolated within the
     step); the final state x_final[b]. done[b] = completed steps (< total: the state
     turned non-finite, the reductions then cover what was computed).
     """

@@ -50,6 +50,10 @@ def test_kernel_section_equals_stored_trajectory_section():
     assert np.allclose(st.cross[0, :k, 1], sec.w, atol=1e-9)
     assert np.allclose(st.cross[0, :k, 2:], sec.x, atol=1e-9)
     assert st.w_max[0] == pytest.approx(traj.w[traj.t > 300.0].max(), abs=1e-12)
+    # with fewer slots the kernel keeps the LAST crossings (ring buffer), oldest first
+    few = run_stats(inp, 0.0, 1e-3, 300000, 20000, section=6, max_points=16)
+    assert few.n_cross[0] == k
+    assert np.allclose(few.cross[0, :, 0], sec.t[-16:], atol=1e-9)
 
 
 def test_three_orbit_cycle_peaks_and_spectrum():

@@ -97,9 +97,10 @@ def pack_inputs(
 class Stats:
     """In-kernel reductions of a batch (see ``batch_stats`` in the kernel template).
 
-    Attributes (leading axis B): w_min, w_max, w_mean, w_rms; n_peaks and peaks (B, M)
-    (NaN-padded); n_cross and cross (B, M, 2 + 2N) = (t, w, x) at the section crossings
-    (NaN-padded); x_final (B, 2N); done (B,) completed steps; n_steps.
+    Attributes (leading axis B): w_min, w_max, w_mean, w_rms; n_peaks (counts) and peaks
+    (B, M): the last M local maxima of w, oldest first (NaN-padded); n_cross and cross
+    (B, M, 2 + 2N) = (t, w, x) at the last M section crossings, oldest first (NaN-padded);
+    x_final (B, 2N); done (B,) completed steps; n_steps.
     """
 
     def __init__(self, **arrays: np.ndarray) -> None:
@@ -136,5 +137,14 @@ def run_stats(
     mod.batch_stats(inp.coefs, inp.kinds, inp.tabs, inp.x0s, float(t_start), float(dt), int(n_transient),
                     int(n_measure), int(section), float(level), m, x_final, wmin, wmax, wmean, wms,
                     npeaks, peaks, ncross, cross, done)
+    _chronological(peaks, npeaks)
+    _chronological(cross, ncross)
     return Stats(w_min=wmin, w_max=wmax, w_mean=wmean, w_rms=np.sqrt(wms), n_peaks=npeaks, peaks=peaks,
                  n_cross=ncross, cross=cross, x_final=x_final, done=done, n_steps=n_transient + n_measure)
+
+
+def _chronological(ring: np.ndarray, count: np.ndarray) -> None:
+    """Reorder the kernel's ring buffers (B, M, ...) in place: oldest kept entry first."""
+    m = ring.shape[1]
+    for b in np.flatnonzero(count > m):
+        ring[b] = np.roll(ring[b], -int(count[b] % m), axis=0)

@@ -14,7 +14,7 @@ Thresholds (module constants), applied in this order to the measured window:
 2. ``fixed_point``: deflection range ``w_max - w_min < FIXED_RANGE`` (1e-4) or a clearly
    contracting flow ``lle < -FIXED_LLE`` (0.02).
 3. ``periodic``: the Poincare points (upward zero crossings of ``a_1'``, full state there,
-   at most ``max_points``) fall into at most ``MAX_ORBITS`` (32) clusters of diameter below
+   the last ``max_points`` of the window) fall into at most ``MAX_ORBITS`` (32) clusters of diameter below
    ``ORBIT_TOL`` (1 %) of the deflection range (complete linkage, on ``(w, a_1..a_N)``),
    each visited at least twice; ``n_orbits`` is the number of clusters (the paper's
    "one / two / three orbits") and ``period`` = n_orbits x the mean return interval.
@@ -70,8 +70,8 @@ class Response:
         period: period in ``tau`` (periodic only, else None).
         n_orbits: distinct Poincare points (periodic only, else None).
         n_crossings: Poincare crossings in the window.
-        section: (K, 2 + 2N) Poincare points ``(t, w, x)`` (at most max_points).
-        peaks: (M,) the first local maxima of ``w``.
+        section: (K, 2 + 2N) the last (at most max_points) Poincare points ``(t, w, x)``.
+        peaks: (M,) the last (at most max_points) local maxima of ``w``.
         x_final: (2N,) final state. t_transient, t_measure: the windows used.
     """
 
@@ -156,7 +156,7 @@ def classify(
         t_transient: discarded time (default :func:`default_transient`).
         t_measure: measured window (reductions, Poincare points, Lyapunov average).
         dt: RK4 step. x0: initial state (default the paper's ``a_1' = 1``).
-        max_points: Poincare points kept for the orbit count.
+        max_points: Poincare points kept (the last ones of the window) for the orbit count.
     """
     owner = "classify"
     if not isinstance(params, PanelParams):
