@@ -93,3 +93,16 @@ def test_strong_compression_is_broadly_chaotic(load_factor):
     r = classify(fg.PanelParams(lam=150.0, rx=-4.0 * np.pi**2), fg.ConstantPullUp(load_factor))
     assert r.kind == "chaotic"
     assert r.lle > 0.5
+
+
+def test_quasi_periodic_torus():
+    # lam = 170, Rx = -3 pi^2, n = 1.6: the Poincare points fill closed curves (a 2-torus,
+    # scripts/plot_analysis.py class map), the leading exponent is zero.
+    r = classify(fg.PanelParams(lam=170.0, rx=-3.0 * np.pi**2), fg.ConstantPullUp(1.6))
+    assert r.kind == "quasi_periodic"
+    assert abs(r.lle) < 0.01 and r.period is None
+    x = r.section[:, 2:8]
+    d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2)
+    np.fill_diagonal(d, np.inf)
+    # points never repeat (a periodic orbit repeats to ~1e-8)
+    assert np.median(d.min(axis=1)) > 1e-5 * (r.w_max - r.w_min)
