@@ -687,7 +687,18 @@ def _source(n: int) -> str:
         WK_FROM_Y=_indent_block(wk_store),
     )
     parts = (_TEMPLATE, _kernel_src_analysis.TEMPLATE, _kernel_src_env.TEMPLATE)
-    return "\n\n".join(part.format(**fields) for part in parts if part)
+    src = "\n\n".join(part.format(**fields) for part in parts if part)
+    return src + _serial_twin(src, "integrate_batch")
+
+
+def _serial_twin(src: str, name: str) -> str:
+    """A copy of the parallel kernel ``name`` compiled without threads (``name_serial``):
+    one block gains nothing from threads, and OpenMP start-up dominates small calls."""
+    head = f"@njit(cache=True, parallel=True)\ndef {name}("
+    start = src.index(head)
+    end = src.index("\n\n\n@", start)
+    body = src[start:end].replace(head, f"@njit(cache=True)\ndef {name}_serial(", 1)
+    return "\n\n\n" + body + "\n"
 
 
 def _load_coef_lines_lane(n: int, indent: str) -> list[str]:

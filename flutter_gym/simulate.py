@@ -186,7 +186,8 @@ def simulate(
     else:
         out = np.empty((b, n_rec, 2 * n))
         done_arr = np.empty(b, dtype=np.int64)
-        mod.integrate_batch(coefs, kinds, tabs, x0_arr, float(t_start), dt, nsteps, rec_every, out, done_arr)
+        kernel = mod.integrate_batch if b > kernels.BLOCK else mod.integrate_batch_serial
+        kernel(coefs, kinds, tabs, x0_arr, float(t_start), dt, nsteps, rec_every, out, done_arr)
 
     t = t_start + dt * rec_every * np.arange(n_rec)
     diverged = done_arr < nsteps
