@@ -7,13 +7,13 @@ values raise ``ValueError`` / ``TypeError`` naming the value and what is allowed
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from ..params import PanelParams
 from ..simulate import max_stable_dt
+from ..validation import real
 
 __all__ = [
     "ALUMINIUM",
@@ -51,12 +51,7 @@ def panel_time_scale(
 
 
 def _real(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"PanelFlutterPullUpEnv: {name} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"PanelFlutterPullUpEnv: {name} must be finite, got {value!r}")
-    return value
+    return real(f"PanelFlutterPullUpEnv: {name}", value)
 
 
 @dataclass(frozen=True)
