@@ -184,6 +184,15 @@ def build_parser() -> argparse.ArgumentParser:
     if add_sweep_parser is not None:
         add_sweep_parser(sub)
 
+    from .paper_cli import add_reproduce_parser
+
+    add_reproduce_parser(sub)
+
+    from .evaluation.cli import add_evaluate_parser, add_train_parser
+
+    add_evaluate_parser(sub)
+    add_train_parser(sub)
+
     bench = sub.add_parser("bench", help="run scripts/bench.py (speed ratios side by side)")
     bench.add_argument("--quick", action="store_true")
     bench.add_argument("--only", action="append", help="section name (core, flutter, sweeps, env)")

@@ -1,0 +1,490 @@
+"""The evaluation harness behind ``flutter-gym evaluate``.
+
+Every policy (scripted family best members, shipped learned policies) flies the same K
+episodes: lane i starts where ``PanelFlutterPullUp-v0`` reset with seed ``seed + i`` starts
+(same generator, same start state), and all lanes of a policy are stepped by the env's own
+compiled batch kernel (:class:`flutter_gym.envs.core.BatchCore`, the one the scalar env, the
+vector env and the SB3 adapter call), so the returns are the env's returns.
+
+Per episode: the return; turn met (``J/J_req >= 1`` at the end of the maneuver window);
+*ended on the small limit cycle* -- the final panel state is flown on (the load factor
+ramped back to 1 at the g-onset limit, then level flight) for ``level_time`` tau with
+:func:`flutter_gym.simulate` (all lanes in one batch) and the amplitude ``max |w/h|`` over the
+last 5 tau is compared with ``SMALL_LCO_THRESHOLD`` = 0.5 (the small cycle's is 0.365, the
+large one's 0.641); the fraction of control steps whose online chaos estimate (the env's
+Lyapunov EMA) exceeds ``CHAOS_THRESHOLD`` = 0.3 1/tau (limit cycles stay within -0.4 ..
++0.23), counted after the EMA's 5-tau warm-up; max ``|w/h|``; fatigue damage of the episode's sensor history (0.01 tau records) by
+rainflow counting and Miner's rule (:mod:`flutter_gym.evaluation.fatigue`).
+
+Safety: learned policies are SB3 zips and VecNormalize pickles. Both execute code when
+loaded (pickle), so the harness loads only the files of ``agents/policies/manifest.json``
+(shipped with the package) or paths the user names explicitly (``--policy``,
+``--policy-dir``). Never load such files from an untrusted source.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
+from .scripted import ScriptedPolicy, load_best
+from .train import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, repo_root
+
+__all__ = [
+    "CHAOS_THRESHOLD",
+    "LEVEL_TIME",
+    "SMALL_LCO_THRESHOLD",
+    "EpisodeBatch",
+    "LearnedPolicy",
+    "add_evaluate_arguments",
+    "evaluate",
+    "evaluate_scripted_batch",
+    "load_learned",
+    "run_episodes",
+    "small_lco_amplitude",
+    "summarize",
+]
+
+SMALL_LCO_THRESHOLD = 0.5
+CHAOS_THRESHOLD = 0.3
+LEVEL_TIME = 30.0
+#: The chaos estimate is an EMA started at 0 with a 5 tau window: steps before this tau are
+#: not counted in the chaotic-time fraction.
+CHAOS_WARMUP = 5.0
+#: env kwargs that belong to the task (reward, windows) and are set by the evaluation, not
+#: by a learned policy's training kwargs.
+_TASK_KEYS = ("w_deflection", "w_chaos", "w_effort", "w_turn", "w_termination", "required_turn",
+              "structural_limit", "start", "params", "maneuver_window", "coast_window", "n_min", "n_max",
+              "onset_rate_limit", "tau_seconds", "dt")
+
+ActionFn = Callable[[np.ndarray, int, float], np.ndarray]
+
+
+@dataclass
+class EpisodeBatch:
+    """Per-lane results of one policy on B episodes."""
+
+    seeds: list[int]
+    returns: np.ndarray          # (B,)
+    turn_progress: np.ndarray    # (B,) J/J_req at the end of the maneuver window
+    terminated: np.ndarray       # (B,) bool
+    final_state: np.ndarray      # (B, 2N)
+    final_load: np.ndarray       # (B,)
+    load_factor: np.ndarray      # (B, steps) load factor at the end of each control step
+    w: np.ndarray                # (B, steps * records) sensor w/h, NaN after termination
+    chaos: np.ndarray            # (B, steps) online Lyapunov EMA
+    t_w: np.ndarray              # (steps * records,)
+    t_step: np.ndarray           # (steps,)
+    small_amplitude: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (B,)
+    damage: np.ndarray = field(default_factory=lambda: np.zeros(0))           # (B,)
+
+
+def _start_states(cfg: Any, seeds: list[int]) -> np.ndarray:
+    from gymnasium.utils import seeding
+
+    from ..envs.core import start_state
+
+    return np.stack([start_state(cfg, seeding.np_random(int(s))[0]) for s in seeds])
+
+
+def run_episodes(action_fn: ActionFn, seeds: list[int], env_kwargs: dict[str, Any] | None = None,
+                 level_time: float = LEVEL_TIME, x0: np.ndarray | None = None) -> EpisodeBatch:
+    """Fly one episode per seed with ``action_fn(obs (B, d) float32, k, tau) -> actions (B,)``."""
+    from ..envs.core import BatchCore
+    from ..envs.panel_env import parse_config
+
+    cfg = parse_config(dict(env_kwargs or {}))
+    b = len(seeds)
+    core = BatchCore(cfg, b)
+    starts = _start_states(cfg, seeds) if x0 is None else np.asarray(x0, dtype=float)
+    for i in range(b):
+        core.reset_lane(i, starts[i])
+    steps = cfg.episode_steps
+    nrec = core.n_rec
+    ret = np.zeros(b)
+    alive = np.ones(b, dtype=bool)
+    terminated = np.zeros(b, dtype=bool)
+    prog = np.zeros(b)
+    load = np.full((b, steps), np.nan)
+    w = np.full((b, steps * nrec), np.nan)
+    chaos = np.full((b, steps), np.nan)
+    final_x = starts.copy()
+    final_n = np.ones(b)
+    for k in range(steps):
+        act = np.asarray(action_fn(core.obs.copy(), k, k * cfg.control_interval), dtype=np.float64).reshape(b)
+        core.step(np.clip(act, -1.0, 1.0))
+        st = core.stats
+        ret += np.where(alive, st[:, 7], 0.0)
+        load[alive, k] = core.nload[alive]
+        w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
+        chaos[alive, k] = core.book[alive, 2]
+        final_x[alive] = core.x[alive]
+        final_n[alive] = core.nload[alive]
+        if k == cfg.maneuver_steps - 1:
+            prog = np.where(alive, st[:, 16], prog)
+        term = alive & (st[:, 13] > 0.5)
+        if k < cfg.maneuver_steps - 1:
+            prog = np.where(term, st[:, 16], prog)
+        terminated |= term
+        alive &= ~term
+    dt_rec = cfg.control_interval / nrec
+    batch = EpisodeBatch(
+        seeds=list(seeds), returns=ret, turn_progress=prog, terminated=terminated, final_state=final_x,
+        final_load=final_n, load_factor=load, w=w, chaos=chaos,
+        t_w=(np.arange(steps * nrec) + 1) * dt_rec, t_step=(np.arange(steps) + 1) * cfg.control_interval,
+    )
+    batch.small_amplitude = small_lco_amplitude(cfg, final_x, final_n, level_time)
+    batch.small_amplitude[terminated] = np.inf
+    k_sigma = stress_per_unit_w(nu=cfg.params.nu, h_over_a=cfg.params.h_over_a)
+    batch.damage = np.array([miner_damage(row, DEFAULT_SN, k_sigma) for row in w])
+    return batch
+
+
+def small_lco_amplitude(cfg: Any, x: np.ndarray, n_final: np.ndarray, level_time: float = LEVEL_TIME,
+                        window: float = 5.0) -> np.ndarray:
+    """max |w/h| over the last ``window`` tau of ``level_time`` tau flown from states ``x``
+    (B, 2N): the load factor ramps from ``n_final`` back to 1 at the g-onset limit, then level."""
+    from ..maneuvers import ScheduledPullUp
+    from ..simulate import simulate
+
+    if level_time <= window:
+        raise ValueError(f"evaluate: level_time must exceed {window} tau, got {level_time!r}")
+    ok = np.all(np.isfinite(x), axis=1) & np.isfinite(n_final)
+    out = np.full(x.shape[0], np.inf)
+    if not np.any(ok):
+        return out
+    rate = cfg.rate_per_tau
+    mans = []
+    for n in n_final[ok]:
+        t_down = max(abs(float(n) - 1.0) / rate, 1e-3)
+        mans.append(ScheduledPullUp((0.0, t_down), (float(n), 1.0)))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tr = simulate([cfg.params] * int(ok.sum()), mans, level_time, dt=cfg.dt, x0=x[ok], record_dt=0.01)
+    w = np.atleast_2d(tr.w)
+    tail = tr.t >= tr.t[-1] - window
+    amp = np.max(np.abs(w[:, tail]), axis=1)
+    amp[~np.isfinite(amp)] = np.inf
+    out[ok] = amp
+    return out
+
+
+def _t_quantile(k: int) -> float:
+    if k < 2:
+        return float("nan")
+    try:
+        from scipy.stats import t
+
+        return float(t.ppf(0.975, k - 1))
+    except ImportError:  # pragma: no cover
+        return 1.96
+
+
+def summarize(name: str, kind: str, batch: EpisodeBatch, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One row of the evaluation table (DESIGN §2 names first)."""
+    k = len(batch.seeds)
+    r = batch.returns
+    ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
+    absw = np.nanmax(np.abs(batch.w), axis=1)
+    warm = batch.t_step > CHAOS_WARMUP
+    chaotic = np.nanmean(np.where(np.isnan(batch.chaos[:, warm]), np.nan, batch.chaos[:, warm] > CHAOS_THRESHOLD), axis=1)
+    row = {
+        "name": name,
+        "kind": kind,
+        "mean_return": float(np.mean(r)),
+        "small_lco_fraction": float(np.mean(batch.small_amplitude < SMALL_LCO_THRESHOLD)),
+        "turn_met_fraction": float(np.mean((batch.turn_progress >= 1.0) & ~batch.terminated)),
+        "return_ci95": ci,
+        "return_std": float(np.std(r, ddof=1)) if k > 1 else 0.0,
+        "chaotic_time_fraction": float(np.mean(chaotic)),
+        "max_abs_w": float(np.max(absw)),
+        "mean_max_abs_w": float(np.mean(absw)),
+        "fatigue_damage": float(np.mean(batch.damage)),
+        "terminated_fraction": float(np.mean(batch.terminated)),
+        "mean_turn_progress": float(np.mean(batch.turn_progress)),
+        "episodes": k,
+        "seeds": [int(batch.seeds[0]), int(batch.seeds[-1])] if k else [],
+    }
+    if extra:
+        row.update(extra)
+    return row
+
+
+# ---- scripted --------------------------------------------------------------------------------
+def scripted_action_fn(policies: list[ScriptedPolicy], per_policy: int, cfg: Any) -> ActionFn:
+    """Actions for lanes ``j * per_policy + s`` (policy j, seed s)."""
+
+    def fn(obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        a = np.array([p.action(tau, cfg.n_min, cfg.n_max) for p in policies])
+        return np.repeat(a, per_policy)
+
+    return fn
+
+
+def evaluate_scripted_batch(policies: list[ScriptedPolicy], seeds: list[int], env_kwargs: dict[str, Any],
+                            level_time: float = LEVEL_TIME, return_batches: bool = False):
+    """Summaries of several scripted policies on the same seeds, all in one kernel batch."""
+    from ..envs.panel_env import parse_config
+
+    cfg = parse_config(dict(env_kwargs))
+    s = len(seeds)
+    starts = _start_states(cfg, seeds)
+    big = run_episodes(scripted_action_fn(policies, s, cfg), list(seeds) * len(policies), env_kwargs,
+                       level_time, x0=np.tile(starts, (len(policies), 1)))
+    rows, batches = [], []
+    for j, p in enumerate(policies):
+        sl = slice(j * s, (j + 1) * s)
+        sub = EpisodeBatch(seeds=list(seeds), returns=big.returns[sl], turn_progress=big.turn_progress[sl],
+                           terminated=big.terminated[sl], final_state=big.final_state[sl],
+                           final_load=big.final_load[sl], load_factor=big.load_factor[sl], w=big.w[sl],
+                           chaos=big.chaos[sl], t_w=big.t_w, t_step=big.t_step,
+                           small_amplitude=big.small_amplitude[sl], damage=big.damage[sl])
+        rows.append(summarize(p.name, "scripted", sub, {"family": p.family, "params": dict(p.params)}))
+        batches.append(sub)
+    return (rows, batches) if return_batches else rows
+
+
+# ---- learned ---------------------------------------------------------------------------------
+@dataclass
+class LearnedPolicy:
+    """An SB3 model with the observation statistics of its VecNormalize (if any)."""
+
+    name: str
+    model: Any
+    env_kwargs: dict[str, Any]
+    obs_mean: np.ndarray | None = None
+    obs_var: np.ndarray | None = None
+    clip_obs: float = 10.0
+    epsilon: float = 1e-8
+    entry: dict[str, Any] = field(default_factory=dict)
+
+    def action_fn(self) -> ActionFn:
+        def fn(obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+            o = obs.astype(np.float32)
+            if self.obs_mean is not None:
+                o = np.clip((o - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
+                            -self.clip_obs, self.clip_obs).astype(np.float32)
+            a, _ = self.model.predict(o, deterministic=True)
+            return np.asarray(a, dtype=np.float64).reshape(-1)
+
+        return fn
+
+
+def default_policy_dir() -> Path:
+    return repo_root() / "agents" / "policies"
+
+
+def _decode_env_kwargs(kw: dict[str, Any]) -> dict[str, Any]:
+    out = dict(kw)
+    if isinstance(out.get("params"), dict):
+        from ..params import PanelParams
+
+        out["params"] = PanelParams(**out["params"])
+    if isinstance(out.get("sensor_points"), list):
+        out["sensor_points"] = tuple(out["sensor_points"])
+    return out
+
+
+def _guess_algo(path: Path) -> str:
+    """The SB3 class of a saved model from the parameter names in its ``data`` (no unpickling)."""
+    import zipfile
+
+    with zipfile.ZipFile(path) as z:
+        keys = set(json.loads(z.read("data")))
+    if "clip_range" in keys and "n_epochs" in keys:
+        return "PPO"
+    if "policy_delay" in keys:
+        return "TD3"
+    if "target_entropy" in keys:
+        return "SAC"
+    if "n_steps" in keys and "gae_lambda" in keys:
+        return "A2C"
+    raise ValueError(f"evaluate: cannot tell the SB3 algorithm of {str(path)!r}; name it in a manifest ('algo')")
+
+
+def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name: str | None = None,
+                 algo: str | None = None, env_kwargs: dict[str, Any] | None = None,
+                 entry: dict[str, Any] | None = None) -> LearnedPolicy:
+    """Load an SB3 zip (and its VecNormalize pickle) that the user named or the package ships.
+
+    Warning: both files run code when unpickled; load them only from trusted sources."""
+    try:
+        import stable_baselines3 as sb3
+        from stable_baselines3.common.vec_env import VecNormalize
+    except ImportError as exc:  # pragma: no cover
+        raise ImportError("learned policies need the 'train' extra: pip install 'flutter_gym[train]'") from exc
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"evaluate: policy file {str(path)!r} does not exist")
+    cls = None
+    if algo is not None:
+        cls = getattr(sb3, algo, None)
+        if cls is None:
+            raise ValueError(f"evaluate: algo {algo!r} is not an SB3 class (PPO, SAC, TD3, ...)")
+    if cls is None:
+        cls = getattr(sb3, _guess_algo(path))
+    model = cls.load(str(path), device="cpu")
+    pol = LearnedPolicy(name or path.stem, model, dict(env_kwargs or {}), entry=dict(entry or {}))
+    if vecnormalize is not None:
+        vn_path = Path(vecnormalize)
+        if not vn_path.is_file():
+            raise ValueError(f"evaluate: VecNormalize file {str(vn_path)!r} does not exist")
+        import pickle
+
+        with open(vn_path, "rb") as fh:
+            vn = pickle.load(fh)  # noqa: S301 - trusted files only (see module docstring)
+        if not isinstance(vn, VecNormalize):
+            raise ValueError(f"evaluate: {str(vn_path)!r} is not a VecNormalize pickle")
+        if vn.norm_obs:
+            pol.obs_mean = np.asarray(vn.obs_rms.mean, dtype=np.float32)
+            pol.obs_var = np.asarray(vn.obs_rms.var, dtype=np.float32)
+            pol.clip_obs = float(vn.clip_obs)
+            pol.epsilon = float(vn.epsilon)
+    return pol
+
+
+def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
+    """Every policy of ``policy_dir/manifest.json`` (default: the shipped ``agents/policies``)."""
+    d = Path(policy_dir) if policy_dir is not None else default_policy_dir()
+    mf = d / "manifest.json"
+    if not mf.is_file():
+        if policy_dir is not None:
+            raise ValueError(f"evaluate: {str(mf)!r} does not exist")
+        return []
+    entries = json.loads(mf.read_text())
+    if not isinstance(entries, list):
+        raise ValueError(f"evaluate: {str(mf)!r} must hold a list of policies")
+    out = []
+    for e in entries:
+        for key in ("file", "algo", "env_id", "env_kwargs", "vecnormalize", "train_command", "seed"):
+            if key not in e:
+                raise ValueError(f"evaluate: manifest entry {e!r} lacks {key!r}")
+        f = Path(e["file"])
+        if f.is_absolute() or ".." in f.parts:
+            raise ValueError(f"evaluate: manifest file names must be relative to {str(d)!r}, got {e['file']!r}")
+        vn = d / e["vecnormalize"] if e["vecnormalize"] else None
+        out.append(load_learned(d / f, vn, name=f.stem, algo=e["algo"],
+                                env_kwargs=_decode_env_kwargs(e["env_kwargs"]), entry=e))
+    return out
+
+
+def _policy_env_kwargs(task: dict[str, Any], policy_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The evaluation task with a learned policy's observation-side options."""
+    kw = dict(task)
+    for k, v in policy_kwargs.items():
+        if k not in _TASK_KEYS:
+            kw[k] = v
+    return kw
+
+
+# ---- the whole evaluation --------------------------------------------------------------------
+def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict[str, Any] | None = None,
+             scripted: list[ScriptedPolicy] | None = None, learned: list[LearnedPolicy] | None = None,
+             level_time: float = LEVEL_TIME) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
+    """Rows of the table and the per-policy episode batches (scripted first, then learned)."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"evaluate: episodes must be an int >= 1, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"evaluate: seed must be an int >= 0, got {seed!r}")
+    task = dict(env_kwargs or {})
+    seeds = [seed + i for i in range(episodes)]
+    scripted = load_best() if scripted is None else scripted
+    learned = load_manifest() if learned is None else learned
+    rows: list[dict[str, Any]] = []
+    batches: dict[str, EpisodeBatch] = {}
+    if scripted:
+        srows, sb = evaluate_scripted_batch(scripted, seeds, task, level_time, return_batches=True)
+        for p, r, b in zip(scripted, srows, sb):
+            r["name"] = f"{p.family}: {p.name}"
+            rows.append(r)
+            batches[r["name"]] = b
+    for pol in learned:
+        kw = _policy_env_kwargs(task, pol.env_kwargs)
+        b = run_episodes(pol.action_fn(), seeds, kw, level_time)
+        r = summarize(pol.name, "learned", b, {"algo": pol.entry.get("algo"), "file": pol.entry.get("file")})
+        rows.append(r)
+        batches[pol.name] = b
+    return rows, batches
+
+
+def overlapping_seed_ranges(seed: int, episodes: int) -> list[str]:
+    """Names of the reserved seed ranges that [seed, seed + episodes) touches."""
+    ranges = {"training lanes (0..GRID_SEED_BASE)": (0, GRID_SEED_BASE),
+              "grid search": (GRID_SEED_BASE, GRID_SEED_BASE + 10_000),
+              "training EvalCallback": (EVAL_SEED_BASE, EVAL_SEED_BASE + 10_000)}
+    return [k for k, (a, b) in ranges.items() if seed < b and seed + episodes > a]
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    head = ("policy", "kind", "return (mean ± 95% CI)", "turn met", "small LCO", "chaotic time",
+            "max |w/h|", "damage/episode")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        lines.append("| " + " | ".join((
+            r["name"], r["kind"], f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
+            f"{r['turn_met_fraction']:.2f}", f"{r['small_lco_fraction']:.2f}", f"{r['chaotic_time_fraction']:.3f}",
+            f"{r['max_abs_w']:.3f}", f"{r['fatigue_damage']:.2e}")) + " |")
+    return "\n".join(lines)
+
+
+def add_evaluate_arguments(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "evaluate", help="scripted pull-ups vs shipped learned policies on held-out seeds (table, plots, --json)")
+    p.add_argument("--episodes", type=int, default=30, help="episodes (seeds) per policy (default %(default)s)")
+    p.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE,
+                   help="first held-out seed; episode i uses seed + i (default %(default)s)")
+    p.add_argument("--scripted", type=str, default=None,
+                   help="best-member file of the grid search (default agents/scripted/best.json)")
+    p.add_argument("--no-scripted", action="store_true", help="skip the scripted families")
+    p.add_argument("--policy-dir", type=str, default=None,
+                   help="a directory with manifest.json (default: the shipped agents/policies)")
+    p.add_argument("--policy", action="append", default=[], metavar="ZIP[:VECNORMALIZE]",
+                   help="an extra SB3 zip you trust (and its VecNormalize pickle); repeatable")
+    p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
+    p.add_argument("--level-time", type=float, default=LEVEL_TIME,
+                   help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
+    p.add_argument("--plots", type=str, default="runs/evaluate",
+                   help="directory for the PNGs (default %(default)s); '' to skip")
+    p.add_argument("--json", action="store_true", help="print {'policies': [...]} (DESIGN §2) only")
+    p.set_defaults(func=_cmd_evaluate)
+
+
+def _cmd_evaluate(args: Any) -> int:
+    clash = overlapping_seed_ranges(args.seed, args.episodes)
+    if clash:
+        print(f"flutter-gym evaluate: warning: seeds {args.seed}..{args.seed + args.episodes - 1} overlap "
+              f"{', '.join(clash)}; they are not held out", file=sys.stderr)
+    scripted = [] if args.no_scripted else load_best(args.scripted)
+    learned = [] if args.no_shipped else (load_manifest(args.policy_dir))
+    for spec in args.policy:
+        zp, _, vn = spec.partition(":")
+        learned.append(load_learned(zp, vn or None))
+    rows, batches = evaluate(args.episodes, args.seed, None, scripted, learned, args.level_time)
+    plots: list[str] = []
+    if args.plots:
+        from .plots import save_evaluation_plots
+
+        plots = save_evaluation_plots(rows, batches, args.plots)
+    if args.json:
+        print(json.dumps({"policies": rows, "episodes": args.episodes, "seed": args.seed,
+                          "stress_per_unit_w_pa": stress_per_unit_w(), "sn_curve": DEFAULT_SN.name,
+                          "small_lco_threshold": SMALL_LCO_THRESHOLD, "chaos_threshold": CHAOS_THRESHOLD,
+                          "level_time": args.level_time, "plots": plots}, indent=2))
+        return 0
+    print(f"flutter-gym evaluate: {args.episodes} episodes per policy, seeds {args.seed}..{args.seed + args.episodes - 1}")
+    print(format_table(rows))
+    print(f"small LCO: max |w/h| < {SMALL_LCO_THRESHOLD} over the last 5 of {args.level_time:g} tau of level flight; "
+          f"chaotic: Lyapunov EMA > {CHAOS_THRESHOLD}/tau; damage: rainflow + Miner, "
+          f"sigma = {stress_per_unit_w() / 1e6:.1f} MPa x w/h, {DEFAULT_SN.name}")
+    for p in plots:
+        print(f"  saved {p}")
+    return 0

@@ -1,0 +1,370 @@
+"""``flutter-gym train``: Stable-Baselines3 on the batched SB3 VecEnv of ``PanelFlutterPullUp-v0``.
+
+Hyperparameters come from ``agents/hyperparams/{algo}.yml`` in RL Zoo's format (one key per
+env id), so ``python -m rl_zoo3.train --algo ppo --env PanelFlutterPullUp-v0 --gym-packages
+flutter_gym --conf-file agents/hyperparams/ppo.yml`` reads the same file.
+
+A run directory (default ``runs/{algo}_s{seed}``) holds ``model.zip`` + ``vecnormalize.pkl``
+(final), ``best_model.zip`` + ``best_vecnormalize.pkl`` (best on the held-out evaluation
+seeds), ``checkpoints/`` (model + VecNormalize + replay buffer every ``--checkpoint-freq``
+steps; ``--resume`` continues from the newest), ``tb/`` (TensorBoard) and ``run.json`` (seed,
+command, hyperparameters, wall time). ``--ship NAME`` copies the best model and its
+VecNormalize into ``agents/policies/`` and records it in ``manifest.json``.
+
+Seeds: training lanes are seeded ``seed + i`` (i < n_envs), the EvalCallback's lanes
+``EVAL_SEED_BASE + i``; ``flutter-gym evaluate`` uses ``HELDOUT_SEED_BASE + i`` and the scripted
+grid search ``GRID_SEED_BASE + i``: four disjoint ranges.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+import shlex
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ALGOS",
+    "EVAL_SEED_BASE",
+    "GRID_SEED_BASE",
+    "HELDOUT_SEED_BASE",
+    "load_hyperparams",
+    "repo_root",
+    "train",
+]
+
+#: SB3 algorithms offered by ``flutter-gym train`` (name -> SB3 class name).
+ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+#: First seed of the EvalCallback's episodes during training.
+EVAL_SEED_BASE = 50_000
+#: First seed of the scripted grid search (training seeds of the scripted families).
+GRID_SEED_BASE = 20_000
+#: Default first seed of ``flutter-gym evaluate`` (held out from all of the above).
+HELDOUT_SEED_BASE = 1_000_000
+
+ENV_ID = "PanelFlutterPullUp-v0"
+_ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
+             "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std")
+
+
+def repo_root() -> Path:
+    """The source checkout holding ``agents/`` (the package directory's parent)."""
+    return Path(__file__).resolve().parents[2]
+
+
+def load_hyperparams(algo: str, path: str | Path | None = None, env_id: str = ENV_ID) -> dict[str, Any]:
+    """The RL-Zoo hyperparameter block of ``env_id`` from ``path`` (default
+    ``agents/hyperparams/{algo}.yml``)."""
+    import yaml
+
+    if algo not in ALGOS:
+        raise ValueError(f"train: algo must be one of {sorted(ALGOS)}, got {algo!r}")
+    path = Path(path) if path is not None else repo_root() / "agents" / "hyperparams" / f"{algo}.yml"
+    if not path.is_file():
+        raise ValueError(f"train: hyperparameter file {str(path)!r} does not exist")
+    with open(path) as fh:
+        data = yaml.safe_load(fh)
+    if not isinstance(data, dict) or env_id not in data:
+        raise ValueError(f"train: {str(path)!r} has no block for {env_id!r} (RL Zoo format: one key per env id)")
+    return dict(data[env_id])
+
+
+def _schedule(value: Any) -> Any:
+    """RL Zoo's ``lin_<x>`` strings -> a linear schedule from x to 0."""
+    if isinstance(value, str) and value.startswith("lin_"):
+        start = float(value[4:])
+        return lambda progress_remaining: progress_remaining * start
+    return value
+
+
+def _literal(text: str) -> Any:
+    """``"dict(a=1, b=[2])"`` (RL Zoo's policy_kwargs strings) -> a dict, without ``eval``.
+
+    Activation functions may be named ``nn.ReLU`` / ``nn.Tanh``."""
+    import torch.nn as nn
+
+    tree = ast.parse(text, mode="eval")
+
+    def conv(node: ast.AST) -> Any:
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args:
+            return {kw.arg: conv(kw.value) for kw in node.keywords}
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "nn":
+            return getattr(nn, node.attr)
+        if isinstance(node, (ast.List, ast.Tuple)):
+            return [conv(e) for e in node.elts]
+        if isinstance(node, ast.Dict):
+            return {conv(k): conv(v) for k, v in zip(node.keys, node.values)}
+        return ast.literal_eval(node)
+
+    return conv(tree.body)
+
+
+def split_hyperparams(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(SB3 constructor kwargs, run settings) from an RL-Zoo block."""
+    run = {k: hp[k] for k in _ZOO_ONLY if k in hp}
+    model = {k: v for k, v in hp.items() if k not in _ZOO_ONLY}
+    if isinstance(model.get("policy_kwargs"), str):
+        model["policy_kwargs"] = _literal(model["policy_kwargs"])
+    for key in ("learning_rate", "clip_range"):
+        if key in model:
+            model[key] = _schedule(model[key])
+    if isinstance(model.get("train_freq"), list):
+        model["train_freq"] = tuple(model["train_freq"])
+    norm = run.get("normalize", False)
+    if isinstance(norm, str):
+        norm = _literal(norm)
+    if norm is True:
+        norm = {}
+    run["normalize"] = norm  # False or VecNormalize kwargs
+    return model, run
+
+
+def _action_noise(run: dict[str, Any]):
+    if "noise_type" not in run:
+        return None
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    std = float(run.get("noise_std", 0.1))
+    kind = str(run["noise_type"]).strip()
+    if kind == "normal":
+        return NormalActionNoise(np.zeros(1), std * np.ones(1))
+    if kind == "ornstein-uhlenbeck":
+        return OrnsteinUhlenbeckActionNoise(np.zeros(1), std * np.ones(1))
+    raise ValueError(f"train: noise_type must be 'normal' or 'ornstein-uhlenbeck', got {kind!r}")
+
+
+def _vec_wrappers(spec: Any) -> list[tuple[Any, dict[str, Any]]]:
+    """RL Zoo's ``env_wrapper`` (a name, or a list of names / {name: kwargs}) -> the VecEnv
+    forms of :data:`flutter_gym.evaluation.wrappers.VEC_WRAPPERS`."""
+    from .wrappers import VEC_WRAPPERS
+
+    if spec is None:
+        return []
+    items = spec if isinstance(spec, list) else [spec]
+    out = []
+    for item in items:
+        name, kw = (next(iter(item.items())) if isinstance(item, dict) else (item, {}))
+        if name not in VEC_WRAPPERS:
+            raise ValueError(f"train: env_wrapper {name!r} has no batched form; allowed: {sorted(VEC_WRAPPERS)}")
+        out.append((VEC_WRAPPERS[name], dict(kw or {})))
+    return out
+
+
+def _wrap(venv: Any, wrappers: list[tuple[Any, dict[str, Any]]]) -> Any:
+    for fn, kw in wrappers:
+        venv = fn(venv, **kw)
+    return venv
+
+
+def _latest_checkpoint(ckpt_dir: Path) -> tuple[Path, int] | None:
+    best = None
+    for p in ckpt_dir.glob("model_*_steps.zip"):
+        m = re.fullmatch(r"model_(\d+)_steps\.zip", p.name)
+        if m and (best is None or int(m.group(1)) > best[1]):
+            best = (p, int(m.group(1)))
+    return best
+
+
+def train(
+    algo: str,
+    *,
+    seed: int = 0,
+    hyperparams: str | Path | None = None,
+    out: str | Path | None = None,
+    timesteps: int | None = None,
+    n_envs: int | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    resume: bool = False,
+    eval_freq: int = 100_000,
+    eval_episodes: int = 32,
+    checkpoint_freq: int = 250_000,
+    progress_bar: bool = True,
+    threads: int = 1,
+    ship: str | None = None,
+    command: str | None = None,
+    verbose: int = 0,
+) -> dict[str, Any]:
+    """Train ``algo`` on ``PanelFlutterPullUp-v0``; returns the run record (also ``run.json``)."""
+    try:
+        import stable_baselines3 as sb3
+        import torch
+        from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+        from stable_baselines3.common.utils import set_random_seed
+        from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+    except ImportError as exc:  # pragma: no cover
+        raise ImportError("flutter-gym train needs the 'train' extra: pip install 'flutter_gym[train]'") from exc
+    from ..envs import make_sb3_vec_env
+
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"train: seed must be an int >= 0, got {seed!r}")
+    hp = load_hyperparams(algo, hyperparams)
+    model_kwargs, run_cfg = split_hyperparams(hp)
+    n_envs = int(n_envs if n_envs is not None else run_cfg.get("n_envs", 1))
+    total = int(timesteps if timesteps is not None else float(run_cfg["n_timesteps"]))
+    kwargs = dict(run_cfg.get("env_kwargs") or {})
+    kwargs.update(env_kwargs or {})
+    if seed + n_envs > GRID_SEED_BASE:
+        raise ValueError(f"train: seed + n_envs must stay below {GRID_SEED_BASE} (disjoint from grid/eval seeds)")
+    out = Path(out) if out is not None else Path("runs") / f"{algo}_s{seed}"
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt_dir = out / "checkpoints"
+    torch.set_num_threads(max(1, int(threads)))
+    set_random_seed(seed)
+    print(f"flutter-gym train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={out}", flush=True)
+
+    wrappers = _vec_wrappers(run_cfg.get("env_wrapper"))
+    env = VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, **kwargs), wrappers))
+    # the evaluation env carries the same shaping, so "best" means best on the trained objective
+    eval_env = VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, **kwargs), wrappers))
+    norm = run_cfg["normalize"]
+    gamma = model_kwargs.get("gamma", 0.99)
+    cls = getattr(sb3, ALGOS[algo])
+    latest = _latest_checkpoint(ckpt_dir) if resume else None
+    if resume and latest is None:
+        print(f"flutter-gym train: --resume: no checkpoint in {ckpt_dir}, starting fresh", flush=True)
+    if norm is not False:
+        vn = ckpt_dir / f"model_vecnormalize_{latest[1]}_steps.pkl" if latest else None
+        if vn is not None and vn.is_file():
+            env = VecNormalize.load(str(vn), env)
+        else:
+            env = VecNormalize(env, gamma=gamma, **norm)
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
+                                **{k: v for k, v in norm.items() if k != "norm_reward"})
+    noise = _action_noise(run_cfg)
+    if noise is not None:
+        model_kwargs["action_noise"] = noise
+    if latest is not None:
+        model = cls.load(str(latest[0]), env=env, tensorboard_log=str(out / "tb"), device="cpu")
+        rb = ckpt_dir / f"model_replay_buffer_{latest[1]}_steps.pkl"
+        if rb.is_file() and hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(str(rb))
+        print(f"flutter-gym train: resumed from {latest[0]} ({model.num_timesteps} steps)", flush=True)
+    else:
+        model = cls(env=env, seed=seed, tensorboard_log=str(out / "tb"), device="cpu", verbose=verbose, **model_kwargs)
+
+    class SaveVecNormalizeOnBest(BaseCallback):
+        def _on_step(self) -> bool:
+            venv = self.model.get_vec_normalize_env()
+            if venv is not None:
+                venv.save(str(out / "best_vecnormalize.pkl"))
+            return True
+
+    n_eval = max(1, eval_freq // n_envs)
+    callbacks = CallbackList([
+        CheckpointCallback(max(1, checkpoint_freq // n_envs), str(ckpt_dir), name_prefix="model",
+                           save_replay_buffer=True, save_vecnormalize=True),
+        EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=n_eval, deterministic=True,
+                     best_model_save_path=str(out), log_path=str(out / "eval"),
+                     callback_on_new_best=SaveVecNormalizeOnBest(), verbose=verbose),
+    ])
+    t0 = time.perf_counter()
+    remaining = max(0, total - model.num_timesteps)
+    model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=latest is None,
+                tb_log_name=f"{algo}")
+    wall = time.perf_counter() - t0
+    model.save(str(out / "model.zip"))
+    if model.get_vec_normalize_env() is not None:
+        model.get_vec_normalize_env().save(str(out / "vecnormalize.pkl"))
+    record = {
+        "algo": ALGOS[algo],
+        "env_id": ENV_ID,
+        "env_kwargs": kwargs,
+        "env_wrapper": run_cfg.get("env_wrapper"),
+        "seed": seed,
+        "n_envs": n_envs,
+        "timesteps": int(model.num_timesteps),
+        "wall_seconds": wall,
+        "threads": threads,
+        "hyperparams": hp,
+        "train_command": command or "flutter-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+        "out": str(out),
+        "resumed_from": str(latest[0]) if latest else None,
+    }
+    evals = out / "eval" / "evaluations.npz"
+    if evals.is_file():
+        import numpy as np
+
+        d = np.load(evals)
+        record["eval_curve"] = {"timesteps": d["timesteps"].tolist(),
+                                "mean_return": d["results"].mean(axis=1).tolist()}
+    (out / "run.json").write_text(json.dumps(record, indent=2, default=str))
+    print(f"flutter-gym train: done, {model.num_timesteps} steps in {wall:.0f} s; saved {out / 'model.zip'}", flush=True)
+    if ship:
+        ship_policy(out, ship, record)
+    return record
+
+
+def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies_dir: str | Path | None = None) -> Path:
+    """Copy a run's best model (else its final one) and VecNormalize into ``agents/policies``
+    as ``{name}.zip`` / ``{name}_vecnormalize.pkl`` and record it in ``manifest.json``."""
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise ValueError(f"train: --ship name must be letters, digits, '_', '-', '.', got {name!r}")
+    run_dir = Path(run_dir)
+    dest = Path(policies_dir) if policies_dir is not None else repo_root() / "agents" / "policies"
+    dest.mkdir(parents=True, exist_ok=True)
+    if (run_dir / "best_model.zip").is_file():
+        src, vn = run_dir / "best_model.zip", run_dir / "best_vecnormalize.pkl"
+    else:
+        src, vn = run_dir / "model.zip", run_dir / "vecnormalize.pkl"
+    shutil.copyfile(src, dest / f"{name}.zip")
+    vn_name = None
+    if vn.is_file():
+        vn_name = f"{name}_vecnormalize.pkl"
+        shutil.copyfile(vn, dest / vn_name)
+    manifest_path = dest / "manifest.json"
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else []
+    manifest = [m for m in manifest if m.get("file") != f"{name}.zip"]
+    manifest.append({
+        "file": f"{name}.zip",
+        "algo": record["algo"],
+        "env_id": record["env_id"],
+        "env_kwargs": record["env_kwargs"],
+        "vecnormalize": vn_name,
+        "train_command": record["train_command"],
+        "seed": record["seed"],
+        "train_env_wrapper": record.get("env_wrapper"),
+        "timesteps": record["timesteps"],
+        "wall_seconds": round(float(record["wall_seconds"]), 1),
+    })
+    manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
+    print(f"flutter-gym train: shipped {dest / (name + '.zip')} (manifest {manifest_path})", flush=True)
+    return dest / f"{name}.zip"
+
+
+def add_train_parser(subparsers: Any) -> None:
+    """Register ``flutter-gym train``."""
+    p = subparsers.add_parser("train", help="train an SB3 agent (ppo/sac/td3) on PanelFlutterPullUp-v0")
+    p.add_argument("--algo", choices=sorted(ALGOS), default="ppo")
+    p.add_argument("--seed", type=int, default=0, help="training seed, printed and saved (default %(default)s)")
+    p.add_argument("--hyperparams", type=str, default=None,
+                   help="RL-Zoo yml (default agents/hyperparams/{algo}.yml)")
+    p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the yml")
+    p.add_argument("--n-envs", type=int, default=None, help="override n_envs of the yml")
+    p.add_argument("--out", type=str, default=None, help="run directory (default runs/{algo}_s{seed})")
+    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in the run directory")
+    p.add_argument("--eval-freq", type=int, default=100_000, help="env steps between evaluations")
+    p.add_argument("--eval-episodes", type=int, default=32)
+    p.add_argument("--checkpoint-freq", type=int, default=250_000)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--no-progress-bar", action="store_true")
+    p.add_argument("--ship", type=str, default=None, metavar="NAME",
+                   help="copy the best model into agents/policies/NAME.zip and update manifest.json")
+    p.add_argument("--json", action="store_true", help="print the run record as JSON")
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_train(args: Any) -> int:
+    rec = train(args.algo, seed=args.seed, hyperparams=args.hyperparams, out=args.out, timesteps=args.timesteps,
+                n_envs=args.n_envs, resume=args.resume, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
+                checkpoint_freq=args.checkpoint_freq, progress_bar=not args.no_progress_bar,
+                threads=args.threads, ship=args.ship)
+    if args.json:
+        print(json.dumps({k: v for k, v in rec.items() if k != "eval_curve"}, indent=2, default=str))
+    return 0
+
