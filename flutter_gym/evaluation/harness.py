@@ -118,8 +118,9 @@ def run_episodes(action_fn: ActionFn, seeds: list[int], env_kwargs: dict[str, An
     final_x = starts.copy()
     final_n = np.ones(b)
     for k in range(steps):
-        act = np.asarray(action_fn(core.obs.copy(), k, k * cfg.control_interval), dtype=np.float64).reshape(b)
-        core.step(np.clip(act, -1.0, 1.0))
+        # actions travel as float32, the action space's dtype (as through gym / SB3)
+        act = np.asarray(action_fn(core.obs.copy(), k, k * cfg.control_interval), dtype=np.float32).reshape(b)
+        core.step(np.clip(act.astype(np.float64), -1.0, 1.0))
         st = core.stats
         ret += np.where(alive, st[:, 7], 0.0)
         load[alive, k] = core.nload[alive]

@@ -99,7 +99,8 @@ class ScriptedPolicy:
 
 def flown_profile(policy: ScriptedPolicy, cfg: Any) -> tuple[np.ndarray, np.ndarray]:
     """The load factor the airplane flies: knots (tau, n) of the piecewise-linear, rate-limited
-    response to the policy's command sampled at the control steps (as the env does)."""
+    response to the policy's command sampled at the control steps (as the env does; the
+    action travels as float32, the action space's dtype)."""
     rate = cfg.rate_per_tau
     dtc = cfg.control_interval
     n = 1.0
@@ -107,7 +108,7 @@ def flown_profile(policy: ScriptedPolicy, cfg: Any) -> tuple[np.ndarray, np.ndar
     act_to_n = lambda a: cfg.n_min + (a + 1.0) / 2.0 * (cfg.n_max - cfg.n_min)  # noqa: E731
     for k in range(cfg.episode_steps):
         t = k * dtc
-        cmd = act_to_n(policy.action(t, cfg.n_min, cfg.n_max)) if k < cfg.maneuver_steps else 1.0
+        cmd = act_to_n(float(np.float32(policy.action(t, cfg.n_min, cfg.n_max)))) if k < cfg.maneuver_steps else 1.0
         d = cmd - n
         reach = abs(d) / rate
         if reach < dtc and d != 0.0:
