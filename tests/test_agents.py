@@ -93,8 +93,8 @@ def test_small_cycle_bonus_gym_and_vec_forms_agree():
     kw = dict(maneuver_window=2.0, coast_window=4.0, start="small_lco")
     cfg = parse_config(kw)
     env = SmallCycleBonusWrapper(gym.make("PanelFlutterPullUp-v0", max_episode_steps=cfg.episode_steps, **kw),
-                                 bonus=7.0, window=1.0)
-    venv = SmallCycleBonusVecEnv(make_sb3_vec_env(1, seed=11, **kw), bonus=7.0, window=1.0)
+                                 bonus=7.0, per_step=0.25, window=1.0)
+    venv = SmallCycleBonusVecEnv(make_sb3_vec_env(1, seed=11, **kw), bonus=7.0, per_step=0.25, window=1.0)
     env.reset(seed=11)
     venv.reset()
     a = np.array([-1.0], dtype=np.float32)  # level flight: stays on the small cycle
@@ -105,8 +105,14 @@ def test_small_cycle_bonus_gym_and_vec_forms_agree():
         tot_g += r
         tot_v += float(rv[0])
     assert trunc and dv[0]
-    assert info.get("small_cycle_bonus") == 7.0 and iv[0].get("small_cycle_bonus") == 7.0
+    assert info.get("small_cycle_bonus") == 7.25 and iv[0].get("small_cycle_bonus") == 7.25
     assert tot_g == pytest.approx(tot_v, rel=1e-6)
+    # the level-flight condition: at n = 3 the buckled fixed point (|w/h| < 0.5) earns nothing
+    venv = SmallCycleBonusVecEnv(make_sb3_vec_env(1, seed=11, **kw), bonus=7.0, per_step=0.25, window=1.0)
+    venv.reset()
+    for _ in range(cfg.episode_steps - 1):
+        _, _, dv, iv = venv.step(np.array([[-0.2]], dtype=np.float32))
+        assert "small_cycle_bonus" not in iv[0] or iv[0]["load_factor"] == 1.0
 
 
 def test_hyperparams_are_rl_zoo_blocks():

@@ -3,12 +3,14 @@
 PanelFlutterPullUp-v0:
   n_envs: 32
   n_timesteps: !!float 2.5e6
-  # training-time shaping: +30 at the end of an episode whose last 3 tau stayed below
-  # |w/h| = 0.5 (on the small cycle); the evaluation task is the unchanged default env
+  # training-time shaping (flutter_gym/evaluation/wrappers.py): +0.5 per control step in
+  # level flight with |w/h| < 0.5 over the last 1 tau (on the small cycle), +30 at the end of
+  # such an episode; the evaluation task is the unchanged default env
   env_wrapper:
     - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
         bonus: 30.0
-        window: 3.0
+        per_step: 0.5
+        window: 1.0
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 128

@@ -1,15 +1,21 @@
 """Training-time reward shaping for ``PanelFlutterPullUp-v0`` (the task itself is unchanged).
 
-The default reward scores the episode only; whether the panel *stays* on the small limit
-cycle afterwards is worth little inside it (the coast window is 10 tau), so a policy that
-parks the panel on the buckled fixed point at n ~ 3 (deflection cost ~ that of the small
-cycle) and lets the forced ramp-down of the coast window decide the final cycle scores as
-well. ``SmallCycleBonus`` adds, at the end of a (truncated) episode, ``bonus`` when the
-sensor deflection stayed below ``threshold`` (0.5; small cycle 0.365, large 0.641) during
-the last ``window`` tau -- a proxy of the evaluation's "ended on the small limit cycle".
+The default reward scores the episode only. Whether the panel *stays* on the small limit
+cycle afterwards is worth little inside it, and the buckled fixed point the panel reaches
+at n > 3.1 costs about what the small cycle does (w/h ~ -0.25): PPO on the default reward
+learns to park the panel there for the whole maneuver window and lets the forced ramp-down
+of the coast window decide the final cycle (7-17 % small; ``agents/README.md``).
 
-Two forms with the same semantics: :class:`SmallCycleBonusWrapper` (a Gymnasium wrapper of
-the scalar env, for RL Zoo's ``env_wrapper``) and :class:`SmallCycleBonusVecEnv` (an SB3
+``SmallCycleBonus`` adds ``per_step`` to every control step at which the airplane has been
+in level flight (n = 1) and the sensor deflection has stayed below ``threshold`` (0.5; the
+small cycle's amplitude is 0.365, the large one's 0.641, whose period is 0.69 tau) for the
+last ``window`` tau, and ``bonus`` at the end of a truncated episode whose last ``window``
+tau satisfy the same condition -- a proxy of the evaluation's "ended on the small limit
+cycle". The level-flight condition keeps the fixed point at high n (|w/h| < 0.5 too) from
+collecting it.
+
+Two forms with the same numbers: :class:`SmallCycleBonusWrapper` (a Gymnasium wrapper of the
+scalar env, for RL Zoo's ``env_wrapper``) and :func:`SmallCycleBonusVecEnv` (an SB3
 ``VecEnvWrapper`` of :func:`flutter_gym.envs.make_sb3_vec_env`, used by ``flutter-gym train``).
 """
 
@@ -23,14 +29,17 @@ import numpy as np
 
 __all__ = ["SmallCycleBonusVecEnv", "SmallCycleBonusWrapper", "VEC_WRAPPERS"]
 
+_LEVEL_TOL = 1e-9
+
 
 class SmallCycleBonusWrapper(gym.Wrapper):
-    """Gymnasium form: ``reward += bonus`` on truncation if ``max |w/h| < threshold`` over the
-    last ``window`` tau (from ``info["w_min"]``, ``info["w_max"]`` of each step)."""
+    """Gymnasium form (reads ``info["w_min"]``, ``info["w_max"]``, ``info["load_factor"]``)."""
 
-    def __init__(self, env: gym.Env, bonus: float = 30.0, window: float = 3.0, threshold: float = 0.5) -> None:
+    def __init__(self, env: gym.Env, bonus: float = 30.0, per_step: float = 0.0, window: float = 1.0,
+                 threshold: float = 0.5) -> None:
         super().__init__(env)
         self.bonus = float(bonus)
+        self.per_step = float(per_step)
         self.threshold = float(threshold)
         self.m = max(1, int(round(window / env.unwrapped.cfg.control_interval)))
         self._amax: deque[float] = deque(maxlen=self.m)
@@ -41,35 +50,35 @@ class SmallCycleBonusWrapper(gym.Wrapper):
 
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        self._amax.append(max(abs(info["w_min"]), abs(info["w_max"])))
-        if truncated and not terminated and len(self._amax) == self.m and max(self._amax) < self.threshold:
-            reward = float(reward) + self.bonus
-            info = {**info, "small_cycle_bonus": self.bonus}
+        level = abs(info["load_factor"] - 1.0) <= _LEVEL_TOL
+        self._amax.append(max(abs(info["w_min"]), abs(info["w_max"])) if level else np.inf)
+        ok = len(self._amax) == self.m and max(self._amax) < self.threshold
+        if ok and not terminated:
+            extra = self.per_step + (self.bonus if truncated else 0.0)
+            if extra:
+                reward = float(reward) + extra
+                info = {**info, "small_cycle_bonus": extra}
         return obs, reward, terminated, truncated, info
 
 
-def _vec_env_wrapper_base():
-    from stable_baselines3.common.vec_env import VecEnvWrapper
-
-    return VecEnvWrapper
-
-
 class _Lazy:
-    cls = None
+    cls: Any = None
 
 
-def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, window: float = 3.0, threshold: float = 0.5):
+def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0, window: float = 1.0,
+                          threshold: float = 0.5):
     """SB3 form over :func:`~flutter_gym.envs.make_sb3_vec_env` (reads the per-step sensor
-    min/max the batch kernel already reduces)."""
+    min/max the batch kernel already reduces, and the load factor)."""
     if _Lazy.cls is None:
-        base = _vec_env_wrapper_base()
+        from stable_baselines3.common.vec_env import VecEnvWrapper
 
-        class _SmallCycleBonusVecEnv(base):  # type: ignore[misc, valid-type]
-            def __init__(self, venv: Any, bonus: float, window: float, threshold: float) -> None:
+        class _SmallCycleBonusVecEnv(VecEnvWrapper):
+            def __init__(self, venv: Any, bonus: float, per_step: float, window: float, threshold: float) -> None:
                 super().__init__(venv)
                 core = venv.core
                 self.core = core
                 self.bonus = float(bonus)
+                self.per_step = float(per_step)
                 self.threshold = float(threshold)
                 self.m = max(1, int(round(window / core.cfg.control_interval)))
                 self.ring = np.full((venv.num_envs, self.m), np.inf)
@@ -83,20 +92,25 @@ def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, window: float = 3.0, t
             def step_wait(self):
                 obs, rewards, dones, infos = self.venv.step_wait()
                 st = self.core.stats
+                load = np.array([inf["load_factor"] for inf in infos])
                 amax = np.maximum(np.abs(st[:, 1]), np.abs(st[:, 2]))
+                amax[np.abs(load - 1.0) > _LEVEL_TOL] = np.inf
                 self.ring[np.arange(self.num_envs), self.count % self.m] = amax
                 self.count += 1
+                ok = (self.count >= self.m) & (np.max(self.ring, axis=1) < self.threshold)
+                term = st[:, 13] > 0.5
+                for i in np.flatnonzero(ok & ~term):
+                    extra = self.per_step + (self.bonus if dones[i] else 0.0)
+                    if extra:
+                        rewards[i] += extra
+                        infos[i]["small_cycle_bonus"] = extra
                 for i in np.flatnonzero(dones):
-                    if infos[i].get("TimeLimit.truncated") and self.count[i] >= self.m and \
-                            np.max(self.ring[i]) < self.threshold:
-                        rewards[i] += self.bonus
-                        infos[i]["small_cycle_bonus"] = self.bonus
                     self.ring[i] = np.inf
                     self.count[i] = 0
                 return obs, rewards, dones, infos
 
         _Lazy.cls = _SmallCycleBonusVecEnv
-    return _Lazy.cls(venv, bonus, window, threshold)
+    return _Lazy.cls(venv, bonus, per_step, window, threshold)
 
 
 #: Gymnasium wrapper name (as written in an RL-Zoo ``env_wrapper``) -> its VecEnv form.
