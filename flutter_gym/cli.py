@@ -184,6 +184,10 @@ def build_parser() -> argparse.ArgumentParser:
     if add_sweep_parser is not None:
         add_sweep_parser(sub)
 
+    from .paper_cli import add_reproduce_parser
+
+    add_reproduce_parser(sub)
+
     from .evaluation.cli import add_evaluate_parser, add_train_parser
 
     add_evaluate_parser(sub)
