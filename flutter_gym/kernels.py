@@ -301,42 +301,6 @@ def maneuver_side(kind, tab, t, side):
     return maneuver_eps(kind, tab, t, side, 1e-12 * (1.0 + abs(t)))
 
 
-@njit(cache=True)
-def load_block(coefs, kinds, tabs, x0s, lo, w, t0, X, C, OM):
-    """Fill a block's state X (NX, BLOCK), coefficients C (ncoef, BLOCK) and stage values
-    OM (6, BLOCK) from lanes lo..lo+w-1 (padding lanes copy lane lo). Returns whether any
-    lane's maneuver varies in time (else OM holds for the whole run)."""
-    varying = False
-    for l in range(BLOCK):
-        src = lo + (l if l < w else 0)
-        for i in range(NX):
-            X[i, l] = x0s[src, i]
-        for i in range(coefs.shape[1]):
-            C[i, l] = coefs[src, i]
-        om, omd = maneuver(kinds[src], tabs[src], t0)
-        for j in range(3):
-            OM[2 * j, l] = om
-            OM[2 * j + 1, l] = omd
-        if kinds[src] != 0:
-            varying = True
-    return varying
-
-
-@njit(cache=True)
-def block_maneuver(kinds, tabs, lo, w, t, h, OM):
-    """Omega, Omega' of the block's lanes at the RK4 stage times of the step [t, t + h]."""
-    for l in range(w):
-        k = kinds[lo + l]
-        if k != 0:
-            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(k, tabs[lo + l], t, h)
-            OM[0, l] = om0
-            OM[1, l] = omd0
-            OM[2, l] = om1
-            OM[3, l] = omd1
-            OM[4, l] = om2
-            OM[5, l] = omd2
-
-
 @njit(cache=True, inline="always")
 def stage_maneuver(kind, tab, t, h):
     """Omega, Omega' at the RK4 stage times t (right limit), t + h/2, t + h (left limit).
@@ -650,7 +614,6 @@ def _v_step_lines(n: int, indent: str) -> list[str]:
 def _source(n: int) -> str:
     nx = 2 * n
     sensor_offset = n * n + 5 * n
-    lane_load = _load_coef_lines_lane(n, "                ")
     lane_x = [f"                x{i} = X[{i}, l]" for i in range(nx)]
     lane_store = [f"                X[{i}, l] = y{i}" for i in range(nx)]
     wk_load = [f"        x{i} = WK[{i * BLOCK} + l]" for i in range(nx)]
@@ -676,7 +639,6 @@ def _source(n: int) -> str:
         V_STORE_ROW=_indent_block([f"            out[row, {r}] = A{r // 4}[{r % 4}]" for r in range(n)]
                                   + [f"            out[row, {n + r}] = V{r // 4}[{r % 4}]" for r in range(n)]),
         V_SUMX=" + ".join([f"A{r // 4}[{r % 4}]" for r in range(n)] + [f"V{r // 4}[{r % 4}]" for r in range(n)]),
-        LOAD_LANE=_indent_block(lane_load),
         X_FROM_LANE=_indent_block(lane_x),
         STEP_LANE=_indent_block(["                " + line for line in _forcing_lines(n)]
                                 + _step_lines(n, "                ")),
@@ -699,16 +661,6 @@ def _serial_twin(src: str, name: str) -> str:
     end = src.index("\n\n\n@", start)
     body = src[start:end].replace(head, f"@njit(cache=True)\ndef {name}_serial(", 1)
     return "\n\n\n" + body + "\n"
-
-
-def _load_coef_lines_lane(n: int, indent: str) -> list[str]:
-    """As :func:`_load_coef_lines`, reading lane ``l`` of the block's coefficient array C."""
-    lines = _load_coef_lines(n, "C", indent)
-    out = []
-    for line in lines:
-        head, idx = line.rsplit("[", 1)
-        out.append(f"{head}[{idx[:-1]}, l]")
-    return out
 
 
 def _load_coef_lines_wk(n: int, indent: str, names: tuple[str, ...] | None = None) -> list[str]:
