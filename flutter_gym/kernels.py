@@ -467,6 +467,70 @@ def integrate_batch(coefs, kinds, tabs, x0s, t0, h, nsteps, rec_every, out, done
                     row += 1
 
 
+@njit(cache=True)
+def wk_tangent_step(WK, w, h):
+    """One RK4 step of the block's lanes and of one tangent vector each (rows ROWS..ROWS+NX-1
+    of WK): the state arithmetic is wk_step's, the tangent the exact linearisation."""
+    for l in range(w):
+{LOAD_WKT}
+{TSTEP_WK}
+{WKT_FROM_Y}
+
+
+@njit(cache=True, parallel=True)
+def tangent1_batch(coefs, kinds, tabs, x0s, y0s, t0, h, n_transient, n_measure, renorm_every,
+                   x_final, logs, done):
+    """Largest-exponent Benettin integration, lanes vectorised in blocks (blocks in parallel).
+
+    y0s (B, NX) initial tangent vectors, normalised every renorm_every steps and at the end;
+    logs (B,) the sums of the logs of the norms after n_transient steps (divide by
+    n_measure * h); x_final (B, NX); done (B,) completed steps (< total: non-finite).
+    """
+    nb = x0s.shape[0]
+    nblocks = (nb + BLOCK - 1) // BLOCK
+    nsteps = n_transient + n_measure
+    for blk in prange(nblocks):
+        lo = blk * BLOCK
+        w = min(BLOCK, nb - lo)
+        WK = np.empty((ROWS + NX) * BLOCK)
+        alive = np.ones(BLOCK, dtype=np.bool_)
+        varying = load_wk(coefs, kinds, tabs, x0s, lo, w, t0, WK)
+        for l in range(w):
+            for i in range(NX):
+                WK[(ROWS + i) * BLOCK + l] = y0s[lo + l, i]
+            logs[lo + l] = 0.0
+            done[lo + l] = nsteps
+        until = renorm_every
+        for step in range(nsteps):
+            if varying:
+                wk_maneuver(kinds, tabs, lo, w, t0 + step * h, h, WK)
+            wk_tangent_step(WK, w, h)
+            until -= 1
+            if until == 0 or step + 1 == nsteps:
+                until = renorm_every
+                for l in range(w):
+                    if not alive[l]:
+                        continue
+                    nrm = 0.0
+                    fin = True
+                    for i in range(NX):
+                        zi = WK[(ROWS + i) * BLOCK + l]
+                        nrm += zi * zi
+                        fin = fin and math.isfinite(WK[i * BLOCK + l])
+                    nrm = math.sqrt(nrm)
+                    if not (fin and math.isfinite(nrm) and nrm > 0.0):
+                        alive[l] = False
+                        done[lo + l] = step + 1
+                        continue
+                    if step + 1 > n_transient:
+                        logs[lo + l] += math.log(nrm)
+                    for i in range(NX):
+                        WK[(ROWS + i) * BLOCK + l] /= nrm
+        for l in range(w):
+            for i in range(NX):
+                x_final[lo + l, i] = WK[i * BLOCK + l]
+
+
 @njit(cache=True, inline="always")
 def _acc(c, om, omd, xs, out):
     """a'' into out (N,) for the state xs (NX,) -- the loop form used by the tangent kernel."""
@@ -513,6 +577,55 @@ def rhs(c, om, omd, x, out):
 
 def _indent_block(lines: list[str]) -> str:
     return "\n".join(lines)
+
+
+def _tangent_lines(n: int, a: list[str], v: list[str], za: list[str], zv: list[str], j: int,
+                   out: str) -> list[str]:
+    """Lines computing ``out{r}``: the derivative of a_r'' (as :func:`_acc_lines` computes it,
+    whose ``kS`` must be current) along the tangent (za, zv) at stage state (a, v)."""
+    pattern = aero_pattern(n)
+    dS = _fma_chain([(f"{float((s_ + 1) ** 2)!r} * {a[s_]}", za[s_]) for s_ in range(n)], "0.0")
+    lines = [f"dkS = ka * (2.0 * {dS})"]
+    for r in range(n):
+        inner = f"fma(gd{r}, {za[r]}, dl * {zv[r]})"
+        terms = [(repr(float(pattern[r, s_])), za[s_]) for s_ in range(n) if pattern[r, s_] != 0.0]
+        if terms:
+            first, rest = terms[0], terms[1:]
+            inner = f"fma(la, {_fma_chain(rest, f'{first[0]} * {first[1]}')}, {inner})"
+        r2 = float((r + 1) ** 2)
+        lines.append(f"{out}{r} = -{inner} - fma({za[r]}, fma({r2!r}, kS, W{j}), {a[r]} * ({r2!r} * dkS))")
+    return lines
+
+
+def _tangent_step_lines(n: int, indent: str) -> list[str]:
+    """One RK4 step of the state x (as :func:`_step_lines`, same text) and of one tangent
+    vector z, the exact linearisation of that step, into y{i} and yz{i}."""
+    x = [f"x{i}" for i in range(2 * n)]
+    z = [f"z{i}" for i in range(2 * n)]
+    a, v, za, zv = x[:n], x[n:], z[:n], z[n:]
+    L: list[str] = ["hh = 0.5 * h", "h6 = h / 6.0"]
+    stages = [(a, v, za, zv, 0)]
+    names = [("s2a", "s2v", "t2a", "t2v", 1, "hh"), ("s3a", "s3v", "t3a", "t3v", 1, "hh"),
+             ("s4a", "s4v", "t4a", "t4v", 2, "h")]
+    for k, (sa, sv, ta, tv, j, step) in enumerate(names, start=1):
+        stages.append(([f"{sa}{i}" for i in range(n)], [f"{sv}{i}" for i in range(n)],
+                       [f"{ta}{i}" for i in range(n)], [f"{tv}{i}" for i in range(n)], j))
+    for k, (sa, sv, ta, tv, j) in enumerate(stages, start=1):
+        L += _acc_lines(n, sa, sv, j, f"k{k}v")
+        L += _tangent_lines(n, sa, sv, ta, tv, j, f"dk{k}v")
+        if k < 4:
+            na, nv_, nta, ntv, _, hv = names[k - 1]
+            for i in range(n):
+                L.append(f"{na}{i} = fma({hv}, {sv[i]}, {a[i]})")
+                L.append(f"{nv_}{i} = fma({hv}, k{k}v{i}, {v[i]})")
+                L.append(f"{nta}{i} = fma({hv}, {tv[i]}, {za[i]})")
+                L.append(f"{ntv}{i} = fma({hv}, dk{k}v{i}, {zv[i]})")
+    for i in range(n):
+        L.append(f"y{i} = fma(h6, fma(2.0, s2v{i} + s3v{i}, {v[i]} + s4v{i}), {a[i]})")
+        L.append(f"y{n + i} = fma(h6, fma(2.0, k2v{i} + k3v{i}, k1v{i} + k4v{i}), {v[i]})")
+        L.append(f"yz{i} = fma(h6, fma(2.0, t2v{i} + t3v{i}, {zv[i]} + t4v{i}), {za[i]})")
+        L.append(f"yz{n + i} = fma(h6, fma(2.0, dk2v{i} + dk3v{i}, dk1v{i} + dk4v{i}), {zv[i]})")
+    return [indent + line for line in L]
 
 
 def _nvec(n: int) -> int:
@@ -632,6 +745,9 @@ def _source(n: int) -> str:
         SENSOR=sensor_offset,
         WK_FORCING=_indent_block(wk_forcing),
         LOAD_SINGLE=_indent_block(_load_coef_lines(n, "coef", "    ")),
+        LOAD_WKT=_indent_block(wk_load + [f"        z{i} = WK[{(omr + 3 * n + 3 + i) * BLOCK} + l]" for i in range(nx)]),
+        TSTEP_WK=_indent_block(_tangent_step_lines(n, "        ")),
+        WKT_FROM_Y=_indent_block(wk_store + [f"        WK[{(omr + 3 * n + 3 + i) * BLOCK} + l] = yz{i}" for i in range(nx)]),
         V_LOAD=_indent_block(_v_load_lines(n)),
         V_FORCING_OUTER=_indent_block(_v_forcing_lines(n, "    ")),
         V_FORCING_INNER=_indent_block(_v_forcing_lines(n, "            ")),

@@ -69,7 +69,9 @@ def test_spectrum_k_matches_exponent_and_validates():
     l1 = lyapunov_exponent(BASE, None, t_transient=10.0, t_measure=20.0)
     s = lyapunov_spectrum(BASE, None, t_transient=10.0, t_measure=20.0, k=3)
     assert s.shape == (3,)
-    assert s[0] == l1  # the first column follows the same arithmetic
+    # k = 1 runs the lane-vectorised kernel, k > 1 the QR one: the same linearisation,
+    # different rounding
+    assert s[0] == pytest.approx(l1, rel=1e-6, abs=1e-9)
     with pytest.raises(ValueError, match="k must be"):
         lyapunov_spectrum(BASE, None, 1.0, 1.0, k=13)
     with pytest.raises(ValueError, match="t_measure"):

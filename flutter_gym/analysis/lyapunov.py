@@ -6,7 +6,10 @@ every stage), and the vectors are re-orthonormalised by modified Gram-Schmidt (Q
 ``renorm_dt`` (Benettin et al. 1980). The exponents are the sums of the logs of the
 Gram-Schmidt norms after the transient, divided by the measured time (per unit ``tau``).
 The Lorenz system runs through the very same driver (``model`` flag of the kernel) and
-serves as the reference check (``lambda_1 = 0.906`` at the classical parameters).
+serves as the reference check (``lambda_1 = 0.906`` at the classical parameters). The
+largest exponent alone (``k = 1``: :func:`lyapunov_exponent`, ``classify``, the maps) runs
+in the lane-vectorised ``tangent1_batch``, whose state is ``integrate_batch``'s bit for
+bit; its tangent step is the same linearisation, written out.
 """
 
 from __future__ import annotations
@@ -55,12 +58,18 @@ def run_tangent(
     """
     b, nx = inp.x0s.shape
     mod = kernels.kernels_for(inp.n_modes)
-    y0 = np.ascontiguousarray(np.broadcast_to(initial_frame(nx, k), (b, nx, k)))
     x_final = np.empty((b, nx))
-    logs = np.empty((b, k))
     done = np.empty(b, dtype=np.int64)
-    mod.tangent_batch(inp.coefs, inp.kinds, inp.tabs, inp.x0s, y0, float(t_start), float(dt),
-                      int(n_transient), int(n_measure), int(renorm_every), x_final, logs, done)
+    args = (float(t_start), float(dt), int(n_transient), int(n_measure), int(renorm_every))
+    if k == 1:  # the lane-vectorised kernel; its state is integrate_batch's, bit for bit
+        y0 = np.ascontiguousarray(np.broadcast_to(initial_frame(nx, 1)[:, 0], (b, nx)))
+        logs1 = np.empty(b)
+        mod.tangent1_batch(inp.coefs, inp.kinds, inp.tabs, inp.x0s, y0, *args, x_final, logs1, done)
+        logs = logs1[:, None]
+    else:
+        y0 = np.ascontiguousarray(np.broadcast_to(initial_frame(nx, k), (b, nx, k)))
+        logs = np.empty((b, k))
+        mod.tangent_batch(inp.coefs, inp.kinds, inp.tabs, inp.x0s, y0, *args, x_final, logs, done)
     exps = logs / (n_measure * dt)
     exps[done < n_transient + n_measure] = np.nan
     return exps, x_final, done
