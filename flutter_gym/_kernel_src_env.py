@@ -37,6 +37,7 @@ ENV_BLOCK = 16
 
 TEMPLATE = '''
 ENV_BLOCK = 16
+ES = 2 * ENV_BLOCK  # lane stride of the block's flat work array E (rows: NX state, 6 Omega)
 
 
 @njit(cache=True, inline="always")
@@ -71,8 +72,7 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
     lim = cfg[20]
     T = nsteps * h
     kst = M.shape[0]
-    X = np.empty((NX, 2 * ENV_BLOCK))
-    OM = np.zeros((6, 2 * ENV_BLOCK))
+    E = np.zeros((NX + 6) * ES)  # one flat array, constant row stride: LLVM vectorises
     P = np.empty((2, ENV_BLOCK))  # n0, ncmd per panel
     ACC = np.zeros((4, ENV_BLOCK))  # sum w^2, w min, w max, completed steps
     for sub in range((nb + ENV_BLOCK - 1) // ENV_BLOCK):
@@ -82,8 +82,8 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
         for j in range(w):
             b = lo + j
             for i in range(NX):
-                X[i, j] = xs[b, i]
-                X[i, w + j] = xs[b, i] + eps * ys[b, i]
+                E[(i) * ES + j] = xs[b, i]
+                E[(i) * ES + w + j] = xs[b, i] + eps * ys[b, i]
             P[0, j] = nload[b]
             if book[b, 0] < man:
                 P[1, j] = n_min + (act[b] + 1.0) * (0.5 * span)
@@ -94,35 +94,35 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             ACC[2, j] = -np.inf
             ACC[3, j] = nsteps
             n, nd = _ramp(P[0, j], P[1, j], rate, 0.0)
-            OM[4, j] = (n - 1.0) * ag
-            OM[5, j] = nd * ag
+            E[(NX + 4) * ES + j] = (n - 1.0) * ag
+            E[(NX + 5) * ES + j] = nd * ag
         for step in range(nsteps):
             t = step * h
             for j in range(w):
-                OM[0, j] = OM[4, j]
-                OM[1, j] = OM[5, j]
+                E[(NX + 0) * ES + j] = E[(NX + 4) * ES + j]
+                E[(NX + 1) * ES + j] = E[(NX + 5) * ES + j]
                 n, nd = _ramp(P[0, j], P[1, j], rate, t + 0.5 * h)
-                OM[2, j] = (n - 1.0) * ag
-                OM[3, j] = nd * ag
+                E[(NX + 2) * ES + j] = (n - 1.0) * ag
+                E[(NX + 3) * ES + j] = nd * ag
                 n, nd = _ramp(P[0, j], P[1, j], rate, (step + 1) * h)
-                OM[4, j] = (n - 1.0) * ag
-                OM[5, j] = nd * ag
+                E[(NX + 4) * ES + j] = (n - 1.0) * ag
+                E[(NX + 5) * ES + j] = nd * ag
                 for k in range(6):
-                    OM[k, w + j] = OM[k, j]
+                    E[(NX + k) * ES + w + j] = E[(NX + k) * ES + j]
             for l in range(nl):
-{X_FROM_LANE}
-                om0 = OM[0, l]
-                omd0 = OM[1, l]
-                om1 = OM[2, l]
-                omd1 = OM[3, l]
-                om2 = OM[4, l]
-                omd2 = OM[5, l]
+{X_FROM_E}
+                om0 = E[(NX + 0) * ES + l]
+                omd0 = E[(NX + 1) * ES + l]
+                om1 = E[(NX + 2) * ES + l]
+                omd1 = E[(NX + 3) * ES + l]
+                om2 = E[(NX + 4) * ES + l]
+                omd2 = E[(NX + 5) * ES + l]
 {STEP_LANE}
-{LANE_FROM_Y}
+{E_FROM_Y}
             for j in range(w):
                 wn = 0.0
                 for r in range(N):
-                    wn += coef[SENSOR + r] * X[r, j]
+                    wn += coef[SENSOR + r] * E[(r) * ES + j]
                 ACC[0, j] += wn * wn
                 if wn < ACC[1, j]:
                     ACC[1, j] = wn
@@ -135,7 +135,7 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                     if k < wrec.shape[1]:
                         wd = 0.0
                         for r in range(N):
-                            wd += coef[SENSOR + r] * X[N + r, j]
+                            wd += coef[SENSOR + r] * E[(N + r) * ES + j]
                         wrec[lo + j, k, 0] = wn
                         wrec[lo + j, k, 1] = wd
         for j in range(w):
@@ -158,20 +158,20 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             # (no names of the coefficient locals here: d2 would be the d_3 coefficient)
             sep2 = 0.0
             for i in range(NX):
-                dx = X[i, w + j] - X[i, j]
+                dx = E[(i) * ES + w + j] - E[(i) * ES + j]
                 sep2 += dx * dx
             dnorm = math.sqrt(sep2)
             if dnorm > 0.0 and math.isfinite(dnorm):
                 for i in range(NX):
-                    ys[b, i] = (X[i, w + j] - X[i, j]) / dnorm
+                    ys[b, i] = (E[(i) * ES + w + j] - E[(i) * ES + j]) / dnorm
                 lg = math.log(dnorm / eps)
             else:
                 lg = 0.0
             wend = 0.0
             for r in range(N):
-                wend += coef[SENSOR + r] * X[r, j]
+                wend += coef[SENSOR + r] * E[(r) * ES + j]
             for i in range(NX):
-                xs[b, i] = X[i, j]
+                xs[b, i] = E[(i) * ES + j]
             nload[b] = nend
             # ---- episode bookkeeping (rewards.py documents the terms) ----
             kk = book[b, 0] + 1.0
@@ -218,7 +218,7 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             for q in range(kst):
                 acc = 0.0
                 for i in range(NX):
-                    acc += M[q, i] * X[i, j]
+                    acc += M[q, i] * E[(i) * ES + j]
                 if diverged:
                     acc = 0.0
                 elif acc > clip:

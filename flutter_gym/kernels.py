@@ -759,6 +759,8 @@ def _source(n: int) -> str:
         STEP_LANE=_indent_block(["                " + line for line in _forcing_lines(n)]
                                 + _step_lines(n, "                ")),
         LANE_FROM_Y=_indent_block(lane_store),
+        X_FROM_E=_indent_block([f"                x{i} = E[{i} * ES + l]" for i in range(nx)]),
+        E_FROM_Y=_indent_block([f"                E[{i} * ES + l] = y{i}" for i in range(nx)]),
         NC=coef_size(n),
         LOAD_WK=_indent_block(wk_load),
         STEP_WK=_indent_block(_step_lines(n, "        ")),

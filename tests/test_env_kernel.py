@@ -72,8 +72,8 @@ def test_no_local_name_clash_with_the_core_template():
     src = kernels._source(6)
     i = src.index("def _env_block")
     body = src[i:src.index("@njit", i)]
-    start = body.index("om2 = OM[4, l]")
-    end = body.index("X[11, l] = y11")
+    start = body.index("omd2 = E[(NX + 5) * ES + l]")
+    end = body.index("E[11 * ES + l] = y11")
     loads = [ln for ln in body.splitlines() if re.match(r"^    \w+ = coef\[", ln)]
     coef_locals = {ln.split("=")[0].strip() for ln in loads}
     lane = set(re.findall(r"^\s+(\w+) = ", body[start:end], re.MULTILINE))
