@@ -2,6 +2,12 @@
 PanelFlutterPullUp-v0:
   n_envs: 8
   n_timesteps: !!float 3e5
+  # same training-time shaping as ppo.yml (flutter_gym/evaluation/wrappers.py)
+  env_wrapper:
+    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+        bonus: 30.0
+        per_step: 0.5
+        window: 1.0
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   learning_rate: !!float 1e-3

@@ -405,7 +405,6 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
     if scripted:
         srows, sb = evaluate_scripted_batch(scripted, seeds, task, level_time, return_batches=True)
         for p, r, b in zip(scripted, srows, sb):
-            r["name"] = f"{p.family}: {p.name}"
             rows.append(r)
             batches[r["name"]] = b
     for pol in learned:
