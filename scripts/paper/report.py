@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -84,7 +83,7 @@ def response_rows(res: dict) -> list[tuple[str, str, str, str, str]]:
         "agrees" if c["kind"] == "fixed_point" else "differs from the paper's x0 (coexisting attractors)")
     d = f3["d"]
     row("n=1.67", "3d", "periodic; vibration about the up-buckled state suppressed", _resp(d),
-        "partly: periodic, asymmetric (w_max < |w_min|), but still snaps through" if d["kind"] == "periodic" else "differs")
+        "partly: periodic and asymmetric (w_max < -w_min), but it still snaps through" if d["kind"] == "periodic" else "differs")
     r4 = f4["response_119p5"]
     row("Rx=-4pi^2, lam=119.5, n=1", "4", "a new type of limit cycle (lam 119.275-120.496)", _resp(r4),
         "agrees" if r4["kind"] == "periodic" else "differs: chaotic in the whole window")
@@ -101,8 +100,8 @@ def response_rows(res: dict) -> list[tuple[str, str, str, str, str]]:
         "agrees" if rb["kind"] == "periodic" and rb["n_orbits"] == 2 else "differs")
     fr = f10["c_fraction_to_large"]
     aft = f10.get("c_after")
-    ours = (f"from the small cycle, half-sine n=2 pull-ups of duration D end on the large cycle in "
-            + ", ".join(f"{v:.0%} (D={k})" for k, v in fr.items()) + " of 16 start phases")
+    ours = ("from the small cycle, half-sine n=2 pull-ups of duration D end on the large cycle in "
+            + ", ".join(f"{v:.0%} (D={k})" for k, v in fr.items()) + f" of {f10['c_n_phases']} start phases")
     if aft is not None:
         ours += f"; example D={f10['c_representative']['duration']:g}: after it {_resp(aft)}"
     row("sinusoidal pull-up, amplitude n=2", "10c", "the simple harmonic cycle turns into a three-orbit cycle", ours,
@@ -140,6 +139,10 @@ def render(res: dict) -> str:
     scatter = max(abs(lc[k]["ours"] - lc[k]["paper"]) for k in LAM_C_ORDER)
     cmap, basin = res["class_map"], res["basin"]
     cz = res["class_map_zoom"]
+    cycles = [(w, f) for w, f in zip(basin["attractor_w_max"], basin["fractions"]) if w > 0.01]
+    rest = [f for w, f in zip(basin["attractor_w_max"], basin["fractions"]) if w <= 0.01]
+    trivial = (f", and the grid point x0 = 0 itself ({sum(rest):.2%}), the unstable flat equilibrium, which a "
+               "state exactly at rest never leaves") if rest else ""
     win = res["windows"]
     near = f3["near_1p28"]
     lle_near = max(abs(v) for v in near["lle"])
@@ -150,13 +153,18 @@ def render(res: dict) -> str:
     ws = f4["window_small_x0"]
     hs = f4.get("high_scan", {"lam": [], "kind": [], "n_orbits": []})
     hp = [(l, n) for l, k, n in zip(hs["lam"], hs["kind"], hs["n_orbits"]) if k == "periodic"]
-    high_text = (f"of lam = {hs['lam'][0]:g}..{hs['lam'][-1]:g} (0.25 steps), periodic at "
+    high_text = (f"of lam = {hs['lam'][0]:g}..{hs['lam'][-1]:g} ({hs['lam'][1] - hs['lam'][0]:g} steps), periodic at "
                  + ", ".join(f"{l:g} ({n} orbits)" for l, n in hp)) if hp else "none found in lam = 136..140"
     sims = [lc[k]["sim_onset"]["lam_onset"] - lc[k]["ours"] for k in LAM_C_ORDER]
-    total = res.get("total_s")
-    t = res.get("timings_s", {})
-    timing = (f"{total:.0f} s on {res.get('cpus')} cores" if total else "see timings") + " (" + ", ".join(
-        f"Fig. {k}: {v:.0f} s" if k != "beyond" else f"beyond: {v:.0f} s" for k, v in t.items()) + ")"
+    full = res.get("full_run")
+    if full:
+        timing = (f"{full['total_s']:.0f} s on {full['cpus']} cores shared with other jobs (1-min load average "
+                  f"{full['load_average_1min_end']:.1f} at the end; Fig. 2 includes compiling the 2-, 4- and 8-mode kernels when flutter_gym/kernels.py changed "
+                  "since they were cached) (" + ", ".join(
+                      f"Fig. {k}: {v:.0f} s" if k != "beyond" else f"beyond: {v:.0f} s"
+                      for k, v in full["timings_s"].items()) + ")")
+    else:
+        timing = "not yet run in full"
     rep = f10["c_representative"]
     aft = f10.get("c_after")
     ap = basin.get("after_pullup", {})
@@ -211,7 +219,7 @@ shaped that far above onset), a measure of how precise a value read off a diagra
 - *Damping convention.* The printed factor `(M^2-2)/(M^2-1) = {dm['factor_printed']:.3f}` is negative at M = 1.3;
   taken literally (`damping="signed"`) no static state is stable (`lam_c = {dm['signed']:g}`). With its magnitude
   (`"paper"`) `lam_c = {dm['paper']:.2f}` at P = 0, n = 1; with Dowell's factor 1 (`"high_mach"`) {dm['high_mach']:.2f}.
-  The paper's 342.2 is reproduced only by the magnitude convention, within {abs(dm['paper'] - 342.2):.1f}.
+  The magnitude convention comes closest to the paper's 342.2 ({dm['paper'] - 342.2:+.1f}; factor 1: {dm['high_mach'] - 342.2:+.1f}).
 - *Rx = -1.5 pi^2.* n = 1 and 2 agree within a unit; at n = 3 ours is {lc['Rx1.5_n3']['ours'] - lc['Rx1.5_n3']['paper']:+.1f}
   higher: the load-factor effect is larger in our model than the paper's (which also has it growing by only 2-3
   per unit n).
@@ -222,12 +230,13 @@ shaped that far above onset), a measure of how precise a value read off a diagra
 
 **Chaos or a long periodic orbit at n = 1.28?** Our largest Lyapunov exponent at n = 1.28 is
 {f3['b']['lle']:+.5f} per unit tau over {win['classify'][1]:g} tau, and the Poincare section holds
-{f3['b']['n_orbits']} distinct points: a periodic orbit of period {f3['b']['period']:.3f} tau (
-{f3['b']['period'] / f3['a']['period']:.2f} times the n = 1 cycle). Its phase plane is a tangle of 8 loops and
+{f3['b']['n_orbits']} distinct points: a periodic orbit of period {f3['b']['period']:.3f} tau
+({f3['b']['period'] / f3['a']['period']:.2f} times the n = 1 cycle). Its phase plane is a tangle of {f3['b']['n_orbits']} loops and
 its spectrum has many lines (Fig. 3b): by eye, as the paper judged, it looks chaotic. Every n in
-{near['n'][0]:g} .. {near['n'][-1]:g} (step 0.02) is periodic here with {min(near['n_orbits'])}-{max(near['n_orbits'])}
+{near['n'][0]:g} .. {near['n'][-1]:g} (step 0.02; windows {near['windows'][0]:g} + {near['windows'][1]:g}) is periodic here with {min(near['n_orbits'])}-{max(near['n_orbits'])}
 orbits, |LLE| <= {lle_near:.4f}. The chaotic threshold of our classifier is 0.05. So in this model the paper's
-"chaos" at n = 1.28 is a long periodic orbit. Chaos does exist close by (section 4).
+"chaos" at n = 1.28 is a long periodic orbit. Chaos does exist close by, {cz['nearest_chaos_distance_lam']:.0f} units of lam
+lower (section 5).
 
 **n = 3.** The panel reaches a fixed point from a state near the stable equilibrium, but from the paper's
 initial state (a sudden full load with `a_1' = 1`) it settles on a two-orbit cycle below the flat position:
@@ -311,7 +320,7 @@ Matches: a simple harmonic cycle (max w/h {f10['a_small_x0']['w_max']:.3f}) in l
 {_kind(f10['b_n2'])}; a half-sine n = 2 pull-up can move the panel onto the three-orbit cycle
 ({'example: D = ' + format(rep['duration'], 'g') + ', start phase ' + str(rep['phase_index']) + '/16' if aft else 'no example found'}).
 Does not: the paper does not give t1, t2, or the phase; whether the transition happens depends on both
-({f10['c_fraction_all']:.0%} of our 80 runs). From the paper's own x0 a1' = 1 our level-flight panel is already on the
+({f10['c_fraction_all']:.0%} of our {f10['c_n_runs']} runs). From the paper's own x0 a1' = 1 our level-flight panel is already on the
 three-orbit cycle (Fig. 3a) -- which is why the paper's Figs. 3a and 10a differ at the same parameters.
 
 ## 5. Beyond the paper
@@ -332,24 +341,31 @@ into one. What the paper showed as chaos is here a long periodic orbit, with cha
 
 ### Basins of attraction at lam = 150, Rx = -3 pi^2, n = 1
 ![basin](beyond_basin_level_flight.png)
-{basin['grid'][0]} x {basin['grid'][1]} initial states (a1, a1'), other components 0: two attractors, max w/h
-{', '.join(f'{w:.3f} ({f:.0%})' for w, f in zip(basin['attractor_w_max'], basin['fractions']))}. The paper's x0 lies in the
+{basin['grid'][0]} x {basin['grid'][1]} initial states (a1, a1'), other components 0: {len(cycles)} limit cycles, max w/h
+{', '.join(f'{w:.3f} ({f:.1%})' for w, f in cycles)}{trivial}. The paper's x0 lies in the
 basin of the {basin['paper_x0_attractor_w_max']:.3f} cycle. The interleaved basins are the paper's "influence of initial
-conditions" left for future research. Window check: {basin['window_check_agreement']:.0%} of a 11 x 11 sub-grid rerun with
-300 + 100 tau give the same max w/h.
+conditions" left for future research. Window check: {basin['window_check_agreement']:.0%} of a {basin['check_grid'][0]} x {basin['check_grid'][1]} sub-grid rerun with
+{basin['check_windows'][0]:g} + {basin['check_windows'][1]:g} tau give the same max w/h.
 
 ### How a sinusoidal pull-up moves states across it
 ![basin_ends](beyond_basin_pullup_ends.png)
 ![basin_after](beyond_basin_after_pullup.png)
-The end-of-pull-up states of all 80 Fig. 10c runs, projected on the (a1, a1') slice (the other 10 components are not 0,
+The end-of-pull-up states of all {f10['c_n_runs']} Fig. 10c runs, projected on the (a1, a1') slice (the other 10 components are not 0,
 so the background is only indicative: the projected label predicts the outcome for
 {basin.get('projection_predicts_outcome', float('nan')):.0%} of the {basin.get('projection_inside', 0)} states inside the window).
 The second map is the exact slice through the end state of the example run: the end state lies in the basin of the
-{ap.get('end_state_attractor_w_max', float('nan')):.3f} cycle; the pull-up carried the panel from the small cycle across the basin boundary.
+{ap.get('end_state_attractor_w_max', float('nan')):.3f} cycle, close to the boundary of the other basin: the pull-up carried the panel
+from the small cycle across the basin boundary, and the boundary is so interleaved that the phase of the start
+decides the outcome (Fig. 10c), as the paper expected near basin boundaries.
 
-## 6. Notes for the maintainers
+## 6. Limits of this reproduction
 
-See the report of the reproduction helper (issue 5) for bugs found in the package while writing this.
+- The paper gives neither axes ranges nor the times `t1, t2` of its Fig. 10c pull-up nor the phase of the
+  cycle when it starts; we sweep durations and phases instead of choosing one.
+- Response classes rest on finite windows (stated above); the orbit count of long cycles (n = 1.28) needs
+  the long window: the shorter windows of the class maps count other numbers of orbits there (all periodic).
+- Basin maps are 2-D slices of a 12-D state space; the projection of 12-D states onto a slice (the
+  end-of-pull-up figure) is indicative only, as its agreement figure shows.
 """
     return s
 

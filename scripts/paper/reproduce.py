@@ -14,7 +14,8 @@ Windows (dimensionless tau, RK4 dt = 1e-3, the paper's x0 a_1' = 1 unless stated
   approach to a limit cycle is near the onset, at a rate ~ the linear growth rate there; the
   onset estimate fitted to these diagrams uses only points well above it (see ``_onset_fit``).
 - response classes (Figs. 3, 4, 8, 10): transient 1000, measure 2000 (Benettin LLE + Poincare
-  orbit count, :mod:`flutter_gym.analysis.classify` rules); the figures show the last 30 tau.
+  orbit count, :mod:`flutter_gym.analysis.classify` rules); the n scan around 1.28: 500 + 1000;
+  the figures show the last 30 tau.
 - class map: transient 300, measure 300; basin maps: transient 150, measure 50 (defaults of
   :func:`flutter_gym.analysis.basin_map`, checked against 300 + 100 at the base state).
 """
@@ -23,10 +24,10 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import multiprocessing
-import os
 import json
 import math
+import multiprocessing
+import os
 import sys
 import time
 from dataclasses import replace
@@ -36,7 +37,14 @@ import numpy as np
 
 import flutter_gym as fg
 from flutter_gym import plotting
-from flutter_gym.analysis import basin_map, bifurcation, class_map, equilibria, poincare_section, power_spectrum
+from flutter_gym.analysis import (
+    basin_map,
+    bifurcation,
+    class_map,
+    equilibria,
+    poincare_section,
+    power_spectrum,
+)
 from flutter_gym.analysis.classify import KINDS
 from flutter_gym.simulate import default_initial_state
 
@@ -48,6 +56,7 @@ BASE = fg.PanelParams(lam=150.0, rx=-3.0 * PI**2)
 BIF_TRANSIENT, BIF_MEASURE = 400.0, 50.0
 CLS_TRANSIENT, CLS_MEASURE = 1000.0, 2000.0
 MAP_TRANSIENT, MAP_MEASURE = 300.0, 300.0
+NEAR_TRANSIENT, NEAR_MEASURE = 500.0, 1000.0
 
 #: The paper's flutter boundaries: (key, figure, params, load factor, value).
 PAPER_LAM_C = [
@@ -280,9 +289,9 @@ def fig3(res: dict) -> None:
         out[tag] = r
     # is n = 1.28 chaos or a long periodic orbit? LLE over the same window at neighbouring n
     near = np.round(np.arange(1.20, 1.361, 0.02), 4)
-    cm2 = class_map(BASE, lam=[150.0], load_factor=near, t_transient=CLS_TRANSIENT, t_measure=CLS_MEASURE,
+    cm2 = class_map(BASE, lam=[150.0], load_factor=near, t_transient=NEAR_TRANSIENT, t_measure=NEAR_MEASURE,
                     progress=False, executor=pool(), chunk_size=1)
-    out["near_1p28"] = {"n": near.tolist(), "lle": cm2.lle[:, 0].tolist(),
+    out["near_1p28"] = {"n": near.tolist(), "windows": [NEAR_TRANSIENT, NEAR_MEASURE], "lle": cm2.lle[:, 0].tolist(),
                         "kind": [KINDS[k] if k >= 0 else "diverged" for k in cm2.kind[:, 0]],
                         "n_orbits": cm2.n_orbits[:, 0].tolist()}
     # n = 3: the fixed point exists and is stable; is it reached from the equilibrium's neighbourhood?
@@ -313,7 +322,7 @@ def fig4(res: dict) -> None:
     b = _bif_pair(p, lam, 1.0)
     window = np.round(np.array([119.275, 119.5, 120.0, 120.496]), 3)
     lam_fine = np.round(np.arange(np.floor(lam_c * 10) / 10 - 0.3, np.floor(lam_c * 10) / 10 + 1.21, 0.1), 3)
-    lam_hi = np.round(np.arange(136.0, 140.01, 0.25), 3)
+    lam_hi = np.round(np.arange(136.0, 140.01, 0.5), 3)
     lams = np.concatenate([window, lam_fine, lam_hi])
     cm = class_map(p, lam=lams, load_factor=[1.0], t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False, executor=pool(), chunk_size=1)
     kinds = [KINDS[k] if k >= 0 else "diverged" for k in cm.kind[0]]
@@ -522,9 +531,11 @@ def fig10(res: dict) -> None:
     wmax = np.max(np.abs(batch.w[:, last]), axis=1)
     large = wmax > LARGE_THRESHOLD
     frac = {f"{d:g}": float(np.mean(large[[i for i, (dd, _) in enumerate(tags) if dd == d]])) for d in PULSE_DURATIONS}
-    end_states = np.array([batch.x[i, int(round(d / rec))] for i, (d, _) in enumerate(tags)])
+    end_states = np.array([batch.x[i, round(d / rec)] for i, (d, _) in enumerate(tags)])
     out["c_fraction_to_large"] = frac
     out["c_fraction_all"] = float(np.mean(large))
+    out["c_n_phases"] = N_PHASES
+    out["c_n_runs"] = len(tags)
     out["c_wmax_levels"] = sorted({round(float(v), 3) for v in wmax})
     d_rep = 10.0
     k_rep = next((k for i, (d, k) in enumerate(tags) if d == d_rep and large[i]), None)
@@ -572,9 +583,7 @@ def fig10(res: dict) -> None:
         fig.suptitle("Fig. 10c: time-dependent pull-up at lam = 150, Rx = -3 pi^2 (paper: the panel ends on a "
                      "three-orbit cycle)", fontsize=10)
         _save(fig, "fig10c_sinusoidal_pullup.png")
-        res["_fig10_rep"] = {"x0": x_small[k_rep].tolist(), "end": trc.x[int(round(d_rep / 0.005))].tolist(),
-                             "path_a1": trc.a[trc.t <= d_rep, 0][::10].tolist(),
-                             "path_adot1": trc.adot[trc.t <= d_rep, 0][::10].tolist()}
+        res["_fig10_rep"] = {"x0": x_small[k_rep].tolist(), "end": trc.x[round(d_rep / 0.005)].tolist()}
     res["_fig10_ends"] = {"x": end_states.tolist(), "large": large.tolist(), "tags": tags}
     res["fig10"] = out
 
@@ -657,6 +666,8 @@ def beyond(res: dict) -> None:
                        progress=False, executor=pool(), chunk_size=16)
     same = np.mean(np.isclose(bm_chk.w_max, bm.w_max[::6, ::6], atol=0.02))
     res["basin"]["window_check_agreement"] = float(same)
+    res["basin"]["check_grid"] = [int(bm_chk.x_values.size), int(bm_chk.y_values.size)]
+    res["basin"]["check_windows"] = [300.0, 100.0]
     # slice through the state at the end of the representative pull-up (Fig. 10c)
     rep = res.get("_fig10_rep")
     if rep is not None:
@@ -680,7 +691,7 @@ def beyond(res: dict) -> None:
     # end-of-pulse states of all Fig. 10c runs, projected on the level-flight slice
     ends = res.get("_fig10_ends")
     if ends is not None:
-        fig = plotting.plot_basin_map(bm, title="End-of-pull-up states (80 runs of Fig. 10c) "
+        fig = plotting.plot_basin_map(bm, title=f"End-of-pull-up states ({len(ends['x'])} runs of Fig. 10c) "
                                                 "projected on the (a1, a1') slice")
         ax = fig.axes[0]
         x = np.array(ends["x"])
@@ -756,10 +767,8 @@ def main(argv: list[str] | None = None) -> int:
     res["timings_s"] = timings
     total = time.perf_counter() - t0
     if not args.figure:
-        res["total_s"] = total
-        import os
-
-        res["cpus"] = os.cpu_count()
+        res["full_run"] = {"total_s": total, "timings_s": dict(timings), "cpus": os.cpu_count(),
+                           "load_average_1min_end": os.getloadavg()[0]}
     res["windows"] = {"bifurcation": [BIF_TRANSIENT, BIF_MEASURE], "classify": [CLS_TRANSIENT, CLS_MEASURE],
                       "class_map": [MAP_TRANSIENT, MAP_MEASURE], "basin": [150.0, 50.0], "dt": 1e-3}
     RESULTS.write_text(json.dumps(_jsonable(res), indent=1))
