@@ -296,7 +296,8 @@ again ({lc['P60_n3']['ours']:.1f} vs paper 341.7), see the net-pressure table.
 ### Fig. 7 load factor at P = 60
 ![fig7](fig07_pressure_maneuver.png)
 Matches: n = 2 lowers the boundary ({lc['P60_n1']['ours']:.1f} -> {lc['P60_n2']['ours']:.1f}; paper 361 -> 353) and reduces
-the pressure deflection. Does not: both of ours lie 2-3 below the paper's.
+the pressure deflection. Does not: ours lie {lc['P60_n1']['paper'] - lc['P60_n1']['ours']:.1f} (n = 1) and
+{lc['P60_n2']['paper'] - lc['P60_n2']['ours']:.1f} (n = 2) below the paper's.
 
 ### Fig. 8 time responses at lam = 355, P = 60
 ![fig8](fig08_time_response.png)
@@ -321,7 +322,8 @@ Matches: a simple harmonic cycle (max w/h {f10['a_small_x0']['w_max']:.3f}) in l
 ({'example: D = ' + format(rep['duration'], 'g') + ', start phase ' + str(rep['phase_index']) + '/16' if aft else 'no example found'}).
 Does not: the paper does not give t1, t2, or the phase; whether the transition happens depends on both
 ({f10['c_fraction_all']:.0%} of our {f10['c_n_runs']} runs). From the paper's own x0 a1' = 1 our level-flight panel is already on the
-three-orbit cycle (Fig. 3a) -- which is why the paper's Figs. 3a and 10a differ at the same parameters.
+three-orbit cycle (Fig. 3a): the two coexisting cycles explain why the paper's Figs. 3a (three orbits) and 10a
+(simple harmonic) differ at the same parameters -- they must have started from different states.
 
 ## 5. Beyond the paper
 
