@@ -446,7 +446,7 @@ def add_evaluate_arguments(subparsers: Any) -> None:
                    help="best-member file of the grid search (default agents/scripted/best.json)")
     p.add_argument("--no-scripted", action="store_true", help="skip the scripted families")
     p.add_argument("--policy-dir", type=str, default=None,
-                   help="a directory with manifest.json (default: the shipped agents/policies)")
+                   help="also evaluate the policies of this directory's manifest.json (you trust)")
     p.add_argument("--policy", action="append", default=[], metavar="ZIP[:VECNORMALIZE]",
                    help="an extra SB3 zip you trust (and its VecNormalize pickle); repeatable")
     p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
@@ -464,7 +464,9 @@ def _cmd_evaluate(args: Any) -> int:
         print(f"flutter-gym evaluate: warning: seeds {args.seed}..{args.seed + args.episodes - 1} overlap "
               f"{', '.join(clash)}; they are not held out", file=sys.stderr)
     scripted = [] if args.no_scripted else load_best(args.scripted)
-    learned = [] if args.no_shipped else (load_manifest(args.policy_dir))
+    learned = [] if args.no_shipped else load_manifest()
+    if args.policy_dir:
+        learned += load_manifest(args.policy_dir)
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
         learned.append(load_learned(zp, vn or None))

@@ -77,7 +77,10 @@ def save_evaluation_plots(rows: list[dict[str, Any]], batches: dict[str, Episode
         ax1.scatter(r[small], y + jitter[small], s=12, color="C2", label="ended on small LCO" if y == ys[0] else None)
         ax1.scatter(r[~small], y + jitter[~small], s=12, color="C3", marker="x",
                     label="not on small LCO" if y == ys[0] else None)
-        ax1.boxplot([r], positions=[y], vert=False, widths=0.5, showfliers=False)
+        try:
+            ax1.boxplot([r], positions=[y], orientation="horizontal", widths=0.5, showfliers=False)
+        except TypeError:  # matplotlib < 3.10
+            ax1.boxplot([r], positions=[y], vert=False, widths=0.5, showfliers=False)
     ax1.set_yticks(ys, [n if len(n) < 48 else n[:45] + "..." for n in names], fontsize=8)
     ax1.set_xlabel("episode return")
     ax1.legend(fontsize=8, loc="lower left")
