@@ -111,6 +111,7 @@ def test_evaluate_json_schema_two_seeds(tmp_path):
     rc, text = _run_cli(["evaluate", "--json", "--episodes", "2", "--plots", str(tmp_path)])
     assert rc == 0
     data = json.loads(text)
+    assert set(data) == {"policies"}
     pols = data["policies"]
     kinds = {p["kind"] for p in pols}
     assert kinds <= {"scripted", "learned"}

@@ -212,6 +212,7 @@ def summarize(name: str, kind: str, batch: EpisodeBatch, extra: dict[str, Any] |
         "fatigue_damage": float(np.mean(batch.damage)),
         "terminated_fraction": float(np.mean(batch.terminated)),
         "mean_turn_progress": float(np.mean(batch.turn_progress)),
+        "fatigue_model": f"rainflow + Miner, sigma = {stress_per_unit_w() / 1e6:.1f} MPa x w/h, {DEFAULT_SN.name}",
         "episodes": k,
         "seeds": [int(batch.seeds[0]), int(batch.seeds[-1])] if k else [],
     }
@@ -477,10 +478,7 @@ def _cmd_evaluate(args: Any) -> int:
 
         plots = save_evaluation_plots(rows, batches, args.plots)
     if args.json:
-        print(json.dumps({"policies": rows, "episodes": args.episodes, "seed": args.seed,
-                          "stress_per_unit_w_pa": stress_per_unit_w(), "sn_curve": DEFAULT_SN.name,
-                          "small_lco_threshold": SMALL_LCO_THRESHOLD, "chaos_threshold": CHAOS_THRESHOLD,
-                          "level_time": args.level_time, "plots": plots}, indent=2))
+        print(json.dumps({"policies": rows}, indent=2))
         return 0
     print(f"flutter-gym evaluate: {args.episodes} episodes per policy, seeds {args.seed}..{args.seed + args.episodes - 1}")
     print(format_table(rows))
