@@ -43,7 +43,7 @@ def test_scripted_best_members_meet_the_turn_in_the_env():
     assert [p.family for p in best] == list(FAMILIES)
     seeds = [3, 4]
     for p in best:
-        b = run_episodes(lambda o, k, tau: np.full(2, p.action(tau, cfg.n_min, cfg.n_max)), seeds, {}, level_time=6.0)
+        b = run_episodes(lambda o, k, tau, p=p: np.full(2, p.action(tau, cfg.n_min, cfg.n_max)), seeds, {}, level_time=6.0)
         assert np.all(b.turn_progress >= 1.0), p.name
         # the exact impulse of the flown (rate-limited) profile is the env's
         assert b.turn_progress[0] * cfg.required_turn == pytest.approx(flown_impulse(p, cfg), rel=1e-9)
@@ -88,9 +88,12 @@ def test_shipped_best_json_is_the_argmax_of_its_grid():
 
 
 def test_small_cycle_bonus_gym_and_vec_forms_agree():
-    from flutter_gym.evaluation.wrappers import SmallCycleBonusVecEnv, SmallCycleBonusWrapper
+    from flutter_gym.evaluation.wrappers import (
+        SmallCycleBonusVecEnv,
+        SmallCycleBonusWrapper,
+    )
 
-    kw = dict(maneuver_window=2.0, coast_window=4.0, start="small_lco")
+    kw = {"maneuver_window": 2.0, "coast_window": 4.0, "start": "small_lco"}
     cfg = parse_config(kw)
     env = SmallCycleBonusWrapper(gym.make("PanelFlutterPullUp-v0", max_episode_steps=cfg.episode_steps, **kw),
                                  bonus=7.0, per_step=0.25, window=1.0)
@@ -100,7 +103,7 @@ def test_small_cycle_bonus_gym_and_vec_forms_agree():
     a = np.array([-1.0], dtype=np.float32)  # level flight: stays on the small cycle
     tot_g = tot_v = 0.0
     for _ in range(cfg.episode_steps):
-        _, r, term, trunc, info = env.step(a)
+        _, r, _term, trunc, info = env.step(a)
         _, rv, dv, iv = venv.step(a[None, :])
         tot_g += r
         tot_v += float(rv[0])

@@ -14,7 +14,13 @@ import pytest
 
 import flutter_gym  # noqa: F401  (registers the env)
 from flutter_gym.envs.panel_env import parse_config
-from flutter_gym.evaluation.fatigue import DEFAULT_SN, SNCurve, miner_damage, rainflow_cycles, stress_per_unit_w
+from flutter_gym.evaluation.fatigue import (
+    DEFAULT_SN,
+    SNCurve,
+    miner_damage,
+    rainflow_cycles,
+    stress_per_unit_w,
+)
 from flutter_gym.evaluation.harness import (
     SMALL_LCO_THRESHOLD,
     overlapping_seed_ranges,
@@ -73,7 +79,7 @@ def test_small_cycle_judgement_on_the_two_cycles():
 
 def test_harness_returns_equal_the_scalar_env():
     pol = ScriptedPolicy("trapezoid", {"n_hold": 2.5, "t_start": 1.0, "t_hold": 2.0, "rate": 0.3})
-    kw = dict(maneuver_window=8.0, coast_window=2.0)
+    kw = {"maneuver_window": 8.0, "coast_window": 2.0}
     cfg = parse_config(kw)
     seeds = [7, 8]
     b = run_episodes(lambda o, k, tau: np.full(len(seeds), pol.action(tau, cfg.n_min, cfg.n_max)), seeds, kw,

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SNCurve", "DEFAULT_SN", "miner_damage", "stress_per_unit_w", "rainflow_cycles"]
+__all__ = ["DEFAULT_SN", "SNCurve", "miner_damage", "rainflow_cycles", "stress_per_unit_w"]
 
 
 def stress_per_unit_w(E: float = 70e9, nu: float = 0.3, h_over_a: float = 0.008) -> float:

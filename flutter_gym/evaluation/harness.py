@@ -27,9 +27,10 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -343,7 +344,7 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         import pickle
 
         with open(vn_path, "rb") as fh:
-            vn = pickle.load(fh)  # noqa: S301 - trusted files only (see module docstring)
+            vn = pickle.load(fh)
         if not isinstance(vn, VecNormalize):
             raise ValueError(f"evaluate: {str(vn_path)!r} is not a VecNormalize pickle")
         if vn.norm_obs:
@@ -364,7 +365,7 @@ def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
         return []
     entries = json.loads(mf.read_text())
     if not isinstance(entries, list):
-        raise ValueError(f"evaluate: {str(mf)!r} must hold a list of policies")
+        raise ValueError(f"evaluate: {str(mf)!r} must hold a list of policies")  # noqa: TRY004 - file content
     out = []
     for e in entries:
         for key in ("file", "algo", "env_id", "env_kwargs", "vecnormalize", "train_command", "seed"):

@@ -31,9 +31,9 @@ import numpy as np
 __all__ = [
     "FAMILIES",
     "ScriptedPolicy",
+    "family_grid",
     "flown_impulse",
     "flown_profile",
-    "family_grid",
     "grid_search",
     "load_best",
 ]
@@ -93,7 +93,7 @@ class ScriptedPolicy:
         return {"family": self.family, "params": dict(self.params), "name": self.name}
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "ScriptedPolicy":
+    def from_dict(cls, d: dict[str, Any]) -> ScriptedPolicy:
         return cls(str(d["family"]), dict(d["params"]))
 
 
@@ -105,7 +105,7 @@ def flown_profile(policy: ScriptedPolicy, cfg: Any) -> tuple[np.ndarray, np.ndar
     dtc = cfg.control_interval
     n = 1.0
     ts, ns = [0.0], [1.0]
-    act_to_n = lambda a: cfg.n_min + (a + 1.0) / 2.0 * (cfg.n_max - cfg.n_min)  # noqa: E731
+    act_to_n = lambda a: cfg.n_min + (a + 1.0) / 2.0 * (cfg.n_max - cfg.n_min)
     for k in range(cfg.episode_steps):
         t = k * dtc
         cmd = act_to_n(float(np.float32(policy.action(t, cfg.n_min, cfg.n_max)))) if k < cfg.maneuver_steps else 1.0
@@ -168,10 +168,9 @@ def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: 
                 seed: int | None = None, grid: list[ScriptedPolicy] | None = None) -> dict[str, Any]:
     """Run every grid member of ``family`` on ``n_seeds`` training seeds; the best member is
     the one with the highest mean return. Returns ``{"family", "best", "grid": [...]}``."""
+    from ..envs.panel_env import parse_config
     from .harness import evaluate_scripted_batch
     from .train import GRID_SEED_BASE
-
-    from ..envs.panel_env import parse_config
 
     cfg = parse_config(dict(env_kwargs or {}))
     members = grid if grid is not None else family_grid(family, cfg)

@@ -86,7 +86,7 @@ def _literal(text: str) -> Any:
     """``"dict(a=1, b=[2])"`` (RL Zoo's policy_kwargs strings) -> a dict, without ``eval``.
 
     Activation functions may be named ``nn.ReLU`` / ``nn.Tanh``."""
-    import torch.nn as nn
+    from torch import nn
 
     tree = ast.parse(text, mode="eval")
 
@@ -128,7 +128,10 @@ def _action_noise(run: dict[str, Any]):
     if "noise_type" not in run:
         return None
     import numpy as np
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+    from stable_baselines3.common.noise import (
+        NormalActionNoise,
+        OrnsteinUhlenbeckActionNoise,
+    )
 
     std = float(run.get("noise_std", 0.1))
     kind = str(run["noise_type"]).strip()
@@ -194,7 +197,12 @@ def train(
     try:
         import stable_baselines3 as sb3
         import torch
-        from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+        from stable_baselines3.common.callbacks import (
+            BaseCallback,
+            CallbackList,
+            CheckpointCallback,
+            EvalCallback,
+        )
         from stable_baselines3.common.utils import set_random_seed
         from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
     except ImportError as exc:  # pragma: no cover

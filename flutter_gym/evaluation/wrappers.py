@@ -27,7 +27,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["SmallCycleBonusVecEnv", "SmallCycleBonusWrapper", "VEC_WRAPPERS"]
+__all__ = ["VEC_WRAPPERS", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper"]
 
 _LEVEL_TOL = 1e-9
 
@@ -41,7 +41,7 @@ class SmallCycleBonusWrapper(gym.Wrapper):
         self.bonus = float(bonus)
         self.per_step = float(per_step)
         self.threshold = float(threshold)
-        self.m = max(1, int(round(window / env.unwrapped.cfg.control_interval)))
+        self.m = max(1, round(window / env.unwrapped.cfg.control_interval))
         self._amax: deque[float] = deque(maxlen=self.m)
 
     def reset(self, **kwargs: Any):
@@ -80,7 +80,7 @@ def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0,
                 self.bonus = float(bonus)
                 self.per_step = float(per_step)
                 self.threshold = float(threshold)
-                self.m = max(1, int(round(window / core.cfg.control_interval)))
+                self.m = max(1, round(window / core.cfg.control_interval))
                 self.ring = np.full((venv.num_envs, self.m), np.inf)
                 self.count = np.zeros(venv.num_envs, dtype=np.int64)
 
