@@ -10,4 +10,4 @@ source "$root/scripts/setup_env.sh"
 cd "$root"
 "$venv/bin/flutter-gym" evaluate --plots out/evaluate "$@"
 "$venv/bin/flutter-gym" simulate --lam 150 --rx-over-pi2 -3 --t-end 50 \
-  --plot out/base_case.png --out out/base_case.npz
+  --plot out/base_case.png --out out/base_case.npz >&2  # stdout stays evaluate's (e.g. --json)
