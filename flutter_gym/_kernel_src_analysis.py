@@ -1,7 +1,7 @@
 """Kernel source of the analysis toolkit (reductions, tangent-linear), appended to the
 generated kernel module by :mod:`flutter_gym.kernels` and formatted with the same fields as
 its core template ({N}, {STEP_LANE}, ...; literal braces doubled). Names available:
-N, NX, BLOCK, SENSOR, ROWS, math, np, njit, prange, maneuver, maneuver_side,
+N, NX, BLOCK, SENSOR, ROWS, math, np, njit, prange, maneuver,
 stage_maneuver, load_wk, wk_maneuver, wk_step, _acc, _jac_vec, rhs.
 
 Kernels defined here:
@@ -280,9 +280,7 @@ def _benettin_lane(model, c, kind, tab, x, Y, t0, h, n_transient, n_measure, ren
         if model == 0:
             if kind != 0:
                 t = t0 + step * h
-                om0, omd0 = maneuver_side(kind, tab, t, 1)
-                om1, omd1 = maneuver_side(kind, tab, t + 0.5 * h, 1)
-                om2, omd2 = maneuver_side(kind, tab, t + h, -1)
+                om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)
             _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky)
         else:
             _lorenz_tangent_step(c, h, x, Y, k, ws, ky)

@@ -242,12 +242,6 @@ def maneuver(kind, tab, t):
 
 
 @njit(cache=True, inline="always")
-def maneuver_side(kind, tab, t, side):
-    """One-sided Omega(t), Omega'(t) at an exact breakpoint (see maneuver_eps)."""
-    return maneuver_eps(kind, tab, t, side, 1e-12 * (1.0 + abs(t)))
-
-
-@njit(cache=True, inline="always")
 def stage_maneuver(kind, tab, t, h):
     """Omega, Omega' at the RK4 stage times t (right limit), t + h/2, t + h (left limit).
 
@@ -576,8 +570,6 @@ def _tangent_step_lines(n: int, indent: str) -> list[str]:
 def _source(n: int) -> str:
     nx = 2 * n
     sensor_offset = n * n + 5 * n
-    lane_x = [f"                x{i} = X[{i}, l]" for i in range(nx)]
-    lane_store = [f"                X[{i}, l] = y{i}" for i in range(nx)]
     wk_load = [f"        x{i} = WK[{i * BLOCK} + l]" for i in range(nx)]
     wk_load += _load_coef_lines_wk(n, "        ")
     omr = nx + coef_size(n)
@@ -604,10 +596,8 @@ def _source(n: int) -> str:
         LOAD_WKT=_indent_block(wk_load + [f"        z{i} = WK[{(omr + 3 * n + 3 + i) * BLOCK} + l]" for i in range(nx)]),
         TSTEP_WK=_indent_block(_tangent_step_lines(n, "        ")),
         WKT_FROM_Y=_indent_block(wk_store + [f"        WK[{(omr + 3 * n + 3 + i) * BLOCK} + l] = yz{i}" for i in range(nx)]),
-        X_FROM_LANE=_indent_block(lane_x),
         STEP_LANE=_indent_block(["                " + line for line in _forcing_lines(n)]
                                 + _step_lines(n, "                ")),
-        LANE_FROM_Y=_indent_block(lane_store),
         X_FROM_E=_indent_block([f"                x{i} = E[{i} * ES + l]" for i in range(nx)]),
         E_FROM_Y=_indent_block([f"                E[{i} * ES + l] = y{i}" for i in range(nx)]),
         NC=coef_size(n),

@@ -26,7 +26,7 @@ import hashlib
 import json
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -36,7 +36,6 @@ from tqdm.auto import tqdm
 
 from ..maneuvers import ConstantPullUp, Maneuver
 from ..params import PanelParams
-from ..simulate import default_initial_state
 from ._common import KernelInputs, check_positive, pack_inputs, run_stats, steps_of
 from .classify import KINDS, classify_arrays
 from .lyapunov import run_tangent
