@@ -20,6 +20,7 @@ Maneuvers: ``(kind, table)`` from :mod:`flutter_gym.maneuvers`.
 from __future__ import annotations
 
 import hashlib
+import math
 import importlib.util
 import os
 import sys
@@ -140,6 +141,16 @@ def _acc_lines(n: int, a: list[str], v: list[str], j: int, out: str) -> list[str
     return lines
 
 
+def _taylor_horner(var: str, out: str, odd: bool, terms: int) -> list[str]:
+    """``out = sum_k (-1)^k var^k / (2k + odd)!`` for k < terms, Horner in FMAs (the even
+    series of cos, or the series of sin(u)/u, in ``var = u^2``)."""
+    coef = [(-1) ** k / math.factorial(2 * k + odd) for k in range(terms)]
+    lines = [f"    {out} = {coef[-1]!r}"]
+    for c in reversed(coef[:-1]):
+        lines.append(f"    {out} = fma({out}, {var}, {c!r})")
+    return lines
+
+
 def _step_lines(n: int, indent: str) -> list[str]:
     """One classical RK4 step from locals x0..x{2n-1} to y0..y{2n-1}.
 
@@ -242,20 +253,33 @@ def maneuver(kind, tab, t):
 
 
 @njit(cache=True, inline="always")
+def sincos_pulse(ph):
+    """sin(ph), cos(ph) for ph in [-0.1, pi + 0.1] (a half-sine pulse's phase), inline.
+
+    Taylor polynomials about pi/2 (u = ph - pi/2, |u| < 1.68; truncation < 1e-17), in
+    FMAs: no libm call, so the step's registers survive and the lanes stay vectorised.
+    """
+    u = ph - 1.5707963267948966
+    u2 = u * u
+{COS_POLY}
+{SIN_POLY}
+    return c, -(u * s)
+
+
+@njit(cache=True, inline="always")
 def stage_maneuver(kind, tab, t, h):
     """Omega, Omega' at the RK4 stage times t (right limit), t + h/2, t + h (left limit).
 
-    Inside a sinusoidal pulse one sin/cos pair serves the whole step (angle addition).
+    Inside a sinusoidal pulse one sin/cos pair serves the whole step (angle addition),
+    from the inline polynomials of :func:`sincos_pulse`.
     Breakpoints within 1e-6 h of a stage time count as lying on it.
     """
     eps = 1e-6 * h
     if kind == 1 and t >= tab[1] - eps and t + h <= tab[2] + eps:
         k = math.pi / (tab[2] - tab[1])
         ph = k * (t - tab[1])
-        s0 = math.sin(ph)
-        c0 = math.cos(ph)
-        sh = math.sin(0.5 * k * h)
-        ch = math.cos(0.5 * k * h)
+        s0, c0 = sincos_pulse(ph)
+        sh, ch = sincos_pulse(0.5 * k * h)
         s1 = s0 * ch + c0 * sh
         c1 = c0 * ch - s0 * sh
         s2 = s1 * ch + c1 * sh
@@ -601,6 +625,8 @@ def _source(n: int) -> str:
         X_FROM_E=_indent_block([f"                x{i} = E[{i} * ES + l]" for i in range(nx)]),
         E_FROM_Y=_indent_block([f"                E[{i} * ES + l] = y{i}" for i in range(nx)]),
         NC=coef_size(n),
+        COS_POLY=_indent_block(_taylor_horner("u2", "c", odd=False, terms=12)),
+        SIN_POLY=_indent_block(_taylor_horner("u2", "s", odd=True, terms=11)),
         LOAD_WK=_indent_block(wk_load),
         STEP_WK=_indent_block(_step_lines(n, "        ")),
         WK_FROM_Y=_indent_block(wk_store),

@@ -133,8 +133,33 @@ def naive_numba_rk4(G, p, d, v, cubic, s2, delta, gamma, om, x0, dt, nsteps):
 
 # ---------------------------------------------------------------- core section ---------
 
+def matched_dt(final_state, ref: np.ndarray, target: float, t_end: float) -> tuple[float, float]:
+    """The largest ``dt = 1/m`` (integer m, so tau = 1, 6, 10 lie on the step grid) whose RK4
+    final state is finite and within ``target`` of ``ref``; returns (dt, its error)."""
+    def err(m: int) -> float:
+        e = float(np.max(np.abs(final_state(1.0 / m) - ref)))
+        return e if math.isfinite(e) else math.inf
+
+    lo, hi = 0, 100                     # err(hi) <= target; lo: known to fail (or 0)
+    while err(hi) > target:
+        lo, hi = hi, 2 * hi
+        if hi > 10**8:
+            raise RuntimeError(f"RK4 does not reach {target:.1e}")
+    while hi - lo > max(1, hi // 200):  # bisect to 0.5 % in dt
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if err(mid) <= target else (mid, hi)
+    return 1.0 / hi, err(hi)
+
+
+#: The scipy baselines: the issue's call as written (scipy's default atol = 1e-6, which then
+#: sets the accuracy), and the same rtol with an atol small enough that rtol governs.
+DOP853_SETTINGS = (("rtol=1e-9 (default atol=1e-6)", dict(rtol=1e-9)),
+                   ("rtol=1e-9, atol=1e-12", dict(rtol=1e-9, atol=1e-12)))
+
+
 def run_single(name: str, man: fg.Maneuver, quick: bool) -> float:
-    """One maneuver: ours vs plain numpy RK4 vs DOP853 at matched accuracy. Returns ns/step."""
+    """One maneuver: ours vs plain numpy RK4, and vs DOP853 at matched accuracy (RK4 at the
+    largest dt that is at least as accurate as DOP853's own final state). Returns ns/step."""
     p, n, t_end = CASE, CASE.n_modes, 10.0
     c = fg.coefficients(p)
     x0 = default_initial_state(n)
@@ -150,29 +175,30 @@ def run_single(name: str, man: fg.Maneuver, quick: bool) -> float:
 
     f = numpy_rhs(c, man, p.ag_over_v0sq)
     ref = solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-13, atol=1e-14).y[:, -1]
-    dop = lambda: solve_ivp(f, (0, t_end), x0, method="DOP853", rtol=1e-9, atol=1e-12)  # noqa: E731
-    sol = dop()
-    err_dop = np.max(np.abs(sol.y[:, -1] - ref))
-    dt = 1e-3  # the largest step among halvings of 1e-3 that is at least as accurate
-    while np.max(np.abs(ours(dt) - ref)) > err_dop and dt > 1e-7:
-        dt /= 2
-    err_rk4 = np.max(np.abs(ours(dt) - ref))
-    steps = round(t_end / dt)
-    t_ours = best_time(lambda: ours(dt))
-    t_dop = best_time(dop, repeats=2 if quick else 3, min_time=0.0)
-    n_np = 1000 if quick else 5000
-    t_np = best_time(lambda: numpy_rk4(f, x0, 0.0, dt, n_np), repeats=2, min_time=0.0) / n_np * steps
-
     print(f"[core] single trajectory, {n} modes, lambda=150, Rx=-3 pi^2, tau 0..{t_end:g}, {name}: {man!r}")
-    print(f"  accuracy (max |error| of the final state vs DOP853 rtol=1e-13): DOP853 rtol=1e-9 "
-          f"{err_dop:.2e} ({sol.nfev} rhs calls); RK4 dt={dt:g} ({steps} steps) {err_rk4:.2e}")
-    print(f"  {'implementation':<40}{'time [ms]':>12}{'ns/step':>10}{'ours faster by':>16}")
-    for label, tt in (("flutter_gym RK4 (compiled kernel)", t_ours),
-                      ("plain-numpy RK4, same equations", t_np),
-                      ("scipy solve_ivp DOP853 rtol=1e-9", t_dop)):
-        per = f"{tt / steps * 1e9:10.1f}" if "DOP853" not in label else f"{'-':>10}"
-        print(f"  {label:<40}{tt * 1e3:12.3f}{per}{tt / t_ours:15.0f}x")
-    return t_ours / steps * 1e9
+    print("  accuracy = max |error| of the final state against DOP853 rtol=1e-13, atol=1e-14")
+    print(f"  {'DOP853 setting':<32}{'rhs calls':>10}{'error':>10}{'time [ms]':>11}   "
+          f"{'RK4 dt (steps)':<20}{'error':>10}{'time [ms]':>11}{'ns/step':>9}{'ours faster by':>16}")
+    ns_step = math.inf
+    for label, kw in DOP853_SETTINGS:
+        dop = lambda: solve_ivp(f, (0, t_end), x0, method="DOP853", **kw)  # noqa: E731
+        sol = dop()
+        err_dop = float(np.max(np.abs(sol.y[:, -1] - ref)))
+        dt, err_rk4 = matched_dt(ours, ref, err_dop, t_end)
+        steps = round(t_end / dt)
+        t_ours = best_time(lambda: ours(dt))
+        t_dop = best_time(dop, repeats=2 if quick else 3, min_time=0.0)
+        ns_step = min(ns_step, t_ours / steps * 1e9)
+        print(f"  {label:<32}{sol.nfev:>10}{err_dop:10.2e}{t_dop * 1e3:11.1f}   "
+              f"{f'{dt:.3g} ({steps})':<20}{err_rk4:10.2e}{t_ours * 1e3:11.3f}{t_ours / steps * 1e9:9.1f}"
+              f"{t_dop / t_ours:15.0f}x")
+    n_np = 1000 if quick else 5000
+    dt = 1e-3
+    t_np = best_time(lambda: numpy_rk4(f, x0, 0.0, dt, n_np), repeats=2, min_time=0.0) / n_np
+    t_k = best_time(lambda: ours(dt)) / round(t_end / dt)
+    print(f"  per RK4 step at dt=1e-3: flutter_gym kernel {t_k * 1e9:.1f} ns, plain-numpy RK4 of the same "
+          f"equations {t_np * 1e9:.0f} ns: ours faster by {t_np / t_k:.0f}x")
+    return ns_step
 
 
 def run_core(quick: bool) -> None:

@@ -172,3 +172,17 @@ def test_t_start_shifts_time_dependent_maneuvers():
     tr = fg.simulate(BASE, man, 2.0, t_start=1.0, record_dt=0.5)
     assert tr.t.tolist() == [1.0, 1.5, 2.0]
     assert tr.load_factor[1] == pytest.approx(2.0)
+
+
+def test_inline_pulse_sincos_matches_libm_to_rounding():
+    """The half-sine pulse's inline polynomials agree with math.sin/cos over the pulse's
+    whole phase range (plus the breakpoint tolerance) to a few ulps."""
+    from numba import njit
+
+    from flutter_gym import kernels
+
+    sincos = njit(kernels.kernels_for(2).sincos_pulse.py_func)
+    ph = np.linspace(-0.1, math.pi + 0.1, 20001)
+    got = np.array([sincos(x) for x in ph])
+    assert np.max(np.abs(got[:, 0] - np.sin(ph))) < 5e-16
+    assert np.max(np.abs(got[:, 1] - np.cos(ph))) < 5e-16
