@@ -37,7 +37,7 @@ ENV_BLOCK = 16
 
 TEMPLATE = '''
 ENV_BLOCK = 16
-ES = 2 * ENV_BLOCK  # lane stride of the block's flat work array E (rows: NX state, 6 Omega)
+ES = 2 * ENV_BLOCK  # lane stride of the block's flat work array E (rows: NX state, 4 ramp, 4 reductions, w)
 
 
 @njit(cache=True, inline="always")
@@ -72,9 +72,8 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
     lim = cfg[20]
     T = nsteps * h
     kst = M.shape[0]
-    E = np.zeros((NX + 6) * ES)  # one flat array, constant row stride: LLVM vectorises
+    E = np.zeros((NX + 9) * ES)  # one flat array, constant row stride: LLVM vectorises
     P = np.empty((2, ENV_BLOCK))  # n0, ncmd per panel
-    ACC = np.zeros((4, ENV_BLOCK))  # sum w^2, w min, w max, completed steps
     for sub in range((nb + ENV_BLOCK - 1) // ENV_BLOCK):
         lo = lo0 + sub * ENV_BLOCK
         w = min(ENV_BLOCK, lo0 + nb - lo)
@@ -89,54 +88,55 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                 P[1, j] = n_min + (act[b] + 1.0) * (0.5 * span)
             else:
                 P[1, j] = 1.0
-            ACC[0, j] = 0.0
-            ACC[1, j] = np.inf
-            ACC[2, j] = -np.inf
-            ACC[3, j] = nsteps
-            n, nd = _ramp(P[0, j], P[1, j], rate, 0.0)
-            E[(NX + 4) * ES + j] = (n - 1.0) * ag
-            E[(NX + 5) * ES + j] = nd * ag
+            # the ramp of _ramp as (n0, ncmd, s, tr): n = n0 + s t while t < tr, else ncmd
+            dn = P[1, j] - P[0, j]
+            sr = 0.0 if dn == 0.0 else (rate if dn > 0.0 else -rate)
+            for q in (j, w + j):  # every lane, shadows too
+                E[(NX + 0) * ES + q] = P[0, j]
+                E[(NX + 1) * ES + q] = P[1, j]
+                E[(NX + 2) * ES + q] = sr
+                E[(NX + 3) * ES + q] = -1.0 if dn == 0.0 else dn / sr
+                E[(NX + 4) * ES + q] = 0.0  # reductions: sum w^2, w min, w max, completed steps
+                E[(NX + 5) * ES + q] = np.inf
+                E[(NX + 6) * ES + q] = -np.inf
+                E[(NX + 7) * ES + q] = nsteps
         for step in range(nsteps):
             t = step * h
-            for j in range(w):
-                E[(NX + 0) * ES + j] = E[(NX + 4) * ES + j]
-                E[(NX + 1) * ES + j] = E[(NX + 5) * ES + j]
-                n, nd = _ramp(P[0, j], P[1, j], rate, t + 0.5 * h)
-                E[(NX + 2) * ES + j] = (n - 1.0) * ag
-                E[(NX + 3) * ES + j] = nd * ag
-                n, nd = _ramp(P[0, j], P[1, j], rate, (step + 1) * h)
-                E[(NX + 4) * ES + j] = (n - 1.0) * ag
-                E[(NX + 5) * ES + j] = nd * ag
-                for k in range(6):
-                    E[(NX + k) * ES + w + j] = E[(NX + k) * ES + j]
-            for l in range(nl):
+            ta = t + 0.5 * h
+            tb = (step + 1) * h
+            for l in range(nl):  # one vectorised loop: ramp, RK4 step, reductions
 {X_FROM_E}
-                om0 = E[(NX + 0) * ES + l]
-                omd0 = E[(NX + 1) * ES + l]
-                om1 = E[(NX + 2) * ES + l]
-                omd1 = E[(NX + 3) * ES + l]
-                om2 = E[(NX + 4) * ES + l]
-                omd2 = E[(NX + 5) * ES + l]
+                ramp_n0 = E[(NX + 0) * ES + l]
+                ramp_nc = E[(NX + 1) * ES + l]
+                ramp_s = E[(NX + 2) * ES + l]
+                ramp_tr = E[(NX + 3) * ES + l]
+                om0 = ((ramp_n0 + ramp_s * t if t < ramp_tr else ramp_nc) - 1.0) * ag
+                omd0 = (ramp_s if t < ramp_tr else 0.0) * ag
+                om1 = ((ramp_n0 + ramp_s * ta if ta < ramp_tr else ramp_nc) - 1.0) * ag
+                omd1 = (ramp_s if ta < ramp_tr else 0.0) * ag
+                om2 = ((ramp_n0 + ramp_s * tb if tb < ramp_tr else ramp_nc) - 1.0) * ag
+                omd2 = (ramp_s if tb < ramp_tr else 0.0) * ag
 {STEP_LANE}
 {E_FROM_Y}
-            for j in range(w):
                 wn = 0.0
                 for r in range(N):
-                    wn += coef[SENSOR + r] * E[(r) * ES + j]
-                ACC[0, j] += wn * wn
-                if wn < ACC[1, j]:
-                    ACC[1, j] = wn
-                if wn > ACC[2, j]:
-                    ACC[2, j] = wn
-                if ACC[3, j] == nsteps and not (abs(wn) < 1e6):
-                    ACC[3, j] = step + 1
-                if (step + 1) % rec_every == 0:
-                    k = (step + 1) // rec_every - 1
-                    if k < wrec.shape[1]:
+                    wn += coef[SENSOR + r] * E[(r) * ES + l]
+                E[(NX + 8) * ES + l] = wn
+                E[(NX + 4) * ES + l] += wn * wn
+                acc_lo = E[(NX + 5) * ES + l]
+                E[(NX + 5) * ES + l] = wn if wn < acc_lo else acc_lo
+                acc_hi = E[(NX + 6) * ES + l]
+                E[(NX + 6) * ES + l] = wn if wn > acc_hi else acc_hi
+                acc_n = E[(NX + 7) * ES + l]
+                E[(NX + 7) * ES + l] = step + 1.0 if (acc_n == nsteps and not (abs(wn) < 1e6)) else acc_n
+            if (step + 1) % rec_every == 0:
+                k = (step + 1) // rec_every - 1
+                if k < wrec.shape[1]:
+                    for j in range(w):
                         wd = 0.0
                         for r in range(N):
                             wd += coef[SENSOR + r] * E[(N + r) * ES + j]
-                        wrec[lo + j, k, 0] = wn
+                        wrec[lo + j, k, 0] = E[(NX + 8) * ES + j]
                         wrec[lo + j, k, 1] = wd
         for j in range(w):
             b = lo + j
@@ -182,14 +182,14 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             chaos = book[b, 2] + cfg[10] * (lyap - book[b, 2])
             book[b, 2] = chaos
             progress = impulse / cfg[11]
-            w2 = ACC[0, j] / nsteps
+            w2 = E[(NX + 4) * ES + j] / nsteps
             r0 = -cfg[12] * w2
             r1 = -cfg[13] * max(chaos, 0.0)
             dc = (n1 - book[b, 3]) / span
             r2 = -cfg[14] * (dc * dc)
             book[b, 3] = n1
-            diverged = ACC[3, j] < nsteps or not math.isfinite(w2)
-            structural = (not diverged) and max(-ACC[1, j], ACC[2, j]) > cfg[17]
+            diverged = E[(NX + 7) * ES + j] < nsteps or not math.isfinite(w2)
+            structural = (not diverged) and max(-E[(NX + 5) * ES + j], E[(NX + 6) * ES + j]) > cfg[17]
             term = diverged or structural
             if kk == man or (term and kk < man):
                 r3 = -cfg[15] * max(1.0 - progress, 0.0)
@@ -198,12 +198,12 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             r4 = -cfg[16] if term else 0.0
             trunc = (kk >= ep or kk >= lim) and not term
             stats[b, 0] = w2
-            stats[b, 1] = ACC[1, j]
-            stats[b, 2] = ACC[2, j]
+            stats[b, 1] = E[(NX + 5) * ES + j]
+            stats[b, 2] = E[(NX + 6) * ES + j]
             stats[b, 3] = lyap
             stats[b, 4] = imp
             stats[b, 5] = wend
-            stats[b, 6] = ACC[3, j]
+            stats[b, 6] = E[(NX + 7) * ES + j]
             stats[b, 7] = r0 + r1 + r2 + r3 + r4
             stats[b, 8] = r0
             stats[b, 9] = r1

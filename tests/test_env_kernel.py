@@ -50,6 +50,26 @@ def test_parallel_kernel_equals_serial():
     assert np.array_equal(a.x, b.x) and np.array_equal(a.stats, b.stats)
 
 
+def test_parallel_choice_gives_the_same_episode_and_checks_its_value():
+    """parallel=False / True / "auto" (the FasterOf choice, which switches kernels while it
+    times them) step the vector env to the same bits."""
+    import gymnasium as gym
+
+    runs = []
+    for par in (False, True, "auto"):
+        venv = gym.make_vec("PanelFlutterPullUp-v0", num_envs=40, parallel=par)
+        obs, _ = venv.reset(seed=5)
+        rng = np.random.default_rng(2)
+        out = [obs]
+        for _ in range(12):
+            obs, rew, *_ = venv.step(rng.uniform(-1, 1, (40, 1)).astype(np.float32))
+            out += [obs, rew]
+        runs.append(np.concatenate([o.ravel() for o in out]))
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+    with pytest.raises(ValueError, match="parallel must be True, False or 'auto', got 'yes'"):
+        gym.make_vec("PanelFlutterPullUp-v0", num_envs=4, parallel="yes")
+
+
 def test_constant_load_matches_core_integrator():
     """With n held (no ramp), the env kernel's panel is the core RK4 trajectory."""
     core = _core(1)
@@ -72,7 +92,7 @@ def test_no_local_name_clash_with_the_core_template():
     src = kernels._source(6)
     i = src.index("def _env_block")
     body = src[i:src.index("@njit", i)]
-    start = body.index("omd2 = E[(NX + 5) * ES + l]")
+    start = body.index("omd2 = (ramp_s if tb < ramp_tr else 0.0) * ag")
     end = body.index("E[11 * ES + l] = y11")
     loads = [ln for ln in body.splitlines() if re.match(r"^    \w+ = coef\[", ln)]
     coef_locals = {ln.split("=")[0].strip() for ln in loads}
