@@ -92,23 +92,34 @@ def run(quick: bool = False) -> None:
 
     # ---- native vector env vs SyncVectorEnv ---------------------------------------------
     kw = dict(maneuver_window=1.0e5, max_episode_steps=10**9)
-    venv = gym.make_vec("PanelFlutterPullUp-v0", num_envs=k, vectorization_mode="vector_entry_point", **kw)
-    venv.reset(seed=0)
     acts = np.full((k, 1), 0.2, dtype=np.float32)
     nv = 10 if quick else 40
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sync = gym.vector.SyncVectorEnv([lambda: gym.make("PanelFlutterPullUp-v0", **kw) for _ in range(k)])
     sync.reset(seed=0)
-    t_native, t_sync, ratios = np.inf, np.inf, []
+    variants = {}
+    for label, par in (("default (parallel='auto')", "auto"), ("parallel=False (serial kernel)", False),
+                       ("parallel=True (numba threads)", True)):
+        venv = gym.make_vec("PanelFlutterPullUp-v0", num_envs=k, vectorization_mode="vector_entry_point",
+                            parallel=par, **kw)
+        venv.reset(seed=0)
+        for _ in range(8):  # compile / warm up (and let 'auto' time both kernels)
+            venv.step(acts)
+        variants[label] = venv
+    best = {label: np.inf for label in variants}
+    t_sync, ratios = np.inf, {label: [] for label in variants}
     for _ in range(reps):  # interleaved: each ratio from back-to-back runs
-        tn = _best(lambda: venv.step(acts), nv, 1)
         ts = _best(lambda: sync.step(acts), max(3, nv // 4), 1)
-        ratios.append(ts / tn)
-        t_native, t_sync = min(t_native, tn), min(t_sync, ts)
-    # the native env's kernel alone
-    vfn, vargs = venv.unwrapped.core.fn, venv.unwrapped.core.args
-    t_vkern = _best(lambda: vfn(*vargs), nv, reps)
+        t_sync = min(t_sync, ts)
+        for label, venv in variants.items():
+            tn = _best(lambda: venv.step(acts), nv, 1)
+            ratios[label].append(ts / tn)
+            best[label] = min(best[label], tn)
+    core = variants["parallel=False (serial kernel)"].unwrapped.core
+    t_vkern = _best(lambda: core.mod.env_step(*core.args), nv, reps)
+    t_vkern_par = _best(lambda: core.mod.env_step_parallel(*core.args), nv, reps)
+    auto = variants["default (parallel='auto')"].unwrapped.core.fn
 
     # ---- SB3 adapter ------------------------------------------------------------------
     sb3 = make_sb3_vec_env(k, seed=0, **kw)
@@ -119,24 +130,29 @@ def run(quick: bool = False) -> None:
         sb3.step_wait()
 
     t_sb3 = _best(sb3_step, nv, reps)
-    sps = {name: k / t for name, t in (("native", t_native), ("sync", t_sync), ("sb3", t_sb3))}
-    print(f"K = {k}: env-steps/s   native vector {sps['native']:9.0f}   SyncVectorEnv {sps['sync']:9.0f}   "
-          f"SB3 adapter {sps['sb3']:9.0f}   scalar env {1.0 / t_step:9.0f}")
-    print(f"ratios: native / Sync = {sps['native'] / sps['sync']:5.1f}x of the best times, median of "
-          f"back-to-back pairs {np.median(ratios):5.1f}x (target >= 10x)   "
-          f"SB3 adapter / Sync = {sps['sb3'] / sps['sync']:5.1f}x   native / scalar = {sps['native'] * t_step:5.1f}x")
-    print(f"native vector step {t_native * 1e6:8.1f} us, of which its kernel {t_vkern * 1e6:8.1f} us "
-          f"(serial kernel); per panel {t_vkern / k * 1e6:5.2f} us "
-          f"vs {t_kern * 1e6:5.2f} us for the scalar env's batch of one")
-    par = gym.make_vec("PanelFlutterPullUp-v0", num_envs=k, vectorization_mode="vector_entry_point",
-                       parallel=True, **kw)
-    par.reset(seed=0)
-    par.step(acts)  # compile
-    t_par = _best(lambda: par.step(acts), nv, reps)
-    print(f"native vector with parallel=True (numba threads, {k // 16} blocks of 16): {k / t_par:9.0f} env-steps/s "
-          f"= {t_sync / t_par:5.1f}x Sync (pays only on idle cores)")
-    venv.close()
+    print(f"K = {k} envs, env-steps/s (best of {reps}; ratio to SyncVectorEnv of {k} gym.make envs, "
+          f"best times and median of back-to-back pairs; target >= 10x)")
+    print(f"  {'SyncVectorEnv':<34}{k / t_sync:10.0f}")
+    for label in variants:
+        print(f"  {'native vector, ' + label:<50}{k / best[label]:10.0f}{t_sync / best[label]:8.1f}x"
+              f"{np.median(ratios[label]):8.1f}x")
+    print(f"  {'SB3 adapter (parallel=auto)':<50}{k / t_sb3:10.0f}{t_sync / t_sb3:8.1f}x")
+    print(f"  {'scalar env':<50}{1.0 / t_step:10.0f}")
+    if hasattr(auto, "cost"):
+        print(f"  'auto' chose the {('serial', 'threaded')[auto.choice]} kernel "
+              f"(timed {auto.cost[0] * 1e6:.0f} us serial, {auto.cost[1] * 1e6:.0f} us threaded per call)")
+    print(f"  kernel alone: serial {t_vkern * 1e6:.1f} us = {t_vkern / k * 1e6:.2f} us per panel "
+          f"(scalar env's batch of one: {t_kern * 1e6:.2f} us); threaded {t_vkern_par * 1e6:.1f} us "
+          f"({numba_threads()} threads, {k // 16} blocks of 16)")
+    for venv in variants.values():
+        venv.close()
     sync.close()
+
+
+def numba_threads() -> int:
+    import numba
+
+    return numba.get_num_threads()
 
 
 if __name__ == "__main__":

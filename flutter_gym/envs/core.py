@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from functools import lru_cache
 from types import ModuleType
+from typing import Any
 
+import numba
 import numpy as np
 
 from .. import kernels
@@ -17,6 +19,7 @@ from .._kernel_src_env import ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS
 from ..params import PanelParams, coefficients, mode_shapes
 from ..simulate import simulate
 from .config import EnvConfig
+from .faster_of import FasterOf
 
 __all__ = [
     "EPS_SHADOW",
@@ -24,6 +27,7 @@ __all__ = [
     "POS_SCALE",
     "RATE_SCALE",
     "BatchCore",
+    "check_parallel",
     "attractor_samples",
     "observation_bounds",
     "observation_map",
@@ -144,19 +148,29 @@ def config_vector(cfg: EnvConfig, limit_steps: int) -> np.ndarray:
     return np.array([float(values[name]) for name in ENV_CFG])
 
 
+def check_parallel(parallel: Any, who: str) -> None:
+    """``parallel`` must be True, False or "auto" (ValueError naming the value otherwise)."""
+    if not (isinstance(parallel, bool) or (isinstance(parallel, str) and parallel == "auto")):
+        raise ValueError(f"{who}: parallel must be True, False or 'auto', got {parallel!r}")
+
+
 class BatchCore:
     """B panels with their episode bookkeeping, stepped by one kernel call.
 
-    ``parallel=True`` uses ``env_step_parallel`` (numba threads over blocks of 16 panels;
-    same results) -- a gain only on idle cores: on a loaded machine the threads wait for
-    each other, so the default is the serial kernel.
+    ``parallel`` chooses the kernel when there is more than one block of 16 panels:
+    ``False`` the serial ``env_step``, ``True`` ``env_step_parallel`` (numba threads over
+    the blocks), ``"auto"`` (default) whichever of the two has been faster in this run
+    (:class:`~flutter_gym.envs.faster_of.FasterOf`): threads pay on idle cores and lose on
+    a loaded machine. All three give the same numbers bit for bit.
 
     Arrays are preallocated and updated in place by the kernel: ``x`` (B, 2N), ``nload``,
     ``book`` (k, impulse, chaos, previous command), ``obs`` (B, K + 4) float32 and
     ``stats`` (B, 18) (columns ``ENV_STATS``: reductions, reward and its terms, flags).
     """
 
-    def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None, parallel: bool = False) -> None:
+    def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None,
+                 parallel: bool | str = "auto") -> None:
+        check_parallel(parallel, "BatchCore")
         self.cfg = cfg
         self.num = num
         n = cfg.params.n_modes
@@ -181,7 +195,12 @@ class BatchCore:
         self.obs = np.zeros((b, self.obs_dim), dtype=np.float32)
         self.stats = np.zeros((b, len(ENV_STATS)))
         self.wrec = np.zeros((b, self.n_rec, 2))
-        self.fn = self.mod.env_step_parallel if (parallel and num > ENV_BLOCK) else self.mod.env_step
+        self.fn = self.mod.env_step
+        if num > ENV_BLOCK and numba.get_num_threads() > 1:
+            if parallel == "auto":
+                self.fn = FasterOf(self.mod.env_step, self.mod.env_step_parallel)
+            elif parallel:
+                self.fn = self.mod.env_step_parallel
         self.args = (self.coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
                      self.obs, self.stats, self.wrec)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -11,7 +12,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..params import coefficients
-from .core import BatchCore, observation_bounds, start_state
+from .core import BatchCore, check_parallel, observation_bounds, start_state
 from .panel_env import parse_config
 from .rewards import TERM_NAMES
 
@@ -54,9 +55,10 @@ def lane_seeds(seed: int | list[int | None] | None, num: int) -> list[int | None
 
 class PanelFlutterPullUpVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`~flutter_gym.envs.PanelFlutterPullUpEnv` stepped by one
-    call of the same compiled kernel (``env_step``; with ``parallel=True`` and
-    ``num_envs > 16``, ``env_step_parallel``: numba threads over blocks of 16 panels, worth
-    it on idle cores only). NEXT_STEP autoreset: the step after a lane ends
+    call of the same compiled kernel (``env_step``, or with ``num_envs > 16``
+    ``env_step_parallel``, numba threads over blocks of 16 panels: ``parallel="auto"``
+    (default) takes whichever has been faster in this run, ``True`` / ``False`` force one;
+    the numbers are the same). NEXT_STEP autoreset: the step after a lane ends
     resets it (its action ignored, reward 0). Its own time limit: ``max_episode_steps``
     (default and maximum the episode length). Lane i equals a scalar env reset with
     ``seed + i``, bit for bit. Keyword arguments as the scalar env.
@@ -65,7 +67,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": [], "render_fps": 30}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
-                 parallel: bool = False, **kwargs: Any) -> None:
+                 parallel: bool | str = "auto", **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"PanelFlutterPullUpVectorEnv: num_envs must be an int >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (
@@ -78,8 +80,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         self.params = cfg.params
         self.num_envs = int(num_envs)
         self.render_mode = None
-        if not isinstance(parallel, bool):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: parallel must be a bool, got {parallel!r}")
+        check_parallel(parallel, "PanelFlutterPullUpVectorEnv")
         self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps, parallel)
         low, high = observation_bounds(cfg, core.k_state)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -139,23 +140,25 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         a = check_actions(actions, self.num_envs)
         core = self.core
         core.step(a)
-        st = core.stats
-        reward = st[:, 7].copy()
-        terminated = st[:, 13] > 0.5
-        truncated = st[:, 14] > 0.5
+        # one fresh copy of the kernel's outputs; reward and info are its (contiguous) rows
+        st = core.stats.T.copy()
+        book = core.book.T.copy()
+        reward = st[7]
+        terminated = st[13] > 0.5
+        truncated = st[14] > 0.5
         info: dict[str, Any] = {
             "panel_state": core.x.copy(),
             "load_factor": core.nload.copy(),
-            "turn_progress": st[:, 16].copy(),
-            "turn_impulse": core.book[:, 1].copy(),
-            "reward_terms": {name: st[:, 8 + i].copy() for i, name in enumerate(TERM_NAMES)},
-            "w_min": st[:, 1].copy(),
-            "w_max": st[:, 2].copy(),
-            "w_mean_square": st[:, 0].copy(),
-            "chaos": core.book[:, 2].copy(),
-            "lyapunov_step": st[:, 3].copy(),
-            "time": core.book[:, 0] * self.cfg.control_interval,
-            "reason": REASON_NAMES[st[:, 15].astype(np.int64)],
+            "turn_progress": st[16],
+            "turn_impulse": book[1],
+            "reward_terms": dict(zip(TERM_NAMES, st[8:8 + len(TERM_NAMES)])),
+            "w_min": st[1],
+            "w_max": st[2],
+            "w_mean_square": st[0],
+            "chaos": book[2],
+            "lyapunov_step": st[3],
+            "time": book[0] * self.cfg.control_interval,
+            "reason": REASON_NAMES[st[15].astype(np.int64)],
         }
         redo = self._autoreset
         if redo.any():
@@ -193,9 +196,12 @@ def _with_masks(info: dict[str, Any], ones: np.ndarray) -> dict[str, Any]:
     """Add gymnasium's ``_key`` masks (every lane has every key; one fresh all-True array
     per call, shared by the keys)."""
     mask = ones.copy()
-    for key in list(info):
-        info["_" + key] = mask
     terms = info["reward_terms"]
-    for key in list(terms):
-        terms["_" + key] = mask
+    terms.update(dict.fromkeys(_mask_names(tuple(terms)), mask))
+    info.update(dict.fromkeys(_mask_names(tuple(info)), mask))
     return info
+
+
+@lru_cache(maxsize=8)
+def _mask_names(keys: tuple[str, ...]) -> tuple[str, ...]:
+    return tuple("_" + key for key in keys)
