@@ -107,7 +107,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     Lyapunov exponent (1/tau; a shadow trajectory at distance 1e-8 integrated by the same
     RK4 step and renormalised every control interval, averaged exponentially over
     ``chaos_window`` = 5 tau: on the limit cycles it stays within [-0.40, +0.23], in the
-    chaotic preset within [+0.89, +3.32], reference exponent +2.03),
+    chaotic preset within [+0.89, +3.32], reference exponent +2.04),
     ``effort = -w_effort ((n_cmd - n_cmd_prev)/(n_max - n_min))^2`` (n_cmd the command of
     the step, 1 before the first), ``turn = -w_turn max(1 - J/J_req, 0)`` once, at the end of the maneuver window (or on
     termination inside it), ``termination = -w_termination`` on termination. Defaults:
