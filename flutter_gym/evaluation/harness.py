@@ -269,6 +269,8 @@ class LearnedPolicy:
     clip_obs: float = 10.0
     epsilon: float = 1e-8
     entry: dict[str, Any] = field(default_factory=dict)
+    #: Box action of each index of a categorical policy (``DiscreteActionsVecEnv``), else None.
+    action_values: np.ndarray | None = None
 
     def action_fn(self) -> ActionFn:
         def fn(obs: np.ndarray, k: int, tau: float) -> np.ndarray:
@@ -277,6 +279,8 @@ class LearnedPolicy:
                 o = np.clip((o - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
                             -self.clip_obs, self.clip_obs).astype(np.float32)
             a, _ = self.model.predict(o, deterministic=True)
+            if self.action_values is not None:
+                return self.action_values[np.asarray(a, dtype=np.int64).reshape(-1)]
             return np.asarray(a, dtype=np.float64).reshape(-1)
 
         return fn
@@ -337,6 +341,19 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         cls = getattr(sb3, _guess_algo(path))
     model = cls.load(str(path), device="cpu")
     pol = LearnedPolicy(name or path.stem, model, dict(env_kwargs or {}), entry=dict(entry or {}))
+    if getattr(model.action_space, "n", None) is not None:  # categorical head
+        values = (entry or {}).get("action_values")
+        run_json = path.parent / "run.json"
+        if values is None and run_json.is_file():
+            values = json.loads(run_json.read_text()).get("action_values")
+        if values is None:
+            raise ValueError(f"evaluate: {str(path)!r} has a discrete action space; its action_values "
+                             "(manifest entry or run.json beside it) are missing")
+        from .wrappers import check_action_values
+
+        pol.action_values = check_action_values(values)
+        if len(pol.action_values) != model.action_space.n:
+            raise ValueError(f"evaluate: {str(path)!r} has {model.action_space.n} actions, action_values {values!r}")
     if vecnormalize is not None:
         vn_path = Path(vecnormalize)
         if not vn_path.is_file():
@@ -392,8 +409,10 @@ def _policy_env_kwargs(task: dict[str, Any], policy_kwargs: dict[str, Any]) -> d
 # ---- the whole evaluation --------------------------------------------------------------------
 def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict[str, Any] | None = None,
              scripted: list[ScriptedPolicy] | None = None, learned: list[LearnedPolicy] | None = None,
-             level_time: float = LEVEL_TIME) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
-    """Rows of the table and the per-policy episode batches (scripted first, then learned)."""
+             level_time: float = LEVEL_TIME, expert: bool = False) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
+    """Rows of the table and the per-policy episode batches (scripted first, with
+    ``expert=True`` the hand-designed closed-loop demonstrator of
+    :mod:`~flutter_gym.evaluation.expert`, then learned)."""
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"evaluate: episodes must be an int >= 1, got {episodes!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -407,6 +426,21 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
     if scripted:
         srows, sb = evaluate_scripted_batch(scripted, seeds, task, level_time, return_batches=True)
         for p, r, b in zip(scripted, srows, sb):
+            rows.append(r)
+            batches[r["name"]] = b
+    if expert:
+        from .expert import PhaseTimedPullUp
+        from ..envs.panel_env import parse_config
+
+        try:
+            demo = PhaseTimedPullUp(parse_config(dict(task)))
+        except ValueError as exc:  # e.g. a sensor-only task, or no landing phase in it
+            print(f"evaluate: no phase-timed demonstrator for this task ({exc})", file=sys.stderr)
+        else:
+            b = run_episodes(demo.action_fn(), seeds, task, level_time)
+            r = summarize(f"phase_timed(n={demo.n_peak:g}, J={demo.impulse_factor:g} J_req, closed-loop)", "scripted", b,
+                          {"family": "phase_timed", "params": {"n_peak": demo.n_peak, "impulse_factor": demo.impulse_factor,
+                                                               "margin": demo.margin}})
             rows.append(r)
             batches[r["name"]] = b
     for pol in learned:
@@ -452,6 +486,9 @@ def add_evaluate_arguments(subparsers: Any) -> None:
     p.add_argument("--policy", action="append", default=[], metavar="ZIP[:VECNORMALIZE]",
                    help="an extra SB3 zip you trust (and its VecNormalize pickle); repeatable")
     p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
+    p.add_argument("--expert", action="store_true",
+                   help="also fly the hand-designed closed-loop demonstrator that ppo_phase_timed was "
+                        "cloned from (flutter_gym/evaluation/expert.py; kind 'scripted', family 'phase_timed')")
     p.add_argument("--level-time", type=float, default=LEVEL_TIME,
                    help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
     p.add_argument("--plots", type=str, default="runs/evaluate",
@@ -472,7 +509,8 @@ def _cmd_evaluate(args: Any) -> int:
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
         learned.append(load_learned(zp, vn or None))
-    rows, batches = evaluate(args.episodes, args.seed, None, scripted, learned, args.level_time)
+    rows, batches = evaluate(args.episodes, args.seed, None, scripted, learned, args.level_time,
+                             expert=args.expert)
     plots: list[str] = []
     if args.plots:
         from .plots import save_evaluation_plots

@@ -49,7 +49,12 @@ HELDOUT_SEED_BASE = 1_000_000
 
 ENV_ID = "PanelFlutterPullUp-v0"
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
-             "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std")
+             "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
+             # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
+             # and a demonstrator to clone before PPO trains on (evaluation/imitation.py)
+             "action_values", "expert", "behaviour_cloning")
+#: Demonstrators that ``expert:`` in a hyperparameter file can name.
+EXPERTS = ("phase_timed",)
 
 
 def repo_root() -> Path:
@@ -174,6 +179,57 @@ def _latest_checkpoint(ckpt_dir: Path) -> tuple[Path, int] | None:
     return best
 
 
+def _expert_spec(spec: Any, values: Any) -> dict[str, Any] | None:
+    """``expert:`` of a hyperparameter file: a name of :data:`EXPERTS`, or {name: kwargs}."""
+    if spec is None:
+        return None
+    name, kw = (next(iter(spec.items())) if isinstance(spec, dict) else (spec, {}))
+    if name not in EXPERTS:
+        raise ValueError(f"train: expert must be one of {list(EXPERTS)}, got {name!r}")
+    if values is None:
+        raise ValueError("train: an expert needs action_values (the demonstrator's exact actions)")
+    return {"name": name, **dict(kw or {})}
+
+
+def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[str, Any], env_kwargs: dict[str, Any],
+                  values: Any, seed: int, n_envs: int, bc: dict[str, Any], eval_episodes: int, out: Path) -> dict[str, Any]:
+    """Behaviour cloning of the demonstrator into the fresh model, its evaluation as the first
+    "best" of the EvalCallback, and frozen observation statistics for the PPO that follows."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import sync_envs_normalization
+
+    from ..envs.panel_env import parse_config
+    from .expert import PhaseTimedPullUp
+    from .imitation import behaviour_clone
+
+    cfg = parse_config(dict(env_kwargs))
+    expert = PhaseTimedPullUp(cfg, **{k: v for k, v in spec.items() if k != "name"})
+    episodes = int(bc.get("episodes", 256))
+    rounds = int(bc.get("dagger_rounds", 2))
+    first = seed + n_envs + 1000  # training seeds, disjoint from the lanes' first episodes
+    need = (2 + rounds) * episodes
+    if first + need > GRID_SEED_BASE:
+        raise ValueError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below {GRID_SEED_BASE}")
+    t0 = time.perf_counter()
+    rec = behaviour_clone(model, expert, cfg, values, list(range(first, first + need)), episodes=episodes,
+                          dagger_rounds=rounds, epochs=int(bc.get("epochs", 20)), seed=seed,
+                          log=lambda m: print(f"flutter-gym train: {m}", flush=True))
+    venv = model.get_vec_normalize_env()
+    if venv is not None:
+        venv.training = False  # PPO trains on with the statistics the clone was fitted with
+        sync_envs_normalization(env, eval_env)
+    mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=True)
+    model.save(str(out / "best_model.zip"))
+    if venv is not None:
+        venv.save(str(out / "best_vecnormalize.pkl"))
+    eval_cb.best_mean_reward = float(mean)
+    rec.update(seconds=time.perf_counter() - t0, eval_mean_return=float(mean),
+               expert_arc_samples=int(expert.arc_samples), seeds=[first, first + need - 1])
+    print(f"flutter-gym train: cloned {spec['name']} in {rec['seconds']:.0f} s; eval return {mean:.2f} "
+          f"(saved as the first best model)", flush=True)
+    return rec
+
+
 def train(
     algo: str,
     *,
@@ -227,6 +283,13 @@ def train(
     print(f"flutter-gym train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={out}", flush=True)
 
     wrappers = _vec_wrappers(run_cfg.get("env_wrapper"))
+    values = None
+    if run_cfg.get("action_values") is not None:
+        from .wrappers import DiscreteActionsVecEnv, check_action_values
+
+        values = check_action_values(run_cfg["action_values"])
+        wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
+    expert_spec = _expert_spec(run_cfg.get("expert"), values)
     env = VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, **kwargs), wrappers))
     # the evaluation env carries the same shaping, so "best" means best on the trained objective
     eval_env = VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, **kwargs), wrappers))
@@ -264,14 +327,21 @@ def train(
             return True
 
     n_eval = max(1, eval_freq // n_envs)
+    eval_cb = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=n_eval, deterministic=True,
+                           best_model_save_path=str(out), log_path=str(out / "eval"),
+                           callback_on_new_best=SaveVecNormalizeOnBest(), verbose=verbose)
     callbacks = CallbackList([
         CheckpointCallback(max(1, checkpoint_freq // n_envs), str(ckpt_dir), name_prefix="model",
                            save_replay_buffer=True, save_vecnormalize=True),
-        EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=n_eval, deterministic=True,
-                     best_model_save_path=str(out), log_path=str(out / "eval"),
-                     callback_on_new_best=SaveVecNormalizeOnBest(), verbose=verbose),
+        eval_cb,
     ])
     t0 = time.perf_counter()
+    bc_record = None
+    if expert_spec is not None and latest is None:
+        bc_record = _clone_expert(model, env, eval_env, eval_cb, expert_spec, kwargs, values, seed, n_envs,
+                                  run_cfg.get("behaviour_cloning") or {}, eval_episodes, out)
+    elif expert_spec is not None and model.get_vec_normalize_env() is not None:
+        model.get_vec_normalize_env().training = False  # resumed: keep the cloned statistics
     remaining = max(0, total - model.num_timesteps)
     model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=latest is None,
                 tb_log_name=f"{algo}")
@@ -293,6 +363,9 @@ def train(
         "train_command": command or "flutter-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
         "out": str(out),
         "resumed_from": str(latest[0]) if latest else None,
+        "action_values": None if values is None else values.tolist(),
+        "expert": expert_spec,
+        "behaviour_cloning": bc_record,
     }
     evals = out / "eval" / "evaluations.npz"
     if evals.is_file():
@@ -339,6 +412,8 @@ def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies
         "train_env_wrapper": record.get("env_wrapper"),
         "timesteps": record["timesteps"],
         "wall_seconds": round(float(record["wall_seconds"]), 1),
+        **({"action_values": record["action_values"]} if record.get("action_values") else {}),
+        **({"expert": record["expert"]} if record.get("expert") else {}),
     })
     manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
     print(f"flutter-gym train: shipped {dest / (name + '.zip')} (manifest {manifest_path})", flush=True)

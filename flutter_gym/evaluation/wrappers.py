@@ -27,7 +27,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["VEC_WRAPPERS", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper"]
+__all__ = ["VEC_WRAPPERS", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper",
+           "check_action_values"]
 
 _LEVEL_TOL = 1e-9
 
@@ -63,6 +64,44 @@ class SmallCycleBonusWrapper(gym.Wrapper):
 
 class _Lazy:
     cls: Any = None
+    discrete: Any = None
+
+
+def check_action_values(values: Any) -> np.ndarray:
+    """``action_values`` of a discrete policy: >= 2 distinct finite numbers in [-1, 1]."""
+    v = np.asarray(values, dtype=float).ravel() if values is not None else np.zeros(0)
+    if v.size < 2 or not np.all(np.isfinite(v)) or np.any(np.abs(v) > 1.0) or np.unique(v).size != v.size:
+        raise ValueError(f"action_values must be >= 2 distinct finite numbers in [-1, 1], got {values!r}")
+    return v
+
+
+def DiscreteActionsVecEnv(venv: Any, values: Any):
+    """The env's Box action offered as ``Discrete(len(values))``: index i commands the Box
+    action ``values[i]`` (an agent-side choice, like a policy's output layer; the task is
+    unchanged). A categorical policy gives exact commands, e.g. exactly the load factor a
+    demonstrator holds (:mod:`flutter_gym.evaluation.expert`)."""
+    vals = check_action_values(values)
+    if _Lazy.discrete is None:
+        from gymnasium import spaces
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+
+        class _DiscreteActionsVecEnv(VecEnvWrapper):
+            def __init__(self, venv: Any, vals: np.ndarray) -> None:
+                super().__init__(venv, action_space=spaces.Discrete(len(vals)))
+                self.values = vals
+
+            def reset(self):
+                return self.venv.reset()
+
+            def step_async(self, actions: np.ndarray) -> None:
+                idx = np.asarray(actions, dtype=np.int64).reshape(-1)
+                self.venv.step_async(self.values[idx].reshape(-1, 1).astype(np.float32))
+
+            def step_wait(self):
+                return self.venv.step_wait()
+
+        _Lazy.discrete = _DiscreteActionsVecEnv
+    return _Lazy.discrete(venv, vals)
 
 
 def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0, window: float = 1.0,

@@ -1,0 +1,28 @@
+# RL Zoo format; run 9 of agents/README.md: ppo.yml with the sensor-only observation.
+# One episode = 300 control steps (20 tau maneuver + 10 tau coast, 0.1 tau each).
+PanelFlutterPullUp-v0:
+  n_envs: 32
+  n_timesteps: !!float 1.5e6
+  env_kwargs:
+    observation: sensors
+  # training-time shaping (flutter_gym/evaluation/wrappers.py): +0.5 per control step in
+  # level flight with |w/h| < 0.5 over the last 1 tau (on the small cycle), +30 at the end of
+  # such an episode; the evaluation task is the unchanged default env
+  env_wrapper:
+    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+        bonus: 30.0
+        per_step: 0.5
+        window: 1.0
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True}"
+  n_steps: 128
+  batch_size: 512
+  n_epochs: 10
+  gamma: 0.995
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  ent_coef: 0.0
+  clip_range: 0.2
+  max_grad_norm: 0.5
+  vf_coef: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-0.5)"
