@@ -48,7 +48,8 @@ class PhaseTimedPullUp:
     n_peak: float = 2.0
     impulse_factor: float = 1.05
     margin: int = 3
-    samples: np.ndarray = field(init=False, repr=False)
+    samples: np.ndarray = field(init=False, repr=False)  # one period of the large cycle (states)
+    sample_obs: np.ndarray = field(init=False, repr=False)  # their observations (state part)
     centre: int = field(init=False)
     half_width: int = field(init=False)
     arc_samples: int = field(init=False)
@@ -76,7 +77,7 @@ class PhaseTimedPullUp:
         self.a_level = 2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
         self.samples = attractor_samples(cfg.params, cfg.dt, "large_lco")
         self._map = observation_map(cfg)
-        self._sample_obs = (self.samples @ self._map.T).astype(np.float32)
+        self.sample_obs = (self.samples @ self._map.T).astype(np.float32)
         self.k_state = self._map.shape[0]
         # the latest start that still completes the impulse in the window, in control steps
         self.latest_start = int(np.floor((cfg.maneuver_window - self.hold_until - dn / rate) / cfg.control_interval))
@@ -90,7 +91,7 @@ class PhaseTimedPullUp:
     def phase_index(self, obs: np.ndarray) -> np.ndarray:
         """Index of the nearest large-cycle sample to each observation's state part."""
         o = np.asarray(obs, dtype=np.float32)[:, : self.k_state]
-        d = ((o[:, None, :] - self._sample_obs[None]) ** 2).sum(-1)
+        d = ((o[:, None, :] - self.sample_obs[None]) ** 2).sum(-1)
         return d.argmin(1)
 
     def act(self, obs: np.ndarray, force_start: bool = False) -> np.ndarray:

@@ -66,7 +66,7 @@ def _waiting_states(expert: Any, cfg: Any, dim: int) -> np.ndarray:
     rows = []
     for step in range(0, expert.latest_start + 1, 2):
         o = np.zeros((len(expert.samples), dim), np.float32)
-        o[:, :k] = expert._sample_obs
+        o[:, :k] = expert.sample_obs
         o[:, k] = 2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
         o[:, k + 2] = (cfg.maneuver_steps - step) / cfg.maneuver_steps
         o[:, k + 3] = (cfg.episode_steps - step) / cfg.episode_steps
@@ -118,8 +118,7 @@ def behaviour_clone(model: Any, expert: Any, cfg: Any, values: np.ndarray, seeds
         with torch.no_grad():
             return policy.get_distribution(normalise(o)).distribution.logits.argmax(1).numpy()
 
-    params = [p for name, p in policy.named_parameters() if not name.startswith("value_net")
-              and "value_net" not in name and "mlp_extractor.value_net" not in name]
+    params = [p for name, p in policy.named_parameters() if "value_net" not in name]  # the actor only
     rounds = []
 
     def fit(o: np.ndarray, n_epochs: int, rate: float) -> None:
