@@ -236,10 +236,8 @@ class PanelFlutterPullUpEnv(gym.Env):
     def step(self, action: Any):
         if not self._started:
             raise RuntimeError("PanelFlutterPullUpEnv: call reset() before step()")
-        if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f" and -1.0 <= action[0] <= 1.0:
-            self._act[0] = action[0]
-        else:
-            self._act[0] = check_action(action)
+        v = action.item() if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f" else None
+        self._act[0] = v if (v is not None and -1.0 <= v <= 1.0) else check_action(action)
         self._fn(*self._args)
         (w2, wmin, wmax, lyap, _imp, _wend, _done, reward, r0, r1, r2, r3, r4,
          term, trunc, code, progress, _ncmd) = self._stats_row.tolist()
