@@ -15,7 +15,7 @@ import pytest
 import flutter_gym  # noqa: F401
 from flutter_gym.envs import make_sb3_vec_env
 from flutter_gym.envs.panel_env import parse_config
-from flutter_gym.evaluation.harness import load_manifest, run_episodes
+from flutter_gym.evaluation.harness import load_learned, load_manifest, run_episodes
 from flutter_gym.evaluation.scripted import (
     FAMILIES,
     ScriptedPolicy,
@@ -152,6 +152,34 @@ def test_train_runs_and_resumes(tmp_path):
                          check=True, capture_output=True, text=True, timeout=600)
     assert "resumed from" in out.stdout
     assert json.loads((tmp_path / "run" / "run.json").read_text())["timesteps"] >= 4096
+
+
+@pytest.mark.slow
+def test_train_clones_the_demonstrator_then_trains_on(tmp_path):
+    """ppo_expert.yml's path with small numbers: cloning, its evaluation as the first best
+    model, frozen statistics, then PPO; run.json carries the action values for evaluate."""
+    import yaml
+
+    hp = yaml.safe_load((ROOT / "agents" / "hyperparams" / "ppo_expert.yml").read_text())
+    block = hp["PanelFlutterPullUp-v0"]
+    block["behaviour_cloning"] = {"episodes": 8, "dagger_rounds": 1, "epochs": 2}
+    yml = tmp_path / "small.yml"
+    yml.write_text(yaml.safe_dump(hp))
+    cmd = [sys.executable, "-m", "flutter_gym.cli", "train", "--algo", "ppo", "--hyperparams", str(yml),
+           "--timesteps", "512", "--n-envs", "4", "--eval-freq", "100000", "--eval-episodes", "2",
+           "--no-progress-bar", "--out", str(tmp_path / "run")]
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
+    assert "behaviour cloning: round 1" in out.stdout and "saved as the first best model" in out.stdout
+    run = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert run["action_values"] == [-1.0, -0.6] and run["expert"]["name"] == "phase_timed"
+    assert [r["epochs"] for r in run["behaviour_cloning"]["rounds"]] == [2, 1]
+    pol = load_learned(tmp_path / "run" / "best_model.zip", tmp_path / "run" / "best_vecnormalize.pkl")
+    b = run_episodes(pol.action_fn(), [1_000_000], {}, level_time=6.0)
+    assert np.nanmax(b.load_factor[0]) <= 2.0 + 1e-9      # only the two commands: n never exceeds 2
+    with pytest.raises(ValueError, match="action_values .* need --algo ppo, got 'sac'"):
+        from flutter_gym.evaluation.train import train
+
+        train("sac", hyperparams=yml, out=tmp_path / "sac", timesteps=8)
 
 
 @pytest.mark.slow

@@ -288,6 +288,8 @@ def train(
         from .wrappers import DiscreteActionsVecEnv, check_action_values
 
         values = check_action_values(run_cfg["action_values"])
+        if algo != "ppo":
+            raise ValueError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
         wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
     expert_spec = _expert_spec(run_cfg.get("expert"), values)
     env = VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, **kwargs), wrappers))
