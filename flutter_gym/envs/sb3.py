@@ -58,7 +58,7 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
             return self.core.obs.copy()
 
         def step_async(self, actions: np.ndarray) -> None:
-            self._actions = check_actions(actions, self.num_envs)
+            self._actions = np.array(check_actions(actions, self.num_envs), dtype=np.float64)  # a copy
 
         def step_wait(self):
             core = self.core

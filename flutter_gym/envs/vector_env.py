@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -22,19 +23,30 @@ __all__ = ["PanelFlutterPullUpVectorEnv", "check_actions", "lane_seeds"]
 REASON_NAMES = np.array(["", "diverged", "structural_limit", "time_limit"], dtype=object)
 
 
+@njit(cache=True)
+def _in_box(a: np.ndarray) -> bool:
+    """Whether every entry lies in [-1, 1] (NaN does not): one pass, no temporaries."""
+    for v in a:
+        if not (-1.0 <= v <= 1.0):
+            return False
+    return True
+
+
 def check_actions(actions: Any, num: int) -> np.ndarray:
     """Actions (num,) in [-1, 1] (clipped) from shape (num, 1) (or (num,)); NaN/inf or
-    another shape raise ``ValueError``."""
-    try:
-        a = np.asarray(actions, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got {actions!r}") from None
+    another shape raise ``ValueError``. A float array is used as it is (no copy)."""
+    if type(actions) is np.ndarray and actions.dtype.kind == "f":
+        a = actions
+    else:
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got {actions!r}") from None
     if a.shape == (num, 1):
         a = a[:, 0]
     elif a.shape != (num,):
         raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
-    lo, hi = a.min(), a.max()
-    if not (-1.0 <= lo and hi <= 1.0):  # NaN fails both
+    if not _in_box(a):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
         a = np.clip(a, -1.0, 1.0)
@@ -161,7 +173,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
             "reason": REASON_NAMES[st[15].astype(np.int64)],
         }
         redo = self._autoreset
-        if redo.any():
+        if np.count_nonzero(redo):
             # NEXT_STEP autoreset: lanes that ended last step start a new episode now
             # (the integration above of their old state is discarded).
             idx = np.flatnonzero(redo)
