@@ -121,24 +121,84 @@ def _forcing_lines(n: int) -> list[str]:
     return lines
 
 
-def _acc_lines(n: int, a: list[str], v: list[str], j: int, out: str) -> list[str]:
-    """Lines computing ``out{r}`` = a_r'' at stage state (a, v) with the forcing of stage
-    time j: ``F - (lam A a + diag(G) a + delta v + a (kappa r^2 S + W))``,
-    ``S = sum s^2 a_s^2``, in explicit FMAs with the structural constants as literals."""
+def _derived_coef_lines(n: int) -> list[str]:
+    """Per-run locals derived from the coefficient locals: ``ndl = -delta``,
+    ``kr{r} = -kappa r^2`` and ``L{r}_{s} = lam A_rs`` (r < s, the non-zero entries; ``A`` is
+    antisymmetric, so row s uses ``-L{r}_{s}``)."""
     pattern = aero_pattern(n)
-    lines = [f"sq{s} = {a[s]} * {a[s]}" for s in range(n)]
-    even = [(repr(float((s + 1) ** 2)), f"sq{s}") for s in range(0, n, 2)]
-    odd = [(repr(float((s + 1) ** 2)), f"sq{s}") for s in range(1, n, 2)]
-    lines.append(f"kS = ka * ({_fma_chain(even, '0.0')} + {_fma_chain(odd, '0.0')})")
-    for r in range(n):
-        inner = f"fma(gd{r}, {a[r]}, fma(dl, {v[r]}, {a[r]} * fma({float((r + 1) ** 2)!r}, kS, W{j})))"
-        terms = [(repr(float(pattern[r, s])), a[s]) for s in range(n) if pattern[r, s] != 0.0]
-        if terms:
-            first, rest = terms[0], terms[1:]
-            aero = _fma_chain(rest, f"{first[0]} * {first[1]}")
-            inner = f"fma(la, {aero}, {inner})"
-        lines.append(f"{out}{r} = F{j}_{r} - {inner}")
+    lines = ["ndl = -dl"] + [f"kr{r} = -{float((r + 1) ** 2)!r} * ka" for r in range(n)]
+    lines += [f"L{r}_{s} = la * {float(pattern[r, s])!r}"
+              for r in range(n) for s in range(r + 1, n) if pattern[r, s] != 0.0]
     return lines
+
+
+def _diag_lines(n: int) -> list[str]:
+    """``ngw{j}_{r} = -(G_rr + gamma Omega^2)`` at the three stage times (from the forcing)."""
+    return [f"ngw{j}_{r} = -(gd{r} + W{j})" for j in range(3) for r in range(n)]
+
+
+def _offdiag_terms(n: int, r: int, a: list[str]) -> list[tuple[str, str]]:
+    """``(coefficient, variable)`` pairs of ``-lam sum_s A_rs a_s`` for row r (s != r)."""
+    pattern = aero_pattern(n)
+    terms = []
+    for s_ in range(n):
+        if pattern[r, s_] != 0.0:
+            terms.append((f"-L{r}_{s_}" if r < s_ else f"L{s_}_{r}", a[s_]))
+    return terms
+
+
+def _weighted_square_sum(n: int, a: list[str]) -> list[str]:
+    """Lines setting ``sS = sum_s s^2 a_s^2`` as a shallow tree (pairs, then a balanced sum)."""
+    lines = [f"sq{s_} = {a[s_]} * {a[s_]}" for s_ in range(n)]
+    parts = []
+    for s_ in range(0, n, 2):
+        c0 = float((s_ + 1) ** 2)
+        first = "sq0" if s_ == 0 else f"{c0!r} * sq{s_}"
+        parts.append(first if s_ + 1 == n else f"fma({float((s_ + 2) ** 2)!r}, sq{s_ + 1}, {first})")
+    while len(parts) > 1:
+        parts = [f"({parts[i]} + {parts[i + 1]})" if i + 1 < len(parts) else parts[i]
+                 for i in range(0, len(parts), 2)]
+    lines.append(f"sS = {parts[0]}")
+    return lines
+
+
+def _acc_lines(n: int, a: list[str], base: str, vk: tuple[str, str] | None, out: str) -> list[str]:
+    """Lines computing ``out{r}`` = a_r'' at stage positions ``a``:
+    ``base_r - lam (A a)_r [+ c k_r] + nd_r a_r`` with ``nd_r = -(G_rr + W + kappa r^2 S)``,
+    ``S = sum s^2 a_s^2``. ``base{r}`` holds ``F_r - delta v_r`` at the step's start state and
+    ``vk = (c, k)`` adds the stage's velocity increment ``-delta (v_i - v) = c k_{i-1}``
+    (None at the first stage). Explicit FMAs, ordered for a short dependency chain: the
+    previous stage's acceleration enters last but one, the cubic factor last."""
+    lines = _weighted_square_sum(n, a)
+    j = base[-1]
+    for r in range(n):
+        t = _fma_chain(_offdiag_terms(n, r, a), f"{base}_{r}")
+        if vk is not None:
+            t = f"fma({vk[0]}, {vk[1]}{r}, {t})"
+        lines.append(f"nd{r} = fma(kr{r}, sS, ngw{j}_{r})")
+        lines.append(f"{out}{r} = fma(nd{r}, {a[r]}, {t})")
+    return lines
+
+
+def _single_loops(n: int) -> list[str]:
+    """The step loop of ``integrate_single``: one for a constant maneuver (the forcing of
+    t0 at every stage) and one that evaluates the maneuver at the stage times."""
+    nx = 2 * n
+    tail = ["until_rec -= 1", "until_check -= 1", "if until_rec == 0:", "    until_rec = rec_every",
+            "    until_check = 64"]
+    tail += [f"    out[row, {i}] = x{i}" for i in range(nx)]
+    tail += ["    ok = True", "    for i in range(NX):", "        if not math.isfinite(out[row, i]):",
+             "            ok = False", "    row += 1", "    if not ok:", "        return step + 1",
+             "elif until_check == 0:", "    until_check = 64",
+             "    if not math.isfinite(" + " + ".join(f"x{i}" for i in range(nx)) + "):",
+             "        return step + 1"]
+    body_end = [f"x{i} = y{i}" for i in range(nx)] + tail
+    const = ["if kind == 0:", "    for step in range(nsteps):"]
+    const += ["        " + line for line in _step_lines(n, "", (0, 0, 0, 0)) + body_end]
+    vary = ["else:", "    for step in range(nsteps):", "        t = t0 + step * h",
+            "        om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)"]
+    vary += ["        " + line for line in _forcing_lines(n) + _diag_lines(n) + _step_lines(n, "") + body_end]
+    return ["    " + line for line in const + vary]
 
 
 def _taylor_horner(var: str, out: str, odd: bool, terms: int) -> list[str]:
@@ -151,30 +211,62 @@ def _taylor_horner(var: str, out: str, odd: bool, terms: int) -> list[str]:
     return lines
 
 
-def _step_lines(n: int, indent: str) -> list[str]:
+_STEP_CONSTS = ["hh = 0.5 * h", "h6 = h / 6.0", "hq = hh * hh", "hhh = h * hh", "h26 = h * h6",
+                "cdh = ndl * hh", "cd1 = ndl * h"]
+#: (stage, coefficient of the previous stage's acceleration in the stage velocity's damping
+#: term, that stage) for stages 2..4 of classical RK4.
+_STAGES = ((2, "cdh", 1), (3, "cdh", 2), (4, "cd1", 3))
+
+
+def _stage_position_lines(n: int, k: int, a: list[str], v: list[str], kv: str, sa: str, ahv: str
+                          ) -> list[str]:
+    """Stage k (2..4) positions of classical RK4 for x = (a, v), x' = (v, kv):
+    ``s2a = a + h/2 v``, ``s3a = a + h/2 s2v = s2a + h^2/4 k1``,
+    ``s4a = a + h s3v = (a + h v) + h^2/2 k2`` (the stage velocities themselves enter only
+    through the damping term, see :func:`_acc_lines`). Names ``{sa}{k}_{i}``, ``{ahv}{i}``."""
+    L = []
+    for i in range(n):
+        if k == 2:
+            L.append(f"{sa}{k}_{i} = fma(hh, {v[i]}, {a[i]})")
+        elif k == 3:
+            L.append(f"{sa}{k}_{i} = fma(hq, {kv}1v{i}, {sa}2_{i})")
+        else:
+            L.append(f"{ahv}{i} = fma(h, {v[i]}, {a[i]})")
+            L.append(f"{sa}{k}_{i} = fma(hhh, {kv}2v{i}, {ahv}{i})")
+    return L
+
+
+def _final_lines(n: int, v: list[str], kv: str, ahv: str, ya: list[str], yv: list[str]) -> list[str]:
+    """``ya = a + h/6 (v + 2 s2v + 2 s3v + s4v) = (a + h v) + h^2/6 (k1 + k2 + k3)`` and
+    ``yv = v + h/6 (k1 + 2 k2 + 2 k3 + k4)`` (the doubling as an add: the multiply-add
+    ports are the single kernel's bottleneck)."""
+    L = []
+    for i in range(n):
+        L.append(f"{ya[i]} = fma(h26, ({kv}1v{i} + {kv}2v{i}) + {kv}3v{i}, {ahv}{i})")
+        L.append(f"w23_{i} = {kv}2v{i} + {kv}3v{i}")  # u + (w + w) rounds as fma(2, w, u)
+        L.append(f"{yv[i]} = fma(h6, ({kv}1v{i} + {kv}4v{i}) + (w23_{i} + w23_{i}), {v[i]})")
+    return L
+
+
+def _step_lines(n: int, indent: str, stage_times: tuple[int, int, int, int] = (0, 1, 1, 2)) -> list[str]:
     """One classical RK4 step from locals x0..x{2n-1} to y0..y{2n-1}.
 
-    Expects ``h``, the coefficient locals and the forcing locals of :func:`_forcing_lines`.
+    Expects ``h``, the coefficient locals (with :func:`_derived_coef_lines`) and the forcing
+    locals of :func:`_forcing_lines` and :func:`_diag_lines`; ``stage_times`` picks the
+    forcing set (0: t, 1: t + h/2, 2: t + h) of each stage, all 0 for a constant maneuver
+    (the same values, fewer live registers).
     """
     x = [f"x{i}" for i in range(2 * n)]
     a, v = x[:n], x[n:]
-    L: list[str] = ["hh = 0.5 * h", "h6 = h / 6.0"]
-    L += _acc_lines(n, a, v, 0, "k1v")
-    for i in range(n):
-        L.append(f"s2a{i} = fma(hh, {v[i]}, {a[i]})")
-        L.append(f"s2v{i} = fma(hh, k1v{i}, {v[i]})")
-    L += _acc_lines(n, [f"s2a{i}" for i in range(n)], [f"s2v{i}" for i in range(n)], 1, "k2v")
-    for i in range(n):
-        L.append(f"s3a{i} = fma(hh, s2v{i}, {a[i]})")
-        L.append(f"s3v{i} = fma(hh, k2v{i}, {v[i]})")
-    L += _acc_lines(n, [f"s3a{i}" for i in range(n)], [f"s3v{i}" for i in range(n)], 1, "k3v")
-    for i in range(n):
-        L.append(f"s4a{i} = fma(h, s3v{i}, {a[i]})")
-        L.append(f"s4v{i} = fma(h, k3v{i}, {v[i]})")
-    L += _acc_lines(n, [f"s4a{i}" for i in range(n)], [f"s4v{i}" for i in range(n)], 2, "k4v")
-    for i in range(n):
-        L.append(f"y{i} = fma(h6, fma(2.0, s2v{i} + s3v{i}, {v[i]} + s4v{i}), {a[i]})")
-        L.append(f"y{n + i} = fma(h6, fma(2.0, k2v{i} + k3v{i}, k1v{i} + k4v{i}), {v[i]})")
+    L: list[str] = list(_STEP_CONSTS)
+    for j in sorted(set(stage_times)):
+        L += [f"b{j}_{r} = fma(ndl, {v[r]}, F{j}_{r})" for r in range(n)]
+    L += _acc_lines(n, a, f"b{stage_times[0]}", None, "k1v")
+    for (k, c, prev), j in zip(_STAGES, stage_times[1:]):
+        L += _stage_position_lines(n, k, a, v, "k", "sa", "ahv")
+        L += _acc_lines(n, [f"sa{k}_{i}" for i in range(n)], f"b{j}", (c, f"k{prev}v"), f"k{k}v")
+    y = [f"y{i}" for i in range(2 * n)]
+    L += _final_lines(n, v, "k", "ahv", y[:n], y[n:])
     return [indent + line for line in L]
 
 
@@ -310,30 +402,7 @@ def integrate_single(coef, kind, tab, xinit, t0, h, nsteps, rec_every, out):
     row = 1
     until_rec = rec_every
     until_check = 64
-    for step in range(nsteps):
-        if kind != 0:
-            t = t0 + step * h
-            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)
-{FORCING_SINGLE_INNER}
-{STEP_SINGLE}
-{X_FROM_Y}
-        until_rec -= 1
-        until_check -= 1
-        if until_rec == 0:
-            until_rec = rec_every
-            until_check = 64
-{STORE_ROW}
-            ok = True
-            for i in range(NX):
-                if not math.isfinite(out[row, i]):
-                    ok = False
-            row += 1
-            if not ok:
-                return step + 1
-        elif until_check == 0:
-            until_check = 64
-            if not math.isfinite({SUMX}):
-                return step + 1
+{SINGLE_LOOPS}
     return nsteps
 
 
@@ -542,21 +611,18 @@ def _indent_block(lines: list[str]) -> str:
     return "\n".join(lines)
 
 
-def _tangent_lines(n: int, a: list[str], v: list[str], za: list[str], zv: list[str], j: int,
-                   out: str) -> list[str]:
+def _tangent_lines(n: int, a: list[str], za: list[str], vk: tuple[str, str] | None, out: str
+                   ) -> list[str]:
     """Lines computing ``out{r}``: the derivative of a_r'' (as :func:`_acc_lines` computes it,
-    whose ``kS`` must be current) along the tangent (za, zv) at stage state (a, v)."""
-    pattern = aero_pattern(n)
+    whose ``nd{r}`` must be current) along the tangent at stage positions ``a``, the tangent's
+    stage positions ``za``; ``tb{r} = -delta zv_r`` and ``vk`` as in :func:`_acc_lines`."""
     dS = _fma_chain([(f"{float((s_ + 1) ** 2)!r} * {a[s_]}", za[s_]) for s_ in range(n)], "0.0")
-    lines = [f"dkS = ka * (2.0 * {dS})"]
+    lines = [f"dS2 = 2.0 * {dS}"]
     for r in range(n):
-        inner = f"fma(gd{r}, {za[r]}, dl * {zv[r]})"
-        terms = [(repr(float(pattern[r, s_])), za[s_]) for s_ in range(n) if pattern[r, s_] != 0.0]
-        if terms:
-            first, rest = terms[0], terms[1:]
-            inner = f"fma(la, {_fma_chain(rest, f'{first[0]} * {first[1]}')}, {inner})"
-        r2 = float((r + 1) ** 2)
-        lines.append(f"{out}{r} = -{inner} - fma({za[r]}, fma({r2!r}, kS, W{j}), {a[r]} * ({r2!r} * dkS))")
+        t = _fma_chain(_offdiag_terms(n, r, za), f"tb{r}")
+        if vk is not None:
+            t = f"fma({vk[0]}, {vk[1]}{r}, {t})"
+        lines.append(f"{out}{r} = fma(nd{r}, {za[r]}, fma(kr{r} * {a[r]}, dS2, {t}))")
     return lines
 
 
@@ -566,28 +632,23 @@ def _tangent_step_lines(n: int, indent: str) -> list[str]:
     x = [f"x{i}" for i in range(2 * n)]
     z = [f"z{i}" for i in range(2 * n)]
     a, v, za, zv = x[:n], x[n:], z[:n], z[n:]
-    L: list[str] = ["hh = 0.5 * h", "h6 = h / 6.0"]
-    stages = [(a, v, za, zv, 0)]
-    names = [("s2a", "s2v", "t2a", "t2v", 1, "hh"), ("s3a", "s3v", "t3a", "t3v", 1, "hh"),
-             ("s4a", "s4v", "t4a", "t4v", 2, "h")]
-    for k, (sa, sv, ta, tv, j, step) in enumerate(names, start=1):
-        stages.append(([f"{sa}{i}" for i in range(n)], [f"{sv}{i}" for i in range(n)],
-                       [f"{ta}{i}" for i in range(n)], [f"{tv}{i}" for i in range(n)], j))
-    for k, (sa, sv, ta, tv, j) in enumerate(stages, start=1):
-        L += _acc_lines(n, sa, sv, j, f"k{k}v")
-        L += _tangent_lines(n, sa, sv, ta, tv, j, f"dk{k}v")
-        if k < 4:
-            na, nv_, nta, ntv, _, hv = names[k - 1]
-            for i in range(n):
-                L.append(f"{na}{i} = fma({hv}, {sv[i]}, {a[i]})")
-                L.append(f"{nv_}{i} = fma({hv}, k{k}v{i}, {v[i]})")
-                L.append(f"{nta}{i} = fma({hv}, {tv[i]}, {za[i]})")
-                L.append(f"{ntv}{i} = fma({hv}, dk{k}v{i}, {zv[i]})")
-    for i in range(n):
-        L.append(f"y{i} = fma(h6, fma(2.0, s2v{i} + s3v{i}, {v[i]} + s4v{i}), {a[i]})")
-        L.append(f"y{n + i} = fma(h6, fma(2.0, k2v{i} + k3v{i}, k1v{i} + k4v{i}), {v[i]})")
-        L.append(f"yz{i} = fma(h6, fma(2.0, t2v{i} + t3v{i}, {zv[i]} + t4v{i}), {za[i]})")
-        L.append(f"yz{n + i} = fma(h6, fma(2.0, dk2v{i} + dk3v{i}, dk1v{i} + dk4v{i}), {zv[i]})")
+    stage_times = (0, 1, 1, 2)
+    L: list[str] = list(_STEP_CONSTS)
+    for j in sorted(set(stage_times)):
+        L += [f"b{j}_{r} = fma(ndl, {v[r]}, F{j}_{r})" for r in range(n)]
+    L += [f"tb{r} = ndl * {zv[r]}" for r in range(n)]
+    L += _acc_lines(n, a, "b0", None, "k1v")
+    L += _tangent_lines(n, a, za, None, "dk1v")
+    for (k, c, prev), j in zip(_STAGES, stage_times[1:]):
+        L += _stage_position_lines(n, k, a, v, "k", "sa", "ahv")
+        L += _stage_position_lines(n, k, za, zv, "dk", "ta", "tahv")
+        sa = [f"sa{k}_{i}" for i in range(n)]
+        L += _acc_lines(n, sa, f"b{j}", (c, f"k{prev}v"), f"k{k}v")
+        L += _tangent_lines(n, sa, [f"ta{k}_{i}" for i in range(n)], (c, f"dk{prev}v"), f"dk{k}v")
+    y = [f"y{i}" for i in range(2 * n)]
+    yz = [f"yz{i}" for i in range(2 * n)]
+    L += _final_lines(n, v, "k", "ahv", y[:n], y[n:])
+    L += _final_lines(n, zv, "dk", "tahv", yz[:n], yz[n:])
     return [indent + line for line in L]
 
 
@@ -599,6 +660,7 @@ def _source(n: int) -> str:
     omr = nx + coef_size(n)
     forcing_names = [f"F{j}_{r}" for j in range(3) for r in range(n)] + ["W0", "W1", "W2"]
     wk_load += [f"        {name} = WK[{(omr + k) * BLOCK} + l]" for k, name in enumerate(forcing_names)]
+    wk_load += ["        " + line for line in _derived_coef_lines(n) + _diag_lines(n)]
     wk_forcing = _load_coef_lines_wk(n, "    ", names=("p", "d", "v"))
     wk_forcing += ["    " + line for line in _forcing_lines(n)]
     wk_forcing += [f"    WK[{(omr + k) * BLOCK} + l] = {name}" for k, name in enumerate(forcing_names)]
@@ -609,18 +671,15 @@ def _source(n: int) -> str:
         BLOCK=BLOCK,
         SENSOR=sensor_offset,
         WK_FORCING=_indent_block(wk_forcing),
-        LOAD_SINGLE=_indent_block(_load_coef_lines(n, "coef", "    ")),
+        LOAD_SINGLE=_indent_block(_load_coef_lines(n, "coef", "    ")
+                                  + ["    " + line for line in _derived_coef_lines(n)]),
         X_FROM_X0=_indent_block([f"    x{i} = xinit[{i}]" for i in range(nx)]),
-        STEP_SINGLE=_indent_block(_step_lines(n, "        ")),
-        FORCING_SINGLE_OUTER=_indent_block(["    " + line for line in _forcing_lines(n)]),
-        FORCING_SINGLE_INNER=_indent_block(["            " + line for line in _forcing_lines(n)]),
-        X_FROM_Y=_indent_block([f"        x{i} = y{i}" for i in range(nx)]),
-        STORE_ROW=_indent_block([f"            out[row, {i}] = x{i}" for i in range(nx)]),
-        SUMX=" + ".join(f"x{i}" for i in range(nx)),
+        SINGLE_LOOPS=_indent_block(_single_loops(n)),
+        FORCING_SINGLE_OUTER=_indent_block(["    " + line for line in _forcing_lines(n) + _diag_lines(n)]),
         LOAD_WKT=_indent_block(wk_load + [f"        z{i} = WK[{(omr + 3 * n + 3 + i) * BLOCK} + l]" for i in range(nx)]),
         TSTEP_WK=_indent_block(_tangent_step_lines(n, "        ")),
         WKT_FROM_Y=_indent_block(wk_store + [f"        WK[{(omr + 3 * n + 3 + i) * BLOCK} + l] = yz{i}" for i in range(nx)]),
-        STEP_LANE=_indent_block(["                " + line for line in _forcing_lines(n)]
+        STEP_LANE=_indent_block(["                " + line for line in _forcing_lines(n) + _diag_lines(n)]
                                 + _step_lines(n, "                ")),
         X_FROM_E=_indent_block([f"                x{i} = E[{i} * ES + l]" for i in range(nx)]),
         E_FROM_Y=_indent_block([f"                E[{i} * ES + l] = y{i}" for i in range(nx)]),

@@ -5,7 +5,13 @@ Threads pay on idle cores and lose on a loaded machine (a thread that waits for 
 descheduled partner), and which case holds changes while a program runs (a training loop's
 own threads, other jobs). :class:`FasterOf` times its calls, uses whichever kernel has been
 faster, and re-times the other one every ``probe_every`` calls, so it follows the load at
-a cost of about ``1 / probe_every`` of the time difference.
+a cost of about ``burst / probe_every`` of the time difference.
+
+A probe is a burst of ``burst`` consecutive calls whose first one is not timed: after a run
+of serial calls the worker threads have gone to sleep and the idle core has clocked down,
+so the first threaded call pays for waking them (measured on a 2-core VM: 300-500 us
+against 140-180 us for the calls that follow it), which a one-call probe would take for
+the threaded kernel's cost.
 """
 
 from __future__ import annotations
@@ -19,47 +25,67 @@ __all__ = ["FasterOf"]
 class FasterOf:
     """Call ``fns[0]`` or ``fns[1]`` (same results), whichever has been faster.
 
-    The first call of each is not timed (compilation, thread start-up), the next one of
-    each is; from then on the current choice's cost is an exponential average of its calls
-    (weight ``alpha``) and the other one's cost is its last probe.
+    Start-up: a burst of each (its first call untimed: compilation, thread start-up); then
+    the faster one is used and its cost is an exponential average of its calls (weight
+    ``alpha``; the first call after a probe is not timed), and every ``probe_every`` calls
+    a burst of the other one re-times it (cost: the fastest timed call of the burst).
     """
 
     def __init__(self, first: Callable[..., Any], second: Callable[..., Any], probe_every: int = 64,
-                 alpha: float = 0.1, clock: Callable[[], float] = time.perf_counter) -> None:
+                 alpha: float = 0.1, burst: int = 3,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
         if isinstance(probe_every, bool) or not isinstance(probe_every, int) or probe_every < 2:
             raise ValueError(f"FasterOf: probe_every must be an int >= 2, got {probe_every!r}")
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"FasterOf: alpha must be in (0, 1], got {alpha!r}")
+        if isinstance(burst, bool) or not isinstance(burst, int) or not 2 <= burst < probe_every:
+            raise ValueError(f"FasterOf: burst must be an int in [2, probe_every), got {burst!r}")
         self.fns = (first, second)
         self.probe_every = probe_every
         self.alpha = alpha
+        self.burst = burst
         self.clock = clock
         self.cost = [float("nan"), float("nan")]  # seconds per call, nan until timed
         self.choice = 0
         self.calls = [0, 0]
-        self._n = 0
+        self._n = 0            # calls so far
+        self._left = burst     # calls left in the current burst (0: not in a burst)
+        self._which = 0        # kernel of the current burst
+        self._best = float("inf")
+        self._fresh = True     # the next call of the chosen kernel is not timed
 
-    def _pick(self) -> int:
-        n = self._n
-        self._n += 1
-        if n < 4:  # warm-up: 0, 1 untimed, then 0, 1 timed
-            return n % 2
-        if n == 4:
-            self.choice = 0 if self.cost[0] <= self.cost[1] else 1
-        if n % self.probe_every == 0:
-            return 1 - self.choice
-        return self.choice
+    def _pick(self) -> tuple[int, bool]:
+        """(kernel, timed) of the next call."""
+        if self._left == 0 and self._n >= 2 * self.burst and self._n % self.probe_every == 0:
+            self._which, self._left, self._best = 1 - self.choice, self.burst, float("inf")
+        if self._left > 0:
+            return self._which, self._left < self.burst
+        timed = not self._fresh
+        self._fresh = False
+        return self.choice, timed
 
     def __call__(self, *args: Any) -> Any:
-        i = self._pick()
+        i, timed = self._pick()
         t0 = self.clock()
         out = self.fns[i](*args)
         el = self.clock() - t0
+        self._n += 1
         self.calls[i] += 1
-        if self.calls[i] == 1:
-            return out  # untimed first call
-        c = self.cost[i]
-        self.cost[i] = el if (c != c or i != self.choice) else c + self.alpha * (el - c)
-        if self._n > 4:
-            self.choice = 0 if self.cost[0] <= self.cost[1] else 1
+        if self._left > 0:                      # in a burst
+            if timed:
+                self._best = min(self._best, el)
+            self._left -= 1
+            if self._left == 0:
+                self.cost[i] = self._best
+                if self._n == self.burst:       # start-up: now a burst of the second kernel
+                    self._which, self._left, self._best = 1, self.burst, float("inf")
+                else:
+                    self.choice = 0 if self.cost[0] <= self.cost[1] else 1
+                    self._fresh = True
+        elif timed:
+            c = self.cost[i]
+            self.cost[i] = c + self.alpha * (el - c)
+            choice = 0 if self.cost[0] <= self.cost[1] else 1
+            self._fresh = choice != self.choice
+            self.choice = choice
         return out
