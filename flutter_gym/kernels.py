@@ -4,8 +4,10 @@ For each number of modes ``N`` a small module is generated from the templates be
 RK4 step is written out as straight-line scalar code (loops over modes unrolled, only the
 structurally non-zero entries of ``G`` kept: ``g_rs`` vanishes for even ``r + s``), so a
 single trajectory lives in registers, and the batched kernel runs the *same* text in a loop
-over a block of lanes that LLVM vectorises (AVX2/AVX-512) -- batch and single results agree
-bit for bit. The generated source is written to a cache directory (``FLUTTER_GYM_CACHE``,
+over a block of lanes that LLVM vectorises (AVX2/AVX-512). For even ``N`` the single kernel
+runs the same operations two modes at a time (2-lane vectors through the ``pfma`` family of
+intrinsics: its chain of dependent multiply-adds, not the ports, bounds a single trajectory)
+-- batch and single results agree bit for bit. The generated source is written to a cache directory (``FLUTTER_GYM_CACHE``,
 default ``~/.cache/flutter_gym``) and compiled with ``numba`` ``cache=True``, so only the
 first use of an ``N`` on a machine pays the compile time.
 
@@ -148,17 +150,17 @@ def _offdiag_terms(n: int, r: int, a: list[str]) -> list[tuple[str, str]]:
 
 
 def _weighted_square_sum(n: int, a: list[str]) -> list[str]:
-    """Lines setting ``sS = sum_s s^2 a_s^2`` as a shallow tree (pairs, then a balanced sum)."""
+    """Lines setting ``sS = sum_s s^2 a_s^2`` as (odd s) + (even s), each a multiply-add chain:
+    the order in which the pair kernel sums it (mode pairs (1, 2), (3, 4), ...)."""
     lines = [f"sq{s_} = {a[s_]} * {a[s_]}" for s_ in range(n)]
-    parts = []
-    for s_ in range(0, n, 2):
-        c0 = float((s_ + 1) ** 2)
-        first = "sq0" if s_ == 0 else f"{c0!r} * sq{s_}"
-        parts.append(first if s_ + 1 == n else f"fma({float((s_ + 2) ** 2)!r}, sq{s_ + 1}, {first})")
-    while len(parts) > 1:
-        parts = [f"({parts[i]} + {parts[i + 1]})" if i + 1 < len(parts) else parts[i]
-                 for i in range(0, len(parts), 2)]
-    lines.append(f"sS = {parts[0]}")
+    chains = []
+    for first in (0, 1):
+        idx = list(range(first, n, 2))
+        if not idx:
+            continue
+        expr = "sq0" if first == 0 else f"{float((first + 1) ** 2)!r} * sq{first}"
+        chains.append(_fma_chain([(repr(float((s_ + 1) ** 2)), f"sq{s_}") for s_ in idx[1:]], expr))
+    lines.append(f"sS = {' + '.join(chains)}")
     return lines
 
 
@@ -178,6 +180,119 @@ def _acc_lines(n: int, a: list[str], base: str, vk: tuple[str, str] | None, out:
         lines.append(f"nd{r} = fma(kr{r}, sS, ngw{j}_{r})")
         lines.append(f"{out}{r} = fma(nd{r}, {a[r]}, {t})")
     return lines
+
+
+def _pair_setup_lines(n: int) -> list[str]:
+    """Per-run mode-pair locals of the pair kernel (even N), from the scalar coefficient
+    locals: the coefficients of :func:`_acc_lines` and the step constants as pairs."""
+    pattern = aero_pattern(n)
+    L = [f"P{nm.upper()} = ({nm}, {nm})" for nm in ("h", "hh", "h6", "hq", "hhh", "h26", "cdh", "cd1", "ndl")]
+    for k in range(n // 2):
+        r0, r1 = 2 * k, 2 * k + 1
+        for nm in ("gd", "p", "d", "v"):
+            L.append(f"P{nm.upper()}{k} = ({nm}{r0}, {nm}{r1})")
+        L.append(f"PKR{k} = (kr{r0}, kr{r1})")
+        L.append(f"PWT{k} = ({float((r0 + 1) ** 2)!r}, {float((r1 + 1) ** 2)!r})")
+        for m in range(n // 2):
+            # row r0 (even) meets the odd mode 2m + 1, row r1 the even mode 2m: the swapped pair m
+            c0, c1 = (f"-L{r}_{q}" if r < q else f"L{q}_{r}" for r, q in ((r0, 2 * m + 1), (r1, 2 * m)))
+            assert pattern[r0, 2 * m + 1] != 0.0 and pattern[r1, 2 * m] != 0.0
+            L.append(f"PC{k}_{m} = ({c0}, {c1})")
+    return L
+
+
+def _pair_forcing_lines(n: int, js: tuple[int, ...]) -> list[str]:
+    """Pair forcing of stage times ``js`` from ``om{j}, omd{j}`` (as :func:`_forcing_lines`
+    and :func:`_diag_lines`, lane by lane): ``PF{j}_{k}``, ``PNGW{j}_{k}``."""
+    L = []
+    for j in js:
+        L.append(f"W{j} = gm * (om{j} * om{j})")
+        L.append(f"POM{j} = (om{j}, om{j})")
+        L.append(f"POMD{j} = (omd{j}, omd{j})")
+        L.append(f"PW{j} = (W{j}, W{j})")
+        for k in range(n // 2):
+            L.append(f"PF{j}_{k} = pfma(POM{j}, PV{k}, pfma(POMD{j}, PD{k}, PP{k}))")
+            L.append(f"PNGW{j}_{k} = pneg(padd(PGD{k}, PW{j}))")
+    return L
+
+
+def _pair_acc_lines(n: int, a: list[str], base: str, vk: tuple[str, str] | None, out: str) -> list[str]:
+    """:func:`_acc_lines` two modes at a time (the same operations on each lane, in the same
+    order; ``sS`` as the sum of the lanes of the weighted-square chain)."""
+    m2 = n // 2
+    L = [f"PSQ{m} = pmul({a[m]}, {a[m]})" for m in range(m2)]
+    L += [f"PSW{m} = pswap({a[m]})" for m in range(m2)]
+    e = "pmul(PWT0, PSQ0)"
+    for m in range(1, m2):
+        e = f"pfma(PWT{m}, PSQ{m}, {e})"
+    L.append(f"PSE = {e}")
+    L.append("PSS = padd(PSE, pswap(PSE))")
+    j = base[-1]
+    for k in range(m2):
+        t = f"{base}_{k}"
+        for m in range(m2):
+            t = f"pfma(PC{k}_{m}, PSW{m}, {t})"
+        if vk is not None:
+            t = f"pfma({vk[0]}, {vk[1]}{k}, {t})"
+        L.append(f"PND{k} = pfma(PKR{k}, PSS, PNGW{j}_{k})")
+        L.append(f"{out}{k} = pfma(PND{k}, {a[k]}, {t})")
+    return L
+
+
+def _pair_step_lines(n: int, stage_times: tuple[int, int, int, int]) -> list[str]:
+    """:func:`_step_lines` on mode pairs: state ``PA{k}, PX{k}`` (positions, velocities of
+    modes 2k, 2k + 1) updated in place."""
+    m2 = n // 2
+    A, V = [f"PA{k}" for k in range(m2)], [f"PX{k}" for k in range(m2)]
+    L = []
+    for j in sorted(set(stage_times)):
+        L += [f"PB{j}_{k} = pfma(PNDL, {V[k]}, PF{j}_{k})" for k in range(m2)]
+    L += _pair_acc_lines(n, A, f"PB{stage_times[0]}", None, "PK1_")
+    for (k, c, prev), j in zip(_STAGES, stage_times[1:]):
+        for q in range(m2):
+            if k == 2:
+                L.append(f"PS2_{q} = pfma(PHH, {V[q]}, {A[q]})")
+            elif k == 3:
+                L.append(f"PS3_{q} = pfma(PHQ, PK1_{q}, PS2_{q})")
+            else:
+                L.append(f"PAHV{q} = pfma(PH, {V[q]}, {A[q]})")
+                L.append(f"PS4_{q} = pfma(PHHH, PK2_{q}, PAHV{q})")
+        L += _pair_acc_lines(n, [f"PS{k}_{q}" for q in range(m2)], f"PB{j}", (f"P{c.upper()}", f"PK{prev}_"),
+                             f"PK{k}_")
+    for q in range(m2):
+        L.append(f"PW23_{q} = padd(PK2_{q}, PK3_{q})")
+        L.append(f"{A[q]} = pfma(PH26, padd(padd(PK1_{q}, PK2_{q}), PK3_{q}), PAHV{q})")
+        L.append(f"{V[q]} = pfma(PH6, padd(padd(PK1_{q}, PK4_{q}), padd(PW23_{q}, PW23_{q})), {V[q]})")
+    return L
+
+
+def _pair_single_loops(n: int) -> list[str]:
+    """The step loops of ``integrate_single`` for even N on mode pairs (same numbers as the
+    scalar text of the batched kernels, bit for bit)."""
+    m2, nx = n // 2, 2 * n
+    comps = [f"PA{k}[{i}]" for k in range(m2) for i in (0, 1)] + [f"PX{k}[{i}]" for k in range(m2) for i in (0, 1)]
+    tail = ["until_rec -= 1", "until_check -= 1", "if until_rec == 0:", "    until_rec = rec_every",
+            "    until_check = 64"]
+    tail += [f"    out[row, {i}] = {comps[i]}" for i in range(nx)]
+    tail += ["    ok = True", "    for i in range(NX):", "        if not math.isfinite(out[row, i]):",
+             "            ok = False", "    row += 1", "    if not ok:", "        return step + 1",
+             "elif until_check == 0:", "    until_check = 64",
+             "    if not math.isfinite(" + " + ".join(comps) + "):", "        return step + 1"]
+    head = list(_STEP_CONSTS) + _pair_setup_lines(n)
+    head += [f"PA{k} = (x{2 * k}, x{2 * k + 1})" for k in range(m2)]
+    head += [f"PX{k} = (x{n + 2 * k}, x{n + 2 * k + 1})" for k in range(m2)]
+    const = ["if kind == 0:"] + ["    " + line for line in _pair_forcing_lines(n, (0,))]
+    const += ["    for step in range(nsteps):"]
+    const += ["        " + line for line in _pair_step_lines(n, (0, 0, 0, 0)) + tail]
+    vary = ["else:", "    pk = math.pi / (tab[2] - tab[1]) if kind == 1 else 0.0",
+            "    psh, pch = sincos_pulse(0.5 * pk * h)", "    pe = 1e-6 * h",
+            "    for step in range(nsteps):", "        t = t0 + step * h",
+            "        if kind == 1 and t >= tab[1] - pe and t + h <= tab[2] + pe:  # stage_maneuver, hoisted",
+            "            om0, omd0, om1, omd1, om2, omd2 = pulse_stages(tab[0], pk, tab[1], t, psh, pch)",
+            "        else:",
+            "            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)"]
+    vary += ["        " + line for line in _pair_forcing_lines(n, (0, 1, 2)) + _pair_step_lines(n, (0, 1, 1, 2)) + tail]
+    return ["    " + line for line in head + const + vary]
 
 
 def _single_loops(n: int) -> list[str]:
@@ -274,7 +389,9 @@ _TEMPLATE = '''\
 # Generated by flutter_gym.kernels for N = {N}. Do not edit: regenerated when stale.
 import math
 import numpy as np
+from llvmlite import ir
 from numba import njit, prange, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 N = {N}
@@ -295,6 +412,68 @@ def fma(typingctx, a, b, c):
         return builder.fma(*args)
 
     return sig, codegen
+
+
+# Pairs of modes as 2-lane vectors (UniTuple(float64, 2) <-> <2 x double>): the single
+# kernel for even N runs the scalar step's arithmetic two modes at a time.
+_V2 = ir.VectorType(ir.DoubleType(), 2)
+_P2 = types.UniTuple(types.float64, 2)
+
+
+def _vec(builder, t):
+    v = ir.Constant(_V2, ir.Undefined)
+    for i in range(2):
+        v = builder.insert_element(v, builder.extract_value(t, i), ir.Constant(ir.IntType(32), i))
+    return v
+
+
+def _tup(context, builder, v):
+    out = context.get_constant_undef(_P2)
+    for i in range(2):
+        out = builder.insert_value(out, builder.extract_element(v, ir.Constant(ir.IntType(32), i)), i)
+    return out
+
+
+@intrinsic
+def pfma(typingctx, a, b, c):
+    """Lane-wise fma of two mode pairs (llvm.fma.v2f64: the scalar fma's rounding)."""
+    def codegen(context, builder, signature, args):
+        f = cgutils.get_or_insert_function(builder.module, ir.FunctionType(_V2, [_V2] * 3), "llvm.fma.v2f64")
+        return _tup(context, builder, builder.call(f, [_vec(builder, x) for x in args]))
+    return _P2(_P2, _P2, _P2), codegen
+
+
+@intrinsic
+def padd(typingctx, a, b):
+    """Lane-wise a + b."""
+    def codegen(context, builder, signature, args):
+        return _tup(context, builder, builder.fadd(_vec(builder, args[0]), _vec(builder, args[1])))
+    return _P2(_P2, _P2), codegen
+
+
+@intrinsic
+def pmul(typingctx, a, b):
+    """Lane-wise a * b."""
+    def codegen(context, builder, signature, args):
+        return _tup(context, builder, builder.fmul(_vec(builder, args[0]), _vec(builder, args[1])))
+    return _P2(_P2, _P2), codegen
+
+
+@intrinsic
+def pneg(typingctx, a):
+    """Lane-wise -a."""
+    def codegen(context, builder, signature, args):
+        return _tup(context, builder, builder.fneg(_vec(builder, args[0])))
+    return _P2(_P2), codegen
+
+
+@intrinsic
+def pswap(typingctx, a):
+    """(a1, a0)."""
+    def codegen(context, builder, signature, args):
+        v = _vec(builder, args[0])
+        return _tup(context, builder, builder.shuffle_vector(v, v, ir.Constant(ir.VectorType(ir.IntType(32), 2), [1, 0])))
+    return _P2(_P2), codegen
 
 
 @njit(cache=True, inline="always")
@@ -359,26 +538,31 @@ def sincos_pulse(ph):
 
 
 @njit(cache=True, inline="always")
+def pulse_stages(a, k, t1, t, sh, ch):
+    """Omega, Omega' of the pulse a sin(k (tau - t1)) at t, t + h/2, t + h, from one sin/cos
+    pair and the half-step's ``sh, ch = sincos_pulse(k h / 2)`` (angle addition)."""
+    s0, c0 = sincos_pulse(k * (t - t1))
+    s1 = s0 * ch + c0 * sh
+    c1 = c0 * ch - s0 * sh
+    s2 = s1 * ch + c1 * sh
+    c2 = c1 * ch - s1 * sh
+    ak = a * k
+    return a * s0, ak * c0, a * s1, ak * c1, a * s2, ak * c2
+
+
+@njit(cache=True, inline="always")
 def stage_maneuver(kind, tab, t, h):
     """Omega, Omega' at the RK4 stage times t (right limit), t + h/2, t + h (left limit).
 
-    Inside a sinusoidal pulse one sin/cos pair serves the whole step (angle addition),
-    from the inline polynomials of :func:`sincos_pulse`.
+    Inside a sinusoidal pulse one sin/cos pair serves the whole step (:func:`pulse_stages`,
+    from the inline polynomials of :func:`sincos_pulse`).
     Breakpoints within 1e-6 h of a stage time count as lying on it.
     """
     eps = 1e-6 * h
     if kind == 1 and t >= tab[1] - eps and t + h <= tab[2] + eps:
         k = math.pi / (tab[2] - tab[1])
-        ph = k * (t - tab[1])
-        s0, c0 = sincos_pulse(ph)
         sh, ch = sincos_pulse(0.5 * k * h)
-        s1 = s0 * ch + c0 * sh
-        c1 = c0 * ch - s0 * sh
-        s2 = s1 * ch + c1 * sh
-        c2 = c1 * ch - s1 * sh
-        a = tab[0]
-        ak = a * k
-        return a * s0, ak * c0, a * s1, ak * c1, a * s2, ak * c2
+        return pulse_stages(tab[0], k, tab[1], t, sh, ch)
     om0, omd0 = maneuver_eps(kind, tab, t, 1, eps)
     om1, omd1 = maneuver_eps(kind, tab, t + 0.5 * h, 1, eps)
     om2, omd2 = maneuver_eps(kind, tab, t + h, -1, eps)
@@ -674,7 +858,7 @@ def _source(n: int) -> str:
         LOAD_SINGLE=_indent_block(_load_coef_lines(n, "coef", "    ")
                                   + ["    " + line for line in _derived_coef_lines(n)]),
         X_FROM_X0=_indent_block([f"    x{i} = xinit[{i}]" for i in range(nx)]),
-        SINGLE_LOOPS=_indent_block(_single_loops(n)),
+        SINGLE_LOOPS=_indent_block(_pair_single_loops(n) if n % 2 == 0 else _single_loops(n)),
         FORCING_SINGLE_OUTER=_indent_block(["    " + line for line in _forcing_lines(n) + _diag_lines(n)]),
         LOAD_WKT=_indent_block(wk_load + [f"        z{i} = WK[{(omr + 3 * n + 3 + i) * BLOCK} + l]" for i in range(nx)]),
         TSTEP_WK=_indent_block(_tangent_step_lines(n, "        ")),

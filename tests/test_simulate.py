@@ -97,6 +97,19 @@ def test_batch_equals_singles():
         assert np.array_equal(single.load_factor, batch.load_factor[i])
 
 
+@pytest.mark.parametrize("n_modes", [6, 5])
+def test_single_kernel_matches_the_batch_bit_for_bit(n_modes):
+    """The single kernel runs even N on mode pairs (2-lane vectors) and odd N in scalars; both
+    give the batched kernel's bits, for constant, pulsed (the hoisted sin/cos of the half-step)
+    and scheduled maneuvers, across the pulse's ends."""
+    p = fg.PanelParams(n_modes=n_modes)
+    mans = [fg.ConstantPullUp(1.0), fg.ConstantPullUp(3.0), fg.SinusoidalPullUp(2.0, 0.3, 1.3),
+            fg.SinusoidalPullUp(3.0, 1.0, 2.5), fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0])]
+    batch = fg.simulate(p, mans, 3.0, dt=1e-3, record_dt=0.01)
+    for i, man in enumerate(mans):
+        assert np.array_equal(fg.simulate(p, man, 3.0, dt=1e-3, record_dt=0.01).x, batch.x[i])
+
+
 def test_batch_of_many_lanes_and_shared_inputs():
     """B = 19 (not a multiple of the SIMD block) from one params and a batch of x0."""
     x0 = np.tile(default_initial_state(6), (19, 1))
