@@ -47,12 +47,21 @@ STATUS_DIVERGED = 1
 
 
 def coef_size(n: int) -> int:
-    """Length of the packed coefficient vector for ``n`` modes."""
-    return n * n + 7 * n + 4
+    """Length of the packed coefficient vector for ``n`` modes (G, then p, d, v, cubic, s2,
+    sensor, then four scalars)."""
+    return n * n + 6 * n + 4
 
 
 def pack(c: Coefficients) -> np.ndarray:
-    """Pack :class:`~flutter_gym.params.Coefficients` into the kernels' flat layout."""
+    """Pack :class:`~flutter_gym.params.Coefficients` into the kernels' flat layout.
+
+    The generated step relies on the structure of Eq. 20-21 (``G = lam A + diag``, ``p_r`` and
+    ``v_r`` zero for even r); coefficients without it raise ``ValueError``."""
+    n = c.n_modes
+    off = c.G - c.lam * aero_pattern(n)
+    if np.any(off[~np.eye(n, dtype=bool)] != 0.0) or np.any(c.p[1::2] != 0.0) or np.any(c.v[1::2] != 0.0):
+        raise ValueError("pack: coefficients must have G = lam A + diag and p_r = v_r = 0 for even r "
+                         "(the structure of Eq. 20-21 that the kernels are generated for)")
     return np.concatenate(
         (c.G.ravel(), c.p, c.d, c.v, c.cubic, c.s2, c.sensor, [c.delta, c.gamma, c.lam, c.kappa])
     ).astype(np.float64)
@@ -114,11 +123,15 @@ def _fma_chain(terms: list[tuple[str, str]], init: str) -> str:
 
 def _forcing_lines(n: int) -> list[str]:
     """State-independent part of a'' at the three stage times: F{j}_r = p_r + Omega' d_r +
-    Omega v_r and W{j} = gamma Omega^2, from ``om{j}, omd{j}`` (j = 0: t, 1: t + h/2, 2: t + h)."""
+    Omega v_r and W{j} = gamma Omega^2, from ``om{j}, omd{j}`` (j = 0: t, 1: t + h/2, 2: t + h);
+    the pressure and Omega terms vanish for even mode numbers (``1 - (-1)^r``)."""
     lines = []
     for j in range(3):
         for r in range(n):
-            lines.append(f"F{j}_{r} = fma(om{j}, v{r}, fma(omd{j}, d{r}, p{r}))")
+            if r % 2 == 0:
+                lines.append(f"F{j}_{r} = fma(om{j}, v{r}, fma(omd{j}, d{r}, p{r}))")
+            else:  # p_r = v_r = 0 for even mode numbers (checked by pack)
+                lines.append(f"F{j}_{r} = omd{j} * d{r}")
         lines.append(f"W{j} = gm * (om{j} * om{j})")
     return lines
 
@@ -203,7 +216,8 @@ def _pair_setup_lines(n: int) -> list[str]:
 
 def _pair_forcing_lines(n: int, js: tuple[int, ...]) -> list[str]:
     """Pair forcing of stage times ``js`` from ``om{j}, omd{j}`` (as :func:`_forcing_lines`
-    and :func:`_diag_lines`, lane by lane): ``PF{j}_{k}``, ``PNGW{j}_{k}``."""
+    and :func:`_diag_lines`, lane by lane; the even mode of a pair, lane 1, only
+    ``Omega' d``): ``PF{j}_{k}``, ``PNGW{j}_{k}``."""
     L = []
     for j in js:
         L.append(f"W{j} = gm * (om{j} * om{j})")
@@ -211,7 +225,7 @@ def _pair_forcing_lines(n: int, js: tuple[int, ...]) -> list[str]:
         L.append(f"POMD{j} = (omd{j}, omd{j})")
         L.append(f"PW{j} = (W{j}, W{j})")
         for k in range(n // 2):
-            L.append(f"PF{j}_{k} = pfma(POM{j}, PV{k}, pfma(POMD{j}, PD{k}, PP{k}))")
+            L.append(f"PF{j}_{k} = plo_hi(pfma(POM{j}, PV{k}, pfma(POMD{j}, PD{k}, PP{k})), pmul(POMD{j}, PD{k}))")
             L.append(f"PNGW{j}_{k} = pneg(padd(PGD{k}, PW{j}))")
     return L
 
@@ -465,6 +479,16 @@ def pneg(typingctx, a):
     def codegen(context, builder, signature, args):
         return _tup(context, builder, builder.fneg(_vec(builder, args[0])))
     return _P2(_P2), codegen
+
+
+@intrinsic
+def plo_hi(typingctx, a, b):
+    """(a0, b1)."""
+    def codegen(context, builder, signature, args):
+        v = builder.shuffle_vector(_vec(builder, args[0]), _vec(builder, args[1]),
+                                   ir.Constant(ir.VectorType(ir.IntType(32), 2), [0, 3]))
+        return _tup(context, builder, v)
+    return _P2(_P2, _P2), codegen
 
 
 @intrinsic

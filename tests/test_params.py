@@ -162,3 +162,17 @@ def test_stiffness_is_lam_times_constant_pattern_plus_diagonal():
     assert np.allclose(c.G, 321.0 * aero_pattern(6) + np.diag((r * PI) ** 2 * -2.5 + (r * PI) ** 4), rtol=1e-15)
     assert c.lam == 321.0 and c.kappa == pytest.approx(3 * PI**4 * (1 - 0.09))
     assert np.allclose(c.cubic, c.kappa * r**2)
+
+
+def test_pack_checks_the_structure_the_kernels_are_generated_for():
+    """The generated step keeps only lam, diag(G) and the odd-mode pressure / Omega terms:
+    pack refuses coefficients without that structure (a changed assembly fails loudly)."""
+    c = fg.coefficients(fg.PanelParams(pressure=5.0, n_modes=5))
+    assert np.all(c.p[1::2] == 0.0) and np.all(c.v[1::2] == 0.0) and np.all(c.p[0::2] > 0.0)
+    assert kernels.pack(c).shape == (kernels.coef_size(5),)
+    G = c.G.copy()
+    G[0, 2] = 1.0
+    for bad in (dataclasses.replace(c, G=G), dataclasses.replace(c, p=np.ones(5)),
+                dataclasses.replace(c, v=np.ones(5))):
+        with pytest.raises(ValueError, match="G = lam A \\+ diag and p_r = v_r = 0 for even r"):
+            kernels.pack(bad)

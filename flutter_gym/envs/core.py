@@ -188,7 +188,9 @@ class BatchCore:
         self.n_rec = cfg.substeps // self.rec_every
         b = num
         self.x = np.zeros((b, self.nx))
-        self.y = np.tile(shadow_direction(n), (b, 1))
+        self._shadow = shadow_direction(n)
+        self._obs_tail = np.array((2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0, 0.0, 1.0, 1.0))
+        self.y = np.tile(self._shadow, (b, 1))
         self.nload = np.ones(b)
         self.act = np.zeros(b)
         self.book = np.zeros((b, len(ENV_BOOK)))
@@ -206,14 +208,13 @@ class BatchCore:
 
     def reset_lane(self, i: int, x0: np.ndarray) -> None:
         """Put lane i at the start of an episode from state x0 and fill its observation."""
-        cfg = self.cfg
         self.x[i] = x0
-        self.y[i] = shadow_direction(cfg.params.n_modes)
+        self.y[i] = self._shadow
         self.nload[i] = 1.0
         self.book[i] = (0.0, 0.0, 0.0, 1.0)
         k = self.k_state
-        self.obs[i, :k] = np.clip(self.M @ x0, -OBS_CLIP, OBS_CLIP)
-        self.obs[i, k:] = (2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0, 0.0, 1.0, 1.0)
+        self.obs[i, :k] = np.minimum(np.maximum(self.M @ x0, -OBS_CLIP), OBS_CLIP)  # np.clip, cheaper
+        self.obs[i, k:] = self._obs_tail
 
     def step(self, action: np.ndarray) -> None:
         """Advance every lane one control interval with actions (B,) already in [-1, 1]."""

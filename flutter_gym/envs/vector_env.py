@@ -209,8 +209,10 @@ def _with_masks(info: dict[str, Any], ones: np.ndarray) -> dict[str, Any]:
     per call, shared by the keys)."""
     mask = ones.copy()
     terms = info["reward_terms"]
-    terms.update(dict.fromkeys(_mask_names(tuple(terms)), mask))
-    info.update(dict.fromkeys(_mask_names(tuple(info)), mask))
+    for name in _mask_names(tuple(terms)):
+        terms[name] = mask
+    for name in _mask_names(tuple(info)):
+        info[name] = mask
     return info
 
 
