@@ -66,10 +66,10 @@ class PanelFlutterPullUpEnv(gym.Env):
     oscillation when the load changes: half-sine pulses from 64 phases of the large cycle
     land on the small one for a median 11 % (best 27 %) of the phases over amplitudes
     1.5-6 and durations 1-20 tau, and the open-loop policies tried in the default env reach
-    at most 28 % (``scripts/study_env_defaults.py``; tables in ``flutter_gym/envs/README.md``).
+    at most 30 % (``scripts/study_env_defaults.py``; tables in ``flutter_gym/envs/README.md``).
     A closed-loop policy sees the phase: switching from n = 3 back to level flight at the
-    best of 8 times 0.1 tau apart, chosen per episode, lands 69 % of the seeds on the small
-    cycle against 28 % for the best fixed switch time.
+    best of 8 times 0.1 tau apart, chosen per episode, lands 70 % of the seeds on the small
+    cycle against 30 % for the best fixed switch time.
 
     Time scale: ``t = tau sqrt(rho_m h a^4 / D)``. For the assumed aluminium panel
     (E = 70 GPa, rho_m = 2700 kg/m^3, a = 0.3 m, h = 0.008 a = 2.4 mm, nu = 0.3; with the
@@ -107,7 +107,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     Lyapunov exponent (1/tau; a shadow trajectory at distance 1e-8 integrated by the same
     RK4 step and renormalised every control interval, averaged exponentially over
     ``chaos_window`` = 5 tau: on the limit cycles it stays within [-0.40, +0.23], in the
-    chaotic preset within [+0.89, +3.32], reference exponent +2.04),
+    chaotic preset within [+1.14, +3.76], reference exponent +1.96),
     ``effort = -w_effort ((n_cmd - n_cmd_prev)/(n_max - n_min))^2`` (n_cmd the command of
     the step, 1 before the first), ``turn = -w_turn max(1 - J/J_req, 0)`` once, at the end of the maneuver window (or on
     termination inside it), ``termination = -w_termination`` on termination. Defaults:
