@@ -138,18 +138,20 @@ def _forcing_lines(n: int) -> list[str]:
 
 def _derived_coef_lines(n: int) -> list[str]:
     """Per-run locals derived from the coefficient locals: ``ndl = -delta``,
-    ``kr{r} = -kappa r^2`` and ``L{r}_{s} = lam A_rs`` (r < s, the non-zero entries; ``A`` is
+    ``kr{r} = -kappa r^2``, ``ngd{r} = -G_rr`` and ``L{r}_{s} = lam A_rs`` (r < s, the non-zero entries; ``A`` is
     antisymmetric, so row s uses ``-L{r}_{s}``)."""
     pattern = aero_pattern(n)
     lines = ["ndl = -dl"] + [f"kr{r} = -{float((r + 1) ** 2)!r} * ka" for r in range(n)]
+    lines += [f"ngd{r} = -gd{r}" for r in range(n)]
     lines += [f"L{r}_{s} = la * {float(pattern[r, s])!r}"
               for r in range(n) for s in range(r + 1, n) if pattern[r, s] != 0.0]
     return lines
 
 
 def _diag_lines(n: int) -> list[str]:
-    """``ngw{j}_{r} = -(G_rr + gamma Omega^2)`` at the three stage times (from the forcing)."""
-    return [f"ngw{j}_{r} = -(gd{r} + W{j})" for j in range(3) for r in range(n)]
+    """``ngw{j}_{r} = -(G_rr + gamma Omega^2)`` at the three stage times (from the forcing),
+    as ``(-G_rr) - W``: the same rounding, one operation."""
+    return [f"ngw{j}_{r} = ngd{r} - W{j}" for j in range(3) for r in range(n)]
 
 
 def _offdiag_terms(n: int, r: int, a: list[str]) -> list[tuple[str, str]]:
@@ -202,7 +204,7 @@ def _pair_setup_lines(n: int) -> list[str]:
     L = [f"P{nm.upper()} = ({nm}, {nm})" for nm in ("h", "hh", "h6", "hq", "hhh", "h26", "cdh", "cd1", "ndl")]
     for k in range(n // 2):
         r0, r1 = 2 * k, 2 * k + 1
-        for nm in ("gd", "p", "d", "v"):
+        for nm in ("ngd", "p", "d", "v"):
             L.append(f"P{nm.upper()}{k} = ({nm}{r0}, {nm}{r1})")
         L.append(f"PKR{k} = (kr{r0}, kr{r1})")
         L.append(f"PWT{k} = ({float((r0 + 1) ** 2)!r}, {float((r1 + 1) ** 2)!r})")
@@ -226,7 +228,7 @@ def _pair_forcing_lines(n: int, js: tuple[int, ...]) -> list[str]:
         L.append(f"PW{j} = (W{j}, W{j})")
         for k in range(n // 2):
             L.append(f"PF{j}_{k} = plo_hi(pfma(POM{j}, PV{k}, pfma(POMD{j}, PD{k}, PP{k})), pmul(POMD{j}, PD{k}))")
-            L.append(f"PNGW{j}_{k} = pneg(padd(PGD{k}, PW{j}))")
+            L.append(f"PNGW{j}_{k} = psub(PNGD{k}, PW{j})")
     return L
 
 
@@ -474,11 +476,11 @@ def pmul(typingctx, a, b):
 
 
 @intrinsic
-def pneg(typingctx, a):
-    """Lane-wise -a."""
+def psub(typingctx, a, b):
+    """Lane-wise a - b."""
     def codegen(context, builder, signature, args):
-        return _tup(context, builder, builder.fneg(_vec(builder, args[0])))
-    return _P2(_P2), codegen
+        return _tup(context, builder, builder.fsub(_vec(builder, args[0]), _vec(builder, args[1])))
+    return _P2(_P2, _P2), codegen
 
 
 @intrinsic
