@@ -35,18 +35,21 @@ MANEUVER = fg.SinusoidalPullUp(load_factor=2.0, t_start=1.0, t_end=6.0)  # break
 
 
 def best_time(fn, repeats: int = 5, min_time: float = 0.2) -> float:
-    """Best wall time of one call of ``fn`` over ``repeats`` rounds (each >= min_time)."""
+    """Fastest single call of ``fn`` (after a warm-up call) over ``repeats`` rounds of at
+    least ``min_time`` each (a round is one call when ``min_time`` is 0). Every comparison
+    uses this one estimator, for both sides: on a shared machine, where the speed drifts by
+    tens of percent from second to second, the fastest call is the least disturbed one."""
     fn()
     best = math.inf
     for _ in range(repeats):
-        calls, t0 = 0, time.perf_counter()
+        t_round = time.perf_counter()
         while True:
+            t0 = time.perf_counter()
             fn()
-            calls += 1
-            el = time.perf_counter() - t0
-            if el >= min_time:
+            t1 = time.perf_counter()
+            best = min(best, t1 - t0)
+            if t1 - t_round >= min_time:
                 break
-        best = min(best, el / calls)
     return best
 
 
@@ -187,7 +190,7 @@ def run_single(name: str, man: fg.Maneuver, quick: bool) -> float:
         dt, err_rk4 = matched_dt(ours, ref, err_dop, t_end)
         steps = round(t_end / dt)
         t_ours = best_time(lambda: ours(dt))
-        t_dop = best_time(dop, repeats=2 if quick else 3, min_time=0.0)
+        t_dop = best_time(dop, repeats=2 if quick else 5, min_time=0.0)
         ns_step = min(ns_step, t_ours / steps * 1e9)
         print(f"  {label:<32}{sol.nfev:>10}{err_dop:10.2e}{t_dop * 1e3:11.1f}   "
               f"{f'{dt:.3g} ({steps})':<20}{err_rk4:10.2e}{t_ours * 1e3:11.3f}{t_ours / steps * 1e9:9.1f}"
