@@ -459,28 +459,20 @@ def pfma(typingctx, a, b, c):
     return _P2(_P2, _P2, _P2), codegen
 
 
-@intrinsic
-def padd(typingctx, a, b):
-    """Lane-wise a + b."""
-    def codegen(context, builder, signature, args):
-        return _tup(context, builder, builder.fadd(_vec(builder, args[0]), _vec(builder, args[1])))
-    return _P2(_P2, _P2), codegen
+def _pair_binop(op, doc):
+    """A lane-wise binary operation of two mode pairs (``op``: an llvmlite builder method)."""
+    @intrinsic
+    def binop(typingctx, a, b):
+        def codegen(context, builder, signature, args):
+            return _tup(context, builder, getattr(builder, op)(_vec(builder, args[0]), _vec(builder, args[1])))
+        return _P2(_P2, _P2), codegen
+    binop.__doc__ = doc
+    return binop
 
 
-@intrinsic
-def pmul(typingctx, a, b):
-    """Lane-wise a * b."""
-    def codegen(context, builder, signature, args):
-        return _tup(context, builder, builder.fmul(_vec(builder, args[0]), _vec(builder, args[1])))
-    return _P2(_P2, _P2), codegen
-
-
-@intrinsic
-def psub(typingctx, a, b):
-    """Lane-wise a - b."""
-    def codegen(context, builder, signature, args):
-        return _tup(context, builder, builder.fsub(_vec(builder, args[0]), _vec(builder, args[1])))
-    return _P2(_P2, _P2), codegen
+padd = _pair_binop("fadd", "Lane-wise a + b.")
+psub = _pair_binop("fsub", "Lane-wise a - b.")
+pmul = _pair_binop("fmul", "Lane-wise a * b.")
 
 
 @intrinsic
