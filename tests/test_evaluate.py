@@ -139,3 +139,30 @@ def test_evaluate_json_schema_two_seeds(tmp_path):
 def test_evaluate_bad_input():
     rc, _ = _run_cli(["evaluate", "--episodes", "0", "--plots", ""])
     assert rc == 2
+
+
+def test_a_normalized_policy_without_its_vecnormalize_is_refused(tmp_path):
+    """A zip evaluated without the VecNormalize it was trained with would act on unscaled
+    observations (a trained phase-timed policy then flies level: return -106): refused,
+    naming the pickle to pass; nothing is loaded that the user did not name."""
+    import shutil
+
+    from flutter_gym.evaluation.harness import default_policy_dir as shipped_dir, load_learned
+
+    src = shipped_dir() / "ppo_pullup.zip"
+    run = tmp_path / "run"
+    run.mkdir()
+    shutil.copy(src, run / "best_model.zip")
+    (run / "run.json").write_text(json.dumps({"normalize": "{'norm_obs': True}"}))
+    with pytest.raises(ValueError, match="was trained with VecNormalize; name its pickle"):
+        load_learned(run / "best_model.zip")
+    ship = tmp_path / "ship"
+    ship.mkdir()
+    shutil.copy(src, ship / "mine.zip")
+    shutil.copy(shipped_dir() / "ppo_pullup_vecnormalize.pkl", ship / "mine_vecnormalize.pkl")
+    with pytest.raises(ValueError, match=r"--policy .*mine\.zip:.*mine_vecnormalize\.pkl"):
+        load_learned(ship / "mine.zip")
+    pol = load_learned(ship / "mine.zip", ship / "mine_vecnormalize.pkl")
+    assert pol.obs_mean is not None and pol.obs_mean.shape == pol.obs_var.shape
+    (run / "run.json").write_text(json.dumps({"normalize": False}))
+    assert load_learned(run / "best_model.zip").obs_mean is None  # trained on raw observations

@@ -318,6 +318,28 @@ def _guess_algo(path: Path) -> str:
     raise ValueError(f"evaluate: cannot tell the SB3 algorithm of {str(path)!r}; name it in a manifest ('algo')")
 
 
+def _refuse_missing_vecnormalize(path: Path) -> None:
+    """A zip whose run was trained with VecNormalize (its ``run.json``, or a pickle of
+    ``flutter-gym train``'s names beside it) sees raw observations without its statistics
+    and acts on garbage: ValueError naming the pickle to pass. Not loaded automatically --
+    a pickle runs code, so the user names it."""
+    run_json = path.parent / "run.json"
+    trained_normalized = False
+    if run_json.is_file():
+        norm = json.loads(run_json.read_text()).get("normalize", False)
+        trained_normalized = norm not in (False, None, "False")
+    stem = path.stem
+    names = (f"{stem}_vecnormalize.pkl", f"{stem.replace('model', 'vecnormalize')}.pkl",  # ship / run dir
+             f"{stem.replace('model_', 'model_vecnormalize_', 1)}.pkl")                     # SB3 checkpoints
+    beside = [path.parent / n for n in dict.fromkeys(names) if n != f"{stem}.pkl"]
+    found = [str(c) for c in beside if c.is_file()]
+    if trained_normalized or found:
+        hint = f" (e.g. --policy {path}:{found[0]})" if found else ""
+        raise ValueError(f"evaluate: {str(path)!r} was trained with VecNormalize; name its pickle as "
+                         f"ZIP:VECNORMALIZE{hint}: without the observation statistics the policy acts "
+                         "on unscaled observations")
+
+
 def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name: str | None = None,
                  algo: str | None = None, env_kwargs: dict[str, Any] | None = None,
                  entry: dict[str, Any] | None = None) -> LearnedPolicy:
@@ -354,7 +376,9 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         pol.action_values = check_action_values(values)
         if len(pol.action_values) != model.action_space.n:
             raise ValueError(f"evaluate: {str(path)!r} has {model.action_space.n} actions, action_values {values!r}")
-    if vecnormalize is not None:
+    if vecnormalize is None:
+        _refuse_missing_vecnormalize(path)
+    else:
         vn_path = Path(vecnormalize)
         if not vn_path.is_file():
             raise ValueError(f"evaluate: VecNormalize file {str(vn_path)!r} does not exist")
