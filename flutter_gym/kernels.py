@@ -282,53 +282,60 @@ def _pair_step_lines(n: int, stage_times: tuple[int, int, int, int]) -> list[str
     return L
 
 
-def _pair_single_loops(n: int) -> list[str]:
-    """The step loops of ``integrate_single`` for even N on mode pairs (same numbers as the
-    scalar text of the batched kernels, bit for bit)."""
-    m2, nx = n // 2, 2 * n
-    comps = [f"PA{k}[{i}]" for k in range(m2) for i in (0, 1)] + [f"PX{k}[{i}]" for k in range(m2) for i in (0, 1)]
-    tail = ["until_rec -= 1", "until_check -= 1", "if until_rec == 0:", "    until_rec = rec_every",
-            "    until_check = 64"]
-    tail += [f"    out[row, {i}] = {comps[i]}" for i in range(nx)]
-    tail += ["    ok = True", "    for i in range(NX):", "        if not math.isfinite(out[row, i]):",
-             "            ok = False", "    row += 1", "    if not ok:", "        return step + 1",
-             "elif until_check == 0:", "    until_check = 64",
-             "    if not math.isfinite(" + " + ".join(comps) + "):", "        return step + 1"]
-    head = list(_STEP_CONSTS) + _pair_setup_lines(n)
-    head += [f"PA{k} = (x{2 * k}, x{2 * k + 1})" for k in range(m2)]
-    head += [f"PX{k} = (x{n + 2 * k}, x{n + 2 * k + 1})" for k in range(m2)]
-    const = ["if kind == 0:"] + ["    " + line for line in _pair_forcing_lines(n, (0,))]
-    const += ["    for step in range(nsteps):"]
-    const += ["        " + line for line in _pair_step_lines(n, (0, 0, 0, 0)) + tail]
-    vary = ["else:", "    pk = math.pi / (tab[2] - tab[1]) if kind == 1 else 0.0",
+def _record_tail(comps: list[str]) -> list[str]:
+    """End of a step of ``integrate_single`` with the state's components ``comps``: store
+    every ``rec_every`` steps (stop at a non-finite row), else check finiteness every 64."""
+    L = ["until_rec -= 1", "until_check -= 1", "if until_rec == 0:", "    until_rec = rec_every",
+         "    until_check = 64"]
+    L += [f"    out[row, {i}] = {c}" for i, c in enumerate(comps)]
+    L += ["    ok = True", "    for i in range(NX):", "        if not math.isfinite(out[row, i]):",
+          "            ok = False", "    row += 1", "    if not ok:", "        return step + 1",
+          "elif until_check == 0:", "    until_check = 64",
+          "    if not math.isfinite(" + " + ".join(comps) + "):", "        return step + 1"]
+    return L
+
+
+def _varying_loop_head() -> list[str]:
+    """Start of the time-varying branch of ``integrate_single``: Omega, Omega' at the stage
+    times of each step, inside a sinusoidal pulse from the half-step's sin/cos computed once
+    (:func:`pulse_stages`, the arithmetic of ``stage_maneuver``)."""
+    return ["else:", "    pk = math.pi / (tab[2] - tab[1]) if kind == 1 else 0.0",
             "    psh, pch = sincos_pulse(0.5 * pk * h)", "    pe = 1e-6 * h",
             "    for step in range(nsteps):", "        t = t0 + step * h",
             "        if kind == 1 and t >= tab[1] - pe and t + h <= tab[2] + pe:  # stage_maneuver, hoisted",
             "            om0, omd0, om1, omd1, om2, omd2 = pulse_stages(tab[0], pk, tab[1], t, psh, pch)",
             "        else:",
             "            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)"]
+
+
+def _pair_single_loops(n: int) -> list[str]:
+    """The step loops of ``integrate_single`` for even N on mode pairs (same numbers as the
+    scalar text of the batched kernels, bit for bit)."""
+    m2 = n // 2
+    comps = [f"PA{k}[{i}]" for k in range(m2) for i in (0, 1)] + [f"PX{k}[{i}]" for k in range(m2) for i in (0, 1)]
+    tail = _record_tail(comps)
+    head = list(_STEP_CONSTS) + _pair_setup_lines(n)
+    head += [f"PA{k} = (x{2 * k}, x{2 * k + 1})" for k in range(m2)]
+    head += [f"PX{k} = (x{n + 2 * k}, x{n + 2 * k + 1})" for k in range(m2)]
+    const = ["if kind == 0:"] + ["    " + line for line in _pair_forcing_lines(n, (0,))]
+    const += ["    for step in range(nsteps):"]
+    const += ["        " + line for line in _pair_step_lines(n, (0, 0, 0, 0)) + tail]
+    vary = _varying_loop_head()
     vary += ["        " + line for line in _pair_forcing_lines(n, (0, 1, 2)) + _pair_step_lines(n, (0, 1, 1, 2)) + tail]
     return ["    " + line for line in head + const + vary]
 
 
 def _single_loops(n: int) -> list[str]:
-    """The step loop of ``integrate_single``: one for a constant maneuver (the forcing of
-    t0 at every stage) and one that evaluates the maneuver at the stage times."""
+    """The step loops of ``integrate_single`` in scalars (odd N): one for a constant
+    maneuver (the forcing of t0 at every stage, computed before the loop) and one that
+    evaluates the maneuver at the stage times."""
     nx = 2 * n
-    tail = ["until_rec -= 1", "until_check -= 1", "if until_rec == 0:", "    until_rec = rec_every",
-            "    until_check = 64"]
-    tail += [f"    out[row, {i}] = x{i}" for i in range(nx)]
-    tail += ["    ok = True", "    for i in range(NX):", "        if not math.isfinite(out[row, i]):",
-             "            ok = False", "    row += 1", "    if not ok:", "        return step + 1",
-             "elif until_check == 0:", "    until_check = 64",
-             "    if not math.isfinite(" + " + ".join(f"x{i}" for i in range(nx)) + "):",
-             "        return step + 1"]
-    body_end = [f"x{i} = y{i}" for i in range(nx)] + tail
-    const = ["if kind == 0:", "    for step in range(nsteps):"]
+    forcing = _forcing_lines(n) + _diag_lines(n)
+    body_end = [f"x{i} = y{i}" for i in range(nx)] + _record_tail([f"x{i}" for i in range(nx)])
+    const = ["if kind == 0:"] + ["    " + line for line in forcing] + ["    for step in range(nsteps):"]
     const += ["        " + line for line in _step_lines(n, "", (0, 0, 0, 0)) + body_end]
-    vary = ["else:", "    for step in range(nsteps):", "        t = t0 + step * h",
-            "        om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)"]
-    vary += ["        " + line for line in _forcing_lines(n) + _diag_lines(n) + _step_lines(n, "") + body_end]
+    vary = _varying_loop_head()
+    vary += ["        " + line for line in forcing + _step_lines(n, "") + body_end]
     return ["    " + line for line in const + vary]
 
 
@@ -370,7 +377,7 @@ def _stage_position_lines(n: int, k: int, a: list[str], v: list[str], kv: str, s
 def _final_lines(n: int, v: list[str], kv: str, ahv: str, ya: list[str], yv: list[str]) -> list[str]:
     """``ya = a + h/6 (v + 2 s2v + 2 s3v + s4v) = (a + h v) + h^2/6 (k1 + k2 + k3)`` and
     ``yv = v + h/6 (k1 + 2 k2 + 2 k3 + k4)`` (the doubling as an add: the multiply-add
-    ports are the single kernel's bottleneck)."""
+    ports bound the batched kernels)."""
     L = []
     for i in range(n):
         L.append(f"{ya[i]} = fma(h26, ({kv}1v{i} + {kv}2v{i}) + {kv}3v{i}, {ahv}{i})")
@@ -600,7 +607,6 @@ def integrate_single(coef, kind, tab, xinit, t0, h, nsteps, rec_every, out):
     om0, omd0 = maneuver(kind, tab, t0)
     om1, omd1 = om0, omd0
     om2, omd2 = om0, omd0
-{FORCING_SINGLE_OUTER}
     row = 1
     until_rec = rec_every
     until_check = 64
@@ -877,7 +883,6 @@ def _source(n: int) -> str:
                                   + ["    " + line for line in _derived_coef_lines(n)]),
         X_FROM_X0=_indent_block([f"    x{i} = xinit[{i}]" for i in range(nx)]),
         SINGLE_LOOPS=_indent_block(_pair_single_loops(n) if n % 2 == 0 else _single_loops(n)),
-        FORCING_SINGLE_OUTER=_indent_block(["    " + line for line in _forcing_lines(n) + _diag_lines(n)]),
         LOAD_WKT=_indent_block(wk_load + [f"        z{i} = WK[{(omr + 3 * n + 3 + i) * BLOCK} + l]" for i in range(nx)]),
         TSTEP_WK=_indent_block(_tangent_step_lines(n, "        ")),
         WKT_FROM_Y=_indent_block(wk_store + [f"        WK[{(omr + 3 * n + 3 + i) * BLOCK} + l] = yz{i}" for i in range(nx)]),

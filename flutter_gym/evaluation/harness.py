@@ -318,16 +318,18 @@ def _guess_algo(path: Path) -> str:
     raise ValueError(f"evaluate: cannot tell the SB3 algorithm of {str(path)!r}; name it in a manifest ('algo')")
 
 
-def _refuse_missing_vecnormalize(path: Path) -> None:
-    """A zip whose run was trained with VecNormalize (its ``run.json``, or a pickle of
+def _run_record(path: Path) -> dict[str, Any]:
+    """The ``run.json`` of ``flutter-gym train`` beside a zip ({} if there is none)."""
+    run_json = path.parent / "run.json"
+    return json.loads(run_json.read_text()) if run_json.is_file() else {}
+
+
+def _refuse_missing_vecnormalize(path: Path, run: dict[str, Any]) -> None:
+    """A zip whose run was trained with VecNormalize (its run record ``run``, or a pickle of
     ``flutter-gym train``'s names beside it) sees raw observations without its statistics
     and acts on garbage: ValueError naming the pickle to pass. Not loaded automatically --
     a pickle runs code, so the user names it."""
-    run_json = path.parent / "run.json"
-    trained_normalized = False
-    if run_json.is_file():
-        norm = json.loads(run_json.read_text()).get("normalize", False)
-        trained_normalized = norm not in (False, None, "False")
+    trained_normalized = run.get("normalize", False) not in (False, None, "False")
     stem = path.stem
     names = (f"{stem}_vecnormalize.pkl", f"{stem.replace('model', 'vecnormalize')}.pkl",  # ship / run dir
              f"{stem.replace('model_', 'model_vecnormalize_', 1)}.pkl")                     # SB3 checkpoints
@@ -354,6 +356,9 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"evaluate: policy file {str(path)!r} does not exist")
+    run = _run_record(path)
+    if vecnormalize is None:
+        _refuse_missing_vecnormalize(path, run)
     cls = None
     if algo is not None:
         cls = getattr(sb3, algo, None)
@@ -365,9 +370,8 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
     pol = LearnedPolicy(name or path.stem, model, dict(env_kwargs or {}), entry=dict(entry or {}))
     if getattr(model.action_space, "n", None) is not None:  # categorical head
         values = (entry or {}).get("action_values")
-        run_json = path.parent / "run.json"
-        if values is None and run_json.is_file():
-            values = json.loads(run_json.read_text()).get("action_values")
+        if values is None:
+            values = run.get("action_values")
         if values is None:
             raise ValueError(f"evaluate: {str(path)!r} has a discrete action space; its action_values "
                              "(manifest entry or run.json beside it) are missing")
@@ -376,9 +380,7 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         pol.action_values = check_action_values(values)
         if len(pol.action_values) != model.action_space.n:
             raise ValueError(f"evaluate: {str(path)!r} has {model.action_space.n} actions, action_values {values!r}")
-    if vecnormalize is None:
-        _refuse_missing_vecnormalize(path)
-    else:
+    if vecnormalize is not None:
         vn_path = Path(vecnormalize)
         if not vn_path.is_file():
             raise ValueError(f"evaluate: VecNormalize file {str(vn_path)!r} does not exist")
