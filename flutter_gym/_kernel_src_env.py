@@ -35,9 +35,9 @@ ENV_STATS = (
 #: Panels per block of the env kernel (2 * ENV_BLOCK lanes with the shadows).
 ENV_BLOCK = 16
 
-TEMPLATE = '''
+HEADER = '''
 ENV_BLOCK = 16
-ES = 2 * ENV_BLOCK  # lane stride of the block's flat work array E (rows: NX state, 4 ramp, 4 reductions, w)
+ES = 2 * ENV_BLOCK  # lane stride of the block's flat work array E (rows: NX state, 4 ramp, 4 reductions, w[, coefficients])
 
 
 @njit(cache=True, inline="always")
@@ -51,13 +51,17 @@ def _ramp(n0, ncmd, rate, t):
     if t < tr:
         return n0 + s * t, s
     return ncmd, 0.0
+'''
 
-
+#: ``_env_block`` (shared coefficients) and ``_env_block_lanes`` (one coefficient row per
+#: panel) are this text formatted twice; the fields that differ are {BLOCK_NAME},
+#: {LOAD_SHARED}, {STORE_LANE_COEF}, {LOAD_LANE_COEF}, {E_ROWS} and the sensor rows {CS_*}.
+BLOCK = '''
 @njit(cache=True)
-def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb):
+def {BLOCK_NAME}(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb):
     """Panels lo0..lo0+nb-1 of env_step in blocks of ENV_BLOCK; in a block of w panels,
     lanes 0..w-1 are the panels and w..2w-1 their shadows."""
-{LOAD_SINGLE}
+{LOAD_SHARED}
     h = cfg[0]
     nsteps = int(cfg[1])
     eps = cfg[2]
@@ -72,7 +76,7 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
     lim = cfg[20]
     T = nsteps * h
     kst = M.shape[0]
-    E = np.zeros((NX + 9) * ES)  # one flat array, constant row stride: LLVM vectorises
+    E = np.zeros(({E_ROWS}) * ES)  # one flat array, constant row stride: LLVM vectorises
     P = np.empty((2, ENV_BLOCK))  # n0, ncmd per panel
     for sub in range((nb + ENV_BLOCK - 1) // ENV_BLOCK):
         lo = lo0 + sub * ENV_BLOCK
@@ -100,6 +104,7 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                 E[(NX + 5) * ES + q] = np.inf
                 E[(NX + 6) * ES + q] = -np.inf
                 E[(NX + 7) * ES + q] = nsteps
+{STORE_LANE_COEF}
         for step in range(nsteps):
             t = step * h
             ta = t + 0.5 * h
@@ -116,11 +121,12 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                 omd1 = (ramp_s if ta < ramp_tr else 0.0) * ag
                 om2 = ((ramp_n0 + ramp_s * tb if tb < ramp_tr else ramp_nc) - 1.0) * ag
                 omd2 = (ramp_s if tb < ramp_tr else 0.0) * ag
+{LOAD_LANE_COEF}
 {STEP_LANE}
 {E_FROM_Y}
                 wn = 0.0
                 for r in range(N):
-                    wn += coef[SENSOR + r] * E[(r) * ES + l]
+                    wn += {CS_LANE} * E[(r) * ES + l]
                 E[(NX + 8) * ES + l] = wn
                 E[(NX + 4) * ES + l] += wn * wn
                 acc_lo = E[(NX + 5) * ES + l]
@@ -135,7 +141,7 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                     for j in range(w):
                         wd = 0.0
                         for r in range(N):
-                            wd += coef[SENSOR + r] * E[(N + r) * ES + j]
+                            wd += {CS_J} * E[(N + r) * ES + j]
                         wrec[lo + j, k, 0] = E[(NX + 8) * ES + j]
                         wrec[lo + j, k, 1] = wd
         for j in range(w):
@@ -169,7 +175,7 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                 lg = 0.0
             wend = 0.0
             for r in range(N):
-                wend += coef[SENSOR + r] * E[(r) * ES + j]
+                wend += {CS_J} * E[(r) * ES + j]
             for i in range(NX):
                 xs[b, i] = E[(i) * ES + j]
             nload[b] = nend
@@ -230,8 +236,9 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             obs[b, kst + 1] = min(max(progress, -1.0), 2.0)
             obs[b, kst + 2] = max(man - kk, 0.0) / man
             obs[b, kst + 3] = (ep - kk) / ep
+'''
 
-
+WRAPPERS = '''
 @njit(cache=True)
 def env_step(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
     """One control interval of B panels sharing the packed coefficients coef (C,) and the
@@ -251,4 +258,21 @@ def env_step_parallel(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
     for blk in prange((nb + ENV_BLOCK - 1) // ENV_BLOCK):
         lo = blk * ENV_BLOCK
         _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo, min(ENV_BLOCK, nb - lo))
+
+
+@njit(cache=True)
+def env_step_lanes(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
+    """env_step with one packed coefficient row per panel, coefs (B, C): lanes may fly
+    different flight conditions (lam, Rx, P, ...). With equal rows it equals env_step bit
+    for bit."""
+    _env_block_lanes(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, 0, xs.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def env_step_lanes_parallel(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
+    """env_step_lanes with the blocks in a prange (same results, bit for bit)."""
+    nb = xs.shape[0]
+    for blk in prange((nb + ENV_BLOCK - 1) // ENV_BLOCK):
+        lo = blk * ENV_BLOCK
+        _env_block_lanes(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo, min(ENV_BLOCK, nb - lo))
 '''

@@ -897,9 +897,47 @@ def _source(n: int) -> str:
         STEP_WK=_indent_block(_step_lines(n, "        ")),
         WK_FROM_Y=_indent_block(wk_store),
     )
-    parts = (_TEMPLATE, _kernel_src_analysis.TEMPLATE, _kernel_src_env.TEMPLATE)
-    src = "\n\n".join(part.format(**fields) for part in parts if part)
+    parts = [_TEMPLATE.format(**fields), _kernel_src_analysis.TEMPLATE.format(**fields),
+             _kernel_src_env.HEADER.format(**fields)]
+    for env_fields in _env_block_fields(n):
+        parts.append(_kernel_src_env.BLOCK.format(**fields, **env_fields))
+    parts.append(_kernel_src_env.WRAPPERS.format(**fields))
+    src = "\n\n".join(parts)
     return src + _serial_twin(src, "integrate_batch")
+
+
+def _env_block_fields(n: int) -> tuple[dict[str, str], dict[str, str]]:
+    """Fields of the env block template: shared coefficients (``_env_block``) and one
+    coefficient row per panel (``_env_block_lanes``). Lanes may differ only in what a flight
+    condition changes: ``lam`` (``L_rs = lam A_rs``, ``delta``, ``gamma``, ``d``, ``v``), the
+    diagonal of ``G`` (in-plane load) and ``p`` (static pressure); those locals are copied
+    into the work array E once per block and loaded per lane, the rest (``kappa``, the
+    sensor) are read from the block's first row (``BatchCore`` checks that the rows agree
+    there)."""
+    shared_load = _load_coef_lines(n, "coef", "    ") + ["    " + line for line in _derived_coef_lines(n)]
+    shared = dict(
+        BLOCK_NAME="_env_block", LOAD_SHARED=_indent_block(shared_load),
+        E_ROWS="NX + 9", STORE_LANE_COEF="", LOAD_LANE_COEF="",
+        CS_LANE="coef[SENSOR + r]", CS_J="coef[SENSOR + r]",
+    )
+    lane_names = [line.split(" = ")[0] for line in _derived_coef_lines(n) if line.startswith(("L", "ngd", "ndl"))]
+    lane_names += [f"{c}{r}" for c in "pv" for r in range(0, n, 2)] + [f"d{r}" for r in range(n)] + ["gm"]
+    first = 2 * n + 9  # first coefficient row of E (after state, ramp, reductions, w)
+    es = 2 * _kernel_src_env.ENV_BLOCK
+    row_load = [line.replace("coef[", "coef[lo0, ") for line in shared_load]
+    own = _load_coef_lines(n, "coef", "                ") + [
+        "                " + line for line in _derived_coef_lines(n)]
+    own = [line.replace("coef[", "coef[b, ") for line in own]
+    store = own + [f"                E[{(first + k) * es} + q] = {name}" for k, name in enumerate(lane_names)]
+    lanes = dict(
+        BLOCK_NAME="_env_block_lanes", LOAD_SHARED=_indent_block(row_load),
+        E_ROWS=f"NX + 9 + {len(lane_names)}",
+        STORE_LANE_COEF=_indent_block(store),
+        LOAD_LANE_COEF=_indent_block([f"                {name} = E[{(first + k) * es} + l]"
+                                      for k, name in enumerate(lane_names)]),
+        CS_LANE="coef[lo0, SENSOR + r]", CS_J="coef[lo0, SENSOR + r]",
+    )
+    return shared, lanes
 
 
 def _serial_twin(src: str, name: str) -> str:

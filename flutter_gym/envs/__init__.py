@@ -4,14 +4,20 @@
 from __future__ import annotations
 
 from .config import PRESETS, EnvConfig, panel_time_scale
+from .context import CONTEXT_FEATURES, ContextBox
 from .panel_env import PanelFlutterPullUpEnv
+from .randomized import PanelFlutterPullUpRandomizedEnv, PanelFlutterPullUpRandomizedVectorEnv
 from .sb3 import make_sb3_vec_env
 from .vector_env import PanelFlutterPullUpVectorEnv
 
 __all__ = [
+    "CONTEXT_FEATURES",
+    "ContextBox",
     "PRESETS",
     "EnvConfig",
     "PanelFlutterPullUpEnv",
+    "PanelFlutterPullUpRandomizedEnv",
+    "PanelFlutterPullUpRandomizedVectorEnv",
     "PanelFlutterPullUpVectorEnv",
     "make_sb3_vec_env",
     "panel_time_scale",

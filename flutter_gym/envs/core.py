@@ -148,6 +148,15 @@ def config_vector(cfg: EnvConfig, limit_steps: int) -> np.ndarray:
     return np.array([float(values[name]) for name in ENV_CFG])
 
 
+def lane_shared_mask(n: int) -> np.ndarray:
+    """Entries of the packed coefficients that every lane of ``env_step_lanes`` shares
+    (``kappa``, ``cubic``, ``s2``, the sensor): all but G, p, d, v, delta, gamma, lam."""
+    mask = np.zeros(kernels.coef_size(n), dtype=bool)
+    mask[n * n + 3 * n:n * n + 6 * n] = True  # cubic, s2, sensor
+    mask[-1] = True  # kappa
+    return mask
+
+
 def check_parallel(parallel: Any, who: str) -> None:
     """``parallel`` must be True, False or "auto" (ValueError naming the value otherwise)."""
     if not (isinstance(parallel, bool) or (isinstance(parallel, str) and parallel == "auto")):
@@ -169,7 +178,7 @@ class BatchCore:
     """
 
     def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None,
-                 parallel: bool | str = "auto") -> None:
+                 parallel: bool | str = "auto", per_lane: bool = False) -> None:
         check_parallel(parallel, "BatchCore")
         self.cfg = cfg
         self.num = num
@@ -197,14 +206,36 @@ class BatchCore:
         self.obs = np.zeros((b, self.obs_dim), dtype=np.float32)
         self.stats = np.zeros((b, len(ENV_STATS)))
         self.wrec = np.zeros((b, self.n_rec, 2))
-        self.fn = self.mod.env_step
+        self.per_lane = bool(per_lane)
+        serial, threaded = self.mod.env_step, self.mod.env_step_parallel
+        coef = self.coef
+        if self.per_lane:
+            # one coefficient row per lane (set_lane_coefficients); env_step_lanes
+            self.coefs = np.tile(self.coef, (b, 1))
+            self._shared_mask = lane_shared_mask(n)
+            serial, threaded = self.mod.env_step_lanes, self.mod.env_step_lanes_parallel
+            coef = self.coefs
+        self.fn = serial
         if num > ENV_BLOCK and numba.get_num_threads() > 1:
             if parallel == "auto":
-                self.fn = FasterOf(self.mod.env_step, self.mod.env_step_parallel)
+                self.fn = FasterOf(serial, threaded)
             elif parallel:
-                self.fn = self.mod.env_step_parallel
-        self.args = (self.coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
+                self.fn = threaded
+        self.args = (coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
                      self.obs, self.stats, self.wrec)
+
+    def set_lane_coefficients(self, i: int, packed: np.ndarray) -> None:
+        """Give lane i its own packed coefficients (a ``per_lane`` core only); lanes may
+        differ in the flight condition, not in the panel (ValueError otherwise)."""
+        if not self.per_lane:
+            raise ValueError("BatchCore.set_lane_coefficients: this core shares one set of coefficients "
+                             "(construct it with per_lane=True)")
+        m = self._shared_mask
+        if packed.shape != self.coef.shape or not np.array_equal(packed[m], self.coef[m]):
+            raise ValueError("BatchCore.set_lane_coefficients: a lane's coefficients must have the core's "
+                             f"shape {self.coef.shape} and its kappa, sensor (alpha, nu, n_modes, sensor_z); "
+                             "flight-condition entries (lam, rx, pressure, mach, mu_over_mach) may differ")
+        self.coefs[i] = packed
 
     def reset_lane(self, i: int, x0: np.ndarray) -> None:
         """Put lane i at the start of an episode from state x0 and fill its observation."""

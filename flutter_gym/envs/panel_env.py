@@ -155,6 +155,8 @@ class PanelFlutterPullUpEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+    #: One coefficient row per lane (subclasses whose episodes change the flight condition).
+    _per_lane = False
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -165,7 +167,7 @@ class PanelFlutterPullUpEnv(gym.Env):
         self.cfg = cfg = parse_config(kwargs)
         self.render_mode = render_mode
         self.params = cfg.params
-        self._core = core = BatchCore(cfg, 1)
+        self._core = core = BatchCore(cfg, 1, per_lane=self._per_lane)
         self.observation_space = spaces.Box(*_bounds(core), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._span = cfg.n_max - cfg.n_min
@@ -178,7 +180,7 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._book_row = core.book[0]
         self._interval = cfg.control_interval
         self._args = core.args
-        self._fn = core.mod.env_step
+        self._fn = core.fn  # B = 1: the serial kernel
         self._started = False
         self._renderer = None
         self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
@@ -214,8 +216,19 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._core.reset_lane(0, x0)
         self._started = True
         self._hist_len = 0
-        w0 = float(self._sensor @ x0[: cfg.params.n_modes])
-        info = {
+        info = self._reset_info(x0)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), info
+
+    def _observation(self) -> np.ndarray:
+        """The observation of the current state (a fresh array)."""
+        return self._obs_row.copy()
+
+    def _reset_info(self, x0: np.ndarray) -> dict[str, Any]:
+        """``info`` at the start of an episode from state x0."""
+        w0 = float(self._sensor @ x0[: self.cfg.params.n_modes])
+        return {
             "panel_state": x0.copy(),
             "load_factor": 1.0,
             "turn_progress": 0.0,
@@ -229,9 +242,6 @@ class PanelFlutterPullUpEnv(gym.Env):
             "time": 0.0,
             "reason": "",
         }
-        if self.render_mode == "human":
-            self.render()
-        return self._obs_row.copy(), info
 
     def step(self, action: Any):
         if not self._started:
@@ -264,7 +274,7 @@ class PanelFlutterPullUpEnv(gym.Env):
             self._record_history()
             if self.render_mode == "human":
                 self.render()
-        return self._obs_row.copy(), reward, terminated, truncated, info
+        return self._observation(), reward, terminated, truncated, info
 
     # ---- rendering --------------------------------------------------------------------
     def _record_history(self) -> None:

@@ -77,6 +77,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": [], "render_fps": 30}
+    #: One coefficient row per lane (subclasses whose episodes change the flight condition).
+    _per_lane = False
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
                  parallel: bool | str = "auto", **kwargs: Any) -> None:
@@ -93,7 +95,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.render_mode = None
         check_parallel(parallel, "PanelFlutterPullUpVectorEnv")
-        self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps, parallel)
+        self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps, parallel, per_lane=self._per_lane)
         low, high = observation_bounds(cfg, core.k_state)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -121,12 +123,22 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
                     raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: reset_mask must have shape ({self.num_envs},)")
         if not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        for i in np.flatnonzero(mask):
+        idx = np.flatnonzero(mask)
+        for i in idx:
             if seed is not None or len(self._rngs) != self.num_envs:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
-            self.core.reset_lane(int(i), start_state(self.cfg, self._rngs[i], start))
+        self._reset_lanes(idx, start)
         self._autoreset[mask] = False
-        return self.core.obs.copy(), self._reset_info()
+        return self._observations(), self._reset_info()
+
+    def _reset_lanes(self, idx: np.ndarray, start: str | None = None) -> None:
+        """Start new episodes on lanes ``idx``, each from its own generator."""
+        for i in idx:
+            self.core.reset_lane(int(i), start_state(self.cfg, self._rngs[i], start))
+
+    def _observations(self) -> np.ndarray:
+        """The observations of all lanes (a fresh array)."""
+        return self.core.obs.copy()
 
     def _reset_info(self) -> dict[str, Any]:
         core = self.core
@@ -177,8 +189,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
             # NEXT_STEP autoreset: lanes that ended last step start a new episode now
             # (the integration above of their old state is discarded).
             idx = np.flatnonzero(redo)
-            for i in idx:
-                core.reset_lane(int(i), start_state(self.cfg, self._rngs[i]))
+            self._reset_lanes(idx)
             x0 = core.x[idx]
             w0 = x0[:, : self.cfg.params.n_modes] @ self._sensor
             reward[idx] = 0.0
@@ -198,7 +209,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
             info["time"][idx] = 0.0
             info["reason"][idx] = ""
         self._autoreset = terminated | truncated
-        return core.obs.copy(), reward, terminated, truncated, _with_masks(info, self._ones)
+        return self._observations(), reward, terminated, truncated, _with_masks(info, self._ones)
 
     def close_extras(self, **kwargs: Any) -> None:
         pass
