@@ -146,3 +146,25 @@ def test_bad_forced_context():
         env.reset(seed=0, options={"context": [1.0, 2.0]})
     with pytest.raises(ValueError, match="unknown option"):
         env.reset(seed=0, options={"x0": np.zeros(12)})
+
+
+def test_sb3_adapter_runs_the_randomized_lanes():
+    pytest.importorskip("stable_baselines3")
+    from flutter_gym.envs import make_sb3_vec_env
+
+    kw = dict(maneuver_window=1.0, coast_window=0.5, transient=2.0)
+    sb = make_sb3_vec_env(3, seed=40, randomized=True, **kw)
+    venv = gym.make_vec(RID, num_envs=3, **kw)
+    o_sb = sb.reset()
+    o_v, _ = venv.reset(seed=40)
+    assert np.array_equal(o_sb, o_v)
+    a = np.full((3, 1), 0.3, dtype=np.float32)
+    for _ in range(14):  # up to the last step of the first episode
+        sb.step_async(a)
+        o_sb, r_sb, d_sb, infos = sb.step_wait()
+        o_v, r_v, *_ , vinfo = venv.step(a)
+        assert np.array_equal(o_sb, o_v) and np.array_equal(r_sb, r_v.astype(np.float32))
+    assert infos[1]["context"]["lam"] == vinfo["context"]["lam"][1]
+    sb.step_async(a)
+    _, _, d_sb, infos = sb.step_wait()
+    assert d_sb.all() and "terminal_observation" in infos[0]

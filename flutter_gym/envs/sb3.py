@@ -13,21 +13,23 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from .core import BatchCore, observation_bounds, start_state
-from .panel_env import parse_config
 from .rewards import TERM_NAMES
-from .vector_env import REASON_NAMES, check_actions, lane_seeds
+from .vector_env import REASON_NAMES, PanelFlutterPullUpVectorEnv, check_actions, lane_seeds
 
 __all__ = ["make_sb3_vec_env"]
 
 
-def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: int | None = None, **env_kwargs: Any):
-    """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``);
-    lane i is seeded ``seed + i`` at the first reset."""
+def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: int | None = None,
+                     randomized: bool = False, **env_kwargs: Any):
+    """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
+    as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``); lane i is seeded
+    ``seed + i`` at the first reset."""
     try:
         from stable_baselines3.common.vec_env.base_vec_env import VecEnv
     except ImportError as exc:  # pragma: no cover
         raise ImportError("make_sb3_vec_env needs stable-baselines3: pip install 'flutter_gym[train]'") from exc
+    if not isinstance(randomized, bool):
+        raise ValueError(f"make_sb3_vec_env: randomized must be True or False, got {randomized!r}")
 
     class PanelFlutterSB3VecEnv(VecEnv):
         """SB3 VecEnv stepping all lanes in one kernel call (same-step autoreset)."""
@@ -37,25 +39,31 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
                 raise ValueError(f"make_sb3_vec_env: num_envs must be an int >= 1, got {num_envs!r}")
             if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
                 raise ValueError(f"make_sb3_vec_env: seed must be an int or None, got {seed!r}")
-            self.cfg = cfg = parse_config(env_kwargs)
-            self.params = cfg.params
+            if randomized:
+                from .randomized import PanelFlutterPullUpRandomizedVectorEnv as Lanes
+            else:
+                Lanes = PanelFlutterPullUpVectorEnv
+            # the native vector env owns the lanes (kernel, starts, contexts, noise); this
+            # adapter only changes the autoreset convention
+            self.lanes = Lanes(int(num_envs), max_episode_steps=max_episode_steps, **env_kwargs)
+            self.cfg = self.lanes.cfg
+            self.params = self.cfg.params
             self.render_mode = None
-            self.core = BatchCore(cfg, int(num_envs), max_episode_steps)
-            low, high = observation_bounds(cfg, self.core.k_state)
-            super().__init__(int(num_envs), spaces.Box(low, high, dtype=np.float32),
+            self.core = self.lanes.core
+            super().__init__(int(num_envs), self.lanes.single_observation_space,
                              spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
             self._seeds = lane_seeds(seed, self.num_envs)
-            self._rngs: list[np.random.Generator] = []
             self._actions = np.zeros(self.num_envs)
+            self._all = np.arange(self.num_envs)
 
         def reset(self):
-            if not self._rngs or any(s is not None for s in self._seeds):
-                self._rngs = [seeding.np_random(s)[0] for s in self._seeds]
-            for i in range(self.num_envs):
-                self.core.reset_lane(i, start_state(self.cfg, self._rngs[i]))
+            lanes = self.lanes
+            if not lanes._rngs or any(s is not None for s in self._seeds):
+                lanes._rngs = [seeding.np_random(s)[0] for s in self._seeds]
+            lanes._reset_lanes(self._all)
             self._reset_seeds()
             self._reset_options()
-            return self.core.obs.copy()
+            return lanes._observations()
 
         def step_async(self, actions: np.ndarray) -> None:
             self._actions = np.array(check_actions(actions, self.num_envs), dtype=np.float64)  # a copy
@@ -64,7 +72,7 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
             core = self.core
             core.step(self._actions)
             st = core.stats
-            obs = core.obs.copy()
+            obs = self.lanes._observations()
             rewards = st[:, 7].astype(np.float32)
             term = st[:, 13] > 0.5
             trunc = st[:, 14] > 0.5
@@ -84,11 +92,17 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
                 }
                 for i in range(self.num_envs)
             ]
-            for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = obs[i].copy()
-                infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-                core.reset_lane(int(i), start_state(self.cfg, self._rngs[i]))
-                obs[i] = core.obs[i]
+            if randomized:  # the context of the step just flown (before any reset)
+                ctx = self.lanes._context_info()
+                for i, row in enumerate(zip(*ctx.values())):
+                    infos[i]["context"] = dict(zip(ctx, map(float, row)))
+            ended = np.flatnonzero(dones)
+            if ended.size:
+                for i in ended:
+                    infos[i]["terminal_observation"] = obs[i].copy()
+                    infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                self.lanes._reset_lanes(ended)
+                obs[ended] = self.lanes._observations()[ended]
             return obs, rewards, dones, infos
 
         def close(self) -> None:
