@@ -39,7 +39,9 @@ __all__ = [
 ]
 
 #: SB3 algorithms offered by ``flutter-gym train`` (name -> SB3 class name).
-ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "recurrent_ppo": "RecurrentPPO"}
+#: Algorithms that live in sb3-contrib rather than SB3.
+CONTRIB_ALGOS = ("RecurrentPPO",)
 #: First seed of the EvalCallback's episodes during training.
 EVAL_SEED_BASE = 50_000
 #: First seed of the scripted grid search (training seeds of the scripted families).
@@ -48,6 +50,8 @@ GRID_SEED_BASE = 20_000
 HELDOUT_SEED_BASE = 1_000_000
 
 ENV_ID = "PanelFlutterPullUp-v0"
+RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
+ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID)
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
              "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
              # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
@@ -60,6 +64,21 @@ EXPERTS = ("phase_timed",)
 def repo_root() -> Path:
     """The source checkout holding ``agents/`` (the package directory's parent)."""
     return Path(__file__).resolve().parents[2]
+
+
+def hyperparams_env_id(path: str | Path | None, algo: str) -> str:
+    """The task a hyperparameter file trains on: the one of :data:`ENV_IDS` it has a block
+    for (``PanelFlutterPullUp-v0`` when it has both)."""
+    import yaml
+
+    path = Path(path) if path is not None else repo_root() / "agents" / "hyperparams" / f"{algo}.yml"
+    if not path.is_file():
+        raise ValueError(f"train: hyperparameter file {str(path)!r} does not exist")
+    data = yaml.safe_load(path.read_text())
+    found = [e for e in ENV_IDS if isinstance(data, dict) and e in data]
+    if not found:
+        raise ValueError(f"train: {str(path)!r} has no block for any of {list(ENV_IDS)} (RL Zoo format)")
+    return found[0]
 
 
 def load_hyperparams(algo: str, path: str | Path | None = None, env_id: str = ENV_ID) -> dict[str, Any]:
@@ -249,7 +268,9 @@ def train(
     command: str | None = None,
     verbose: int = 0,
 ) -> dict[str, Any]:
-    """Train ``algo`` on ``PanelFlutterPullUp-v0``; returns the run record (also ``run.json``)."""
+    """Train ``algo`` on the task of the hyperparameter file (``PanelFlutterPullUp-v0`` or
+    ``PanelFlutterPullUpRandomized-v0``); returns the run record (also ``run.json``). The
+    EvalCallback, the best model and the recorded curve use the unshaped task return."""
     try:
         import stable_baselines3 as sb3
         import torch
@@ -267,7 +288,8 @@ def train(
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"train: seed must be an int >= 0, got {seed!r}")
-    hp = load_hyperparams(algo, hyperparams)
+    env_id = hyperparams_env_id(hyperparams, algo)
+    hp = load_hyperparams(algo, hyperparams, env_id)
     model_kwargs, run_cfg = split_hyperparams(hp)
     n_envs = int(n_envs if n_envs is not None else run_cfg.get("n_envs", 1))
     total = int(timesteps if timesteps is not None else float(run_cfg["n_timesteps"]))
@@ -282,7 +304,8 @@ def train(
     set_random_seed(seed)
     print(f"flutter-gym train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={out}", flush=True)
 
-    wrappers = _vec_wrappers(run_cfg.get("env_wrapper"))
+    shaping = _vec_wrappers(run_cfg.get("env_wrapper"))
+    wrappers: list[tuple[Any, dict[str, Any]]] = []  # wrappers that change the actions, not the reward
     values = None
     if run_cfg.get("action_values") is not None:
         from .wrappers import DiscreteActionsVecEnv, check_action_values
@@ -292,12 +315,28 @@ def train(
             raise ValueError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
         wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
     expert_spec = _expert_spec(run_cfg.get("expert"), values)
-    env = VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, **kwargs), wrappers))
-    # the evaluation env carries the same shaping, so "best" means best on the trained objective
-    eval_env = VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, **kwargs), wrappers))
+    randomized = env_id == RANDOMIZED_ENV_ID
+    # VecMonitor records the task's return: shaping (training only) goes on top of it
+    env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)),
+                shaping)
+    # the evaluation env has no shaping: "best" and every reported number are the task return
+    eval_env = VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, randomized=randomized,
+                                                 **kwargs), wrappers))
+    frames = run_cfg.get("frame_stack")
+    if frames:
+        from stable_baselines3.common.vec_env import VecFrameStack
+
+        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 2:
+            raise ValueError(f"train: frame_stack must be an int >= 2, got {frames!r}")
+        env, eval_env = VecFrameStack(env, frames), VecFrameStack(eval_env, frames)
     norm = run_cfg["normalize"]
     gamma = model_kwargs.get("gamma", 0.99)
-    cls = getattr(sb3, ALGOS[algo])
+    if ALGOS[algo] in CONTRIB_ALGOS:
+        import sb3_contrib
+
+        cls = getattr(sb3_contrib, ALGOS[algo])
+    else:
+        cls = getattr(sb3, ALGOS[algo])
     latest = _latest_checkpoint(ckpt_dir) if resume else None
     if resume and latest is None:
         print(f"flutter-gym train: --resume: no checkpoint in {ckpt_dir}, starting fresh", flush=True)
@@ -353,8 +392,9 @@ def train(
         model.get_vec_normalize_env().save(str(out / "vecnormalize.pkl"))
     record = {
         "algo": ALGOS[algo],
-        "env_id": ENV_ID,
+        "env_id": env_id,
         "env_kwargs": kwargs,
+        "frame_stack": frames or None,
         "env_wrapper": run_cfg.get("env_wrapper"),
         "seed": seed,
         "n_envs": n_envs,
@@ -414,6 +454,7 @@ def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies
         "train_env_wrapper": record.get("env_wrapper"),
         "timesteps": record["timesteps"],
         "wall_seconds": round(float(record["wall_seconds"]), 1),
+        **({"frame_stack": record["frame_stack"]} if record.get("frame_stack") else {}),
         **({"action_values": record["action_values"]} if record.get("action_values") else {}),
         **({"expert": record["expert"]} if record.get("expert") else {}),
     })

@@ -1,0 +1,314 @@
+"""Evaluation on ``PanelFlutterPullUpRandomized-v0``: every policy flies the same held-out
+episodes (episode i = the env reset with seed ``seed + i``: same context, start and sensor
+noise) in one native vector env, so the returns are the task's, unshaped.
+
+Per episode, besides the task return: turn met, chaotic time (the env's Lyapunov EMA above
+``CHAOS_THRESHOLD`` after its warm-up), max ``|w/h|``, the fatigue damage of the episode's
+sensor history relative to level flight in the same episode (same context, start and noise:
+1.0 = no better than flying level), and the *final class* of the panel after the episode:
+the load factor ramped back to 1 at the g-onset limit, then level flight for ``level_time``
+tau; ``chaotic`` when the largest Lyapunov exponent over its last 20 tau exceeds
+``FINAL_CHAOS_LLE``, ``fixed_point`` when ``w/h`` varies by less than ``FIXED_RANGE`` over
+its last 10 tau, else ``small_lco`` / ``large_lco`` by ``max |w/h|`` there against
+``SMALL_LCO_THRESHOLD``. The *context class* of an episode is the final class of level
+flight in it: the attractor that flight condition keeps the panel on (the per-class
+breakdown of the tables).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
+from .harness import CHAOS_THRESHOLD, CHAOS_WARMUP, LEVEL_TIME, SMALL_LCO_THRESHOLD, LearnedPolicy, _t_quantile
+from .scripted import ScriptedPolicy
+
+__all__ = [
+    "CLASSES",
+    "ContextEpisodes",
+    "Controller",
+    "LearnedController",
+    "ScriptedController",
+    "final_classes",
+    "iqm",
+    "run_randomized",
+    "summarize_randomized",
+]
+
+#: Final / context classes (index = code); -1 = diverged or terminated.
+CLASSES = ("fixed_point", "small_lco", "large_lco", "chaotic")
+FINAL_CHAOS_LLE = 0.25
+FIXED_RANGE = 0.02
+
+
+class Controller(Protocol):
+    """A policy for a batch of lanes: ``reset(venv)`` at the start, then ``act`` per step."""
+
+    name: str
+    kind: str
+
+    def reset(self, venv: Any) -> None: ...
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray: ...
+
+
+class ScriptedController:
+    """Open-loop commands: lanes ``j * per + s`` fly ``policies[j]``."""
+
+    kind = "scripted"
+
+    def __init__(self, policies: list[ScriptedPolicy], per: int, cfg: Any, name: str | None = None) -> None:
+        self.policies, self.per, self.cfg = policies, per, cfg
+        self.name = name or (policies[0].name if len(policies) == 1 else "scripted")
+
+    def reset(self, venv: Any) -> None:
+        pass
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        a = np.array([p.action(tau, self.cfg.n_min, self.cfg.n_max) for p in self.policies])
+        return np.repeat(a, self.per)
+
+
+class LearnedController:
+    """An SB3 policy with its observation statistics, frame stack and recurrent state."""
+
+    kind = "learned"
+
+    def __init__(self, pol: LearnedPolicy) -> None:
+        self.pol = pol
+        self.name = pol.name
+        self.frames = int(pol.entry.get("frame_stack") or 1)
+        self.recurrent = hasattr(pol.model.policy, "lstm_actor")
+        self._stack: np.ndarray | None = None
+        self._state: Any = None
+        self._start: np.ndarray | None = None
+
+    def reset(self, venv: Any) -> None:
+        self._stack = None
+        self._state = None
+        self._start = np.ones(venv.num_envs, dtype=bool)
+
+    def _observe(self, obs: np.ndarray) -> np.ndarray:
+        if self.frames > 1:  # as SB3's VecFrameStack: zeros, newest frame last
+            d = obs.shape[1]
+            if self._stack is None:
+                self._stack = np.zeros((obs.shape[0], d * self.frames), dtype=np.float32)
+            self._stack[:, :-d] = self._stack[:, d:]
+            self._stack[:, -d:] = obs
+            obs = self._stack
+        p = self.pol
+        o = obs.astype(np.float32)
+        if p.obs_mean is not None:
+            o = np.clip((o - p.obs_mean) / np.sqrt(p.obs_var + p.epsilon), -p.clip_obs, p.clip_obs).astype(np.float32)
+        return o
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        o = self._observe(obs)
+        if self.recurrent:
+            a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start, deterministic=True)
+            self._start = np.zeros_like(self._start)
+        else:
+            a, _ = self.pol.model.predict(o, deterministic=True)
+        if self.pol.action_values is not None:
+            return self.pol.action_values[np.asarray(a, dtype=np.int64).reshape(-1)]
+        return np.asarray(a, dtype=np.float64).reshape(-1)
+
+
+@dataclass
+class ContextEpisodes:
+    """Per-lane results of one controller on B randomized episodes."""
+
+    seeds: list[int]
+    contexts: np.ndarray         # (B, 3) lam, rx_over_pi2, pressure (flown)
+    returns: np.ndarray          # (B,)
+    turn_progress: np.ndarray    # (B,)
+    terminated: np.ndarray       # (B,) bool
+    load_factor: np.ndarray      # (B, steps)
+    w: np.ndarray                # (B, steps * records) sensor w/h, NaN after termination
+    chaos: np.ndarray            # (B, steps)
+    t_step: np.ndarray           # (steps,)
+    final_class: np.ndarray      # (B,) index into CLASSES, -1 diverged/terminated
+    final_amplitude: np.ndarray  # (B,) max |w/h| over the last 10 tau of level flight
+    damage: np.ndarray           # (B,) rainflow + Miner
+    commands: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (B, steps) commanded n
+
+
+def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: float, dt: float,
+                  level_time: float = LEVEL_TIME) -> tuple[np.ndarray, np.ndarray]:
+    """Final class (index into :data:`CLASSES`, -1 for non-finite states) and amplitude of
+    states ``x`` (B, 2N) flown back to level flight (module docstring)."""
+    from ..analysis._common import pack_inputs, run_stats
+    from ..analysis.lyapunov import run_tangent
+    from ..maneuvers import ScheduledPullUp
+
+    if level_time < 25.0:
+        raise ValueError(f"evaluate: level_time must be >= 25 tau for the final class, got {level_time!r}")
+    b = x.shape[0]
+    codes = np.full(b, -1, dtype=np.int64)
+    amp = np.full(b, np.inf)
+    ok = np.all(np.isfinite(x), axis=1) & np.isfinite(n_final)
+    if not np.any(ok):
+        return codes, amp
+    idx = np.flatnonzero(ok)
+    mans = [ScheduledPullUp((0.0, max(abs(float(n_final[i]) - 1.0) / rate, 1e-3)), (float(n_final[i]), 1.0)) for i in idx]
+    inp = pack_inputs("evaluate", [params[i] for i in idx], mans, x[idx], dt, 0.0, level_time)
+    n_all = int(round(level_time / dt))
+    n_amp = int(round(10.0 / dt))
+    st = run_stats(inp, 0.0, dt, n_all - n_amp, n_amp, section=params[0].n_modes, max_points=4)
+    every = int(round(0.1 / dt))
+    n_lle = int(round(20.0 / dt)) // every * every
+    n_tr = (n_all - n_lle) // every * every
+    lle, _, _ = run_tangent(inp, 1, 0.0, dt, n_tr, n_lle, every)
+    a = np.maximum(np.abs(st.w_min), np.abs(st.w_max))
+    c = np.where(lle[:, 0] > FINAL_CHAOS_LLE, 3,
+                 np.where(st.w_max - st.w_min < FIXED_RANGE, 0, np.where(a < SMALL_LCO_THRESHOLD, 1, 2)))
+    bad = st.diverged | ~np.isfinite(lle[:, 0])
+    c[bad] = -1
+    a[bad] = np.inf
+    codes[idx] = c
+    amp[idx] = a
+    return codes, amp
+
+
+def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[str, Any] | None = None,
+                   level_time: float = LEVEL_TIME, venv: Any = None, classify: bool = True) -> ContextEpisodes:
+    """Fly one episode per seed with ``controller`` in a native randomized vector env
+    (``classify=False`` skips the final classes and the fatigue damage: a grid search's
+    criterion is the return)."""
+    from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv
+
+    b = len(seeds)
+    if venv is None:
+        venv = PanelFlutterPullUpRandomizedVectorEnv(b, **dict(env_kwargs or {}))
+    cfg, core = venv.cfg, venv.core
+    obs, info = venv.reset(seed=[int(s) for s in seeds])
+    ctx = np.stack([info["context"][k] for k in ("lam", "rx_over_pi2", "pressure")], axis=1)
+    params = [venv.lanes.params(i) for i in range(b)]
+    controller.reset(venv)
+    steps, nrec = cfg.episode_steps, core.n_rec
+    ret = np.zeros(b)
+    alive = np.ones(b, dtype=bool)
+    terminated = np.zeros(b, dtype=bool)
+    prog = np.zeros(b)
+    load = np.full((b, steps), np.nan)
+    cmd = np.full((b, steps), np.nan)
+    w = np.full((b, steps * nrec), np.nan)
+    chaos = np.full((b, steps), np.nan)
+    final_x = core.x.copy()
+    final_n = np.ones(b)
+    for k in range(steps):
+        act = np.asarray(controller.act(obs, k, k * cfg.control_interval), dtype=np.float32).reshape(b, 1)
+        obs, r, term, _trunc, _ = venv.step(act)
+        ret += np.where(alive, r, 0.0)
+        load[alive, k] = core.nload[alive]
+        cmd[alive, k] = core.stats[alive, 17]
+        w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
+        chaos[alive, k] = core.book[alive, 2]
+        final_x[alive] = core.x[alive]
+        final_n[alive] = core.nload[alive]
+        if k == cfg.maneuver_steps - 1:
+            prog = np.where(alive, core.stats[:, 16], prog)
+        ended = alive & term
+        if k < cfg.maneuver_steps - 1:
+            prog = np.where(ended, core.stats[:, 16], prog)
+        terminated |= ended
+        alive &= ~ended
+    if classify:
+        codes, amp = final_classes(params, final_x, final_n, cfg.rate_per_tau, cfg.dt, level_time)
+        k_sigma = stress_per_unit_w(nu=cfg.params.nu, h_over_a=cfg.params.h_over_a)
+        damage = np.array([miner_damage(row, DEFAULT_SN, k_sigma) for row in w])
+    else:
+        codes, amp, damage = np.full(b, -1), np.full(b, np.nan), np.full(b, np.nan)
+    codes[terminated] = -1
+    return ContextEpisodes(seeds=list(seeds), contexts=ctx, returns=ret, turn_progress=prog, terminated=terminated,
+                           load_factor=load, w=w, chaos=chaos,
+                           t_step=(np.arange(steps) + 1) * cfg.control_interval, final_class=codes,
+                           final_amplitude=amp, damage=damage, commands=cmd)
+
+
+def iqm(x: np.ndarray) -> float:
+    """Interquartile mean (rliable's ``aggregate_iqm``: the mean of the middle 50 %)."""
+    from scipy.stats import trim_mean
+
+    return float(trim_mean(np.asarray(x, dtype=float).ravel(), proportiontocut=0.25))
+
+
+def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: ContextEpisodes,
+                         extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One row of the randomized table; ``level`` is level flight on the same episodes."""
+    k = len(ep.seeds)
+    r = ep.returns
+    ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
+    absw = np.nanmax(np.abs(ep.w), axis=1)
+    warm = ep.t_step > CHAOS_WARMUP
+    chaotic = np.nanmean(ep.chaos[:, warm] > CHAOS_THRESHOLD, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = ep.damage / level.damage
+    ratio = ratio[np.isfinite(ratio) & (level.damage > 0)]
+    ctx_class = level.final_class
+    per_class = {}
+    for c, cname in enumerate(CLASSES):
+        m = ctx_class == c
+        if np.any(m):
+            per_class[cname] = {"episodes": int(m.sum()), "mean_return": float(np.mean(r[m])),
+                                "small_lco_fraction": float(np.mean(ep.final_class[m] == 1)),
+                                "turn_met_fraction": float(np.mean((ep.turn_progress[m] >= 1.0) & ~ep.terminated[m]))}
+    row = {
+        "name": name,
+        "kind": kind,
+        "task": "randomized",
+        "mean_return": float(np.mean(r)),
+        "iqm_return": iqm(r),
+        "return_ci95": ci,
+        "return_std": float(np.std(r, ddof=1)) if k > 1 else 0.0,
+        "turn_met_fraction": float(np.mean((ep.turn_progress >= 1.0) & ~ep.terminated)),
+        "small_lco_fraction": float(np.mean(ep.final_class == 1)),
+        "final_class_fractions": {cname: float(np.mean(ep.final_class == c)) for c, cname in enumerate(CLASSES)}
+        | {"diverged_or_terminated": float(np.mean(ep.final_class < 0))},
+        "chaotic_time_fraction": float(np.mean(chaotic)),
+        "max_abs_w": float(np.nanmax(absw)),
+        "mean_max_abs_w": float(np.nanmean(absw)),
+        "fatigue_vs_level": float(np.median(ratio)) if ratio.size else float("nan"),
+        "terminated_fraction": float(np.mean(ep.terminated)),
+        "per_context_class": per_class,
+        "episodes": k,
+        "seeds": [int(ep.seeds[0]), int(ep.seeds[-1])] if k else [],
+    }
+    if extra:
+        row.update(extra)
+    return row
+
+
+def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = None,
+                           env_kwargs: dict[str, Any] | None = None, lanes_per_call: int = 1024) -> dict[str, Any]:
+    """Every member of a scripted family's grid on ``n_seeds`` training episodes (contexts of
+    seeds ``seed + i``, default ``GRID_SEED_BASE + i``); the best member has the highest mean
+    task return. Returns ``{"family", "seeds", "best", "grid"}``."""
+    from ..envs.randomized import parse_randomized
+    from .scripted import family_grid
+    from .train import GRID_SEED_BASE
+
+    _, cfg = parse_randomized(dict(env_kwargs or {}))
+    members = family_grid(family, cfg)
+    base = GRID_SEED_BASE if seed is None else int(seed)
+    seeds = [base + i for i in range(n_seeds)]
+    per_call = max(1, lanes_per_call // n_seeds)
+    means: list[float] = []
+    turn: list[float] = []
+    for lo in range(0, len(members), per_call):
+        chunk = members[lo:lo + per_call]
+        ep = run_randomized(ScriptedController(chunk, n_seeds, cfg), seeds * len(chunk), env_kwargs, classify=False)
+        r = ep.returns.reshape(len(chunk), n_seeds)
+        met = ((ep.turn_progress >= 1.0) & ~ep.terminated).reshape(len(chunk), n_seeds)
+        means += r.mean(axis=1).tolist()
+        turn += met.mean(axis=1).tolist()
+    best = int(np.argmax(means))
+    return {"family": family, "task": "randomized", "seeds": [seeds[0], seeds[-1]], "n_seeds": n_seeds,
+            "criterion": "max mean task return on the training contexts",
+            "best": {**members[best].to_dict(), "mean_return": means[best], "turn_met_fraction": turn[best]},
+            "grid": [{**m.to_dict(), "mean_return": mr, "turn_met_fraction": t}
+                     for m, mr, t in zip(members, means, turn)]}
