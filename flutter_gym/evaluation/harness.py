@@ -36,7 +36,7 @@ import numpy as np
 
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .scripted import ScriptedPolicy, load_best
-from .train import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, repo_root
+from .train import ENV_ID, EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, repo_root
 
 __all__ = [
     "CHAOS_THRESHOLD",
@@ -362,6 +362,10 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
     cls = None
     if algo is not None:
         cls = getattr(sb3, algo, None)
+        if cls is None and algo == "RecurrentPPO":
+            import sb3_contrib
+
+            cls = sb3_contrib.RecurrentPPO
         if cls is None:
             raise ValueError(f"evaluate: algo {algo!r} is not an SB3 class (PPO, SAC, TD3, ...)")
     if cls is None:
@@ -520,10 +524,21 @@ def add_evaluate_arguments(subparsers: Any) -> None:
     p.add_argument("--plots", type=str, default="runs/evaluate",
                    help="directory for the PNGs (default %(default)s); '' to skip")
     p.add_argument("--json", action="store_true", help="print {'policies': [...]} (DESIGN §2) only")
+    p.add_argument("--task", choices=("nominal", "randomized", "both"), default="both",
+                   help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v0 or both (default), one table each")
+    p.add_argument("--randomized-episodes", type=int, default=64,
+                   help="held-out episodes of the randomized task (default %(default)s)")
+    p.add_argument("--mpc", action="store_true",
+                   help="also fly the sampled-shooting MPC on the nominal model (randomized task)")
+    p.add_argument("--robustness", action="store_true",
+                   help="instead of the tables: every shipped policy against lam perturbations and sensor noise")
+    p.add_argument("--robustness-episodes", type=int, default=20)
     p.set_defaults(func=_cmd_evaluate)
 
 
 def _cmd_evaluate(args: Any) -> int:
+    if args.robustness:
+        return _cmd_robustness(args)
     clash = overlapping_seed_ranges(args.seed, args.episodes)
     if clash:
         print(f"flutter-gym evaluate: warning: seeds {args.seed}..{args.seed + args.episodes - 1} overlap "
@@ -535,21 +550,81 @@ def _cmd_evaluate(args: Any) -> int:
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
         learned.append(load_learned(zp, vn or None))
-    rows, batches = evaluate(args.episodes, args.seed, None, scripted, learned, args.level_time,
-                             expert=args.expert)
+    nominal = [p for p in learned if p.entry.get("env_id", ENV_ID) == ENV_ID]
+    rows: list[dict[str, Any]] = []
     plots: list[str] = []
-    if args.plots:
-        from .plots import save_evaluation_plots
+    if args.task in ("nominal", "both"):
+        rows, batches = evaluate(args.episodes, args.seed, None, scripted, nominal, args.level_time,
+                                 expert=args.expert)
+        for r in rows:
+            r["task"] = "nominal"
+        if args.plots:
+            from .plots import save_evaluation_plots
 
-        plots = save_evaluation_plots(rows, batches, args.plots)
+            plots = save_evaluation_plots(rows, batches, args.plots)
+    rrows: list[dict[str, Any]] = []
+    if args.task in ("randomized", "both"):
+        from .randomized import evaluate_randomized, load_randomized_scripted
+
+        rscripted = [] if args.no_scripted else load_randomized_scripted()
+        rrows, reps = evaluate_randomized(args.randomized_episodes, args.seed, rscripted, learned, None,
+                                          expert=True, mpc=args.mpc, level_time=args.level_time)
+        if args.plots:
+            from .randomized_plots import save_randomized_plots
+
+            plots += save_randomized_plots(rrows, reps, args.plots)
     if args.json:
-        print(json.dumps({"policies": rows}, indent=2))
+        print(json.dumps({"policies": rows + rrows}, indent=2))
         return 0
-    print(f"flutter-gym evaluate: {args.episodes} episodes per policy, seeds {args.seed}..{args.seed + args.episodes - 1}")
+    if rrows and not rows:
+        return _print_randomized(args, rrows, plots)
+    print(f"flutter-gym evaluate: PanelFlutterPullUp-v0, {args.episodes} episodes per policy, "
+          f"seeds {args.seed}..{args.seed + args.episodes - 1}")
     print(format_table(rows))
     print(f"small LCO: max |w/h| < {SMALL_LCO_THRESHOLD} over the last 5 of {args.level_time:g} tau of level flight; "
           f"chaotic: Lyapunov EMA > {CHAOS_THRESHOLD}/tau; damage: rainflow + Miner, "
           f"sigma = {stress_per_unit_w() / 1e6:.1f} MPa x w/h, {DEFAULT_SN.name}")
+    if rrows:
+        return _print_randomized(args, rrows, plots)
     for p in plots:
         print(f"  saved {p}")
+    return 0
+
+
+def _print_randomized(args: Any, rows: list[dict[str, Any]], plots: list[str]) -> int:
+    from .randomized import format_class_breakdown, format_randomized_table
+
+    n = args.randomized_episodes
+    print(f"\nflutter-gym evaluate: PanelFlutterPullUpRandomized-v0, {n} held-out episodes (contexts) per "
+          f"policy, seeds {args.seed}..{args.seed + n - 1}")
+    print(format_randomized_table(rows))
+    print("\nmean return per context class (the attractor level flight keeps in that context):")
+    print(format_class_breakdown(rows))
+    print("final class after the episode and 30 tau of level flight; fatigue vs level: median over episodes of "
+          "the damage relative to level flight in the same episode")
+    for p in plots:
+        print(f"  saved {p}")
+    return 0
+
+
+def _cmd_robustness(args: Any) -> int:
+    from .robustness import robustness_rows, save_robustness_plot
+
+    learned = [] if args.no_shipped else load_manifest()
+    for spec in args.policy:
+        zp, _, vn = spec.partition(":")
+        learned.append(load_learned(zp, vn or None))
+    rows = robustness_rows(learned, args.robustness_episodes, args.seed,
+                           log=lambda m: print(m, file=sys.stderr, flush=True))
+    if args.plots:
+        path = save_robustness_plot(rows, str(Path(args.plots) / "robustness.png"))
+        print(f"saved {path}", file=sys.stderr)
+    if args.json:
+        print(json.dumps({"robustness": rows}, indent=2))
+        return 0
+    head = "| policy | task | param | scale | return | small LCO | turn met |"
+    print(head + "\n|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['policy']} | {r['task']} | {r['param']} | {r['scale']:g} | {r['mean_return']:.1f} | "
+              f"{r['small_lco_fraction']:.2f} | {r['turn_met_fraction']:.2f} |")
     return 0

@@ -294,6 +294,9 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
 
     _, cfg = parse_randomized(dict(env_kwargs or {}))
     members = family_grid(family, cfg)
+    if not members:
+        raise ValueError(f"grid_search_randomized: no member of the {family} grid meets the turn "
+                         f"(required_turn={cfg.required_turn:g} in a {cfg.maneuver_window:g}-tau window)")
     base = GRID_SEED_BASE if seed is None else int(seed)
     seeds = [base + i for i in range(n_seeds)]
     per_call = max(1, lanes_per_call // n_seeds)
@@ -312,3 +315,125 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
             "best": {**members[best].to_dict(), "mean_return": means[best], "turn_met_fraction": turn[best]},
             "grid": [{**m.to_dict(), "mean_return": mr, "turn_met_fraction": t}
                      for m, mr, t in zip(members, means, turn)]}
+
+
+class FnController:
+    """A batched ``action_fn(obs, k, tau)`` (e.g. the phase-timed demonstrator) as a controller."""
+
+    def __init__(self, name: str, kind: str, make_fn: Any) -> None:
+        self.name, self.kind, self._make = name, kind, make_fn
+        self._fn: Any = None
+
+    def reset(self, venv: Any) -> None:
+        self._fn = self._make()
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        return np.asarray(self._fn(obs, k, tau), dtype=np.float64).reshape(-1)
+
+
+#: Observation-side keys a learned policy brings to the randomized task (the rest is the task's).
+_OBS_KEYS = ("observation", "sensor_points", "context_in_obs")
+
+
+def policy_task_kwargs(task: dict[str, Any], pol: LearnedPolicy) -> dict[str, Any]:
+    """The randomized task with a learned policy's observation: a policy trained on the
+    nominal task keeps its own observation mode (default the full state)."""
+    kw = dict(task)
+    own = dict(pol.env_kwargs)
+    if pol.entry.get("env_id", "PanelFlutterPullUp-v0") != "PanelFlutterPullUpRandomized-v0":
+        own.setdefault("observation", "full")
+    for k in _OBS_KEYS:
+        if k in own:
+            kw[k] = own[k]
+    return kw
+
+
+def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: list[ScriptedPolicy] | None = None,
+                        learned: list[LearnedPolicy] | None = None, env_kwargs: dict[str, Any] | None = None,
+                        expert: bool = True, mpc: bool = False, level_time: float = LEVEL_TIME
+                        ) -> tuple[list[dict[str, Any]], dict[str, ContextEpisodes]]:
+    """Rows of the randomized table (level flight first, then the scripted families' best
+    members, the phase-timed demonstrator, the MPC with ``mpc=True``, the learned policies)
+    and their episodes. Every row flies the same held-out episodes ``seed + i``."""
+    from ..envs.randomized import parse_randomized
+    from .train import HELDOUT_SEED_BASE
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"evaluate: episodes must be an int >= 1, got {episodes!r}")
+    seed = HELDOUT_SEED_BASE if seed is None else seed
+    task = dict(env_kwargs or {})
+    _, cfg = parse_randomized(task)
+    seeds = [seed + i for i in range(episodes)]
+    level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], episodes, cfg), seeds,
+                           task, level_time)
+    rows = [summarize_randomized("level flight (n = 1)", "reference", level, level)]
+    eps: dict[str, ContextEpisodes] = {rows[0]["name"]: level}
+    for p in scripted or []:
+        ep = run_randomized(ScriptedController([p], episodes, cfg), seeds, task, level_time)
+        rows.append(summarize_randomized(p.name, "scripted", ep, level, {"family": p.family, "params": dict(p.params)}))
+        eps[p.name] = ep
+    if expert:
+        from .expert import PhaseTimedPullUp
+        from ..envs.panel_env import parse_config
+
+        demo_task = {**task, "observation": "full"}
+        name = "phase_timed (nominal model)"
+        ctrl = FnController(name, "scripted", lambda: PhaseTimedPullUp(parse_config({})).action_fn())
+        ep = run_randomized(ctrl, seeds, demo_task, level_time)
+        rows.append(summarize_randomized(name, "scripted", ep, level, {"family": "phase_timed"}))
+        eps[name] = ep
+    if mpc:
+        from .mpc import NominalMPC
+
+        ctrl = NominalMPC(cfg)
+        ep = run_randomized(ctrl, seeds, {**task, "observation": "full"}, level_time)
+        rows.append(summarize_randomized(ctrl.name, "mpc", ep, level, ctrl.describe()))
+        eps[ctrl.name] = ep
+    for pol in learned or []:
+        ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)
+        rows.append(summarize_randomized(pol.name, "learned", ep, level,
+                                         {"algo": pol.entry.get("algo"), "file": pol.entry.get("file"),
+                                          "trained_on": pol.entry.get("env_id", "PanelFlutterPullUp-v0")}))
+        eps[pol.name] = ep
+    return rows, eps
+
+
+def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPolicy]:
+    """The best member of every family from the randomized grid search (run ``run``)."""
+    import json
+    from pathlib import Path
+
+    from .scripted import FAMILIES, default_best_path
+
+    path = Path(path) if path is not None else default_best_path().parent / "randomized.json"
+    if not path.is_file():
+        raise ValueError(f"evaluate: {str(path)!r} does not exist; run `python agents/grid_search_randomized.py`")
+    data = json.loads(path.read_text())
+    return [ScriptedPolicy.from_dict(data[f][run]["best"]) for f in FAMILIES if f in data and len(data[f]) > run]
+
+
+def format_randomized_table(rows: list[dict[str, Any]]) -> str:
+    head = ("policy", "kind", "return (mean ± 95% CI)", "IQM", "turn met", "final: fixed / small / large / chaos",
+            "chaotic time", "max |w/h|", "fatigue vs level")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        f = r["final_class_fractions"]
+        lines.append("| " + " | ".join((
+            r["name"], r["kind"], f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}", f"{r['iqm_return']:.1f}",
+            f"{r['turn_met_fraction']:.2f}",
+            f"{f['fixed_point']:.2f} / {f['small_lco']:.2f} / {f['large_lco']:.2f} / {f['chaotic']:.2f}",
+            f"{r['chaotic_time_fraction']:.3f}", f"{r['max_abs_w']:.3f}", f"{r['fatigue_vs_level']:.2f}")) + " |")
+    return "\n".join(lines)
+
+
+def format_class_breakdown(rows: list[dict[str, Any]]) -> str:
+    """Mean return per context class (the level-flight attractor of the episode's context)."""
+    head = ["policy"] + [f"{c} (n={rows[0]['per_context_class'].get(c, {}).get('episodes', 0)})" for c in CLASSES]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["name"]]
+        for c in CLASSES:
+            d = r["per_context_class"].get(c)
+            cells.append("-" if d is None else f"{d['mean_return']:.1f} (small {d['small_lco_fraction']:.2f})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
