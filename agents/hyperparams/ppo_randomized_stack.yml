@@ -3,7 +3,7 @@
 PanelFlutterPullUpRandomized-v0:
   frame_stack: 8
   n_envs: 32
-  n_timesteps: !!float 3e6
+  n_timesteps: !!float 4e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True}"
   n_steps: 256
@@ -11,7 +11,7 @@ PanelFlutterPullUpRandomized-v0:
   n_epochs: 10
   gamma: 0.995
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 1e-4
   ent_coef: 0.0
   clip_range: 0.2
   max_grad_norm: 0.5

@@ -1,0 +1,133 @@
+"""The randomized-task benchmark: learned algorithms over training seeds against the scripted
+families over grid-search runs, with rliable's IQM and 95 % stratified-bootstrap CIs.
+
+Each learned run directory (``flutter-gym train`` output: ``best_model.zip`` +
+``best_vecnormalize.pkl`` + ``run.json``) is one run of its algorithm; each of the three
+grid-search runs of a scripted family (``agents/scripted/randomized.json``, disjoint training
+contexts) is one run of that family. Every run flies the same held-out episodes (seeds
+``--seed + i``, contexts never seen in training). Scores: task returns (unshaped), a
+(runs x episodes) matrix per algorithm; rliable's ``get_interval_estimates`` with
+``aggregate_iqm`` (stratified bootstrap over runs within each episode). Also prints mean
+return, turn met, final-class fractions, chaotic time, max |w/h|, fatigue vs level flight.
+
+    python scripts/randomized_benchmark.py --runs ppo_stack=runs/ppo_stack_s0,runs/ppo_stack_s1 \
+        --episodes 64 --out docs/benchmarks/randomized.json --plot docs/figures/randomized_profiles.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from flutter_gym.envs.randomized import parse_randomized
+from flutter_gym.evaluation.harness import load_learned
+from flutter_gym.evaluation.randomized import (
+    LearnedController,
+    ScriptedController,
+    policy_task_kwargs,
+    run_randomized,
+    summarize_randomized,
+)
+from flutter_gym.evaluation.scripted import FAMILIES, ScriptedPolicy, default_best_path
+from flutter_gym.evaluation.train import HELDOUT_SEED_BASE
+
+
+def _learned(run_dir: Path):
+    rec = json.loads((run_dir / "run.json").read_text())
+    zp = run_dir / "best_model.zip"
+    vn = run_dir / "best_vecnormalize.pkl"
+    entry = {"algo": rec["algo"], "env_id": rec["env_id"], "frame_stack": rec.get("frame_stack"),
+             "file": str(zp), "seed": rec["seed"]}
+    return load_learned(zp, vn if vn.is_file() else None, name=f"{run_dir.name}", algo=rec["algo"],
+                        env_kwargs=dict(rec.get("env_kwargs") or {}), entry=entry), rec
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", action="append", default=[], metavar="NAME=DIR[,DIR...]",
+                    help="an algorithm and its run directories (one per training seed); repeatable")
+    ap.add_argument("--episodes", type=int, default=64)
+    ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
+    ap.add_argument("--scripted", default=str(default_best_path().parent / "randomized.json"))
+    ap.add_argument("--reps", type=int, default=5000, help="bootstrap replications")
+    ap.add_argument("--out", default=None, help="JSON of every row and the interval estimates")
+    ap.add_argument("--plot", default=None, help="performance-profile PNG (rliable)")
+    args = ap.parse_args()
+    from rliable import library as rly
+    from rliable import metrics
+
+    _, cfg = parse_randomized({})
+    seeds = [args.seed + i for i in range(args.episodes)]
+    t0 = time.perf_counter()
+    level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], args.episodes, cfg), seeds)
+    scores: dict[str, np.ndarray] = {}
+    rows: dict[str, list[dict]] = {}
+    data = json.loads(Path(args.scripted).read_text())
+    for fam in FAMILIES:
+        runs = []
+        for res in data.get(fam, []):
+            pol = ScriptedPolicy.from_dict(res["best"])
+            ep = run_randomized(ScriptedController([pol], args.episodes, cfg), seeds)
+            runs.append(ep.returns)
+            rows.setdefault(fam, []).append(summarize_randomized(pol.name, "scripted", ep, level,
+                                                                 {"training_seeds": res["seeds"]}))
+        if runs:
+            scores[fam] = np.stack(runs)
+    for spec in args.runs:
+        name, _, dirs = spec.partition("=")
+        runs = []
+        for d in dirs.split(","):
+            pol, rec = _learned(Path(d))
+            ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs({}, pol))
+            runs.append(ep.returns)
+            rows.setdefault(name, []).append(summarize_randomized(pol.name, "learned", ep, level, {
+                "algo": rec["algo"], "seed": rec["seed"], "timesteps": rec["timesteps"],
+                "wall_seconds": rec["wall_seconds"], "train_command": rec["train_command"]}))
+        scores[name] = np.stack(runs)
+    agg, ci = rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=args.reps)
+    out = {"episodes": args.episodes, "seeds": [seeds[0], seeds[-1]], "reps": args.reps,
+           "iqm": {k: float(agg[k][0]) for k in scores},
+           "iqm_ci95": {k: [float(ci[k][0, 0]), float(ci[k][1, 0])] for k in scores},
+           "runs": {k: int(v.shape[0]) for k, v in scores.items()}, "rows": rows,
+           "seconds": round(time.perf_counter() - t0, 1)}
+    print("| algorithm | runs | IQM return [95 % CI] | mean return | turn met | small LCO | chaotic time | "
+          "fatigue vs level |\n|---|---|---|---|---|---|---|---|")
+    for k in scores:
+        rs = rows[k]
+        print(f"| {k} | {scores[k].shape[0]} | {agg[k][0]:.1f} [{ci[k][0, 0]:.1f}, {ci[k][1, 0]:.1f}] | "
+              f"{np.mean([r['mean_return'] for r in rs]):.1f} | {np.mean([r['turn_met_fraction'] for r in rs]):.2f} | "
+              f"{np.mean([r['small_lco_fraction'] for r in rs]):.2f} | "
+              f"{np.mean([r['chaotic_time_fraction'] for r in rs]):.3f} | "
+              f"{np.nanmean([r['fatigue_vs_level'] for r in rs]):.2f} |")
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+        print(f"saved {args.out}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        allr = np.concatenate([v.ravel() for v in scores.values()])
+        taus = np.linspace(np.percentile(allr, 1), np.percentile(allr, 99.5), 101)
+        prof, prof_ci = rly.create_performance_profile(scores, taus, reps=min(args.reps, 2000))
+        fig, ax = plt.subplots(figsize=(7.5, 4.5))
+        for k in scores:
+            ax.plot(taus, prof[k], label=k, ls="--" if k in FAMILIES else "-")
+            ax.fill_between(taus, prof_ci[k][0], prof_ci[k][1], alpha=0.2)
+        ax.set(xlabel="task return threshold", ylabel="fraction of episodes > threshold",
+               title=f"Randomized task, {args.episodes} held-out contexts (95 % CIs over runs)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(args.plot, dpi=110)
+        print(f"saved {args.plot}")
+
+
+if __name__ == "__main__":
+    main()
