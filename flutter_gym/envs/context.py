@@ -105,6 +105,6 @@ def params_of(base: PanelParams, values: np.ndarray, lam_scale: float = 1.0) -> 
 
 
 def context_dict(values: np.ndarray, lam_scale: float = 1.0) -> dict[str, float]:
-    """``info["context"]``: the flown lam (drawn value times ``lam_scale``), rx_over_pi2, pressure."""
+    """``info["context"]``: the flown lam (drawn value times ``lam_scale``), Rx (and Rx/pi^2), P."""
     lam, rxp, pr = (float(v) for v in values)
-    return {"lam": lam * lam_scale, "rx_over_pi2": rxp, "pressure": pr}
+    return {"lam": lam * lam_scale, "rx": rxp * math.pi**2, "rx_over_pi2": rxp, "pressure": pr}

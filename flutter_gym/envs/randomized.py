@@ -321,7 +321,8 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
 
     def _context_info(self) -> dict[str, np.ndarray]:
         c = self.lanes.contexts
-        return {"lam": c[:, 0] * self.task.lam_scale, "rx_over_pi2": c[:, 1].copy(), "pressure": c[:, 2].copy()}
+        return {"lam": c[:, 0] * self.task.lam_scale, "rx": c[:, 1] * math.pi**2, "rx_over_pi2": c[:, 1].copy(),
+                "pressure": c[:, 2].copy()}
 
     def step(self, actions: Any):
         obs, reward, terminated, truncated, info = super().step(actions)

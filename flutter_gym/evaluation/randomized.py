@@ -366,7 +366,7 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
     seeds = [seed + i for i in range(episodes)]
     level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], episodes, cfg), seeds,
                            task, level_time)
-    rows = [summarize_randomized("level flight (n = 1)", "reference", level, level)]
+    rows = [summarize_randomized("level flight (n = 1)", "scripted", level, level, {"family": "level_flight"})]
     eps: dict[str, ContextEpisodes] = {rows[0]["name"]: level}
     for p in scripted or []:
         ep = run_randomized(ScriptedController([p], episodes, cfg), seeds, task, level_time)
@@ -387,7 +387,7 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
 
         ctrl = NominalMPC(cfg)
         ep = run_randomized(ctrl, seeds, {**task, "observation": "full"}, level_time)
-        rows.append(summarize_randomized(ctrl.name, "mpc", ep, level, ctrl.describe()))
+        rows.append(summarize_randomized(ctrl.name, "scripted", ep, level, {"family": "mpc", **ctrl.describe()}))
         eps[ctrl.name] = ep
     for pol in learned or []:
         ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)

@@ -37,7 +37,7 @@ def save_randomized_plots(rows: list[dict[str, Any]], eps: dict[str, ContextEpis
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     for r in rows:
         ax.plot(taus, performance_profile(eps[r["name"]].returns, taus), label=r["name"],
-                ls="--" if r["kind"] in ("reference", "scripted") else "-")
+                ls="--" if r["kind"] == "scripted" else "-")
     ax.set(xlabel="task return threshold", ylabel="fraction of episodes with return > threshold",
            title=f"Performance profiles, randomized task ({rows[0]['episodes']} held-out episodes)")
     ax.legend(fontsize=7)
@@ -46,7 +46,7 @@ def save_randomized_plots(rows: list[dict[str, Any]], eps: dict[str, ContextEpis
     fig.savefig(p, dpi=110)
     plt.close(fig)
     paths.append(str(p))
-    adaptive = [r for r in rows if r["kind"] in ("learned", "mpc")]
+    adaptive = [r for r in rows if r["kind"] == "learned" or r.get("family") == "mpc"]
     if adaptive:
         fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
         for r in adaptive:

@@ -189,6 +189,20 @@ def _wrap(venv: Any, wrappers: list[tuple[Any, dict[str, Any]]]) -> Any:
     return venv
 
 
+def _pass_through(venv: Any) -> Any:
+    """An SB3 VecEnvWrapper that changes nothing (stands in for a shaping wrapper)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class PassThrough(VecEnvWrapper):
+        def reset(self):
+            return self.venv.reset()
+
+        def step_wait(self):
+            return self.venv.step_wait()
+
+    return PassThrough(venv)
+
+
 def _latest_checkpoint(ckpt_dir: Path) -> tuple[Path, int] | None:
     best = None
     for p in ckpt_dir.glob("model_*_steps.zip"):
@@ -316,12 +330,15 @@ def train(
         wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
     expert_spec = _expert_spec(run_cfg.get("expert"), values)
     randomized = env_id == RANDOMIZED_ENV_ID
+    # the eval env gets a pass-through in place of each shaping wrapper: the same wrapper
+    # depth (SB3's sync_envs_normalization walks both stacks together), no shaping
+    eval_shaping = [(_pass_through, {}) for _ in shaping]
     # VecMonitor records the task's return: shaping (training only) goes on top of it
     env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)),
                 shaping)
     # the evaluation env has no shaping: "best" and every reported number are the task return
-    eval_env = VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, randomized=randomized,
-                                                 **kwargs), wrappers))
+    eval_env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE,
+                                                       randomized=randomized, **kwargs), wrappers)), eval_shaping)
     frames = run_cfg.get("frame_stack")
     if frames:
         from stable_baselines3.common.vec_env import VecFrameStack
