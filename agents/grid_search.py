@@ -2,9 +2,10 @@
 
     python agents/grid_search.py [--seeds 32]
 
-Writes ``agents/scripted/grid_{family}.json`` (every member with its metrics) and
-``agents/scripted/best.json`` (the best member of each family by mean return; every member
-of a grid meets the turn requirement). ``flutter-gym evaluate`` reads ``best.json``.
+Writes ``grid_{family}.json`` (every member with its metrics) and ``best.json`` (the best
+member of each family by mean return; every member of a grid meets the turn requirement)
+into ``--out`` (default: the package's ``flutter_gym/data/scripted/``, which ``flutter-gym
+evaluate`` reads; run from a source checkout).
 """
 
 from __future__ import annotations
@@ -15,14 +16,13 @@ import time
 from pathlib import Path
 
 from flutter_gym.evaluation.scripted import FAMILIES, grid_search
-
-HERE = Path(__file__).resolve().parent
+from flutter_gym.paths import scripted_dir
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=32, help="training seeds per member (default %(default)s)")
-    ap.add_argument("--out", type=str, default=str(HERE / "scripted"))
+    ap.add_argument("--out", type=str, default=str(scripted_dir()))
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

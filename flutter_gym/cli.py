@@ -150,8 +150,11 @@ def _short(p: PanelParams) -> str:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    script = Path(__file__).resolve().parent.parent / "scripts" / "bench.py"
-    if not script.exists():
+    from .paths import source_checkout
+
+    root = source_checkout()
+    script = root / "scripts" / "bench.py" if root is not None else None
+    if script is None or not script.exists():
         print("flutter-gym bench: scripts/bench.py is part of the source checkout; run from a clone", file=sys.stderr)
         return 2
     sys.argv = [str(script)] + (["--quick"] if args.quick else []) + sum((["--only", s] for s in args.only or []), [])

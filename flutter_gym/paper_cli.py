@@ -19,7 +19,10 @@ FIGURES = ("2", "3", "4", "5", "6", "7", "8", "9", "10", "beyond")
 
 def reproduce_script() -> Path:
     """Path of ``scripts/paper/reproduce.py`` next to the package (a source checkout)."""
-    return Path(__file__).resolve().parent.parent / "scripts" / "paper" / "reproduce.py"
+    from .paths import source_checkout
+
+    root = source_checkout()
+    return (root if root is not None else Path("scripts/paper/missing")) / "scripts" / "paper" / "reproduce.py"
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:

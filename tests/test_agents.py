@@ -24,9 +24,8 @@ from flutter_gym.evaluation.scripted import (
     grid_search,
     load_best,
 )
-from flutter_gym.evaluation.train import load_hyperparams, repo_root, split_hyperparams
-
-ROOT = repo_root()
+from flutter_gym.evaluation.train import load_hyperparams, split_hyperparams
+from flutter_gym.paths import hyperparams_file, policies_dir, scripted_dir
 
 
 def test_every_grid_member_is_built_to_meet_the_turn():
@@ -79,9 +78,9 @@ def test_grid_search_returns_its_best_member():
 
 
 def test_shipped_best_json_is_the_argmax_of_its_grid():
-    best = json.loads((ROOT / "agents" / "scripted" / "best.json").read_text())
+    best = json.loads((scripted_dir() / "best.json").read_text())
     for fam in FAMILIES:
-        grid = json.loads((ROOT / "agents" / "scripted" / f"grid_{fam}.json").read_text())["grid"]
+        grid = json.loads((scripted_dir() / f"grid_{fam}.json").read_text())["grid"]
         top = max(grid, key=lambda r: r["mean_return"])
         assert best[fam]["name"] == top["name"]
         assert all(r["turn_met_fraction"] == 1.0 for r in grid)
@@ -127,11 +126,11 @@ def test_hyperparams_are_rl_zoo_blocks():
 
 
 def test_shipped_policy_loads_and_flies_an_episode():
-    manifest = json.loads((ROOT / "agents" / "policies" / "manifest.json").read_text())
-    assert manifest, "agents/policies/manifest.json lists no policy"
+    manifest = json.loads((policies_dir() / "manifest.json").read_text())
+    assert manifest, "the shipped manifest.json lists no policy"
     for e in manifest:
         assert set(e) >= {"file", "algo", "env_id", "env_kwargs", "vecnormalize", "train_command", "seed"}
-        assert (ROOT / "agents" / "policies" / e["file"]).is_file()
+        assert (policies_dir() / e["file"]).is_file()
     pols = load_manifest()
     b = run_episodes(pols[0].action_fn(), [1_000_000], {}, level_time=6.0)
     assert np.isfinite(b.returns[0]) and not b.terminated[0]
@@ -150,7 +149,7 @@ def test_train_runs_and_resumes(tmp_path):
     assert list((tmp_path / "run" / "checkpoints").glob("model_*_steps.zip"))
     out = subprocess.run(cmd[:cmd.index("2048")] + ["4096"] + cmd[cmd.index("2048") + 1:] + ["--resume"],
                          check=True, capture_output=True, text=True, timeout=600)
-    assert "resumed from" in out.stdout
+    assert "resumed from" in out.stderr
     assert json.loads((tmp_path / "run" / "run.json").read_text())["timesteps"] >= 4096
 
 
@@ -160,7 +159,7 @@ def test_train_clones_the_demonstrator_then_trains_on(tmp_path):
     model, frozen statistics, then PPO; run.json carries the action values for evaluate."""
     import yaml
 
-    hp = yaml.safe_load((ROOT / "agents" / "hyperparams" / "ppo_expert.yml").read_text())
+    hp = yaml.safe_load(hyperparams_file("ppo_expert").read_text())
     block = hp["PanelFlutterPullUp-v0"]
     block["behaviour_cloning"] = {"episodes": 8, "dagger_rounds": 1, "epochs": 2}
     yml = tmp_path / "small.yml"
@@ -169,7 +168,7 @@ def test_train_clones_the_demonstrator_then_trains_on(tmp_path):
            "--timesteps", "512", "--n-envs", "4", "--eval-freq", "100000", "--eval-episodes", "2",
            "--no-progress-bar", "--out", str(tmp_path / "run")]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
-    assert "behaviour cloning: round 1" in out.stdout and "saved as the first best model" in out.stdout
+    assert "behaviour cloning: round 1" in out.stderr and "saved as the first best model" in out.stderr
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     assert run["action_values"] == [-1.0, -0.6] and run["expert"]["name"] == "phase_timed"
     assert [r["epochs"] for r in run["behaviour_cloning"]["rounds"]] == [2, 1]
@@ -185,7 +184,7 @@ def test_train_clones_the_demonstrator_then_trains_on(tmp_path):
 @pytest.mark.slow
 def test_rl_zoo_reads_the_hyperparameter_file(tmp_path):
     cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "PanelFlutterPullUp-v0",
-           "--gym-packages", "flutter_gym", "--conf-file", str(ROOT / "agents" / "hyperparams" / "ppo.yml"),
+           "--gym-packages", "flutter_gym", "--conf-file", str(hyperparams_file("ppo")),
            "-n", "2000", "--log-folder", str(tmp_path), "--eval-freq", "-1", "--seed", "1",
            "--hyperparams", "n_envs:2", "n_steps:500", "batch_size:250"]
     subprocess.run(cmd, check=True, capture_output=True, timeout=900)

@@ -17,7 +17,7 @@ Lyapunov EMA) exceeds ``CHAOS_THRESHOLD`` = 0.3 1/tau (limit cycles stay within 
 rainflow counting and Miner's rule (:mod:`flutter_gym.evaluation.fatigue`).
 
 Safety: learned policies are SB3 zips and VecNormalize pickles. Both execute code when
-loaded (pickle), so the harness loads only the files of ``agents/policies/manifest.json``
+loaded (pickle), so the harness loads only the files of the package's ``data/policies/manifest.json``
 (shipped with the package) or paths the user names explicitly (``--policy``,
 ``--policy-dir``). Never load such files from an untrusted source.
 """
@@ -36,7 +36,7 @@ import numpy as np
 
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .scripted import ScriptedPolicy, load_best
-from .train import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, repo_root
+from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, policies_dir
 
 __all__ = [
     "CHAOS_THRESHOLD",
@@ -287,7 +287,7 @@ class LearnedPolicy:
 
 
 def default_policy_dir() -> Path:
-    return repo_root() / "agents" / "policies"
+    return policies_dir()
 
 
 def _decode_env_kwargs(kw: dict[str, Any]) -> dict[str, Any]:
@@ -399,7 +399,7 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
 
 
 def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
-    """Every policy of ``policy_dir/manifest.json`` (default: the shipped ``agents/policies``)."""
+    """Every policy of ``policy_dir/manifest.json`` (default: the shipped policies)."""
     d = Path(policy_dir) if policy_dir is not None else default_policy_dir()
     mf = d / "manifest.json"
     if not mf.is_file():
@@ -505,7 +505,7 @@ def add_evaluate_arguments(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE,
                    help="first held-out seed; episode i uses seed + i (default %(default)s)")
     p.add_argument("--scripted", type=str, default=None,
-                   help="best-member file of the grid search (default agents/scripted/best.json)")
+                   help="best-member file of the grid search (default: the shipped data/scripted/best.json)")
     p.add_argument("--no-scripted", action="store_true", help="skip the scripted families")
     p.add_argument("--policy-dir", type=str, default=None,
                    help="also evaluate the policies of this directory's manifest.json (you trust)")
@@ -517,7 +517,7 @@ def add_evaluate_arguments(subparsers: Any) -> None:
                         "cloned from (flutter_gym/evaluation/expert.py; kind 'scripted', family 'phase_timed')")
     p.add_argument("--level-time", type=float, default=LEVEL_TIME,
                    help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
-    p.add_argument("--plots", type=str, default="runs/evaluate",
+    p.add_argument("--plots", type=str, default=str(RUNS_DIR / "evaluate"),
                    help="directory for the PNGs (default %(default)s); '' to skip")
     p.add_argument("--json", action="store_true", help="print {'policies': [...]} (DESIGN §2) only")
     p.set_defaults(func=_cmd_evaluate)

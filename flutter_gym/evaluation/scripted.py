@@ -170,7 +170,7 @@ def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: 
     the one with the highest mean return. Returns ``{"family", "best", "grid": [...]}``."""
     from ..envs.panel_env import parse_config
     from .harness import evaluate_scripted_batch
-    from .train import GRID_SEED_BASE
+    from ..paths import GRID_SEED_BASE
 
     cfg = parse_config(dict(env_kwargs or {}))
     members = grid if grid is not None else family_grid(family, cfg)
@@ -195,13 +195,13 @@ def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
 
 
 def default_best_path() -> Path:
-    from .train import repo_root
+    from ..paths import scripted_best_file
 
-    return repo_root() / "agents" / "scripted" / "best.json"
+    return scripted_best_file()
 
 
 def load_best(path: str | Path | None = None) -> list[ScriptedPolicy]:
-    """The best member of every family from ``agents/scripted/best.json`` (grid-search output)."""
+    """The best member of every family from ``best.json`` (grid-search output; default the shipped one)."""
     path = Path(path) if path is not None else default_best_path()
     if not path.is_file():
         raise ValueError(f"scripted: {str(path)!r} does not exist; run `python agents/grid_search.py` first")

@@ -1,15 +1,16 @@
 """``flutter-gym train``: Stable-Baselines3 on the batched SB3 VecEnv of ``PanelFlutterPullUp-v0``.
 
-Hyperparameters come from ``agents/hyperparams/{algo}.yml`` in RL Zoo's format (one key per
-env id), so ``python -m rl_zoo3.train --algo ppo --env PanelFlutterPullUp-v0 --gym-packages
-flutter_gym --conf-file agents/hyperparams/ppo.yml`` reads the same file.
+Hyperparameters come from the shipped ``flutter_gym/data/hyperparams/{algo}.yml`` in RL Zoo's
+format (one key per env id), so ``python -m rl_zoo3.train --algo ppo --env PanelFlutterPullUp-v0
+--gym-packages flutter_gym --conf-file flutter_gym/data/hyperparams/ppo.yml`` reads the same file.
 
-A run directory (default ``runs/{algo}_s{seed}``) holds ``model.zip`` + ``vecnormalize.pkl``
+A run directory (default ``./runs/{algo}_s{seed}``) holds ``model.zip`` + ``vecnormalize.pkl``
 (final), ``best_model.zip`` + ``best_vecnormalize.pkl`` (best on the held-out evaluation
 seeds), ``checkpoints/`` (model + VecNormalize + replay buffer every ``--checkpoint-freq``
 steps; ``--resume`` continues from the newest), ``tb/`` (TensorBoard) and ``run.json`` (seed,
 command, hyperparameters, wall time). ``--ship NAME`` copies the best model and its
-VecNormalize into ``agents/policies/`` and records it in ``manifest.json``.
+VecNormalize into ``--ship-dir`` (default: ``flutter_gym/data/policies/`` of a source checkout;
+an installed package is never written to) and records it in ``manifest.json``.
 
 Seeds: training lanes are seeded ``seed + i`` (i < n_envs), the EvalCallback's lanes
 ``EVAL_SEED_BASE + i``; ``flutter-gym evaluate`` uses ``HELDOUT_SEED_BASE + i`` and the scripted
@@ -28,24 +29,19 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+
 __all__ = [
     "ALGOS",
     "EVAL_SEED_BASE",
     "GRID_SEED_BASE",
     "HELDOUT_SEED_BASE",
     "load_hyperparams",
-    "repo_root",
     "train",
 ]
 
 #: SB3 algorithms offered by ``flutter-gym train`` (name -> SB3 class name).
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
-#: First seed of the EvalCallback's episodes during training.
-EVAL_SEED_BASE = 50_000
-#: First seed of the scripted grid search (training seeds of the scripted families).
-GRID_SEED_BASE = 20_000
-#: Default first seed of ``flutter-gym evaluate`` (held out from all of the above).
-HELDOUT_SEED_BASE = 1_000_000
 
 ENV_ID = "PanelFlutterPullUp-v0"
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
@@ -57,19 +53,17 @@ _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapp
 EXPERTS = ("phase_timed",)
 
 
-def repo_root() -> Path:
-    """The source checkout holding ``agents/`` (the package directory's parent)."""
-    return Path(__file__).resolve().parents[2]
-
-
 def load_hyperparams(algo: str, path: str | Path | None = None, env_id: str = ENV_ID) -> dict[str, Any]:
-    """The RL-Zoo hyperparameter block of ``env_id`` from ``path`` (default
-    ``agents/hyperparams/{algo}.yml``)."""
+    """The RL-Zoo hyperparameter block of ``env_id`` from ``path``: a yml file, or the name of a
+    shipped one (``ppo_expert``: ``flutter_gym/data/hyperparams/ppo_expert.yml``; default
+    ``{algo}``)."""
     import yaml
 
     if algo not in ALGOS:
         raise ValueError(f"train: algo must be one of {sorted(ALGOS)}, got {algo!r}")
-    path = Path(path) if path is not None else repo_root() / "agents" / "hyperparams" / f"{algo}.yml"
+    if path is None or (isinstance(path, str) and re.fullmatch(r"[A-Za-z0-9_]+", path)):
+        path = hyperparams_file(path or algo)
+    path = Path(path)
     if not path.is_file():
         raise ValueError(f"train: hyperparameter file {str(path)!r} does not exist")
     with open(path) as fh:
@@ -246,6 +240,7 @@ def train(
     progress_bar: bool = True,
     threads: int = 1,
     ship: str | None = None,
+    ship_dir: str | Path | None = None,
     command: str | None = None,
     verbose: int = 0,
 ) -> dict[str, Any]:
@@ -267,6 +262,7 @@ def train(
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"train: seed must be an int >= 0, got {seed!r}")
+    ship_to = (Path(ship_dir) if ship_dir is not None else default_ship_dir()) if ship else None  # fail before training
     hp = load_hyperparams(algo, hyperparams)
     model_kwargs, run_cfg = split_hyperparams(hp)
     n_envs = int(n_envs if n_envs is not None else run_cfg.get("n_envs", 1))
@@ -275,7 +271,7 @@ def train(
     kwargs.update(env_kwargs or {})
     if seed + n_envs > GRID_SEED_BASE:
         raise ValueError(f"train: seed + n_envs must stay below {GRID_SEED_BASE} (disjoint from grid/eval seeds)")
-    out = Path(out) if out is not None else Path("runs") / f"{algo}_s{seed}"
+    out = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
     out.mkdir(parents=True, exist_ok=True)
     ckpt_dir = out / "checkpoints"
     torch.set_num_threads(max(1, int(threads)))
@@ -379,17 +375,18 @@ def train(
     (out / "run.json").write_text(json.dumps(record, indent=2, default=str))
     print(f"flutter-gym train: done, {model.num_timesteps} steps in {wall:.0f} s; saved {out / 'model.zip'}", flush=True)
     if ship:
-        ship_policy(out, ship, record)
+        ship_policy(out, ship, record, ship_to)
     return record
 
 
 def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies_dir: str | Path | None = None) -> Path:
-    """Copy a run's best model (else its final one) and VecNormalize into ``agents/policies``
-    as ``{name}.zip`` / ``{name}_vecnormalize.pkl`` and record it in ``manifest.json``."""
+    """Copy a run's best model (else its final one) and VecNormalize into ``policies_dir``
+    (default :func:`flutter_gym.paths.default_ship_dir`) as ``{name}.zip`` /
+    ``{name}_vecnormalize.pkl`` and record it in ``manifest.json``."""
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
         raise ValueError(f"train: --ship name must be letters, digits, '_', '-', '.', got {name!r}")
     run_dir = Path(run_dir)
-    dest = Path(policies_dir) if policies_dir is not None else repo_root() / "agents" / "policies"
+    dest = Path(policies_dir) if policies_dir is not None else default_ship_dir()
     dest.mkdir(parents=True, exist_ok=True)
     if (run_dir / "best_model.zip").is_file():
         src, vn = run_dir / "best_model.zip", run_dir / "best_vecnormalize.pkl"
@@ -428,10 +425,10 @@ def add_train_parser(subparsers: Any) -> None:
     p.add_argument("--algo", choices=sorted(ALGOS), default="ppo")
     p.add_argument("--seed", type=int, default=0, help="training seed, printed and saved (default %(default)s)")
     p.add_argument("--hyperparams", type=str, default=None,
-                   help="RL-Zoo yml (default agents/hyperparams/{algo}.yml)")
+                   help="RL-Zoo yml file, or the name of a shipped one (e.g. ppo_expert; default {algo})")
     p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the yml")
     p.add_argument("--n-envs", type=int, default=None, help="override n_envs of the yml")
-    p.add_argument("--out", type=str, default=None, help="run directory (default runs/{algo}_s{seed})")
+    p.add_argument("--out", type=str, default=None, help="run directory (default ./runs/{algo}_s{seed})")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in the run directory")
     p.add_argument("--eval-freq", type=int, default=100_000, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=32)
@@ -439,16 +436,23 @@ def add_train_parser(subparsers: Any) -> None:
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--no-progress-bar", action="store_true")
     p.add_argument("--ship", type=str, default=None, metavar="NAME",
-                   help="copy the best model into agents/policies/NAME.zip and update manifest.json")
+                   help="copy the best model to NAME.zip in --ship-dir and update its manifest.json")
+    p.add_argument("--ship-dir", type=str, default=None, metavar="DIR",
+                   help="directory of --ship (default: flutter_gym/data/policies of a source checkout; "
+                        "required for an installed package); evaluate it with --policy-dir DIR")
     p.add_argument("--json", action="store_true", help="print the run record as JSON")
     p.set_defaults(func=_cmd_train)
 
 
 def _cmd_train(args: Any) -> int:
-    rec = train(args.algo, seed=args.seed, hyperparams=args.hyperparams, out=args.out, timesteps=args.timesteps,
-                n_envs=args.n_envs, resume=args.resume, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-                checkpoint_freq=args.checkpoint_freq, progress_bar=not args.no_progress_bar,
-                threads=args.threads, ship=args.ship)
+    import contextlib
+
+    with contextlib.redirect_stdout(sys.stderr):  # status lines, SB3 logs and the progress bar
+        rec = train(args.algo, seed=args.seed, hyperparams=args.hyperparams, out=args.out, timesteps=args.timesteps,
+                    n_envs=args.n_envs, resume=args.resume, eval_freq=args.eval_freq,
+                    eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
+                    progress_bar=not args.no_progress_bar, threads=args.threads, ship=args.ship,
+                    ship_dir=args.ship_dir)
     if args.json:
         print(json.dumps({k: v for k, v in rec.items() if k != "eval_curve"}, indent=2, default=str))
     return 0
