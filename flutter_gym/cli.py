@@ -163,7 +163,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     ap = argparse.ArgumentParser(prog="flutter-gym", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"flutter-gym {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
 
     sim = sub.add_parser("simulate", help="integrate one trajectory of Eq. 20 and summarise it")

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The test suite on a fresh machine: set up .venv if missing, then run pytest on 2 workers.
+# The test suite on a fresh machine: set up .venv if missing, run pytest on 2 workers, then
+# check the main job from a built wheel (scripts/check_wheel.sh; FLUTTER_GYM_SKIP_WHEEL=1 skips it).
 # Extra arguments go to pytest (e.g. -m "not slow", -k simulate).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -7,3 +8,6 @@ source "$root/scripts/setup_env.sh"
 cd "$root"
 export MPLBACKEND=Agg
 "$venv/bin/python" -m pytest -n 2 -q "$@"
+if [ "${FLUTTER_GYM_SKIP_WHEEL:-0}" != 1 ]; then
+  bash "$root/scripts/check_wheel.sh" "$venv/bin/python"
+fi
