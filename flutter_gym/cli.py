@@ -23,7 +23,7 @@ __all__ = ["add_params_arguments", "main", "maneuver_from_args", "params_from_ar
 def add_params_arguments(ap: argparse.ArgumentParser) -> None:
     """Flags for every :class:`PanelParams` field (defaults: the paper's base values)."""
     d = PanelParams()
-    g = ap.add_argument_group("panel parameters (DESIGN.md section 1)")
+    g = ap.add_argument_group("panel parameters (docs/model.md)")
     g.add_argument("--n-modes", type=int, default=d.n_modes, help="Galerkin modes (default %(default)s)")
     g.add_argument("--lam", type=float, default=d.lam, help="dynamic pressure lambda (default %(default)s)")
     rx = g.add_mutually_exclusive_group()

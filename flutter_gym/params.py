@@ -4,7 +4,7 @@ Sipcic & Morino (1991), Eq. 20::
 
     a'' + delta a' + G a + f(a) + gamma Omega^2 a = p + Omega' d + Omega v
 
-with the coefficients of Eq. 21 (see ``DESIGN.md`` section 1 for the conventions that the
+with the coefficients of Eq. 21 (see ``docs/model.md`` for the conventions that the
 printed text leaves open). Everything that needs a coefficient of the model -- kernels,
 equilibria, flutter boundary, environments -- takes it from :func:`coefficients`.
 """

@@ -1,5 +1,5 @@
 """flutter-gym evaluate: rainflow/Miner damage by hand, the small-cycle judgement, the
-harness against the scalar env, and the --json schema of DESIGN §2."""
+harness against the scalar env, and the documented --json schema."""
 
 from __future__ import annotations
 

@@ -17,7 +17,7 @@ static Jacobian ``J = K + df/da`` the two state eigenvalues are
 conditioned than the 2N x 2N problem). ``G`` is non-symmetric for ``lam > 0``, so ``k`` may be
 complex: the static state flutters when ``Im(k)^2 > delta^2 Re(k)``.
 
-Caveats (DESIGN.md section 1): the aerodynamics is quasi-steady piston theory, which is
+Caveats (``docs/model.md``): the aerodynamics is quasi-steady piston theory, which is
 doubtful at the paper's low supersonic Mach number ``M = 1.3``; and the printed damping
 factor ``(M^2 - 2)/(M^2 - 1)`` is negative there -- the default ``damping="paper"`` uses its
 magnitude (with ``"signed"`` every static state at ``M < sqrt 2`` is unstable).

@@ -1,7 +1,7 @@
 """Flutter boundary by eigenvalue tracking, and the linear (frequency-coalescence) analysis.
 
 :func:`flutter_boundary` returns the smallest ``lam`` above which no stable static
-equilibrium exists (DESIGN.md section 2), all other parameters fixed. It never simulates:
+equilibrium exists (``docs/model.md``), all other parameters fixed. It never simulates:
 
 1. *Bracket.* Find a ``lam_lo`` with a stable equilibrium (:func:`equilibria`), starting at
    0.9 x the flat-plate linear flutter value and stepping by factors of 1.25 down, then up.
@@ -21,7 +21,7 @@ The ``lam``-dependence is exactly linear in ``G``, ``gamma``, ``v`` and ``sqrt``
 ``delta``; the pieces are taken from :func:`flutter_gym.params.coefficients` at ``lam = 0``
 and ``lam = 1`` (so the model is still written down in one place).
 
-Caveats (DESIGN.md section 1): quasi-steady piston theory is doubtful at ``M = 1.3``, and the
+Caveats (``docs/model.md``): quasi-steady piston theory is doubtful at ``M = 1.3``, and the
 damping uses the magnitude of the printed (negative) factor by default (``damping="paper"``);
 with ``damping="signed"`` at ``M < sqrt 2`` no state is stable and the boundary is 0.
 """

@@ -51,7 +51,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     """A supersonic panel fluttering on an airplane that must fly a pull-up.
 
     ## Description
-    The model is Sipcic & Morino (1991), Eq. 20 (``flutter_gym`` DESIGN §1): a simply
+    The model is Sipcic & Morino (1991), Eq. 20 (``docs/model.md``): a simply
     supported 2-D panel in supersonic flow (6 Galerkin modes, quasi-steady piston theory,
     von Karman tension), whose airplane flies a pull-up of load factor ``n(tau)``; the
     maneuver enters through ``Omega = (n - 1) a g/v0^2`` and ``Omega'``. At the default

@@ -192,7 +192,7 @@ def _t_quantile(k: int) -> float:
 
 
 def summarize(name: str, kind: str, batch: EpisodeBatch, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One row of the evaluation table (DESIGN §2 names first)."""
+    """One row of the evaluation table (the documented ``--json`` keys first)."""
     k = len(batch.seeds)
     r = batch.returns
     ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
@@ -519,7 +519,7 @@ def add_evaluate_arguments(subparsers: Any) -> None:
                    help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
     p.add_argument("--plots", type=str, default=str(RUNS_DIR / "evaluate"),
                    help="directory for the PNGs (default %(default)s); '' to skip")
-    p.add_argument("--json", action="store_true", help="print {'policies': [...]} (DESIGN §2) only")
+    p.add_argument("--json", action="store_true", help="print only {'policies': [...]}, one JSON document")
     p.set_defaults(func=_cmd_evaluate)
 
 
