@@ -1,49 +1,59 @@
-"""``flutter-gym reproduce``: run ``scripts/paper/reproduce.py`` of the source checkout.
+"""``flutter-gym reproduce``: the paper's Figs. 2-10 through :mod:`flutter_gym.paper.reproduce`.
 
-The script regenerates the paper's Figs. 2-10 (PNGs under ``scripts/paper/``), writes
-``scripts/paper/results.json`` and renders ``scripts/paper/REPORT.md``. It runs in a child
-process (the script uses a process pool of its own).
+The run writes its PNGs, ``results.json`` and ``REPORT.md`` into ``--out`` (default
+``./out/paper``); ``--update-report`` rewrites the committed ``scripts/paper/`` of a source
+checkout instead. It runs in a child process (the run uses a process pool of its own); with
+``--json`` the child's log goes to stderr and stdout carries one JSON document.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
-__all__ = ["add_reproduce_parser", "reproduce_script"]
+from .paper import FIGURES, add_arguments, output_dir
 
-FIGURES = ("2", "3", "4", "5", "6", "7", "8", "9", "10", "beyond")
-
-
-def reproduce_script() -> Path:
-    """Path of ``scripts/paper/reproduce.py`` next to the package (a source checkout)."""
-    from .paths import source_checkout
-
-    root = source_checkout()
-    return (root if root is not None else Path("scripts/paper/missing")) / "scripts" / "paper" / "reproduce.py"
+__all__ = ["FIGURES", "add_reproduce_parser", "reproduce_command"]
 
 
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    script = reproduce_script()
-    if not script.exists():
-        print("flutter-gym reproduce: scripts/paper/reproduce.py is part of the source checkout; run from a clone",
-              file=sys.stderr)
-        return 2
-    cmd = [sys.executable, str(script)]
+def reproduce_command(args: argparse.Namespace) -> list[str]:
+    """The child process's command line for the parsed ``reproduce`` options."""
+    cmd = [sys.executable, "-m", "flutter_gym.paper.reproduce"]
     for f in args.figure or []:
         cmd += ["--figure", f]
     if args.no_report:
         cmd.append("--no-report")
-    return subprocess.call(cmd)
+    if args.update_report:
+        cmd.append("--update-report")
+    elif args.out is not None:
+        cmd += ["--out", str(args.out)]
+    return cmd
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    out = output_dir(args.out, args.update_report)  # ValueError (installed package) before the run
+    started = time.time()
+    rc = subprocess.call(reproduce_command(args), stdout=sys.stderr if args.json else None)
+    if args.json:
+        def written(p: Path) -> str | None:
+            return str(p) if p.is_file() and p.stat().st_mtime >= started - 1.0 else None
+
+        results = out / "results.json"
+        timings = json.loads(results.read_text()).get("timings_s", {}) if written(results) else {}
+        print(json.dumps({"returncode": rc, "out": str(out), "figures": list(args.figure or FIGURES),
+                          "results": written(results), "report": written(out / "REPORT.md"),
+                          "timings_s": timings}, indent=2))
+    return rc
 
 
 def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Register ``reproduce [--figure N] [--no-report]`` on the ``flutter-gym`` subparsers."""
-    ap = subparsers.add_parser("reproduce", help="regenerate the paper's Figs. 2-10 and scripts/paper/REPORT.md")
-    ap.add_argument("--figure", action="append", choices=FIGURES,
-                    help="only this figure (repeatable; 'beyond': class map and basin maps); default all")
-    ap.add_argument("--no-report", action="store_true", help="do not regenerate REPORT.md")
+    """Register ``reproduce [--figure N] [--no-report] [--out DIR | --update-report] [--json]``."""
+    ap = subparsers.add_parser("reproduce", help="regenerate the paper's Figs. 2-10 and their report (./out/paper)")
+    add_arguments(ap)
+    ap.add_argument("--json", action="store_true", help="print one JSON document (the run's log goes to stderr)")
     ap.set_defaults(func=_cmd_reproduce)
     return ap

@@ -1,11 +1,12 @@
-"""The paper reproduction (scripts/paper): REPORT.md is rendered from results.json, and the
-numbers of results.json are what the package computes now (cheap parts recomputed here)."""
+"""The paper reproduction (flutter_gym/paper; committed results in scripts/paper): REPORT.md is
+rendered from results.json, the numbers of results.json are what the package computes now
+(cheap parts recomputed here), and a run writes only where it is told."""
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
+import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -22,13 +23,6 @@ PI = math.pi
 pytestmark = pytest.mark.skipif(not RESULTS.exists(), reason="scripts/paper/results.json not generated")
 
 
-def _load(name: str):
-    """Import scripts/paper/<name>.py under its own name (spawned pool workers re-import it by name)."""
-    if str(PAPER) not in sys.path:
-        sys.path.insert(0, str(PAPER))
-    return importlib.import_module(name)
-
-
 @pytest.fixture(scope="module")
 def res() -> dict:
     return json.loads(RESULTS.read_text())
@@ -36,14 +30,16 @@ def res() -> dict:
 
 @pytest.fixture(scope="module")
 def repro():
-    mod = _load("reproduce")
+    from flutter_gym.paper import reproduce as mod
+
     yield mod
     if mod._POOL is not None:
         mod._POOL.shutdown()
 
 
 def test_report_is_rendered_from_results(res):
-    report = _load("report")
+    from flutter_gym.paper import report
+
     assert (PAPER / "REPORT.md").read_text() == report.render(res)
 
 
@@ -138,6 +134,41 @@ def test_cli_reproduce_is_registered():
     from flutter_gym import paper_cli
     from flutter_gym.cli import build_parser
 
+    from flutter_gym.paper import reproduce
+
     args = build_parser().parse_args(["reproduce", "--figure", "5", "--figure", "beyond"])
     assert args.func is paper_cli._cmd_reproduce and args.figure == ["5", "beyond"]
-    assert paper_cli.reproduce_script() == PAPER / "reproduce.py"
+    assert paper_cli.reproduce_command(args)[1:] == ["-m", "flutter_gym.paper.reproduce", "--figure", "5",
+                                                     "--figure", "beyond"]
+    assert tuple(reproduce.STEPS) == paper_cli.FIGURES
+    with pytest.raises(SystemExit):  # --out and --update-report exclude each other
+        build_parser().parse_args(["reproduce", "--out", "x", "--update-report"])
+
+
+def test_update_report_needs_a_source_checkout(monkeypatch):
+    from flutter_gym import paths
+    from flutter_gym.paper import output_dir
+
+    assert output_dir(None, False) == Path("out/paper") and output_dir("d", False) == Path("d")
+    assert output_dir(None, True) == PAPER
+    monkeypatch.setattr(paths, "source_checkout", lambda: None)
+    with pytest.raises(ValueError, match="--update-report"):
+        output_dir(None, True)
+
+
+@pytest.mark.slow
+def test_a_partial_run_writes_only_into_its_out_dir(tmp_path):
+    """``reproduce --figure 7 --json``: PNG + results.json in --out, one JSON document on stdout,
+    no REPORT.md from partial results, the committed report untouched."""
+    before = {p.name: p.stat().st_mtime_ns for p in PAPER.iterdir()}
+    out = tmp_path / "paper"
+    run = subprocess.run([sys.executable, "-m", "flutter_gym.cli", "reproduce", "--figure", "7", "--out", str(out),
+                          "--json"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(run.stdout)
+    assert doc["returncode"] == 0 and doc["figures"] == ["7"] and doc["report"] is None
+    assert doc["results"] == str(out / "results.json") and set(doc["timings_s"]) == {"7"}
+    assert (out / "fig07_pressure_maneuver.png").is_file() and not (out / "REPORT.md").exists()
+    assert "REPORT.md not rendered" in run.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in PAPER.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper"]

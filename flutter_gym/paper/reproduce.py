@@ -1,12 +1,15 @@
 """Reproduce Sipcic & Morino (1991), Figs. 2-10, from the flutter_gym API.
 
-Writes ``scripts/paper/figNN*.png``, ``scripts/paper/results.json`` (every number of the
-report) and regenerates ``scripts/paper/REPORT.md`` from it (``report.py``).
+Writes ``figNN*.png``, ``results.json`` (every number of the report) and ``REPORT.md``
+(rendered from it by :mod:`flutter_gym.paper.report`) into ``--out`` (default
+``./out/paper``); ``--update-report`` writes into the committed ``scripts/paper/`` of a
+source checkout instead.
 
-    python scripts/paper/reproduce.py               # everything (prints its total time)
-    python scripts/paper/reproduce.py --figure 5    # one figure (merged into results.json)
-    python scripts/paper/reproduce.py --figure beyond   # the class map and the basin maps
-    flutter-gym reproduce [--figure N]
+    flutter-gym reproduce                        # everything (prints its total time)
+    flutter-gym reproduce --figure 5             # one figure (merged into the out dir's results.json)
+    flutter-gym reproduce --figure beyond        # the class map and the basin maps
+    flutter-gym reproduce --update-report        # rewrite scripts/paper/ (source checkout)
+    python -m flutter_gym.paper.reproduce ...    # the same, without the CLI
 
 Windows (dimensionless tau, RK4 dt = 1e-3, the paper's x0 a_1' = 1 unless stated):
 
@@ -46,10 +49,12 @@ from flutter_gym.analysis import (
     power_spectrum,
 )
 from flutter_gym.analysis.classify import KINDS
+from flutter_gym.paper import add_arguments, output_dir
+from flutter_gym.paths import PAPER_OUT_DIR
 from flutter_gym.simulate import default_initial_state
 
-OUT = Path(__file__).resolve().parent
-RESULTS = OUT / "results.json"
+#: Output directory of the current run (set by :func:`main`).
+OUT: Path = PAPER_OUT_DIR
 PI = math.pi
 BASE = fg.PanelParams(lam=150.0, rx=-3.0 * PI**2)
 
@@ -744,12 +749,23 @@ def extra(res: dict) -> None:
         res["damping"]["signed"] = fg.flutter_boundary(replace(p, damping="signed"))
 
 
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m flutter_gym.paper.reproduce", description=__doc__.splitlines()[0])
+    add_arguments(ap)
+    return ap
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--figure", action="append", choices=sorted(STEPS, key=lambda s: (len(s), s)),
-                    help="run only this figure (repeatable); default all")
-    ap.add_argument("--no-report", action="store_true", help="do not regenerate REPORT.md")
-    args = ap.parse_args(argv)
+    global OUT
+    args = build_parser().parse_args(argv)
+    try:
+        OUT = output_dir(args.out, args.update_report)
+    except ValueError as err:
+        print(f"reproduce: {err}", file=sys.stderr)
+        return 2
+    OUT.mkdir(parents=True, exist_ok=True)
+    RESULTS = OUT / "results.json"
+    print(f"reproduce: writing into {OUT}", flush=True)
     t0 = time.perf_counter()
     res: dict = json.loads(RESULTS.read_text()) if RESULTS.exists() and args.figure else {}
     todo = args.figure or list(STEPS)
@@ -773,15 +789,17 @@ def main(argv: list[str] | None = None) -> int:
                       "class_map": [MAP_TRANSIENT, MAP_MEASURE], "basin": [150.0, 50.0], "dt": 1e-3}
     RESULTS.write_text(json.dumps(_jsonable(res), indent=1))
     print(f"  wrote {RESULTS.name}")
-    if not args.no_report:
-        sys.path.insert(0, str(OUT))
-        import report
+    missing = [k for k in STEPS if k not in timings]
+    if not args.no_report and missing:
+        print(f"  REPORT.md not rendered: {RESULTS} lacks figures {missing} (run them into this directory)")
+    elif not args.no_report:
+        from flutter_gym.paper import report
 
         (OUT / "REPORT.md").write_text(report.render(json.loads(RESULTS.read_text())))
         print("  wrote REPORT.md")
     if _POOL is not None:
         _POOL.shutdown()
-    print(f"reproduce.py: total {total:.1f} s")
+    print(f"reproduce: total {total:.1f} s")
     return 0
 
 
