@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import math
 import runpy
@@ -149,6 +151,20 @@ def _short(p: PanelParams) -> str:
     return f"lam={p.lam:g}, Rx={p.rx / math.pi**2:g} pi^2, P={p.pressure:g}, N={p.n_modes}"
 
 
+class _Tee(io.TextIOBase):
+    """A text stream that forwards to ``stream`` and keeps a copy of the text."""
+
+    def __init__(self, stream: io.TextIOBase) -> None:
+        self.stream, self.parts = stream, []
+
+    def write(self, text: str) -> int:
+        self.parts.append(text)
+        return self.stream.write(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .paths import source_checkout
 
@@ -157,9 +173,17 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if script is None or not script.exists():
         print("flutter-gym bench: scripts/bench.py is part of the source checkout; run from a clone", file=sys.stderr)
         return 2
-    sys.argv = [str(script)] + (["--quick"] if args.quick else []) + sum((["--only", s] for s in args.only or []), [])
-    runpy.run_path(str(script), run_name="__main__")
-    return 0
+    argv = (["--quick"] if args.quick else []) + sum((["--only", s] for s in args.only or []), [])
+    bench_main = runpy.run_path(str(script), run_name="flutter_gym_bench")["main"]
+    if not args.json:
+        return int(bench_main(argv) or 0)
+    tee = _Tee(sys.stderr)  # the tables go to stderr as they are printed, and into the document
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(tee):
+        rc = int(bench_main(argv) or 0)
+    print(json.dumps({"returncode": rc, "quick": bool(args.quick), "sections": args.only or "all",
+                      "seconds": time.perf_counter() - t0, "output": "".join(tee.parts).splitlines()}, indent=2))
+    return rc
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -202,19 +226,23 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="run scripts/bench.py (speed ratios side by side)")
     bench.add_argument("--quick", action="store_true")
     bench.add_argument("--only", action="append", help="section name (core, flutter, sweeps, env)")
+    bench.add_argument("--json", action="store_true",
+                       help="print one JSON document holding the printed tables (shown on stderr as they run)")
     bench.set_defaults(func=_cmd_bench)
     return ap
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if getattr(args, "tail", 0.5) is not None and not 0.0 < getattr(args, "tail", 0.5) <= 1.0:
-        print(f"flutter-gym: --tail must be in (0, 1], got {args.tail!r}", file=sys.stderr)
-        return 2
     try:
+        tail = getattr(args, "tail", None)
+        if tail is not None and not 0.0 < tail <= 1.0:
+            raise ValueError(f"--tail must be in (0, 1], got {tail!r}")
         return int(args.func(args) or 0)
     except (ValueError, TypeError) as err:
         print(f"flutter-gym {args.command}: {err}", file=sys.stderr)
+        if getattr(args, "json", False):  # the caller still gets one document
+            print(json.dumps({"error": str(err)}))
         return 2
 
 
