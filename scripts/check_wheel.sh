@@ -26,6 +26,7 @@ if git -C "$root" rev-parse --git-dir >/dev/null 2>&1; then
 else
   (cd "$root" && tar --exclude=./.venv --exclude=./build --exclude=./dist -cf - .) | tar -xf - -C "$tmp/src"
 fi
+"$py" -c 'import setuptools' 2>/dev/null || { echo "check_wheel: $py lacks setuptools (the test extra)" >&2; exit 1; }
 "$py" -m pip wheel -q --no-deps --no-build-isolation "$tmp/src" -w "$tmp/dist" >&2
 wheel="$(ls "$tmp"/dist/flutter_gym-*.whl)"
 t_built=$SECONDS
@@ -56,6 +57,17 @@ kinds = [row["kind"] for row in doc["policies"]]
 where = Path(flutter_gym.__file__).resolve()
 assert where.is_relative_to(Path(sys.argv[2]).resolve()), f"flutter_gym imported from {where}"
 assert kinds.count("scripted") >= 3 and kinds.count("learned") >= 1, kinds
+from flutter_gym import paths  # the installed package: its data, and never a default output
+
+assert paths.is_installed() and paths.source_checkout() is None
+assert all(paths.hyperparams_file(a).is_file() for a in ("ppo", "sac", "td3", "ppo_expert"))
+for refused in (paths.default_ship_dir, paths.paper_report_dir):
+    try:
+        refused()
+    except ValueError:
+        pass
+    else:
+        raise AssertionError(f"{refused.__name__} accepted the installed package")
 print(f"check_wheel: {kinds.count('scripted')} scripted + {kinds.count('learned')} learned rows "
       f"from {where.parent}", file=sys.stderr)
 EOF
