@@ -61,7 +61,7 @@ def load_hyperparams(algo: str, path: str | Path | None = None, env_id: str = EN
 
     if algo not in ALGOS:
         raise ValueError(f"train: algo must be one of {sorted(ALGOS)}, got {algo!r}")
-    if path is None or (isinstance(path, str) and re.fullmatch(r"[A-Za-z0-9_]+", path)):
+    if path is None or (isinstance(path, str) and re.fullmatch(r"[A-Za-z0-9_]+", path) and not Path(path).is_file()):
         path = hyperparams_file(path or algo)
     path = Path(path)
     if not path.is_file():
