@@ -71,3 +71,14 @@ def test_license_and_citation_match_the_package():
     assert cff["version"] == flutter_gym.__version__ and cff["license"] == "MIT"
     paper = cff["references"][0]
     assert (paper["journal"], paper["year"], paper["volume"], paper["start"]) == ("AIAA Journal", 1991, 29, 1304)
+
+
+def test_no_reference_to_documents_outside_the_repository():
+    """The model is documented in docs/model.md; no committed text points to a design file
+    that is not part of the repository."""
+    offenders = []
+    for rel in sorted(_committed()):
+        if rel.endswith((".py", ".md", ".yml", ".toml", ".sh", ".cff", ".txt")):
+            if "DESIGN" + ".md" in (ROOT / rel).read_text(errors="replace"):
+                offenders.append(rel)
+    assert offenders == []
