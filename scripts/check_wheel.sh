@@ -45,7 +45,7 @@ t_installed=$SECONDS
 mkdir "$tmp/cwd"
 cd "$tmp/cwd"
 "$tmp/venv/bin/flutter-gym" --version >&2
-"$tmp/venv/bin/flutter-gym" evaluate --episodes 2 --json --plots "" > "$tmp/evaluate.json"
+"$tmp/venv/bin/flutter-gym" evaluate --episodes 2 --randomized-episodes 2 --json --plots "" > "$tmp/evaluate.json"
 "$tmp/venv/bin/python" - "$tmp/evaluate.json" "$fresh" <<'EOF'
 import json, sys
 from pathlib import Path
