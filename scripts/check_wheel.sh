@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The main job from a wheel: build flutter_gym's wheel from the checkout's files, install it
 # into a fresh virtual environment, and from an empty temporary directory run
-# `flutter-gym evaluate --episodes 2 --json`; fail unless it lists >= 3 scripted and >= 1
-# learned policies and flutter_gym was imported from the fresh environment.
+# `flutter-gym evaluate --episodes 2 --task nominal --json`; fail unless it lists >= 3 scripted
+# and >= 1 learned policies and flutter_gym was imported from the fresh environment (the
+# randomized task's shipped data is loaded, not flown: that would double the time).
 #
 # The fresh environment gets the wheel with --no-deps; its dependencies (numpy ... torch,
 # stable-baselines3) are the project venv's, reached through a .pth line that adds the project
@@ -45,7 +46,7 @@ t_installed=$SECONDS
 mkdir "$tmp/cwd"
 cd "$tmp/cwd"
 "$tmp/venv/bin/flutter-gym" --version >&2
-"$tmp/venv/bin/flutter-gym" evaluate --episodes 2 --randomized-episodes 2 --json --plots "" > "$tmp/evaluate.json"
+"$tmp/venv/bin/flutter-gym" evaluate --episodes 2 --task nominal --json --plots "" > "$tmp/evaluate.json"
 "$tmp/venv/bin/python" - "$tmp/evaluate.json" "$fresh" <<'EOF'
 import json, sys
 from pathlib import Path
@@ -61,6 +62,9 @@ from flutter_gym import paths  # the installed package: its data, and never a de
 
 assert paths.is_installed() and paths.source_checkout() is None
 assert all(paths.hyperparams_file(a).is_file() for a in ("ppo", "sac", "td3", "ppo_expert"))
+from flutter_gym.evaluation.randomized import load_randomized_scripted  # the randomized task's data
+
+assert load_randomized_scripted(), "no randomized scripted policy shipped"
 for refused in (paths.default_ship_dir, paths.paper_report_dir):
     try:
         refused()
