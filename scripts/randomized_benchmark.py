@@ -3,7 +3,7 @@ families over grid-search runs, with rliable's IQM and 95 % stratified-bootstrap
 
 Each learned run directory (``flutter-gym train`` output: ``best_model.zip`` +
 ``best_vecnormalize.pkl`` + ``run.json``) is one run of its algorithm; each of the three
-grid-search runs of a scripted family (``agents/scripted/randomized.json``, disjoint training
+grid-search runs of a scripted family (``flutter_gym/data/scripted/randomized.json``, disjoint training
 contexts) is one run of that family. Every run flies the same held-out episodes (seeds
 ``--seed + i``, contexts never seen in training). Scores: task returns (unshaped), a
 (runs x episodes) matrix per algorithm; rliable's ``get_interval_estimates`` with
