@@ -36,7 +36,7 @@ def test_make_without_prior_import_registers():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "PanelFlutterPullUpEnv"
     spec = gym.spec("PanelFlutterPullUp-v0")
-    assert spec.max_episode_steps == 300 and spec.vector_entry_point is not None and spec.entry_point is not None
+    assert spec.max_episode_steps is None and spec.vector_entry_point is not None and spec.entry_point is not None
 
 
 def test_gymnasium_and_sb3_check_env_without_warnings():

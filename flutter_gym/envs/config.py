@@ -7,7 +7,9 @@ values raise ``ValueError`` / ``TypeError`` naming the value and what is allowed
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -22,7 +24,10 @@ __all__ = [
     "PRESETS",
     "STARTS",
     "EnvConfig",
+    "apply_preset",
+    "default_params",
     "panel_time_scale",
+    "params_from",
 ]
 
 #: Starting states (``start=``).
@@ -50,6 +55,40 @@ def panel_time_scale(
     return math.sqrt(rho_m * h * a**4 / d)
 
 
+def default_params() -> PanelParams:
+    """The env's default flight condition: ``lam = 150, Rx = -3 pi^2`` (two limit cycles)."""
+    return PanelParams(lam=150.0, rx=-3.0 * np.pi**2)
+
+
+def params_from(value: object) -> PanelParams:
+    """``params=`` as a :class:`PanelParams` or as plain numbers: a mapping of PanelParams
+    fields (e.g. ``{"lam": 200, "rx": -39.48}``, what an RL Zoo YAML can hold) replacing
+    those of :func:`default_params`."""
+    if isinstance(value, PanelParams):
+        return value
+    if isinstance(value, Mapping):
+        allowed = [f.name for f in fields(PanelParams)]
+        bad = sorted(str(k) for k in value if k not in allowed)
+        if bad:
+            raise ValueError(f"PanelFlutterPullUpEnv: params has unknown field(s) {bad}; allowed: {allowed}")
+        return replace(default_params(), **dict(value))
+    raise TypeError(
+        f"PanelFlutterPullUpEnv: params must be a PanelParams or a dict of its fields, got {value!r}"
+    )
+
+
+def apply_preset(kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """Keyword arguments with ``preset=name`` expanded: ``PRESETS[name]`` under the other
+    keywords (an explicit keyword wins)."""
+    kw = dict(kwargs)
+    if "preset" not in kw:
+        return kw
+    name = kw.pop("preset")
+    if not isinstance(name, str) or name not in PRESETS:
+        raise ValueError(f"PanelFlutterPullUpEnv: preset must be one of {sorted(PRESETS)}, got {name!r}")
+    return {**PRESETS[name], **kw}
+
+
 def _real(name: str, value: object) -> float:
     return real(f"PanelFlutterPullUpEnv: {name}", value)
 
@@ -58,7 +97,7 @@ def _real(name: str, value: object) -> float:
 class EnvConfig:
     """All keyword arguments of the environment (see its docstring, section Arguments)."""
 
-    params: PanelParams = field(default_factory=lambda: PanelParams(lam=150.0, rx=-3.0 * np.pi**2))
+    params: PanelParams = field(default_factory=default_params)
     start: str = "large_lco"
     maneuver_window: float = 20.0
     coast_window: float = 10.0
@@ -81,8 +120,7 @@ class EnvConfig:
     history: float = 2.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.params, PanelParams):
-            raise TypeError(f"PanelFlutterPullUpEnv: params must be a PanelParams, got {self.params!r}")
+        object.__setattr__(self, "params", params_from(self.params))
         for f in fields(self):
             if f.name in ("params", "start", "observation", "sensor_points", "tau_seconds"):
                 continue
@@ -177,7 +215,8 @@ class EnvConfig:
         return min(1.0, self.control_interval / self.chaos_window)
 
 
-#: Documented scenarios: ``gym.make("PanelFlutterPullUp-v0", **PRESETS[name])``.
+#: Documented scenarios: ``gym.make("PanelFlutterPullUp-v0", **PRESETS[name])``, or by name,
+#: ``gym.make("PanelFlutterPullUp-v0", preset=name)`` (what an RL Zoo YAML can hold).
 PRESETS: dict[str, dict[str, object]] = {
     # The paper's base case (Sec. III.G, Figs. 3a/10): two coexisting limit cycles at n = 1;
     # start on the large one, end on the small one while delivering the turn.

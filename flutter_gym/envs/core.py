@@ -28,6 +28,7 @@ __all__ = [
     "RATE_SCALE",
     "BatchCore",
     "check_parallel",
+    "episode_limit",
     "attractor_samples",
     "observation_bounds",
     "observation_map",
@@ -154,6 +155,24 @@ def check_parallel(parallel: Any, who: str) -> None:
         raise ValueError(f"{who}: parallel must be True, False or 'auto', got {parallel!r}")
 
 
+def episode_limit(cfg: EnvConfig, max_episode_steps: Any, who: str) -> int:
+    """The step limit of an episode: ``max_episode_steps`` (an int in [1, episode length])
+    or, for None, the episode length ``(maneuver_window + coast_window) / control_interval``.
+    A larger value raises ``ValueError`` (the episode ends with its windows)."""
+    if max_episode_steps is None:
+        return cfg.episode_steps
+    if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
+        raise ValueError(f"{who}: max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}")
+    if max_episode_steps > cfg.episode_steps:
+        raise ValueError(
+            f"{who}: max_episode_steps={int(max_episode_steps)} is beyond the episode's "
+            f"{cfg.episode_steps} steps ((maneuver_window + coast_window) / control_interval = "
+            f"({cfg.maneuver_window:g} + {cfg.coast_window:g}) / {cfg.control_interval:g}); "
+            f"lengthen coast_window for longer episodes"
+        )
+    return int(max_episode_steps)
+
+
 class BatchCore:
     """B panels with their episode bookkeeping, stepped by one kernel call.
 
@@ -171,16 +190,16 @@ class BatchCore:
     def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None,
                  parallel: bool | str = "auto") -> None:
         check_parallel(parallel, "BatchCore")
+        self.parallel = parallel
         self.cfg = cfg
         self.num = num
         n = cfg.params.n_modes
         self.nx = 2 * n
-        self.mod = env_kernels(n)
         self.coef = kernels.pack(coefficients(cfg.params))
         self.M = np.ascontiguousarray(observation_map(cfg))
         self.k_state = self.M.shape[0]
         self.obs_dim = self.k_state + N_EXTRA
-        self.limit = cfg.episode_steps if max_episode_steps is None else min(cfg.episode_steps, int(max_episode_steps))
+        self.limit = episode_limit(cfg, max_episode_steps, "BatchCore")
         self.cfgv = config_vector(cfg, self.limit)
         self.rec_every = int(self.cfgv[ENV_CFG.index("rec_every")])
         self.rec_every = min(self.rec_every, cfg.substeps)  # at least one record per step
@@ -197,14 +216,48 @@ class BatchCore:
         self.obs = np.zeros((b, self.obs_dim), dtype=np.float32)
         self.stats = np.zeros((b, len(ENV_STATS)))
         self.wrec = np.zeros((b, self.n_rec, 2))
+        self._bind()
+
+    def _bind(self) -> None:
+        """The kernel module, the step function and its argument tuple (not pickled)."""
+        self.mod = env_kernels(self.cfg.params.n_modes)
         self.fn = self.mod.env_step
-        if num > ENV_BLOCK and numba.get_num_threads() > 1:
-            if parallel == "auto":
+        if self.num > ENV_BLOCK and numba.get_num_threads() > 1:
+            if self.parallel == "auto":
                 self.fn = FasterOf(self.mod.env_step, self.mod.env_step_parallel)
-            elif parallel:
+            elif self.parallel:
                 self.fn = self.mod.env_step_parallel
         self.args = (self.coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
                      self.obs, self.stats, self.wrec)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for name in ("mod", "fn", "args"):
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind()
+
+    def lane_state(self, i: int) -> dict[str, Any]:
+        """Copies of lane i's panel state, shadow direction, n, bookkeeping and observation."""
+        return {"x": self.x[i].copy(), "y": self.y[i].copy(), "nload": float(self.nload[i]),
+                "book": self.book[i].copy(), "obs": self.obs[i].copy()}
+
+    def set_lane_state(self, i: int, x: np.ndarray, y: np.ndarray, nload: float, book: np.ndarray,
+                       obs: np.ndarray) -> None:
+        """Put lane i in a state taken by :meth:`lane_state` (shapes checked)."""
+        shapes = {"x": (np.shape(x), (self.nx,)), "y": (np.shape(y), (self.nx,)),
+                  "book": (np.shape(book), self.book.shape[1:]), "obs": (np.shape(obs), (self.obs_dim,))}
+        for name, (got, want) in shapes.items():
+            if got != want:
+                raise ValueError(f"set_state: snapshot {name} has shape {got}, this env needs {want}")
+        self.x[i] = x
+        self.y[i] = y
+        self.nload[i] = nload
+        self.book[i] = book
+        self.obs[i] = obs
 
     def reset_lane(self, i: int, x0: np.ndarray) -> None:
         """Put lane i at the start of an episode from state x0 and fill its observation."""

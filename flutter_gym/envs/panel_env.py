@@ -12,9 +12,12 @@ import numpy as np
 from gymnasium import spaces
 
 from ..params import coefficients
-from .config import EnvConfig
-from .core import RECORD_SPACING, BatchCore, start_state
+from .config import EnvConfig, apply_preset
+from .core import RECORD_SPACING, BatchCore, episode_limit, start_state
+from .registration import requested_time_limit
+from .rendering import FrameRenderer, frame_title
 from .rewards import TERM_NAMES
+from .snapshot import EnvSnapshot, restore_rng, rng_state
 
 __all__ = ["PanelFlutterPullUpEnv", "check_action", "parse_config"]
 
@@ -22,12 +25,14 @@ _REASONS = ("", "diverged", "structural_limit", "time_limit")
 
 
 def parse_config(kwargs: dict[str, Any]) -> EnvConfig:
-    """An :class:`EnvConfig` from keyword arguments (unknown names raise ``TypeError``)."""
+    """An :class:`EnvConfig` from keyword arguments (``preset=name`` expanded first; unknown
+    names raise ``TypeError``)."""
+    kwargs = apply_preset(kwargs)
     known = set(EnvConfig.__dataclass_fields__)
     unknown = sorted(set(kwargs) - known)
     if unknown:
         raise TypeError(
-            f"PanelFlutterPullUpEnv: unknown keyword argument(s) {unknown}; allowed: {sorted(known)}"
+            f"PanelFlutterPullUpEnv: unknown keyword argument(s) {unknown}; allowed: {sorted(known | {'preset'})}"
         )
     return EnvConfig(**kwargs)
 
@@ -129,8 +134,9 @@ class PanelFlutterPullUpEnv(gym.Env):
     2.8 times the largest value, 0.886, of the study's open-loop policies;
     ``info["reason"] = "structural_limit"``) or the state diverges (non-finite or
     ``|w/h| > 1e6``; ``"diverged"``). Truncated after ``maneuver_window + coast_window``
-    (default 20 + 10 tau = 300 steps of 0.1 tau; registered ``max_episode_steps=300``;
-    pass ``max_episode_steps`` to ``gym.make`` when you change the windows).
+    (default 20 + 10 tau = 300 steps of 0.1 tau) by the env itself, whatever the windows
+    (``info["reason"] = "time_limit"``); ``gym.make(..., max_episode_steps=k)`` ends it
+    after k steps, and a k beyond the episode raises ``ValueError``.
 
     ## Arguments
     ``gym.make("PanelFlutterPullUp-v0", **kwargs)``, all validated (``ValueError`` naming
@@ -141,7 +147,17 @@ class PanelFlutterPullUpEnv(gym.Env):
     ``w_deflection, w_chaos, w_effort, w_turn, w_termination``, ``chaos_window`` (5 tau),
     ``structural_limit`` (2.5), ``observation`` ("full" | "sensors"), ``sensor_points``,
     ``history`` (tau of deflection history drawn by ``render``), ``render_mode``
-    (None | "rgb_array" | "human"). Scenarios: :data:`flutter_gym.envs.PRESETS`.
+    (None | "rgb_array" | "human"). ``params`` may also be a dict of PanelParams fields
+    replacing those of the default (``{"lam": 200, "rx": -39.48}``). Scenarios:
+    :data:`flutter_gym.envs.PRESETS`, also by name: ``preset="chaotic"``.
+
+    ## Snapshots
+    ``get_state()`` returns an :class:`~flutter_gym.envs.snapshot.EnvSnapshot` (picklable,
+    under 2 kB) of everything that defines the future: the panel state, the shadow
+    trajectory of the chaos estimate, n, the step count, turn impulse, chaos average and
+    previous command, the generator of the next starting state, and the render history.
+    ``set_state(s)`` restores it; the env then continues bit for bit, across ``reset()``
+    too. ``copy.deepcopy`` and ``pickle`` copy the whole env.
 
     ## Vectorized environment
     ``gym.make_vec("PanelFlutterPullUp-v0", num_envs=K)`` returns the native
@@ -170,20 +186,62 @@ class PanelFlutterPullUpEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._span = cfg.n_max - cfg.n_min
         self._sensor = np.asarray(coefficients(cfg.params).sensor)
+        self._bind_views()
+        self._interval = cfg.control_interval
+        self._started = False
+        self._renderer = None
+        self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
+        self._hist_len = 0
+        self._human = None
+        limit = requested_time_limit()
+        if limit is not None:
+            episode_limit(cfg, limit, "gym.make('PanelFlutterPullUp-v0')")
+
+    def _bind_views(self) -> None:
+        """Views of lane 0 of the batch core and its step function (rebuilt on unpickling)."""
+        core = self._core
         self._stats_row = core.stats[0]
         self._obs_row = core.obs[0]
         self._x_row = core.x[0]
         self._nload_row = core.nload[0:1]
         self._act = core.act
         self._book_row = core.book[0]
-        self._interval = cfg.control_interval
         self._args = core.args
         self._fn = core.mod.env_step
-        self._started = False
-        self._renderer = None
-        self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
+
+    # ---- snapshots and pickling -----------------------------------------------------------
+    def get_state(self) -> EnvSnapshot:
+        """A snapshot of everything that defines the future (see :class:`EnvSnapshot`):
+        ``set_state`` of it, here or in another env of the same configuration, continues
+        bit for bit, the next ``reset`` included."""
+        hist = self._hist[self._hist.shape[0] - self._hist_len:].copy() if self.render_mode is not None else None
+        return EnvSnapshot(**self._core.lane_state(0), rng=rng_state(self.np_random), started=self._started,
+                           history=hist)
+
+    def set_state(self, state: EnvSnapshot) -> None:
+        """Restore a snapshot taken by :meth:`get_state`."""
+        if not isinstance(state, EnvSnapshot):
+            raise ValueError(f"PanelFlutterPullUpEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
+        self._core.set_lane_state(0, state.x, state.y, state.nload, state.book, state.obs)
+        self._np_random = restore_rng(state.rng, self._np_random)
+        self._started = bool(state.started)
         self._hist_len = 0
-        self._human = None
+        if state.history is not None and self.render_mode is not None:
+            tail = np.asarray(state.history)[-self._hist.shape[0]:]
+            self._hist[self._hist.shape[0] - tail.shape[0]:] = tail
+            self._hist_len = tail.shape[0]
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for name in ("_stats_row", "_obs_row", "_x_row", "_nload_row", "_act", "_book_row", "_args", "_fn"):
+            state.pop(name, None)
+        state["_renderer"] = None  # a matplotlib figure: rebuilt on the next render
+        state["_human"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     # ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -283,14 +341,9 @@ class PanelFlutterPullUpEnv(gym.Env):
             gym.logger.warn("PanelFlutterPullUpEnv.render() called without a render_mode")
             return None
         if self._renderer is None:
-            from .rendering import FrameRenderer
-
             self._renderer = FrameRenderer(self.params.n_modes, self.params.sensor_z, self.cfg.history)
         cfg = self.cfg
-        title = (
-            f"tau = {self._book_row[0] * cfg.control_interval:5.1f}   n = {float(self._core.nload[0]):4.2f}   "
-            f"turn {100.0 * self._book_row[1] / cfg.required_turn:5.1f} %   lambda_hat = {self._book_row[2]:+.2f}"
-        )
+        title = frame_title(cfg.control_interval, cfg.required_turn, self._book_row, float(self._core.nload[0]))
         hist = self._hist[self._hist.shape[0] - self._hist_len:]
         frame = self._renderer.frame(self._core.x[0], hist, self._core.rec_every * cfg.dt, title)
         if self.render_mode == "rgb_array":

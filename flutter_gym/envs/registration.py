@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
-__all__ = ["ENV_ID", "register_envs"]
+import sys
+
+__all__ = ["ENV_ID", "register_envs", "requested_time_limit"]
 
 ENV_ID = "PanelFlutterPullUp-v0"
-#: Default episode length in control steps: (20 + 10) tau / 0.1 tau.
-MAX_EPISODE_STEPS = 300
 
 
 def register_envs() -> None:
-    """Register the environment (idempotent)."""
+    """Register the environment (idempotent).
+
+    No ``max_episode_steps`` is registered: the env ends its episode itself at the end of
+    its windows (``truncated``, ``info["reason"] == "time_limit"``), whatever they are, so
+    ``gym.make`` adds no ``TimeLimit`` unless asked; ``gym.make(..., max_episode_steps=k)``
+    with k up to the episode length ends episodes earlier, a larger k is a ``ValueError``.
+    """
     import gymnasium
 
     if ENV_ID in gymnasium.registry:
@@ -19,5 +25,26 @@ def register_envs() -> None:
         ENV_ID,
         entry_point="flutter_gym.envs.panel_env:PanelFlutterPullUpEnv",
         vector_entry_point="flutter_gym.envs.vector_env:PanelFlutterPullUpVectorEnv",
-        max_episode_steps=MAX_EPISODE_STEPS,
     )
+
+
+def requested_time_limit(depth: int = 12) -> int | None:
+    """The ``max_episode_steps`` of the ``gymnasium.make`` call constructing the env now
+    or else the registered one (None outside ``gymnasium.make`` or when it adds no
+    ``TimeLimit``).
+
+    ``gymnasium.make`` keeps that argument for the ``TimeLimit`` wrapper it puts around the
+    env after building it, so the env reads it from the calling frame to refuse a limit
+    beyond its episode instead of ending earlier without a word.
+    """
+    frame = sys._getframe(1)
+    for _ in range(depth):
+        frame = frame.f_back
+        if frame is None:
+            return None
+        if frame.f_code.co_name == "make" and frame.f_globals.get("__name__") == "gymnasium.envs.registration":
+            value = frame.f_locals.get("max_episode_steps")
+            if value is None:  # the registered limit, if any
+                value = getattr(frame.f_locals.get("env_spec"), "max_episode_steps", None)
+            return value if isinstance(value, int) and not isinstance(value, bool) and value > 0 else None
+    return None

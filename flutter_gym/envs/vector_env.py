@@ -13,9 +13,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..params import coefficients
-from .core import BatchCore, check_parallel, observation_bounds, start_state
+from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
 from .panel_env import parse_config
+from .rendering import LaneVideo
 from .rewards import TERM_NAMES
+from .snapshot import EnvSnapshot, restore_rng, rng_state
 
 __all__ = ["PanelFlutterPullUpVectorEnv", "check_actions", "lane_seeds"]
 
@@ -72,27 +74,29 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
     (default) takes whichever has been faster in this run, ``True`` / ``False`` force one;
     the numbers are the same). NEXT_STEP autoreset: the step after a lane ends
     resets it (its action ignored, reward 0). Its own time limit: ``max_episode_steps``
-    (default and maximum the episode length). Lane i equals a scalar env reset with
+    (default and maximum the episode length; a larger value raises ``ValueError``).
+    ``render_mode="rgb_array"``: ``render()`` draws every lane, lane 0 first. ``get_state(i)`` /
+    ``set_state(i, s)``: snapshots per lane. Lane i equals a scalar env reset with
     ``seed + i``, bit for bit. Keyword arguments as the scalar env.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": [], "render_fps": 30}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
                  parallel: bool | str = "auto", **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"PanelFlutterPullUpVectorEnv: num_envs must be an int >= 1, got {num_envs!r}")
-        if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1
-        ):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}")
-        if render_mode is not None:
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: render_mode must be None (render a scalar env), got {render_mode!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"PanelFlutterPullUpVectorEnv: render_mode must be None or one of {self.metadata['render_modes']} "
+                f"(lane 0 is drawn), got {render_mode!r}"
+            )
         self.cfg = cfg = parse_config(kwargs)
         self.params = cfg.params
         self.num_envs = int(num_envs)
-        self.render_mode = None
+        self.render_mode = render_mode
         check_parallel(parallel, "PanelFlutterPullUpVectorEnv")
+        episode_limit(cfg, max_episode_steps, "PanelFlutterPullUpVectorEnv")
         self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps, parallel)
         low, high = observation_bounds(cfg, core.k_state)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -103,6 +107,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._sensor = np.asarray(coefficients(cfg.params).sensor)
         self._ones = np.ones(self.num_envs, dtype=bool)
+        self._video = LaneVideo(cfg, RECORD_SPACING, core.rec_every, self.num_envs) if render_mode is not None else None
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         seeds = lane_seeds(seed, self.num_envs)
@@ -126,6 +131,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
             self.core.reset_lane(int(i), start_state(self.cfg, self._rngs[i], start))
         self._autoreset[mask] = False
+        if self._video is not None:
+            self._video.clear(mask)
         return self.core.obs.copy(), self._reset_info()
 
     def _reset_info(self) -> dict[str, Any]:
@@ -197,11 +204,62 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
             info["lyapunov_step"][idx] = 0.0
             info["time"][idx] = 0.0
             info["reason"][idx] = ""
+        if self._video is not None:
+            self._video.record(core.wrec)
+            self._video.clear(redo)
         self._autoreset = terminated | truncated
         return core.obs.copy(), reward, terminated, truncated, _with_masks(info, self._ones)
 
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """The ``rgb_array`` frames of the lanes, lane 0 first (as the scalar env draws
+        them; gymnasium's vector ``RecordVideo(record_first_only=True)`` keeps lane 0);
+        None without a render_mode."""
+        if self._video is None:
+            return None
+        core = self.core
+        return tuple(self._video.frame(i, core.x[i], float(core.nload[i]), core.book[i]) for i in range(self.num_envs))
+
+    # ---- snapshots ------------------------------------------------------------------------
+    def get_state(self, index: int | None = None) -> EnvSnapshot | list[EnvSnapshot]:
+        """The snapshot of lane ``index`` (see :meth:`PanelFlutterPullUpEnv.get_state`), or
+        with None a list of every lane's. ``started`` is False for a lane that the next
+        step resets (NEXT_STEP autoreset)."""
+        if index is None:
+            return [self.get_state(i) for i in range(self.num_envs)]
+        i = self._lane(index)
+        hist = self._video.tail(i) if self._video is not None else None
+        rng = rng_state(self._rngs[i]) if self._rngs else None
+        return EnvSnapshot(**self.core.lane_state(i), rng=rng, started=not bool(self._autoreset[i]), history=hist)
+
+    def set_state(self, index: int | None, state: EnvSnapshot | list[EnvSnapshot]) -> None:
+        """Restore lane ``index`` from a snapshot (of this or any env of the same
+        configuration), or with None every lane from a list of ``num_envs`` snapshots."""
+        if index is None:
+            states = list(state)  # type: ignore[arg-type]
+            if len(states) != self.num_envs:
+                raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got {len(states)}")
+            for i, s in enumerate(states):
+                self.set_state(i, s)
+            return
+        i = self._lane(index)
+        if not isinstance(state, EnvSnapshot):
+            raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
+        self.core.set_lane_state(i, state.x, state.y, state.nload, state.book, state.obs)
+        if not self._rngs:
+            self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self._rngs[i] = restore_rng(state.rng, self._rngs[i])  # type: ignore[assignment]
+        self._autoreset[i] = not state.started
+        if self._video is not None:
+            self._video.set_tail(i, state.history)
+
+    def _lane(self, index: Any) -> int:
+        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < self.num_envs:
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: lane index must be an int in [0, {self.num_envs}), got {index!r}")
+        return int(index)
+
     def close_extras(self, **kwargs: Any) -> None:
-        pass
+        if self._video is not None:
+            self._video.close()
 
 
 def _with_masks(info: dict[str, Any], ones: np.ndarray) -> dict[str, Any]:
