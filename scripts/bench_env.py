@@ -82,7 +82,7 @@ def run(quick: bool = False) -> None:
     t_step, t_kern = steps[i_best], kerns[i_best]
     over = t_step - t_kern
     env._fn = kernel
-    wrapped = gym.make("PanelFlutterPullUp-v0", maneuver_window=1.0e5, max_episode_steps=10**9)
+    wrapped = gym.make("PanelFlutterPullUp-v0", maneuver_window=1.0e5)
     wrapped.reset(seed=0)
     t_wrapped = _best(lambda: wrapped.step(act), n, reps)
     print(f"scalar env.step      {t_step * 1e6:8.1f} us   integration {t_kern * 1e6:6.1f} us   "
@@ -91,7 +91,7 @@ def run(quick: bool = False) -> None:
     print(f"gym.make(...).step   {t_wrapped * 1e6:8.1f} us   (with Gymnasium's wrappers)")
 
     # ---- native vector env vs SyncVectorEnv ---------------------------------------------
-    kw = dict(maneuver_window=1.0e5, max_episode_steps=10**9)
+    kw = dict(maneuver_window=1.0e5)
     acts = np.full((k, 1), 0.2, dtype=np.float32)
     nv = 10 if quick else 40
     with warnings.catch_warnings():
