@@ -130,6 +130,8 @@ def test_render_history_restored():
     env.set_state(snap)
     env.step(ACTIONS[5])
     assert np.array_equal(env.render(), frame)
+    twin = copy.deepcopy(env)  # the figure is not copied: the twin draws its own
+    assert twin._renderer is None and np.array_equal(twin.render(), frame)
 
 
 def _vec_run(venv, actions):

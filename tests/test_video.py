@@ -95,3 +95,7 @@ def test_render_mode_checked():
     with pytest.raises(ValueError, match="render_mode"):
         make_sb3_vec_env(2, render_mode="human", **SHORT)
     assert PanelFlutterPullUpVectorEnv(2, **SHORT).render() is None
+    venv = gym.make_vec("PanelFlutterPullUp-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                        render_mode="rgb_array", **SHORT)
+    venv.reset(seed=0)
+    assert venv.render_mode == "rgb_array" and [f.shape for f in venv.render()] == [(360, 960, 3)] * 2

@@ -193,7 +193,7 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
         self._hist_len = 0
         self._human = None
-        limit = requested_time_limit()
+        limit = requested_time_limit(PanelFlutterPullUpEnv)
         if limit is not None:
             episode_limit(cfg, limit, "gym.make('PanelFlutterPullUp-v0')")
 

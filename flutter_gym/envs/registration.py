@@ -28,10 +28,10 @@ def register_envs() -> None:
     )
 
 
-def requested_time_limit(depth: int = 12) -> int | None:
-    """The ``max_episode_steps`` of the ``gymnasium.make`` call constructing the env now
-    or else the registered one (None outside ``gymnasium.make`` or when it adds no
-    ``TimeLimit``).
+def requested_time_limit(env_class: type, depth: int = 12) -> int | None:
+    """The ``max_episode_steps`` of the ``gymnasium.make`` call constructing an
+    ``env_class`` (or subclass) now, or else the registered one (None outside
+    ``gymnasium.make``, for another env's ``make`` or when it adds no ``TimeLimit``).
 
     ``gymnasium.make`` keeps that argument for the ``TimeLimit`` wrapper it puts around the
     env after building it, so the env reads it from the calling frame to refuse a limit
@@ -43,6 +43,9 @@ def requested_time_limit(depth: int = 12) -> int | None:
         if frame is None:
             return None
         if frame.f_code.co_name == "make" and frame.f_globals.get("__name__") == "gymnasium.envs.registration":
+            creator = frame.f_locals.get("env_creator")
+            if not (isinstance(creator, type) and issubclass(creator, env_class)):
+                return None
             value = frame.f_locals.get("max_episode_steps")
             if value is None:  # the registered limit, if any
                 value = getattr(frame.f_locals.get("env_spec"), "max_episode_steps", None)
