@@ -220,3 +220,56 @@ def test_sb3_lane_snapshot_env_method_and_pickle():
     for r, a in zip(ref, acts[10:75]):
         obs, rew, done, infos = sb.step(a)
         assert np.array_equal(obs[0], r[0][2]) and rew[0] == r[1][2] and done[0] == r[2][2]
+
+
+RID = "PanelFlutterPullUpRandomized-v0"
+RSHORT = dict(SHORT, transient=1.0, context_in_obs=True)
+
+
+def test_randomized_snapshot_holds_the_context_and_continues_bit_for_bit():
+    env = gym.make(RID, **RSHORT).unwrapped
+    env.reset(seed=12)
+    for a in ACTIONS[:9]:
+        env.step(a)
+    snap = env.get_state()
+    assert snap.context == env._context and set(snap.extra) == {"context", "noise", "context_obs"}
+    ref = _scalar_run(env, ACTIONS[9:70])  # new contexts drawn at the resets
+    fresh = gym.make(RID, **RSHORT).unwrapped
+    fresh.reset(seed=0)  # another context
+    fresh.set_state(pickle.loads(pickle.dumps(snap)))
+    assert fresh._context == snap.context and fresh.params.lam == snap.context["lam"]
+    assert _same(ref, _scalar_run(fresh, ACTIONS[9:70]))
+    # a snapshot of the plain env has no context to restore
+    plain = gym.make("PanelFlutterPullUp-v0", observation="sensors", **SHORT).unwrapped
+    plain.reset(seed=0)
+    with pytest.raises(ValueError, match="no context"):
+        fresh.set_state(plain.get_state())
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_randomized_envs_copy(how):
+    dup = copy.deepcopy if how == "deepcopy" else (lambda e: pickle.loads(pickle.dumps(e)))
+    env = gym.make(RID, **RSHORT).unwrapped
+    env.reset(seed=4)
+    env.step(ACTIONS[0])
+    twin = dup(env)
+    assert _same(_scalar_run(env, ACTIONS[1:50]), _scalar_run(twin, ACTIONS[1:50]))
+    venv = gym.make_vec(RID, num_envs=3, vectorization_mode="vector_entry_point", **RSHORT).unwrapped
+    venv.reset(seed=4)
+    vtwin = dup(venv)
+    assert _same(_vec_run(venv, ACTIONS[:45]), _vec_run(vtwin, ACTIONS[:45]))
+
+
+def test_randomized_vector_lane_into_scalar_env():
+    venv = gym.make_vec(RID, num_envs=2, vectorization_mode="vector_entry_point", **RSHORT).unwrapped
+    venv.reset(seed=30)
+    for a in ACTIONS[:6]:
+        venv.step(np.repeat(a[None], 2, axis=0))
+    lane = venv.get_state(1)
+    ref = _vec_run(venv, ACTIONS[6:20])
+    env = gym.make(RID, **RSHORT).unwrapped
+    env.reset(seed=0)
+    env.set_state(lane)
+    for r, a in zip(ref, ACTIONS[6:20]):
+        obs, rew, *_ = env.step(a)
+        assert np.array_equal(obs, r[0][1]) and rew == r[1][1]

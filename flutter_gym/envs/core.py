@@ -149,6 +149,15 @@ def config_vector(cfg: EnvConfig, limit_steps: int) -> np.ndarray:
     return np.array([float(values[name]) for name in ENV_CFG])
 
 
+def lane_shared_mask(n: int) -> np.ndarray:
+    """Entries of the packed coefficients that every lane of ``env_step_lanes`` shares
+    (``kappa``, ``cubic``, ``s2``, the sensor): all but G, p, d, v, delta, gamma, lam."""
+    mask = np.zeros(kernels.coef_size(n), dtype=bool)
+    mask[n * n + 3 * n:n * n + 6 * n] = True  # cubic, s2, sensor
+    mask[-1] = True  # kappa
+    return mask
+
+
 def check_parallel(parallel: Any, who: str) -> None:
     """``parallel`` must be True, False or "auto" (ValueError naming the value otherwise)."""
     if not (isinstance(parallel, bool) or (isinstance(parallel, str) and parallel == "auto")):
@@ -188,7 +197,7 @@ class BatchCore:
     """
 
     def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None,
-                 parallel: bool | str = "auto") -> None:
+                 parallel: bool | str = "auto", per_lane: bool = False) -> None:
         check_parallel(parallel, "BatchCore")
         self.parallel = parallel
         self.cfg = cfg
@@ -216,19 +225,42 @@ class BatchCore:
         self.obs = np.zeros((b, self.obs_dim), dtype=np.float32)
         self.stats = np.zeros((b, len(ENV_STATS)))
         self.wrec = np.zeros((b, self.n_rec, 2))
+        self.per_lane = bool(per_lane)
+        if self.per_lane:
+            # one coefficient row per lane (set_lane_coefficients); env_step_lanes
+            self.coefs = np.tile(self.coef, (b, 1))
+            self._shared_mask = lane_shared_mask(n)
         self._bind()
 
     def _bind(self) -> None:
         """The kernel module, the step function and its argument tuple (not pickled)."""
         self.mod = env_kernels(self.cfg.params.n_modes)
-        self.fn = self.mod.env_step
+        serial, threaded = self.mod.env_step, self.mod.env_step_parallel
+        coef = self.coef
+        if self.per_lane:
+            serial, threaded = self.mod.env_step_lanes, self.mod.env_step_lanes_parallel
+            coef = self.coefs
+        self.fn = serial
         if self.num > ENV_BLOCK and numba.get_num_threads() > 1:
             if self.parallel == "auto":
-                self.fn = FasterOf(self.mod.env_step, self.mod.env_step_parallel)
+                self.fn = FasterOf(serial, threaded)
             elif self.parallel:
-                self.fn = self.mod.env_step_parallel
-        self.args = (self.coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
+                self.fn = threaded
+        self.args = (coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
                      self.obs, self.stats, self.wrec)
+
+    def set_lane_coefficients(self, i: int, packed: np.ndarray) -> None:
+        """Give lane i its own packed coefficients (a ``per_lane`` core only); lanes may
+        differ in the flight condition, not in the panel (ValueError otherwise)."""
+        if not self.per_lane:
+            raise ValueError("BatchCore.set_lane_coefficients: this core shares one set of coefficients "
+                             "(construct it with per_lane=True)")
+        m = self._shared_mask
+        if packed.shape != self.coef.shape or not np.array_equal(packed[m], self.coef[m]):
+            raise ValueError("BatchCore.set_lane_coefficients: a lane's coefficients must have the core's "
+                             f"shape {self.coef.shape} and its kappa, sensor (alpha, nu, n_modes, sensor_z); "
+                             "flight-condition entries (lam, rx, pressure, mach, mu_over_mach) may differ")
+        self.coefs[i] = packed
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()

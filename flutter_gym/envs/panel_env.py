@@ -171,6 +171,8 @@ class PanelFlutterPullUpEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+    #: One coefficient row per lane (subclasses whose episodes change the flight condition).
+    _per_lane = False
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -181,7 +183,7 @@ class PanelFlutterPullUpEnv(gym.Env):
         self.cfg = cfg = parse_config(kwargs)
         self.render_mode = render_mode
         self.params = cfg.params
-        self._core = core = BatchCore(cfg, 1)
+        self._core = core = BatchCore(cfg, 1, per_lane=self._per_lane)
         self.observation_space = spaces.Box(*_bounds(core), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._span = cfg.n_max - cfg.n_min
@@ -195,7 +197,7 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._human = None
         limit = requested_time_limit(PanelFlutterPullUpEnv)
         if limit is not None:
-            episode_limit(cfg, limit, "gym.make('PanelFlutterPullUp-v0')")
+            episode_limit(cfg, limit, type(self).__name__)
 
     def _bind_views(self) -> None:
         """Views of lane 0 of the batch core and its step function (rebuilt on unpickling)."""
@@ -207,7 +209,7 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._act = core.act
         self._book_row = core.book[0]
         self._args = core.args
-        self._fn = core.mod.env_step
+        self._fn = core.fn  # B = 1: the serial kernel
 
     # ---- snapshots and pickling -----------------------------------------------------------
     def get_state(self) -> EnvSnapshot:
@@ -215,8 +217,9 @@ class PanelFlutterPullUpEnv(gym.Env):
         ``set_state`` of it, here or in another env of the same configuration, continues
         bit for bit, the next ``reset`` included."""
         hist = self._hist[self._hist.shape[0] - self._hist_len:].copy() if self.render_mode is not None else None
+        context, extra = self._snapshot_extra()
         return EnvSnapshot(**self._core.lane_state(0), rng=rng_state(self.np_random), started=self._started,
-                           history=hist)
+                           history=hist, context=context, extra=extra)
 
     def set_state(self, state: EnvSnapshot) -> None:
         """Restore a snapshot taken by :meth:`get_state`."""
@@ -230,6 +233,14 @@ class PanelFlutterPullUpEnv(gym.Env):
             tail = np.asarray(state.history)[-self._hist.shape[0]:]
             self._hist[self._hist.shape[0] - tail.shape[0]:] = tail
             self._hist_len = tail.shape[0]
+        self._restore_extra(state)
+
+    def _snapshot_extra(self) -> tuple[Any, dict[str, Any]]:
+        """``(context, extra)`` of a snapshot: the state a subclass adds (none here)."""
+        return None, {}
+
+    def _restore_extra(self, state: EnvSnapshot) -> None:
+        """Restore what :meth:`_snapshot_extra` saved (nothing here)."""
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -272,8 +283,19 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._core.reset_lane(0, x0)
         self._started = True
         self._hist_len = 0
-        w0 = float(self._sensor @ x0[: cfg.params.n_modes])
-        info = {
+        info = self._reset_info(x0)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), info
+
+    def _observation(self) -> np.ndarray:
+        """The observation of the current state (a fresh array)."""
+        return self._obs_row.copy()
+
+    def _reset_info(self, x0: np.ndarray) -> dict[str, Any]:
+        """``info`` at the start of an episode from state x0."""
+        w0 = float(self._sensor @ x0[: self.cfg.params.n_modes])
+        return {
             "panel_state": x0.copy(),
             "load_factor": 1.0,
             "turn_progress": 0.0,
@@ -287,9 +309,6 @@ class PanelFlutterPullUpEnv(gym.Env):
             "time": 0.0,
             "reason": "",
         }
-        if self.render_mode == "human":
-            self.render()
-        return self._obs_row.copy(), info
 
     def step(self, action: Any):
         if not self._started:
@@ -322,7 +341,7 @@ class PanelFlutterPullUpEnv(gym.Env):
             self._record_history()
             if self.render_mode == "human":
                 self.render()
-        return self._obs_row.copy(), reward, terminated, truncated, info
+        return self._observation(), reward, terminated, truncated, info
 
     # ---- rendering --------------------------------------------------------------------
     def _record_history(self) -> None:

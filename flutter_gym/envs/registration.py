@@ -1,31 +1,38 @@
-"""Registration of ``PanelFlutterPullUp-v0`` with Gymnasium (called by ``import flutter_gym``)."""
+"""Registration of ``PanelFlutterPullUp-v0`` and ``PanelFlutterPullUpRandomized-v0`` with Gymnasium (called by ``import flutter_gym``)."""
 
 from __future__ import annotations
 
 import sys
 
-__all__ = ["ENV_ID", "register_envs", "requested_time_limit"]
+__all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "register_envs", "requested_time_limit"]
 
 ENV_ID = "PanelFlutterPullUp-v0"
+RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
 
 
 def register_envs() -> None:
-    """Register the environment (idempotent).
+    """Register the environments (idempotent).
 
-    No ``max_episode_steps`` is registered: the env ends its episode itself at the end of
-    its windows (``truncated``, ``info["reason"] == "time_limit"``), whatever they are, so
-    ``gym.make`` adds no ``TimeLimit`` unless asked; ``gym.make(..., max_episode_steps=k)``
-    with k up to the episode length ends episodes earlier, a larger k is a ``ValueError``.
+    No ``max_episode_steps`` is registered: the envs end their episodes themselves at the
+    end of their windows (``truncated``, ``info["reason"] == "time_limit"``), whatever they
+    are, so ``gym.make`` adds no ``TimeLimit`` unless asked; ``gym.make(...,
+    max_episode_steps=k)`` with k up to the episode length ends episodes earlier, a larger k
+    is a ``ValueError``.
     """
     import gymnasium
 
-    if ENV_ID in gymnasium.registry:
-        return
-    gymnasium.register(
-        ENV_ID,
-        entry_point="flutter_gym.envs.panel_env:PanelFlutterPullUpEnv",
-        vector_entry_point="flutter_gym.envs.vector_env:PanelFlutterPullUpVectorEnv",
-    )
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            ENV_ID,
+            entry_point="flutter_gym.envs.panel_env:PanelFlutterPullUpEnv",
+            vector_entry_point="flutter_gym.envs.vector_env:PanelFlutterPullUpVectorEnv",
+        )
+    if RANDOMIZED_ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            RANDOMIZED_ENV_ID,
+            entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedEnv",
+            vector_entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedVectorEnv",
+        )
 
 
 def requested_time_limit(env_class: type, depth: int = 12) -> int | None:

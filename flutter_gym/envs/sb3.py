@@ -1,14 +1,16 @@
 """An SB3 ``VecEnv`` over the batched kernel of ``PanelFlutterPullUp-v0``.
 
-SB3 does not accept Gymnasium vector envs; this adapter steps the same
-:class:`~flutter_gym.envs.core.BatchCore` as the native vector env, with SB3's same-step
-autoreset (``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]``).
-The class is built on first use (SB3 is an optional dependency) and is importable as
-``flutter_gym.envs.sb3.PanelFlutterSB3VecEnv``, so instances pickle.
+SB3 does not accept Gymnasium vector envs; this adapter steps the lanes of the native
+vector env (its :class:`~flutter_gym.envs.core.BatchCore`, starts, contexts, noise) with
+SB3's same-step autoreset (``infos[i]["terminal_observation"]``,
+``infos[i]["TimeLimit.truncated"]``). The class is built on first use (SB3 is an optional
+dependency) and is importable as ``flutter_gym.envs.sb3.PanelFlutterSB3VecEnv``, so
+instances pickle.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from functools import lru_cache
 from typing import Any
 
@@ -16,12 +18,11 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
-from .panel_env import parse_config
+from .core import RECORD_SPACING, check_parallel
 from .rendering import LaneVideo
 from .rewards import TERM_NAMES
-from .snapshot import EnvSnapshot, restore_rng, rng_state
-from .vector_env import REASON_NAMES, check_actions, lane_seeds
+from .snapshot import EnvSnapshot
+from .vector_env import REASON_NAMES, PanelFlutterPullUpVectorEnv, check_actions, lane_seeds
 
 __all__ = ["make_sb3_vec_env"]
 
@@ -30,16 +31,20 @@ _LANE_METHODS = ("get_state", "set_state", "render")
 
 
 def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: int | None = None,
-                     parallel: bool | str = "auto", render_mode: str | None = None, **env_kwargs: Any):
-    """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``);
-    lane i is seeded ``seed + i`` at the first reset.
+                     randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
+                     **env_kwargs: Any):
+    """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
+    as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``); lane i is seeded
+    ``seed + i`` at the first reset.
 
     ``parallel``: the kernel for more than 16 panels, ``"auto"`` (default: whichever has
     been faster in this run), ``True`` (numba threads) or ``False`` (serial); same numbers.
     ``max_episode_steps``: at most the episode length (``ValueError`` beyond it).
     ``render_mode="rgb_array"``: ``render()`` draws lane 0 (for ``VecVideoRecorder``).
     """
-    return _adapter_class()(num_envs, seed, max_episode_steps, parallel, render_mode, env_kwargs)
+    if not isinstance(randomized, bool):
+        raise ValueError(f"make_sb3_vec_env: randomized must be True or False, got {randomized!r}")
+    return _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
 
 
 def __getattr__(name: str) -> Any:
@@ -64,7 +69,7 @@ def _adapter_class() -> type:
 
         metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
-        def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None,
+        def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, randomized: bool,
                      parallel: bool | str, render_mode: str | None, env_kwargs: dict[str, Any]) -> None:
             if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
                 raise ValueError(f"make_sb3_vec_env: num_envs must be an int >= 1, got {num_envs!r}")
@@ -76,30 +81,36 @@ def _adapter_class() -> type:
                     f"make_sb3_vec_env: render_mode must be None or one of {self.metadata['render_modes']} "
                     f"(lane 0 is drawn), got {render_mode!r}"
                 )
-            self.cfg = cfg = parse_config(env_kwargs)
-            episode_limit(cfg, max_episode_steps, "make_sb3_vec_env")
-            self.params = cfg.params
+            if randomized:
+                from .randomized import PanelFlutterPullUpRandomizedVectorEnv as Lanes
+            else:
+                Lanes = PanelFlutterPullUpVectorEnv
+            # the native vector env owns the lanes (kernel, starts, contexts, noise); this
+            # adapter only changes the autoreset convention
+            self.randomized = randomized
+            self.lanes = Lanes(int(num_envs), max_episode_steps=max_episode_steps, parallel=parallel, **env_kwargs)
+            self.cfg = self.lanes.cfg
+            self.params = self.cfg.params
             self.render_mode = render_mode
-            self.core = BatchCore(cfg, int(num_envs), max_episode_steps, parallel)
-            low, high = observation_bounds(cfg, self.core.k_state)
-            super().__init__(int(num_envs), spaces.Box(low, high, dtype=np.float32),
+            self.core = self.lanes.core
+            super().__init__(int(num_envs), self.lanes.single_observation_space,
                              spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
             self.render_mode = render_mode  # VecEnv.__init__ reads it through get_attr
             self._seeds = lane_seeds(seed, self.num_envs)
-            self._rngs: list[np.random.Generator] = []
             self._actions = np.zeros(self.num_envs)
-            self._video = LaneVideo(cfg, RECORD_SPACING, self.core.rec_every, 1) if render_mode is not None else None
+            self._all = np.arange(self.num_envs)
+            self._video = LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1) if render_mode is not None else None
 
         def reset(self):
-            if not self._rngs or any(s is not None for s in self._seeds):
-                self._rngs = [seeding.np_random(s)[0] for s in self._seeds]
-            for i in range(self.num_envs):
-                self.core.reset_lane(i, start_state(self.cfg, self._rngs[i]))
+            lanes = self.lanes
+            if not lanes._rngs or any(s is not None for s in self._seeds):
+                lanes._rngs = [seeding.np_random(s)[0] for s in self._seeds]
+            lanes._reset_lanes(self._all)
             self._reset_seeds()
             self._reset_options()
             if self._video is not None:
                 self._video.clear()
-            return self.core.obs.copy()
+            return lanes._observations()
 
         def step_async(self, actions: np.ndarray) -> None:
             self._actions = np.array(check_actions(actions, self.num_envs), dtype=np.float64)  # a copy
@@ -108,7 +119,7 @@ def _adapter_class() -> type:
             core = self.core
             core.step(self._actions)
             st = core.stats
-            obs = core.obs.copy()
+            obs = self.lanes._observations()
             rewards = st[:, 7].astype(np.float32)
             term = st[:, 13] > 0.5
             trunc = st[:, 14] > 0.5
@@ -128,15 +139,21 @@ def _adapter_class() -> type:
                 }
                 for i in range(self.num_envs)
             ]
+            if self.randomized:  # the context of the step just flown (before any reset)
+                ctx = self.lanes._context_info()
+                for i, row in enumerate(zip(*ctx.values())):
+                    infos[i]["context"] = dict(zip(ctx, map(float, row)))
             if self._video is not None:
                 self._video.record(core.wrec)
                 if dones[0]:
                     self._video.clear()
-            for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = obs[i].copy()
-                infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-                core.reset_lane(int(i), start_state(self.cfg, self._rngs[i]))
-                obs[i] = core.obs[i]
+            ended = np.flatnonzero(dones)
+            if ended.size:
+                for i in ended:
+                    infos[i]["terminal_observation"] = obs[i].copy()
+                    infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                self.lanes._reset_lanes(ended)
+                obs[ended] = self.lanes._observations()[ended]
             return obs, rewards, dones, infos
 
         # ---- rendering --------------------------------------------------------------------
@@ -156,33 +173,26 @@ def _adapter_class() -> type:
         # ---- snapshots --------------------------------------------------------------------
         def get_state(self, index: int) -> EnvSnapshot:
             """The snapshot of lane ``index`` (see ``PanelFlutterPullUpEnv.get_state``)."""
-            i = self._lane(index)
-            hist = self._video.tail(0) if (self._video is not None and i == 0) else None
-            rng = rng_state(self._rngs[i]) if self._rngs else None
-            return EnvSnapshot(**self.core.lane_state(i), rng=rng, started=True, history=hist)
+            snap = self.lanes.get_state(index)
+            if self._video is not None and index == 0:
+                snap = dataclasses.replace(snap, history=self._video.tail(0))
+            return snap
 
         def set_state(self, index: int, state: EnvSnapshot) -> None:
             """Restore lane ``index`` from a snapshot (an ended episode is restarted at once,
             as SB3's same-step autoreset does)."""
-            i = self._lane(index)
-            if not isinstance(state, EnvSnapshot):
-                raise ValueError(f"PanelFlutterSB3VecEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
-            if not self._rngs:
-                self._rngs = [seeding.np_random(s)[0] for s in self._seeds]
+            lanes = self.lanes
+            if not lanes._rngs:
+                lanes._rngs = [seeding.np_random(s)[0] for s in self._seeds]
                 self._reset_seeds()
-            self._rngs[i] = restore_rng(state.rng, self._rngs[i])
-            self.core.set_lane_state(i, state.x, state.y, state.nload, state.book, state.obs)
-            if self._video is not None and i == 0:
+            lanes.set_state(index, state)
+            if self._video is not None and index == 0:
                 self._video.set_tail(0, state.history)
             if not state.started:
-                self.core.reset_lane(i, start_state(self.cfg, self._rngs[i]))
-                if self._video is not None and i == 0:
+                lanes._reset_lanes(np.array([index]))
+                lanes._autoreset[index] = False
+                if self._video is not None and index == 0:
                     self._video.clear()
-
-        def _lane(self, index: Any) -> int:
-            if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < self.num_envs:
-                raise ValueError(f"PanelFlutterSB3VecEnv: lane index must be an int in [0, {self.num_envs}), got {index!r}")
-            return int(index)
 
         # ---- VecEnv plumbing --------------------------------------------------------------
         def close(self) -> None:

@@ -86,6 +86,10 @@ class EnvSnapshot:
 
 
 def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(a, b)
     try:
         eq = a == b
         return bool(np.all(eq)) if isinstance(eq, np.ndarray) else bool(eq)

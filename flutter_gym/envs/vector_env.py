@@ -81,6 +81,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 30}
+    #: One coefficient row per lane (subclasses whose episodes change the flight condition).
+    _per_lane = False
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
                  parallel: bool | str = "auto", **kwargs: Any) -> None:
@@ -97,7 +99,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         self.render_mode = render_mode
         check_parallel(parallel, "PanelFlutterPullUpVectorEnv")
         episode_limit(cfg, max_episode_steps, "PanelFlutterPullUpVectorEnv")
-        self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps, parallel)
+        self.core = core = BatchCore(cfg, self.num_envs, max_episode_steps, parallel, per_lane=self._per_lane)
         low, high = observation_bounds(cfg, core.k_state)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -126,14 +128,24 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
                     raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: reset_mask must have shape ({self.num_envs},)")
         if not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        for i in np.flatnonzero(mask):
+        idx = np.flatnonzero(mask)
+        for i in idx:
             if seed is not None or len(self._rngs) != self.num_envs:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
-            self.core.reset_lane(int(i), start_state(self.cfg, self._rngs[i], start))
+        self._reset_lanes(idx, start)
         self._autoreset[mask] = False
         if self._video is not None:
             self._video.clear(mask)
-        return self.core.obs.copy(), self._reset_info()
+        return self._observations(), self._reset_info()
+
+    def _reset_lanes(self, idx: np.ndarray, start: str | None = None) -> None:
+        """Start new episodes on lanes ``idx``, each from its own generator."""
+        for i in idx:
+            self.core.reset_lane(int(i), start_state(self.cfg, self._rngs[i], start))
+
+    def _observations(self) -> np.ndarray:
+        """The observations of all lanes (a fresh array)."""
+        return self.core.obs.copy()
 
     def _reset_info(self) -> dict[str, Any]:
         core = self.core
@@ -184,8 +196,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
             # NEXT_STEP autoreset: lanes that ended last step start a new episode now
             # (the integration above of their old state is discarded).
             idx = np.flatnonzero(redo)
-            for i in idx:
-                core.reset_lane(int(i), start_state(self.cfg, self._rngs[i]))
+            self._reset_lanes(idx)
             x0 = core.x[idx]
             w0 = x0[:, : self.cfg.params.n_modes] @ self._sensor
             reward[idx] = 0.0
@@ -208,7 +219,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
             self._video.record(core.wrec)
             self._video.clear(redo)
         self._autoreset = terminated | truncated
-        return core.obs.copy(), reward, terminated, truncated, _with_masks(info, self._ones)
+        return self._observations(), reward, terminated, truncated, _with_masks(info, self._ones)
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """The ``rgb_array`` frames of the lanes, lane 0 first (as the scalar env draws
@@ -229,7 +240,9 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         i = self._lane(index)
         hist = self._video.tail(i) if self._video is not None else None
         rng = rng_state(self._rngs[i]) if self._rngs else None
-        return EnvSnapshot(**self.core.lane_state(i), rng=rng, started=not bool(self._autoreset[i]), history=hist)
+        context, extra = self._lane_extra(i)
+        return EnvSnapshot(**self.core.lane_state(i), rng=rng, started=not bool(self._autoreset[i]), history=hist,
+                           context=context, extra=extra)
 
     def set_state(self, index: int | None, state: EnvSnapshot | list[EnvSnapshot]) -> None:
         """Restore lane ``index`` from a snapshot (of this or any env of the same
@@ -251,6 +264,14 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         self._autoreset[i] = not state.started
         if self._video is not None:
             self._video.set_tail(i, state.history)
+        self._restore_lane_extra(i, state)
+
+    def _lane_extra(self, i: int) -> tuple[Any, dict[str, Any]]:
+        """``(context, extra)`` of lane i's snapshot: the state a subclass adds (none here)."""
+        return None, {}
+
+    def _restore_lane_extra(self, i: int, state: EnvSnapshot) -> None:
+        """Restore what :meth:`_lane_extra` saved into lane i (nothing here)."""
 
     def _lane(self, index: Any) -> int:
         if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < self.num_envs:
