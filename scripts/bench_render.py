@@ -65,20 +65,24 @@ def run(quick: bool = False) -> None:
     venv = PanelFlutterPullUpVectorEnv(k, render_mode="rgb_array")
     venv.reset(seed=0)
     venv.render()
-    tv = _frame_times(lambda i: venv.step(np.repeat(acts[i][None], k, axis=0)), venv.render, n // 4)
-    print(f"vector env render()     median {np.median(tv) / k * 1e3:6.2f} ms per lane frame ({k} lanes per call)")
+    cpu_v: list[float] = []
+    tv = _frame_times(lambda i: venv.step(np.repeat(acts[i][None], k, axis=0)), venv.render, n // 4, cpu_v)
+    print(f"vector env render()     median {np.median(tv) / k * 1e3:6.2f} ms wall, {cpu_v[0] / k * 1e3:6.2f} ms CPU "
+          f"per lane frame ({k} lanes per call)")
 
     sb = make_sb3_vec_env(k, seed=0, render_mode="rgb_array")
     sb.reset()
     sb.render()
-    ts = _frame_times(lambda i: sb.step(np.repeat(acts[i][None], k, axis=0)), sb.render, n // 4)
-    print(f"SB3 adapter render()    median {np.median(ts) * 1e3:6.2f} ms per frame (lane 0)")
+    cpu_s: list[float] = []
+    ts = _frame_times(lambda i: sb.step(np.repeat(acts[i][None], k, axis=0)), sb.render, n // 4, cpu_s)
+    print(f"SB3 adapter render()    median {np.median(ts) * 1e3:6.2f} ms wall, {cpu_s[0] * 1e3:6.2f} ms CPU "
+          f"per frame (lane 0)")
 
     if quick:
         return
     with tempfile.TemporaryDirectory() as folder:
         t0 = time.perf_counter()
-        rec = gym.wrappers.RecordVideo(gym.make("PanelFlutterPullUp-v0", render_mode="rgb_array"), folder,
+        rec = gym.wrappers.RecordVideo(gym.make("PanelFlutterPullUp-v0", render_mode="rgb_array"), f"{folder}/videos",
                                        episode_trigger=lambda ep: ep == 0, disable_logger=True)
         rec.reset(seed=0)
         steps, done = 0, False
