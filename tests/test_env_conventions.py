@@ -39,6 +39,11 @@ def test_gym_make_max_episode_steps_honoured_or_refused():
         gym.make("PanelFlutterPullUp-v0", max_episode_steps=31, **SHORT)
     with pytest.raises(ValueError, match=r"max_episode_steps=400 is beyond the episode's 300 steps"):
         gym.make("PanelFlutterPullUp-v0", max_episode_steps=400)
+    with pytest.raises(ValueError, match=r"PanelFlutterPullUpRandomizedEnv: max_episode_steps=31 is beyond"):
+        gym.make("PanelFlutterPullUpRandomized-v0", max_episode_steps=31, transient=1.0, **SHORT)
+    rnd = gym.make("PanelFlutterPullUpRandomized-v0", max_episode_steps=9, transient=1.0, **SHORT)
+    assert _episode_length(rnd)[0] == 9
+    assert gym.spec("PanelFlutterPullUpRandomized-v0").max_episode_steps is None
 
 
 def test_vector_and_sb3_max_episode_steps():
