@@ -52,8 +52,8 @@ def _rgb(rgba: np.ndarray) -> np.ndarray:
 
 class _MonoText:
     """A line of monospaced text stamped into an RGB frame from glyphs rendered once
-    (matplotlib's FreeType font, DejaVu Sans Mono): a few microseconds instead of a text
-    layout and rasterisation per frame."""
+    (matplotlib's FreeType font, DejaVu Sans Mono): a fraction of a millisecond instead of
+    a text layout and rasterisation per frame."""
 
     _CHARS = "".join(chr(c) for c in range(32, 127))
 
@@ -71,19 +71,24 @@ class _MonoText:
         self.cell = int(np.ceil(self.advance))
         pad = np.zeros((self.height, self.cell * (len(self._CHARS) + 1)), dtype=np.float32)
         pad[:, : strip.shape[1]] = strip
-        self.glyphs = {c: pad[:, int(round(i * self.advance)): int(round(i * self.advance)) + self.cell]
-                       for i, c in enumerate(self._CHARS)}
+        #: (characters, height, cell) alpha of each glyph, in order of ``_CHARS``
+        self.table = np.stack([pad[:, int(round(i * self.advance)): int(round(i * self.advance)) + self.cell]
+                               for i in range(len(self._CHARS))])
 
     def stamp(self, rgb: np.ndarray, text: str, top: int, center: int) -> None:
         """Draw ``text`` in black onto ``rgb`` (H, W, 3) uint8, centred at column ``center``."""
-        width = rgb.shape[1]
-        left = int(round(center - 0.5 * len(text) * self.advance))
-        alpha = np.zeros((self.height, int(np.ceil(len(text) * self.advance)) + self.cell), dtype=np.float32)
-        for i, c in enumerate(text):
-            g = self.glyphs.get(c, self.glyphs["?"])
-            x0 = int(round(i * self.advance))
-            np.maximum(alpha[:, x0: x0 + self.cell], g, out=alpha[:, x0: x0 + self.cell])
-        lo, hi = max(0, left), min(width, left + alpha.shape[1])
+        codes = np.frombuffer(text.encode("ascii", "replace"), dtype=np.uint8).astype(np.int64) - 32
+        codes[(codes < 0) | (codes >= len(self._CHARS))] = self._CHARS.index("?")
+        n = codes.size
+        x0 = np.rint(np.arange(n) * self.advance).astype(np.int64)
+        alpha = np.zeros((self.height, int(x0[-1]) + self.cell if n else 1), dtype=np.float32)
+        span = np.arange(self.cell)
+        for parity in (0, 1):  # neighbours' cells overlap by a pixel: even and odd characters apart
+            cols = (x0[parity::2, None] + span).ravel()
+            glyphs = self.table[codes[parity::2]].transpose(1, 0, 2).reshape(self.height, -1)
+            alpha[:, cols] = np.maximum(alpha[:, cols], glyphs)
+        left = int(round(center - 0.5 * n * self.advance))
+        lo, hi = max(0, left), min(rgb.shape[1], left + alpha.shape[1])
         if hi <= lo:
             return
         region = rgb[top: top + self.height, lo:hi]
