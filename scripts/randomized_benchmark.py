@@ -102,7 +102,7 @@ def main() -> None:
               f"{np.mean([r['mean_return'] for r in rs]):.1f} | {np.mean([r['turn_met_fraction'] for r in rs]):.2f} | "
               f"{np.mean([r['small_lco_fraction'] for r in rs]):.2f} | "
               f"{np.mean([r['chaotic_time_fraction'] for r in rs]):.3f} | "
-              f"{np.nanmean([r['fatigue_vs_level'] for r in rs]):.2f} |")
+              f"{np.nanmean([np.nan if r['fatigue_vs_level'] is None else r['fatigue_vs_level'] for r in rs]):.2f} |")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")

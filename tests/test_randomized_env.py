@@ -113,7 +113,8 @@ def test_lanes_kernel_equals_shared_kernel_for_each_context():
 def test_forced_context_and_lam_scale():
     env = gym.make(RID, lam_scale=1.01)
     _, info = env.reset(seed=0, options={"context": [180.0, -2.5, 4.0]})
-    assert info["context"] == {"lam": pytest.approx(181.8), "rx_over_pi2": -2.5, "pressure": 4.0}
+    assert info["context"] == {"lam": pytest.approx(181.8), "rx": pytest.approx(-2.5 * np.pi**2), "rx_over_pi2": -2.5,
+                               "pressure": 4.0}
 
 
 def test_checkers_pass():

@@ -506,7 +506,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 def add_evaluate_arguments(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "evaluate", help="scripted pull-ups vs shipped learned policies on held-out seeds (table, plots, --json)")
-    p.add_argument("--episodes", type=int, default=30, help="episodes (seeds) per policy (default %(default)s)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help="episodes (seeds) per policy (default 30 on the nominal task, 64 on the randomized one)")
     p.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE,
                    help="first held-out seed; episode i uses seed + i (default %(default)s)")
     p.add_argument("--scripted", type=str, default=None,
@@ -527,8 +528,6 @@ def add_evaluate_arguments(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON document ({'policies': [...]}) only")
     p.add_argument("--task", choices=("nominal", "randomized", "both"), default="both",
                    help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v0 or both (default), one table each")
-    p.add_argument("--randomized-episodes", type=int, default=64,
-                   help="held-out episodes of the randomized task (default %(default)s)")
     p.add_argument("--mpc", action="store_true",
                    help="also fly the sampled-shooting MPC on the nominal model (randomized task)")
     p.add_argument("--robustness", action="store_true",
@@ -540,6 +539,8 @@ def add_evaluate_arguments(subparsers: Any) -> None:
 def _cmd_evaluate(args: Any) -> int:
     if args.robustness:
         return _cmd_robustness(args)
+    args.randomized_episodes = 64 if args.episodes is None else args.episodes
+    args.episodes = 30 if args.episodes is None else args.episodes
     clash = overlapping_seed_ranges(args.seed, args.episodes)
     if clash:
         print(f"flutter-gym evaluate: warning: seeds {args.seed}..{args.seed + args.episodes - 1} overlap "
@@ -569,11 +570,15 @@ def _cmd_evaluate(args: Any) -> int:
 
         rscripted = [] if args.no_scripted else load_randomized_scripted()
         rrows, reps = evaluate_randomized(args.randomized_episodes, args.seed, rscripted, learned, None,
-                                          expert=True, mpc=args.mpc, level_time=args.level_time)
+                                          expert=args.expert, mpc=args.mpc, level_time=args.level_time)
+        for r in rrows:
+            if r.get("family") == "level_flight":
+                args.level_reference = r  # the reference of the fatigue ratio, not a row of the table
+        rrows = [r for r in rrows if r.get("family") != "level_flight"]
         if args.plots:
             from .randomized_plots import save_randomized_plots
 
-            plots += save_randomized_plots(rrows, reps, args.plots)
+            plots += save_randomized_plots(rrows, reps, Path(args.plots) / "randomized")
     if args.json:
         print(json.dumps({"policies": rows + rrows}, indent=2))
         return 0
@@ -601,6 +606,10 @@ def _print_randomized(args: Any, rows: list[dict[str, Any]], plots: list[str]) -
     print(format_randomized_table(rows))
     print("\nmean return per context class (the attractor level flight keeps in that context):")
     print(format_class_breakdown(rows))
+    ref = getattr(args, "level_reference", None)
+    if ref is not None:
+        print(f"level flight (n = 1) on the same episodes: return {ref['mean_return']:.1f} "
+              f"(IQM {ref['iqm_return']:.1f}); final classes {ref['final_class_fractions']}")
     print("final class after the episode and 30 tau of level flight; fatigue vs level: median over episodes of "
           "the damage relative to level flight in the same episode")
     for p in plots:

@@ -272,7 +272,8 @@ def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: Conte
         "chaotic_time_fraction": float(np.mean(chaotic)),
         "max_abs_w": float(np.nanmax(absw)),
         "mean_max_abs_w": float(np.nanmean(absw)),
-        "fatigue_vs_level": float(np.median(ratio)) if ratio.size else float("nan"),
+        "fatigue_vs_level": float(np.median(ratio)) if ratio.size else None,
+        "fatigue_damage": float(np.mean(ep.damage)),
         "terminated_fraction": float(np.mean(ep.terminated)),
         "per_context_class": per_class,
         "episodes": k,
@@ -422,7 +423,8 @@ def format_randomized_table(rows: list[dict[str, Any]]) -> str:
             r["name"], r["kind"], f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}", f"{r['iqm_return']:.1f}",
             f"{r['turn_met_fraction']:.2f}",
             f"{f['fixed_point']:.2f} / {f['small_lco']:.2f} / {f['large_lco']:.2f} / {f['chaotic']:.2f}",
-            f"{r['chaotic_time_fraction']:.3f}", f"{r['max_abs_w']:.3f}", f"{r['fatigue_vs_level']:.2f}")) + " |")
+            f"{r['chaotic_time_fraction']:.3f}", f"{r['max_abs_w']:.3f}",
+            "-" if r['fatigue_vs_level'] is None else f"{r['fatigue_vs_level']:.2f}")) + " |")
     return "\n".join(lines)
 
 
