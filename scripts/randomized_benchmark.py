@@ -33,17 +33,46 @@ from flutter_gym.evaluation.randomized import (
     summarize_randomized,
 )
 from flutter_gym.evaluation.scripted import FAMILIES, ScriptedPolicy, default_best_path
-from flutter_gym.evaluation.train import HELDOUT_SEED_BASE
+from flutter_gym.evaluation.train import EVAL_SEED_BASE, HELDOUT_SEED_BASE
 
 
-def _learned(run_dir: Path):
-    rec = json.loads((run_dir / "run.json").read_text())
-    zp = run_dir / "best_model.zip"
-    vn = run_dir / "best_vecnormalize.pkl"
+def _candidates(run_dir: Path) -> list[tuple[Path, Path | None]]:
+    """The run's saved models: checkpoints, the final model and the EvalCallback's best."""
+    out = []
+    for zp in sorted((run_dir / "checkpoints").glob("model_*_steps.zip")):
+        vn = zp.with_name(zp.name.replace("model_", "model_vecnormalize_").replace(".zip", ".pkl"))
+        out.append((zp, vn if vn.is_file() else None))
+    for zp, vn in ((run_dir / "model.zip", run_dir / "vecnormalize.pkl"),
+                   (run_dir / "best_model.zip", run_dir / "best_vecnormalize.pkl")):
+        if zp.is_file():
+            out.append((zp, vn if vn.is_file() else None))
+    return out
+
+
+def _load(run_dir: Path, rec: dict, zp: Path, vn: Path | None):
     entry = {"algo": rec["algo"], "env_id": rec["env_id"], "frame_stack": rec.get("frame_stack"),
-             "file": str(zp), "seed": rec["seed"]}
-    return load_learned(zp, vn if vn.is_file() else None, name=f"{run_dir.name}", algo=rec["algo"],
-                        env_kwargs=dict(rec.get("env_kwargs") or {}), entry=entry), rec
+             "action_values": rec.get("action_values"), "file": str(zp), "seed": rec["seed"]}
+    return load_learned(zp, vn, name=run_dir.name, algo=rec["algo"], env_kwargs=dict(rec.get("env_kwargs") or {}),
+                        entry=entry)
+
+
+def _learned(run_dir: Path, validation: list[int] | None):
+    """The run's policy: its EvalCallback's best model, or with ``validation`` seeds the saved
+    model with the best mean task return on them (model selection on validation episodes,
+    never on the held-out ones)."""
+    rec = json.loads((run_dir / "run.json").read_text())
+    cands = _candidates(run_dir)
+    if not validation:
+        zp, vn = cands[-1]
+        return _load(run_dir, rec, zp, vn), rec, None
+    scored = []
+    for zp, vn in cands:
+        pol = _load(run_dir, rec, zp, vn)
+        ep = run_randomized(LearnedController(pol), validation, policy_task_kwargs({}, pol), classify=False)
+        scored.append((float(np.mean(ep.returns)), str(zp.relative_to(run_dir)), pol))
+        print(f"  {run_dir.name}: {zp.relative_to(run_dir)} validation return {scored[-1][0]:.2f}", flush=True)
+    best = max(scored, key=lambda t: t[0])
+    return best[2], rec, {"chosen": best[1], "validation": {name: r for r, name, _ in scored}}
 
 
 def main() -> None:
@@ -56,6 +85,9 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=5000, help="bootstrap replications")
     ap.add_argument("--out", default=None, help="JSON of every row and the interval estimates")
     ap.add_argument("--plot", default=None, help="performance-profile PNG (rliable)")
+    ap.add_argument("--validation-episodes", type=int, default=0,
+                    help="choose each run's model among its checkpoints by the mean task return on this many "
+                         "validation episodes (EvalCallback seeds 50000 + i; default: the EvalCallback's best)")
     args = ap.parse_args()
     from rliable import library as rly
     from rliable import metrics
@@ -80,13 +112,14 @@ def main() -> None:
     for spec in args.runs:
         name, _, dirs = spec.partition("=")
         runs = []
+        validation = [EVAL_SEED_BASE + i for i in range(args.validation_episodes)]
         for d in dirs.split(","):
-            pol, rec = _learned(Path(d))
+            pol, rec, chosen = _learned(Path(d), validation)
             ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs({}, pol))
             runs.append(ep.returns)
             rows.setdefault(name, []).append(summarize_randomized(pol.name, "learned", ep, level, {
                 "algo": rec["algo"], "seed": rec["seed"], "timesteps": rec["timesteps"],
-                "wall_seconds": rec["wall_seconds"], "train_command": rec["train_command"]}))
+                "wall_seconds": rec["wall_seconds"], "train_command": rec["train_command"], "selection": chosen}))
         scores[name] = np.stack(runs)
     agg, ci = rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=args.reps)
     out = {"episodes": args.episodes, "seeds": [seeds[0], seeds[-1]], "reps": args.reps,

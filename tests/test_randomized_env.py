@@ -169,3 +169,18 @@ def test_sb3_adapter_runs_the_randomized_lanes():
     sb.step_async(a)
     _, _, d_sb, infos = sb.step_wait()
     assert d_sb.all() and "terminal_observation" in infos[0]
+
+
+def test_sb3_reseed_flies_the_same_episodes_at_every_reset():
+    pytest.importorskip("stable_baselines3")
+    from flutter_gym.envs import make_sb3_vec_env
+
+    env = make_sb3_vec_env(2, seed=7, randomized=True, reseed=True, transient=1.0)
+    first = env.reset()
+    env.step_async(np.zeros((2, 1), np.float32))
+    env.step_wait()
+    assert np.array_equal(env.reset(), first)
+    plain = make_sb3_vec_env(2, seed=7, randomized=True, transient=1.0)
+    assert np.array_equal(plain.reset(), first) and not np.array_equal(plain.reset(), first)
+    with pytest.raises(ValueError, match="reseed"):
+        make_sb3_vec_env(2, reseed=True)

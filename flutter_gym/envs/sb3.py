@@ -32,7 +32,7 @@ _LANE_METHODS = ("get_state", "set_state", "render")
 
 def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: int | None = None,
                      randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
-                     **env_kwargs: Any):
+                     reseed: bool = False, **env_kwargs: Any):
     """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
     as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``); lane i is seeded
     ``seed + i`` at the first reset.
@@ -41,10 +41,17 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
     been faster in this run), ``True`` (numba threads) or ``False`` (serial); same numbers.
     ``max_episode_steps``: at most the episode length (``ValueError`` beyond it).
     ``render_mode="rgb_array"``: ``render()`` draws lane 0 (for ``VecVideoRecorder``).
+    ``reseed=True``: every ``reset()`` seeds lane i with ``seed + i`` again, so repeated
+    evaluations fly the same episodes (an EvalCallback's env).
     """
-    if not isinstance(randomized, bool):
-        raise ValueError(f"make_sb3_vec_env: randomized must be True or False, got {randomized!r}")
-    return _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
+    for name, flag in (("randomized", randomized), ("reseed", reseed)):
+        if not isinstance(flag, bool):
+            raise ValueError(f"make_sb3_vec_env: {name} must be True or False, got {flag!r}")
+    if reseed and seed is None:
+        raise ValueError("make_sb3_vec_env: reseed=True needs a seed")
+    env = _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
+    env._reseed = reseed
+    return env
 
 
 def __getattr__(name: str) -> Any:
@@ -97,12 +104,15 @@ def _adapter_class() -> type:
                              spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
             self.render_mode = render_mode  # VecEnv.__init__ reads it through get_attr
             self._seeds = lane_seeds(seed, self.num_envs)
+            self._first_seeds = list(self._seeds)
             self._actions = np.zeros(self.num_envs)
             self._all = np.arange(self.num_envs)
             self._video = LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1) if render_mode is not None else None
 
         def reset(self):
             lanes = self.lanes
+            if getattr(self, "_reseed", False):
+                self._seeds = list(self._first_seeds)
             if not lanes._rngs or any(s is not None for s in self._seeds):
                 lanes._rngs = [seeding.np_random(s)[0] for s in self._seeds]
             lanes._reset_lanes(self._all)

@@ -337,9 +337,10 @@ def train(
     # VecMonitor records the task's return: shaping (training only) goes on top of it
     env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)),
                 shaping)
-    # the evaluation env has no shaping: "best" and every reported number are the task return
+    # the evaluation env has no shaping: "best" and every reported number are the task return;
+    # it re-seeds at every reset, so each evaluation flies the same episodes
     eval_env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE,
-                                                       randomized=randomized, **kwargs), wrappers)), eval_shaping)
+                                                       randomized=randomized, reseed=True, **kwargs), wrappers)), eval_shaping)
     frames = run_cfg.get("frame_stack")
     if frames:
         from stable_baselines3.common.vec_env import VecFrameStack
