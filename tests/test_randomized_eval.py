@@ -97,3 +97,46 @@ def test_nominal_mpc_rejects_bad_settings():
         NominalMPC(cfg, candidates=(0.5, 2.0))
     with pytest.raises(ValueError, match="horizon"):
         NominalMPC(cfg, horizon=0)
+
+
+def _cli(argv):
+    import contextlib
+    import io
+    import json
+
+    from flutter_gym.cli import main
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        rc = main(argv)
+    return rc, json.loads(out.getvalue())
+
+
+def test_evaluate_randomized_json_rows_carry_the_task(tmp_path):
+    rc, data = _cli(["evaluate", "--task", "randomized", "--json", "--episodes", "2", "--plots", str(tmp_path)])
+    assert rc == 0
+    rows = data["policies"]
+    assert {r["task"] for r in rows} == {"randomized"}
+    assert {r["kind"] for r in rows} <= {"scripted", "learned"}
+    assert {r["family"] for r in rows if r["kind"] == "scripted"} == {"constant", "sinusoidal", "trapezoid"}
+    nominal = [r for r in rows if r.get("trained_on") == "PanelFlutterPullUp-v0"]
+    assert nominal, "the nominal shipped policies are evaluated on the randomized task as they are"
+    for r in rows:
+        assert r["episodes"] == 2 and 0.0 <= r["small_lco_fraction"] <= 1.0
+        assert set(r["final_class_fractions"]) == {"fixed_point", "small_lco", "large_lco", "chaotic",
+                                                   "diverged_or_terminated"}
+    assert (tmp_path / "randomized" / "randomized_profiles.png").is_file()
+
+
+@pytest.mark.slow
+def test_robustness_json_schema():
+    rc, data = _cli(["evaluate", "--robustness", "--json", "--robustness-episodes", "1", "--plots", ""])
+    assert rc == 0
+    rows = data["robustness"]
+    assert {r["param"] for r in rows} == {"lam", "noise"}
+    scales = {r["scale"] for r in rows if r["param"] == "lam"}
+    assert {0.98, 0.999, 1.0, 1.001, 1.02} <= scales
+    for r in rows:
+        assert {"policy", "param", "scale", "mean_return", "small_lco_fraction", "turn_met_fraction"} <= set(r)
+    nominal = [r for r in rows if r["policy"] == "ppo_phase_timed" and r["scale"] == 1.0 and r["param"] == "lam"]
+    assert nominal and nominal[0]["small_lco_fraction"] == 1.0
