@@ -167,11 +167,20 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                 lg = math.log(dnorm / eps)
             else:
                 lg = 0.0
+            # a non-finite end state is not stored: the panel keeps its last finite state
+            xfin = True
+            for i in range(NX):
+                if not math.isfinite(E[(i) * ES + j]):
+                    xfin = False
+            wstart = 0.0
+            for r in range(N):
+                wstart += coef[SENSOR + r] * xs[b, r]
+            if xfin:
+                for i in range(NX):
+                    xs[b, i] = E[(i) * ES + j]
             wend = 0.0
             for r in range(N):
-                wend += coef[SENSOR + r] * E[(r) * ES + j]
-            for i in range(NX):
-                xs[b, i] = E[(i) * ES + j]
+                wend += coef[SENSOR + r] * xs[b, r]
             nload[b] = nend
             # ---- episode bookkeeping (rewards.py documents the terms) ----
             kk = book[b, 0] + 1.0
@@ -179,17 +188,33 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             impulse = book[b, 1] + imp
             book[b, 1] = impulse
             lyap = lg / cfg[9]
-            chaos = book[b, 2] + cfg[10] * (lyap - book[b, 2])
-            book[b, 2] = chaos
             progress = impulse / cfg[11]
             w2 = E[(NX + 4) * ES + j] / nsteps
-            r0 = -cfg[12] * w2
+            wlo = E[(NX + 5) * ES + j]
+            whi = E[(NX + 6) * ES + j]
+            diverged = E[(NX + 7) * ES + j] < nsteps or not math.isfinite(w2) or not xfin
+            structural = (not diverged) and max(-wlo, whi) > cfg[17]
+            if diverged:
+                # only finite numbers leave a diverged step: the interval's deflection and
+                # Lyapunov growth are not defined, so they add nothing (chaos keeps its
+                # estimate); w_min / w_max / w_mean_square clipped to the bound |w| <= 1e6
+                r0 = 0.0
+                chaos = book[b, 2]
+                if not math.isfinite(lyap):
+                    lyap = 0.0
+                w2 = w2 if w2 < 1e12 else 1e12
+                wlo = wstart if not (wlo < wstart) else wlo
+                wlo = -1e6 if wlo < -1e6 else (1e6 if wlo > 1e6 else wlo)
+                whi = wstart if not (whi > wstart) else whi
+                whi = 1e6 if whi > 1e6 else (-1e6 if whi < -1e6 else whi)
+            else:
+                r0 = -cfg[12] * w2
+                chaos = book[b, 2] + cfg[10] * (lyap - book[b, 2])
+            book[b, 2] = chaos
             r1 = -cfg[13] * max(chaos, 0.0)
             dc = (n1 - book[b, 3]) / span
             r2 = -cfg[14] * (dc * dc)
             book[b, 3] = n1
-            diverged = E[(NX + 7) * ES + j] < nsteps or not math.isfinite(w2)
-            structural = (not diverged) and max(-E[(NX + 5) * ES + j], E[(NX + 6) * ES + j]) > cfg[17]
             term = diverged or structural
             if kk == man or (term and kk < man):
                 r3 = -cfg[15] * max(1.0 - progress, 0.0)
@@ -198,8 +223,8 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             r4 = -cfg[16] if term else 0.0
             trunc = (kk >= ep or kk >= lim) and not term
             stats[b, 0] = w2
-            stats[b, 1] = E[(NX + 5) * ES + j]
-            stats[b, 2] = E[(NX + 6) * ES + j]
+            stats[b, 1] = wlo
+            stats[b, 2] = whi
             stats[b, 3] = lyap
             stats[b, 4] = imp
             stats[b, 5] = wend
@@ -215,16 +240,16 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
             stats[b, 15] = 1.0 if diverged else (2.0 if structural else (3.0 if trunc else 0.0))
             stats[b, 16] = progress
             stats[b, 17] = n1
-            for q in range(kst):
+            for q in range(kst):  # of the stored (last finite) state, clipped
                 acc = 0.0
                 for i in range(NX):
-                    acc += M[q, i] * E[(i) * ES + j]
-                if diverged:
-                    acc = 0.0
-                elif acc > clip:
+                    acc += M[q, i] * xs[b, i]
+                if acc > clip:
                     acc = clip
                 elif acc < -clip:
                     acc = -clip
+                elif acc != acc:  # inf - inf of a huge finite state: keep the previous
+                    acc = obs[b, q]
                 obs[b, q] = acc
             obs[b, kst] = 2.0 * (nend - n_min) / span - 1.0
             obs[b, kst + 1] = min(max(progress, -1.0), 2.0)

@@ -128,7 +128,10 @@ class PanelFlutterPullUpEnv(gym.Env):
     Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (default 2.5, about
     2.8 times the largest value, 0.886, of the study's open-loop policies;
     ``info["reason"] = "structural_limit"``) or the state diverges (non-finite or
-    ``|w/h| > 1e6``; ``"diverged"``). Truncated after ``maneuver_window + coast_window``
+    ``|w/h| > 1e6``; ``"diverged"``). A diverged step returns only finite numbers: reward
+    ``-w_termination`` + effort + turn + chaos (the estimate before the step; the step's
+    deflection counts 0), the last finite state and observation (clipped), ``w_min``/``w_max``
+    clipped to +-1e6 and ``w_mean_square`` to 1e12. Truncated after ``maneuver_window + coast_window``
     (default 20 + 10 tau = 300 steps of 0.1 tau; registered ``max_episode_steps=300``;
     pass ``max_episode_steps`` to ``gym.make`` when you change the windows).
 

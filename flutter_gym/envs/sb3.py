@@ -61,6 +61,8 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
             self._actions = np.array(check_actions(actions, self.num_envs), dtype=np.float64)  # a copy
 
         def step_wait(self):
+            if not self._rngs:
+                raise RuntimeError("PanelFlutterSB3VecEnv: call reset() before step()")
             core = self.core
             core.step(self._actions)
             st = core.stats

@@ -23,6 +23,10 @@ __all__ = ["PanelFlutterPullUpVectorEnv", "check_actions", "lane_seeds"]
 REASON_NAMES = np.array(["", "diverged", "structural_limit", "time_limit"], dtype=object)
 
 
+#: Action dtypes the compiled box check takes as they are.
+_NATIVE_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 @njit(cache=True)
 def _in_box(a: np.ndarray) -> bool:
     """Whether every entry lies in [-1, 1] (NaN does not): one pass, no temporaries."""
@@ -34,8 +38,9 @@ def _in_box(a: np.ndarray) -> bool:
 
 def check_actions(actions: Any, num: int) -> np.ndarray:
     """Actions (num,) in [-1, 1] (clipped) from shape (num, 1) (or (num,)); NaN/inf or
-    another shape raise ``ValueError``. A float array is used as it is (no copy)."""
-    if type(actions) is np.ndarray and actions.dtype.kind == "f":
+    another shape raise ``ValueError``. A native float32/float64 array is used as it is (no
+    copy); other dtypes (float16, longdouble, big-endian, ints) are converted to float64."""
+    if type(actions) is np.ndarray and actions.dtype in _NATIVE_FLOATS:
         a = actions
     else:
         try:
@@ -116,9 +121,15 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
                 raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', 'start']")
             start = options.get("start")
             if "reset_mask" in options:
-                mask = np.asarray(options["reset_mask"], dtype=bool)
-                if mask.shape != (self.num_envs,):
-                    raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: reset_mask must have shape ({self.num_envs},)")
+                mask = np.asarray(options["reset_mask"])
+                if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
+                    raise ValueError(
+                        f"PanelFlutterPullUpVectorEnv.reset: reset_mask must be a bool array of shape "
+                        f"({self.num_envs},), got dtype {mask.dtype} and shape {mask.shape}"
+                    )
+                if not self._rngs and not mask.all():
+                    raise ValueError("PanelFlutterPullUpVectorEnv.reset: the first reset must reset every lane "
+                                     "(reset_mask all True)")
         if not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         for i in np.flatnonzero(mask):
@@ -149,6 +160,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         return _with_masks(info, self._ones)
 
     def step(self, actions: Any):
+        if not self._rngs:
+            raise RuntimeError("PanelFlutterPullUpVectorEnv: call reset() before step()")
         a = check_actions(actions, self.num_envs)
         core = self.core
         core.step(a)
