@@ -122,6 +122,8 @@ def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section,
             if step == n_transient:
                 _stats_begin(w, WK, XP, WP)
             wk_step(WK, w, h)
+            if (step + 1) % 64 == 0:
+                wk_flush(WK, w)
             if step >= n_transient:
                 _stats_update(step, n_transient, lo, w, t, h, section, level, max_points, WK, XP,
                               WP, alive, wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross,
@@ -284,6 +286,14 @@ def _benettin_lane(model, c, kind, tab, x, Y, t0, h, n_transient, n_measure, ren
             _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky)
         else:
             _lorenz_tangent_step(c, h, x, Y, k, ws, ky)
+        if (step + 1) % 64 == 0:  # no subnormals (the flush of wk_flush)
+            tiny = True
+            for i in range(nx):
+                if not abs(x[i]) < TINY:
+                    tiny = False
+            if tiny:
+                for i in range(nx):
+                    x[i] = 0.0
         if (step + 1) % renorm_every == 0 or step + 1 == nsteps:
             if step + 1 > n_transient:
                 _mgs(Y, logs)

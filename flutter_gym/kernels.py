@@ -11,6 +11,14 @@ intrinsics: its chain of dependent multiply-adds, not the ports, bounds a single
 default ``~/.cache/flutter_gym``) and compiled with ``numba`` ``cache=True``, so only the
 first use of an ``N`` on a machine pays the compile time.
 
+Subnormals: every 64 RK4 steps (after steps 64, 128, ...; in every driver at the same steps,
+so the kernels stay bit-identical to one another) a state whose every component has
+``|x| < FLUSH_TINY = 1e-100`` is set to zero (the flat plate). A decaying response would
+otherwise settle near 1e-320, where each operation on it takes a microcode assist (tens of
+times slower); until a whole state first falls below the threshold nothing changes, bit
+for bit. (Zeroing components one by one instead would hold a decaying response near the
+threshold: the projection feeds the other modes.)
+
 State layout: ``x = (a_1..a_N, a_1'..a_N')``. Packed coefficients (see :func:`pack`):
 ``G (N*N, row-major), p, d, v, cubic, s2, sensor (N each), delta, gamma, lam, kappa``.
 The generated step uses ``G = lam A + diag`` with the constant pattern ``A`` of
@@ -40,6 +48,9 @@ __all__ = ["BLOCK", "coef_size", "kernels_for", "pack", "rk4_stability_limit"]
 
 #: Lanes integrated together by the batched kernels (one SIMD-friendly block).
 BLOCK = 8
+
+#: A state whose components are all below this magnitude is set to zero every 64 RK4 steps.
+FLUSH_TINY = 1e-100
 
 #: Integer codes returned by the kernels in ``status``.
 STATUS_OK = 0
@@ -282,6 +293,16 @@ def _pair_step_lines(n: int, stage_times: tuple[int, int, int, int]) -> list[str
     return L
 
 
+def _flush_lines(names: list[str], pairs: bool) -> list[str]:
+    """Every 64 steps (after steps 64, 128, ...: those of ``wk_flush`` in the batched
+    drivers) set the state to zero when all its components have ``|x| < TINY``; ``names``
+    are scalars, or mode pairs (2-tuples) when ``pairs``."""
+    comps = [f"{p}[{i}]" for p in names for i in (0, 1)] if pairs else names
+    zero = "(0.0, 0.0)" if pairs else "0.0"
+    return (["if (step & 63) == 63:", "    if " + " and ".join(f"abs({c}) < TINY" for c in comps) + ":"]
+            + [f"        {v} = {zero}" for v in names])
+
+
 def _record_tail(comps: list[str]) -> list[str]:
     """End of a step of ``integrate_single`` with the state's components ``comps``: store
     every ``rec_every`` steps (stop at a non-finite row), else check finiteness every 64."""
@@ -313,7 +334,8 @@ def _pair_single_loops(n: int) -> list[str]:
     scalar text of the batched kernels, bit for bit)."""
     m2 = n // 2
     comps = [f"PA{k}[{i}]" for k in range(m2) for i in (0, 1)] + [f"PX{k}[{i}]" for k in range(m2) for i in (0, 1)]
-    tail = _record_tail(comps)
+    tail = _flush_lines([f"PA{k}" for k in range(m2)] + [f"PX{k}" for k in range(m2)], True)
+    tail += _record_tail(comps)
     head = list(_STEP_CONSTS) + _pair_setup_lines(n)
     head += [f"PA{k} = (x{2 * k}, x{2 * k + 1})" for k in range(m2)]
     head += [f"PX{k} = (x{n + 2 * k}, x{n + 2 * k + 1})" for k in range(m2)]
@@ -331,7 +353,8 @@ def _single_loops(n: int) -> list[str]:
     evaluates the maneuver at the stage times."""
     nx = 2 * n
     forcing = _forcing_lines(n) + _diag_lines(n)
-    body_end = [f"x{i} = y{i}" for i in range(nx)] + _record_tail([f"x{i}" for i in range(nx)])
+    body_end = [f"x{i} = y{i}" for i in range(nx)] + _flush_lines([f"x{i}" for i in range(nx)], False)
+    body_end += _record_tail([f"x{i}" for i in range(nx)])
     const = ["if kind == 0:"] + ["    " + line for line in forcing] + ["    for step in range(nsteps):"]
     const += ["        " + line for line in _step_lines(n, "", (0, 0, 0, 0)) + body_end]
     vary = _varying_loop_head()
@@ -424,6 +447,7 @@ SENSOR = {SENSOR}
 NC = {NC}
 OMR = NX + NC
 ROWS = OMR + 3 * N + 3   # the forcing rows F0_r, F1_r, F2_r, then W0, W1, W2
+TINY = 1e-100  # kernels.FLUSH_TINY: a state with all |x| below it is zeroed every 64 steps
 
 
 @intrinsic
@@ -661,6 +685,20 @@ def wk_step(WK, w, h):
 
 
 @njit(cache=True)
+def wk_flush(WK, w):
+    """Zero the state of each of the block's w lanes whose components all have |x| < TINY
+    (no subnormals; called after steps 64, 128, ..., as integrate_single flushes)."""
+    for l in range(w):
+        tiny = True
+        for i in range(NX):
+            if not abs(WK[i * BLOCK + l]) < TINY:
+                tiny = False
+        if tiny:
+            for i in range(NX):
+                WK[i * BLOCK + l] = 0.0
+
+
+@njit(cache=True)
 def wk_finite(WK, l):
     """Whether lane l's state in WK is finite."""
     for i in range(NX):
@@ -694,6 +732,8 @@ def integrate_batch(coefs, kinds, tabs, x0s, t0, h, nsteps, rec_every, out, done
             if varying:
                 wk_maneuver(kinds, tabs, lo, w, t0 + step * h, h, WK)
             wk_step(WK, w, h)
+            if (step + 1) % 64 == 0:
+                wk_flush(WK, w)
             record = (step + 1) % rec_every == 0
             if record or (step + 1) % 64 == 0:
                 for l in range(w):
@@ -745,6 +785,8 @@ def tangent1_batch(coefs, kinds, tabs, x0s, y0s, t0, h, n_transient, n_measure, 
             if varying:
                 wk_maneuver(kinds, tabs, lo, w, t0 + step * h, h, WK)
             wk_tangent_step(WK, w, h)
+            if (step + 1) % 64 == 0:
+                wk_flush(WK, w)
             until -= 1
             if until == 0 or step + 1 == nsteps:
                 until = renorm_every

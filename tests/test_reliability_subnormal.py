@@ -1,0 +1,90 @@
+"""No subnormal slowdown: the kernels zero a state whose components are all below FLUSH_TINY every 64 steps,
+identically in every driver, and change nothing before that."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import numpy as np
+import pytest
+
+import flutter_gym as fg
+from flutter_gym import kernels
+from flutter_gym.analysis import lyapunov_exponent
+from flutter_gym.maneuvers import encode_maneuvers
+from flutter_gym.params import coefficients
+from flutter_gym.simulate import default_initial_state
+
+#: below the flutter boundary with strong damping: the response decays to 1e-100 in about 200 tau
+DECAY = fg.PanelParams(lam=300.0, damping="high_mach")
+DT = 1e-3
+
+
+def _run(mod, x0: np.ndarray, nsteps: int, rec_every: int, batch: bool) -> np.ndarray:
+    coef = kernels.pack(coefficients(DECAY))
+    kinds, tabs = encode_maneuvers([fg.ConstantPullUp(1.0)], [DECAY.ag_over_v0sq])
+    n_rec = nsteps // rec_every + 1
+    if batch:
+        out = np.empty((3, n_rec, x0.size))
+        done = np.empty(3, dtype=np.int64)
+        mod.integrate_batch_serial(np.tile(coef, (3, 1)), np.repeat(kinds, 3), np.repeat(tabs, 3, axis=0),
+                                   np.tile(x0, (3, 1)), 0.0, DT, nsteps, rec_every, out, done)
+        assert np.all(done == nsteps)
+        return out[1]
+    out = np.empty((n_rec, x0.size))
+    assert mod.integrate_single(coef, kinds[0], tabs[0], x0, 0.0, DT, nsteps, rec_every, out) == nsteps
+    return out
+
+
+def test_flush_constant_matches_the_kernel_source():
+    assert f"TINY = {kernels.FLUSH_TINY!r}" in kernels._source(6)
+    assert kernels.FLUSH_TINY > 1e-150  # squares of kept components stay normal numbers
+
+
+def test_decaying_run_has_no_subnormals_and_single_equals_batch():
+    mod = kernels.kernels_for(6)
+    x0 = default_initial_state(6)
+    nsteps, rec = 400_000, 1000  # 400 tau: without the flush the state ends near 1e-200
+    single = _run(mod, x0, nsteps, rec, batch=False)
+    batch = _run(mod, x0, nsteps, rec, batch=True)
+    assert np.array_equal(single, batch)
+    a = np.abs(single)
+    assert np.all((a == 0.0) | (a >= 1e-110)), "a subnormal-range state survived"
+    assert np.all(single[-1] == 0.0)
+    assert np.max(a[100]) > 1e-60  # still decaying normally at 100 tau
+
+
+def _unflushed_module():
+    """The same kernels with TINY = 0 (no flush: the arithmetic before this change)."""
+    src = kernels._source(6).replace(f"TINY = {kernels.FLUSH_TINY!r}", "TINY = 0.0", 1)
+    name = "flutter_gym_kernels_n6_noflush_test"
+    path = kernels._cache_dir() / f"{name}.py"
+    if not path.exists() or path.read_text() != src:
+        path.write_text(src)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_flush_changes_nothing_before_the_flush_point():
+    ref_mod = _unflushed_module()
+    mod = kernels.kernels_for(6)
+    x0 = default_initial_state(6)
+    nsteps, rec = 64 * 4000, 64  # 256 tau, records at the flush steps
+    for batch in (False, True):
+        new = _run(mod, x0, nsteps, rec, batch)
+        old = _run(ref_mod, x0, nsteps, rec, batch)
+        tiny = np.all(np.abs(old) < kernels.FLUSH_TINY, axis=1)
+        first = int(np.argmax(tiny))
+        assert 0 < first < len(old) - 1  # the run crosses the threshold
+        np.testing.assert_array_equal(new[:first], old[:first])  # bit for bit before
+        assert np.max(np.abs(new - old)) < 10 * kernels.FLUSH_TINY  # and of the order of TINY after
+
+
+def test_lyapunov_of_a_decaying_state_is_unchanged():
+    # the state is zeroed after about 200 tau of the 700; -1.3139 without the flush
+    assert lyapunov_exponent(DECAY) == pytest.approx(-1.3139, abs=1e-4)
