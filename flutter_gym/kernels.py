@@ -9,7 +9,12 @@ runs the same operations two modes at a time (2-lane vectors through the ``pfma`
 intrinsics: its chain of dependent multiply-adds, not the ports, bounds a single trajectory)
 -- batch and single results agree bit for bit. The generated source is written to a cache directory (``FLUTTER_GYM_CACHE``,
 default ``~/.cache/flutter_gym``) and compiled with ``numba`` ``cache=True``, so only the
-first use of an ``N`` on a machine pays the compile time.
+first use of an ``N`` on a machine pays the compile time. Code is imported only from a
+directory owned by the current user and not writable by group or others (the fallback when
+the home cache cannot be written is a per-user directory, mode 0700, under the temporary
+directory); a damaged numba cache entry is removed and recompiled (``CacheWarning``); a
+cache that cannot be written (read-only, full disk) means compiling in memory, with one
+``CacheWarning``.
 
 Subnormals: every 64 RK4 steps (after steps 64, 128, ...; in every driver at the same steps,
 so the kernels stay bit-identical to one another) a state whose every component has
@@ -29,15 +34,20 @@ Maneuvers: ``(kind, table)`` from :mod:`flutter_gym.maneuvers`.
 
 from __future__ import annotations
 
+import contextlib
+import getpass
 import hashlib
+import linecache
 import math
-import importlib.util
 import os
+import stat
 import sys
 import tempfile
+import warnings
 from functools import lru_cache
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -967,18 +977,191 @@ def _load_coef_lines_wk(n: int, indent: str, names: tuple[str, ...] | None = Non
     return out
 
 
-def _cache_dir() -> Path:
-    root = os.environ.get("FLUTTER_GYM_CACHE")
-    path = Path(root) if root else Path.home() / ".cache" / "flutter_gym"
+class CacheWarning(UserWarning):
+    """The kernel cache could not be used as it is (damaged entry, unwritable directory)."""
+
+
+class _Unwritable(Exception):
+    """A cache directory that cannot be created or written (not a security problem)."""
+
+
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    if message not in _WARNED:
+        _WARNED.add(message)
+        warnings.warn(message, CacheWarning, stacklevel=3)
+
+
+def _private_dir_problem(path: Path, allow_symlink: bool) -> str | None:
+    """What makes the existing ``path`` unsafe for code we import (None: a directory owned
+    by the current user, not writable by group or others)."""
+    st = os.stat(path) if allow_symlink else os.lstat(path)
+    if stat.S_ISLNK(st.st_mode):
+        return "is a symbolic link"
+    if not stat.S_ISDIR(st.st_mode):
+        return "is not a directory"
+    if hasattr(os, "getuid") and st.st_uid != os.getuid():
+        return f"is owned by uid {st.st_uid}, not by the current user (uid {os.getuid()})"
+    if st.st_mode & 0o022:
+        return f"is writable by group or others (mode {stat.S_IMODE(st.st_mode):04o})"
+    return None
+
+
+def _private_dir(path: Path, allow_symlink: bool = True) -> Path:
+    """``path`` as a private cache directory: created with mode 0700 when missing, checked
+    (owner, mode) and probed for writing. Raises ``PermissionError`` (unsafe: names the
+    path and the problem) or ``_Unwritable``."""
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / ".write_test"
-        probe.touch()
-        probe.unlink()
-    except OSError:
-        path = Path(tempfile.gettempdir()) / "flutter_gym_kernels"
-        path.mkdir(parents=True, exist_ok=True)
+        path.mkdir(mode=0o700, parents=True)
+    except FileExistsError:
+        pass
+    except OSError as exc:
+        raise _Unwritable(f"cannot create {path}: {exc}") from None
+    problem = _private_dir_problem(path, allow_symlink)
+    if problem is not None:
+        raise PermissionError(f"flutter_gym kernel cache {path} {problem}: refusing to import code from it "
+                              "(it must be owned by you and not group/world-writable, e.g. mode 0700)")
+    try:
+        fd, probe = tempfile.mkstemp(dir=path, prefix=".write_test")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise _Unwritable(f"cannot write to {path}: {exc}") from None
     return path
+
+
+def _fallback_dir() -> Path:
+    """The per-user fallback under the temporary directory."""
+    user = str(os.getuid()) if hasattr(os, "getuid") else getpass.getuser()
+    return Path(tempfile.gettempdir()) / f"flutter_gym_kernels-{user}"
+
+
+def _cache_dir() -> Path | None:
+    """The kernel cache directory, or None: compile in memory (with one ``CacheWarning``).
+
+    ``FLUTTER_GYM_CACHE`` when set (``ValueError`` when it is not a private directory), else
+    ``~/.cache/flutter_gym``, else a per-user directory under the temporary directory (never
+    a symbolic link). A directory is used only when it is owned by the current user and not
+    writable by group or others; a new one is created with mode 0700."""
+    root = os.environ.get("FLUTTER_GYM_CACHE")
+    if root:
+        try:
+            return _private_dir(Path(root))
+        except PermissionError as exc:
+            raise ValueError(f"FLUTTER_GYM_CACHE={root!r}: {exc}") from None
+        except _Unwritable as exc:
+            _warn_once(f"flutter_gym: kernel cache unusable ({exc}); compiling in memory (not cached)")
+            return None
+    problems = []
+    for path, allow_symlink in ((Path.home() / ".cache" / "flutter_gym", True), (_fallback_dir(), False)):
+        try:
+            return _private_dir(path, allow_symlink)
+        except (PermissionError, _Unwritable) as exc:
+            problems.append(str(exc))
+    _warn_once(f"flutter_gym: no usable kernel cache ({'; '.join(problems)}); compiling in memory (not cached)")
+    return None
+
+
+class _GuardedCache:
+    """A numba function cache that never fails the run: an entry that cannot be loaded is
+    removed (warning naming its files) and recompiled; a failed save (full disk, read-only)
+    warns once and keeps the compiled code in memory."""
+
+    def __init__(self, inner: Any) -> None:
+        self._inner = inner
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._inner, name)
+
+    def _entry_files(self) -> list[Path]:
+        cf = getattr(self._inner, "_cache_file", None)
+        if cf is None:
+            return []
+        folder = Path(cf._cache_path)
+        return [folder / cf._index_name] + sorted(folder.glob(cf._data_name_pattern.replace("{number:d}", "*")))
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        try:
+            return self._inner.load_overload(sig, target_context)
+        except Exception as exc:  # damaged entry: EOFError, UnpicklingError, ...
+            files = [f for f in self._entry_files() if f.exists()]
+            for f in files:
+                try:
+                    f.unlink()
+                except OSError:
+                    pass
+            warnings.warn(f"flutter_gym: damaged numba cache entry {', '.join(map(str, files)) or '?'} "
+                          f"({type(exc).__name__}: {exc}); removed it and recompiling", CacheWarning, stacklevel=2)
+            return None
+
+    def save_overload(self, sig: Any, data: Any) -> None:
+        try:
+            self._inner.save_overload(sig, data)
+        except OSError as exc:  # ENOSPC, EROFS, EACCES: the compiled code is used from memory
+            _warn_once(f"flutter_gym: cannot save to the kernel cache {getattr(self._inner, 'cache_path', '?')} "
+                       f"({exc}); this run keeps the compiled kernels in memory")
+
+
+def _exec_module(name: str, src: str, filename: str) -> ModuleType:
+    module = ModuleType(name)
+    module.__file__ = filename
+    linecache.cache[filename] = (len(src), None, src.splitlines(True), filename)
+    sys.modules[name] = module
+    try:
+        exec(compile(src, filename, "exec"), module.__dict__)
+    except BaseException:
+        sys.modules.pop(name, None)
+        raise
+    return module
+
+
+def _guard_caches(module: ModuleType) -> None:
+    from numba.core.dispatcher import Dispatcher
+
+    for obj in list(vars(module).values()):
+        if isinstance(obj, Dispatcher) and hasattr(obj, "_cache") and hasattr(obj._cache, "_cache_file"):
+            obj._cache = _GuardedCache(obj._cache)
+
+
+def _write_source(folder: Path, name: str, src: str) -> Path:
+    """The module's source file in ``folder`` (rewritten atomically when stale)."""
+    path = folder / f"{name}.py"
+    try:
+        current = path.read_text()
+    except (OSError, UnicodeDecodeError):
+        current = None
+    if current != src:
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as fh:
+                fh.write(src)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
+    return path
+
+
+def _load_module(n: int) -> ModuleType:
+    """Generate, write (when a cache directory is usable) and import the module for n modes;
+    without a usable cache, the same source compiled in memory (numba ``cache=False``)."""
+    src = _source(n)
+    digest = hashlib.sha256(src.encode()).hexdigest()[:12]
+    name = f"flutter_gym_kernels_n{n}_{digest}"
+    folder = _cache_dir()
+    if folder is not None:
+        try:
+            path = _write_source(folder, name, src)
+            module = _exec_module(name, src, str(path))
+        except (OSError, RuntimeError) as exc:  # full disk; numba: "cannot cache function"
+            _warn_once(f"flutter_gym: kernel cache {folder} unusable ({exc}); compiling in memory (not cached)")
+        else:
+            _guard_caches(module)
+            return module
+    return _exec_module(name, src.replace("@njit(cache=True", "@njit(cache=False"), f"<flutter_gym kernels n={n}>")
 
 
 @lru_cache(maxsize=None)
@@ -986,19 +1169,4 @@ def kernels_for(n: int) -> ModuleType:
     """The compiled kernel module for ``n`` modes (generated, cached on disk)."""
     if not isinstance(n, (int, np.integer)) or not 1 <= int(n) <= 32:
         raise ValueError(f"kernels_for: n must be an int in 1..32, got {n!r}")
-    n = int(n)
-    src = _source(n)
-    digest = hashlib.sha256(src.encode()).hexdigest()[:12]
-    name = f"flutter_gym_kernels_n{n}_{digest}"
-    path = _cache_dir() / f"{name}.py"
-    if not path.exists() or path.read_text() != src:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(src)
-        os.replace(tmp, path)
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+    return _load_module(int(n))
