@@ -7,8 +7,11 @@ flutter_gym --conf-file agents/hyperparams/ppo.yml`` reads the same file.
 A run directory (default ``runs/{algo}_s{seed}``) holds ``model.zip`` + ``vecnormalize.pkl``
 (final), ``best_model.zip`` + ``best_vecnormalize.pkl`` (best on the held-out evaluation
 seeds), ``checkpoints/`` (model + VecNormalize + replay buffer every ``--checkpoint-freq``
-steps; ``--resume`` continues from the newest), ``tb/`` (TensorBoard) and ``run.json`` (seed,
-command, hyperparameters, wall time). ``--ship NAME`` copies the best model and its
+steps, each file written atomically; ``--resume`` continues from the newest loadable one, with
+the EvalCallback's history and best score), ``tb/`` (TensorBoard), ``train_state.json`` (best
+score, total wall time) and ``run.json`` (seed, command, hyperparameters, total wall time,
+the whole evaluation curve). SIGINT / SIGTERM stop training at the next step and save a
+checkpoint (exit code 128 + signal). ``--ship NAME`` copies the best model and its
 VecNormalize into ``agents/policies/`` and records it in ``manifest.json``.
 
 Seeds: training lanes are seeded ``seed + i`` (i < n_envs), the EvalCallback's lanes
@@ -20,11 +23,15 @@ from __future__ import annotations
 
 import ast
 import json
+import os
 import re
 import shlex
 import shutil
+import signal
 import sys
+import threading
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -170,13 +177,93 @@ def _wrap(venv: Any, wrappers: list[tuple[Any, dict[str, Any]]]) -> Any:
     return venv
 
 
-def _latest_checkpoint(ckpt_dir: Path) -> tuple[Path, int] | None:
-    best = None
+def _checkpoints(ckpt_dir: Path) -> list[tuple[Path, int]]:
+    """The checkpoints ``model_{steps}_steps.zip`` of a run, newest first."""
+    found = []
     for p in ckpt_dir.glob("model_*_steps.zip"):
         m = re.fullmatch(r"model_(\d+)_steps\.zip", p.name)
-        if m and (best is None or int(m.group(1)) > best[1]):
-            best = (p, int(m.group(1)))
-    return best
+        if m:
+            found.append((p, int(m.group(1))))
+    return sorted(found, key=lambda item: -item[1])
+
+
+def _latest_checkpoint(ckpt_dir: Path) -> tuple[Path, int] | None:
+    found = _checkpoints(ckpt_dir)
+    return found[0] if found else None
+
+
+def _atomic_write(path: Path, write: Any) -> None:
+    """``write(tmp_path)`` then rename over ``path``: a reader never sees a torn file."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        write(tmp)
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _save_checkpoint(model: Any, ckpt_dir: Path) -> Path:
+    """Model, VecNormalize and replay buffer at the model's step count, each written
+    atomically; the model zip last (its presence marks a complete checkpoint)."""
+    ckpt_dir.mkdir(parents=True, exist_ok=True)
+    steps = int(model.num_timesteps)
+    venv = model.get_vec_normalize_env()
+    if venv is not None:
+        _atomic_write(ckpt_dir / f"model_vecnormalize_{steps}_steps.pkl", lambda t: venv.save(str(t)))
+    if getattr(model, "replay_buffer", None) is not None and hasattr(model, "save_replay_buffer"):
+        def save_rb(t: Path) -> None:
+            with open(t, "wb") as fh:
+                model.save_replay_buffer(fh)
+        _atomic_write(ckpt_dir / f"model_replay_buffer_{steps}_steps.pkl", save_rb)
+    zip_path = ckpt_dir / f"model_{steps}_steps.zip"
+    _atomic_write(zip_path, lambda t: _save_zip(model, t))
+    return zip_path
+
+
+def _save_zip(model: Any, path: Path) -> None:
+    with open(path, "wb") as fh:
+        model.save(fh)
+
+
+def _load_state(out: Path) -> dict[str, Any]:
+    """``train_state.json`` of a run directory (best evaluation score, total wall time)."""
+    path = out / "train_state.json"
+    try:
+        state = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+    return state if isinstance(state, dict) else {}
+
+
+def _save_state(out: Path, state: dict[str, Any]) -> None:
+    _atomic_write(out / "train_state.json", lambda t: t.write_text(json.dumps(state, indent=2)))
+
+
+def _restore_eval_history(eval_cb: Any, out: Path, steps: int, state: dict[str, Any]) -> None:
+    """The EvalCallback's history up to ``steps`` (evaluations.npz) and its best score (the
+    one ``best_model.zip`` holds; from ``train_state.json``, else the history's best)."""
+    import numpy as np
+
+    path = out / "eval" / "evaluations.npz"
+    if path.is_file():
+        try:
+            with np.load(path) as d:
+                keep = np.asarray(d["timesteps"]) <= steps
+                eval_cb.evaluations_timesteps = np.asarray(d["timesteps"])[keep].tolist()
+                eval_cb.evaluations_results = np.asarray(d["results"])[keep].tolist()
+                eval_cb.evaluations_length = np.asarray(d["ep_lengths"])[keep].tolist()
+                if "successes" in d:
+                    eval_cb.evaluations_successes = np.asarray(d["successes"])[keep].tolist()
+        except Exception as exc:  # a torn file: the history restarts, the best score does not
+            warnings.warn(f"train: --resume: cannot read {path} ({exc}); evaluation history restarts")
+    best = state.get("best_mean_reward")
+    if best is None and eval_cb.evaluations_results:
+        best = max(float(np.mean(r)) for r in eval_cb.evaluations_results)
+    if best is not None and (out / "best_model.zip").is_file():
+        eval_cb.best_mean_reward = float(best)
 
 
 def _expert_spec(spec: Any, values: Any) -> dict[str, Any] | None:
@@ -256,7 +343,6 @@ def train(
         from stable_baselines3.common.callbacks import (
             BaseCallback,
             CallbackList,
-            CheckpointCallback,
             EvalCallback,
         )
         from stable_baselines3.common.utils import set_random_seed
@@ -267,6 +353,8 @@ def train(
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"train: seed must be an int >= 0, got {seed!r}")
+    if ship is not None:
+        check_ship_name(ship)  # before training, not after
     hp = load_hyperparams(algo, hyperparams)
     model_kwargs, run_cfg = split_hyperparams(hp)
     n_envs = int(n_envs if n_envs is not None else run_cfg.get("n_envs", 1))
@@ -298,59 +386,109 @@ def train(
     norm = run_cfg["normalize"]
     gamma = model_kwargs.get("gamma", 0.99)
     cls = getattr(sb3, ALGOS[algo])
-    latest = _latest_checkpoint(ckpt_dir) if resume else None
-    if resume and latest is None:
+    candidates = _checkpoints(ckpt_dir) if resume else []
+    if resume and not candidates:
         print(f"flutter-gym train: --resume: no checkpoint in {ckpt_dir}, starting fresh", flush=True)
+    base_env = env
     if norm is not False:
-        vn = ckpt_dir / f"model_vecnormalize_{latest[1]}_steps.pkl" if latest else None
-        if vn is not None and vn.is_file():
-            env = VecNormalize.load(str(vn), env)
-        else:
-            env = VecNormalize(env, gamma=gamma, **norm)
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
                                 **{k: v for k, v in norm.items() if k != "norm_reward"})
     noise = _action_noise(run_cfg)
     if noise is not None:
         model_kwargs["action_noise"] = noise
-    if latest is not None:
-        model = cls.load(str(latest[0]), env=env, tensorboard_log=str(out / "tb"), device="cpu")
-        rb = ckpt_dir / f"model_replay_buffer_{latest[1]}_steps.pkl"
-        if rb.is_file() and hasattr(model, "load_replay_buffer"):
-            model.load_replay_buffer(str(rb))
-        print(f"flutter-gym train: resumed from {latest[0]} ({model.num_timesteps} steps)", flush=True)
-    else:
+    latest = None
+    model = None
+    for ck, steps in candidates:  # newest first; a damaged one falls back to the previous
+        try:
+            env = base_env
+            vn = ckpt_dir / f"model_vecnormalize_{steps}_steps.pkl"
+            if norm is not False:
+                env = VecNormalize.load(str(vn), base_env) if vn.is_file() else VecNormalize(base_env, gamma=gamma, **norm)
+            model = cls.load(str(ck), env=env, tensorboard_log=str(out / "tb"), device="cpu")
+            rb = ckpt_dir / f"model_replay_buffer_{steps}_steps.pkl"
+            if rb.is_file() and hasattr(model, "load_replay_buffer"):
+                model.load_replay_buffer(str(rb))
+        except Exception as exc:
+            msg = f"train: --resume: checkpoint {ck} is damaged ({type(exc).__name__}: {exc}); trying the previous one"
+            warnings.warn(msg)
+            print(f"flutter-gym {msg}", flush=True)
+            model = None
+            continue
+        latest = (ck, steps)
+        print(f"flutter-gym train: resumed from {ck} ({model.num_timesteps} steps)", flush=True)
+        break
+    if model is None:
+        if resume and candidates:
+            print("flutter-gym train: --resume: no loadable checkpoint, starting fresh", flush=True)
+        env = base_env if norm is False else VecNormalize(base_env, gamma=gamma, **norm)
         model = cls(env=env, seed=seed, tensorboard_log=str(out / "tb"), device="cpu", verbose=verbose, **model_kwargs)
+    state = _load_state(out) if latest is not None else {}
+    wall_before = float(state.get("wall_seconds", 0.0))
+
+    t0 = time.perf_counter()
+    stop: list[int] = []  # the signal that asked to stop
+
+    def save_state() -> None:
+        state.update(best_mean_reward=None if eval_cb.best_mean_reward == -float("inf") else eval_cb.best_mean_reward,
+                     wall_seconds=wall_before + time.perf_counter() - t0, timesteps=int(model.num_timesteps))
+        _save_state(out, state)
 
     class SaveVecNormalizeOnBest(BaseCallback):
         def _on_step(self) -> bool:
             venv = self.model.get_vec_normalize_env()
             if venv is not None:
-                venv.save(str(out / "best_vecnormalize.pkl"))
+                _atomic_write(out / "best_vecnormalize.pkl", lambda t: venv.save(str(t)))
+            save_state()
             return True
+
+    class AtomicCheckpoint(BaseCallback):
+        """Checkpoints every ``freq`` calls (atomic files); stops training after a signal."""
+
+        def __init__(self, freq: int) -> None:
+            super().__init__()
+            self.freq = freq
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.freq == 0:
+                _save_checkpoint(self.model, ckpt_dir)
+                save_state()
+            return not stop
 
     n_eval = max(1, eval_freq // n_envs)
     eval_cb = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=n_eval, deterministic=True,
                            best_model_save_path=str(out), log_path=str(out / "eval"),
                            callback_on_new_best=SaveVecNormalizeOnBest(), verbose=verbose)
-    callbacks = CallbackList([
-        CheckpointCallback(max(1, checkpoint_freq // n_envs), str(ckpt_dir), name_prefix="model",
-                           save_replay_buffer=True, save_vecnormalize=True),
-        eval_cb,
-    ])
-    t0 = time.perf_counter()
+    if latest is not None:
+        _restore_eval_history(eval_cb, out, latest[1], state)
+    callbacks = CallbackList([AtomicCheckpoint(max(1, checkpoint_freq // n_envs)), eval_cb])
     bc_record = None
     if expert_spec is not None and latest is None:
         bc_record = _clone_expert(model, env, eval_env, eval_cb, expert_spec, kwargs, values, seed, n_envs,
                                   run_cfg.get("behaviour_cloning") or {}, eval_episodes, out)
+        save_state()
     elif expert_spec is not None and model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().training = False  # resumed: keep the cloned statistics
     remaining = max(0, total - model.num_timesteps)
-    model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=latest is None,
-                tb_log_name=f"{algo}")
-    wall = time.perf_counter() - t0
-    model.save(str(out / "model.zip"))
-    if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(str(out / "vecnormalize.pkl"))
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            handlers[sig] = signal.signal(sig, lambda signum, frame: stop.append(signum))
+    try:
+        model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=latest is None,
+                    tb_log_name=f"{algo}")
+    finally:
+        for sig, old in handlers.items():
+            signal.signal(sig, old)
+    interrupted = signal.Signals(stop[0]).name if stop else None
+    if interrupted:
+        ck = _save_checkpoint(model, ckpt_dir)
+        print(f"flutter-gym train: {interrupted}: saved {ck} ({model.num_timesteps} steps)", flush=True)
+    else:
+        _atomic_write(out / "model.zip", lambda t: _save_zip(model, t))
+        if model.get_vec_normalize_env() is not None:
+            _atomic_write(out / "vecnormalize.pkl", lambda t: model.get_vec_normalize_env().save(str(t)))
+    save_state()
+    wall = float(state["wall_seconds"])
     record = {
         "algo": ALGOS[algo],
         "env_id": ENV_ID,
@@ -360,6 +498,8 @@ def train(
         "n_envs": n_envs,
         "timesteps": int(model.num_timesteps),
         "wall_seconds": wall,
+        "wall_seconds_this_run": time.perf_counter() - t0,
+        "interrupted": interrupted,
         "threads": threads,
         "hyperparams": hp,
         "train_command": command or "flutter-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
@@ -369,25 +509,34 @@ def train(
         "expert": expert_spec,
         "behaviour_cloning": bc_record,
     }
-    evals = out / "eval" / "evaluations.npz"
-    if evals.is_file():
+    if eval_cb.evaluations_timesteps:  # the whole curve, across resumes
         import numpy as np
 
-        d = np.load(evals)
-        record["eval_curve"] = {"timesteps": d["timesteps"].tolist(),
-                                "mean_return": d["results"].mean(axis=1).tolist()}
-    (out / "run.json").write_text(json.dumps(record, indent=2, default=str))
+        record["eval_curve"] = {"timesteps": [int(t) for t in eval_cb.evaluations_timesteps],
+                                "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64))) for r in eval_cb.evaluations_results]}
+        record["best_mean_return"] = float(eval_cb.best_mean_reward)
+    _atomic_write(out / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
+    if interrupted:
+        print(f"flutter-gym train: stopped by {interrupted} after {model.num_timesteps} steps; "
+              "continue with --resume", flush=True)
+        return record
     print(f"flutter-gym train: done, {model.num_timesteps} steps in {wall:.0f} s; saved {out / 'model.zip'}", flush=True)
     if ship:
         ship_policy(out, ship, record)
     return record
 
 
+def check_ship_name(name: Any) -> str:
+    """A ``--ship`` name: letters, digits, '_', '-', '.' (not '.' or '..'); ValueError otherwise."""
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name) or name in (".", ".."):
+        raise ValueError(f"train: --ship name must be letters, digits, '_', '-', '.', got {name!r}")
+    return name
+
+
 def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies_dir: str | Path | None = None) -> Path:
     """Copy a run's best model (else its final one) and VecNormalize into ``agents/policies``
     as ``{name}.zip`` / ``{name}_vecnormalize.pkl`` and record it in ``manifest.json``."""
-    if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise ValueError(f"train: --ship name must be letters, digits, '_', '-', '.', got {name!r}")
+    check_ship_name(name)
     run_dir = Path(run_dir)
     dest = Path(policies_dir) if policies_dir is not None else repo_root() / "agents" / "policies"
     dest.mkdir(parents=True, exist_ok=True)
@@ -451,5 +600,7 @@ def _cmd_train(args: Any) -> int:
                 threads=args.threads, ship=args.ship)
     if args.json:
         print(json.dumps({k: v for k, v in rec.items() if k != "eval_curve"}, indent=2, default=str))
+    if rec.get("interrupted"):
+        return 128 + signal.Signals[rec["interrupted"]].value
     return 0
 
