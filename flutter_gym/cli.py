@@ -100,7 +100,20 @@ def summarize(traj: Trajectory, tail: float) -> dict:
     }
 
 
+def json_safe(obj: object) -> object:
+    """``obj`` with every non-finite float replaced by None (JSON has no NaN/inf)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.dt) and args.dt > 0.0):
+        raise ValueError(f"--dt must be a finite number > 0, got {args.dt!r}")
     params = params_from_args(args)
     man = maneuver_from_args(args)
     x0 = _x0_from_arg(args.x0, params.n_modes)
@@ -117,7 +130,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         np.savez(args.out, t=traj.t, a=traj.a, adot=traj.adot, w=traj.w, load_factor=traj.load_factor,
-                 summary=json.dumps(summary))
+                 summary=json.dumps(json_safe(summary), allow_nan=False))
         summary["out"] = str(args.out)
     if args.plot:
         from .plotting import plot_response
@@ -127,7 +140,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         fig.savefig(args.plot, dpi=120)
         summary["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     else:
         print(f"{_short(params)} | {man!r}")
         print(f"  tau 0..{summary['t_end']:g} with dt={args.dt:g} in {elapsed:.3f} s")

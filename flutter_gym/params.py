@@ -55,7 +55,7 @@ class PanelParams:
         rx: in-plane load ``Rx = Nx a^2/D``; negative is compression (buckles below -pi^2).
         pressure: static pressure differential ``P = dp a^4/(D h)``.
         mu_over_mach: mass ratio over Mach number ``mu/M``, > 0.
-        mach: Mach number, > 1 (supersonic piston theory).
+        mach: Mach number, > 1 and <= 1e100 (supersonic piston theory).
         alpha: support-stiffness factor ``K a/(K a + E h)``, in (0, 1].
         nu: Poisson's ratio, in [0, 0.5).
         h_over_a: thickness over length, > 0.
@@ -93,7 +93,7 @@ class PanelParams:
         bounds = {
             "lam": (self.lam >= 0.0, ">= 0"),
             "mu_over_mach": (self.mu_over_mach > 0.0, "> 0"),
-            "mach": (self.mach > 1.0, "> 1 (supersonic piston theory)"),
+            "mach": (1.0 < self.mach <= 1e100, "> 1 and <= 1e100 (supersonic piston theory; M^2 must stay finite)"),
             "alpha": (0.0 < self.alpha <= 1.0, "in (0, 1]"),
             "nu": (0.0 <= self.nu < 0.5, "in [0, 0.5)"),
             "h_over_a": (self.h_over_a > 0.0, "> 0"),

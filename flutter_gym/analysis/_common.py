@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -55,6 +56,9 @@ def pack_inputs(
     t_end: float,
 ) -> KernelInputs:
     """Validate and pack B (params, maneuver, x0) triples; checks RK4 stability of ``dt``."""
+    for name, value in (("t_start", t_start), ("t_end", t_end)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+            raise ValueError(f"{owner}: {name} must be a finite number, got {value!r}")
     plist = list(params)
     mlist = [ConstantPullUp(1.0) if m is None else m for m in maneuvers]
     for p in plist:

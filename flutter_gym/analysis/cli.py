@@ -15,6 +15,7 @@ import argparse
 import json
 import sys
 from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 
@@ -165,6 +166,7 @@ def run_sweep(args: argparse.Namespace) -> int:
                    chunks=dict(total=res.run.n_chunks, computed=len(res.run.computed), loaded=len(res.run.loaded)),
                    **summary)
     if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         np.savez(args.out, **arrays, params=np.array(json.dumps(asdict(params))),
                  settings=np.array(json.dumps(_jsonable({k: v for k, v in summary.items() if k in
                                                          ("sweep", "t_transient", "t_measure")}))))
@@ -180,6 +182,7 @@ def run_sweep(args: argparse.Namespace) -> int:
             fig = plotting.plot_class_map(res)
         else:
             fig = plotting.plot_basin_map(res)
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(args.plot, dpi=120)
         summary["plot"] = args.plot
     if args.json:

@@ -103,12 +103,12 @@ def attractor_samples(params: PanelParams, dt: float, start: str, t_transient: f
         scale = np.max(np.abs(x), axis=0) + 1e-12
         for j in range(1, up.size):
             if np.max(np.abs(x[up[j]] - x[up[0]]) / scale) < 1e-6:
-                return np.ascontiguousarray(x[up[0]:up[j]])
+                return x[up[0]:up[j]].copy()  # a copy: a view would keep the transient alive
             # tolerance for a period not on the sampling grid: within one step's motion
             step = np.max(np.abs(x[up[0] + 1] - x[up[0]]) / scale)
             if np.max(np.abs(x[up[j]] - x[up[0]]) / scale) < 1.5 * step:
-                return np.ascontiguousarray(x[up[0]:up[j]])
-    return np.ascontiguousarray(x)
+                return x[up[0]:up[j]].copy()  # a copy: a view would keep the transient alive
+    return x.copy()
 
 
 def start_state(cfg: EnvConfig, rng: np.random.Generator, start: str | None = None) -> np.ndarray:

@@ -342,6 +342,38 @@ def _refuse_missing_vecnormalize(path: Path, run: dict[str, Any]) -> None:
                          "on unscaled observations")
 
 
+#: Algorithm classes a manifest or ``--algo`` may name: Stable-Baselines3's, then sb3-contrib's.
+SB3_ALGOS = ("A2C", "DDPG", "DQN", "PPO", "SAC", "TD3")
+SB3_CONTRIB_ALGOS = ("ARS", "CrossQ", "MaskablePPO", "QRDQN", "RecurrentPPO", "TQC", "TRPO")
+
+
+def _algo_class(algo: str) -> Any:
+    """The SB3 / sb3-contrib class named ``algo`` (only names of :data:`SB3_ALGOS` and
+    :data:`SB3_CONTRIB_ALGOS`; ValueError otherwise)."""
+    if algo in SB3_ALGOS:
+        import stable_baselines3 as sb3
+
+        return getattr(sb3, algo)
+    if algo in SB3_CONTRIB_ALGOS:
+        try:
+            import sb3_contrib
+        except ImportError as exc:
+            raise ValueError(f"evaluate: algo {algo!r} needs sb3-contrib: pip install sb3-contrib") from exc
+        return getattr(sb3_contrib, algo)
+    raise ValueError(f"evaluate: algo must be one of {list(SB3_ALGOS + SB3_CONTRIB_ALGOS)}, got {algo!r}")
+
+
+def _inside(d: Path, name: Any, what: str) -> Path:
+    """``d / name`` when it resolves (symbolic links too) inside ``d``; ValueError otherwise."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"evaluate: manifest {what} must be a file name relative to {str(d)!r}, got {name!r}")
+    path = d / name
+    root = d.resolve()
+    if Path(name).is_absolute() or not path.resolve().is_relative_to(root) or path.resolve() == root:
+        raise ValueError(f"evaluate: manifest {what} must resolve inside {str(d)!r}, got {name!r}")
+    return path
+
+
 def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name: str | None = None,
                  algo: str | None = None, env_kwargs: dict[str, Any] | None = None,
                  entry: dict[str, Any] | None = None) -> LearnedPolicy:
@@ -349,7 +381,6 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
 
     Warning: both files run code when unpickled; load them only from trusted sources."""
     try:
-        import stable_baselines3 as sb3
         from stable_baselines3.common.vec_env import VecNormalize
     except ImportError as exc:  # pragma: no cover
         raise ImportError("learned policies need the 'train' extra: pip install 'flutter_gym[train]'") from exc
@@ -359,13 +390,7 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
     run = _run_record(path)
     if vecnormalize is None:
         _refuse_missing_vecnormalize(path, run)
-    cls = None
-    if algo is not None:
-        cls = getattr(sb3, algo, None)
-        if cls is None:
-            raise ValueError(f"evaluate: algo {algo!r} is not an SB3 class (PPO, SAC, TD3, ...)")
-    if cls is None:
-        cls = getattr(sb3, _guess_algo(path))
+    cls = _algo_class(algo if algo is not None else _guess_algo(path))
     model = cls.load(str(path), device="cpu")
     pol = LearnedPolicy(name or path.stem, model, dict(env_kwargs or {}), entry=dict(entry or {}))
     if getattr(model.action_space, "n", None) is not None:  # categorical head
@@ -406,19 +431,23 @@ def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
         if policy_dir is not None:
             raise ValueError(f"evaluate: {str(mf)!r} does not exist")
         return []
-    entries = json.loads(mf.read_text())
+    try:
+        entries = json.loads(mf.read_text())
+    except ValueError as exc:
+        raise ValueError(f"evaluate: {str(mf)!r} is not valid JSON ({exc})") from None
     if not isinstance(entries, list):
         raise ValueError(f"evaluate: {str(mf)!r} must hold a list of policies")  # noqa: TRY004 - file content
     out = []
     for e in entries:
+        if not isinstance(e, dict):
+            raise ValueError(f"evaluate: manifest entries must be objects, got {e!r}")
         for key in ("file", "algo", "env_id", "env_kwargs", "vecnormalize", "train_command", "seed"):
             if key not in e:
                 raise ValueError(f"evaluate: manifest entry {e!r} lacks {key!r}")
-        f = Path(e["file"])
-        if f.is_absolute() or ".." in f.parts:
-            raise ValueError(f"evaluate: manifest file names must be relative to {str(d)!r}, got {e['file']!r}")
-        vn = d / e["vecnormalize"] if e["vecnormalize"] else None
-        out.append(load_learned(d / f, vn, name=f.stem, algo=e["algo"],
+        f = _inside(d, e["file"], "file")
+        vn = _inside(d, e["vecnormalize"], "vecnormalize") if e["vecnormalize"] else None
+        _algo_class(e["algo"])  # whitelisted before anything is unpickled
+        out.append(load_learned(f, vn, name=f.stem, algo=e["algo"],
                                 env_kwargs=_decode_env_kwargs(e["env_kwargs"]), entry=e))
     return out
 
