@@ -16,7 +16,10 @@ Lanes never interact and the chunking does not depend on the executor, so the sa
 give the same numbers, bit for bit, whatever runs them. With ``checkpoint_dir`` each
 finished chunk is saved at once (``chunk_#####.npz``, holding its inputs and outputs, next
 to a ``manifest.json`` with a digest of the whole sweep); a rerun with the same inputs loads
-the saved chunks (after checking their stored inputs) and computes only the missing ones.
+the saved chunks (after checking their stored inputs and hash; a torn or edited chunk is
+recomputed with a warning) and computes only the missing ones. SIGINT / SIGTERM during a pool
+sweep stop the workers at once and keep the chunks that finished (then KeyboardInterrupt /
+SystemExit(128 + signal)).
 """
 
 from __future__ import annotations
@@ -26,6 +29,9 @@ import hashlib
 import json
 import multiprocessing
 import os
+import signal
+import threading
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -104,45 +110,90 @@ def _digest(s: _Settings, inp: KernelInputs, chunk_size: int) -> str:
     return h.hexdigest()
 
 
+def _chunk_hash(arrays: dict[str, np.ndarray]) -> str:
+    """sha256 over the names, dtypes, shapes and bytes of a chunk's arrays."""
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        a = np.ascontiguousarray(arrays[k])
+        h.update(f"{k}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 class _Checkpoint:
-    """``checkpoint_dir`` layout: manifest.json + one npz per finished chunk."""
+    """``checkpoint_dir`` layout: manifest.json + one npz per finished chunk (its inputs,
+    outputs and the hash of both)."""
 
     def __init__(self, root: str | os.PathLike, digest: str, n_chunks: int, what: str) -> None:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
         manifest = self.root / "manifest.json"
         info = {"sweep": what, "digest": digest, "n_chunks": n_chunks}
+        old = None
         if manifest.exists():
-            old = json.loads(manifest.read_text())
-            if old.get("digest") != digest:
-                raise ValueError(
-                    f"checkpoint_dir={str(self.root)!r} holds chunks of a different sweep "
-                    f"({old.get('sweep')!r}, digest {str(old.get('digest'))[:12]}); use an empty directory"
-                )
-        else:
-            manifest.write_text(json.dumps(info, indent=1))
+            try:
+                old = json.loads(manifest.read_text())
+                if not isinstance(old, dict):
+                    raise ValueError(f"a JSON {type(old).__name__}, not an object")
+            except (OSError, ValueError) as exc:
+                warnings.warn(f"{what}: {manifest} is unreadable ({exc}); rewriting it (every chunk is checked "
+                              "against its own inputs and hash)", RuntimeWarning, stacklevel=3)
+                old = None
+        if old is not None and old.get("digest") != digest:
+            raise ValueError(
+                f"checkpoint_dir={str(self.root)!r} holds chunks of a different sweep "
+                f"({old.get('sweep')!r}, digest {str(old.get('digest'))[:12]}); use an empty directory"
+            )
+        if old is None:
+            tmp = manifest.with_suffix(".tmp")
+            tmp.write_text(json.dumps(info, indent=1))
+            os.replace(tmp, manifest)
+        self.what = what
 
     def path(self, i: int) -> Path:
         return self.root / f"chunk_{i:05d}.npz"
 
+    def _reject(self, p: Path, why: str) -> None:
+        warnings.warn(f"{self.what}: checkpoint chunk {p} {why}; recomputing it", RuntimeWarning, stacklevel=4)
+
     def load(self, i: int, inp: KernelInputs, s: _Settings) -> dict[str, np.ndarray] | None:
+        """The saved outputs of chunk i, or None (missing; torn, tampered or of other inputs:
+        with a warning) -- only a chunk whose stored hash matches its content is loaded."""
         p = self.path(i)
         if not p.exists():
             return None
         try:
-            with np.load(p, allow_pickle=False) as z:
+            with open(p, "rb") as fh, np.load(fh, allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
-        except (OSError, ValueError, EOFError):
-            return None  # a torn file: recompute
-        same = all(np.array_equal(data.pop(f"in_{k}"), getattr(inp, k)) for k in ("coefs", "kinds", "tabs", "x0s"))
+        except Exception as exc:  # BadZipFile, EOFError, OSError, ValueError: a torn file
+            self._reject(p, f"is unreadable ({type(exc).__name__}: {exc})")
+            return None
+        stored = data.pop("hash", None)
+        if stored is None or str(stored) != _chunk_hash(data):
+            self._reject(p, "does not match its stored hash (torn or edited)")
+            return None
+        ins = ("coefs", "kinds", "tabs", "x0s")
+        if any(f"in_{k}" not in data for k in ins) or "in_settings" not in data:
+            self._reject(p, "lacks its inputs")
+            return None
+        same = all(np.array_equal(data.pop(f"in_{k}"), getattr(inp, k)) for k in ins)
         same &= json.loads(str(data.pop("in_settings"))) == s.as_dict()
-        return data if same else None
+        if not same:
+            self._reject(p, "holds other inputs")
+            return None
+        if not data or any(v.ndim < 1 or v.shape[0] != len(inp) for v in data.values()):
+            self._reject(p, f"has outputs of the wrong shape (expected {len(inp)} lanes)")
+            return None
+        return data
 
     def save(self, i: int, inp: KernelInputs, s: _Settings, out: dict[str, np.ndarray]) -> None:
         p = self.path(i)
-        tmp = p.with_suffix(".tmp.npz")
-        np.savez(tmp, **out, in_coefs=inp.coefs, in_kinds=inp.kinds, in_tabs=inp.tabs, in_x0s=inp.x0s,
-                 in_settings=np.array(json.dumps(s.as_dict())))
+        tmp = p.with_name(f".{p.name}.tmp")  # not matched by chunk_*.npz while it is written
+        payload = dict(out, in_coefs=inp.coefs, in_kinds=inp.kinds, in_tabs=inp.tabs, in_x0s=inp.x0s,
+                       in_settings=np.array(json.dumps(s.as_dict())))
+        payload["hash"] = np.array(_chunk_hash(payload))
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **payload)
         os.replace(tmp, p)
 
 
@@ -153,6 +204,30 @@ class RunInfo:
     n_chunks: int
     computed: tuple[int, ...]
     loaded: tuple[int, ...]
+
+
+def _catch_signals(stop: list[int]) -> dict[int, object]:
+    """Record SIGINT / SIGTERM in ``stop`` instead of dying (main thread only); returns the
+    previous handlers."""
+    handlers: dict[int, object] = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            handlers[sig] = signal.signal(sig, lambda signum, frame: stop.append(signum))
+    return handlers
+
+
+def _terminate_pool(pool: cf.ProcessPoolExecutor, timeout: float = 3.0) -> None:
+    """Stop a process pool's workers now (SIGTERM, then SIGKILL after ``timeout`` s)."""
+    procs = list(getattr(pool, "_processes", {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout)
+        if p.is_alive():
+            p.kill()
+            p.join(1.0)
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _run(
@@ -205,6 +280,7 @@ def _run(
         c = inp.take(slice(lo, hi))
         return (s, c.coefs, c.kinds, c.tabs, c.x0s, inp.n_modes, threads)
 
+    stop: list[int] = []  # SIGINT / SIGTERM received while an executor runs the chunks
     try:
         if executor is None:
             for i in todo:
@@ -213,21 +289,37 @@ def _run(
             window = max(2, 2 * (os.cpu_count() or 1))
             pending: dict[cf.Future, int] = {}
             queue = list(todo)
+            handlers = _catch_signals(stop)
             try:
-                while queue or pending:
+                while (queue or pending) and not stop:
                     while queue and len(pending) < window:
                         i = queue.pop(0)
                         pending[executor.submit(_task, *args(i))] = i
-                    done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+                    done, _ = cf.wait(pending, timeout=0.2, return_when=cf.FIRST_COMPLETED)
                     for f in done:
+                        i = pending.pop(f)
+                        if stop and f.exception() is not None:  # a worker hit by the same Ctrl-C
+                            continue
+                        finish(i, f.result())
+                if stop:  # keep the chunks that finished meanwhile
+                    for f in [f for f in pending if f.done() and not f.cancelled() and f.exception() is None]:
                         finish(pending.pop(f), f.result())
             finally:
                 for f in pending:
                     f.cancel()
+                for sig, old in handlers.items():
+                    signal.signal(sig, old)
     finally:
         bar.close()
         if own_pool is not None:
-            own_pool.shutdown(wait=True, cancel_futures=True)
+            if stop:
+                _terminate_pool(own_pool)
+            else:
+                own_pool.shutdown(wait=True, cancel_futures=True)
+    if stop:
+        if stop[0] == signal.SIGINT:
+            raise KeyboardInterrupt
+        raise SystemExit(128 + stop[0])
     keys = results[0].keys() if 0 in results else next(iter(results.values())).keys()
     merged = {k: np.concatenate([results[i][k] for i in range(len(bounds))]) for k in keys}
     return merged, RunInfo(len(bounds), tuple(todo), tuple(loaded))
