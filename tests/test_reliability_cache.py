@@ -189,3 +189,45 @@ def test_full_disk_at_source_write_compiles_in_memory(tmp_path, monkeypatch, ref
     assert mod.__file__.startswith("<")
     assert not list(tmp_path.glob("*.tmp"))  # the partial file is cleaned up
     np.testing.assert_array_equal(_rhs(mod), ref)
+
+
+@pytest.fixture
+def tiny_tmpfs(tmp_path):
+    """A mount of a small tmpfs (where this process may mount one: root on Linux)."""
+    import shutil
+    import subprocess
+
+    mounted = []
+
+    def make(size_kb: int) -> Path:
+        d = tmp_path / f"tmpfs{len(mounted)}"
+        d.mkdir()
+        if shutil.which("mount") is None or subprocess.run(
+                ["mount", "-t", "tmpfs", "-o", f"size={size_kb}k,mode=0700", "tmpfs", str(d)],
+                capture_output=True).returncode != 0:
+            pytest.skip("cannot mount a tmpfs here (the mocked ENOSPC tests cover the full disk)")
+        mounted.append(d)
+        return d
+
+    yield make
+    for d in mounted:
+        subprocess.run(["umount", str(d)], capture_output=True)
+
+
+def test_full_tmpfs_at_numba_save_keeps_running(tiny_tmpfs, monkeypatch, ref):
+    d = tiny_tmpfs(len(kernels._source(N)) // 1024 + 8)  # the source fits, numba's entries do not
+    monkeypatch.setenv("FLUTTER_GYM_CACHE", str(d))
+    mod = kernels._load_module(N)
+    assert Path(mod.__file__).parent == d
+    with pytest.warns(kernels.CacheWarning, match="No space left on device"):
+        out = _rhs(mod)
+    np.testing.assert_array_equal(out, ref)
+
+
+def test_full_tmpfs_at_source_write_compiles_in_memory(tiny_tmpfs, monkeypatch, ref):
+    d = tiny_tmpfs(16)  # not even the source fits
+    monkeypatch.setenv("FLUTTER_GYM_CACHE", str(d))
+    with pytest.warns(kernels.CacheWarning, match="No space left on device.*compiling in memory"):
+        mod = kernels._load_module(N)
+    assert mod.__file__.startswith("<") and not list(d.iterdir())
+    np.testing.assert_array_equal(_rhs(mod), ref)
