@@ -167,11 +167,18 @@ def _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, nb
                 lg = math.log(dnorm / eps)
             else:
                 lg = 0.0
-            # a non-finite end state is not stored: the panel keeps its last finite state
+            # a non-finite end state is not stored: the panel keeps its last finite state;
+            # a state with every |x| < TINY is stored as zero (no subnormals, as wk_flush)
             xfin = True
+            xtiny = True
             for i in range(NX):
                 if not math.isfinite(E[(i) * ES + j]):
                     xfin = False
+                if not abs(E[(i) * ES + j]) < TINY:
+                    xtiny = False
+            if xtiny:
+                for i in range(NX):
+                    E[(i) * ES + j] = 0.0
             wstart = 0.0
             for r in range(N):
                 wstart += coef[SENSOR + r] * xs[b, r]

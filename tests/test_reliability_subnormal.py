@@ -88,3 +88,14 @@ def test_flush_changes_nothing_before_the_flush_point():
 def test_lyapunov_of_a_decaying_state_is_unchanged():
     # the state is zeroed after about 200 tau of the 700; -1.3139 without the flush
     assert lyapunov_exponent(DECAY) == pytest.approx(-1.3139, abs=1e-4)
+
+
+def test_env_state_below_tiny_is_stored_as_zero():
+    from flutter_gym.envs import PanelFlutterPullUpEnv
+
+    env = PanelFlutterPullUpEnv(params=DECAY, maneuver_window=1.0, coast_window=1.0)
+    x0 = np.zeros(12)
+    x0[6] = 1e-103  # stays below 1e-100 over the first control interval
+    env.reset(seed=0, options={"x0": x0})
+    obs, reward, *_, info = env.step(np.array([-1.0], dtype=np.float32))
+    assert np.all(info["panel_state"] == 0.0) and np.all(obs[:12] == 0.0) and np.isfinite(reward)
