@@ -2,7 +2,8 @@
 
 Three disjoint sets of 64 training episodes (seeds GRID_SEED_BASE + 1000 j + i, j = 0, 1, 2)
 give three "runs" per family, so the scripted rows carry a run-to-run spread as the
-learned ones do over training seeds. Writes agents/scripted/randomized.json.
+learned ones do over training seeds. Writes ``randomized.json`` into the package's
+``flutter_gym/data/scripted/`` (``--out`` elsewhere; run from a source checkout).
 
     python agents/grid_search_randomized.py [--n-seeds 64] [--runs 3]
 """
@@ -16,14 +17,14 @@ from pathlib import Path
 
 from flutter_gym.evaluation.randomized import grid_search_randomized
 from flutter_gym.evaluation.scripted import FAMILIES
-from flutter_gym.evaluation.train import GRID_SEED_BASE
+from flutter_gym.paths import GRID_SEED_BASE, scripted_dir
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n-seeds", type=int, default=64)
     ap.add_argument("--runs", type=int, default=3)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "scripted" / "randomized.json"))
+    ap.add_argument("--out", default=str(scripted_dir() / "randomized.json"))
     args = ap.parse_args()
     out: dict[str, list] = {}
     for family in FAMILIES:

@@ -3,7 +3,7 @@ families over grid-search runs, with rliable's IQM and 95 % stratified-bootstrap
 
 Each learned run directory (``flutter-gym train`` output: ``best_model.zip`` +
 ``best_vecnormalize.pkl`` + ``run.json``) is one run of its algorithm; each of the three
-grid-search runs of a scripted family (``agents/scripted/randomized.json``, disjoint training
+grid-search runs of a scripted family (``flutter_gym/data/scripted/randomized.json``, disjoint training
 contexts) is one run of that family. Every run flies the same held-out episodes (seeds
 ``--seed + i``, contexts never seen in training). Scores: task returns (unshaped), a
 (runs x episodes) matrix per algorithm; rliable's ``get_interval_estimates`` with
@@ -102,7 +102,7 @@ def main() -> None:
               f"{np.mean([r['mean_return'] for r in rs]):.1f} | {np.mean([r['turn_met_fraction'] for r in rs]):.2f} | "
               f"{np.mean([r['small_lco_fraction'] for r in rs]):.2f} | "
               f"{np.mean([r['chaotic_time_fraction'] for r in rs]):.3f} | "
-              f"{np.nanmean([r['fatigue_vs_level'] for r in rs]):.2f} |")
+              f"{np.nanmean([np.nan if r['fatigue_vs_level'] is None else r['fatigue_vs_level'] for r in rs]):.2f} |")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")

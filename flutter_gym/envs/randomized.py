@@ -264,6 +264,40 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
         info["context"] = dict(self._context)
         return obs, reward, terminated, truncated, info
 
+    # ---- snapshots and pickling -----------------------------------------------------------
+    def _bind_views(self) -> None:
+        super()._bind_views()
+        if hasattr(self, "_lanes"):  # on unpickling: views of the lanes' tables do not survive a copy
+            self._noise_row = self._lanes.noise[0]
+            self._ctx_row = self._lanes._ctx_obs[0]
+
+    def _snapshot_extra(self) -> tuple[Any, dict[str, Any]]:
+        return self._lanes.context(0), _lane_snapshot(self._lanes, 0)
+
+    def _restore_extra(self, state: Any) -> None:
+        _restore_lane(self._lanes, 0, state)
+        self.params = self._lanes.params(0)
+        self._context = self._lanes.context(0)
+
+
+def _lane_snapshot(lanes: ContextLanes, i: int) -> dict[str, Any]:
+    """What lane i's episode adds to a snapshot: its context, noise table and context row."""
+    return {"context": lanes.contexts[i].copy(), "noise": lanes.noise[i].copy(), "context_obs": lanes._ctx_obs[i].copy()}
+
+
+def _restore_lane(lanes: ContextLanes, i: int, state: Any) -> None:
+    """Put lane i in the context of ``state`` (coefficients rebuilt as ``ContextLanes.reset`` does)."""
+    extra = state.extra
+    if not {"context", "noise", "context_obs"} <= set(extra):
+        raise ValueError(f"{RANDOMIZED_ENV_ID}.set_state: the snapshot has no context (taken from another env?)")
+    if np.shape(extra["noise"]) != lanes.noise.shape[1:]:
+        raise ValueError(f"{RANDOMIZED_ENV_ID}.set_state: snapshot noise has shape {np.shape(extra['noise'])}, "
+                         f"this env needs {lanes.noise.shape[1:]}")
+    lanes.contexts[i] = extra["context"]
+    lanes.core.set_lane_coefficients(int(i), kernels.pack(coefficients(lanes.params(int(i)))))
+    lanes.noise[i] = extra["noise"]
+    lanes._ctx_obs[i] = extra["context_obs"]
+
 
 def _forced_context(value: Any, owner: str) -> np.ndarray:
     try:
@@ -321,11 +355,18 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
 
     def _context_info(self) -> dict[str, np.ndarray]:
         c = self.lanes.contexts
-        return {"lam": c[:, 0] * self.task.lam_scale, "rx_over_pi2": c[:, 1].copy(), "pressure": c[:, 2].copy()}
+        return {"lam": c[:, 0] * self.task.lam_scale, "rx": c[:, 1] * math.pi**2, "rx_over_pi2": c[:, 1].copy(),
+                "pressure": c[:, 2].copy()}
 
     def step(self, actions: Any):
         obs, reward, terminated, truncated, info = super().step(actions)
         info["context"] = self._context_info()
         info["_context"] = info["_time"]
         return obs, reward, terminated, truncated, info
+
+    def _lane_extra(self, i: int) -> tuple[Any, dict[str, Any]]:
+        return self.lanes.context(i), _lane_snapshot(self.lanes, i)
+
+    def _restore_lane_extra(self, i: int, state: Any) -> None:
+        _restore_lane(self.lanes, i, state)
 

@@ -1,60 +1,105 @@
 """An SB3 ``VecEnv`` over the batched kernel of ``PanelFlutterPullUp-v0``.
 
-SB3 does not accept Gymnasium vector envs; this adapter steps the same
-:class:`~flutter_gym.envs.core.BatchCore` as the native vector env, with SB3's same-step
-autoreset (``infos[i]["terminal_observation"]``, ``infos[i]["TimeLimit.truncated"]``).
+SB3 does not accept Gymnasium vector envs; this adapter steps the lanes of the native
+vector env (its :class:`~flutter_gym.envs.core.BatchCore`, starts, contexts, noise) with
+SB3's same-step autoreset (``infos[i]["terminal_observation"]``,
+``infos[i]["TimeLimit.truncated"]``). The class is built on first use (SB3 is an optional
+dependency) and is importable as ``flutter_gym.envs.sb3.PanelFlutterSB3VecEnv``, so
+instances pickle.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from .core import RECORD_SPACING, check_parallel
+from .rendering import LaneVideo
 from .rewards import TERM_NAMES
+from .snapshot import EnvSnapshot
 from .vector_env import REASON_NAMES, PanelFlutterPullUpVectorEnv, check_actions, lane_seeds
 
 __all__ = ["make_sb3_vec_env"]
 
+#: Methods ``env_method`` calls per lane (``env_method("get_state", indices=[i])``).
+_LANE_METHODS = ("get_state", "set_state", "render")
+
 
 def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: int | None = None,
-                     randomized: bool = False, **env_kwargs: Any):
+                     randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
+                     **env_kwargs: Any):
     """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
     as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``); lane i is seeded
-    ``seed + i`` at the first reset."""
+    ``seed + i`` at the first reset.
+
+    ``parallel``: the kernel for more than 16 panels, ``"auto"`` (default: whichever has
+    been faster in this run), ``True`` (numba threads) or ``False`` (serial); same numbers.
+    ``max_episode_steps``: at most the episode length (``ValueError`` beyond it).
+    ``render_mode="rgb_array"``: ``render()`` draws lane 0 (for ``VecVideoRecorder``).
+    """
+    if not isinstance(randomized, bool):
+        raise ValueError(f"make_sb3_vec_env: randomized must be True or False, got {randomized!r}")
+    return _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
+
+
+def __getattr__(name: str) -> Any:
+    if name == "PanelFlutterSB3VecEnv":
+        return _adapter_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+@lru_cache(maxsize=1)
+def _adapter_class() -> type:
     try:
         from stable_baselines3.common.vec_env.base_vec_env import VecEnv
     except ImportError as exc:  # pragma: no cover
         raise ImportError("make_sb3_vec_env needs stable-baselines3: pip install 'flutter_gym[train]'") from exc
-    if not isinstance(randomized, bool):
-        raise ValueError(f"make_sb3_vec_env: randomized must be True or False, got {randomized!r}")
 
     class PanelFlutterSB3VecEnv(VecEnv):
-        """SB3 VecEnv stepping all lanes in one kernel call (same-step autoreset)."""
+        """SB3 VecEnv stepping all lanes in one kernel call (same-step autoreset).
 
-        def __init__(self) -> None:
+        Snapshots per lane: ``get_state(i)`` / ``set_state(i, s)`` or
+        ``env_method("get_state", indices=[i])`` / ``env_method("set_state", s, indices=[i])``.
+        """
+
+        metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+        def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, randomized: bool,
+                     parallel: bool | str, render_mode: str | None, env_kwargs: dict[str, Any]) -> None:
             if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
                 raise ValueError(f"make_sb3_vec_env: num_envs must be an int >= 1, got {num_envs!r}")
             if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
                 raise ValueError(f"make_sb3_vec_env: seed must be an int or None, got {seed!r}")
+            check_parallel(parallel, "make_sb3_vec_env")
+            if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+                raise ValueError(
+                    f"make_sb3_vec_env: render_mode must be None or one of {self.metadata['render_modes']} "
+                    f"(lane 0 is drawn), got {render_mode!r}"
+                )
             if randomized:
                 from .randomized import PanelFlutterPullUpRandomizedVectorEnv as Lanes
             else:
                 Lanes = PanelFlutterPullUpVectorEnv
             # the native vector env owns the lanes (kernel, starts, contexts, noise); this
             # adapter only changes the autoreset convention
-            self.lanes = Lanes(int(num_envs), max_episode_steps=max_episode_steps, **env_kwargs)
+            self.randomized = randomized
+            self.lanes = Lanes(int(num_envs), max_episode_steps=max_episode_steps, parallel=parallel, **env_kwargs)
             self.cfg = self.lanes.cfg
             self.params = self.cfg.params
-            self.render_mode = None
+            self.render_mode = render_mode
             self.core = self.lanes.core
             super().__init__(int(num_envs), self.lanes.single_observation_space,
                              spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+            self.render_mode = render_mode  # VecEnv.__init__ reads it through get_attr
             self._seeds = lane_seeds(seed, self.num_envs)
             self._actions = np.zeros(self.num_envs)
             self._all = np.arange(self.num_envs)
+            self._video = LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1) if render_mode is not None else None
 
         def reset(self):
             lanes = self.lanes
@@ -63,6 +108,8 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
             lanes._reset_lanes(self._all)
             self._reset_seeds()
             self._reset_options()
+            if self._video is not None:
+                self._video.clear()
             return lanes._observations()
 
         def step_async(self, actions: np.ndarray) -> None:
@@ -94,10 +141,14 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
                 }
                 for i in range(self.num_envs)
             ]
-            if randomized:  # the context of the step just flown (before any reset)
+            if self.randomized:  # the context of the step just flown (before any reset)
                 ctx = self.lanes._context_info()
                 for i, row in enumerate(zip(*ctx.values())):
                     infos[i]["context"] = dict(zip(ctx, map(float, row)))
+            if self._video is not None:
+                self._video.record(core.wrec)
+                if dones[0]:
+                    self._video.clear()
             ended = np.flatnonzero(dones)
             if ended.size:
                 for i in ended:
@@ -107,8 +158,48 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
                 obs[ended] = self.lanes._observations()[ended]
             return obs, rewards, dones, infos
 
+        # ---- rendering --------------------------------------------------------------------
+        def render(self, mode: str | None = None) -> np.ndarray | None:
+            """Lane 0's ``rgb_array`` frame (None without a render_mode)."""
+            if mode is not None and mode != self.render_mode:
+                raise ValueError(f"PanelFlutterSB3VecEnv.render: mode must be {self.render_mode!r}, got {mode!r}")
+            if self._video is None:
+                return None
+            core = self.core
+            return self._video.frame(0, core.x[0], float(core.nload[0]), core.book[0])
+
+        def get_images(self) -> list[np.ndarray | None]:
+            """Lane 0's frame (the other lanes are not drawn)."""
+            return [self.render()]
+
+        # ---- snapshots --------------------------------------------------------------------
+        def get_state(self, index: int) -> EnvSnapshot:
+            """The snapshot of lane ``index`` (see ``PanelFlutterPullUpEnv.get_state``)."""
+            snap = self.lanes.get_state(index)
+            if self._video is not None and index == 0:
+                snap = dataclasses.replace(snap, history=self._video.tail(0))
+            return snap
+
+        def set_state(self, index: int, state: EnvSnapshot) -> None:
+            """Restore lane ``index`` from a snapshot (an ended episode is restarted at once,
+            as SB3's same-step autoreset does)."""
+            lanes = self.lanes
+            if not lanes._rngs:
+                lanes._rngs = [seeding.np_random(s)[0] for s in self._seeds]
+                self._reset_seeds()
+            lanes.set_state(index, state)
+            if self._video is not None and index == 0:
+                self._video.set_tail(0, state.history)
+            if not state.started:
+                lanes._reset_lanes(np.array([index]))
+                lanes._autoreset[index] = False
+                if self._video is not None and index == 0:
+                    self._video.clear()
+
+        # ---- VecEnv plumbing --------------------------------------------------------------
         def close(self) -> None:
-            pass
+            if self._video is not None:
+                self._video.close()
 
         def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
             return [getattr(self, attr_name)] * len(self._indices(indices))
@@ -117,7 +208,14 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
             setattr(self, attr_name, value)
 
         def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list[Any]:
-            raise NotImplementedError(f"PanelFlutterSB3VecEnv has no per-env method {method_name!r}")
+            if method_name not in _LANE_METHODS:
+                raise NotImplementedError(
+                    f"PanelFlutterSB3VecEnv has no per-env method {method_name!r}; it has {list(_LANE_METHODS)}"
+                )
+            if method_name == "render":
+                return [self.render() if i == 0 else None for i in self._indices(indices)]
+            fn = getattr(self, method_name)
+            return [fn(i, *method_args, **method_kwargs) for i in self._indices(indices)]
 
         def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
             return [False] * len(self._indices(indices))
@@ -125,8 +223,10 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
         def _indices(self, indices: Any) -> list[int]:
             if indices is None:
                 return list(range(self.num_envs))
-            if isinstance(indices, int):
-                return [indices]
+            if isinstance(indices, (int, np.integer)):
+                return [int(indices)]
             return list(indices)
 
-    return PanelFlutterSB3VecEnv()
+    PanelFlutterSB3VecEnv.__module__ = __name__
+    PanelFlutterSB3VecEnv.__qualname__ = "PanelFlutterSB3VecEnv"
+    return PanelFlutterSB3VecEnv

@@ -17,7 +17,7 @@ Lyapunov EMA) exceeds ``CHAOS_THRESHOLD`` = 0.3 1/tau (limit cycles stay within 
 rainflow counting and Miner's rule (:mod:`flutter_gym.evaluation.fatigue`).
 
 Safety: learned policies are SB3 zips and VecNormalize pickles. Both execute code when
-loaded (pickle), so the harness loads only the files of ``agents/policies/manifest.json``
+loaded (pickle), so the harness loads only the files of the package's ``data/policies/manifest.json``
 (shipped with the package) or paths the user names explicitly (``--policy``,
 ``--policy-dir``). Never load such files from an untrusted source.
 """
@@ -36,7 +36,8 @@ import numpy as np
 
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .scripted import ScriptedPolicy, load_best
-from .train import ENV_ID, EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, repo_root
+from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, policies_dir
+from .train import ENV_ID
 
 __all__ = [
     "CHAOS_THRESHOLD",
@@ -192,7 +193,7 @@ def _t_quantile(k: int) -> float:
 
 
 def summarize(name: str, kind: str, batch: EpisodeBatch, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One row of the evaluation table (DESIGN §2 names first)."""
+    """One row of the evaluation table (the documented ``--json`` keys first)."""
     k = len(batch.seeds)
     r = batch.returns
     ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
@@ -287,7 +288,7 @@ class LearnedPolicy:
 
 
 def default_policy_dir() -> Path:
-    return repo_root() / "agents" / "policies"
+    return policies_dir()
 
 
 def _decode_env_kwargs(kw: dict[str, Any]) -> dict[str, Any]:
@@ -424,7 +425,7 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
 
 
 def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
-    """Every policy of ``policy_dir/manifest.json`` (default: the shipped ``agents/policies``)."""
+    """Every policy of ``policy_dir/manifest.json`` (default: the shipped policies)."""
     d = Path(policy_dir) if policy_dir is not None else default_policy_dir()
     mf = d / "manifest.json"
     if not mf.is_file():
@@ -530,11 +531,12 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 def add_evaluate_arguments(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "evaluate", help="scripted pull-ups vs shipped learned policies on held-out seeds (table, plots, --json)")
-    p.add_argument("--episodes", type=int, default=30, help="episodes (seeds) per policy (default %(default)s)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help="episodes (seeds) per policy (default 30 on the nominal task, 64 on the randomized one)")
     p.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE,
                    help="first held-out seed; episode i uses seed + i (default %(default)s)")
     p.add_argument("--scripted", type=str, default=None,
-                   help="best-member file of the grid search (default agents/scripted/best.json)")
+                   help="best-member file of the grid search (default: the shipped data/scripted/best.json)")
     p.add_argument("--no-scripted", action="store_true", help="skip the scripted families")
     p.add_argument("--policy-dir", type=str, default=None,
                    help="also evaluate the policies of this directory's manifest.json (you trust)")
@@ -546,13 +548,11 @@ def add_evaluate_arguments(subparsers: Any) -> None:
                         "cloned from (flutter_gym/evaluation/expert.py; kind 'scripted', family 'phase_timed')")
     p.add_argument("--level-time", type=float, default=LEVEL_TIME,
                    help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
-    p.add_argument("--plots", type=str, default="runs/evaluate",
+    p.add_argument("--plots", type=str, default=str(RUNS_DIR / "evaluate"),
                    help="directory for the PNGs (default %(default)s); '' to skip")
-    p.add_argument("--json", action="store_true", help="print {'policies': [...]} (DESIGN §2) only")
+    p.add_argument("--json", action="store_true", help="print one JSON document ({'policies': [...]}) only")
     p.add_argument("--task", choices=("nominal", "randomized", "both"), default="both",
                    help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v0 or both (default), one table each")
-    p.add_argument("--randomized-episodes", type=int, default=64,
-                   help="held-out episodes of the randomized task (default %(default)s)")
     p.add_argument("--mpc", action="store_true",
                    help="also fly the sampled-shooting MPC on the nominal model (randomized task)")
     p.add_argument("--robustness", action="store_true",
@@ -564,6 +564,8 @@ def add_evaluate_arguments(subparsers: Any) -> None:
 def _cmd_evaluate(args: Any) -> int:
     if args.robustness:
         return _cmd_robustness(args)
+    args.randomized_episodes = 64 if args.episodes is None else args.episodes
+    args.episodes = 30 if args.episodes is None else args.episodes
     clash = overlapping_seed_ranges(args.seed, args.episodes)
     if clash:
         print(f"flutter-gym evaluate: warning: seeds {args.seed}..{args.seed + args.episodes - 1} overlap "
@@ -593,11 +595,15 @@ def _cmd_evaluate(args: Any) -> int:
 
         rscripted = [] if args.no_scripted else load_randomized_scripted()
         rrows, reps = evaluate_randomized(args.randomized_episodes, args.seed, rscripted, learned, None,
-                                          expert=True, mpc=args.mpc, level_time=args.level_time)
+                                          expert=args.expert, mpc=args.mpc, level_time=args.level_time)
+        for r in rrows:
+            if r.get("family") == "level_flight":
+                args.level_reference = r  # the reference of the fatigue ratio, not a row of the table
+        rrows = [r for r in rrows if r.get("family") != "level_flight"]
         if args.plots:
             from .randomized_plots import save_randomized_plots
 
-            plots += save_randomized_plots(rrows, reps, args.plots)
+            plots += save_randomized_plots(rrows, reps, Path(args.plots) / "randomized")
     if args.json:
         print(json.dumps({"policies": rows + rrows}, indent=2))
         return 0
@@ -625,6 +631,10 @@ def _print_randomized(args: Any, rows: list[dict[str, Any]], plots: list[str]) -
     print(format_randomized_table(rows))
     print("\nmean return per context class (the attractor level flight keeps in that context):")
     print(format_class_breakdown(rows))
+    ref = getattr(args, "level_reference", None)
+    if ref is not None:
+        print(f"level flight (n = 1) on the same episodes: return {ref['mean_return']:.1f} "
+              f"(IQM {ref['iqm_return']:.1f}); final classes {ref['final_class_fractions']}")
     print("final class after the episode and 30 tau of level flight; fatigue vs level: median over episodes of "
           "the damage relative to level flight in the same episode")
     for p in plots:

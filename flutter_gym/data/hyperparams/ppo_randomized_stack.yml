@@ -1,6 +1,7 @@
-# RL Zoo format; also read by `flutter-gym train --algo ppo --hyperparams agents/hyperparams/ppo_randomized.yml`.
-# The randomized task (hidden flight condition, noisy sensors); no shaping, no demonstrator.
+# RL Zoo format; also read by `flutter-gym train --algo ppo --hyperparams ppo_randomized_stack`.
+# The randomized task (hidden flight condition, noisy sensors); no shaping, no demonstrator; the last 8 observations (memory of the hidden context).
 PanelFlutterPullUpRandomized-v0:
+  frame_stack: 8
   n_envs: 32
   n_timesteps: !!float 4e5
   policy: 'MlpPolicy'
