@@ -18,11 +18,10 @@ import yaml
 
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="needs the train extra")
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
 def _small_yml(tmp_path: Path) -> Path:
-    hp = yaml.safe_load((ROOT / "agents" / "hyperparams" / "ppo.yml").read_text())
+    from flutter_gym.evaluation.train import hyperparams_path
+
+    hp = yaml.safe_load(hyperparams_path(None, "ppo").read_text())
     block = hp["PanelFlutterPullUp-v0"]
     block.update(n_envs=4, n_steps=32, batch_size=64, n_epochs=1)
     yml = tmp_path / "tiny.yml"
