@@ -37,6 +37,8 @@ from __future__ import annotations
 import contextlib
 import getpass
 import hashlib
+import importlib.machinery
+import importlib.util
 import linecache
 import math
 import os
@@ -1143,8 +1145,9 @@ class _GuardedCache:
 
 
 def _exec_module(name: str, src: str, filename: str) -> ModuleType:
-    module = ModuleType(name)
-    module.__file__ = filename
+    spec = importlib.machinery.ModuleSpec(name, None, origin=filename)
+    spec.has_location = True  # the module's file attribute names the source (or "<...>")
+    module = importlib.util.module_from_spec(spec)
     linecache.cache[filename] = (len(src), None, src.splitlines(True), filename)
     sys.modules[name] = module
     try:
