@@ -126,6 +126,8 @@ def _adapter_class() -> type:
             self._actions = np.array(check_actions(actions, self.num_envs), dtype=np.float64)  # a copy
 
         def step_wait(self):
+            if not self.lanes._rngs:
+                raise RuntimeError("PanelFlutterSB3VecEnv: call reset() before step()")
             core = self.core
             core.step(self._actions)
             st = core.stats
