@@ -334,3 +334,54 @@ def lorenz_tangent_batch(cs, x0s, Y0s, h, n_transient, n_measure, renorm_every, 
         for i in range(3):
             x_final[b, i] = x[i]
 '''
+
+
+# Periodic-orbit shooting (appended; the kernels above are unchanged).
+TEMPLATE += '''
+
+@njit(cache=True)
+def monodromy(c, kind, tab, x0, t0, h, nsteps, Y, traj):
+    """RK4 from x0 over nsteps steps of the state and of the tangent columns Y (NX, k), in
+    place (Y = I on entry gives the monodromy matrix of the RK4 map; k = 0 integrates the
+    state alone). traj (nsteps + 1, NX) receives the states, row 0 = x0. The step is
+    _tangent_step's (the exact linearisation used by tangent_batch). Returns the completed
+    steps (< nsteps: the state or a tangent turned non-finite)."""
+    k = Y.shape[1]
+    ws = np.zeros((12, NX))
+    ky = np.zeros((4, NX, k))
+    x = x0.copy()
+    for i in range(NX):
+        traj[0, i] = x[i]
+    om0, omd0 = maneuver(kind, tab, t0)
+    om1, omd1 = om0, omd0
+    om2, omd2 = om0, omd0
+    for step in range(nsteps):
+        if kind != 0:
+            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t0 + step * h, h)
+        _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky)
+        fin = True
+        for i in range(NX):
+            traj[step + 1, i] = x[i]
+            if not math.isfinite(x[i]):
+                fin = False
+        if (step + 1) % 64 == 0 or step + 1 == nsteps:
+            for j in range(k):
+                for i in range(NX):
+                    if not math.isfinite(Y[i, j]):
+                        fin = False
+        if not fin:
+            return step + 1
+    return nsteps
+
+
+@njit(cache=True, parallel=True)
+def monodromy_batch(coefs, kinds, tabs, x0s, t0, h, nsteps, Ys, x_final, done):
+    """monodromy for B lanes in parallel (lane b: coefs[b], kinds[b], tabs[b], x0s[b],
+    tangents Ys[b] (NX, k) in place, steps nsteps[b] of size h[b]); x_final (B, NX)."""
+    nb = x0s.shape[0]
+    for b in prange(nb):
+        traj = np.empty((nsteps[b] + 1, NX))
+        done[b] = monodromy(coefs[b], kinds[b], tabs[b], x0s[b], t0, h[b], nsteps[b], Ys[b], traj)
+        for i in range(NX):
+            x_final[b, i] = traj[min(done[b], nsteps[b]), i]
+'''

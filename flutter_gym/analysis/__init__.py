@@ -1,4 +1,4 @@
-"""Analysis toolkit: equilibria and flutter boundary, Lyapunov exponents, Poincare sections,
+"""Analysis toolkit: equilibria and flutter boundary, periodic orbits and their continuation, Lyapunov exponents, Poincare sections,
 spectra, response classes, and sweeps (bifurcation, Lyapunov / class maps, basins) over any
 ``concurrent.futures.Executor``. All functions are stateless.
 """
@@ -8,12 +8,21 @@ from __future__ import annotations
 from .equilibria import Equilibrium, equilibria
 from .flutter import flutter_boundary, linear_eigenvalues
 from .classify import Response, classify
+from .continuation import OrbitBranch, continue_many, continue_orbits, hopf_point
+from .orbits import Orbit, OrbitNotConverged, periodic_orbit
 from .lyapunov import lorenz_lyapunov_spectrum, lyapunov_exponent, lyapunov_spectrum
 from .poincare import PeakMap, PoincareSection, count_distinct, peak_map, poincare_section
 from .spectra import PowerSpectrum, power_spectrum
 from .sweeps import BasinMap, BifurcationResult, ClassMap, LyapunovMap, basin_map, bifurcation, class_map, lle_map
 
 __all__ = [
+    "Orbit",
+    "OrbitBranch",
+    "OrbitNotConverged",
+    "continue_many",
+    "continue_orbits",
+    "hopf_point",
+    "periodic_orbit",
     "lle_map",
     "class_map",
     "bifurcation",
