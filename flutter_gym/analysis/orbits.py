@@ -295,12 +295,13 @@ def periodic_orbit(
     Args:
         params: the panel.
         load_factor: constant load factor ``n`` (finite).
-        x0: a state near the orbit (2N,); default: the params' default initial state
-            (``a_1' = 1``), simulated over ``t_transient`` first.
+        x0: the initial state of the simulation that gives the guess (2N,); default the
+            params' default initial state (``a_1' = 1``). With ``period`` too, ``x0`` is
+            itself the guess (no transient unless ``t_transient`` is given).
         period: guess of the period (tau); default: read off the simulation (the earliest
             return to the first section hit).
-        t_transient: time simulated before the guess is taken; default 200 when ``x0`` is
-            None, else 0 (``x0`` itself is the guess).
+        t_transient: time simulated before the guess is taken; default 200, or 0 when
+            both ``x0`` and ``period`` are given.
         dt: target RK4 step; the step used is ``T / round(T / dt)``.
         max_iter: Newton iterations allowed.
         window: time simulated after the transient to find section hits and the period
@@ -320,7 +321,7 @@ def periodic_orbit(
     dt = _check_optional_positive(owner, "dt", dt)
     window = _check_optional_positive(owner, "window", window)
     if t_transient is None:
-        t_transient = 200.0 if x0 is None else 0.0
+        t_transient = 0.0 if (x0 is not None and period is not None) else 200.0
     if isinstance(t_transient, bool) or not isinstance(t_transient, numbers.Real) or not (
             math.isfinite(t_transient) and t_transient >= 0):
         raise ValueError(f"{owner}: t_transient must be a finite number >= 0, got {t_transient!r}")
