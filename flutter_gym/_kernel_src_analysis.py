@@ -385,3 +385,127 @@ def monodromy_batch(coefs, kinds, tabs, x0s, t0, h, nsteps, Ys, x_final, done):
         for i in range(NX):
             x_final[b, i] = traj[min(done[b], nsteps[b]), i]
 '''
+
+
+# Batched Newton on the static problem (appended; used by the flutter boundary).
+TEMPLATE += '''
+
+@njit(cache=True)
+def _static_resid(k, b, cubic, s2, x, f):
+    S = 0.0
+    for s in range(x.shape[0]):
+        S += s2[s] * x[s] * x[s]
+    fm = 0.0
+    for r in range(x.shape[0]):
+        g = 0.0
+        for s in range(x.shape[0]):
+            g += k[r, s] * x[s]
+        f[r] = g + cubic[r] * x[r] * S - b[r]
+        fm = max(fm, abs(f[r]))
+    return fm
+
+
+@njit(cache=True)
+def _solve_pivot(J, rhs, out):
+    """out = J^-1 rhs by Gaussian elimination with partial pivoting (J, rhs overwritten);
+    False if a pivot vanishes."""
+    n = rhs.shape[0]
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(J[r, c]) > abs(J[p, c]):
+                p = r
+        if J[p, c] == 0.0 or not math.isfinite(J[p, c]):
+            return False
+        if p != c:
+            for j in range(n):
+                tmp = J[c, j]
+                J[c, j] = J[p, j]
+                J[p, j] = tmp
+            tmp = rhs[c]
+            rhs[c] = rhs[p]
+            rhs[p] = tmp
+        for r in range(c + 1, n):
+            m = J[r, c] / J[c, c]
+            if m != 0.0:
+                for j in range(c, n):
+                    J[r, j] -= m * J[c, j]
+                rhs[r] -= m * rhs[c]
+    for c in range(n - 1, -1, -1):
+        acc = rhs[c]
+        for j in range(c + 1, n):
+            acc -= J[c, j] * out[j]
+        out[c] = acc / J[c, c]
+    return True
+
+
+@njit(cache=True)
+def static_newton_batch(ks, bs, cubic, s2, x0s, max_iter, rtol, xs, fmax):
+    """Damped Newton on F(a) = K a + cubic * a * (s2 . a^2) - b = 0 per row (ks (B, n, n),
+    bs (B, n)) from x0s (B, n) into xs; steps capped at 2 max(1, |a|_inf) and halved (up to
+    4 times) while |F|_inf does not decrease; stops at |F|_inf <= rtol (1 + |K| |a| + |b|)
+    or a step below 1e-15 (1 + |a|). fmax (B,) receives the final |F|_inf."""
+    nb = x0s.shape[0]
+    n = x0s.shape[1]
+    J = np.empty((n, n))
+    f = np.empty(n)
+    ft = np.empty(n)
+    rhs = np.empty(n)
+    d = np.empty(n)
+    xt = np.empty(n)
+    for b in range(nb):
+        k = ks[b]
+        bb = bs[b]
+        x = xs[b]
+        kn = 0.0
+        bn = 0.0
+        for r in range(n):
+            x[r] = x0s[b, r]
+            row = 0.0
+            for s in range(n):
+                row += abs(k[r, s])
+            kn = max(kn, row)
+            bn = max(bn, abs(bb[r]))
+        fm = _static_resid(k, bb, cubic, s2, x, f)
+        for it in range(max_iter):
+            xn = 0.0
+            for r in range(n):
+                xn = max(xn, abs(x[r]))
+            if fm <= rtol * (1.0 + kn * xn + bn) or not math.isfinite(fm):
+                break
+            S = 0.0
+            for s in range(n):
+                S += s2[s] * x[s] * x[s]
+            for r in range(n):
+                for s in range(n):
+                    J[r, s] = k[r, s] + 2.0 * cubic[r] * x[r] * s2[s] * x[s]
+                J[r, r] += cubic[r] * S
+                rhs[r] = -f[r]
+            if not _solve_pivot(J, rhs, d):
+                break
+            dn = 0.0
+            for r in range(n):
+                dn = max(dn, abs(d[r]))
+            cap = 2.0 * max(1.0, xn)
+            if dn > cap:
+                for r in range(n):
+                    d[r] *= cap / dn
+                dn = cap
+            fmt = fm
+            for half in range(5):
+                for r in range(n):
+                    xt[r] = x[r] + d[r]
+                fmt = _static_resid(k, bb, cubic, s2, xt, ft)
+                if fmt < fm or half == 4:
+                    break
+                for r in range(n):
+                    d[r] *= 0.5
+                dn *= 0.5
+            for r in range(n):
+                x[r] = xt[r]
+                f[r] = ft[r]
+            fm = fmt
+            if dn <= 1e-15 * (1.0 + xn):
+                break
+        fmax[b] = fm
+'''

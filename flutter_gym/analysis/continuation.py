@@ -411,7 +411,7 @@ def continue_orbits(
     Returns:
         An :class:`OrbitBranch`; ``stop_reason`` tells why it ended (``"stop"``,
         ``"max_points"``, ``"step size underflow"``, ``"hopf"`` (the orbit shrank onto an
-        equilibrium), ``"period diverged"``).
+        equilibrium), ``"closed loop"`` (back at the start), ``"period diverged"``).
     """
     owner = "continue_orbits"
     params = _check_params(params)
@@ -513,6 +513,9 @@ def continue_orbits(
         orbits.append(orb)
         tests.append(tv)
         if reason == "stop":
+            break
+        if len(points) > 10 and np.linalg.norm(new.y - points[0].y) < h and new.tangent @ points[0].tangent > 0:
+            reason = "closed loop"        # back at the start: the branch is a closed curve
             break
         if orb.period > 50.0 * period0:
             reason = "period diverged"

@@ -34,10 +34,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.optimize
 
+from .. import kernels
 from ..params import PanelParams, coefficients
 from .equilibria import (
+    RESIDUAL_TOL,
+    STABILITY_TOL,
     Equilibrium,
     _check_load_factor,
+    _is_new,
+    _starts,
+    _Static,
     _check_params,
     _eigs_from_static,
     _jacobian,
@@ -50,6 +56,8 @@ __all__ = ["flutter_boundary", "linear_eigenvalues", "flat_plate_flutter_lam"]
 
 #: lam is scaled by this in the arclength metric (amplitudes are O(1), lam O(100)).
 _LAM_SCALE = 100.0
+#: Newton iterations allowed to one corrector solve of the tracking.
+_CORRECT_ITERS = 20
 #: Verification points above a found loss of stability, as multiples of it.
 VERIFY_FACTORS = (1.0 + 1e-7, 1.05, 1.15, 1.3, 1.6)
 
@@ -99,7 +107,14 @@ class _LamModel:
         return self.g1 @ a + self.gamma1 * self.omega**2 * a - self.omega * self.v1
 
     def max_real(self, a: np.ndarray, lam: float) -> float:
-        return _max_real_from_static(self.jac(a, lam), self.delta(lam))
+        return float(_max_real_batch(self.jac(a, lam)[None], self.delta(lam))[0])
+
+
+def _max_real_batch(jacs: np.ndarray, delta: float) -> np.ndarray:
+    """``max Re`` of the state eigenvalues ``(-delta + sqrt(delta^2 - 4k))/2`` for the
+    eigenvalues ``k`` of each static Jacobian in ``jacs`` (B, N, N)."""
+    kk = np.linalg.eigvals(jacs)
+    return ((-delta + np.sqrt(delta * delta - 4.0 * kk.astype(complex)).real) / 2.0).max(axis=1)
 
 
 # --------------------------------------------------------------------------------------
@@ -131,16 +146,19 @@ def _tangent(model: _LamModel, y: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
 
 
 def _correct(model: _LamModel, y_pred: np.ndarray, t: np.ndarray) -> np.ndarray | None:
-    """Solve ``F(y) = 0, t . (y - y_pred) = 0`` from ``y_pred``; None if it fails."""
-
-    def fun(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve ``F(y) = 0, t . (y - y_pred) = 0`` from ``y_pred`` by Newton; None if it fails."""
+    y = y_pred.copy()
+    for _ in range(_CORRECT_ITERS):
         f = np.append(_ext_f(model, y), t @ (y - y_pred))
-        return f, np.vstack((_ext_jac(model, y), t[None, :]))
-
-    sol = scipy.optimize.root(fun, y_pred, jac=True, method="hybr", options={"xtol": 1e-13, "maxfev": 40})
-    y = sol.x
-    if not np.all(np.isfinite(y)):
-        return None
+        try:
+            d = np.linalg.solve(np.vstack((_ext_jac(model, y), t[None, :])), -f)
+        except np.linalg.LinAlgError:
+            return None
+        y = y + d
+        if not np.all(np.isfinite(y)):
+            return None
+        if np.abs(d).max() <= 1e-13 * (1.0 + np.abs(y).max()):
+            break
     a, lam = y[:-1], y[-1] * _LAM_SCALE
     scale = 1.0 + np.abs(model.k(lam)).sum(axis=1).max() * np.abs(a).max() + np.abs(model.b(lam)).max()
     if np.abs(model.f(a, lam)).max() > 1e-10 * scale:
@@ -234,6 +252,52 @@ def _stable_at(params: PanelParams, lam: float, load_factor: float) -> list[Equi
     return [e for e in equilibria(replace(params, lam=float(lam)), load_factor) if e.stable]
 
 
+#: Extra seeded random starts of the batched equilibrium search (beyond equilibria's own).
+_EXTRA_STARTS = 8
+#: Newton iterations of the batched equilibrium search.
+_BATCH_ITERS = 60
+
+
+def _stable_many(model: _LamModel, lams: list[float]) -> list[list[np.ndarray]]:
+    """The stable equilibria at each ``lam``: all starts of :func:`equilibria` (plus
+    ``_EXTRA_STARTS`` random ones) solved at once by the compiled batched, damped Newton
+    (``static_newton_batch``), held to the same residual test, deduplicated, and kept if
+    stable."""
+    n = model.p.size
+    rows, owner = [], []
+    for i, lam in enumerate(lams):
+        prob = _Static(k=model.k(lam), b=model.b(lam), cubic=model.cubic, s2=model.s2)
+        st = _starts(prob, 4 + _EXTRA_STARTS, 0)
+        rows += st
+        owner += [i] * len(st)
+    a = np.array(rows)
+    idx = np.array(owner)
+    ks = np.stack([model.k(lam) for lam in lams])[idx]
+    bs = np.stack([model.b(lam) for lam in lams])[idx]
+    cubic, s2 = model.cubic, model.s2
+
+    xs = np.empty_like(a)
+    fmax = np.empty(a.shape[0])
+    kernels.kernels_for(n).static_newton_batch(np.ascontiguousarray(ks), np.ascontiguousarray(bs),
+                                               np.ascontiguousarray(cubic, dtype=float),
+                                               np.ascontiguousarray(s2, dtype=float), a, _BATCH_ITERS,
+                                               1e-3 * RESIDUAL_TOL, xs, fmax)
+    a = xs
+    scale = 1.0 + np.abs(ks).sum(axis=2).max(axis=1) * np.abs(a).max(axis=1) + np.abs(bs).max(axis=1)
+    ok = np.all(np.isfinite(a), axis=1) & (fmax <= RESIDUAL_TOL * scale)
+    out: list[list[np.ndarray]] = [[] for _ in lams]
+    found: list[list[np.ndarray]] = [[] for _ in lams]
+    for r in np.flatnonzero(ok):
+        i = int(idx[r])
+        if _is_new(a[r], found[i]):
+            found[i].append(a[r].copy())
+    for i, lam in enumerate(lams):
+        if found[i]:
+            mr = _max_real_batch(np.stack([model.jac(r, lam) for r in found[i]]), model.delta(lam))
+            out[i] = [r for r, m in zip(found[i], mr) if m < -STABILITY_TOL]
+    return out
+
+
 def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: float = 5000.0) -> float:
     """Smallest ``lam`` above which no stable static equilibrium exists (module docstring).
 
@@ -266,10 +330,13 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
             if 0.5 <= x <= lam_max:
                 candidates.append(x)
     lam_lo, stable = None, []
-    for x in candidates:
-        stable = _stable_at(params, x, load_factor)
-        if stable:
-            lam_lo = x
+    chunks = [candidates[:1]] + [candidates[i:i + 8] for i in range(1, len(candidates), 8)]
+    for chunk in chunks:
+        for x, st in zip(chunk, _stable_many(model, chunk)):
+            if st:
+                lam_lo, stable = x, st
+                break
+        if lam_lo is not None:
             break
     if lam_lo is None:
         return 0.0
@@ -277,21 +344,17 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
     # 2./3. track and verify
     for _ in range(20):
         lam_c = lam_lo
-        for eq in stable:
-            res = _track_branch(model, eq.a, lam_lo, lam_max)
+        for a0 in stable:
+            res = _track_branch(model, a0, lam_lo, lam_max)
             lam_c = max(lam_c, res.lam_loss if res.lam_loss is not None else res.lam_max_stable)
         if lam_c >= lam_max:
             return math.inf
-        for fac in VERIFY_FACTORS:
-            x = lam_c * fac
-            if x > lam_max:
+        checks = [lam_c * fac for fac in VERIFY_FACTORS if lam_c * fac <= lam_max]
+        stable = []
+        for x, st in zip(checks, _stable_many(model, checks) if checks else []):
+            if st:
+                lam_lo, stable = x, st
                 break
-            stable = _stable_at(params, x, load_factor)
-            if stable:
-                lam_lo = x
-                break
-        else:
-            return float(lam_c)
         if not stable:
             return float(lam_c)
     raise RuntimeError(f"flutter_boundary did not settle for {params!r}, load_factor={load_factor!r}")
