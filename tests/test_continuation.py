@@ -173,3 +173,24 @@ def test_bad_input(large):
         continue_orbits(BASE, large, "lam", 160.0, ds=-1.0)
     with pytest.raises(TypeError, match="executor"):
         continue_many([], executor="dask")
+
+
+def test_cli_continuation(tmp_path, capsys):
+    import json
+
+    from flutter_gym.cli import main
+
+    png, npz = tmp_path / "branch.png", tmp_path / "branch.npz"
+    rc = main(["sweep", "continuation", "--lam", "150", "--rx-over-pi2", "-3", "--stop", "195", "--max-points", "30",
+               "--overlay-num", "5", "--plot", str(png), "--out", str(npz), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["sweep"] == "continuation" and out["parameter"] == "lam"
+    folds = [b["value"] for b in out["bifurcations"] if b["kind"] == "fold"]
+    assert folds and folds[0] == pytest.approx(190.0782, abs=2e-3)
+    assert png.stat().st_size > 10_000
+    data = np.load(npz)
+    assert data["x0"].shape == (out["points"], 12) and data["floquet"].dtype == complex
+    assert main(["sweep", "continuation", "--from-hopf", "--parameter", "rx", "--stop", "0"]) == 2
+    with pytest.raises(SystemExit):
+        main(["sweep", "continuation", "--parameter", "mach"])

@@ -7,6 +7,8 @@ Registered by :func:`add_sweep_parser` (called from :mod:`flutter_gym.cli`). Exa
         --n-min 1 --n-max 1.6 --n-num 7 --out lle.npz --plot lle.png
     flutter-gym sweep class-map --rx-over-pi2 -3 ... --checkpoint-dir ck/
     flutter-gym sweep basin --lam 150 --rx-over-pi2 -3 --x-num 100 --y-num 100 --plot basin.png
+    flutter-gym sweep continuation --lam 150 --rx-over-pi2 -3 --stop 250 --plot branch.png --json
+    flutter-gym sweep continuation --from-hopf --stop 600 --plot flat.png
 """
 
 from __future__ import annotations
@@ -86,6 +88,7 @@ def add_sweep_parser(subparsers: argparse._SubParsersAction) -> None:
     g.add_argument("--attractor-tol", type=float, default=0.02)
     for p in (b, *kinds.choices.values()):
         p.set_defaults(func=run_sweep)
+    _add_continuation_parser(kinds)
 
 
 def _grid(lo: float, hi: float, num: int, what: str) -> np.ndarray:
@@ -193,4 +196,84 @@ def run_sweep(args: argparse.Namespace) -> int:
                 continue
             text = np.array2string(np.asarray(v), precision=4, threshold=40) if isinstance(v, np.ndarray) else str(v)
             print(f"  {k}: {text}")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------
+# sweep continuation
+# ----------------------------------------------------------------------------------------
+
+
+def _add_continuation_parser(kinds: argparse._SubParsersAction) -> None:
+    from ..cli import add_params_arguments
+
+    c = kinds.add_parser("continuation", help="a branch of periodic orbits (Floquet stability, folds, "
+                                              "period doublings, torus bifurcations)")
+    add_params_arguments(c)
+    g = c.add_argument_group("continuation")
+    g.add_argument("--parameter", choices=("lam", "rx", "pressure", "load_factor"), default="lam",
+                   help="continuation parameter (default %(default)s); the start value is the params' own")
+    g.add_argument("--stop", type=float, default=None, help="parameter value where the branch ends")
+    g.add_argument("--load-factor", type=float, default=1.0, help="steady load factor n (default %(default)s)")
+    g.add_argument("--from-hopf", action="store_true",
+                   help="start at the Hopf point of the equilibrium branch (the flutter boundary; lam only)")
+    g.add_argument("--adot1", type=float, default=1.0,
+                   help="a_1' of the initial state simulated for the first orbit (default %(default)s: the paper's)")
+    g.add_argument("--period", type=float, default=None, help="period guess of the first orbit")
+    g.add_argument("--t-transient", type=float, default=200.0, help="simulated before the first orbit's guess")
+    g.add_argument("--ds", type=float, default=0.02, help="initial arclength step (default %(default)s)")
+    g.add_argument("--ds-max", type=float, default=0.2, help="largest arclength step (default %(default)s)")
+    g.add_argument("--max-points", type=int, default=200, help="points on the branch (default %(default)s)")
+    g.add_argument("--dt", type=float, default=1e-3, help="target RK4 step (default %(default)s)")
+    g.add_argument("--overlay-num", type=int, default=41,
+                   help="--plot with --parameter lam: brute-force diagram points under the branch (0: none)")
+    g.add_argument("--json", action="store_true", help="print a machine-readable summary")
+    g.add_argument("--out", type=str, default=None, help="save the branch arrays to this .npz")
+    g.add_argument("--plot", type=str, default=None, help="save the figure to this .png")
+    c.set_defaults(func=run_continuation)
+
+
+def run_continuation(args: argparse.Namespace) -> int:
+    """Handler of ``flutter-gym sweep continuation``."""
+    from ..cli import params_from_args
+    from .continuation import continue_orbits
+    from .orbits import periodic_orbit
+
+    params = params_from_args(args)
+    if args.from_hopf:
+        orbit = None
+    else:
+        x0 = np.zeros(2 * params.n_modes)
+        x0[params.n_modes] = args.adot1
+        orbit = periodic_orbit(params, args.load_factor, x0=x0, period=args.period, t_transient=args.t_transient,
+                               dt=args.dt)
+    branch = continue_orbits(params, orbit, args.parameter, args.stop, load_factor=args.load_factor, ds=args.ds,
+                             ds_max=args.ds_max, max_points=args.max_points, from_hopf=args.from_hopf, dt=args.dt)
+    summary = dict(sweep="continuation", params=asdict(params), load_factor=args.load_factor, **branch.to_dict())
+    if args.out:
+        np.savez(args.out, values=branch.values, x0=branch.x0, period=branch.period, amplitude=branch.amplitude,
+                 w_min=branch.w_min, w_max=branch.w_max, stable=branch.stable, floquet=branch.floquet,
+                 params=np.array(json.dumps(asdict(params))),
+                 bifurcations=np.array(json.dumps(_jsonable([list(b) for b in branch.bifurcations]))))
+        summary["out"] = args.out
+    if args.plot:
+        from .branch_plots import overlay_branches, plot_branches
+
+        if args.parameter == "lam" and args.overlay_num > 0:
+            lo, hi = float(branch.values.min()), float(branch.values.max())
+            res = bifurcation(params, lam=np.linspace(lo, hi, args.overlay_num), load_factor=args.load_factor,
+                              x0=None if orbit is None else orbit.x0, progress=False)
+            fig = overlay_branches(res, [branch])
+        else:
+            fig = plot_branches([branch])
+        fig.savefig(args.plot, dpi=120)
+        summary["plot"] = args.plot
+    if args.json:
+        json.dump(_jsonable(summary), sys.stdout)
+        print()
+    else:
+        print(f"sweep continuation in {args.parameter}: {len(branch)} points, "
+              f"{branch.values.min():.6g} .. {branch.values.max():.6g}, stopped: {branch.stop_reason}")
+        for kind, value in branch.bifurcations:
+            print(f"  {kind}: {args.parameter} = {value:.8g}")
     return 0

@@ -2,7 +2,8 @@
 
 Writes ``continuation.json``, ``continuation_section.md`` (appended to REPORT.md by
 ``report.py``) and the figures ``cont_*.png`` next to this file, then re-renders REPORT.md.
-Run: ``python scripts/paper/continuation.py`` (a few minutes on 2 cores).
+Run: ``python scripts/paper/continuation.py`` (about 3 minutes on 2 idle cores; one part:
+``--only n128``; only the text from the stored numbers: ``--render``).
 """
 
 from __future__ import annotations
@@ -105,7 +106,7 @@ def flat_plate(res: dict) -> None:
                        "simulated_max_abs_w": round(float(max(bf.w_max[i], -bf.w_min[i])), 5),
                        "stable": orbs[0].stable, "max_multiplier": round(orbs[0].max_multiplier, 5)})
     fig = overlay_branches(bf, [br], labels=["periodic orbits from the Hopf point"],
-                           title="flat plate (P = 0, Rx = 0, n = 1): the branch from the Hopf point over simulation")
+                           title="flat plate (P = 0, Rx = 0, n = 1): the branch from the Hopf point")
     fig.savefig(HERE / "cont_flat_plate.png", dpi=120)
     res["flat_plate"] = {"lam_c": round(lam_c, 6), "omega": round(br.hopf[1], 5), "points": len(br),
                          "seconds": round(t_branch, 2), "sqrt_coefficient": round(coef, 5),
@@ -126,8 +127,7 @@ def base_lam(res: dict) -> None:
     bf2 = bifurcation(BASE, lams, t_transient=T_TR, t_measure=T_ME, x0=SMALL_X0, progress=False)
     fig = overlay_branches(bf1, [s_dn, s_up, loop], extra=[bf2],
                            labels=["small cycle (lam down)", "small cycle (lam up)", "symmetric cycles (closed loop)"],
-                           title="lam = 150, Rx = -3 pi^2, n = 1: periodic orbits in lam over simulation "
-                                 "(dark: from a1' = 1, light: from a1' = 0.05)")
+                           title="Rx = -3 pi^2, n = 1 (simulation: dark from a1' = 1, light from a1' = 0.05)")
     fig.axes[0].set_xlim(110, 260)
     fig.savefig(HERE / "cont_base_lam.png", dpi=120)
     at150 = [_describe(o) for br in (s_up, loop) for o in _orbits_at(br, 150.0)]
@@ -153,8 +153,7 @@ def base_n(res: dict) -> None:
     bf2 = _brute_in_n(BASE, ns, SMALL_X0)
     fig = overlay_branches(bf1, [s_dn, s_up, loop], extra=[bf2],
                            labels=["small cycle (n down)", "small cycle (n up)", "symmetric cycle (closed loop)"],
-                           title="lam = 150, Rx = -3 pi^2: periodic orbits in the load factor over simulation "
-                                 "(dark: from a1' = 1, light: from a1' = 0.05)")
+                           title="lam = 150, Rx = -3 pi^2 (simulation: dark from a1' = 1, light from a1' = 0.05)")
     fig.axes[0].set_xlim(-0.5, 3.0)
     fig.savefig(HERE / "cont_base_load_factor.png", dpi=120)
     res["base_n"] = {"seconds": round(secs, 2),
@@ -187,8 +186,8 @@ def n128(res: dict) -> None:
         if abs(dbl.period - 2.0 * pd["period"]) > 0.05 * pd["period"]:
             cascade[-1]["switch"] = "the simulation did not land on the doubled orbit"
             break
-        branches.append(continue_orbits(p_next, dbl, "lam", lam_end, load_factor=n, max_points=300, ds=0.005,
-                                        ds_max=0.01))
+        branches.append(continue_orbits(p_next, dbl, "lam", lam_end, load_factor=n, max_points=120 if level else 300,
+                                        ds=0.005, ds_max=0.01))
     lams = np.arange(147.6, 150.41, 0.02)
     bf = bifurcation(BASE, lams, load_factor=n, t_transient=T_TR, t_measure=T_ME, progress=False)
     lle = {f"{lam:g}": round(lyapunov_exponent(replace(BASE, lam=lam), fg.ConstantPullUp(n), t_transient=300.0,
@@ -198,7 +197,22 @@ def n128(res: dict) -> None:
     fig.axes[0].set_xlim(147.6, 150.4)
     fig.savefig(HERE / "cont_n1p28.png", dpi=120)
     res["n1p28"] = {"orbit": _describe(orb), "n_maxima_per_period": int(_count_maxima(orb)),
-                    "cascade": cascade, "lle": lle, "branch_stop": [b.stop_reason for b in branches]}
+                    "section": _section_points(orb), "cascade": cascade, "lle": lle,
+                    "branch_stop": [b.stop_reason for b in branches]}
+
+
+def _section_points(orb) -> dict:
+    """Upward crossings of the classifier's section a_1' = 0 along one period, and the
+    closest distance between two of them (max norm of the state)."""
+    sys_ = fg.analysis.orbits._System(orb.params, orb.load_factor)
+    _, _, traj = sys_.shoot(orb.x0, orb.period, orb.n_steps, tangents=False)
+    g = traj[:, 6]
+    idx = np.flatnonzero((g[:-1] < 0.0) & (g[1:] >= 0.0))
+    frac = -g[idx] / (g[idx + 1] - g[idx])
+    pts = traj[idx] + frac[:, None] * (traj[idx + 1] - traj[idx])
+    dist = [float(np.abs(pts[i] - pts[j]).max()) for i in range(len(pts)) for j in range(i + 1, len(pts))]
+    return {"crossings_per_period": int(len(pts)), "closest_pair": round(min(dist), 5) if dist else None,
+            "mean_spacing": round(orb.period / max(len(pts), 1), 5)}
 
 
 def _count_maxima(orb) -> int:
@@ -224,6 +238,10 @@ def render_section(res: dict) -> str:
                        for k in fp["checks"])
     casc = "; ".join(f"lam = {k['lam']:.4f} (period {k['period_before']:.4f} -> {k.get('period_after', float('nan')):.4f})"
                      for k in c["cascade"]) or "none"
+    pd = [k["lam"] for k in c["cascade"]]
+    ratios = [(pd[i] - pd[i + 1]) / (pd[i + 1] - pd[i + 2]) for i in range(len(pd) - 2)]
+    ratio_text = ", ".join(f"{r:.2f}" for r in ratios) if ratios else "n/a"
+    sec = c["section"]
     o = c["orbit"]
     top = ", ".join(f"{complex(m[0], m[1]):.3f}".strip("()") for m in o["top"])
     return f"""
@@ -255,10 +273,13 @@ branches carry these orbits:
 |---|---|---|---|---|
 {rows}
 
-The two stable cycles of the paper's base case (0.365 and 0.641) are the small cycle and the large symmetric
-cycle; the unstable symmetric cycles on the same loop (one real multiplier outside the unit circle: saddle
-cycles) lie beyond the large one in amplitude. The small cycle's branch and the symmetric loop do not meet in
-lam: the loop's branch points (pitchforks) are where asymmetric cycles split off it.
+Both stable cycles of the base case are symmetric (`w_min = -w_max`): the small one (0.365) lies on the
+branch born at the Hopf point, the large one (0.641) on a closed loop of symmetric cycles that is born and dies
+in folds (lam = 116.09 and 190.08) and carries, on its unstable side, a saddle cycle (one real multiplier
+outside the unit circle) of amplitude 0.656 at lam = 150. The two branches do not meet in lam, and neither do
+they in n below. The loop's two branch points (a multiplier through +1 without a fold: pitchforks of cycles)
+are where asymmetric cycles split off it; those branches are not followed here (no branch switching at branch
+points), so which saddle cycle's stable manifold bounds the small cycle's basin is left open.
 
 ![base case in lam](cont_base_lam.png)
 
@@ -272,31 +293,55 @@ lies on a closed loop ({bn['loop']['stop_reason']}): {fmt(bn['loop']['bifurcatio
 **The n = 1.28 "chaos" checked** ([figure](cont_n1p28.png)). Shooting from the simulated state finds a stable
 periodic orbit: period {o['period']:.4f} tau, {c['n_maxima_per_period']} maxima of `w` per period, w/h in
 [{o['w_min']:+.4f}, {o['w_max']:+.4f}], largest non-trivial multipliers {top} (|mu| = {o['max_multiplier']:.3f}).
-It is the orbit the simulation settles on (same w_max); the classifier's period in section 2 is that of its 8
-distinct section points, not of the orbit. Going down in lam the orbit period-doubles: {casc}; the branches stop
-at {', '.join(c['branch_stop'])}. Largest Lyapunov exponent (300 + 500 tau): {', '.join(f'lam = {k}: {v:+.4f}' for k, v in c['lle'].items())}.
-So the chaos 2 units of lam lower is reached through a period-doubling cascade of this orbit.
+It is the orbit the simulation from `a1' = 1` settles on (the same w_max as section 2). It crosses the
+classifier's section `a_1' = 0` (upward) {sec['crossings_per_period']} times per period, the closest two within
+{sec['closest_pair']:.3g} of each other, so the classifier (section 2: "8 orbits, period 2.221") merges crossings
+and under-counts the period; the shooting period is the one the simulation returns after (tests/test_continuation.py).
+Going down in lam the orbit period-doubles again and again: {casc} (each doubled orbit found by simulating just
+past the doubling and shooting with twice the period, then continued). The ratios of successive intervals are
+{ratio_text}, approaching Feigenbaum's 4.669: a period-doubling cascade, which accumulates near lam = 148.74.
+Largest Lyapunov exponent (300 + 500 tau): {', '.join(f'lam = {k}: {v:+.4f}' for k, v in c['lle'].items())}: the
+chaos 2 units of lam lower is the far side of this cascade. (Branch ends: {', '.join(c['branch_stop'])}; the last
+switch lands past the next doubling, on an unstable orbit.)
 
 ![n = 1.28](cont_n1p28.png)
 """
 
 
-def main() -> int:
-    res: dict = {}
+def main(only: list[str] | None = None) -> int:
+    steps = {f.__name__: f for f in (flat_plate, base_lam, base_n, n128)}
+    path = HERE / "continuation.json"
+    res: dict = json.loads(path.read_text()) if only and path.exists() else {}
     t0 = time.perf_counter()
-    for step in (flat_plate, base_lam, base_n, n128):
+    for name, step in steps.items():
+        if only and name not in only:
+            continue
         t = time.perf_counter()
         step(res)
-        print(f"{step.__name__}: {time.perf_counter() - t:.1f} s", flush=True)
-    res["total_seconds"] = round(time.perf_counter() - t0, 1)
-    (HERE / "continuation.json").write_text(json.dumps(res, indent=1))
-    (HERE / "continuation_section.md").write_text(render_section(res))
-    print(json.dumps(res, indent=1)[:4000])
+        res.setdefault("seconds", {})[name] = round(time.perf_counter() - t, 1)
+        print(f"{name}: {time.perf_counter() - t:.1f} s", flush=True)
+    if not only:
+        res["total_seconds"] = round(time.perf_counter() - t0, 1)
+    path.write_text(json.dumps(res, indent=1))
     return 0
 
 
+def _render_report() -> None:
+    """Write continuation_section.md from continuation.json and re-render REPORT.md."""
+    res = json.loads((HERE / "continuation.json").read_text())
+    (HERE / "continuation_section.md").write_text(render_section(res))
+    sys.path.insert(0, str(HERE))
+    import report
+
+    (HERE / "REPORT.md").write_text(report.render(json.loads((HERE / "results.json").read_text())))
+
+
 if __name__ == "__main__":
+    # python continuation.py [--only flat_plate,base_lam,base_n,n1p28] | --render
     if len(sys.argv) > 1 and sys.argv[1] == "--render":
-        print(render_section(json.loads((HERE / "continuation.json").read_text())))
+        _render_report()
         sys.exit(0)
-    sys.exit(main())
+    only = sys.argv[2].split(",") if len(sys.argv) > 2 and sys.argv[1] == "--only" else None
+    rc = main(only)
+    _render_report()
+    sys.exit(rc)

@@ -369,7 +369,8 @@ decides the outcome (Fig. 10c), as the paper expected near basin boundaries.
 - Basin maps are 2-D slices of a 12-D state space; the projection of 12-D states onto a slice (the
   end-of-pull-up figure) is indicative only, as its agreement figure shows.
 """
-    return s
+    extra = HERE / "continuation_section.md"   # written by continuation.py
+    return s + extra.read_text() if extra.exists() else s
 
 
 def r4_lle(res: dict) -> float:
