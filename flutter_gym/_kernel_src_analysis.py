@@ -509,3 +509,58 @@ def static_newton_batch(ks, bs, cubic, s2, x0s, max_iter, rtol, xs, fmax):
                 break
         fmax[b] = fm
 '''
+
+
+# Corrector of the flutter boundary's equilibrium tracking (appended).
+TEMPLATE += '''
+
+@njit(cache=True)
+def lam_correct(g0, g1, gdiag1, p, bv1, cubic, s2, scale, y_pred, t, max_iter, y):
+    """Newton on F(a, lam) = 0, t . (y - y_pred) = 0 for y = (a, lam / scale), with
+    K(lam) = g0 + lam (g1 + gdiag1 I), b(lam) = p + lam bv1, F = K a + cubic a (s2 . a^2) - b.
+    Stops when a step is below 1e-13 (1 + |y|_inf); False if a pivot vanishes or y turns
+    non-finite (the residual is checked by the caller)."""
+    n = g0.shape[0]
+    m = n + 1
+    A = np.empty((m, m))
+    rhs = np.empty(m)
+    d = np.empty(m)
+    for i in range(m):
+        y[i] = y_pred[i]
+    for it in range(max_iter):
+        lam = y[n] * scale
+        S = 0.0
+        for s in range(n):
+            S += s2[s] * y[s] * y[s]
+        arc = 0.0
+        for i in range(m):
+            arc += t[i] * (y[i] - y_pred[i])
+        for r in range(n):
+            fr = 0.0
+            fl = 0.0
+            for s in range(n):
+                k = g0[r, s] + lam * g1[r, s]
+                fr += k * y[s]
+                fl += g1[r, s] * y[s]
+                A[r, s] = k + 2.0 * cubic[r] * y[r] * s2[s] * y[s]
+            A[r, r] += lam * gdiag1 + cubic[r] * S
+            fr += lam * gdiag1 * y[r] + cubic[r] * y[r] * S - p[r] - lam * bv1[r]
+            A[r, n] = scale * (fl + gdiag1 * y[r] - bv1[r])
+            rhs[r] = -fr
+        for i in range(m):
+            A[n, i] = t[i]
+        rhs[n] = -arc
+        if not _solve_pivot(A, rhs, d):
+            return False
+        dm = 0.0
+        ym = 0.0
+        for i in range(m):
+            y[i] += d[i]
+            if not math.isfinite(y[i]):
+                return False
+            dm = max(dm, abs(d[i]))
+            ym = max(ym, abs(y[i]))
+        if dm <= 1e-13 * (1.0 + ym):
+            return True
+    return True
+'''

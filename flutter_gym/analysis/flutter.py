@@ -37,11 +37,11 @@ import scipy.optimize
 from .. import kernels
 from ..params import PanelParams, coefficients
 from .equilibria import (
+    DEDUP_TOL,
     RESIDUAL_TOL,
     STABILITY_TOL,
     Equilibrium,
     _check_load_factor,
-    _is_new,
     _starts,
     _Static,
     _check_params,
@@ -84,6 +84,10 @@ class _LamModel:
         return cls(g0=c0.G, g1=c1.G - c0.G, p=c0.p, v1=c1.v, cubic=c0.cubic, s2=c0.s2,
                    sensor=c0.sensor, gamma1=c1.gamma, delta1=c1.delta,
                    omega=float(params.omega(load_factor)))
+
+    @property
+    def kernels(self):
+        return kernels.kernels_for(self.p.size)
 
     def k(self, lam: float) -> np.ndarray:
         kk = self.g0 + lam * self.g1
@@ -146,19 +150,14 @@ def _tangent(model: _LamModel, y: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
 
 
 def _correct(model: _LamModel, y_pred: np.ndarray, t: np.ndarray) -> np.ndarray | None:
-    """Solve ``F(y) = 0, t . (y - y_pred) = 0`` from ``y_pred`` by Newton; None if it fails."""
-    y = y_pred.copy()
-    for _ in range(_CORRECT_ITERS):
-        f = np.append(_ext_f(model, y), t @ (y - y_pred))
-        try:
-            d = np.linalg.solve(np.vstack((_ext_jac(model, y), t[None, :])), -f)
-        except np.linalg.LinAlgError:
-            return None
-        y = y + d
-        if not np.all(np.isfinite(y)):
-            return None
-        if np.abs(d).max() <= 1e-13 * (1.0 + np.abs(y).max()):
-            break
+    """Solve ``F(y) = 0, t . (y - y_pred) = 0`` from ``y_pred`` by Newton (the compiled
+    ``lam_correct``); None if it fails."""
+    y = np.empty_like(y_pred)
+    if not model.kernels.lam_correct(model.g0, model.g1, model.gamma1 * model.omega**2, model.p,
+                                     model.omega * model.v1, model.cubic, model.s2, _LAM_SCALE,
+                                     np.ascontiguousarray(y_pred, dtype=float), np.ascontiguousarray(t, dtype=float),
+                                     _CORRECT_ITERS, y):
+        return None
     a, lam = y[:-1], y[-1] * _LAM_SCALE
     scale = 1.0 + np.abs(model.k(lam)).sum(axis=1).max() * np.abs(a).max() + np.abs(model.b(lam)).max()
     if np.abs(model.f(a, lam)).max() > 1e-10 * scale:
@@ -241,7 +240,9 @@ def flat_plate_flutter_lam(params: PanelParams, *, lam_max: float = 5000.0) -> f
         return _max_real_from_static(model.g0 + lam * model.g1, model.delta(lam))
 
     grid = np.concatenate((np.linspace(1.0, 100.0, 12), np.geomspace(110.0, lam_max, 60)))
-    vals = [m(x) for x in grid]
+    kk = np.linalg.eigvals(model.g0[None] + grid[:, None, None] * model.g1[None]).astype(complex)
+    dl = model.delta1 * np.sqrt(grid)[:, None]
+    vals = ((-dl + np.sqrt(dl * dl - 4.0 * kk).real) / 2.0).max(axis=1)
     for (x0, m0), (x1, m1) in zip(zip(grid, vals), zip(grid[1:], vals[1:])):
         if m0 < 0.0 <= m1:
             return float(scipy.optimize.brentq(m, x0, x1, xtol=1e-12, rtol=4 * np.finfo(float).eps))
@@ -287,10 +288,14 @@ def _stable_many(model: _LamModel, lams: list[float]) -> list[list[np.ndarray]]:
     ok = np.all(np.isfinite(a), axis=1) & (fmax <= RESIDUAL_TOL * scale)
     out: list[list[np.ndarray]] = [[] for _ in lams]
     found: list[list[np.ndarray]] = [[] for _ in lams]
-    for r in np.flatnonzero(ok):
-        i = int(idx[r])
-        if _is_new(a[r], found[i]):
-            found[i].append(a[r].copy())
+    for i in range(len(lams)):
+        rows = a[ok & (idx == i)]
+        kept: list[np.ndarray] = []
+        for x in rows:                     # as equilibria's _is_new: max norm within DEDUP_TOL (1 + |r|)
+            if not kept or np.all(np.abs(np.array(kept) - x).max(axis=1)
+                                  > DEDUP_TOL * (1.0 + np.abs(np.array(kept)).max(axis=1))):
+                kept.append(x.copy())
+        found[i] = kept
     for i, lam in enumerate(lams):
         if found[i]:
             mr = _max_real_batch(np.stack([model.jac(r, lam) for r in found[i]]), model.delta(lam))
