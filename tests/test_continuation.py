@@ -194,3 +194,23 @@ def test_cli_continuation(tmp_path, capsys):
     assert main(["sweep", "continuation", "--from-hopf", "--parameter", "rx", "--stop", "0"]) == 2
     with pytest.raises(SystemExit):
         main(["sweep", "continuation", "--parameter", "mach"])
+
+
+def test_torus_located_and_checked_by_simulation(large):
+    """In the load factor the large cycle loses stability at n = 1.897 through a complex pair
+    of multipliers on the unit circle: below it the panel stays on the cycle, above it the
+    motion drifts away from the (now unstable) cycle."""
+    branch = continue_orbits(BASE, large, "load_factor", 1.95, max_points=60)
+    kinds = [k for k, _ in branch.bifurcations]
+    assert kinds == ["period_doubling", "period_doubling", "torus"]
+    tor = branch.bifurcation_points[-1]
+    assert tor["value"] == pytest.approx(1.8970, abs=2e-3)
+    (mu,) = tor["multipliers"]
+    assert abs(abs(mu) - 1.0) < 1e-6 and abs(mu.imag) > 0.5
+    for n, stays in ((tor["value"] - 0.017, True), (tor["value"] + 0.013, False)):
+        side = continue_orbits(BASE, large, "load_factor", n, max_points=60, locate=False)
+        assert side.stable[-1] == stays
+        traj = fg.simulate(BASE, fg.ConstantPullUp(n), t_end=500.0, dt=1e-3, x0=side.x0[-1] + 1e-4)
+        late = traj.w[traj.t > 470.0]
+        drift = max(abs(late.max() - side.w_max[-1]), abs(late.min() - side.w_min[-1]))
+        assert (drift < 1e-4) if stays else (drift > 0.02)

@@ -28,7 +28,7 @@ from flutter_gym.analysis import (  # noqa: E402
     lyapunov_exponent,
     periodic_orbit,
 )
-from flutter_gym.analysis.branch_plots import overlay_branches  # noqa: E402
+from flutter_gym.analysis.branch_plots import overlay_branches, plot_branches  # noqa: E402
 from flutter_gym.analysis.orbits import orbit_at  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -196,6 +196,11 @@ def n128(res: dict) -> None:
                            title="n = 1.28, Rx = -3 pi^2: the orbit at lam = 150 and its period doublings")
     fig.axes[0].set_xlim(147.6, 150.4)
     fig.savefig(HERE / "cont_n1p28.png", dpi=120)
+    fig = plot_branches(branches, quantity="period", labels=[f"period x{2**k}" for k in range(len(branches))],
+                        title="n = 1.28, Rx = -3 pi^2: periods along the cascade")
+    fig.axes[0].set_yscale("log")
+    fig.axes[0].set_xlim(148.6, 150.0)
+    fig.savefig(HERE / "cont_n1p28_period.png", dpi=120)
     res["n1p28"] = {"orbit": _describe(orb), "n_maxima_per_period": int(_count_maxima(orb)),
                     "section": _section_points(orb), "cascade": cascade, "lle": lle,
                     "branch_stop": [b.stop_reason for b in branches]}
@@ -294,9 +299,11 @@ lies on a closed loop ({bn['loop']['stop_reason']}): {fmt(bn['loop']['bifurcatio
 periodic orbit: period {o['period']:.4f} tau, {c['n_maxima_per_period']} maxima of `w` per period, w/h in
 [{o['w_min']:+.4f}, {o['w_max']:+.4f}], largest non-trivial multipliers {top} (|mu| = {o['max_multiplier']:.3f}).
 It is the orbit the simulation from `a1' = 1` settles on (the same w_max as section 2). It crosses the
-classifier's section `a_1' = 0` (upward) {sec['crossings_per_period']} times per period, the closest two within
-{sec['closest_pair']:.3g} of each other, so the classifier (section 2: "8 orbits, period 2.221") merges crossings
-and under-counts the period; the shooting period is the one the simulation returns after (tests/test_continuation.py).
+classifier's section `a_1' = 0` (upward) {sec['crossings_per_period']} times per period (mean spacing
+{sec['mean_spacing']:.4f} tau; the closest two {sec['closest_pair']:.3g} apart in the state). The classifier
+(section 2: "8 orbits, period 2.221") clusters the crossings on `(w, a)` with a tolerance relative to the range
+and multiplies the cluster count by the mean spacing, so its period is not the orbit's: the shooting period is
+the one after which the simulation returns (checked in tests/test_continuation.py).
 Going down in lam the orbit period-doubles again and again: {casc} (each doubled orbit found by simulating just
 past the doubling and shooting with twice the period, then continued). The ratios of successive intervals are
 {ratio_text}, approaching Feigenbaum's 4.669: a period-doubling cascade, which accumulates near lam = 148.74.
@@ -305,6 +312,8 @@ chaos 2 units of lam lower is the far side of this cascade. (Branch ends: {', '.
 switch lands past the next doubling, on an unstable orbit.)
 
 ![n = 1.28](cont_n1p28.png)
+
+![n = 1.28, periods](cont_n1p28_period.png)
 """
 
 
