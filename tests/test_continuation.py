@@ -94,6 +94,7 @@ def test_fold_located_and_checked_by_simulation(large):
     assert abs(np.abs(traj.w[traj.t > 300.0]).max() - below.amplitude[-1]) > 0.1
 
 
+@pytest.mark.slow
 def test_fold_converges_under_bisection(large):
     """Two different step sizes give the same fold to 1e-4 relative."""
     a = continue_orbits(BASE, large, "lam", 250.0, max_points=25)
@@ -103,6 +104,7 @@ def test_fold_converges_under_bisection(large):
     assert fa == pytest.approx(fb, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_period_doubling_at_n128_checked_by_simulation():
     """n = 1.28: the stable orbit at lam = 150 period-doubles at lam = 149.20 going down;
     simulation returns after one period above it and after two below it."""

@@ -3,16 +3,18 @@
 :func:`flutter_boundary` returns the smallest ``lam`` above which no stable static
 equilibrium exists (DESIGN.md section 2), all other parameters fixed. It never simulates:
 
-1. *Bracket.* Find a ``lam_lo`` with a stable equilibrium (:func:`equilibria`), starting at
-   0.9 x the flat-plate linear flutter value and stepping by factors of 1.25 down, then up.
+1. *Bracket.* Find a ``lam_lo`` with a stable equilibrium, starting at 0.9 x the flat-plate
+   linear flutter value and stepping by factors of 1.25 down, then up. The equilibria at a
+   point are those of :func:`equilibria`'s starts (plus a few more random ones) solved by the
+   compiled, batched Newton ``static_newton_batch`` and held to its residual test.
 2. *Track.* Follow every stable equilibrium at ``lam_lo`` in ``lam`` by pseudo-arclength
-   continuation (predictor along the tangent of ``F(a, lam) = 0``, corrector
-   ``scipy.optimize.root`` on ``F`` plus the arclength condition), which passes folds and
+   continuation (predictor along the tangent of ``F(a, lam) = 0``, corrector the compiled
+   Newton ``lam_correct`` on ``F`` plus the arclength condition), which passes folds and
    lets the equilibrium move with ``lam`` (buckling, pressure and maneuver deflect it). Along
    the branch ``m = max Re(eigenvalue)`` is monitored; where it changes sign to ``+`` (Hopf
    flutter or a fold), ``scipy.optimize.brentq`` locates the crossing on the arclength.
-3. *Verify.* The largest loss of stability ``lam*`` is checked with :func:`equilibria` at
-   ``lam* (1 + 1e-7)`` and at ``1.05, 1.15, 1.3, 1.6 x lam*``: a stable equilibrium there
+3. *Verify.* The largest loss of stability ``lam*`` is checked (as in step 1, all points in
+   one batch) at ``lam* (1 + 1e-7)`` and at ``1.05, 1.15, 1.3, 1.6 x lam*``: a stable equilibrium there
    (a branch that was unstable at ``lam_lo``, or a pitchfork's new branch) restarts step 2
    from that ``lam``. Stable windows born and dying entirely between the check points are
    beyond this (and any scan's) reach.
@@ -40,7 +42,6 @@ from .equilibria import (
     DEDUP_TOL,
     RESIDUAL_TOL,
     STABILITY_TOL,
-    Equilibrium,
     _check_load_factor,
     _starts,
     _Static,
@@ -247,10 +248,6 @@ def flat_plate_flutter_lam(params: PanelParams, *, lam_max: float = 5000.0) -> f
         if m0 < 0.0 <= m1:
             return float(scipy.optimize.brentq(m, x0, x1, xtol=1e-12, rtol=4 * np.finfo(float).eps))
     return None
-
-
-def _stable_at(params: PanelParams, lam: float, load_factor: float) -> list[Equilibrium]:
-    return [e for e in equilibria(replace(params, lam=float(lam)), load_factor) if e.stable]
 
 
 #: Extra seeded random starts of the batched equilibrium search (beyond equilibria's own).
