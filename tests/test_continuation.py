@@ -216,3 +216,19 @@ def test_torus_located_and_checked_by_simulation(large):
         late = traj.w[traj.t > 470.0]
         drift = max(abs(late.max() - side.w_max[-1]), abs(late.min() - side.w_min[-1]))
         assert (drift < 1e-4) if stays else (drift > 0.02)
+
+
+def test_overlay_splits_at_the_bifurcation(large, tmp_path):
+    """Stable and unstable pieces of a plotted branch meet at the located fold."""
+    from flutter_gym.analysis.branch_plots import _split, overlay_branches
+
+    branch = continue_orbits(BASE, large, "lam", 250.0, max_points=25)
+    fold = branch.bifurcations[0][1]
+    pieces = _split(branch, branch.w_max)
+    assert [st for _, _, st in pieces] == [True, False]
+    assert pieces[0][0][-1] == pytest.approx(fold) and pieces[1][0][0] == pytest.approx(fold)
+    res = fg.analysis.bifurcation(BASE, lam=[150.0, 170.0, 190.0], t_transient=20.0, t_measure=5.0, progress=False)
+    fig = overlay_branches(res, [branch], labels=["large cycle"])
+    fig.savefig(tmp_path / "overlay.png")
+    styles = {line.get_linestyle() for line in fig.axes[0].lines if line.get_color() == "C0"}
+    assert {"-", "--"} <= styles

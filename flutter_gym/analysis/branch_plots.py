@@ -27,11 +27,24 @@ _LABELS = {"lam": r"dynamic pressure $\lambda$", "rx": r"in-plane load $R_x$", "
            "load_factor": "load factor n"}
 
 
-def _runs(stable: np.ndarray) -> list[slice]:
-    """Slices of consecutive points with the same stability, overlapping by one point."""
-    cuts = np.flatnonzero(np.diff(stable.astype(int))) + 1
-    edges = [0, *cuts.tolist(), stable.size]
-    return [slice(max(a - 1, 0), b) for a, b in zip(edges[:-1], edges[1:])]
+def _split(branch: "OrbitBranch", y: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+    """Pieces ``(x, y, stable)`` of a branch, cut where the stability changes: at the located
+    bifurcation between the two points when there is one, else half-way."""
+    x, st = branch.values, branch.stable
+    at = {int(b["index"]): float(b["value"]) for b in branch.bifurcation_points if b["kind"] != "hopf"}
+    pieces, start = [], 0
+    xs, ys = [x[0]], [y[0]]
+    for i in range(1, x.size):
+        if st[i] != st[i - 1]:
+            xc = at.get(i - 1, 0.5 * (x[i - 1] + x[i]))
+            frac = 0.5 if x[i] == x[i - 1] else min(max((xc - x[i - 1]) / (x[i] - x[i - 1]), 0.0), 1.0)
+            yc = y[i - 1] + frac * (y[i] - y[i - 1])
+            pieces.append((np.array(xs + [xc]), np.array(ys + [yc]), bool(st[start])))
+            xs, ys, start = [xc], [yc], i
+        xs.append(x[i])
+        ys.append(y[i])
+    pieces.append((np.array(xs), np.array(ys), bool(st[start])))
+    return pieces
 
 
 def plot_branch(ax: "Axes", branch: "OrbitBranch", *, quantity: str = "w_max", color: str = "k",
@@ -40,16 +53,13 @@ def plot_branch(ax: "Axes", branch: "OrbitBranch", *, quantity: str = "w_max", c
     against the parameter; with ``both`` and ``quantity="w_max"`` also ``w_min``."""
     if quantity not in ("w_max", "amplitude", "period"):
         raise ValueError(f"plot_branch: quantity must be 'w_max', 'amplitude' or 'period', got {quantity!r}")
-    x = branch.values
     ys = [getattr(branch, quantity)]
     if quantity == "w_max" and both:
         ys.append(branch.w_min)
     first = True
     for y in ys:
-        for sl in _runs(branch.stable):
-            st = bool(branch.stable[min(sl.stop - 1, sl.start + 1)])
-            ax.plot(x[sl], y[sl], color=color, lw=lw, ls="-" if st else "--",
-                    label=(label if first else None))
+        for px, py, st in _split(branch, y):
+            ax.plot(px, py, color=color, lw=lw, ls="-" if st else "--", label=(label if first else None))
             first = False
     sensor = coefficients(branch.params).sensor
     n = branch.params.n_modes
