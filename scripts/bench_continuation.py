@@ -55,6 +55,7 @@ def baseline_module():
     spec = importlib.util.spec_from_file_location("flutter_gym.analysis._flutter_baseline", path)
     mod = importlib.util.module_from_spec(spec)
     mod.__package__ = "flutter_gym.analysis"
+    sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
     return mod
 

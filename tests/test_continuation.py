@@ -232,3 +232,13 @@ def test_overlay_splits_at_the_bifurcation(large, tmp_path):
     fig.savefig(tmp_path / "overlay.png")
     styles = {line.get_linestyle() for line in fig.axes[0].lines if line.get_color() == "C0"}
     assert {"-", "--"} <= styles
+
+
+def test_base_case_hopf_branch_reaches_the_small_cycle():
+    """From the Hopf point of the buckled case the branch arrives at lam = 150 on the small
+    cycle that shooting finds from a1' = 0.05."""
+    branch = continue_orbits(BASE, None, "lam", 150.0, from_hopf=True, max_points=100)
+    assert branch.stop_reason == "stop"
+    small = periodic_orbit(BASE, x0=SMALL_X0)
+    assert branch.period[-1] == pytest.approx(small.period, abs=1e-6)
+    assert branch.amplitude[-1] == pytest.approx(small.amplitude, abs=1e-6)
