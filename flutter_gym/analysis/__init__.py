@@ -1,6 +1,7 @@
-"""Analysis toolkit: equilibria and flutter boundary, periodic orbits and their continuation, Lyapunov exponents, Poincare sections,
-spectra, response classes, and sweeps (bifurcation, Lyapunov / class maps, basins) over any
-``concurrent.futures.Executor``. All functions are stateless.
+"""Analysis toolkit: equilibria and flutter boundary, periodic orbits and their continuation
+(Floquet multipliers, folds, period doublings, torus bifurcations), Lyapunov exponents,
+Poincare sections, spectra, response classes, and sweeps (bifurcation, Lyapunov / class maps,
+basins) over any ``concurrent.futures.Executor``. All functions are stateless.
 """
 
 from __future__ import annotations
