@@ -242,3 +242,21 @@ def test_base_case_hopf_branch_reaches_the_small_cycle():
     small = periodic_orbit(BASE, x0=SMALL_X0)
     assert branch.period[-1] == pytest.approx(small.period, abs=1e-6)
     assert branch.amplitude[-1] == pytest.approx(small.amplitude, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_switch_branch_at_a_pitchfork(large):
+    """The symmetric cycle's branch point at lam = 134.89 is a pitchfork: the crossing branch
+    carries asymmetric cycles (w_min != -w_max), stable just below it where the symmetric
+    cycle is unstable, and stays between the two branch points."""
+    from flutter_gym.analysis import switch_branch
+
+    sym = continue_orbits(BASE, large, "lam", 128.0, max_points=120, ds_max=0.05)
+    (bp,) = [v for k, v in sym.bifurcations if k == "branch_point"]
+    assert bp == pytest.approx(134.888, abs=2e-3)
+    asym = switch_branch(sym, 0, max_points=40)
+    assert np.all(np.abs(asym.w_max + asym.w_min)[1:] > 1e-3)
+    assert np.all((asym.values > 121.3) & (asym.values < bp + 1e-6))
+    near = asym.values > bp - 0.5
+    assert near.any() and asym.stable[near].all()
+    assert not sym.stable[-1]

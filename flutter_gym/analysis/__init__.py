@@ -9,7 +9,7 @@ from __future__ import annotations
 from .equilibria import Equilibrium, equilibria
 from .flutter import flutter_boundary, linear_eigenvalues
 from .classify import Response, classify
-from .continuation import OrbitBranch, continue_many, continue_orbits, hopf_point
+from .continuation import OrbitBranch, continue_many, continue_orbits, hopf_point, switch_branch
 from .orbits import Orbit, OrbitNotConverged, periodic_orbit
 from .lyapunov import lorenz_lyapunov_spectrum, lyapunov_exponent, lyapunov_spectrum
 from .poincare import PeakMap, PoincareSection, count_distinct, peak_map, poincare_section
@@ -24,6 +24,7 @@ __all__ = [
     "continue_orbits",
     "hopf_point",
     "periodic_orbit",
+    "switch_branch",
     "lle_map",
     "class_map",
     "bifurcation",

@@ -37,7 +37,7 @@ from ..params import PanelParams, coefficients
 from .equilibria import _check_load_factor, _check_params, equilibria
 from .orbits import RESIDUAL_TOL, Orbit, OrbitNotConverged, _make_orbit, _steps, _System, orbit_at, with_parameter
 
-__all__ = ["OrbitBranch", "PARAMETERS", "continue_many", "continue_orbits", "hopf_point"]
+__all__ = ["OrbitBranch", "PARAMETERS", "continue_many", "continue_orbits", "hopf_point", "switch_branch"]
 
 #: Continuation parameters and their scale in the arclength metric.
 PARAMETERS = {"lam": 100.0, "rx": 10.0, "pressure": 10.0, "load_factor": 1.0}
@@ -454,7 +454,15 @@ def continue_orbits(
         if t[-1] * want < 0:
             t = -t
     pt.tangent = t
+    return _run_branch(problem, pt, stop, ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points,
+                       locate=locate, hopf=hopf)
 
+
+def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float, ds_max: float, ds_min: float,
+                max_points: int, locate: bool, hopf: tuple[float, float] | None) -> OrbitBranch:
+    """The continuation loop from the corrected point ``pt`` along ``pt.tangent``."""
+    nx, dt = problem.nx, problem.dt
+    params, load_factor, parameter = problem.params, problem.load_factor, problem.parameter
     points = [pt]
     orbits = [problem.orbit(pt)]
     tests = [_test_values(pt, orbits[0].floquet)]
@@ -596,3 +604,47 @@ def continue_many(tasks: Sequence[dict], executor: cf.Executor | None = None) ->
         return [_continue_task(t) for t in tasks]
     futures = [executor.submit(_continue_task, t) for t in tasks]
     return [f.result() for f in futures]
+
+
+def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: float | None = None,
+                  ds: float = 0.02, ds_max: float = 0.2, max_points: int = 200, dt: float = 1e-3,
+                  locate: bool = True, step: float = 0.02) -> OrbitBranch:
+    """Continue the other branch through a branch point of ``branch``.
+
+    Args:
+        branch: a branch from :func:`continue_orbits`.
+        which: index among its ``"branch_point"`` entries of ``bifurcation_points``.
+        side: +1 / -1: which half of the crossing branch to follow.
+        stop, ds, ds_max, max_points, dt, locate: as in :func:`continue_orbits`.
+        step: first step from the branch point along the crossing direction.
+
+    The crossing direction is the part of the two-dimensional null space of the shooting
+    Jacobian at the branch point orthogonal to the branch's own tangent.
+    """
+    owner = "switch_branch"
+    bps = [b for b in branch.bifurcation_points if b["kind"] == "branch_point"]
+    if isinstance(which, bool) or not isinstance(which, numbers.Integral) or not 0 <= which < len(bps):
+        raise ValueError(f"{owner}: which must index one of the {len(bps)} branch points, got {which!r}")
+    if side not in (1, -1):
+        raise ValueError(f"{owner}: side must be +1 or -1, got {side!r}")
+    bp = bps[which]
+    problem = _Problem(branch.params, branch.load_factor, branch.parameter, dt)
+    nx = problem.nx
+    y = np.concatenate((bp["x0"], [bp["period"], bp["value"] / problem.scale]))
+    m = _steps(bp["period"], dt)
+    _, jac, _, _ = problem.evaluate(y, m)
+    null = np.linalg.svd(jac)[2][-2:]
+    i = int(bp["index"])
+    j = min(i + 1, len(branch) - 1)
+    tb = np.concatenate((branch.x0[j] - branch.x0[i], [branch.period[j] - branch.period[i],
+                                                        (branch.values[j] - branch.values[i]) / problem.scale]))
+    c = null @ (tb / np.linalg.norm(tb))
+    other = null.T @ np.array([-c[1], c[0]])
+    other *= side / np.linalg.norm(other)
+    pt = problem.correct(y + step * other, other, m, max_iter=20)
+    if pt is None:
+        raise OrbitNotConverged(f"{owner}: no orbit found {step:g} along the crossing branch at "
+                                f"{branch.parameter} = {bp['value']:.8g}")
+    pt.tangent = problem.tangent(pt, other)
+    return _run_branch(problem, pt, stop, ds=ds, ds_max=max(ds_max, ds), ds_min=1e-6, max_points=max_points,
+                       locate=locate, hopf=None)

@@ -27,6 +27,7 @@ from flutter_gym.analysis import (  # noqa: E402
     continue_orbits,
     lyapunov_exponent,
     periodic_orbit,
+    switch_branch,
 )
 from flutter_gym.analysis.branch_plots import overlay_branches, plot_branches  # noqa: E402
 from flutter_gym.analysis.orbits import orbit_at  # noqa: E402
@@ -121,12 +122,14 @@ def base_lam(res: dict) -> None:
     s_up = continue_orbits(BASE, small, "lam", 260.0, max_points=400, ds_max=0.05)
     s_dn = continue_orbits(BASE, small, "lam", 100.0, max_points=400, ds_max=0.05)
     loop = continue_orbits(BASE, large, "lam", 100.0, max_points=600, ds_max=0.05)
+    asym = switch_branch(loop, 0, max_points=400, ds_max=0.05)      # at the first branch point
     secs = time.perf_counter() - t0
     lams = np.arange(110.0, 261.0, 1.0)
     bf1 = bifurcation(BASE, lams, t_transient=T_TR, t_measure=T_ME, progress=False)
     bf2 = bifurcation(BASE, lams, t_transient=T_TR, t_measure=T_ME, x0=SMALL_X0, progress=False)
-    fig = overlay_branches(bf1, [s_dn, s_up, loop], extra=[bf2],
-                           labels=["small cycle (lam down)", "small cycle (lam up)", "symmetric cycles (closed loop)"],
+    fig = overlay_branches(bf1, [s_dn, s_up, loop, asym], extra=[bf2],
+                           labels=["small cycle (lam down)", "small cycle (lam up)", "symmetric cycles (closed loop)",
+                                   "asymmetric cycles (from the branch point)"],
                            title="Rx = -3 pi^2, n = 1 (simulation: dark from a1' = 1, light from a1' = 0.05)")
     fig.axes[0].set_xlim(110, 260)
     fig.savefig(HERE / "cont_base_lam.png", dpi=120)
@@ -137,6 +140,9 @@ def base_lam(res: dict) -> None:
                                     "all_stable": bool(s_up.stable.all())},
                        "loop": {"points": len(loop), "stop_reason": loop.stop_reason, "bifurcations": _bifs(loop),
                                 "lam_range": [round(float(loop.values.min()), 4), round(float(loop.values.max()), 4)]},
+                       "asym": {"points": len(asym), "stop_reason": asym.stop_reason, "bifurcations": _bifs(asym),
+                                "lam_range": [round(float(asym.values.min()), 4), round(float(asym.values.max()), 4)],
+                                "max_asymmetry": round(float(np.abs(asym.w_max + asym.w_min).max()), 4)},
                        "orbits_at_150": at150, "lam_c": round(fg.flutter_boundary(BASE), 6)}
 
 
@@ -282,9 +288,13 @@ Both stable cycles of the base case are symmetric (`w_min = -w_max`): the small 
 branch born at the Hopf point, the large one (0.641) on a closed loop of symmetric cycles that is born and dies
 in folds (lam = 116.09 and 190.08) and carries, on its unstable side, a saddle cycle (one real multiplier
 outside the unit circle) of amplitude 0.656 at lam = 150. The two branches do not meet in lam, and neither do
-they in n below. The loop's two branch points (a multiplier through +1 without a fold: pitchforks of cycles)
-are where asymmetric cycles split off it; those branches are not followed here (no branch switching at branch
-points), so which saddle cycle's stable manifold bounds the small cycle's basin is left open.
+they in n below. The loop's two branch points (a multiplier through +1 without a fold) are pitchforks of
+cycles: `switch_branch` follows the crossing branch, a closed curve of asymmetric cycles (|w_max + w_min| up
+to {bl['asym']['max_asymmetry']:.3f}) for lam in {bl['asym']['lam_range'][0]:.2f} .. {bl['asym']['lam_range'][1]:.2f} only
+({fmt(bl['asym']['bifurcations'])}; its fold at 121.35 is the second branch point, where the asymmetric
+curve turns back through its mirror image). So at lam = 150 the branches found carry the three orbits of the table;
+the saddle cycle on the symmetric loop is the only unstable cycle among them, and whether its stable manifold
+is the basin boundary of the small cycle is not checked here.
 
 ![base case in lam](cont_base_lam.png)
 
