@@ -287,12 +287,16 @@ def _stable_many(model: _LamModel, lams: list[float]) -> list[list[np.ndarray]]:
     found: list[list[np.ndarray]] = [[] for _ in lams]
     for i in range(len(lams)):
         rows = a[ok & (idx == i)]
-        kept: list[np.ndarray] = []
-        for x in rows:                     # as equilibria's _is_new: max norm within DEDUP_TOL (1 + |r|)
-            if not kept or np.all(np.abs(np.array(kept) - x).max(axis=1)
-                                  > DEDUP_TOL * (1.0 + np.abs(np.array(kept)).max(axis=1))):
-                kept.append(x.copy())
-        found[i] = kept
+        if not rows.size:
+            continue
+        # as equilibria's _is_new: a root is new unless within DEDUP_TOL (1 + |r|_inf) of a kept r
+        dist = np.abs(rows[:, None, :] - rows[None, :, :]).max(axis=2).tolist()
+        tol = (DEDUP_TOL * (1.0 + np.abs(rows).max(axis=1))).tolist()
+        keep: list[int] = []
+        for r in range(len(rows)):
+            if all(dist[r][k] > tol[k] for k in keep):
+                keep.append(r)
+        found[i] = [rows[k].copy() for k in keep]
     for i, lam in enumerate(lams):
         if found[i]:
             mr = _max_real_batch(np.stack([model.jac(r, lam) for r in found[i]]), model.delta(lam))
