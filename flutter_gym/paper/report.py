@@ -370,8 +370,17 @@ decides the outcome (Fig. 10c), as the paper expected near basin boundaries.
 - Basin maps are 2-D slices of a 12-D state space; the projection of 12-D states onto a slice (the
   end-of-pull-up figure) is indicative only, as its agreement figure shows.
 """
-    extra = HERE / "continuation_section.md"   # written by continuation.py
-    return s + extra.read_text() if extra.exists() else s
+    return s + _appended_sections()
+
+
+def _appended_sections() -> str:
+    """Sections rendered by other scripts, appended to the report of a source checkout:
+    ``scripts/paper/continuation_section.md`` (written by ``scripts/paper/continuation.py``)."""
+    from ..paths import source_checkout
+
+    root = source_checkout()
+    extra = None if root is None else root / "scripts" / "paper" / "continuation_section.md"
+    return extra.read_text() if extra is not None and extra.is_file() else ""
 
 
 def r4_lle(res: dict) -> float:

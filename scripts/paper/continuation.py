@@ -1,7 +1,7 @@
 """Periodic-orbit continuation: figures and numbers of REPORT.md section 7.
 
 Writes ``continuation.json``, ``continuation_section.md`` (appended to REPORT.md by
-``report.py``) and the figures ``cont_*.png`` next to this file, then re-renders REPORT.md.
+``flutter_gym.paper.report``) and the figures ``cont_*.png`` next to this file, then re-renders REPORT.md.
 Run: ``python scripts/paper/continuation.py`` (about 3 minutes on 2 idle cores; one part:
 ``--only n128``; only the text from the stored numbers: ``--render``).
 """
@@ -347,11 +347,10 @@ def main(only: list[str] | None = None) -> int:
 
 def _render_report() -> None:
     """Write continuation_section.md from continuation.json and re-render REPORT.md."""
+    from flutter_gym.paper import report
+
     res = json.loads((HERE / "continuation.json").read_text())
     (HERE / "continuation_section.md").write_text(render_section(res))
-    sys.path.insert(0, str(HERE))
-    import report
-
     (HERE / "REPORT.md").write_text(report.render(json.loads((HERE / "results.json").read_text())))
 
 
