@@ -344,3 +344,233 @@ def lorenz_tangent_batch(cs, x0s, Y0s, h, n_transient, n_measure, renorm_every, 
         for i in range(3):
             x_final[b, i] = x[i]
 '''
+
+
+# Periodic-orbit shooting (appended; the kernels above are unchanged).
+TEMPLATE += '''
+
+@njit(cache=True)
+def monodromy(c, kind, tab, x0, t0, h, nsteps, Y, traj):
+    """RK4 from x0 over nsteps steps of the state and of the tangent columns Y (NX, k), in
+    place (Y = I on entry gives the monodromy matrix of the RK4 map; k = 0 integrates the
+    state alone). traj (nsteps + 1, NX) receives the states, row 0 = x0. The step is
+    _tangent_step's (the exact linearisation used by tangent_batch). Returns the completed
+    steps (< nsteps: the state or a tangent turned non-finite)."""
+    k = Y.shape[1]
+    ws = np.zeros((12, NX))
+    ky = np.zeros((4, NX, k))
+    x = x0.copy()
+    for i in range(NX):
+        traj[0, i] = x[i]
+    om0, omd0 = maneuver(kind, tab, t0)
+    om1, omd1 = om0, omd0
+    om2, omd2 = om0, omd0
+    for step in range(nsteps):
+        if kind != 0:
+            om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t0 + step * h, h)
+        _tangent_step(c, om0, omd0, om1, omd1, om2, omd2, h, x, Y, k, ws, ky)
+        fin = True
+        for i in range(NX):
+            traj[step + 1, i] = x[i]
+            if not math.isfinite(x[i]):
+                fin = False
+        if (step + 1) % 64 == 0 or step + 1 == nsteps:
+            for j in range(k):
+                for i in range(NX):
+                    if not math.isfinite(Y[i, j]):
+                        fin = False
+        if not fin:
+            return step + 1
+    return nsteps
+
+
+@njit(cache=True, parallel=True)
+def monodromy_batch(coefs, kinds, tabs, x0s, t0, h, nsteps, Ys, x_final, done):
+    """monodromy for B lanes in parallel (lane b: coefs[b], kinds[b], tabs[b], x0s[b],
+    tangents Ys[b] (NX, k) in place, steps nsteps[b] of size h[b]); x_final (B, NX)."""
+    nb = x0s.shape[0]
+    for b in prange(nb):
+        traj = np.empty((nsteps[b] + 1, NX))
+        done[b] = monodromy(coefs[b], kinds[b], tabs[b], x0s[b], t0, h[b], nsteps[b], Ys[b], traj)
+        for i in range(NX):
+            x_final[b, i] = traj[min(done[b], nsteps[b]), i]
+'''
+
+
+# Batched Newton on the static problem (appended; used by the flutter boundary).
+TEMPLATE += '''
+
+@njit(cache=True)
+def _static_resid(k, b, cubic, s2, x, f):
+    S = 0.0
+    for s in range(x.shape[0]):
+        S += s2[s] * x[s] * x[s]
+    fm = 0.0
+    for r in range(x.shape[0]):
+        g = 0.0
+        for s in range(x.shape[0]):
+            g += k[r, s] * x[s]
+        f[r] = g + cubic[r] * x[r] * S - b[r]
+        fm = max(fm, abs(f[r]))
+    return fm
+
+
+@njit(cache=True)
+def _solve_pivot(J, rhs, out):
+    """out = J^-1 rhs by Gaussian elimination with partial pivoting (J, rhs overwritten);
+    False if a pivot vanishes."""
+    n = rhs.shape[0]
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(J[r, c]) > abs(J[p, c]):
+                p = r
+        if J[p, c] == 0.0 or not math.isfinite(J[p, c]):
+            return False
+        if p != c:
+            for j in range(n):
+                tmp = J[c, j]
+                J[c, j] = J[p, j]
+                J[p, j] = tmp
+            tmp = rhs[c]
+            rhs[c] = rhs[p]
+            rhs[p] = tmp
+        for r in range(c + 1, n):
+            m = J[r, c] / J[c, c]
+            if m != 0.0:
+                for j in range(c, n):
+                    J[r, j] -= m * J[c, j]
+                rhs[r] -= m * rhs[c]
+    for c in range(n - 1, -1, -1):
+        acc = rhs[c]
+        for j in range(c + 1, n):
+            acc -= J[c, j] * out[j]
+        out[c] = acc / J[c, c]
+    return True
+
+
+@njit(cache=True)
+def static_newton_batch(ks, bs, cubic, s2, x0s, max_iter, rtol, xs, fmax):
+    """Damped Newton on F(a) = K a + cubic * a * (s2 . a^2) - b = 0 per row (ks (B, n, n),
+    bs (B, n)) from x0s (B, n) into xs; steps capped at 2 max(1, |a|_inf) and halved (up to
+    4 times) while |F|_inf does not decrease; stops at |F|_inf <= rtol (1 + |K| |a| + |b|)
+    or a step below 1e-15 (1 + |a|). fmax (B,) receives the final |F|_inf."""
+    nb = x0s.shape[0]
+    n = x0s.shape[1]
+    J = np.empty((n, n))
+    f = np.empty(n)
+    ft = np.empty(n)
+    rhs = np.empty(n)
+    d = np.empty(n)
+    xt = np.empty(n)
+    for b in range(nb):
+        k = ks[b]
+        bb = bs[b]
+        x = xs[b]
+        kn = 0.0
+        bn = 0.0
+        for r in range(n):
+            x[r] = x0s[b, r]
+            row = 0.0
+            for s in range(n):
+                row += abs(k[r, s])
+            kn = max(kn, row)
+            bn = max(bn, abs(bb[r]))
+        fm = _static_resid(k, bb, cubic, s2, x, f)
+        for it in range(max_iter):
+            xn = 0.0
+            for r in range(n):
+                xn = max(xn, abs(x[r]))
+            if fm <= rtol * (1.0 + kn * xn + bn) or not math.isfinite(fm):
+                break
+            S = 0.0
+            for s in range(n):
+                S += s2[s] * x[s] * x[s]
+            for r in range(n):
+                for s in range(n):
+                    J[r, s] = k[r, s] + 2.0 * cubic[r] * x[r] * s2[s] * x[s]
+                J[r, r] += cubic[r] * S
+                rhs[r] = -f[r]
+            if not _solve_pivot(J, rhs, d):
+                break
+            dn = 0.0
+            for r in range(n):
+                dn = max(dn, abs(d[r]))
+            cap = 2.0 * max(1.0, xn)
+            if dn > cap:
+                for r in range(n):
+                    d[r] *= cap / dn
+                dn = cap
+            fmt = fm
+            for half in range(5):
+                for r in range(n):
+                    xt[r] = x[r] + d[r]
+                fmt = _static_resid(k, bb, cubic, s2, xt, ft)
+                if fmt < fm or half == 4:
+                    break
+                for r in range(n):
+                    d[r] *= 0.5
+                dn *= 0.5
+            for r in range(n):
+                x[r] = xt[r]
+                f[r] = ft[r]
+            fm = fmt
+            if dn <= 1e-15 * (1.0 + xn):
+                break
+        fmax[b] = fm
+'''
+
+
+# Corrector of the flutter boundary's equilibrium tracking (appended).
+TEMPLATE += '''
+
+@njit(cache=True)
+def lam_correct(g0, g1, gdiag1, p, bv1, cubic, s2, scale, y_pred, t, max_iter, y):
+    """Newton on F(a, lam) = 0, t . (y - y_pred) = 0 for y = (a, lam / scale), with
+    K(lam) = g0 + lam (g1 + gdiag1 I), b(lam) = p + lam bv1, F = K a + cubic a (s2 . a^2) - b.
+    Stops when a step is below 1e-13 (1 + |y|_inf); False if a pivot vanishes or y turns
+    non-finite (the residual is checked by the caller)."""
+    n = g0.shape[0]
+    m = n + 1
+    A = np.empty((m, m))
+    rhs = np.empty(m)
+    d = np.empty(m)
+    for i in range(m):
+        y[i] = y_pred[i]
+    for it in range(max_iter):
+        lam = y[n] * scale
+        S = 0.0
+        for s in range(n):
+            S += s2[s] * y[s] * y[s]
+        arc = 0.0
+        for i in range(m):
+            arc += t[i] * (y[i] - y_pred[i])
+        for r in range(n):
+            fr = 0.0
+            fl = 0.0
+            for s in range(n):
+                k = g0[r, s] + lam * g1[r, s]
+                fr += k * y[s]
+                fl += g1[r, s] * y[s]
+                A[r, s] = k + 2.0 * cubic[r] * y[r] * s2[s] * y[s]
+            A[r, r] += lam * gdiag1 + cubic[r] * S
+            fr += lam * gdiag1 * y[r] + cubic[r] * y[r] * S - p[r] - lam * bv1[r]
+            A[r, n] = scale * (fl + gdiag1 * y[r] - bv1[r])
+            rhs[r] = -fr
+        for i in range(m):
+            A[n, i] = t[i]
+        rhs[n] = -arc
+        if not _solve_pivot(A, rhs, d):
+            return False
+        dm = 0.0
+        ym = 0.0
+        for i in range(m):
+            y[i] += d[i]
+            if not math.isfinite(y[i]):
+                return False
+            dm = max(dm, abs(d[i]))
+            ym = max(ym, abs(y[i]))
+        if dm <= 1e-13 * (1.0 + ym):
+            return True
+    return True
+'''
