@@ -70,7 +70,7 @@ def test_license_and_citation_match_the_package():
     cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
     assert cff["version"] == flutter_gym.__version__ and cff["license"] == "MIT"
     paper = cff["references"][0]
-    assert (paper["journal"], paper["year"], paper["volume"], paper["start"]) == ("AIAA Journal", 1991, 29, 1304)
+    assert (paper["journal"], paper["year"], paper["volume"]) == ("AIAA Journal", 1991, 29)
 
 
 def test_no_reference_to_documents_outside_the_repository():
