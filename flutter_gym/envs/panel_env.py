@@ -176,6 +176,8 @@ class PanelFlutterPullUpEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
     #: One coefficient row per lane (subclasses whose episodes change the flight condition).
     _per_lane = False
+    #: The flight condition flown, copied into every step's ``info["context"]`` when set.
+    _context: dict[str, float] | None = None
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -289,10 +291,10 @@ class PanelFlutterPullUpEnv(gym.Env):
         info = self._reset_info(x0)
         if self.render_mode == "human":
             self.render()
-        return self._observation(), info
+        return self._observation(0), info
 
-    def _observation(self) -> np.ndarray:
-        """The observation of the current state (a fresh array)."""
+    def _observation(self, k: int) -> np.ndarray:
+        """The observation after control step k of the episode (a fresh array)."""
         return self._obs_row.copy()
 
     def _reset_info(self, x0: np.ndarray) -> dict[str, Any]:
@@ -338,13 +340,15 @@ class PanelFlutterPullUpEnv(gym.Env):
             "time": k * self._interval,
             "reason": _REASONS[int(code)],
         }
+        if self._context is not None:
+            info["context"] = self._context.copy()
         if terminated or truncated:
             self._started = False
         if self.render_mode is not None:
             self._record_history()
             if self.render_mode == "human":
                 self.render()
-        return self._observation(), reward, terminated, truncated, info
+        return self._observation(int(k)), reward, terminated, truncated, info
 
     # ---- rendering --------------------------------------------------------------------
     def _record_history(self) -> None:

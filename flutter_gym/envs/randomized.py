@@ -251,18 +251,13 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
         info["context"] = dict(self._context)
         if self.render_mode == "human":
             self.render()
-        return self._observation(), info
+        return self._observation(0), info
 
-    def _observation(self) -> np.ndarray:
-        obs = self._obs_row + self._noise_row[min(int(self._book_row[0]), self._noise_row.shape[0] - 1)]
+    def _observation(self, k: int) -> np.ndarray:
+        obs = self._obs_row + self._noise_row[k]  # k <= episode_steps: the table's last row
         if self.task.context_in_obs:
             obs = np.concatenate((obs, self._ctx_row))
         return obs
-
-    def step(self, action: Any):
-        obs, reward, terminated, truncated, info = super().step(action)
-        info["context"] = dict(self._context)
-        return obs, reward, terminated, truncated, info
 
     # ---- snapshots and pickling -----------------------------------------------------------
     def _bind_views(self) -> None:
