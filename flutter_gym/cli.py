@@ -7,7 +7,6 @@ import contextlib
 import io
 import json
 import math
-import runpy
 import sys
 import time
 from collections.abc import Sequence
@@ -179,15 +178,9 @@ class _Tee(io.TextIOBase):
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .paths import source_checkout
+    from .benchmarks.bench import main as bench_main
 
-    root = source_checkout()
-    script = root / "scripts" / "bench.py" if root is not None else None
-    if script is None or not script.exists():
-        print("flutter-gym bench: scripts/bench.py is part of the source checkout; run from a clone", file=sys.stderr)
-        return 2
     argv = (["--quick"] if args.quick else []) + sum((["--only", s] for s in args.only or []), [])
-    bench_main = runpy.run_path(str(script), run_name="flutter_gym_bench")["main"]
     if not args.json:
         return int(bench_main(argv) or 0)
     tee = _Tee(sys.stderr)  # the tables go to stderr as they are printed, and into the document
@@ -236,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_evaluate_parser(sub)
     add_train_parser(sub)
 
-    bench = sub.add_parser("bench", help="run scripts/bench.py (speed ratios side by side)")
+    bench = sub.add_parser("bench", help="every speed claim as ratios side by side (flutter_gym/benchmarks)")
     bench.add_argument("--quick", action="store_true")
     bench.add_argument("--only", action="append", help="section name (core, flutter, sweeps, env)")
     bench.add_argument("--json", action="store_true",

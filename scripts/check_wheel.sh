@@ -75,6 +75,10 @@ for refused in (paths.default_ship_dir, paths.paper_report_dir):
 print(f"check_wheel: {kinds.count('scripted')} scripted + {kinds.count('learned')} learned rows "
       f"from {where.parent}", file=sys.stderr)
 EOF
-test -z "$(ls -A "$tmp/cwd")" || { echo "check_wheel: evaluate wrote into the working directory" >&2; exit 1; }
+# 4. the benchmarks ship too: one quick section from the installed package
+"$tmp/venv/bin/flutter-gym" bench --only render --quick --json > "$tmp/bench.json"
+"$tmp/venv/bin/python" -c "import json, sys; d = json.load(open(sys.argv[1])); assert d['returncode'] == 0, d" \
+  "$tmp/bench.json"
+test -z "$(ls -A "$tmp/cwd")" || { echo "check_wheel: evaluate or bench wrote into the working directory" >&2; exit 1; }
 echo "check_wheel: ok in $((SECONDS - t_start)) s (build $((t_built - t_start)) s, install" \
   "$((t_installed - t_built)) s, evaluate $((SECONDS - t_installed)) s; $(basename "$wheel"))" >&2

@@ -52,11 +52,15 @@ def test_sweep_json_is_one_document(capsys):
     assert isinstance(doc, dict) and doc
 
 
-def test_bench_json_keeps_the_tables_off_stdout(monkeypatch, tmp_path, capsys):
-    (tmp_path / "scripts").mkdir()
-    (tmp_path / "scripts" / "bench.py").write_text(
-        "def main(argv):\n    print('[core] table', argv)\n    print('bench done')\n    return 0\n")
-    monkeypatch.setattr(paths, "source_checkout", lambda: tmp_path)
+def test_bench_json_keeps_the_tables_off_stdout(monkeypatch, capsys):
+    import flutter_gym.benchmarks.bench as bench
+
+    def fake(argv):
+        print("[core] table", argv)
+        print("bench done")
+        return 0
+
+    monkeypatch.setattr(bench, "main", fake)
     assert main(["bench", "--quick", "--only", "core", "--json"]) == 0
     out = capsys.readouterr()
     doc = _one_document(out.out)
@@ -65,10 +69,13 @@ def test_bench_json_keeps_the_tables_off_stdout(monkeypatch, tmp_path, capsys):
     assert "[core] table" in out.err
 
 
-def test_bench_outside_a_checkout_is_refused(monkeypatch, capsys):
+def test_bench_runs_without_a_checkout(monkeypatch, capsys):
+    import flutter_gym.benchmarks.bench as bench
+
     monkeypatch.setattr(paths, "source_checkout", lambda: None)
-    assert main(["bench"]) == 2
-    assert "source checkout" in capsys.readouterr().err
+    monkeypatch.setattr(bench, "main", lambda argv: print("ran", argv) or 0)
+    assert main(["bench", "--only", "env"]) == 0
+    assert "ran ['--only', 'env']" in capsys.readouterr().out
 
 
 @pytest.mark.slow
