@@ -270,41 +270,34 @@ def {BLOCK_NAME}(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo0, 
             obs[b, kst + 3] = (ep - kk) / ep
 '''
 
+#: ``env_step`` / ``env_step_parallel`` over ``{BLOCK_NAME}``, formatted once per block
+#: (``{STEP_NAME}`` "env_step" or "env_step_lanes"; ``{STEP_DOC}`` the serial docstring).
 WRAPPERS = '''
 @njit(cache=True)
-def env_step(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
-    """One control interval of B panels sharing the packed coefficients coef (C,) and the
+def {STEP_NAME}(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
+    """{STEP_DOC}"""
+    {BLOCK_NAME}(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, 0, xs.shape[0])
+
+
+@njit(cache=True, parallel=True)
+def {STEP_NAME}_parallel(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
+    """{STEP_NAME} with the blocks in a prange (same results, bit for bit)."""
+    nb = xs.shape[0]
+    for blk in prange((nb + ENV_BLOCK - 1) // ENV_BLOCK):
+        lo = blk * ENV_BLOCK
+        {BLOCK_NAME}(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo, min(ENV_BLOCK, nb - lo))
+'''
+
+#: Docstrings of the two serial entry points.
+STEP_DOCS = {
+    "env_step": """One control interval of B panels sharing the packed coefficients coef (C,) and the
     configuration cfg (ENV_CFG). xs (B, NX) state and ys (B, NX) unit shadow direction,
     in/out; nload (B,) load factor, in/out; act (B,) actions in [-1, 1]; book (B, 4)
     episode state (ENV_BOOK), in/out; M (K, NX) observation map; obs (B, K + 4) float32 out;
     stats (B, 18) out (ENV_STATS); wrec (B, R, 2) out: sensor w and w' after every
     rec_every-th RK4 step (the first R of them).
-    """
-    _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, 0, xs.shape[0])
-
-
-@njit(cache=True, parallel=True)
-def env_step_parallel(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
-    """env_step with the blocks in a prange (same results, bit for bit)."""
-    nb = xs.shape[0]
-    for blk in prange((nb + ENV_BLOCK - 1) // ENV_BLOCK):
-        lo = blk * ENV_BLOCK
-        _env_block(coef, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo, min(ENV_BLOCK, nb - lo))
-
-
-@njit(cache=True)
-def env_step_lanes(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
-    """env_step with one packed coefficient row per panel, coefs (B, C): lanes may fly
+    """,
+    "env_step_lanes": """env_step with one packed coefficient row per panel, coef (B, C): lanes may fly
     different flight conditions (lam, Rx, P, ...). With equal rows it equals env_step bit
-    for bit."""
-    _env_block_lanes(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, 0, xs.shape[0])
-
-
-@njit(cache=True, parallel=True)
-def env_step_lanes_parallel(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec):
-    """env_step_lanes with the blocks in a prange (same results, bit for bit)."""
-    nb = xs.shape[0]
-    for blk in prange((nb + ENV_BLOCK - 1) // ENV_BLOCK):
-        lo = blk * ENV_BLOCK
-        _env_block_lanes(coefs, cfg, xs, ys, nload, act, book, M, obs, stats, wrec, lo, min(ENV_BLOCK, nb - lo))
-'''
+    for bit.""",
+}

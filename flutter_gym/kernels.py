@@ -953,9 +953,12 @@ def _source(n: int) -> str:
     )
     parts = [_TEMPLATE.format(**fields), _kernel_src_analysis.TEMPLATE.format(**fields),
              _kernel_src_env.HEADER.format(**fields)]
-    for env_fields in _env_block_fields(n):
+    blocks = _env_block_fields(n)
+    for env_fields in blocks:
         parts.append(_kernel_src_env.BLOCK.format(**fields, **env_fields))
-    parts.append(_kernel_src_env.WRAPPERS.format(**fields))
+    for env_fields, step in zip(blocks, _kernel_src_env.STEP_DOCS):
+        parts.append(_kernel_src_env.WRAPPERS.format(**fields, BLOCK_NAME=env_fields["BLOCK_NAME"], STEP_NAME=step,
+                                                      STEP_DOC=_kernel_src_env.STEP_DOCS[step]))
     src = "\n\n".join(parts)
     return src + _serial_twin(src, "integrate_batch")
 

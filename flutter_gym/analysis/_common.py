@@ -152,3 +152,18 @@ def _chronological(ring: np.ndarray, count: np.ndarray) -> None:
     m = ring.shape[1]
     for b in np.flatnonzero(count > m):
         ring[b] = np.roll(ring[b], -int(count[b] % m), axis=0)
+
+
+def arclength_tangent(jac: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
+    """Unit tangent of a solution branch whose Jacobian is ``jac`` (m, m + 1), oriented
+    along the previous tangent ``t_prev`` (pseudo-arclength continuation); ``t_prev`` when
+    the bordered system is singular."""
+    a = np.vstack((jac, t_prev[None, :]))
+    rhs = np.zeros(a.shape[1])
+    rhs[-1] = 1.0
+    try:
+        t = np.linalg.solve(a, rhs)
+    except np.linalg.LinAlgError:
+        return t_prev
+    t /= np.linalg.norm(t)
+    return t if t @ t_prev >= 0.0 else -t

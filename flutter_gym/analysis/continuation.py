@@ -34,6 +34,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..params import PanelParams, coefficients
+from ._common import arclength_tangent
 from .equilibria import _check_load_factor, _check_params, equilibria
 from .orbits import RESIDUAL_TOL, Orbit, OrbitNotConverged, _make_orbit, _steps, _System, orbit_at, with_parameter
 
@@ -250,15 +251,7 @@ class _Problem:
         return None
 
     def tangent(self, pt: _Point, t_prev: np.ndarray) -> np.ndarray:
-        a = np.vstack((pt.jac, t_prev[None, :]))
-        rhs = np.zeros(self.nx + 2)
-        rhs[-1] = 1.0
-        try:
-            t = np.linalg.solve(a, rhs)
-        except np.linalg.LinAlgError:
-            return t_prev
-        t /= np.linalg.norm(t)
-        return t if t @ t_prev >= 0.0 else -t
+        return arclength_tangent(pt.jac, t_prev)
 
     def orbit(self, pt: _Point) -> Orbit:
         sys_ = self.system(self.value(pt.y))

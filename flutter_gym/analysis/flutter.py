@@ -37,6 +37,7 @@ import numpy as np
 import scipy.optimize
 
 from .. import kernels
+from ._common import arclength_tangent
 from ..params import PanelParams, coefficients
 from .equilibria import (
     DEDUP_TOL,
@@ -139,15 +140,7 @@ def _ext_jac(model: _LamModel, y: np.ndarray) -> np.ndarray:
 
 def _tangent(model: _LamModel, y: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
     """Unit tangent of the branch at ``y``, oriented along ``t_prev``."""
-    m = np.vstack((_ext_jac(model, y), t_prev[None, :]))
-    rhs = np.zeros(y.size)
-    rhs[-1] = 1.0
-    try:
-        t = np.linalg.solve(m, rhs)
-    except np.linalg.LinAlgError:
-        return t_prev
-    t /= np.linalg.norm(t)
-    return t if t @ t_prev >= 0.0 else -t
+    return arclength_tangent(_ext_jac(model, y), t_prev)
 
 
 def _correct(model: _LamModel, y_pred: np.ndarray, t: np.ndarray) -> np.ndarray | None:

@@ -21,17 +21,9 @@ import warnings
 
 import numpy as np
 
+from flutter_gym.benchmarks.bench_env import _best
+
 RID = "PanelFlutterPullUpRandomized-v0"
-
-
-def _best(fn, n: int, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        best = min(best, (time.perf_counter() - t0) / n)
-    return best
 
 
 def _scalar(env_id: str, reps: int, n: int) -> tuple[float, float]:

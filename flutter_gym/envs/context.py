@@ -83,6 +83,11 @@ class ContextBox:
     def high(self) -> np.ndarray:
         return np.array([self.lam[1], self.rx_over_pi2[1], self.pressure[1]])
 
+    @property
+    def nominal(self) -> np.ndarray:
+        """The features' nominal values, clipped into the box."""
+        return np.clip([f.default for f in CONTEXT_FEATURES], self.low, self.high)
+
     def draw(self, rng: np.random.Generator) -> np.ndarray:
         """One context ``(lam, rx_over_pi2, pressure)`` from ``rng`` (three uniforms)."""
         return rng.uniform(self.low, self.high)

@@ -30,7 +30,8 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
 from .config import EnvConfig
-from .context import CONTEXT_FEATURES, NAMES, ContextBox, context_dict, params_of
+from ..validation import positive
+from .context import NAMES, ContextBox, context_dict, params_of
 from .core import BatchCore, observation_bounds, start_state
 from .panel_env import PanelFlutterPullUpEnv, parse_config
 from .vector_env import PanelFlutterPullUpVectorEnv
@@ -67,15 +68,6 @@ class RandomizedTask:
     lam_scale: float = 1.0
 
 
-def _nonneg(owner: str, name: str, value: Any, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{owner}: {name} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v) or v < 0.0 or (positive and v == 0.0):
-        raise ValueError(f"{owner}: {name} must be finite and {'> 0' if positive else '>= 0'}, got {value!r}")
-    return v
-
-
 def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRandomizedEnv"
                      ) -> tuple[RandomizedTask, EnvConfig]:
     """Split ``gym.make`` keywords into the randomized task and the base :class:`EnvConfig`
@@ -91,10 +83,10 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
                                  kw.pop("pressure_range", None))
     task = RandomizedTask(
         box=box,
-        sensor_noise=_nonneg(owner, "sensor_noise", kw.pop("sensor_noise", SENSOR_NOISE)),
+        sensor_noise=positive(f"{owner}: sensor_noise", kw.pop("sensor_noise", SENSOR_NOISE), allow_zero=True),
         context_in_obs=bool(flag),
-        transient=_nonneg(owner, "transient", kw.pop("transient", TRANSIENT)),
-        lam_scale=_nonneg(owner, "lam_scale", kw.pop("lam_scale", 1.0), positive=True),
+        transient=positive(f"{owner}: transient", kw.pop("transient", TRANSIENT), allow_zero=True),
+        lam_scale=positive(f"{owner}: lam_scale", kw.pop("lam_scale", 1.0)),
     )
     kw.setdefault("observation", "sensors")
     base = kw.pop("params", PanelParams())
@@ -103,9 +95,7 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
                          f"PanelParams, got {base!r}")
     # validate dt etc. at the stiffest corner of the box, then use the nominal context
     parse_config({**kw, "params": params_of(base, box.high, task.lam_scale)})
-    nominal = np.array([f.default for f in CONTEXT_FEATURES])
-    nominal = np.clip(nominal, box.low, box.high)
-    cfg = parse_config({**kw, "params": params_of(base, nominal), "start": "random"})
+    cfg = parse_config({**kw, "params": params_of(base, box.nominal), "start": "random"})
     if task.transient > 0.0 and abs(task.transient / cfg.dt - round(task.transient / cfg.dt)) > 1e-9 * task.transient / cfg.dt:
         raise ValueError(f"{owner}: transient={task.transient!r} must be a whole multiple of dt={cfg.dt!r}")
     return task, cfg
@@ -119,7 +109,7 @@ class ContextLanes:
         self.cfg = cfg
         self.core = core
         b = core.num
-        self.contexts = np.tile(np.clip([f.default for f in CONTEXT_FEATURES], task.box.low, task.box.high), (b, 1))
+        self.contexts = np.tile(task.box.nominal, (b, 1))
         self.width = core.obs_dim
         self.noise = np.zeros((b, cfg.episode_steps + 1, self.width), dtype=np.float32)
         self._lanes = np.arange(b)

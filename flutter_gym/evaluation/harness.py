@@ -96,6 +96,53 @@ def _start_states(cfg: Any, seeds: list[int]) -> np.ndarray:
     return np.stack([start_state(cfg, seeding.np_random(int(s))[0]) for s in seeds])
 
 
+class EpisodeRecorder:
+    """Per-lane records of B episodes stepped by a :class:`~flutter_gym.envs.core.BatchCore`,
+    each lane up to its termination: return, turn progress at the end of the maneuver window,
+    load factor, command, sensor w, chaos estimate, final state and load factor."""
+
+    def __init__(self, cfg: Any, core: Any, x0: np.ndarray) -> None:
+        b, steps, nrec = core.num, cfg.episode_steps, core.n_rec
+        self.cfg, self.core = cfg, core
+        self.ret = np.zeros(b)
+        self.alive = np.ones(b, dtype=bool)
+        self.terminated = np.zeros(b, dtype=bool)
+        self.prog = np.zeros(b)
+        self.load = np.full((b, steps), np.nan)
+        self.cmd = np.full((b, steps), np.nan)
+        self.w = np.full((b, steps * nrec), np.nan)
+        self.chaos = np.full((b, steps), np.nan)
+        self.final_x = np.array(x0, dtype=float)
+        self.final_n = np.ones(b)
+
+    def record(self, k: int) -> None:
+        """Record control step k, just flown by the core."""
+        core, alive, man = self.core, self.alive, self.cfg.maneuver_steps
+        st, nrec = core.stats, core.n_rec
+        self.ret += np.where(alive, st[:, 7], 0.0)
+        self.load[alive, k] = core.nload[alive]
+        self.cmd[alive, k] = st[alive, 17]
+        self.w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
+        self.chaos[alive, k] = core.book[alive, 2]
+        self.final_x[alive] = core.x[alive]
+        self.final_n[alive] = core.nload[alive]
+        if k == man - 1:
+            self.prog = np.where(alive, st[:, 16], self.prog)
+        term = alive & (st[:, 13] > 0.5)
+        if k < man - 1:
+            self.prog = np.where(term, st[:, 16], self.prog)
+        self.terminated |= term
+        self.alive &= ~term
+
+
+def chaotic_time_fraction(chaos: np.ndarray, t_step: np.ndarray) -> np.ndarray:
+    """Per lane, the fraction of the recorded control steps after the chaos estimate's
+    warm-up whose Lyapunov EMA exceeds ``CHAOS_THRESHOLD`` (steps after termination, NaN,
+    do not count)."""
+    c = chaos[:, t_step > CHAOS_WARMUP]
+    return np.nanmean(np.where(np.isnan(c), np.nan, c > CHAOS_THRESHOLD), axis=1)
+
+
 def run_episodes(action_fn: ActionFn, seeds: list[int], env_kwargs: dict[str, Any] | None = None,
                  level_time: float = LEVEL_TIME, x0: np.ndarray | None = None) -> EpisodeBatch:
     """Fly one episode per seed with ``action_fn(obs (B, d) float32, k, tau) -> actions (B,)``."""
@@ -108,35 +155,15 @@ def run_episodes(action_fn: ActionFn, seeds: list[int], env_kwargs: dict[str, An
     starts = _start_states(cfg, seeds) if x0 is None else np.asarray(x0, dtype=float)
     for i in range(b):
         core.reset_lane(i, starts[i])
-    steps = cfg.episode_steps
-    nrec = core.n_rec
-    ret = np.zeros(b)
-    alive = np.ones(b, dtype=bool)
-    terminated = np.zeros(b, dtype=bool)
-    prog = np.zeros(b)
-    load = np.full((b, steps), np.nan)
-    w = np.full((b, steps * nrec), np.nan)
-    chaos = np.full((b, steps), np.nan)
-    final_x = starts.copy()
-    final_n = np.ones(b)
-    for k in range(steps):
+    rec = EpisodeRecorder(cfg, core, starts)
+    for k in range(cfg.episode_steps):
         # actions travel as float32, the action space's dtype (as through gym / SB3)
         act = np.asarray(action_fn(core.obs.copy(), k, k * cfg.control_interval), dtype=np.float32).reshape(b)
         core.step(np.clip(act.astype(np.float64), -1.0, 1.0))
-        st = core.stats
-        ret += np.where(alive, st[:, 7], 0.0)
-        load[alive, k] = core.nload[alive]
-        w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
-        chaos[alive, k] = core.book[alive, 2]
-        final_x[alive] = core.x[alive]
-        final_n[alive] = core.nload[alive]
-        if k == cfg.maneuver_steps - 1:
-            prog = np.where(alive, st[:, 16], prog)
-        term = alive & (st[:, 13] > 0.5)
-        if k < cfg.maneuver_steps - 1:
-            prog = np.where(term, st[:, 16], prog)
-        terminated |= term
-        alive &= ~term
+        rec.record(k)
+    steps, nrec = cfg.episode_steps, core.n_rec
+    ret, prog, terminated, final_x, final_n = rec.ret, rec.prog, rec.terminated, rec.final_x, rec.final_n
+    load, w, chaos = rec.load, rec.w, rec.chaos
     dt_rec = cfg.control_interval / nrec
     batch = EpisodeBatch(
         seeds=list(seeds), returns=ret, turn_progress=prog, terminated=terminated, final_state=final_x,
@@ -198,8 +225,7 @@ def summarize(name: str, kind: str, batch: EpisodeBatch, extra: dict[str, Any] |
     r = batch.returns
     ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
     absw = np.nanmax(np.abs(batch.w), axis=1)
-    warm = batch.t_step > CHAOS_WARMUP
-    chaotic = np.nanmean(np.where(np.isnan(batch.chaos[:, warm]), np.nan, batch.chaos[:, warm] > CHAOS_THRESHOLD), axis=1)
+    chaotic = chaotic_time_fraction(batch.chaos, batch.t_step)
     row = {
         "name": name,
         "kind": kind,

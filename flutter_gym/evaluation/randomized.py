@@ -24,7 +24,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
-from .harness import CHAOS_THRESHOLD, CHAOS_WARMUP, LEVEL_TIME, SMALL_LCO_THRESHOLD, LearnedPolicy, _t_quantile
+from .harness import (
+    LEVEL_TIME,
+    SMALL_LCO_THRESHOLD,
+    EpisodeRecorder,
+    LearnedPolicy,
+    _t_quantile,
+    chaotic_time_fraction,
+)
 from .scripted import ScriptedPolicy
 
 __all__ = [
@@ -189,34 +196,12 @@ def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[st
     ctx = np.stack([info["context"][k] for k in ("lam", "rx_over_pi2", "pressure")], axis=1)
     params = [venv.lanes.params(i) for i in range(b)]
     controller.reset(venv)
-    steps, nrec = cfg.episode_steps, core.n_rec
-    ret = np.zeros(b)
-    alive = np.ones(b, dtype=bool)
-    terminated = np.zeros(b, dtype=bool)
-    prog = np.zeros(b)
-    load = np.full((b, steps), np.nan)
-    cmd = np.full((b, steps), np.nan)
-    w = np.full((b, steps * nrec), np.nan)
-    chaos = np.full((b, steps), np.nan)
-    final_x = core.x.copy()
-    final_n = np.ones(b)
-    for k in range(steps):
+    rec = EpisodeRecorder(cfg, core, core.x)
+    for k in range(cfg.episode_steps):
         act = np.asarray(controller.act(obs, k, k * cfg.control_interval), dtype=np.float32).reshape(b, 1)
-        obs, r, term, _trunc, _ = venv.step(act)
-        ret += np.where(alive, r, 0.0)
-        load[alive, k] = core.nload[alive]
-        cmd[alive, k] = core.stats[alive, 17]
-        w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
-        chaos[alive, k] = core.book[alive, 2]
-        final_x[alive] = core.x[alive]
-        final_n[alive] = core.nload[alive]
-        if k == cfg.maneuver_steps - 1:
-            prog = np.where(alive, core.stats[:, 16], prog)
-        ended = alive & term
-        if k < cfg.maneuver_steps - 1:
-            prog = np.where(ended, core.stats[:, 16], prog)
-        terminated |= ended
-        alive &= ~ended
+        obs, *_ = venv.step(act)
+        rec.record(k)
+    final_x, final_n, w, terminated = rec.final_x, rec.final_n, rec.w, rec.terminated
     if classify:
         codes, amp = final_classes(params, final_x, final_n, cfg.rate_per_tau, cfg.dt, level_time)
         k_sigma = stress_per_unit_w(nu=cfg.params.nu, h_over_a=cfg.params.h_over_a)
@@ -224,10 +209,10 @@ def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[st
     else:
         codes, amp, damage = np.full(b, -1), np.full(b, np.nan), np.full(b, np.nan)
     codes[terminated] = -1
-    return ContextEpisodes(seeds=list(seeds), contexts=ctx, returns=ret, turn_progress=prog, terminated=terminated,
-                           load_factor=load, w=w, chaos=chaos,
-                           t_step=(np.arange(steps) + 1) * cfg.control_interval, final_class=codes,
-                           final_amplitude=amp, damage=damage, commands=cmd)
+    return ContextEpisodes(seeds=list(seeds), contexts=ctx, returns=rec.ret, turn_progress=rec.prog,
+                           terminated=terminated, load_factor=rec.load, w=w, chaos=rec.chaos,
+                           t_step=(np.arange(cfg.episode_steps) + 1) * cfg.control_interval, final_class=codes,
+                           final_amplitude=amp, damage=damage, commands=rec.cmd)
 
 
 def iqm(x: np.ndarray) -> float:
@@ -244,8 +229,7 @@ def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: Conte
     r = ep.returns
     ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
     absw = np.nanmax(np.abs(ep.w), axis=1)
-    warm = ep.t_step > CHAOS_WARMUP
-    chaotic = np.nanmean(ep.chaos[:, warm] > CHAOS_THRESHOLD, axis=1)
+    chaotic = chaotic_time_fraction(ep.chaos, ep.t_step)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = ep.damage / level.damage
     ratio = ratio[np.isfinite(ratio) & (level.damage > 0)]

@@ -41,7 +41,7 @@ def _noisy(fn: Any, k_state: int, level: float, seeds: list[int]) -> Any:
 
 
 def _nominal_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[int]) -> dict[str, Any]:
-    from ..envs.core import BatchCore
+    from ..envs.core import observation_map
     from ..envs.panel_env import parse_config
     from ..params import PanelParams
 
@@ -54,7 +54,7 @@ def _nominal_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[int])
         fn = pol.action_fn()
     else:
         kw["params"] = base
-        k_state = BatchCore(parse_config(dict(kw)), 1).k_state
+        k_state = observation_map(parse_config(dict(kw))).shape[0]
         fn = _noisy(pol.action_fn(), k_state, scale, seeds)
     b = run_episodes(fn, seeds, kw)
     return {"mean_return": float(np.mean(b.returns)),
