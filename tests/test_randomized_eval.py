@@ -86,6 +86,23 @@ def test_mpc_meets_the_turn_and_beats_level_flight():
     assert np.mean(mpc.returns) > np.mean(lvl.returns) + 10.0
 
 
+def test_oracle_mpc_at_the_nominal_context_is_the_nominal_mpc():
+    """With the context fixed at the nominal flight condition the two planning models agree
+    bit for bit; with another context the oracle plans on that context's coefficients."""
+    kw = dict(maneuver_window=3.0, coast_window=1.0, transient=2.0, observation="full", required_turn=1.0,
+              lam_range=[150.0, 150.0], rx_over_pi2_range=[-3.0, -3.0], pressure_range=[0.0, 0.0])
+    _, cfg = parse_randomized(kw)
+    seeds = [11, 12]
+    nom = run_randomized(NominalMPC(cfg, horizon=5, replan=5), seeds, kw, classify=False)
+    ora = run_randomized(NominalMPC(cfg, horizon=5, replan=5, model="context"), seeds, kw, classify=False)
+    np.testing.assert_array_equal(nom.commands, ora.commands)
+    np.testing.assert_array_equal(nom.returns, ora.returns)
+    kw_far = {**kw, "lam_range": [220.0, 220.0], "rx_over_pi2_range": [-2.0, -2.0], "pressure_range": [8.0, 8.0]}
+    far = run_randomized(NominalMPC(cfg, horizon=5, replan=5, model="context"), seeds, kw_far, classify=False)
+    nom_far = run_randomized(NominalMPC(cfg, horizon=5, replan=5), seeds, kw_far, classify=False)
+    assert not np.array_equal(far.commands, nom_far.commands)
+
+
 def test_grid_search_refuses_an_empty_grid():
     with pytest.raises(ValueError, match="meets the turn"):
         grid_search_randomized("constant", n_seeds=2, env_kwargs=SHORT)
@@ -97,6 +114,8 @@ def test_nominal_mpc_rejects_bad_settings():
         NominalMPC(cfg, candidates=(0.5, 2.0))
     with pytest.raises(ValueError, match="horizon"):
         NominalMPC(cfg, horizon=0)
+    with pytest.raises(ValueError, match="model must be one of"):
+        NominalMPC(cfg, model="true")
 
 
 def _cli(argv):

@@ -1,4 +1,5 @@
-"""A sampled-shooting model-predictive controller that plans with the nominal model.
+"""A sampled-shooting model-predictive controller that plans with the nominal model
+(or, as a ceiling for what any controller could reach, with the true flight condition).
 
 Every ``replan`` control steps inside the maneuver window it copies each lane's full env
 state (panel state, shadow direction, load factor, episode book: the snapshot that
@@ -9,6 +10,10 @@ keeps the candidate with the best predicted task reward. When the horizon ends i
 maneuver window, the turn penalty is predicted as if the candidate were held to its end.
 It is state feedback (it reads the true panel state, not the noisy sensors): a reference a
 controls engineer would build, with model error but no observation error.
+
+``model="context"`` plans with each lane's drawn flight condition instead: an oracle that
+knows the hidden context and the state. It is no baseline a policy could be, but it bounds
+what feedback over these commands can gain on the task.
 """
 
 from __future__ import annotations
@@ -22,13 +27,20 @@ from ..envs.core import BatchCore
 __all__ = ["NominalMPC"]
 
 
+#: Planning models: the nominal flight condition, or each lane's true (hidden) one.
+MODELS = ("nominal", "context")
+
+
 class NominalMPC:
-    """Receding-horizon choice among constant commands, planned on the nominal model."""
+    """Receding-horizon choice among constant commands, planned on the nominal model
+    (``model="context"``: on each lane's true flight condition, an oracle)."""
 
     kind = "mpc"
 
     def __init__(self, cfg: Any, candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
-                 horizon: int = 40, replan: int = 10) -> None:
+                 horizon: int = 40, replan: int = 10, model: str = "nominal") -> None:
+        if model not in MODELS:
+            raise ValueError(f"NominalMPC: model must be one of {MODELS}, got {model!r}")
         if not candidates or any(not cfg.n_min <= c <= cfg.n_max for c in candidates):
             raise ValueError(f"NominalMPC: candidates must lie in [{cfg.n_min}, {cfg.n_max}], got {candidates!r}")
         for name, v in (("horizon", horizon), ("replan", replan)):
@@ -37,22 +49,28 @@ class NominalMPC:
         self.cfg = cfg
         self.candidates = np.asarray(candidates, dtype=float)
         self.actions = 2.0 * (self.candidates - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
-        self.horizon, self.replan = horizon, replan
+        self.horizon, self.replan, self.model = horizon, replan, model
         ci = cfg.control_interval
-        self.name = f"mpc(nominal model, H = {horizon * ci:g} tau, every {replan * ci:g} tau)"
+        what = "nominal model" if model == "nominal" else "true context: oracle"
+        self.name = f"mpc({what}, H = {horizon * ci:g} tau, every {replan * ci:g} tau)"
         self.venv: Any = None
         self.plan: BatchCore | None = None
         self.cmd = np.zeros(0)
 
     def describe(self) -> dict[str, Any]:
+        model = ("nominal (lam 150, rx -3 pi^2, P 0)" if self.model == "nominal"
+                 else "each episode's true flight condition (oracle)")
         return {"candidates": self.candidates.tolist(), "horizon_steps": self.horizon, "replan_steps": self.replan,
-                "model": "nominal (lam 150, rx -3 pi^2, P 0), true panel state"}
+                "model": f"{model}, true panel state"}
 
     def reset(self, venv: Any) -> None:
         self.venv = venv
         b, m = venv.num_envs, len(self.candidates)
+        per_lane = self.model == "context"
         if self.plan is None or self.plan.num != b * m:
-            self.plan = BatchCore(self.cfg, b * m, parallel="auto")
+            self.plan = BatchCore(self.cfg, b * m, parallel="auto", per_lane=per_lane)
+        if per_lane:
+            np.copyto(self.plan.coefs, np.repeat(venv.core.coefs, m, axis=0))
         self.cmd = np.full(b, -1.0)
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:

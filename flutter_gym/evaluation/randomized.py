@@ -338,7 +338,8 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
                         expert: bool = True, mpc: bool = False, level_time: float = LEVEL_TIME
                         ) -> tuple[list[dict[str, Any]], dict[str, ContextEpisodes]]:
     """Rows of the randomized table (level flight first, then the scripted families' best
-    members, the phase-timed demonstrator, the MPC with ``mpc=True``, the learned policies)
+    members, the phase-timed demonstrator, with ``mpc=True`` the nominal-model MPC and the
+    oracle MPC that knows the context, the learned policies)
     and their episodes. Every row flies the same held-out episodes ``seed + i``."""
     from ..envs.randomized import parse_randomized
     from .train import HELDOUT_SEED_BASE
@@ -370,10 +371,11 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
     if mpc:
         from .mpc import NominalMPC
 
-        ctrl = NominalMPC(cfg)
-        ep = run_randomized(ctrl, seeds, {**task, "observation": "full"}, level_time)
-        rows.append(summarize_randomized(ctrl.name, "scripted", ep, level, {"family": "mpc", **ctrl.describe()}))
-        eps[ctrl.name] = ep
+        for model, family in (("nominal", "mpc"), ("context", "mpc_oracle")):
+            ctrl = NominalMPC(cfg, model=model)
+            ep = run_randomized(ctrl, seeds, {**task, "observation": "full"}, level_time)
+            rows.append(summarize_randomized(ctrl.name, "scripted", ep, level, {"family": family, **ctrl.describe()}))
+            eps[ctrl.name] = ep
     for pol in learned or []:
         ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)
         rows.append(summarize_randomized(pol.name, "learned", ep, level,
