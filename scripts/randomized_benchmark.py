@@ -51,6 +51,7 @@ def _candidates(run_dir: Path) -> list[tuple[Path, Path | None]]:
 
 def _load(run_dir: Path, rec: dict, zp: Path, vn: Path | None):
     entry = {"algo": rec["algo"], "env_id": rec["env_id"], "frame_stack": rec.get("frame_stack"),
+             "action_repeat": rec.get("action_repeat"),
              "action_values": rec.get("action_values"), "file": str(zp), "seed": rec["seed"]}
     return load_learned(zp, vn, name=run_dir.name, algo=rec["algo"], env_kwargs=dict(rec.get("env_kwargs") or {}),
                         entry=entry)

@@ -81,7 +81,8 @@ class ScriptedController:
 
 
 class LearnedController:
-    """An SB3 policy with its observation statistics, frame stack and recurrent state."""
+    """An SB3 policy with its observation statistics, frame stack, recurrent state and
+    decision rate (``action_repeat``: the observation is read every that many steps)."""
 
     kind = "learned"
 
@@ -89,12 +90,15 @@ class LearnedController:
         self.pol = pol
         self.name = pol.name
         self.frames = int(pol.entry.get("frame_stack") or 1)
+        self.repeat = int(pol.entry.get("action_repeat") or 1)
         self.recurrent = hasattr(pol.model.policy, "lstm_actor")
         self._stack: np.ndarray | None = None
         self._state: Any = None
         self._start: np.ndarray | None = None
+        self._held: np.ndarray | None = None
 
     def reset(self, venv: Any) -> None:
+        self._held = None
         self._stack = None
         self._state = None
         self._start = np.ones(venv.num_envs, dtype=bool)
@@ -114,6 +118,12 @@ class LearnedController:
         return o
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        if k % self.repeat and self._held is not None:  # a held decision (action_repeat)
+            return self._held
+        self._held = self._decide(obs)
+        return self._held
+
+    def _decide(self, obs: np.ndarray) -> np.ndarray:
         o = self._observe(obs)
         if self.recurrent:
             a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start, deterministic=True)

@@ -58,8 +58,9 @@ ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID)
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
              "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
              # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
-             # and a demonstrator to clone before PPO trains on (evaluation/imitation.py)
-             "action_values", "expert", "behaviour_cloning")
+             # a demonstrator to clone before PPO trains on (evaluation/imitation.py), and
+             # a decision every `action_repeat` control steps
+             "action_values", "expert", "behaviour_cloning", "action_repeat")
 #: Demonstrators that ``expert:`` in a hyperparameter file can name.
 EXPERTS = ("phase_timed",)
 
@@ -429,6 +430,12 @@ def train(
     # it re-seeds at every reset, so each evaluation flies the same episodes
     eval_env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE,
                                                        randomized=randomized, reseed=True, **kwargs), wrappers)), eval_shaping)
+    repeat = run_cfg.get("action_repeat")
+    if repeat is not None:
+        from .wrappers import ActionRepeatVecEnv, check_action_repeat
+
+        repeat = check_action_repeat(repeat)
+        env, eval_env = ActionRepeatVecEnv(env, repeat), ActionRepeatVecEnv(eval_env, repeat)
     frames = run_cfg.get("frame_stack")
     if frames:
         from stable_baselines3.common.vec_env import VecFrameStack
@@ -552,6 +559,7 @@ def train(
         "env_id": env_id,
         "env_kwargs": kwargs,
         "frame_stack": frames or None,
+        "action_repeat": repeat,
         "env_wrapper": run_cfg.get("env_wrapper"),
         "seed": seed,
         "n_envs": n_envs,
@@ -624,6 +632,7 @@ def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies
         "timesteps": record["timesteps"],
         "wall_seconds": round(float(record["wall_seconds"]), 1),
         **({"frame_stack": record["frame_stack"]} if record.get("frame_stack") else {}),
+        **({"action_repeat": record["action_repeat"]} if record.get("action_repeat") else {}),
         **({"action_values": record["action_values"]} if record.get("action_values") else {}),
         **({"expert": record["expert"]} if record.get("expert") else {}),
     })

@@ -27,8 +27,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["VEC_WRAPPERS", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper",
-           "check_action_values"]
+__all__ = ["VEC_WRAPPERS", "ActionRepeatVecEnv", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper",
+           "check_action_repeat", "check_action_values"]
 
 _LEVEL_TOL = 1e-9
 
@@ -65,6 +65,7 @@ class SmallCycleBonusWrapper(gym.Wrapper):
 class _Lazy:
     cls: Any = None
     discrete: Any = None
+    repeat: Any = None
 
 
 def check_action_values(values: Any) -> np.ndarray:
@@ -156,3 +157,52 @@ def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0,
 VEC_WRAPPERS = {
     "flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper": SmallCycleBonusVecEnv,
 }
+
+
+def check_action_repeat(repeat: Any) -> int:
+    """``action_repeat``: an int >= 1 (1 = every control step is a decision)."""
+    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
+        raise ValueError(f"action_repeat must be an int >= 1, got {repeat!r}")
+    return repeat
+
+
+def ActionRepeatVecEnv(venv: Any, repeat: int):
+    """Hold each action for ``repeat`` control steps (an agent-side decision rate, like
+    frame skipping; the task and its reward are unchanged). The reward is the sum over the
+    held steps, so an episode's decisions sum to the task return. A lane whose episode ends
+    inside a repeat reports that step's ``done`` and ``info`` (terminal observation, Monitor
+    episode); its remaining held steps are flown in its next episode (they count in that
+    episode's task return, which VecMonitor below records) and the observation returned is
+    the current one, as SB3's autoreset expects."""
+    n = check_action_repeat(repeat)
+    if _Lazy.repeat is None:
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+
+        class _ActionRepeatVecEnv(VecEnvWrapper):
+            def __init__(self, venv: Any, n: int) -> None:
+                super().__init__(venv)
+                self.repeat = n
+                self._actions: np.ndarray | None = None
+
+            def reset(self):
+                return self.venv.reset()
+
+            def step_async(self, actions: np.ndarray) -> None:
+                self._actions = actions
+
+            def step_wait(self):
+                total = np.zeros(self.num_envs, dtype=np.float32)
+                ended = np.zeros(self.num_envs, dtype=bool)
+                infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+                for _ in range(self.repeat):
+                    self.venv.step_async(self._actions)
+                    obs, rew, done, info = self.venv.step_wait()
+                    total += np.where(ended, 0.0, rew).astype(np.float32)
+                    for i in range(self.num_envs):
+                        if not ended[i]:
+                            infos[i] = info[i]
+                    ended |= done
+                return obs, total, ended, infos
+
+        _Lazy.repeat = _ActionRepeatVecEnv
+    return _Lazy.repeat(venv, n)
