@@ -294,7 +294,6 @@ def equilibria(params: PanelParams, load_factor: float = 1.0, *, n_random: int =
     The search is thorough, not exhaustive: Newton from finitely many starts can in
     principle miss an equilibrium with a tiny basin. The tests check the count against an
     independent reduction to one scalar unknown ``S = sum s2 a^2`` on paper and random cases.
-    Cost: ~30-100 ms for 6 modes.
 
     Args:
         params: the panel.

@@ -68,13 +68,9 @@ class PanelFlutterPullUpEnv(gym.Env):
     ``J = int (n - 1) dtau`` (flight-path change ``(g/v0) int (n - 1) dt``); then it flies
     level for the coast window (the command is ``n = 1`` there, the action is ignored).
     Whether the pull-up leaves the panel on the small cycle depends on the phase of the
-    oscillation when the load changes: half-sine pulses from 64 phases of the large cycle
-    land on the small one for a median 11 % (best 27 %) of the phases over amplitudes
-    1.5-6 and durations 1-20 tau, and the open-loop policies tried in the default env reach
-    at most 30 % (``scripts/study_env_defaults.py``; tables in ``flutter_gym/envs/README.md``).
-    A closed-loop policy sees the phase: switching from n = 3 back to level flight at the
-    best of 8 times 0.1 tau apart, chosen per episode, lands 70 % of the seeds on the small
-    cycle against 30 % for the best fixed switch time.
+    oscillation when the load changes, which a closed-loop policy observes and an open-loop
+    pull-up does not (the study behind the defaults: ``scripts/study_env_defaults.py``, its
+    tables in ``flutter_gym/envs/README.md``).
 
     Time scale: ``t = tau sqrt(rho_m h a^4 / D)``. For the assumed aluminium panel
     (E = 70 GPa, rho_m = 2700 kg/m^3, a = 0.3 m, h = 0.008 a = 2.4 mm, nu = 0.3; with the
@@ -111,14 +107,13 @@ class PanelFlutterPullUpEnv(gym.Env):
     ``chaos = -w_chaos max(lambda_hat, 0)``, lambda_hat the online finite-time largest
     Lyapunov exponent (1/tau; a shadow trajectory at distance 1e-8 integrated by the same
     RK4 step and renormalised every control interval, averaged exponentially over
-    ``chaos_window`` = 5 tau: on the limit cycles it stays within [-0.40, +0.23], in the
-    chaotic preset within [+1.14, +3.76], reference exponent +1.96),
+    ``chaos_window`` = 5 tau; its range on limit cycles and in chaos: ``flutter_gym/envs/README.md``),
     ``effort = -w_effort ((n_cmd - n_cmd_prev)/(n_max - n_min))^2`` (n_cmd the command of
     the step, 1 before the first), ``turn = -w_turn max(1 - J/J_req, 0)`` once, at the end of the maneuver window (or on
     termination inside it), ``termination = -w_termination`` on termination. Defaults:
     ``w_deflection = 1, w_chaos = 0.1, w_effort = 0.1, w_turn = 50, w_termination = 100``,
     ``J_req = required_turn = 10`` (15 % of the 65.8 the window allows at the g-onset
-    limit). Level flight scores -106.8 on average, a constant n = 3 pull-up -46.7 (study).
+    limit).
     ``info["reward_terms"]`` holds the five terms; they sum to the reward.
 
     ## Starting State
@@ -130,9 +125,8 @@ class PanelFlutterPullUpEnv(gym.Env):
     accepts ``{"start": ...}`` or ``{"x0": state}``. Level flight ``n = 1`` at the start.
 
     ## Episode End
-    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (default 2.5, about
-    2.8 times the largest value, 0.886, of the study's open-loop policies;
-    ``info["reason"] = "structural_limit"``) or the state diverges (non-finite or
+    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (default 2.5,
+    well above what flown pull-ups reach; ``info["reason"] = "structural_limit"``) or the state diverges (non-finite or
     ``|w/h| > 1e6``; ``"diverged"``). A diverged step returns only finite numbers: reward
     ``-w_termination`` + effort + turn + chaos (the estimate before the step; the step's
     deflection counts 0), the last finite state and observation (clipped), ``w_min``/``w_max``

@@ -3,10 +3,10 @@
 On the large limit cycle in level flight the panel's state fixes the phase of the
 oscillation. Whether a given rate-limited trapezoid (ramp from n = 1 to ``n_peak`` at the
 g-onset limit, hold, ramp back) ends on the small cycle depends on the phase at which it
-starts -- and for ``n_peak = 2``, ``J = 1.05 J_req`` it does over an arc of the cycle about
-0.026 tau wide (4 % of the period). The control instants (every 0.1 tau) walk over the
-period (0.692 tau) in steps of 0.008 tau, so by waiting in level flight the controller can
-start the trapezoid inside that arc.
+starts -- and for ``n_peak = 2``, ``J = 1.05 J_req`` it does over a narrow arc of the cycle
+(``scripts/study_phase_timing.py``, ``docs/agents.md``). The control instants (every 0.1 tau)
+walk over the period (0.692 tau) in steps of 0.008 tau, so by waiting in level flight the
+controller can start the trapezoid inside that arc.
 
 :class:`PhaseTimedPullUp` is memoryless -- its action is a function of the observation
 (full state, load factor, turn progress, time left) -- so a policy network can learn it by

@@ -4,7 +4,7 @@ The default reward scores the episode only. Whether the panel *stays* on the sma
 cycle afterwards is worth little inside it, and the buckled fixed point the panel reaches
 at n > 3.1 costs about what the small cycle does (w/h ~ -0.25): PPO on the default reward
 learns to park the panel there for the whole maneuver window and lets the forced ramp-down
-of the coast window decide the final cycle (7-17 % small; ``agents/README.md``).
+of the coast window decide the final cycle (``docs/agents.md``).
 
 ``SmallCycleBonus`` adds ``per_step`` to every control step at which the airplane has been
 in level flight (n = 1) and the sensor deflection has stayed below ``threshold`` (0.5; the
