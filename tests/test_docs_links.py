@@ -182,3 +182,32 @@ def test_no_reference_to_documents_outside_the_repository():
             if "DESIGN" + ".md" in (ROOT / rel).read_text(errors="replace"):
                 offenders.append(rel)
     assert offenders == []
+
+
+def readme_layout() -> tuple[list[str], list[str]]:
+    """The README's layout block: (names listed under ``flutter_gym/``, top-level entries)."""
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"^## Layout\s*\n+```\n(.*?)```", text, re.S | re.M)
+    assert block, "README.md has no ## Layout code block"
+    inner, top = [], []
+    for line in block.group(1).splitlines():
+        if re.match(r"^\S", line):
+            top.append(line.split()[0])
+        elif re.match(r"^  \S", line):  # an entry under flutter_gym/ (deeper lines continue one)
+            head = re.split(r"\s{2,}", line.strip())[0]
+            inner += [name.strip() for name in head.split(",")]
+    return inner, top
+
+
+def test_readme_layout_matches_the_tree():
+    inner, top = readme_layout()
+    assert top[0] == "flutter_gym/"
+    for entry in top:
+        assert (ROOT / entry).is_dir(), entry
+    pkg = ROOT / "flutter_gym"
+    missing = [n for n in inner if not ((pkg / n.rstrip("/")).is_dir() or (pkg / f"{n.rstrip('/')}.py").is_file())]
+    assert missing == []
+    packages = sorted(p.name for p in pkg.iterdir()
+                      if p.is_dir() and not p.name.startswith(("_", ".")) and p.name != "__pycache__")
+    listed = {n.rstrip("/") for n in inner}
+    assert [p for p in packages if p not in listed] == []
