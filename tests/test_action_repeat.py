@@ -70,3 +70,25 @@ def test_learned_controller_decides_every_k_steps():
     acts = [ctrl.act(np.zeros((2, 3)), k, 0.1 * k)[0] for k in range(10)]
     assert Model.calls == 3  # decisions at k = 0, 4, 8
     np.testing.assert_allclose(acts, [0.01] * 4 + [0.02] * 4 + [0.03] * 2, rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_train_records_the_decision_rate(tmp_path):
+    """A short PPO run with action_repeat: run.json carries it, and the evaluation reads the
+    Monitor below the repeat: whole task episodes of 20 control steps (4 decisions)."""
+    import json
+
+    import yaml
+
+    from flutter_gym.evaluation.train import train
+
+    block = {"env_kwargs": dict(KW), "n_envs": 2, "n_timesteps": 16, "action_repeat": 5, "policy": "MlpPolicy",
+             "normalize": False, "n_steps": 8, "batch_size": 8, "n_epochs": 1}
+    yml = tmp_path / "rep.yml"
+    yml.write_text(yaml.safe_dump({"PanelFlutterPullUpRandomized-v0": block}))
+    train("ppo", hyperparams=yml, out=tmp_path / "run", eval_freq=8, eval_episodes=2, progress_bar=False)
+    run = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert run["action_repeat"] == 5 and run["timesteps"] == 16
+    ev = np.load(tmp_path / "run" / "eval" / "evaluations.npz")
+    assert ev["ep_lengths"].min() == ev["ep_lengths"].max() == 20
+    assert np.all(ev["results"] < 0.0)
