@@ -6,6 +6,7 @@ measured) and prints the fraction of each class; the figure shows the classes in
 (lam, rx/pi^2) and (lam, P) planes. The task requires every class to cover >= 10 %.
 
     python scripts/context_map.py [--draws 512] [--seed 0] [--out docs/figures/context_map.png]
+        [--lam-range 120 220 --rx-over-pi2-range -4 -2 --pressure-range 0 20]   # another box
 """
 
 from __future__ import annotations
@@ -27,8 +28,11 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--load-factor", type=float, default=1.0)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "figures" / "context_map.png"))
+    for name in ("lam", "rx_over_pi2", "pressure"):
+        ap.add_argument(f"--{name.replace('_', '-')}-range", type=float, nargs=2, default=None,
+                        help=f"{name} bounds of the box (default the task's)")
     args = ap.parse_args()
-    box = ContextBox()
+    box = ContextBox.from_ranges("context_map", args.lam_range, args.rx_over_pi2_range, args.pressure_range)
     t0 = time.perf_counter()
     res = response_class_map(box.low, box.high, args.draws, args.seed, args.load_factor)
     frac = res.fractions()

@@ -13,11 +13,13 @@ On the same held-out episodes of PanelFlutterPullUpRandomized-v0 it prints:
   return difference between two constants.
 
     python scripts/randomized_headroom.py [--episodes 64] [--seed 1000000] [--replicates 4]
+        [--task '{"coast_window": 30.0}']   # a task variant: env kwargs as JSON
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 
 import numpy as np
@@ -61,22 +63,24 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
     ap.add_argument("--replicates", type=int, default=4, help="noise replicates per noisy constant")
     ap.add_argument("--hold", type=int, default=10, help="control steps a noisy command is held")
+    ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a task variant, as JSON")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    _, cfg = parse_randomized({})
+    task = dict(args.task)
+    _, cfg = parse_randomized(task)
     seeds = [args.seed + i for i in range(args.episodes)]
     members = family_grid("constant", cfg)
-    ep = run_randomized(ScriptedController(members, args.episodes, cfg), seeds * len(members), classify=False)
+    ep = run_randomized(ScriptedController(members, args.episodes, cfg), seeds * len(members), task, classify=False)
     r = ep.returns.reshape(len(members), args.episodes)
     best = int(r.mean(axis=1).argmax())
-    print(f"{args.episodes} episodes (seeds {seeds[0]}..{seeds[-1]})")
+    print(f"{args.episodes} episodes (seeds {seeds[0]}..{seeds[-1]}), task {json.dumps(task)}")
     print("deterministic constant pull-ups:")
     for m, row in zip(members, r):
         _row(m.name, row)
     print("references:")
     _row(f"best single constant: {members[best].name}", r[best])
     _row("per-episode best constant (oracle: knows the context)", r.max(axis=0))
-    full = {"observation": "full"}
+    full = {**task, "observation": "full"}
     for model, horizon in (("nominal", 40), ("context", 40), ("context", 100)):
         ctrl = NominalMPC(cfg, horizon=horizon, model=model)
         oracle = run_randomized(ctrl, seeds, full, classify=False).returns
@@ -92,7 +96,7 @@ def main() -> None:
     noisy: dict[tuple[float, float], np.ndarray] = {}
     for sigma in (0.08, 0.37):
         for n in (1.75, 2.0, 2.5, 3.0, 3.5):
-            reps = np.array([run_randomized(_noisy_constant(cfg, n, sigma, args.hold, s), seeds,
+            reps = np.array([run_randomized(_noisy_constant(cfg, n, sigma, args.hold, s), seeds, task,
                                             classify=False).returns for s in range(args.replicates)])
             noisy[(sigma, n)] = reps
             _row(f"constant(n={n:g}), noise sigma {sigma:g} (action units)", reps.ravel())
