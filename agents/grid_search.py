@@ -36,7 +36,8 @@ def main() -> None:
         best[fam] = b
         top = sorted(res["grid"], key=lambda r: -r["mean_return"])[:5]
         print(f"{fam}: {len(res['grid'])} members, {res['wall_seconds']} s; best {b['name']}: "
-              f"return {b['mean_return']:.2f}, small LCO {b['small_lco_fraction']:.2f}, turn {b['turn_met_fraction']:.2f}")
+              f"return {b['mean_return']:.2f}, small LCO {b['small_lco_fraction']:.2f}, turn "
+              f"{b['turn_met_fraction']:.2f}")
         for r in top:
             print(f"    {r['name']:60s} {r['mean_return']:8.2f}  small {r['small_lco_fraction']:.2f}")
         best_small = max(res["grid"], key=lambda r: r["small_lco_fraction"])

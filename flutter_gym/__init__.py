@@ -6,14 +6,14 @@ A fast simulator of the paper's Eq. 20-21, analysis tools, and the Gymnasium env
 
 from __future__ import annotations
 
+from . import envs  # the Gymnasium environments (registered below)
 from .analysis.classify import Response, classify
 from .analysis.flutter import flutter_boundary
 from .analysis.lyapunov import lyapunov_exponent
+from .envs.registration import register_envs as _register_envs
 from .maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPullUp
 from .params import Coefficients, PanelParams, coefficients
 from .simulate import DivergenceWarning, SimulationDiverged, Trajectory, simulate
-from . import envs  # noqa: E402  (Gymnasium environments; registers PanelFlutterPullUp-v0)
-from .envs.registration import register_envs as _register_envs
 
 _register_envs()
 

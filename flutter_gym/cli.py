@@ -72,7 +72,8 @@ def maneuver_from_args(args: argparse.Namespace) -> Maneuver:
         knots = [tuple(float(v) for v in item.split(":")) for item in args.schedule.split(",")]
         times, loads = zip(*knots)
     except ValueError:
-        raise ValueError(f"--schedule must look like '0:1,2:3,5:1' (time:load_factor pairs), got {args.schedule!r}") from None
+        raise ValueError("--schedule must look like '0:1,2:3,5:1' (time:load_factor pairs), got "
+                         f"{args.schedule!r}") from None
     return ScheduledPullUp(times, loads)
 
 

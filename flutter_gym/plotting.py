@@ -34,7 +34,7 @@ def _figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7
 # --- a single response -----------------------------------------------------------------
 
 
-def plot_response(traj: "Trajectory", *, title: str | None = None, tail: float = 0.25) -> "Figure":
+def plot_response(traj: Trajectory, *, title: str | None = None, tail: float = 0.25) -> Figure:
     """Time history of the sensor deflection ``w/h`` (with the load factor) and the phase
     plane ``(w, dw/dtau)`` of the last ``tail`` fraction of the run (a single trajectory)."""
     if traj.batched:
@@ -64,8 +64,8 @@ def plot_response(traj: "Trajectory", *, title: str | None = None, tail: float =
 # --- equilibria and flutter -----------------------------------------------------------
 
 
-def plot_equilibria(lam_values: Sequence[float], equilibria: Sequence[Sequence["Equilibrium"]], *,
-                    lam_c: float | None = None, title: str | None = None) -> "Figure":
+def plot_equilibria(lam_values: Sequence[float], equilibria: Sequence[Sequence[Equilibrium]], *,
+                    lam_c: float | None = None, title: str | None = None) -> Figure:
     """Static equilibria vs ``lam``: sensor deflection ``w/h`` (top) and the largest real
     part of the eigenvalues (bottom); stable filled, unstable open.
 
@@ -103,7 +103,7 @@ def plot_equilibria(lam_values: Sequence[float], equilibria: Sequence[Sequence["
 
 
 def plot_flutter_eigenvalues(lam_values: Sequence[float], eigenvalues: np.ndarray, *,
-                             lam_c: float | None = None, title: str | None = None) -> "Figure":
+                             lam_c: float | None = None, title: str | None = None) -> Figure:
     """Frequency coalescence: ``Im(s) > 0`` (top) and ``Re(s)`` (bottom) of the linearised
     system vs ``lam`` (rows of :func:`flutter_gym.analysis.linear_eigenvalues`)."""
     eig = np.asarray(eigenvalues)
@@ -133,7 +133,7 @@ def plot_flutter_eigenvalues(lam_values: Sequence[float], eigenvalues: np.ndarra
 
 def plot_flutter_boundary(curves: Mapping[str, tuple[Sequence[float], Sequence[float]]], *,
                           reference: Mapping[str, tuple[Sequence[float], Sequence[float]]] | None = None,
-                          title: str | None = None) -> "Figure":
+                          title: str | None = None) -> Figure:
     """Flutter boundary ``lam_c`` vs load factor ``n``: one line per label in ``curves``
     (``(load_factors, lam_c)``), with optional published points in ``reference`` drawn as
     markers in the same colour (same labels)."""
@@ -156,8 +156,8 @@ def plot_flutter_boundary(curves: Mapping[str, tuple[Sequence[float], Sequence[f
 # --- dynamics diagnostics and sweeps (flutter_gym.analysis) ---------------------------
 
 
-def plot_phase_plane(traj: "Trajectory", x: str = "a1", y: str = "adot1", *, t_min: float | None = None,
-                     section: "PoincareSection | None" = None, title: str | None = None) -> "Figure":
+def plot_phase_plane(traj: Trajectory, x: str = "a1", y: str = "adot1", *, t_min: float | None = None,
+                     section: PoincareSection | None = None, title: str | None = None) -> Figure:
     """Phase plane of two state coordinates ("a1".."aN", "adot1".."adotN", or "w") after
     ``t_min``, with the points of a Poincare ``section`` overlaid."""
     from .analysis.poincare import _coordinate_index
@@ -181,7 +181,7 @@ def plot_phase_plane(traj: "Trajectory", x: str = "a1", y: str = "adot1", *, t_m
     return fig
 
 
-def plot_power_spectrum(spectrum: "PowerSpectrum", *, title: str | None = None, f_max: float | None = None) -> "Figure":
+def plot_power_spectrum(spectrum: PowerSpectrum, *, title: str | None = None, f_max: float | None = None) -> Figure:
     """Welch PSD of ``w/h`` (log scale) with the dominant frequencies marked."""
     fig, axes = _figure(figsize=(7.0, 4.0))
     ax = axes[0, 0]
@@ -202,8 +202,8 @@ def plot_power_spectrum(spectrum: "PowerSpectrum", *, title: str | None = None, 
     return fig
 
 
-def plot_poincare(section: "PoincareSection", *, peaks: "PeakMap | None" = None, x: str = "a1",
-                  y: str = "a2", title: str | None = None) -> "Figure":
+def plot_poincare(section: PoincareSection, *, peaks: PeakMap | None = None, x: str = "a1",
+                  y: str = "a2", title: str | None = None) -> Figure:
     """Poincare points in the (x, y) plane of modal amplitudes (or "w"), and, when
     ``peaks`` is given, the return map of successive maxima of ``w``."""
     from .analysis.poincare import _coordinate_index
@@ -236,7 +236,7 @@ def plot_poincare(section: "PoincareSection", *, peaks: "PeakMap | None" = None,
     return fig
 
 
-def plot_bifurcation(result: "BifurcationResult", *, title: str | None = None, show_peaks: bool = True) -> "Figure":
+def plot_bifurcation(result: BifurcationResult, *, title: str | None = None, show_peaks: bool = True) -> Figure:
     """Max/min of ``w/h`` vs ``lam`` (the paper's Figs. 2, 5-7, 9), with every local maximum
     of ``w`` in the measured window as dots (period-k cycles show k dots, chaos a cloud)."""
     fig, axes = _figure(figsize=(7.5, 4.8))
@@ -265,7 +265,7 @@ def _grid_edges(v: np.ndarray) -> np.ndarray:
     return np.concatenate(([2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]))
 
 
-def plot_lyapunov_map(lmap: "LyapunovMap", *, title: str | None = None, vmax: float | None = None) -> "Figure":
+def plot_lyapunov_map(lmap: LyapunovMap, *, title: str | None = None, vmax: float | None = None) -> Figure:
     """Largest Lyapunov exponent over (lam, n): diverging colours centred on 0."""
     from matplotlib.colors import TwoSlopeNorm
 
@@ -283,7 +283,7 @@ def plot_lyapunov_map(lmap: "LyapunovMap", *, title: str | None = None, vmax: fl
     return fig
 
 
-def plot_class_map(cmap_: "ClassMap", *, title: str | None = None, annotate_orbits: bool = True) -> "Figure":
+def plot_class_map(cmap_: ClassMap, *, title: str | None = None, annotate_orbits: bool = True) -> Figure:
     """Response class over (lam, n); periodic cells carry their number of orbits."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
@@ -309,7 +309,7 @@ def plot_class_map(cmap_: "ClassMap", *, title: str | None = None, annotate_orbi
     return fig
 
 
-def plot_basin_map(bmap: "BasinMap", *, title: str | None = None, max_attractors: int = 8) -> "Figure":
+def plot_basin_map(bmap: BasinMap, *, title: str | None = None, max_attractors: int = 8) -> Figure:
     """Basins of attraction over the 2-D slice of initial states, one colour per attractor
     (legend: its max ``w/h``); grey for the attractors beyond ``max_attractors``."""
     from matplotlib.colors import BoundaryNorm, ListedColormap

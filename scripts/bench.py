@@ -1,4 +1,4 @@
-"""Shim: scripts/bench.py moved into the package (flutter_gym/benchmarks/bench.py); this file keeps the old command working."""
+"""Shim: the benchmark moved into the package (flutter_gym/benchmarks/bench.py); this keeps the old command."""
 
 import runpy
 

@@ -1,4 +1,4 @@
-"""Shim: scripts/bench_analysis_sweeps.py moved into the package (flutter_gym/benchmarks/bench_analysis_sweeps.py); this file keeps the old command working."""
+"""Shim: the benchmark moved into the package (flutter_gym/benchmarks/bench_analysis_sweeps.py)."""
 
 import runpy
 

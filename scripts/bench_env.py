@@ -1,4 +1,4 @@
-"""Shim: scripts/bench_env.py moved into the package (flutter_gym/benchmarks/bench_env.py); this file keeps the old command working."""
+"""Shim: the benchmark moved into the package (flutter_gym/benchmarks/bench_env.py); this keeps the old command."""
 
 import runpy
 

@@ -1,4 +1,4 @@
-"""Shim: scripts/bench_randomized.py moved into the package (flutter_gym/benchmarks/bench_randomized.py); this file keeps the old command working."""
+"""Shim: the benchmark moved into the package (flutter_gym/benchmarks/bench_randomized.py)."""
 
 import runpy
 

@@ -1,4 +1,4 @@
-"""Shim: scripts/bench_render.py moved into the package (flutter_gym/benchmarks/bench_render.py); this file keeps the old command working."""
+"""Shim: the benchmark moved into the package (flutter_gym/benchmarks/bench_render.py); this keeps the old command."""
 
 import runpy
 

@@ -54,7 +54,8 @@ def section_scale(cfg: EnvConfig) -> None:
     print(f"a g/v0^2 = {p.ag_over_v0sq:g} with a = {a} m -> v0 = {v0:.0f} m/s (M = {p.mach} at a sound speed of "
           f"{v0 / p.mach:.0f} m/s)")
     print(f"g-onset limit {cfg.onset_rate_limit:g} g/s = {cfg.rate_per_tau:.4f} per tau; episode "
-          f"{cfg.maneuver_window:g} + {cfg.coast_window:g} tau = {(cfg.maneuver_window + cfg.coast_window) * cfg.tau_seconds:.3f} s")
+          f"{cfg.maneuver_window:g} + {cfg.coast_window:g} tau = "
+          f"{(cfg.maneuver_window + cfg.coast_window) * cfg.tau_seconds:.3f} s")
     w = cfg.maneuver_window
     r = cfg.rate_per_tau
     t_up = (cfg.n_max - 1.0) / r

@@ -32,7 +32,8 @@ def _rollout(env, seed: int, actions: np.ndarray):
 
 
 def test_make_without_prior_import_registers():
-    code = "import gymnasium as gym; e = gym.make('flutter_gym:PanelFlutterPullUp-v0'); e.reset(seed=0); print(type(e.unwrapped).__name__)"
+    code = ("import gymnasium as gym; e = gym.make('flutter_gym:PanelFlutterPullUp-v0'); e.reset(seed=0); "
+            "print(type(e.unwrapped).__name__)")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "PanelFlutterPullUpEnv"
     spec = gym.spec("PanelFlutterPullUp-v0")
@@ -114,7 +115,7 @@ def test_next_step_autoreset_semantics():
     assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
     venv.reset(seed=0)
     a = np.zeros((2, 1), np.float32)
-    for t in range(4):
+    for _ in range(4):
         _, _, te, tr, _ = venv.step(a)
         assert not tr.any() and not te.any()
     _, _, te, tr, info = venv.step(a)

@@ -28,7 +28,8 @@ def _episode_length(env) -> tuple[int, str]:
 
 def test_gym_make_episode_ends_with_its_windows():
     assert _episode_length(gym.make("PanelFlutterPullUp-v0", **SHORT)) == (30, "time_limit")
-    assert _episode_length(gym.make("PanelFlutterPullUp-v0", maneuver_window=2.0, coast_window=3.0)) == (50, "time_limit")
+    env = gym.make("PanelFlutterPullUp-v0", maneuver_window=2.0, coast_window=3.0)
+    assert _episode_length(env) == (50, "time_limit")
 
 
 def test_gym_make_max_episode_steps_honoured_or_refused():
@@ -92,7 +93,8 @@ def test_presets_by_name_and_params_as_numbers():
     num = gym.make("PanelFlutterPullUp-v0", params={"lam": 200.0, "rx": -4.0 * np.pi**2}, start="paper").unwrapped
     assert num.cfg == ref.cfg
     # a dict replaces fields of the default flight condition (lam 150, Rx -3 pi^2)
-    assert gym.make("PanelFlutterPullUp-v0", params={"lam": 160}).unwrapped.params == PanelParams(lam=160.0, rx=-3.0 * np.pi**2)
+    params = gym.make("PanelFlutterPullUp-v0", params={"lam": 160}).unwrapped.params
+    assert params == PanelParams(lam=160.0, rx=-3.0 * np.pi**2)
     # an explicit keyword wins over the preset's
     assert gym.make("PanelFlutterPullUp-v0", preset="chaotic", start="random").unwrapped.cfg.start == "random"
     for name in PRESETS:

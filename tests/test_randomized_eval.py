@@ -69,7 +69,8 @@ def test_level_flight_reference_is_one_and_classes_cover_the_box():
 
 
 def test_grid_search_picks_the_best_mean_return():
-    res = grid_search_randomized("constant", n_seeds=4, seed=20_000, env_kwargs={**SHORT, "maneuver_window": 6.0, "required_turn": 2.0})
+    res = grid_search_randomized("constant", n_seeds=4, seed=20_000,
+                                 env_kwargs={**SHORT, "maneuver_window": 6.0, "required_turn": 2.0})
     means = [g["mean_return"] for g in res["grid"]]
     assert res["best"]["mean_return"] == max(means)
     assert len(set(np.round(means, 6))) > 3  # members really differ

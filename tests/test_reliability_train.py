@@ -86,7 +86,8 @@ def test_interrupt_then_resume_keeps_everything(tmp_path):
     assert new and t2 == sorted(t2)
     # best_model changes only when a new evaluation beats the old best
     if max(new) > best1:
-        assert rec2["best_mean_return"] == pytest.approx(max(new), rel=1e-6) and _sha(out / "best_model.zip") != best_zip
+        assert rec2["best_mean_return"] == pytest.approx(max(new), rel=1e-6)
+        assert _sha(out / "best_model.zip") != best_zip
     else:
         assert rec2["best_mean_return"] == pytest.approx(best1, rel=1e-6) and _sha(out / "best_model.zip") == best_zip
     # wall time of both runs

@@ -133,7 +133,6 @@ def test_basin_and_fig10_numbers(res):
 def test_cli_reproduce_is_registered():
     from flutter_gym import paper_cli
     from flutter_gym.cli import build_parser
-
     from flutter_gym.paper import reproduce
 
     args = build_parser().parse_args(["reproduce", "--figure", "5", "--figure", "beyond"])

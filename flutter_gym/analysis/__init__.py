@@ -6,12 +6,12 @@ basins) over any ``concurrent.futures.Executor``. All functions are stateless.
 
 from __future__ import annotations
 
-from .equilibria import Equilibrium, equilibria
-from .flutter import flutter_boundary, linear_eigenvalues
 from .classify import Response, classify
 from .continuation import OrbitBranch, continue_many, continue_orbits, hopf_point, switch_branch
-from .orbits import Orbit, OrbitNotConverged, periodic_orbit
+from .equilibria import Equilibrium, equilibria
+from .flutter import flutter_boundary, linear_eigenvalues
 from .lyapunov import lorenz_lyapunov_spectrum, lyapunov_exponent, lyapunov_spectrum
+from .orbits import Orbit, OrbitNotConverged, periodic_orbit
 from .poincare import PeakMap, PoincareSection, count_distinct, peak_map, poincare_section
 from .spectra import PowerSpectrum, power_spectrum
 from .sweeps import BasinMap, BifurcationResult, ClassMap, LyapunovMap, basin_map, bifurcation, class_map, lle_map

@@ -42,7 +42,7 @@ class KernelInputs:
     def __len__(self) -> int:
         return self.x0s.shape[0]
 
-    def take(self, idx: slice | np.ndarray) -> "KernelInputs":
+    def take(self, idx: slice | np.ndarray) -> KernelInputs:
         return KernelInputs(self.coefs[idx], self.kinds[idx], self.tabs[idx], self.x0s[idx], self.n_modes)
 
 

@@ -27,7 +27,7 @@ _LABELS = {"lam": r"dynamic pressure $\lambda$", "rx": r"in-plane load $R_x$", "
            "load_factor": "load factor n"}
 
 
-def _split(branch: "OrbitBranch", y: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+def _split(branch: OrbitBranch, y: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, bool]]:
     """Pieces ``(x, y, stable)`` of a branch, cut where the stability changes: at the located
     bifurcation between the two points when there is one, else half-way."""
     x, st = branch.values, branch.stable
@@ -47,7 +47,7 @@ def _split(branch: "OrbitBranch", y: np.ndarray) -> list[tuple[np.ndarray, np.nd
     return pieces
 
 
-def plot_branch(ax: "Axes", branch: "OrbitBranch", *, quantity: str = "w_max", color: str = "k",
+def plot_branch(ax: Axes, branch: OrbitBranch, *, quantity: str = "w_max", color: str = "k",
                 label: str | None = None, both: bool = True, lw: float = 1.4) -> None:
     """Draw one branch on ``ax``: ``quantity`` (``"w_max"``, ``"amplitude"``, ``"period"``)
     against the parameter; with ``both`` and ``quantity="w_max"`` also ``w_min``."""
@@ -80,7 +80,7 @@ def plot_branch(ax: "Axes", branch: "OrbitBranch", *, quantity: str = "w_max", c
         ax.plot([branch.hopf[0]], [w_eq], ls="none", marker="*", ms=8, mfc="none", mec=color)
 
 
-def _extremes_near(branch: "OrbitBranch", info: dict, both: bool) -> list[float]:
+def _extremes_near(branch: OrbitBranch, info: dict, both: bool) -> list[float]:
     i = min(int(info["index"]), len(branch) - 1)
     j = min(i + 1, len(branch) - 1)
     w_max = 0.5 * (branch.w_max[i] + branch.w_max[j])
@@ -88,7 +88,7 @@ def _extremes_near(branch: "OrbitBranch", info: dict, both: bool) -> list[float]
     return [w_max, w_min] if both else [w_max]
 
 
-def _legend_kinds(ax: "Axes", branches: Sequence["OrbitBranch"]) -> None:
+def _legend_kinds(ax: Axes, branches: Sequence[OrbitBranch]) -> None:
     kinds = sorted({b["kind"] for br in branches for b in br.bifurcation_points})
     for k in kinds:
         ax.plot([], [], ls="none", marker=_MARKERS.get(k, "x"), mfc="none", mec="k", label=k.replace("_", " "))
@@ -96,8 +96,8 @@ def _legend_kinds(ax: "Axes", branches: Sequence["OrbitBranch"]) -> None:
     ax.plot([], [], color="k", ls="--", label="unstable orbit")
 
 
-def plot_branches(branches: Sequence["OrbitBranch"], *, quantity: str = "w_max", labels: Sequence[str] | None = None,
-                  title: str | None = None, ax: "Axes | None" = None) -> "Figure":
+def plot_branches(branches: Sequence[OrbitBranch], *, quantity: str = "w_max", labels: Sequence[str] | None = None,
+                  title: str | None = None, ax: Axes | None = None) -> Figure:
     """Several branches in one figure (colours C0, C1, ...)."""
     import matplotlib.pyplot as plt
 
@@ -110,7 +110,8 @@ def plot_branches(branches: Sequence["OrbitBranch"], *, quantity: str = "w_max",
     _legend_kinds(ax, branches)
     if branches:
         ax.set_xlabel(_LABELS.get(branches[0].parameter, branches[0].parameter))
-    ax.set_ylabel({"w_max": r"max / min $w/h$ at sensor", "amplitude": r"max $|w/h|$", "period": r"period ($\tau$)"}[quantity])
+    ylabels = {"w_max": r"max / min $w/h$ at sensor", "amplitude": r"max $|w/h|$", "period": r"period ($\tau$)"}
+    ax.set_ylabel(ylabels[quantity])
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     if title:
@@ -118,9 +119,9 @@ def plot_branches(branches: Sequence["OrbitBranch"], *, quantity: str = "w_max",
     return fig
 
 
-def overlay_branches(result: "BifurcationResult", branches: Sequence["OrbitBranch"], *,
+def overlay_branches(result: BifurcationResult, branches: Sequence[OrbitBranch], *,
                      labels: Sequence[str] | None = None, title: str | None = None,
-                     extra: Sequence["BifurcationResult"] = ()) -> "Figure":
+                     extra: Sequence[BifurcationResult] = ()) -> Figure:
     """A brute-force bifurcation diagram (``flutter_gym.analysis.bifurcation``: local maxima
     of ``w`` as grey dots, max/min as thin lines) with ``lam`` branches drawn over it.
     ``extra`` diagrams (e.g. from other initial states) are drawn in lighter grey."""

@@ -158,7 +158,8 @@ def run_sweep(args: argparse.Namespace) -> int:
                             attractor_tol=args.attractor_tol, **kw)
             total = max(int(res.counts.sum()), 1)
             summary = dict(points=int(res.label.size), attractors=[
-                dict(w_min=a[0], w_max=a[1], w_mean=a[2], fraction=c / total) for a, c in zip(res.attractors, res.counts)
+                dict(w_min=a[0], w_max=a[1], w_mean=a[2], fraction=c / total)
+                for a, c in zip(res.attractors, res.counts)
             ], diverged=int(np.sum(res.label < 0)))
             arrays = dict(x_values=res.x_values, y_values=res.y_values, label=res.label, attractors=res.attractors,
                           counts=res.counts, w_min=res.w_min, w_max=res.w_max, w_mean=res.w_mean)

@@ -549,29 +549,29 @@ def _locate(problem: _Problem, prev: _Point, tv0: dict[str, float], tv1: dict[st
     assert prev.tangent is not None
     t0 = prev.tangent
     m = prev.m
+    cache: dict[float, tuple[_Point, np.ndarray]] = {}  # corrected points do not depend on the kind
+
+    def at(sigma: float) -> tuple[_Point, np.ndarray] | None:
+        if sigma not in cache:
+            pt = problem.correct(prev.y + sigma * t0, t0, m, jac=prev.jac)
+            if pt is None:
+                return None
+            pt.tangent = problem.tangent(pt, t0)
+            cache[sigma] = (pt, problem.orbit(pt).floquet)
+        return cache[sigma]
+
+    def g(sigma: float, kind: str) -> float:
+        r = at(sigma)
+        if r is None:
+            raise OrbitNotConverged("no corrected point while locating")
+        return _test_values(r[0], r[1])[kind]
+
     for kind in kinds:
-        cache: dict[float, tuple[_Point, np.ndarray]] = {}
-
-        def at(sigma: float) -> tuple[_Point, np.ndarray] | None:
-            if sigma not in cache:
-                pt = problem.correct(prev.y + sigma * t0, t0, m, jac=prev.jac)
-                if pt is None:
-                    return None
-                pt.tangent = problem.tangent(pt, t0)
-                cache[sigma] = (pt, problem.orbit(pt).floquet)
-            return cache[sigma]
-
-        def g(sigma: float) -> float:
-            r = at(sigma)
-            if r is None:
-                raise OrbitNotConverged("no corrected point while locating")
-            return _test_values(r[0], r[1])[kind]
-
         try:
-            g0, g1 = g(0.0), g(h)
+            g0, g1 = g(0.0, kind), g(h, kind)
             if g0 * g1 >= 0.0:
                 continue
-            sigma = scipy.optimize.brentq(g, 0.0, h, xtol=1e-9 * max(h, 1e-12), rtol=1e-10, maxiter=60)
+            sigma = scipy.optimize.brentq(g, 0.0, h, args=(kind,), xtol=1e-9 * max(h, 1e-12), rtol=1e-10, maxiter=60)
         except (OrbitNotConverged, ValueError, RuntimeError):
             continue
         r = at(sigma)
@@ -622,7 +622,6 @@ def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: f
         raise ValueError(f"{owner}: side must be +1 or -1, got {side!r}")
     bp = bps[which]
     problem = _Problem(branch.params, branch.load_factor, branch.parameter, dt)
-    nx = problem.nx
     y = np.concatenate((bp["x0"], [bp["period"], bp["value"] / problem.scale]))
     m = _steps(bp["period"], dt)
     _, jac, _, _ = problem.evaluate(y, m)

@@ -72,7 +72,8 @@ def _coordinate_index(coordinate: int | str, n: int) -> int:
                 r = int(name[len(prefix):])
                 if 1 <= r <= n:
                     return off + r - 1
-        raise ValueError(f"coordinate must be 'a1'..'a{n}', 'adot1'..'adot{n}' or an int in 0..{2 * n - 1}, got {coordinate!r}")
+        raise ValueError(f"coordinate must be 'a1'..'a{n}', 'adot1'..'adot{n}' or an int in 0..{2 * n - 1}, got "
+                         f"{coordinate!r}")
     if isinstance(coordinate, bool) or not isinstance(coordinate, (int, np.integer)) or not 0 <= coordinate < 2 * n:
         raise ValueError(f"coordinate must be an int in 0..{2 * n - 1} or a name like 'adot1', got {coordinate!r}")
     return int(coordinate)

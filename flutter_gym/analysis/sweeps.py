@@ -243,7 +243,8 @@ def _run(
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise ValueError(f"{what}: chunk_size must be an int >= 1, got {chunk_size!r}")
     if executor is not None and not isinstance(executor, cf.Executor):
-        raise TypeError(f"{what}: executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
+        raise TypeError(f"{what}: executor must be a concurrent.futures.Executor or None, got "
+                        f"{type(executor).__name__}")
     b = len(inp)
     bounds = [(lo, min(lo + chunk_size, b)) for lo in range(0, b, chunk_size)]
     ck = None
@@ -569,8 +570,8 @@ def basin_map(
     maneuver: Maneuver | None = None,
     x_coord: int | str = "a1",
     y_coord: int | str = "adot1",
-    x_values: Sequence[float] | np.ndarray = np.linspace(-1.5, 1.5, 41),
-    y_values: Sequence[float] | np.ndarray = np.linspace(-3.0, 3.0, 41),
+    x_values: Sequence[float] | np.ndarray | None = None,
+    y_values: Sequence[float] | np.ndarray | None = None,
     base_state: np.ndarray | None = None,
     t_transient: float = 150.0,
     t_measure: float = 50.0,
@@ -584,7 +585,8 @@ def basin_map(
     """Basins of attraction over the slice ``(x_coord, y_coord)`` of the initial state.
 
     Each grid point starts from ``base_state`` (default zeros) with the two coordinates
-    replaced, runs ``t_transient + t_measure`` (default 200 tau per point), and is labelled
+    replaced (default grids: 41 values over [-1.5, 1.5] for x, over [-3, 3] for y), runs
+    ``t_transient + t_measure`` (default 200 tau per point), and is labelled
     by the attractor its ``(w_min, w_max, w_mean)`` over the last ``t_measure`` belongs to
     (groups of diameter below ``attractor_tol``).
     """
@@ -593,6 +595,8 @@ def basin_map(
     ix, iy = _coordinate_index(x_coord, n), _coordinate_index(y_coord, n)
     if ix == iy:
         raise ValueError(f"{owner}: x_coord and y_coord must differ, got {x_coord!r} and {y_coord!r}")
+    x_values = np.linspace(-1.5, 1.5, 41) if x_values is None else x_values
+    y_values = np.linspace(-3.0, 3.0, 41) if y_values is None else y_values
     xv, yv = _values(owner, "x_values", x_values), _values(owner, "y_values", y_values)
     base = np.zeros(2 * n) if base_state is None else np.asarray(base_state, dtype=float)
     if base.shape != (2 * n,) or not np.all(np.isfinite(base)):

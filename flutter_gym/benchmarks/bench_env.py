@@ -113,7 +113,7 @@ def run(quick: bool = False) -> None:
         ts = _best(lambda: sync.step(acts), max(3, nv // 4), 1)
         t_sync = min(t_sync, ts)
         for label, venv in variants.items():
-            tn = _best(lambda: venv.step(acts), nv, 1)
+            tn = _best(lambda v=venv: v.step(acts), nv, 1)
             ratios[label].append(ts / tn)
             best[label] = min(best[label], tn)
     core = variants["parallel=False (serial kernel)"].unwrapped.core

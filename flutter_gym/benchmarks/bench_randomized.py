@@ -70,7 +70,7 @@ def run(quick: bool = False) -> None:
         env = gym.make(eid).unwrapped
         env.reset(seed=0)
         s = iter(range(10**6))
-        t = _best(lambda: env.reset(seed=next(s)), 10, max(3, reps // 3))
+        t = _best(lambda e=env, s=s: e.reset(seed=next(s)), 10, max(3, reps // 3))
         print(f"{eid:34s} reset    {t * 1e3:7.2f} ms")
     k = 64
     steps = 300 * (1 if quick else 2)  # whole episodes: the resets and their transients count

@@ -143,7 +143,8 @@ class EnvConfig:
             ) from None
         if not pts or not all(0.0 < z < 1.0 for z in pts):
             raise ValueError(
-                f"PanelFlutterPullUpEnv: sensor_points must be a non-empty sequence in (0, 1), got {self.sensor_points!r}"
+                "PanelFlutterPullUpEnv: sensor_points must be a non-empty sequence in (0, 1), got "
+                f"{self.sensor_points!r}"
             )
         object.__setattr__(self, "sensor_points", pts)
         positive = (

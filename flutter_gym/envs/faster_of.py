@@ -17,7 +17,8 @@ the threaded kernel's cost.
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 __all__ = ["FasterOf"]
 

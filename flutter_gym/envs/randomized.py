@@ -29,8 +29,8 @@ from gymnasium.vector.utils import batch_space
 from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
-from .config import EnvConfig
 from ..validation import positive
+from .config import EnvConfig
 from .context import NAMES, ContextBox, context_dict, params_of
 from .core import BatchCore, observation_bounds, start_state
 from .panel_env import PanelFlutterPullUpEnv, parse_config
@@ -96,7 +96,8 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
     # validate dt etc. at the stiffest corner of the box, then use the nominal context
     parse_config({**kw, "params": params_of(base, box.high, task.lam_scale)})
     cfg = parse_config({**kw, "params": params_of(base, box.nominal), "start": "random"})
-    if task.transient > 0.0 and abs(task.transient / cfg.dt - round(task.transient / cfg.dt)) > 1e-9 * task.transient / cfg.dt:
+    steps = task.transient / cfg.dt
+    if task.transient > 0.0 and abs(steps - round(steps)) > 1e-9 * steps:
         raise ValueError(f"{owner}: transient={task.transient!r} must be a whole multiple of dt={cfg.dt!r}")
     return task, cfg
 
@@ -267,7 +268,8 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
 
 def _lane_snapshot(lanes: ContextLanes, i: int) -> dict[str, Any]:
     """What lane i's episode adds to a snapshot: its context, noise table and context row."""
-    return {"context": lanes.contexts[i].copy(), "noise": lanes.noise[i].copy(), "context_obs": lanes._ctx_obs[i].copy()}
+    return {"context": lanes.contexts[i].copy(), "noise": lanes.noise[i].copy(),
+            "context_obs": lanes._ctx_obs[i].copy()}
 
 
 def _restore_lane(lanes: ContextLanes, i: int, state: Any) -> None:
@@ -288,7 +290,8 @@ def _forced_context(value: Any, owner: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64).reshape(-1, len(NAMES))
     except (TypeError, ValueError):
-        raise ValueError(f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got {value!r}") from None
+        raise ValueError(f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got "
+                         f"{value!r}") from None
     if not np.all(np.isfinite(arr)) or np.any(arr[:, 0] < 0.0):
         raise ValueError(f"{owner}.reset: options['context'] must be finite with lam >= 0, got {value!r}")
     return arr

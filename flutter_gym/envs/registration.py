@@ -1,4 +1,5 @@
-"""Registration of ``PanelFlutterPullUp-v0`` and ``PanelFlutterPullUpRandomized-v0`` with Gymnasium (called by ``import flutter_gym``)."""
+"""Registration of ``PanelFlutterPullUp-v0`` and ``PanelFlutterPullUpRandomized-v0`` with Gymnasium
+(called by ``import flutter_gym``)."""
 
 from __future__ import annotations
 

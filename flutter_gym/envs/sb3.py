@@ -107,7 +107,8 @@ def _adapter_class() -> type:
             self._first_seeds = list(self._seeds)
             self._actions = np.zeros(self.num_envs)
             self._all = np.arange(self.num_envs)
-            self._video = LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1) if render_mode is not None else None
+            self._video = (LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1)
+                           if render_mode is not None else None)
 
         def reset(self):
             lanes = self.lanes
@@ -217,7 +218,8 @@ def _adapter_class() -> type:
         def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
             setattr(self, attr_name, value)
 
-        def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list[Any]:
+        def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
+                       **method_kwargs: Any) -> list[Any]:
             if method_name not in _LANE_METHODS:
                 raise NotImplementedError(
                     f"PanelFlutterSB3VecEnv has no per-env method {method_name!r}; it has {list(_LANE_METHODS)}"

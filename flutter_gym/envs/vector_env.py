@@ -7,10 +7,10 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from numba import njit
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numba import njit
 
 from ..params import coefficients
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
@@ -48,7 +48,8 @@ def check_actions(actions: Any, num: int) -> np.ndarray:
         try:
             a = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got {actions!r}") from None
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got "
+                             f"{actions!r}") from None
     if a.shape == (num, 1):
         a = a[:, 0]
     elif a.shape != (num,):
@@ -125,7 +126,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if options:
             bad = sorted(set(options) - {"start", "reset_mask"})
             if bad:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', 'start']")
+                raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', "
+                                 "'start']")
             start = options.get("start")
             if "reset_mask" in options:
                 mask = np.asarray(options["reset_mask"])
@@ -263,7 +265,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if index is None:
             states = list(state)  # type: ignore[arg-type]
             if len(states) != self.num_envs:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got {len(states)}")
+                raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got "
+                                 f"{len(states)}")
             for i, s in enumerate(states):
                 self.set_state(i, s)
             return
@@ -288,7 +291,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
 
     def _lane(self, index: Any) -> int:
         if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < self.num_envs:
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: lane index must be an int in [0, {self.num_envs}), got {index!r}")
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: lane index must be an int in [0, {self.num_envs}), got "
+                             f"{index!r}")
         return int(index)
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -86,7 +86,8 @@ class PhaseTimedPullUp:
         self.centre, self.arc_samples = _longest_arc(lands)
         self.half_width = max(self.arc_samples // 2 - self.margin, 0)
         if self.arc_samples == 0:
-            raise ValueError(f"PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak {self.n_peak}")
+            raise ValueError("PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak "
+                             f"{self.n_peak}")
 
     def phase_index(self, obs: np.ndarray) -> np.ndarray:
         """Index of the nearest large-cycle sample to each observation's state part."""

@@ -13,8 +13,8 @@ ramped back to 1 at the g-onset limit, then level flight) for ``level_time`` tau
 last 5 tau is compared with ``SMALL_LCO_THRESHOLD`` = 0.5 (the small cycle's is 0.365, the
 large one's 0.641); the fraction of control steps whose online chaos estimate (the env's
 Lyapunov EMA) exceeds ``CHAOS_THRESHOLD`` = 0.3 1/tau (limit cycles stay within -0.4 ..
-+0.23), counted after the EMA's 5-tau warm-up; max ``|w/h|``; fatigue damage of the episode's sensor history (0.01 tau records) by
-rainflow counting and Miner's rule (:mod:`flutter_gym.evaluation.fatigue`).
++0.23), counted after the EMA's 5-tau warm-up; max ``|w/h|``; fatigue damage of the episode's
+sensor history (0.01 tau records) by rainflow counting and Miner's rule (:mod:`flutter_gym.evaluation.fatigue`).
 
 Safety: learned policies are SB3 zips and VecNormalize pickles. Both execute code when
 loaded (pickle), so the harness loads only the files of the package's ``data/policies/manifest.json``
@@ -34,9 +34,9 @@ from typing import Any
 
 import numpy as np
 
+from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, policies_dir
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .scripted import ScriptedPolicy, load_best
-from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, policies_dir
 from .train import ENV_ID
 
 __all__ = [
@@ -491,7 +491,8 @@ def _policy_env_kwargs(task: dict[str, Any], policy_kwargs: dict[str, Any]) -> d
 # ---- the whole evaluation --------------------------------------------------------------------
 def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict[str, Any] | None = None,
              scripted: list[ScriptedPolicy] | None = None, learned: list[LearnedPolicy] | None = None,
-             level_time: float = LEVEL_TIME, expert: bool = False) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
+             level_time: float = LEVEL_TIME, expert: bool = False
+             ) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
     """Rows of the table and the per-policy episode batches (scripted first, with
     ``expert=True`` the hand-designed closed-loop demonstrator of
     :mod:`~flutter_gym.evaluation.expert`, then learned)."""
@@ -507,12 +508,12 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
     batches: dict[str, EpisodeBatch] = {}
     if scripted:
         srows, sb = evaluate_scripted_batch(scripted, seeds, task, level_time, return_batches=True)
-        for p, r, b in zip(scripted, srows, sb):
+        for r, b in zip(srows, sb):
             rows.append(r)
             batches[r["name"]] = b
     if expert:
-        from .expert import PhaseTimedPullUp
         from ..envs.panel_env import parse_config
+        from .expert import PhaseTimedPullUp
 
         try:
             demo = PhaseTimedPullUp(parse_config(dict(task)))
@@ -520,9 +521,11 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
             print(f"evaluate: no phase-timed demonstrator for this task ({exc})", file=sys.stderr)
         else:
             b = run_episodes(demo.action_fn(), seeds, task, level_time)
-            r = summarize(f"phase_timed(n={demo.n_peak:g}, J={demo.impulse_factor:g} J_req, closed-loop)", "scripted", b,
-                          {"family": "phase_timed", "params": {"n_peak": demo.n_peak, "impulse_factor": demo.impulse_factor,
-                                                               "margin": demo.margin}})
+            r = summarize(f"phase_timed(n={demo.n_peak:g}, J={demo.impulse_factor:g} J_req, "
+                          "closed-loop)", "scripted", b,
+                          {"family": "phase_timed",
+                           "params": {"n_peak": demo.n_peak, "impulse_factor": demo.impulse_factor,
+                                      "margin": demo.margin}})
             rows.append(r)
             batches[r["name"]] = b
     for pol in learned:

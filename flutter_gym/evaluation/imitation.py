@@ -18,7 +18,8 @@ frozen by the caller), so the clone sees what PPO will see when it trains on fro
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,8 @@ def expert_labels(expert: Any, obs: np.ndarray, values: np.ndarray) -> np.ndarra
     a = expert.act(obs)
     idx = np.abs(a[:, None] - values[None, :]).argmin(1)
     if not np.allclose(values[idx], a, atol=1e-9):
-        raise ValueError(f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values {values}")
+        raise ValueError(f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values "
+                         f"{values}")
     return idx
 
 

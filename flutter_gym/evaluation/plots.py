@@ -18,7 +18,8 @@ def typical_lane(batch: EpisodeBatch) -> int:
     return int(np.argmin(np.abs(r - np.median(r))))
 
 
-def save_evaluation_plots(rows: list[dict[str, Any]], batches: dict[str, EpisodeBatch], out_dir: str | Path) -> list[str]:
+def save_evaluation_plots(rows: list[dict[str, Any]], batches: dict[str, EpisodeBatch],
+                          out_dir: str | Path) -> list[str]:
     """``profiles.png`` (load factor and w/h side by side, one row per policy, the typical
     seed of the first learned policy, else of the first policy) and ``returns.png``
     (return distributions and small-LCO fractions). Returns the paths."""

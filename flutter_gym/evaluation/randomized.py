@@ -161,7 +161,8 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
     if not np.any(ok):
         return codes, amp
     idx = np.flatnonzero(ok)
-    mans = [ScheduledPullUp((0.0, max(abs(float(n_final[i]) - 1.0) / rate, 1e-3)), (float(n_final[i]), 1.0)) for i in idx]
+    mans = [ScheduledPullUp((0.0, max(abs(float(n_final[i]) - 1.0) / rate, 1e-3)), (float(n_final[i]), 1.0))
+            for i in idx]
     inp = pack_inputs("evaluate", [params[i] for i in idx], mans, x[idx], dt, 0.0, level_time)
     n_all = int(round(level_time / dt))
     n_amp = int(round(10.0 / dt))
@@ -358,8 +359,8 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(p.name, "scripted", ep, level, {"family": p.family, "params": dict(p.params)}))
         eps[p.name] = ep
     if expert:
-        from .expert import PhaseTimedPullUp
         from ..envs.panel_env import parse_config
+        from .expert import PhaseTimedPullUp
 
         demo_task = {**task, "observation": "full"}
         name = "phase_timed (nominal model)"

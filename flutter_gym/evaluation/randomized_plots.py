@@ -20,7 +20,8 @@ def performance_profile(returns: np.ndarray, taus: np.ndarray) -> np.ndarray:
     return np.array([np.mean(r > t) for t in taus])
 
 
-def save_randomized_plots(rows: list[dict[str, Any]], eps: dict[str, ContextEpisodes], out_dir: str | Path) -> list[str]:
+def save_randomized_plots(rows: list[dict[str, Any]], eps: dict[str, ContextEpisodes],
+                          out_dir: str | Path) -> list[str]:
     """``randomized_profiles.png`` (performance profiles of every row) and
     ``randomized_adaptation.png`` (mean commanded n over the maneuver window against lam,
     Rx/pi^2 and P, per episode, for the learned and MPC rows). Returns the paths."""

@@ -100,8 +100,9 @@ def save_robustness_plot(rows: list[dict[str, Any]], path: str) -> str:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
 
     names = list(dict.fromkeys(r["policy"] for r in rows))
     fig, axes = plt.subplots(3, 2, figsize=(11, 8.5), sharex="col")

@@ -105,7 +105,10 @@ def flown_profile(policy: ScriptedPolicy, cfg: Any) -> tuple[np.ndarray, np.ndar
     dtc = cfg.control_interval
     n = 1.0
     ts, ns = [0.0], [1.0]
-    act_to_n = lambda a: cfg.n_min + (a + 1.0) / 2.0 * (cfg.n_max - cfg.n_min)
+
+    def act_to_n(a: float) -> float:
+        return cfg.n_min + (a + 1.0) / 2.0 * (cfg.n_max - cfg.n_min)
+
     for k in range(cfg.episode_steps):
         t = k * dtc
         cmd = act_to_n(float(np.float32(policy.action(t, cfg.n_min, cfg.n_max)))) if k < cfg.maneuver_steps else 1.0
@@ -169,8 +172,8 @@ def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: 
     """Run every grid member of ``family`` on ``n_seeds`` training seeds; the best member is
     the one with the highest mean return. Returns ``{"family", "best", "grid": [...]}``."""
     from ..envs.panel_env import parse_config
-    from .harness import evaluate_scripted_batch
     from ..paths import GRID_SEED_BASE
+    from .harness import evaluate_scripted_batch
 
     cfg = parse_config(dict(env_kwargs or {}))
     members = grid if grid is not None else family_grid(family, cfg)

@@ -290,7 +290,7 @@ def _restore_eval_history(eval_cb: Any, out: Path, steps: int, state: dict[str, 
                 if "successes" in d:
                     eval_cb.evaluations_successes = np.asarray(d["successes"])[keep].tolist()
         except Exception as exc:  # a torn file: the history restarts, the best score does not
-            warnings.warn(f"train: --resume: cannot read {path} ({exc}); evaluation history restarts")
+            warnings.warn(f"train: --resume: cannot read {path} ({exc}); evaluation history restarts", stacklevel=2)
     best = state.get("best_mean_reward")
     if best is None and eval_cb.evaluations_results:
         best = max(float(np.mean(r)) for r in eval_cb.evaluations_results)
@@ -311,7 +311,8 @@ def _expert_spec(spec: Any, values: Any) -> dict[str, Any] | None:
 
 
 def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[str, Any], env_kwargs: dict[str, Any],
-                  values: Any, seed: int, n_envs: int, bc: dict[str, Any], eval_episodes: int, out: Path) -> dict[str, Any]:
+                  values: Any, seed: int, n_envs: int, bc: dict[str, Any], eval_episodes: int,
+                  out: Path) -> dict[str, Any]:
     """Behaviour cloning of the demonstrator into the fresh model, its evaluation as the first
     "best" of the EvalCallback, and frozen observation statistics for the PPO that follows."""
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -328,7 +329,8 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     first = seed + n_envs + 1000  # training seeds, disjoint from the lanes' first episodes
     need = (2 + rounds) * episodes
     if first + need > GRID_SEED_BASE:
-        raise ValueError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below {GRID_SEED_BASE}")
+        raise ValueError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below "
+                         f"{GRID_SEED_BASE}")
     t0 = time.perf_counter()
     rec = behaviour_clone(model, expert, cfg, values, list(range(first, first + need)), episodes=episodes,
                           dagger_rounds=rounds, epochs=int(bc.get("epochs", 20)), seed=seed,
@@ -427,8 +429,9 @@ def train(
                 shaping)
     # the evaluation env has no shaping: "best" and every reported number are the task return;
     # it re-seeds at every reset, so each evaluation flies the same episodes
-    eval_env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE,
-                                                       randomized=randomized, reseed=True, **kwargs), wrappers)), eval_shaping)
+    eval_lanes = make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, randomized=randomized, reseed=True,
+                                  **kwargs)
+    eval_env = _wrap(VecMonitor(_wrap(eval_lanes, wrappers)), eval_shaping)
     frames = run_cfg.get("frame_stack")
     if frames:
         from stable_baselines3.common.vec_env import VecFrameStack
@@ -461,14 +464,15 @@ def train(
             env = base_env
             vn = ckpt_dir / f"model_vecnormalize_{steps}_steps.pkl"
             if norm is not False:
-                env = VecNormalize.load(str(vn), base_env) if vn.is_file() else VecNormalize(base_env, gamma=gamma, **norm)
+                env = (VecNormalize.load(str(vn), base_env) if vn.is_file()
+                       else VecNormalize(base_env, gamma=gamma, **norm))
             model = cls.load(str(ck), env=env, tensorboard_log=str(out / "tb"), device="cpu")
             rb = ckpt_dir / f"model_replay_buffer_{steps}_steps.pkl"
             if rb.is_file() and hasattr(model, "load_replay_buffer"):
                 model.load_replay_buffer(str(rb))
         except Exception as exc:
             msg = f"train: --resume: checkpoint {ck} is damaged ({type(exc).__name__}: {exc}); trying the previous one"
-            warnings.warn(msg)
+            warnings.warn(msg, stacklevel=2)
             print(f"flutter-gym {msg}", flush=True)
             model = None
             continue
@@ -572,14 +576,16 @@ def train(
         import numpy as np
 
         record["eval_curve"] = {"timesteps": [int(t) for t in eval_cb.evaluations_timesteps],
-                                "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64))) for r in eval_cb.evaluations_results]}
+                                "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64)))
+                                                for r in eval_cb.evaluations_results]}
         record["best_mean_return"] = float(eval_cb.best_mean_reward)
     _atomic_write(out / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
     if interrupted:
         print(f"flutter-gym train: stopped by {interrupted} after {model.num_timesteps} steps; "
               "continue with --resume", flush=True)
         return record
-    print(f"flutter-gym train: done, {model.num_timesteps} steps in {wall:.0f} s; saved {out / 'model.zip'}", flush=True)
+    print(f"flutter-gym train: done, {model.num_timesteps} steps in {wall:.0f} s; saved "
+          f"{out / 'model.zip'}", flush=True)
     if ship:
         ship_policy(out, ship, record, ship_to)
     return record

@@ -148,14 +148,14 @@ def render(res: dict) -> str:
     near = f3["near_1p28"]
     lle_near = max(abs(v) for v in near["lle"])
     onset = f4["onset_scan"]
-    first_chaos = next((l for l, k in zip(onset["lam"], onset["kind"]) if k == "chaotic"), None)
-    last_fp = max((l for l, k in zip(onset["lam"], onset["kind"]) if k == "fixed_point"), default=None)
-    periodic_near = [(l, n) for l, k, n in zip(onset["lam"], onset["kind"], onset["n_orbits"]) if k == "periodic"]
+    first_chaos = next((lam for lam, k in zip(onset["lam"], onset["kind"]) if k == "chaotic"), None)
+    last_fp = max((lam for lam, k in zip(onset["lam"], onset["kind"]) if k == "fixed_point"), default=None)
+    periodic_near = [(lam, n) for lam, k, n in zip(onset["lam"], onset["kind"], onset["n_orbits"]) if k == "periodic"]
     ws = f4["window_small_x0"]
     hs = f4.get("high_scan", {"lam": [], "kind": [], "n_orbits": []})
-    hp = [(l, n) for l, k, n in zip(hs["lam"], hs["kind"], hs["n_orbits"]) if k == "periodic"]
+    hp = [(lam, n) for lam, k, n in zip(hs["lam"], hs["kind"], hs["n_orbits"]) if k == "periodic"]
     high_text = (f"of lam = {hs['lam'][0]:g}..{hs['lam'][-1]:g} ({hs['lam'][1] - hs['lam'][0]:g} steps), periodic at "
-                 + ", ".join(f"{l:g} ({n} orbits)" for l, n in hp)) if hp else "none found in lam = 136..140"
+                 + ", ".join(f"{lam:g} ({n} orbits)" for lam, n in hp)) if hp else "none found in lam = 136..140"
     sims = [lc[k]["sim_onset"]["lam_onset"] - lc[k]["ours"] for k in LAM_C_ORDER]
     full = res.get("full_run")
     if full:
@@ -247,7 +247,7 @@ is one of two attractors here.
 **Fig. 4.** At Rx = -4 pi^2, n = 1 our flutter boundary is {f4['lam_c']:.2f}; from a1' = 1 the panel is on a
 buckled fixed point up to lam = {last_fp if last_fp is not None else float('nan'):g} and chaotic from
 {first_chaos if first_chaos is not None else float('nan'):g} on (0.1 steps; LLE {min(onset['lle']):+.2f} .. {max(onset['lle']):+.2f}),
-{'with periodic points at ' + ', '.join(f'{l:g} ({n} orbits)' for l, n in periodic_near) if periodic_near else 'with no periodic window at this resolution'}.
+{'with periodic points at ' + ', '.join(f'{lam:g} ({n} orbits)' for lam, n in periodic_near) if periodic_near else 'with no periodic window at this resolution'}.
 In the paper's window 119.275-120.496 all four checked lam are {', '.join(sorted(set(f4['window']['kind'])))}
 from a1' = 1, and {', '.join(sorted(set(ws['kind'])))} from a1' = 0.05. The paper's new limit cycle is not
 found. The nearest periodic responses from a1' = 1 lie higher: {high_text}. A cycle that exists for only

@@ -160,7 +160,7 @@ def _plot_bifs(curves: list[tuple[str, object]], marks: list[tuple[str, float, f
         c = f"C{i}"
         ax.plot(b.lam, b.w_max, color=c, lw=1.3, label=label)
         ax.plot(b.lam, b.w_min, color=c, lw=1.3, ls="--")
-    for i, (label, ours, paper) in enumerate(marks):
+    for i, (_label, ours, paper) in enumerate(marks):
         c = f"C{i}"
         if ours is not None:
             ax.axvline(ours, color=c, lw=0.7, ls=":")
@@ -329,7 +329,8 @@ def fig4(res: dict) -> None:
     lam_fine = np.round(np.arange(np.floor(lam_c * 10) / 10 - 0.3, np.floor(lam_c * 10) / 10 + 1.21, 0.1), 3)
     lam_hi = np.round(np.arange(136.0, 140.01, 0.5), 3)
     lams = np.concatenate([window, lam_fine, lam_hi])
-    cm = class_map(p, lam=lams, load_factor=[1.0], t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False, executor=pool(), chunk_size=1)
+    cm = class_map(p, lam=lams, load_factor=[1.0], t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False,
+                   executor=pool(), chunk_size=1)
     kinds = [KINDS[k] if k >= 0 else "diverged" for k in cm.kind[0]]
     # the same window from the small initial state a1' = 0.05
     x0s = np.zeros(2 * p.n_modes)
@@ -404,7 +405,8 @@ def _bif_figure(res: dict, figure: int, lam: np.ndarray, cases: list[tuple[str, 
 
 
 def fig5(res: dict) -> None:
-    _bif_figure(res, 5, np.arange(300.0, 421.0, 2.0), [("P0_n1", fg.PanelParams(), 1.0), ("P0_n3", fg.PanelParams(), 3.0)],
+    _bif_figure(res, 5, np.arange(300.0, 421.0, 2.0),
+                [("P0_n1", fg.PanelParams(), 1.0), ("P0_n3", fg.PanelParams(), 3.0)],
                 "Fig. 5: effect of the load factor (P = 0, Rx = 0)", "fig05_load_factor.png")
 
 
@@ -507,8 +509,9 @@ def fig10(res: dict) -> None:
     out["a_small_x0"] = r_small
     out["b_n2"] = _classify(BASE, fg.ConstantPullUp(2.0))
     out["b_n2_from_small"] = _classify(BASE, fg.ConstantPullUp(2.0), x_small[0])
-    tr = fg.simulate([BASE, BASE], None, t_end=300.0, x0=np.stack([default_initial_state(6), x_small[0]]), record_dt=0.005)
-    for tag, i, r in (("a", 1, r_small), ("a_paper", 0, out["a_paper_x0"])):
+    tr = fg.simulate([BASE, BASE], None, t_end=300.0, x0=np.stack([default_initial_state(6), x_small[0]]),
+                     record_dt=0.005)
+    for _tag, i, r in (("a", 1, r_small), ("a_paper", 0, out["a_paper_x0"])):
         t1 = fg.Trajectory(tr.t, tr.a[i], tr.adot[i], tr.w[i], tr.load_factor[i], False, math.nan)
         lbl = "from a state on the small cycle (a1' = 0.05 settled)" if i else "from the paper's a1' = 1"
         orb = f"{r['n_orbits']} orbit(s), " if r["kind"] == "periodic" else ""
@@ -572,7 +575,7 @@ def fig10(res: dict) -> None:
         ax.set_title(f"phase plane: after the pull-up {out['c_after']['kind']}, {out['c_after']['n_orbits']} orbits, "
                      f"max w/h {out['c_after']['w_max']:.3f}", fontsize=9)
         ax = axes[1, 0]
-        for j, d in enumerate(PULSE_DURATIONS):
+        for d in PULSE_DURATIONS:
             sel = [i for i, (dd, _) in enumerate(tags) if dd == d]
             ax.plot(np.arange(N_PHASES) / N_PHASES, wmax[sel], "o-", ms=4, label=f"D = {d:g}")
         ax.axhline(LARGE_THRESHOLD, color="k", lw=0.6, ls=":")
@@ -628,7 +631,8 @@ def _nearest_chaos(cm, lam0: float, n0: float) -> float | None:
 def beyond(res: dict) -> None:
     lam = np.arange(130.0, 170.01, 4.0)
     nn = np.round(np.arange(1.0, 2.001, 0.1), 3)
-    cm = class_map(BASE, lam=lam, load_factor=nn, t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False, executor=pool(), chunk_size=1)
+    cm = class_map(BASE, lam=lam, load_factor=nn, t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False,
+                   executor=pool(), chunk_size=1)
     fig = plotting.plot_class_map(cm, title=f"Response class, Rx = -3 pi^2, P = 0, from a1' = 1 "
                                             f"(transient {MAP_TRANSIENT:g}, measure {MAP_MEASURE:g} tau)")
     _mark_and_move_legend(fig)
@@ -713,7 +717,8 @@ def beyond(res: dict) -> None:
         inside = (np.abs(x[:, 0]) <= 1.5) & (np.abs(x[:, 6]) <= 3.0)
         big = int(np.argmax(att[:, 1]))
         pred = bm.label[iy, ix] == big
-        res["basin"]["projection_predicts_outcome"] = float(np.mean(pred[inside] == lg[inside])) if inside.any() else None
+        res["basin"]["projection_predicts_outcome"] = (float(np.mean(pred[inside] == lg[inside])) if inside.any()
+                                                       else None)
         res["basin"]["projection_inside"] = int(inside.sum())
 
 
@@ -740,7 +745,8 @@ def _jsonable(x):
 def extra(res: dict) -> None:
     """Damping conventions at the base flutter case (why lam_c can differ from the paper's)."""
     p = fg.PanelParams()
-    res["damping"] = {"paper": fg.flutter_boundary(p), "high_mach": fg.flutter_boundary(replace(p, damping="high_mach")),
+    res["damping"] = {"paper": fg.flutter_boundary(p),
+                      "high_mach": fg.flutter_boundary(replace(p, damping="high_mach")),
                       "factor_printed": (p.mach**2 - 2.0) / (p.mach**2 - 1.0)}
     import warnings
 

@@ -247,7 +247,8 @@ def render_section(res: dict) -> str:
                                                                                      key=lambda o: o["amplitude"]))
     checks = "; ".join(f"lam = {k['lam']:g}: {k['branch_amplitude']:.4f} vs {k['simulated_max_abs_w']:.4f}"
                        for k in fp["checks"])
-    casc = "; ".join(f"lam = {k['lam']:.4f} (period {k['period_before']:.4f} -> {k.get('period_after', float('nan')):.4f})"
+    casc = "; ".join(f"lam = {k['lam']:.4f} (period {k['period_before']:.4f} -> "
+                     f"{k.get('period_after', float('nan')):.4f})"
                      for k in c["cascade"]) or "none"
     pd = [k["lam"] for k in c["cascade"]]
     ratios = [(pd[i] - pd[i + 1]) / (pd[i + 1] - pd[i + 2]) for i in range(len(pd) - 2)]
