@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .analysis.poincare import _coordinate_index
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -160,8 +162,6 @@ def plot_phase_plane(traj: Trajectory, x: str = "a1", y: str = "adot1", *, t_min
                      section: PoincareSection | None = None, title: str | None = None) -> Figure:
     """Phase plane of two state coordinates ("a1".."aN", "adot1".."adotN", or "w") after
     ``t_min``, with the points of a Poincare ``section`` overlaid."""
-    from .analysis.poincare import _coordinate_index
-
     def coord(tr_x: np.ndarray, w: np.ndarray, name: str) -> np.ndarray:
         return w if name == "w" else tr_x[..., _coordinate_index(name, tr_x.shape[-1] // 2)]
 
@@ -206,8 +206,6 @@ def plot_poincare(section: PoincareSection, *, peaks: PeakMap | None = None, x: 
                   y: str = "a2", title: str | None = None) -> Figure:
     """Poincare points in the (x, y) plane of modal amplitudes (or "w"), and, when
     ``peaks`` is given, the return map of successive maxima of ``w``."""
-    from .analysis.poincare import _coordinate_index
-
     def coord(name: str) -> np.ndarray:
         return section.w if name == "w" else section.x[:, _coordinate_index(name, section.x.shape[1] // 2)]
 

@@ -14,7 +14,7 @@ import argparse
 from flutter_gym.envs.randomized import parse_randomized
 from flutter_gym.evaluation.randomized import ScriptedController, iqm, run_randomized
 from flutter_gym.evaluation.scripted import family_grid
-from flutter_gym.evaluation.train import HELDOUT_SEED_BASE
+from flutter_gym.paths import HELDOUT_SEED_BASE
 
 
 def main() -> None:

@@ -33,7 +33,7 @@ from flutter_gym.evaluation.randomized import (
     summarize_randomized,
 )
 from flutter_gym.evaluation.scripted import FAMILIES, ScriptedPolicy, default_best_path
-from flutter_gym.evaluation.train import EVAL_SEED_BASE, HELDOUT_SEED_BASE
+from flutter_gym.paths import EVAL_SEED_BASE, HELDOUT_SEED_BASE
 
 
 def _candidates(run_dir: Path) -> list[tuple[Path, Path | None]]:

@@ -147,8 +147,8 @@ def test_a_normalized_policy_without_its_vecnormalize_is_refused(tmp_path):
     naming the pickle to pass; nothing is loaded that the user did not name."""
     import shutil
 
-    from flutter_gym.evaluation.harness import default_policy_dir as shipped_dir
-    from flutter_gym.evaluation.harness import load_learned
+    from flutter_gym.evaluation.learned import load_learned
+    from flutter_gym.paths import policies_dir as shipped_dir
 
     src = shipped_dir() / "ppo_pullup.zip"
     run = tmp_path / "run"

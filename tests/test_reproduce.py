@@ -131,15 +131,15 @@ def test_basin_and_fig10_numbers(res):
 
 
 def test_cli_reproduce_is_registered():
-    from flutter_gym import paper_cli
     from flutter_gym.cli import build_parser
-    from flutter_gym.paper import reproduce
+    from flutter_gym.cli import reproduce as reproduce_cli
+    from flutter_gym.paper import FIGURES, reproduce
 
     args = build_parser().parse_args(["reproduce", "--figure", "5", "--figure", "beyond"])
-    assert args.func is paper_cli._cmd_reproduce and args.figure == ["5", "beyond"]
-    assert paper_cli.reproduce_command(args)[1:] == ["-m", "flutter_gym.paper.reproduce", "--figure", "5",
-                                                     "--figure", "beyond"]
-    assert tuple(reproduce.STEPS) == paper_cli.FIGURES
+    assert args.func is reproduce_cli.run and args.figure == ["5", "beyond"]
+    assert reproduce_cli.reproduce_command(args)[1:] == ["-m", "flutter_gym.paper.reproduce", "--figure", "5",
+                                                         "--figure", "beyond"]
+    assert tuple(reproduce.STEPS) == FIGURES
     with pytest.raises(SystemExit):  # --out and --update-report exclude each other
         build_parser().parse_args(["reproduce", "--out", "x", "--update-report"])
 

@@ -36,6 +36,7 @@ import scipy.optimize
 from ..params import PanelParams, coefficients
 from ._common import arclength_tangent
 from .equilibria import _check_load_factor, _check_params, equilibria
+from .flutter import flutter_boundary
 from .orbits import RESIDUAL_TOL, Orbit, OrbitNotConverged, _make_orbit, _steps, _System, orbit_at, with_parameter
 
 __all__ = ["OrbitBranch", "PARAMETERS", "continue_many", "continue_orbits", "hopf_point", "switch_branch"]
@@ -305,8 +306,6 @@ def hopf_point(params: PanelParams, load_factor: float = 1.0) -> tuple[float, np
     Raises:
         ValueError: the boundary is not a Hopf point (a fold, or no finite boundary).
     """
-    from .flutter import flutter_boundary
-
     lam_c = flutter_boundary(params, load_factor)
     if not (math.isfinite(lam_c) and lam_c > 0.0):
         raise ValueError(f"hopf_point: no finite flutter boundary for {params!r} (lam_c = {lam_c})")

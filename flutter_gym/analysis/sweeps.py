@@ -36,6 +36,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import numba
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from tqdm.auto import tqdm
@@ -81,8 +82,6 @@ def _task(s: _Settings, coefs: np.ndarray, kinds: np.ndarray, tabs: np.ndarray, 
           n_modes: int, threads: int | None) -> dict[str, np.ndarray]:
     """One chunk (top-level, picklable): the kernel outputs of its lanes."""
     if threads is not None:
-        import numba
-
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     inp = KernelInputs(coefs, kinds, tabs, x0s, n_modes)
     out: dict[str, np.ndarray] = {}

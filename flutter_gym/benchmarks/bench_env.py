@@ -17,7 +17,11 @@ import argparse
 import time
 import warnings
 
+import gymnasium as gym
+import numba
 import numpy as np
+
+from flutter_gym.envs import PanelFlutterPullUpEnv, make_sb3_vec_env
 
 
 def _best(fn, n: int, repeats: int) -> float:
@@ -32,11 +36,6 @@ def _best(fn, n: int, repeats: int) -> float:
 
 
 def run(quick: bool = False) -> None:
-    import gymnasium as gym
-
-    import flutter_gym  # noqa: F401  (registers the env)
-    from flutter_gym.envs import PanelFlutterPullUpEnv, make_sb3_vec_env
-
     reps = 5 if quick else 15
     k = 64
     print("== PanelFlutterPullUp-v0 (control interval 0.1 tau = 100 RK4 steps, N = 6) ==")
@@ -150,8 +149,6 @@ def run(quick: bool = False) -> None:
 
 
 def numba_threads() -> int:
-    import numba
-
     return numba.get_num_threads()
 
 

@@ -19,6 +19,7 @@ import argparse
 import time
 import warnings
 
+import gymnasium as gym
 import numpy as np
 
 from flutter_gym.benchmarks.bench_env import _best
@@ -28,8 +29,6 @@ RID = "PanelFlutterPullUpRandomized-v0"
 
 def _scalar(env_id: str, reps: int, n: int) -> tuple[float, float]:
     """(step, kernel) seconds of the unwrapped scalar env, kernel timed inside the step."""
-    import gymnasium as gym
-
     env = gym.make(env_id, maneuver_window=1.0e5).unwrapped
     env.reset(seed=0)
     act = np.array([0.2], dtype=np.float32)
@@ -56,10 +55,6 @@ def _scalar(env_id: str, reps: int, n: int) -> tuple[float, float]:
 
 
 def run(quick: bool = False) -> None:
-    import gymnasium as gym
-
-    import flutter_gym  # noqa: F401
-
     reps, n = (5, 100) if quick else (15, 300)
     print("== PanelFlutterPullUpRandomized-v0 (N = 6, 0.1 tau control steps, 30 tau transient per reset) ==")
     for eid in ("PanelFlutterPullUp-v0", RID):

@@ -17,7 +17,10 @@ import argparse
 import tempfile
 import time
 
+import gymnasium as gym
 import numpy as np
+
+from flutter_gym.envs import PanelFlutterPullUpVectorEnv, make_sb3_vec_env
 
 
 def _frame_times(env_step, render, n: int, cpu: list[float] | None = None) -> np.ndarray:
@@ -39,11 +42,6 @@ def _frame_times(env_step, render, n: int, cpu: list[float] | None = None) -> np
 
 
 def run(quick: bool = False) -> None:
-    import gymnasium as gym
-
-    import flutter_gym  # noqa: F401  (registers the env)
-    from flutter_gym.envs import PanelFlutterPullUpVectorEnv, make_sb3_vec_env
-
     n = 60 if quick else 290
     acts = np.random.default_rng(0).uniform(-1.0, 1.0, size=(n, 1)).astype(np.float32)
     print("== PanelFlutterPullUp-v0 rendering (rgb_array, 960 x 360) ==")

@@ -13,7 +13,7 @@ from gymnasium import spaces
 
 from ..params import coefficients
 from .config import EnvConfig, apply_preset
-from .core import RECORD_SPACING, BatchCore, episode_limit, start_state
+from .core import RECORD_SPACING, BatchCore, episode_limit, observation_bounds, start_state
 from .registration import requested_time_limit
 from .rendering import FrameRenderer, frame_title
 from .rewards import TERM_NAMES
@@ -402,6 +402,4 @@ class PanelFlutterPullUpEnv(gym.Env):
 
 
 def _bounds(core: BatchCore) -> tuple[np.ndarray, np.ndarray]:
-    from .core import observation_bounds
-
     return observation_bounds(core.cfg, core.k_state)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import sys
 
+import gymnasium
+
 __all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "register_envs", "requested_time_limit"]
 
 ENV_ID = "PanelFlutterPullUp-v0"
@@ -20,8 +22,6 @@ def register_envs() -> None:
     max_episode_steps=k)`` with k up to the episode length ends episodes earlier, a larger k
     is a ``ValueError``.
     """
-    import gymnasium
-
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
             ENV_ID,

@@ -19,6 +19,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from .core import RECORD_SPACING, check_parallel
+from .randomized import PanelFlutterPullUpRandomizedVectorEnv
 from .rendering import LaneVideo
 from .rewards import TERM_NAMES
 from .snapshot import EnvSnapshot
@@ -88,14 +89,11 @@ def _adapter_class() -> type:
                     f"make_sb3_vec_env: render_mode must be None or one of {self.metadata['render_modes']} "
                     f"(lane 0 is drawn), got {render_mode!r}"
                 )
-            if randomized:
-                from .randomized import PanelFlutterPullUpRandomizedVectorEnv as Lanes
-            else:
-                Lanes = PanelFlutterPullUpVectorEnv
+            lanes_cls = PanelFlutterPullUpRandomizedVectorEnv if randomized else PanelFlutterPullUpVectorEnv
             # the native vector env owns the lanes (kernel, starts, contexts, noise); this
             # adapter only changes the autoreset convention
             self.randomized = randomized
-            self.lanes = Lanes(int(num_envs), max_episode_steps=max_episode_steps, parallel=parallel, **env_kwargs)
+            self.lanes = lanes_cls(int(num_envs), max_episode_steps=max_episode_steps, parallel=parallel, **env_kwargs)
             self.cfg = self.lanes.cfg
             self.params = self.cfg.params
             self.render_mode = render_mode

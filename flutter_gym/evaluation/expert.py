@@ -24,10 +24,14 @@ through the env's own kernel (:func:`landing_by_phase`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
+
+from ..envs.config import EnvConfig
+from ..envs.core import attractor_samples, observation_map
+from .episodes import SMALL_LCO_THRESHOLD, run_episodes
 
 __all__ = ["PhaseTimedPullUp", "landing_by_phase"]
 
@@ -55,8 +59,6 @@ class PhaseTimedPullUp:
     arc_samples: int = field(init=False)
 
     def __post_init__(self) -> None:
-        from ..envs.core import attractor_samples, observation_map
-
         cfg = self.cfg
         if cfg.observation != "full":
             raise ValueError(f"PhaseTimedPullUp: needs observation='full', got {cfg.observation!r}")
@@ -109,15 +111,13 @@ class PhaseTimedPullUp:
         return np.where(start | flying, self.a_peak, self.a_level)
 
     def action_fn(self):
-        """``action_fn(obs, k, tau)`` for :func:`flutter_gym.evaluation.harness.run_episodes`."""
+        """``action_fn(obs, k, tau)`` for :func:`flutter_gym.evaluation.episodes.run_episodes`."""
         return lambda obs, k, tau: self.act(obs)
 
 
 def landing_by_phase(ctrl: PhaseTimedPullUp) -> np.ndarray:
     """Whether the trapezoid started at each sample of the large cycle (at once, through the
     env kernel) ends on the small cycle (the harness's criterion)."""
-    from .harness import SMALL_LCO_THRESHOLD, run_episodes
-
     x0 = ctrl.samples
     batch = run_episodes(lambda obs, k, tau: ctrl.act(obs, force_start=True), [0] * len(x0),
                          _task_kwargs(ctrl.cfg), x0=x0)
@@ -126,10 +126,6 @@ def landing_by_phase(ctrl: PhaseTimedPullUp) -> np.ndarray:
 
 def _task_kwargs(cfg: Any) -> dict[str, Any]:
     """The env kwargs that rebuild ``cfg`` (the fields that differ from the defaults)."""
-    from dataclasses import fields
-
-    from ..envs.config import EnvConfig
-
     default = EnvConfig()
     return {f.name: getattr(cfg, f.name) for f in fields(cfg) if getattr(cfg, f.name) != getattr(default, f.name)}
 

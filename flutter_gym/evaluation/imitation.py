@@ -22,6 +22,9 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from gymnasium.utils import seeding
+
+from ..envs.core import BatchCore, start_state
 
 __all__ = ["behaviour_clone", "expert_labels", "rollout_observations"]
 
@@ -41,10 +44,6 @@ def rollout_observations(cfg: Any, seeds: list[int], choose: Callable[[np.ndarra
     """Observations (episodes x steps, d) of episodes flown with ``choose(obs) -> indices``
     through the env's batch kernel; with ``flip`` > 0 that fraction of the flown actions is
     replaced by another index at random."""
-    from gymnasium.utils import seeding
-
-    from ..envs.core import BatchCore, start_state
-
     core = BatchCore(cfg, len(seeds))
     for i, s in enumerate(seeds):
         core.reset_lane(i, start_state(cfg, seeding.np_random(int(s))[0]))

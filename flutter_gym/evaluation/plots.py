@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .harness import SMALL_LCO_THRESHOLD, EpisodeBatch
+from .episodes import SMALL_LCO_THRESHOLD, EpisodeBatch
 
 __all__ = ["save_evaluation_plots", "typical_lane"]
 

@@ -17,22 +17,27 @@ breakdown of the tables).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.stats import trim_mean
 
+from ..analysis._common import pack_inputs, run_stats
+from ..analysis.lyapunov import run_tangent
+from ..envs.panel_env import parse_config
+from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
+from ..maneuvers import ScheduledPullUp
+from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE
+from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
+from .expert import PhaseTimedPullUp
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
-from .harness import (
-    LEVEL_TIME,
-    SMALL_LCO_THRESHOLD,
-    EpisodeRecorder,
-    LearnedPolicy,
-    _t_quantile,
-    chaotic_time_fraction,
-)
-from .scripted import ScriptedPolicy
+from .learned import LearnedPolicy
+from .mpc import NominalMPC
+from .scripted import FAMILIES, ScriptedPolicy, default_best_path, family_grid
 
 __all__ = [
     "CLASSES",
@@ -148,10 +153,6 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
                   level_time: float = LEVEL_TIME) -> tuple[np.ndarray, np.ndarray]:
     """Final class (index into :data:`CLASSES`, -1 for non-finite states) and amplitude of
     states ``x`` (B, 2N) flown back to level flight (module docstring)."""
-    from ..analysis._common import pack_inputs, run_stats
-    from ..analysis.lyapunov import run_tangent
-    from ..maneuvers import ScheduledPullUp
-
     if level_time < 25.0:
         raise ValueError(f"evaluate: level_time must be >= 25 tau for the final class, got {level_time!r}")
     b = x.shape[0]
@@ -187,8 +188,6 @@ def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[st
     """Fly one episode per seed with ``controller`` in a native randomized vector env
     (``classify=False`` skips the final classes and the fatigue damage: a grid search's
     criterion is the return)."""
-    from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv
-
     b = len(seeds)
     if venv is None:
         venv = PanelFlutterPullUpRandomizedVectorEnv(b, **dict(env_kwargs or {}))
@@ -218,8 +217,6 @@ def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[st
 
 def iqm(x: np.ndarray) -> float:
     """Interquartile mean (rliable's ``aggregate_iqm``: the mean of the middle 50 %)."""
-    from scipy.stats import trim_mean
-
     return float(trim_mean(np.asarray(x, dtype=float).ravel(), proportiontocut=0.25))
 
 
@@ -228,7 +225,7 @@ def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: Conte
     """One row of the randomized table; ``level`` is level flight on the same episodes."""
     k = len(ep.seeds)
     r = ep.returns
-    ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
+    ci = t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
     absw = np.nanmax(np.abs(ep.w), axis=1)
     chaotic = chaotic_time_fraction(ep.chaos, ep.t_step)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -274,10 +271,6 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
     """Every member of a scripted family's grid on ``n_seeds`` training episodes (contexts of
     seeds ``seed + i``, default ``GRID_SEED_BASE + i``); the best member has the highest mean
     task return. Returns ``{"family", "seeds", "best", "grid"}``."""
-    from ..envs.randomized import parse_randomized
-    from .scripted import family_grid
-    from .train import GRID_SEED_BASE
-
     _, cfg = parse_randomized(dict(env_kwargs or {}))
     members = family_grid(family, cfg)
     if not members:
@@ -341,9 +334,6 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
     """Rows of the randomized table (level flight first, then the scripted families' best
     members, the phase-timed demonstrator, the MPC with ``mpc=True``, the learned policies)
     and their episodes. Every row flies the same held-out episodes ``seed + i``."""
-    from ..envs.randomized import parse_randomized
-    from .train import HELDOUT_SEED_BASE
-
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"evaluate: episodes must be an int >= 1, got {episodes!r}")
     seed = HELDOUT_SEED_BASE if seed is None else seed
@@ -359,9 +349,6 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(p.name, "scripted", ep, level, {"family": p.family, "params": dict(p.params)}))
         eps[p.name] = ep
     if expert:
-        from ..envs.panel_env import parse_config
-        from .expert import PhaseTimedPullUp
-
         demo_task = {**task, "observation": "full"}
         name = "phase_timed (nominal model)"
         ctrl = FnController(name, "scripted", lambda: PhaseTimedPullUp(parse_config({})).action_fn())
@@ -369,8 +356,6 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(name, "scripted", ep, level, {"family": "phase_timed"}))
         eps[name] = ep
     if mpc:
-        from .mpc import NominalMPC
-
         ctrl = NominalMPC(cfg)
         ep = run_randomized(ctrl, seeds, {**task, "observation": "full"}, level_time)
         rows.append(summarize_randomized(ctrl.name, "scripted", ep, level, {"family": "mpc", **ctrl.describe()}))
@@ -386,11 +371,6 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
 
 def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPolicy]:
     """The best member of every family from the randomized grid search (run ``run``)."""
-    import json
-    from pathlib import Path
-
-    from .scripted import FAMILIES, default_best_path
-
     path = Path(path) if path is not None else default_best_path().parent / "randomized.json"
     if not path.is_file():
         raise ValueError(f"evaluate: {str(path)!r} does not exist; run `python agents/grid_search_randomized.py`")

@@ -14,12 +14,20 @@ Every point flies the same held-out episodes. Rows: ``{"policy", "task", "param"
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .harness import SMALL_LCO_THRESHOLD, LearnedPolicy, run_episodes
+from ..envs.core import observation_map
+from ..envs.panel_env import parse_config
+from ..params import PanelParams
+from ..paths import HELDOUT_SEED_BASE
+from .episodes import SMALL_LCO_THRESHOLD, run_episodes
+from .learned import LearnedPolicy
+from .randomized import LearnedController, policy_task_kwargs, run_randomized
 
 __all__ = ["LAM_SCALES", "NOISE_LEVELS", "robustness_rows", "save_robustness_plot"]
 
@@ -41,15 +49,9 @@ def _noisy(fn: Any, k_state: int, level: float, seeds: list[int]) -> Any:
 
 
 def _nominal_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[int]) -> dict[str, Any]:
-    from ..envs.core import observation_map
-    from ..envs.panel_env import parse_config
-    from ..params import PanelParams
-
     kw = dict(pol.env_kwargs)
     base = kw.pop("params", PanelParams(lam=150.0, rx=-3.0 * math.pi**2))
     if param == "lam":
-        import dataclasses
-
         kw["params"] = dataclasses.replace(base, lam=base.lam * scale)
         fn = pol.action_fn()
     else:
@@ -63,8 +65,6 @@ def _nominal_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[int])
 
 
 def _randomized_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[int]) -> dict[str, Any]:
-    from .randomized import LearnedController, policy_task_kwargs, run_randomized
-
     task = {"lam_scale": scale} if param == "lam" else {"sensor_noise": scale}
     ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol))
     return {"mean_return": float(np.mean(ep.returns)), "small_lco_fraction": float(np.mean(ep.final_class == 1)),
@@ -75,8 +75,6 @@ def robustness_rows(policies: list[LearnedPolicy], episodes: int = 20, seed: int
                     lam_scales: tuple[float, ...] = LAM_SCALES, noise_levels: tuple[float, ...] = NOISE_LEVELS,
                     log: Any = None) -> list[dict[str, Any]]:
     """Every policy at every ``lam`` scale and noise level on the same held-out episodes."""
-    from .train import HELDOUT_SEED_BASE
-
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"robustness: episodes must be an int >= 1, got {episodes!r}")
     seeds = [(HELDOUT_SEED_BASE if seed is None else seed) + i for i in range(episodes)]
@@ -100,8 +98,6 @@ def save_robustness_plot(rows: list[dict[str, Any]], path: str) -> str:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
-    from pathlib import Path
-
     import matplotlib.pyplot as plt
 
     names = list(dict.fromkeys(r["policy"] for r in rows))

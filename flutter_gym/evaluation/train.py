@@ -15,15 +15,17 @@ checkpoint (exit code 128 + signal). ``--ship NAME`` copies the best model and i
 VecNormalize into ``--ship-dir`` (default: ``flutter_gym/data/policies/`` of a source checkout;
 an installed package is never written to) and records it in ``manifest.json``.
 
-Seeds: training lanes are seeded ``seed + i`` (i < n_envs), the EvalCallback's lanes
-``EVAL_SEED_BASE + i``; ``flutter-gym evaluate`` uses ``HELDOUT_SEED_BASE + i`` and the scripted
-grid search ``GRID_SEED_BASE + i``: four disjoint ranges.
+Seeds (:mod:`flutter_gym.paths`): training lanes are seeded ``seed + i`` (i < n_envs), the
+EvalCallback's lanes ``EVAL_SEED_BASE + i``; ``flutter-gym evaluate`` uses
+``HELDOUT_SEED_BASE + i`` and the scripted grid search ``GRID_SEED_BASE + i``: four disjoint
+ranges.
 """
 
 from __future__ import annotations
 
 import ast
 import json
+import logging
 import os
 import re
 import shlex
@@ -36,24 +38,25 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+import numpy as np
 
-__all__ = [
-    "ALGOS",
-    "EVAL_SEED_BASE",
-    "GRID_SEED_BASE",
-    "HELDOUT_SEED_BASE",
-    "load_hyperparams",
-    "train",
-]
+from ..envs import make_sb3_vec_env
+from ..envs.panel_env import parse_config
+from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
+from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+from .expert import PhaseTimedPullUp
+from .imitation import behaviour_clone
+from .wrappers import VEC_WRAPPERS, DiscreteActionsVecEnv, check_action_values
+
+__all__ = ["ALGOS", "ENV_IDS", "load_hyperparams", "ship_policy", "split_hyperparams", "train"]
+
+logger = logging.getLogger(__name__)
 
 #: SB3 algorithms offered by ``flutter-gym train`` (name -> SB3 class name).
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "recurrent_ppo": "RecurrentPPO"}
 #: Algorithms that live in sb3-contrib rather than SB3.
 CONTRIB_ALGOS = ("RecurrentPPO",)
 
-ENV_ID = "PanelFlutterPullUp-v0"
-RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
 ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID)
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
              "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
@@ -157,7 +160,6 @@ def split_hyperparams(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any
 def _action_noise(run: dict[str, Any]):
     if "noise_type" not in run:
         return None
-    import numpy as np
     from stable_baselines3.common.noise import (
         NormalActionNoise,
         OrnsteinUhlenbeckActionNoise,
@@ -175,8 +177,6 @@ def _action_noise(run: dict[str, Any]):
 def _vec_wrappers(spec: Any) -> list[tuple[Any, dict[str, Any]]]:
     """RL Zoo's ``env_wrapper`` (a name, or a list of names / {name: kwargs}) -> the VecEnv
     forms of :data:`flutter_gym.evaluation.wrappers.VEC_WRAPPERS`."""
-    from .wrappers import VEC_WRAPPERS
-
     if spec is None:
         return []
     items = spec if isinstance(spec, list) else [spec]
@@ -277,8 +277,6 @@ def _save_state(out: Path, state: dict[str, Any]) -> None:
 def _restore_eval_history(eval_cb: Any, out: Path, steps: int, state: dict[str, Any]) -> None:
     """The EvalCallback's history up to ``steps`` (evaluations.npz) and its best score (the
     one ``best_model.zip`` holds; from ``train_state.json``, else the history's best)."""
-    import numpy as np
-
     path = out / "eval" / "evaluations.npz"
     if path.is_file():
         try:
@@ -318,10 +316,6 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
 
-    from ..envs.panel_env import parse_config
-    from .expert import PhaseTimedPullUp
-    from .imitation import behaviour_clone
-
     cfg = parse_config(dict(env_kwargs))
     expert = PhaseTimedPullUp(cfg, **{k: v for k, v in spec.items() if k != "name"})
     episodes = int(bc.get("episodes", 256))
@@ -334,7 +328,7 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     t0 = time.perf_counter()
     rec = behaviour_clone(model, expert, cfg, values, list(range(first, first + need)), episodes=episodes,
                           dagger_rounds=rounds, epochs=int(bc.get("epochs", 20)), seed=seed,
-                          log=lambda m: print(f"flutter-gym train: {m}", flush=True))
+                          log=lambda m: logger.info("train: %s", m))
     venv = model.get_vec_normalize_env()
     if venv is not None:
         venv.training = False  # PPO trains on with the statistics the clone was fitted with
@@ -346,8 +340,8 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     eval_cb.best_mean_reward = float(mean)
     rec.update(seconds=time.perf_counter() - t0, eval_mean_return=float(mean),
                expert_arc_samples=int(expert.arc_samples), seeds=[first, first + need - 1])
-    print(f"flutter-gym train: cloned {spec['name']} in {rec['seconds']:.0f} s; eval return {mean:.2f} "
-          f"(saved as the first best model)", flush=True)
+    logger.info(f"train: cloned {spec['name']} in {rec['seconds']:.0f} s; eval return {mean:.2f} "
+          f"(saved as the first best model)")
     return rec
 
 
@@ -386,7 +380,6 @@ def train(
         from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
     except ImportError as exc:  # pragma: no cover
         raise ImportError("flutter-gym train needs the 'train' extra: pip install 'flutter_gym[train]'") from exc
-    from ..envs import make_sb3_vec_env
 
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"train: seed must be an int >= 0, got {seed!r}")
@@ -407,14 +400,12 @@ def train(
     ckpt_dir = out / "checkpoints"
     torch.set_num_threads(max(1, int(threads)))
     set_random_seed(seed)
-    print(f"flutter-gym train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={out}", flush=True)
+    logger.info(f"train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={out}")
 
     shaping = _vec_wrappers(run_cfg.get("env_wrapper"))
     wrappers: list[tuple[Any, dict[str, Any]]] = []  # wrappers that change the actions, not the reward
     values = None
     if run_cfg.get("action_values") is not None:
-        from .wrappers import DiscreteActionsVecEnv, check_action_values
-
         values = check_action_values(run_cfg["action_values"])
         if algo != "ppo":
             raise ValueError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
@@ -449,7 +440,7 @@ def train(
         cls = getattr(sb3, ALGOS[algo])
     candidates = _checkpoints(ckpt_dir) if resume else []
     if resume and not candidates:
-        print(f"flutter-gym train: --resume: no checkpoint in {ckpt_dir}, starting fresh", flush=True)
+        logger.info(f"train: --resume: no checkpoint in {ckpt_dir}, starting fresh")
     base_env = env
     if norm is not False:
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
@@ -473,15 +464,15 @@ def train(
         except Exception as exc:
             msg = f"train: --resume: checkpoint {ck} is damaged ({type(exc).__name__}: {exc}); trying the previous one"
             warnings.warn(msg, stacklevel=2)
-            print(f"flutter-gym {msg}", flush=True)
+            logger.warning(msg)
             model = None
             continue
         latest = (ck, steps)
-        print(f"flutter-gym train: resumed from {ck} ({model.num_timesteps} steps)", flush=True)
+        logger.info(f"train: resumed from {ck} ({model.num_timesteps} steps)")
         break
     if model is None:
         if resume and candidates:
-            print("flutter-gym train: --resume: no loadable checkpoint, starting fresh", flush=True)
+            logger.info("train: --resume: no loadable checkpoint, starting fresh")
         env = base_env if norm is False else VecNormalize(base_env, gamma=gamma, **norm)
         model = cls(env=env, seed=seed, tensorboard_log=str(out / "tb"), device="cpu", verbose=verbose, **model_kwargs)
     state = _load_state(out) if latest is not None else {}
@@ -544,7 +535,7 @@ def train(
     interrupted = signal.Signals(stop[0]).name if stop else None
     if interrupted:
         ck = _save_checkpoint(model, ckpt_dir)
-        print(f"flutter-gym train: {interrupted}: saved {ck} ({model.num_timesteps} steps)", flush=True)
+        logger.info(f"train: {interrupted}: saved {ck} ({model.num_timesteps} steps)")
     else:
         _atomic_write(out / "model.zip", lambda t: _save_zip(model, t))
         if model.get_vec_normalize_env() is not None:
@@ -573,7 +564,6 @@ def train(
         "behaviour_cloning": bc_record,
     }
     if eval_cb.evaluations_timesteps:  # the whole curve, across resumes
-        import numpy as np
 
         record["eval_curve"] = {"timesteps": [int(t) for t in eval_cb.evaluations_timesteps],
                                 "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64)))
@@ -581,11 +571,11 @@ def train(
         record["best_mean_return"] = float(eval_cb.best_mean_reward)
     _atomic_write(out / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
     if interrupted:
-        print(f"flutter-gym train: stopped by {interrupted} after {model.num_timesteps} steps; "
-              "continue with --resume", flush=True)
+        logger.info(f"train: stopped by {interrupted} after {model.num_timesteps} steps; "
+              "continue with --resume")
         return record
-    print(f"flutter-gym train: done, {model.num_timesteps} steps in {wall:.0f} s; saved "
-          f"{out / 'model.zip'}", flush=True)
+    logger.info(f"train: done, {model.num_timesteps} steps in {wall:.0f} s; saved "
+          f"{out / 'model.zip'}")
     if ship:
         ship_policy(out, ship, record, ship_to)
     return record
@@ -634,47 +624,5 @@ def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies
         **({"expert": record["expert"]} if record.get("expert") else {}),
     })
     manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
-    print(f"flutter-gym train: shipped {dest / (name + '.zip')} (manifest {manifest_path})", flush=True)
+    logger.info(f"train: shipped {dest / (name + '.zip')} (manifest {manifest_path})")
     return dest / f"{name}.zip"
-
-
-def add_train_parser(subparsers: Any) -> None:
-    """Register ``flutter-gym train``."""
-    p = subparsers.add_parser("train", help="train an SB3 agent (ppo/sac/td3) on PanelFlutterPullUp-v0")
-    p.add_argument("--algo", choices=sorted(ALGOS), default="ppo")
-    p.add_argument("--seed", type=int, default=0, help="training seed, printed and saved (default %(default)s)")
-    p.add_argument("--hyperparams", type=str, default=None,
-                   help="RL-Zoo yml file, or the name of a shipped one (e.g. ppo_expert; default {algo})")
-    p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the yml")
-    p.add_argument("--n-envs", type=int, default=None, help="override n_envs of the yml")
-    p.add_argument("--out", type=str, default=None, help="run directory (default ./runs/{algo}_s{seed})")
-    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in the run directory")
-    p.add_argument("--eval-freq", type=int, default=100_000, help="env steps between evaluations")
-    p.add_argument("--eval-episodes", type=int, default=32)
-    p.add_argument("--checkpoint-freq", type=int, default=250_000)
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    p.add_argument("--no-progress-bar", action="store_true")
-    p.add_argument("--ship", type=str, default=None, metavar="NAME",
-                   help="copy the best model to NAME.zip in --ship-dir and update its manifest.json")
-    p.add_argument("--ship-dir", type=str, default=None, metavar="DIR",
-                   help="directory of --ship (default: flutter_gym/data/policies of a source checkout; "
-                        "required for an installed package); evaluate it with --policy-dir DIR")
-    p.add_argument("--json", action="store_true", help="print the run record as JSON")
-    p.set_defaults(func=_cmd_train)
-
-
-def _cmd_train(args: Any) -> int:
-    import contextlib
-
-    with contextlib.redirect_stdout(sys.stderr):  # status lines, SB3 logs and the progress bar
-        rec = train(args.algo, seed=args.seed, hyperparams=args.hyperparams, out=args.out, timesteps=args.timesteps,
-                    n_envs=args.n_envs, resume=args.resume, eval_freq=args.eval_freq,
-                    eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                    progress_bar=not args.no_progress_bar, threads=args.threads, ship=args.ship,
-                    ship_dir=args.ship_dir)
-    if args.json:
-        print(json.dumps({k: v for k, v in rec.items() if k != "eval_curve"}, indent=2, default=str))
-    if rec.get("interrupted"):
-        return 128 + signal.Signals[rec["interrupted"]].value
-    return 0
-

@@ -26,6 +26,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 __all__ = ["VEC_WRAPPERS", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper",
            "check_action_values"]
@@ -82,7 +83,6 @@ def DiscreteActionsVecEnv(venv: Any, values: Any):
     demonstrator holds (:mod:`flutter_gym.evaluation.expert`)."""
     vals = check_action_values(values)
     if _Lazy.discrete is None:
-        from gymnasium import spaces
         from stable_baselines3.common.vec_env import VecEnvWrapper
 
         class _DiscreteActionsVecEnv(VecEnvWrapper):

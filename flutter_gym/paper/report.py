@@ -10,6 +10,8 @@ import json
 import sys
 from pathlib import Path
 
+from ..paths import source_checkout
+
 LAM_C_ORDER = ["P0_n1", "P0_n3", "P30_n3", "P60_n3", "P60_n1", "P60_n2", "Rx1.5_n1", "Rx1.5_n2", "Rx1.5_n3"]
 
 
@@ -376,8 +378,6 @@ decides the outcome (Fig. 10c), as the paper expected near basin boundaries.
 def _appended_sections() -> str:
     """Sections rendered by other scripts, appended to the report of a source checkout:
     ``scripts/paper/continuation_section.md`` (written by ``scripts/paper/continuation.py``)."""
-    from ..paths import source_checkout
-
     root = source_checkout()
     extra = None if root is None else root / "scripts" / "paper" / "continuation_section.md"
     return extra.read_text() if extra is not None and extra.is_file() else ""

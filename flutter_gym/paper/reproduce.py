@@ -33,9 +33,11 @@ import multiprocessing
 import os
 import sys
 import time
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
+import numba
 import numpy as np
 
 import flutter_gym as fg
@@ -49,7 +51,7 @@ from flutter_gym.analysis import (
     power_spectrum,
 )
 from flutter_gym.analysis.classify import KINDS
-from flutter_gym.paper import add_arguments, output_dir
+from flutter_gym.paper import add_arguments, output_dir, report
 from flutter_gym.paths import PAPER_OUT_DIR
 from flutter_gym.simulate import default_initial_state
 
@@ -81,8 +83,6 @@ _POOL: cf.ProcessPoolExecutor | None = None
 
 
 def _init_worker() -> None:
-    import numba
-
     numba.set_num_threads(1)
 
 
@@ -748,7 +748,6 @@ def extra(res: dict) -> None:
     res["damping"] = {"paper": fg.flutter_boundary(p),
                       "high_mach": fg.flutter_boundary(replace(p, damping="high_mach")),
                       "factor_printed": (p.mach**2 - 2.0) / (p.mach**2 - 1.0)}
-    import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -799,8 +798,6 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_report and missing:
         print(f"  REPORT.md not rendered: {RESULTS} lacks figures {missing} (run them into this directory)")
     elif not args.no_report:
-        from flutter_gym.paper import report
-
         (OUT / "REPORT.md").write_text(report.render(json.loads(RESULTS.read_text())))
         print("  wrote REPORT.md")
     if _POOL is not None:

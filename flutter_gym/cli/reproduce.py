@@ -15,9 +15,9 @@ import sys
 import time
 from pathlib import Path
 
-from .paper import FIGURES, add_arguments, output_dir
+from ..paper import FIGURES, add_arguments, output_dir
 
-__all__ = ["FIGURES", "add_reproduce_parser", "reproduce_command"]
+__all__ = ["add_parser", "reproduce_command", "run"]
 
 
 def reproduce_command(args: argparse.Namespace) -> list[str]:
@@ -34,7 +34,8 @@ def reproduce_command(args: argparse.Namespace) -> list[str]:
     return cmd
 
 
-def _cmd_reproduce(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``flutter-gym reproduce``."""
     out = output_dir(args.out, args.update_report)  # ValueError (installed package) before the run
     started = time.time()
     rc = subprocess.call(reproduce_command(args), stdout=sys.stderr if args.json else None)
@@ -50,10 +51,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return rc
 
 
-def add_reproduce_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Register ``reproduce [--figure N] [--no-report] [--out DIR | --update-report] [--json]``."""
     ap = subparsers.add_parser("reproduce", help="regenerate the paper's Figs. 2-10 and their report (./out/paper)")
     add_arguments(ap)
     ap.add_argument("--json", action="store_true", help="print one JSON document (the run's log goes to stderr)")
-    ap.set_defaults(func=_cmd_reproduce)
+    ap.set_defaults(func=run)
     return ap

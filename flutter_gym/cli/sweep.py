@@ -1,6 +1,6 @@
-"""``flutter-gym sweep``: bifurcation diagrams, Lyapunov / class maps and basin maps.
+"""``flutter-gym sweep``: bifurcation diagrams, Lyapunov / class maps, basin maps and continuation.
 
-Registered by :func:`add_sweep_parser` (called from :mod:`flutter_gym.cli`). Examples::
+Examples::
 
     flutter-gym sweep bifurcation --lam-min 300 --lam-max 450 --lam-num 31 --json
     flutter-gym sweep lle-map --rx-over-pi2 -3 --lam-min 120 --lam-max 180 --lam-num 13 \\
@@ -21,15 +21,18 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import plotting
+from ..analysis.branch_plots import overlay_branches, plot_branches
+from ..analysis.continuation import continue_orbits
+from ..analysis.orbits import periodic_orbit
+from ..analysis.sweeps import basin_map, bifurcation, class_map, lle_map
 from ..maneuvers import ConstantPullUp
-from .sweeps import basin_map, bifurcation, class_map, lle_map
+from .common import add_params_arguments, json_safe, params_from_args
 
-__all__ = ["add_sweep_parser", "run_sweep"]
+__all__ = ["add_parser", "run_continuation", "run_sweep"]
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    from ..cli import add_params_arguments
-
     add_params_arguments(p)
     g = p.add_argument_group("integration, execution and output")
     g.add_argument("--t-transient", type=float, default=None, help="discarded time (default per sweep)")
@@ -60,8 +63,8 @@ def _n_range(p: argparse.ArgumentParser) -> None:
     g.add_argument("--n-num", type=int, default=11)
 
 
-def add_sweep_parser(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``sweep {bifurcation,lle-map,class-map,basin}`` on ``subparsers``."""
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``flutter-gym sweep {bifurcation,lle-map,class-map,basin,continuation}``."""
     sweep = subparsers.add_parser("sweep", help="bifurcation diagrams, Lyapunov/class maps, basin maps")
     kinds = sweep.add_subparsers(dest="sweep", required=True)
     b = kinds.add_parser("bifurcation", help="max/min w/h vs lam (paper Figs. 2, 5-7, 9)")
@@ -98,24 +101,8 @@ def _grid(lo: float, hi: float, num: int, what: str) -> np.ndarray:
     return np.linspace(lo, hi, num)
 
 
-def _jsonable(obj: object) -> object:
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (np.floating, float)):
-        return None if not np.isfinite(obj) else float(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
-
-
 def run_sweep(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym sweep ...``."""
-    from ..cli import params_from_args
-
     params = params_from_args(args)
     kw: dict = dict(dt=args.dt, checkpoint_dir=args.checkpoint_dir, progress=False if args.no_progress else None)
     for name in ("t_transient", "t_measure", "chunk_size"):
@@ -172,12 +159,10 @@ def run_sweep(args: argparse.Namespace) -> int:
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         np.savez(args.out, **arrays, params=np.array(json.dumps(asdict(params))),
-                 settings=np.array(json.dumps(_jsonable({k: v for k, v in summary.items() if k in
+                 settings=np.array(json.dumps(json_safe({k: v for k, v in summary.items() if k in
                                                          ("sweep", "t_transient", "t_measure")}))))
         summary["out"] = args.out
     if args.plot:
-        from .. import plotting
-
         if args.sweep == "bifurcation":
             fig = plotting.plot_bifurcation(res)
         elif args.sweep == "lle-map":
@@ -190,7 +175,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         fig.savefig(args.plot, dpi=120)
         summary["plot"] = args.plot
     if args.json:
-        json.dump(_jsonable(summary), sys.stdout)
+        json.dump(json_safe(summary), sys.stdout)
         print()
     else:
         print(f"sweep {args.sweep}: {res.run.n_chunks} chunks ({len(res.run.computed)} computed, "
@@ -209,8 +194,6 @@ def run_sweep(args: argparse.Namespace) -> int:
 
 
 def _add_continuation_parser(kinds: argparse._SubParsersAction) -> None:
-    from ..cli import add_params_arguments
-
     c = kinds.add_parser("continuation", help="a branch of periodic orbits (Floquet stability, folds, "
                                               "period doublings, torus bifurcations)")
     add_params_arguments(c)
@@ -239,10 +222,6 @@ def _add_continuation_parser(kinds: argparse._SubParsersAction) -> None:
 
 def run_continuation(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym sweep continuation``."""
-    from ..cli import params_from_args
-    from .continuation import continue_orbits
-    from .orbits import periodic_orbit
-
     params = params_from_args(args)
     if args.from_hopf:
         orbit = None
@@ -258,11 +237,9 @@ def run_continuation(args: argparse.Namespace) -> int:
         np.savez(args.out, values=branch.values, x0=branch.x0, period=branch.period, amplitude=branch.amplitude,
                  w_min=branch.w_min, w_max=branch.w_max, stable=branch.stable, floquet=branch.floquet,
                  params=np.array(json.dumps(asdict(params))),
-                 bifurcations=np.array(json.dumps(_jsonable([list(b) for b in branch.bifurcations]))))
+                 bifurcations=np.array(json.dumps(json_safe([list(b) for b in branch.bifurcations]))))
         summary["out"] = args.out
     if args.plot:
-        from .branch_plots import overlay_branches, plot_branches
-
         if args.parameter == "lam" and args.overlay_num > 0:
             lo, hi = float(branch.values.min()), float(branch.values.max())
             res = bifurcation(params, lam=np.linspace(lo, hi, args.overlay_num), load_factor=args.load_factor,
@@ -273,7 +250,7 @@ def run_continuation(args: argparse.Namespace) -> int:
         fig.savefig(args.plot, dpi=120)
         summary["plot"] = args.plot
     if args.json:
-        json.dump(_jsonable(summary), sys.stdout)
+        json.dump(json_safe(summary), sys.stdout)
         print()
     else:
         print(f"sweep continuation in {args.parameter}: {len(branch)} points, "
