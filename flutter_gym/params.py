@@ -12,14 +12,13 @@ equilibria, flutter boundary, environments -- takes it from :func:`coefficients`
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import numpy as np
 
-from .validation import real
+from .validation import integer, real
 
 __all__ = [
     "DAMPING_CONVENTIONS",
@@ -80,12 +79,7 @@ class PanelParams:
     damping: str = "paper"
 
     def __post_init__(self) -> None:
-        n = self.n_modes
-        if isinstance(n, bool) or not isinstance(n, numbers.Integral):
-            raise TypeError(f"PanelParams.n_modes must be an int, got {n!r}")
-        if not 1 <= int(n) <= MAX_MODES:
-            raise ValueError(f"PanelParams.n_modes must be in 1..{MAX_MODES}, got {n!r}")
-        object.__setattr__(self, "n_modes", int(n))
+        object.__setattr__(self, "n_modes", integer("PanelParams.n_modes", self.n_modes, 1, MAX_MODES, type_error=True))
         for f in fields(self):
             if f.name in ("n_modes", "damping"):
                 continue

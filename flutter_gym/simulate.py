@@ -7,7 +7,6 @@ kernel for a single trajectory, one batched (parallel, vectorised) kernel for ma
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,7 +17,7 @@ import numpy as np
 from . import kernels
 from .maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from .params import PanelParams, coefficients
-from .validation import positive
+from .validation import finite, positive
 
 __all__ = [
     "DivergenceWarning",
@@ -134,9 +133,8 @@ def simulate(
     plist = _as_list(params, PanelParams, "params")
     mlist = _as_list(maneuver if maneuver is not None else ConstantPullUp(1.0), Maneuver, "maneuver")
     dt = positive("simulate: dt", dt)
-    if isinstance(t_start, bool) or not isinstance(t_start, numbers.Real) or not math.isfinite(t_start):
-        raise ValueError(f"simulate: t_start must be a finite number, got {t_start!r}")
-    if isinstance(t_end, bool) or not isinstance(t_end, numbers.Real) or not math.isfinite(t_end) or t_end <= t_start:
+    t_start = finite("simulate: t_start", t_start)
+    if finite("simulate: t_end", t_end) <= t_start:
         raise ValueError(f"simulate: t_end must be a finite number > t_start={t_start!r}, got {t_end!r}")
     nsteps = max(1, math.ceil((t_end - t_start) / dt - 1e-9))
     if record_dt is None:

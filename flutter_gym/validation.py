@@ -1,29 +1,80 @@
-"""Checks of user input shared by every public function: clear errors naming the value."""
+"""Checks of user input shared by every public function: clear errors naming the value.
+
+One helper per kind of check; ``what`` names the argument in the message (e.g.
+``"PanelParams.lam"`` or ``"evaluate: episodes"``), and the message says what is allowed.
+"""
 
 from __future__ import annotations
 
 import math
 import numbers
 
-__all__ = ["positive", "real"]
+import numpy as np
+
+__all__ = ["finite", "flag", "integer", "positive", "real"]
+
+
+def _as_float(value: object) -> float | None:
+    """``float(value)`` for a real number (bools excluded), else None."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return None
+    return float(value)
 
 
 def real(what: str, value: object) -> float:
     """``value`` as a finite float; TypeError if it is not a real number, ValueError if it
-    is not finite. ``what`` names the argument in the message (e.g. ``"PanelParams.lam"``)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    is not finite."""
+    out = _as_float(value)
+    if out is None:
         raise TypeError(f"{what} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
+    if not math.isfinite(out):
         raise ValueError(f"{what} must be finite, got {value!r}")
-    return value
+    return out
 
 
-def positive(what: str, value: object, allow_zero: bool = False) -> float:
-    """``value`` as a finite float > 0 (>= 0 with ``allow_zero``), else ValueError."""
-    ok = not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value)
-    if ok:
-        ok = value >= 0 if allow_zero else value > 0
-    if not ok:
-        raise ValueError(f"{what} must be a finite number {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return float(value)
+def finite(what: str, value: object) -> float:
+    """``value`` as a finite float, else ValueError ("must be a finite number")."""
+    out = _as_float(value)
+    if out is None or not math.isfinite(out):
+        raise ValueError(f"{what} must be a finite number, got {value!r}")
+    return out
+
+
+def positive(what: str, value: object, allow_zero: bool = False, allowed: str | None = None) -> float:
+    """``value`` as a finite float > 0 (>= 0 with ``allow_zero``), else ValueError.
+    ``allowed`` replaces the message's "a finite number > 0"."""
+    out = _as_float(value)
+    if out is None or not math.isfinite(out) or not (out >= 0.0 if allow_zero else out > 0.0):
+        allowed = allowed or f"a finite number {'>= 0' if allow_zero else '> 0'}"
+        raise ValueError(f"{what} must be {allowed}, got {value!r}")
+    return out
+
+
+def integer(what: str, value: object, minimum: int | None = None, maximum: int | None = None,
+            allowed: str | None = None, type_error: bool = False) -> int:
+    """``value`` as an int (numpy integers too, bools refused) in ``minimum..maximum`` (either
+    bound optional), else ValueError ("must be an int >= 1", "an int in 0..5"); with
+    ``type_error`` a value that is no int at all is a TypeError (as :func:`real` does).
+    ``allowed`` replaces the message's description of the allowed values."""
+    n = int(value) if not isinstance(value, bool) and isinstance(value, numbers.Integral) else None
+    if n is None and type_error:
+        raise TypeError(f"{what} must be an int, got {value!r}")
+    if n is None or (minimum is not None and n < minimum) or (maximum is not None and n > maximum):
+        if allowed is None:
+            if minimum is not None and maximum is not None:
+                allowed = f"an int in {minimum}..{maximum}"
+            elif minimum is not None:
+                allowed = f"an int >= {minimum}"
+            elif maximum is not None:
+                allowed = f"an int <= {maximum}"
+            else:
+                allowed = "an int"
+        raise ValueError(f"{what} must be {allowed}, got {value!r}")
+    return n
+
+
+def flag(what: str, value: object) -> bool:
+    """``value`` as a bool if it is True or False (numpy's too), else ValueError."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{what} must be True or False, got {value!r}")
+    return bool(value)

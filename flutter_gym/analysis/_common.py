@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -12,7 +11,7 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from ..params import PanelParams, coefficients
 from ..simulate import default_initial_state, max_stable_dt
-from ..validation import positive
+from ..validation import finite, positive
 
 __all__ = ["KernelInputs", "Stats", "check_positive", "pack_inputs", "run_stats", "steps_of"]
 
@@ -56,9 +55,7 @@ def pack_inputs(
     t_end: float,
 ) -> KernelInputs:
     """Validate and pack B (params, maneuver, x0) triples; checks RK4 stability of ``dt``."""
-    for name, value in (("t_start", t_start), ("t_end", t_end)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-            raise ValueError(f"{owner}: {name} must be a finite number, got {value!r}")
+    t_start, t_end = finite(f"{owner}: t_start", t_start), finite(f"{owner}: t_end", t_end)
     plist = list(params)
     mlist = [ConstantPullUp(1.0) if m is None else m for m in maneuvers]
     for p in plist:

@@ -33,6 +33,7 @@ from scipy.cluster.hierarchy import fcluster, linkage
 
 from ..maneuvers import Maneuver
 from ..params import PanelParams, coefficients
+from ..validation import integer
 from ._common import Stats, check_positive, pack_inputs, run_stats, steps_of
 from .lyapunov import run_tangent
 
@@ -167,8 +168,7 @@ def classify(
     every = steps_of(owner, "renorm_dt", renorm_dt, dt)
     n_tr = steps_of(owner, "t_transient", t_transient, dt, every, allow_zero=True)
     n_me = steps_of(owner, "t_measure", t_measure, dt, every)
-    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 2:
-        raise ValueError(f"{owner}: max_points must be an int >= 2, got {max_points!r}")
+    max_points = integer(f"{owner}: max_points", max_points, minimum=2)
     inp = pack_inputs(owner, [params], [maneuver], x0, dt, t_start, t_start + (n_tr + n_me) * dt)
     n = params.n_modes
     stats = run_stats(inp, t_start, dt, n_tr, n_me, section=n, max_points=max_points)

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..maneuvers import ConstantPullUp
 from ..params import PanelParams
+from ..validation import integer
 from ._common import pack_inputs, run_stats
 from .classify import classify_arrays
 from .lyapunov import run_tangent
@@ -47,8 +48,7 @@ def response_class_map(low: np.ndarray, high: np.ndarray, draws: int = 512, seed
                        load_factor: float = 1.0, base: PanelParams | None = None, t_transient: float = 200.0,
                        t_measure: float = 100.0, dt: float = 1e-3) -> ClassMapResult:
     """Classes of ``draws`` contexts drawn uniformly from [low, high] (module docstring)."""
-    if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
-        raise ValueError(f"response_class_map: draws must be an int >= 1, got {draws!r}")
+    draws = integer("response_class_map: draws", draws, minimum=1)
     low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     if low.shape != (3,) or high.shape != (3,) or np.any(low > high) or not np.all(np.isfinite(low + high)):
         raise ValueError(f"response_class_map: low/high must be finite (lam, rx_over_pi2, pressure) with "

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -34,6 +33,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..params import PanelParams, coefficients
+from ..validation import finite, integer, positive
 from ._common import arclength_tangent
 from .equilibria import _check_load_factor, _check_params, equilibria
 from .flutter import flutter_boundary
@@ -353,13 +353,6 @@ def _hopf_start(problem: _Problem, amplitude: float) -> tuple[_Point, np.ndarray
 # --------------------------------------------------------------------------------------
 
 
-def _check_real(owner: str, name: str, value: object, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or (
-            positive and value <= 0):
-        raise ValueError(f"{owner}: {name} must be a finite number{' > 0' if positive else ''}, got {value!r}")
-    return float(value)
-
-
 def continue_orbits(
     params: PanelParams,
     orbit: Orbit | None = None,
@@ -410,14 +403,13 @@ def continue_orbits(
     load_factor = _check_load_factor(load_factor)
     if parameter not in PARAMETERS:
         raise ValueError(f"{owner}: parameter must be one of {tuple(PARAMETERS)}, got {parameter!r}")
-    ds = _check_real(owner, "ds", ds, positive=True)
-    ds_max = max(_check_real(owner, "ds_max", ds_max, positive=True), ds)
-    ds_min = _check_real(owner, "ds_min", ds_min, positive=True)
-    dt = _check_real(owner, "dt", dt, positive=True)
+    ds = positive(f"{owner}: ds", ds)
+    ds_max = max(positive(f"{owner}: ds_max", ds_max), ds)
+    ds_min = positive(f"{owner}: ds_min", ds_min)
+    dt = positive(f"{owner}: dt", dt)
     if stop is not None:
-        stop = _check_real(owner, "stop", stop)
-    if isinstance(max_points, bool) or not isinstance(max_points, numbers.Integral) or max_points < 2:
-        raise ValueError(f"{owner}: max_points must be an int >= 2, got {max_points!r}")
+        stop = finite(f"{owner}: stop", stop)
+    max_points = integer(f"{owner}: max_points", max_points, minimum=2)
     if direction not in (None, 1, -1):
         raise ValueError(f"{owner}: direction must be +1, -1 or None, got {direction!r}")
     problem = _Problem(params, load_factor, parameter, dt)
@@ -427,7 +419,7 @@ def continue_orbits(
     if from_hopf:
         if orbit is not None:
             raise ValueError(f"{owner}: pass orbit=None with from_hopf=True")
-        pt, t, hopf = _hopf_start(problem, _check_real(owner, "hopf_amplitude", hopf_amplitude, positive=True))
+        pt, t, hopf = _hopf_start(problem, positive(f"{owner}: hopf_amplitude", hopf_amplitude))
     else:
         if not isinstance(orbit, Orbit):
             raise TypeError(f"{owner}: orbit must be an Orbit (from periodic_orbit), got {type(orbit).__name__}")
@@ -615,8 +607,8 @@ def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: f
     """
     owner = "switch_branch"
     bps = [b for b in branch.bifurcation_points if b["kind"] == "branch_point"]
-    if isinstance(which, bool) or not isinstance(which, numbers.Integral) or not 0 <= which < len(bps):
-        raise ValueError(f"{owner}: which must index one of the {len(bps)} branch points, got {which!r}")
+    which = integer(f"{owner}: which", which, minimum=0, maximum=len(bps) - 1,
+                    allowed=f"the index of one of the {len(bps)} branch points")
     if side not in (1, -1):
         raise ValueError(f"{owner}: side must be +1 or -1, got {side!r}")
     bp = bps[which]

@@ -32,7 +32,6 @@ undeflated system and deduplicated.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,7 +39,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..params import PanelParams, coefficients
-from ..validation import real
+from ..validation import integer, real
 
 __all__ = [
     "Equilibrium",
@@ -307,8 +306,7 @@ def equilibria(params: PanelParams, load_factor: float = 1.0, *, n_random: int =
     """
     params = _check_params(params)
     load_factor = _check_load_factor(load_factor)
-    if isinstance(n_random, bool) or not isinstance(n_random, numbers.Integral) or n_random < 0:
-        raise ValueError(f"n_random must be an int >= 0, got {n_random!r}")
+    n_random = integer("n_random", n_random, minimum=0)
     c = coefficients(params)
     k, b = _static_terms(params, load_factor)
     problem = _Static(k=k, b=b, cubic=c.cubic, s2=c.s2)

@@ -21,6 +21,7 @@ import numpy as np
 from .. import kernels
 from ..maneuvers import Maneuver
 from ..params import PanelParams
+from ..validation import integer
 from ._common import KernelInputs, check_positive, pack_inputs, steps_of
 
 __all__ = ["lorenz_lyapunov_spectrum", "lyapunov_exponent", "lyapunov_spectrum"]
@@ -37,9 +38,7 @@ def initial_frame(nx: int, k: int) -> np.ndarray:
 
 
 def _check_k(owner: str, k: object, nx: int) -> int:
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= int(k) <= nx:
-        raise ValueError(f"{owner}: k must be an int in 1..{nx} (2 * n_modes), got {k!r}")
-    return int(k)
+    return integer(f"{owner}: k", k, minimum=1, maximum=nx, allowed=f"an int in 1..{nx} (2 * n_modes)")
 
 
 def run_tangent(

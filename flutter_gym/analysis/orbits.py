@@ -17,7 +17,6 @@ circle.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -26,6 +25,7 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
 from ..simulate import default_initial_state, max_stable_dt
+from ..validation import integer, positive
 from .equilibria import _check_load_factor, _check_params
 
 __all__ = ["Orbit", "OrbitNotConverged", "periodic_orbit"]
@@ -274,9 +274,7 @@ def _guess(system: _System, x_start: np.ndarray, t_transient: float, period: flo
 def _check_optional_positive(owner: str, name: str, value: object) -> float | None:
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}: {name} must be a finite number > 0 or None, got {value!r}")
-    return float(value)
+    return positive(f"{owner}: {name}", value, allowed="a finite number > 0 or None")
 
 
 def periodic_orbit(
@@ -322,11 +320,8 @@ def periodic_orbit(
     window = _check_optional_positive(owner, "window", window)
     if t_transient is None:
         t_transient = 0.0 if (x0 is not None and period is not None) else 200.0
-    if isinstance(t_transient, bool) or not isinstance(t_transient, numbers.Real) or not (
-            math.isfinite(t_transient) and t_transient >= 0):
-        raise ValueError(f"{owner}: t_transient must be a finite number >= 0, got {t_transient!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 1:
-        raise ValueError(f"{owner}: max_iter must be an int >= 1, got {max_iter!r}")
+    t_transient = positive(f"{owner}: t_transient", t_transient, allow_zero=True)
+    max_iter = integer(f"{owner}: max_iter", max_iter, minimum=1)
     system = _System(params, load_factor)
     if dt > system.dt_limit:
         raise ValueError(f"{owner}: dt={dt!r} exceeds RK4's stability limit {system.dt_limit:.4g}")

@@ -19,6 +19,7 @@ from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.signal import find_peaks
 
 from ..simulate import Trajectory
+from ..validation import integer
 
 __all__ = ["PeakMap", "PoincareSection", "count_distinct", "peak_map", "poincare_section"]
 
@@ -74,9 +75,8 @@ def _coordinate_index(coordinate: int | str, n: int) -> int:
                     return off + r - 1
         raise ValueError(f"coordinate must be 'a1'..'a{n}', 'adot1'..'adot{n}' or an int in 0..{2 * n - 1}, got "
                          f"{coordinate!r}")
-    if isinstance(coordinate, bool) or not isinstance(coordinate, (int, np.integer)) or not 0 <= coordinate < 2 * n:
-        raise ValueError(f"coordinate must be an int in 0..{2 * n - 1} or a name like 'adot1', got {coordinate!r}")
-    return int(coordinate)
+    return integer("coordinate", coordinate, minimum=0, maximum=2 * n - 1,
+                   allowed=f"an int in 0..{2 * n - 1} or a name like 'adot1'")
 
 
 def _single(traj: Trajectory, owner: str) -> None:

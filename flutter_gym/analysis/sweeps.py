@@ -43,6 +43,7 @@ from tqdm.auto import tqdm
 
 from ..maneuvers import ConstantPullUp, Maneuver
 from ..params import PanelParams
+from ..validation import integer
 from ._common import KernelInputs, check_positive, pack_inputs, run_stats, steps_of
 from .classify import KINDS, classify_arrays
 from .lyapunov import run_tangent
@@ -239,8 +240,7 @@ def _run(
     progress: bool | None,
 ) -> tuple[dict[str, np.ndarray], RunInfo]:
     """Cut into chunks, run them (executor / in-process), checkpoint, and concatenate."""
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ValueError(f"{what}: chunk_size must be an int >= 1, got {chunk_size!r}")
+    chunk_size = integer(f"{what}: chunk_size", chunk_size, minimum=1)
     if executor is not None and not isinstance(executor, cf.Executor):
         raise TypeError(f"{what}: executor must be a concurrent.futures.Executor or None, got "
                         f"{type(executor).__name__}")
@@ -332,8 +332,7 @@ def _settings(owner: str, mode: str, dt: float, t_transient: float, t_measure: f
     mult = every if mode != "stats" else 1
     n_tr = steps_of(owner, "t_transient", t_transient, dt, mult, allow_zero=True)
     n_me = steps_of(owner, "t_measure", t_measure, dt, mult)
-    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 1:
-        raise ValueError(f"{owner}: max_points must be an int >= 1, got {max_points!r}")
+    max_points = integer(f"{owner}: max_points", max_points, minimum=1)
     return _Settings(mode, float(t_start), dt, n_tr, n_me, int(section), int(max_points), every)
 
 

@@ -41,7 +41,6 @@ def configure_logging(level: int = logging.INFO) -> None:
         handler = _StderrHandler()
         handler.setFormatter(logging.Formatter("flutter-gym %(message)s"))
         log.addHandler(handler)
-        log.propagate = False
     log.setLevel(level)
 
 

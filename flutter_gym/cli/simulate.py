@@ -16,6 +16,7 @@ import numpy as np
 from ..params import PanelParams
 from ..plotting import plot_response
 from ..simulate import SimulationDiverged, Trajectory, simulate
+from ..validation import positive
 from .common import add_maneuver_arguments, add_params_arguments, json_safe, maneuver_from_args, params_from_args
 
 __all__ = ["add_parser", "run", "summarize"]
@@ -48,8 +49,7 @@ def summarize(traj: Trajectory, tail: float) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym simulate``."""
-    if not (math.isfinite(args.dt) and args.dt > 0.0):
-        raise ValueError(f"--dt must be a finite number > 0, got {args.dt!r}")
+    positive("--dt", args.dt)
     params = params_from_args(args)
     man = maneuver_from_args(args)
     x0 = _x0_from_arg(args.x0, params.n_modes)

@@ -20,6 +20,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from ..validation import integer
+
 __all__ = ["FasterOf"]
 
 
@@ -35,12 +37,11 @@ class FasterOf:
     def __init__(self, first: Callable[..., Any], second: Callable[..., Any], probe_every: int = 64,
                  alpha: float = 0.1, burst: int = 3,
                  clock: Callable[[], float] = time.perf_counter) -> None:
-        if isinstance(probe_every, bool) or not isinstance(probe_every, int) or probe_every < 2:
-            raise ValueError(f"FasterOf: probe_every must be an int >= 2, got {probe_every!r}")
+        probe_every = integer("FasterOf: probe_every", probe_every, minimum=2)
         if not 0.0 < alpha <= 1.0:
             raise ValueError(f"FasterOf: alpha must be in (0, 1], got {alpha!r}")
-        if isinstance(burst, bool) or not isinstance(burst, int) or not 2 <= burst < probe_every:
-            raise ValueError(f"FasterOf: burst must be an int in [2, probe_every), got {burst!r}")
+        burst = integer("FasterOf: burst", burst, minimum=2, maximum=probe_every - 1,
+                        allowed="an int in [2, probe_every)")
         self.fns = (first, second)
         self.probe_every = probe_every
         self.alpha = alpha

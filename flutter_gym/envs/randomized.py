@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
-from ..validation import positive
+from ..validation import flag, positive
 from .config import EnvConfig
 from .context import NAMES, ContextBox, context_dict, params_of
 from .core import BatchCore, observation_bounds, start_state
@@ -76,15 +76,13 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
     if "start" in kw:
         raise ValueError(f"{owner}: start cannot be set: every episode starts from a random state after "
                          f"a level-flight transient (set transient=...)")
-    flag = kw.pop("context_in_obs", False)
-    if not isinstance(flag, (bool, np.bool_)):
-        raise ValueError(f"{owner}: context_in_obs must be True or False, got {flag!r}")
+    context_in_obs = flag(f"{owner}: context_in_obs", kw.pop("context_in_obs", False))
     box = ContextBox.from_ranges(owner, kw.pop("lam_range", None), kw.pop("rx_over_pi2_range", None),
                                  kw.pop("pressure_range", None))
     task = RandomizedTask(
         box=box,
         sensor_noise=positive(f"{owner}: sensor_noise", kw.pop("sensor_noise", SENSOR_NOISE), allow_zero=True),
-        context_in_obs=bool(flag),
+        context_in_obs=context_in_obs,
         transient=positive(f"{owner}: transient", kw.pop("transient", TRANSIENT), allow_zero=True),
         lam_scale=positive(f"{owner}: lam_scale", kw.pop("lam_scale", 1.0)),
     )

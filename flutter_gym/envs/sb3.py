@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from ..validation import flag, integer
 from .core import RECORD_SPACING, check_parallel
 from .randomized import PanelFlutterPullUpRandomizedVectorEnv
 from .rendering import LaneVideo
@@ -45,9 +46,8 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
     ``reseed=True``: every ``reset()`` seeds lane i with ``seed + i`` again, so repeated
     evaluations fly the same episodes (an EvalCallback's env).
     """
-    for name, flag in (("randomized", randomized), ("reseed", reseed)):
-        if not isinstance(flag, bool):
-            raise ValueError(f"make_sb3_vec_env: {name} must be True or False, got {flag!r}")
+    flag("make_sb3_vec_env: randomized", randomized)
+    flag("make_sb3_vec_env: reseed", reseed)
     if reseed and seed is None:
         raise ValueError("make_sb3_vec_env: reseed=True needs a seed")
     env = _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
@@ -79,10 +79,9 @@ def _adapter_class() -> type:
 
         def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, randomized: bool,
                      parallel: bool | str, render_mode: str | None, env_kwargs: dict[str, Any]) -> None:
-            if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-                raise ValueError(f"make_sb3_vec_env: num_envs must be an int >= 1, got {num_envs!r}")
-            if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-                raise ValueError(f"make_sb3_vec_env: seed must be an int or None, got {seed!r}")
+            num_envs = integer("make_sb3_vec_env: num_envs", num_envs, minimum=1)
+            if seed is not None:
+                seed = integer("make_sb3_vec_env: seed", seed, allowed="an int or None")
             check_parallel(parallel, "make_sb3_vec_env")
             if render_mode is not None and render_mode not in self.metadata["render_modes"]:
                 raise ValueError(

@@ -13,6 +13,7 @@ from gymnasium.vector.utils import batch_space
 from numba import njit
 
 from ..params import coefficients
+from ..validation import integer
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
 from .panel_env import parse_config
 from .rendering import LaneVideo
@@ -92,8 +93,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
                  parallel: bool | str = "auto", **kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: num_envs must be an int >= 1, got {num_envs!r}")
+        num_envs = integer("PanelFlutterPullUpVectorEnv: num_envs", num_envs, minimum=1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"PanelFlutterPullUpVectorEnv: render_mode must be None or one of {self.metadata['render_modes']} "
@@ -290,10 +290,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         """Restore what :meth:`_lane_extra` saved into lane i (nothing here)."""
 
     def _lane(self, index: Any) -> int:
-        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < self.num_envs:
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: lane index must be an int in [0, {self.num_envs}), got "
-                             f"{index!r}")
-        return int(index)
+        return integer("PanelFlutterPullUpVectorEnv: lane index", index, minimum=0, maximum=self.num_envs - 1,
+                       allowed=f"an int in [0, {self.num_envs})")
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._video is not None:

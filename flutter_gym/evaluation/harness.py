@@ -13,6 +13,7 @@ from typing import Any
 
 from ..envs.panel_env import parse_config
 from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE
+from ..validation import integer
 from .episodes import (
     CHAOS_THRESHOLD,
     LEVEL_TIME,
@@ -53,10 +54,8 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
     """Rows of the table and the per-policy episode batches (scripted first, with
     ``expert=True`` the hand-designed closed-loop demonstrator of
     :mod:`~flutter_gym.evaluation.expert`, then learned)."""
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"evaluate: episodes must be an int >= 1, got {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"evaluate: seed must be an int >= 0, got {seed!r}")
+    episodes = integer("evaluate: episodes", episodes, minimum=1)
+    seed = integer("evaluate: seed", seed, minimum=0)
     task = dict(env_kwargs or {})
     seeds = [seed + i for i in range(episodes)]
     scripted = load_best() if scripted is None else scripted

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..envs.core import BatchCore
+from ..validation import integer
 
 __all__ = ["NominalMPC"]
 
@@ -31,9 +32,8 @@ class NominalMPC:
                  horizon: int = 40, replan: int = 10) -> None:
         if not candidates or any(not cfg.n_min <= c <= cfg.n_max for c in candidates):
             raise ValueError(f"NominalMPC: candidates must lie in [{cfg.n_min}, {cfg.n_max}], got {candidates!r}")
-        for name, v in (("horizon", horizon), ("replan", replan)):
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"NominalMPC: {name} must be an int >= 1, got {v!r}")
+        horizon = integer("NominalMPC: horizon", horizon, minimum=1)
+        replan = integer("NominalMPC: replan", replan, minimum=1)
         self.cfg = cfg
         self.candidates = np.asarray(candidates, dtype=float)
         self.actions = 2.0 * (self.candidates - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0

@@ -32,6 +32,7 @@ from ..envs.panel_env import parse_config
 from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
 from ..maneuvers import ScheduledPullUp
 from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE
+from ..validation import integer
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
 from .expert import PhaseTimedPullUp
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
@@ -334,8 +335,7 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
     """Rows of the randomized table (level flight first, then the scripted families' best
     members, the phase-timed demonstrator, the MPC with ``mpc=True``, the learned policies)
     and their episodes. Every row flies the same held-out episodes ``seed + i``."""
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"evaluate: episodes must be an int >= 1, got {episodes!r}")
+    episodes = integer("evaluate: episodes", episodes, minimum=1)
     seed = HELDOUT_SEED_BASE if seed is None else seed
     task = dict(env_kwargs or {})
     _, cfg = parse_randomized(task)

@@ -25,6 +25,7 @@ from ..envs.core import observation_map
 from ..envs.panel_env import parse_config
 from ..params import PanelParams
 from ..paths import HELDOUT_SEED_BASE
+from ..validation import integer
 from .episodes import SMALL_LCO_THRESHOLD, run_episodes
 from .learned import LearnedPolicy
 from .randomized import LearnedController, policy_task_kwargs, run_randomized
@@ -75,8 +76,7 @@ def robustness_rows(policies: list[LearnedPolicy], episodes: int = 20, seed: int
                     lam_scales: tuple[float, ...] = LAM_SCALES, noise_levels: tuple[float, ...] = NOISE_LEVELS,
                     log: Any = None) -> list[dict[str, Any]]:
     """Every policy at every ``lam`` scale and noise level on the same held-out episodes."""
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"robustness: episodes must be an int >= 1, got {episodes!r}")
+    episodes = integer("robustness: episodes", episodes, minimum=1)
     seeds = [(HELDOUT_SEED_BASE if seed is None else seed) + i for i in range(episodes)]
     rows = []
     for pol in policies:

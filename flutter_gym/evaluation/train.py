@@ -44,6 +44,7 @@ from ..envs import make_sb3_vec_env
 from ..envs.panel_env import parse_config
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+from ..validation import integer
 from .expert import PhaseTimedPullUp
 from .imitation import behaviour_clone
 from .wrappers import VEC_WRAPPERS, DiscreteActionsVecEnv, check_action_values
@@ -381,8 +382,7 @@ def train(
     except ImportError as exc:  # pragma: no cover
         raise ImportError("flutter-gym train needs the 'train' extra: pip install 'flutter_gym[train]'") from exc
 
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"train: seed must be an int >= 0, got {seed!r}")
+    seed = integer("train: seed", seed, minimum=0)
     if ship is not None:
         check_ship_name(ship)  # before training, not after
     ship_to = (Path(ship_dir) if ship_dir is not None else default_ship_dir()) if ship else None  # fail before training
@@ -427,8 +427,7 @@ def train(
     if frames:
         from stable_baselines3.common.vec_env import VecFrameStack
 
-        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 2:
-            raise ValueError(f"train: frame_stack must be an int >= 2, got {frames!r}")
+        frames = integer("train: frame_stack", frames, minimum=2)
         env, eval_env = VecFrameStack(env, frames), VecFrameStack(eval_env, frames)
     norm = run_cfg["normalize"]
     gamma = model_kwargs.get("gamma", 0.99)
