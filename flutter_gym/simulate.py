@@ -154,7 +154,7 @@ def simulate(
         raise ValueError(f"simulate: batch sizes of params, maneuver and x0 disagree: {sorted(sizes)}")
     batched = bool(sizes)
     b = sizes.pop() if batched else 1
-    plist = plist or [params] * b  # type: ignore[list-item]
+    plist = plist or [params] * b
     mlist = mlist or [maneuver if maneuver is not None else ConstantPullUp(1.0)] * b
     n = plist[0].n_modes
     if any(p.n_modes != n for p in plist):

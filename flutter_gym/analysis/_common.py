@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -95,17 +96,26 @@ def pack_inputs(
     return KernelInputs(coefs, kinds, tabs, x0s, n)
 
 
+@dataclass
 class Stats:
-    """In-kernel reductions of a batch (see ``batch_stats`` in the kernel template).
+    """In-kernel reductions of a batch (``batch_stats``), leading axis B.
 
-    Attributes (leading axis B): w_min, w_max, w_mean, w_rms; n_peaks (counts) and peaks
-    (B, M): the last M local maxima of w, oldest first (NaN-padded); n_cross and cross
-    (B, M, 2 + 2N) = (t, w, x) at the last M section crossings, oldest first (NaN-padded);
-    x_final (B, 2N); done (B,) completed steps; n_steps.
+    ``peaks`` (B, M): the last M local maxima of w, oldest first (NaN-padded), ``n_peaks`` of
+    them in all; ``cross`` (B, M, 2 + 2N) = (t, w, x) at the last M section crossings, oldest
+    first (NaN-padded), ``n_cross`` in all; ``done`` the completed steps of ``n_steps``.
     """
 
-    def __init__(self, **arrays: np.ndarray) -> None:
-        self.__dict__.update(arrays)
+    w_min: np.ndarray
+    w_max: np.ndarray
+    w_mean: np.ndarray
+    w_rms: np.ndarray
+    n_peaks: np.ndarray
+    peaks: np.ndarray
+    n_cross: np.ndarray
+    cross: np.ndarray
+    x_final: np.ndarray
+    done: np.ndarray
+    n_steps: int
 
     @property
     def diverged(self) -> np.ndarray:

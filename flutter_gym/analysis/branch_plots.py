@@ -104,7 +104,10 @@ def plot_branches(branches: Sequence[OrbitBranch], *, quantity: str = "w_max", l
     if ax is None:
         fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
     else:
-        fig = ax.figure
+        root = ax.get_figure(root=True)
+        if root is None:
+            raise ValueError("plot_branches: ax must belong to a figure")
+        fig = root
     for i, br in enumerate(branches):
         plot_branch(ax, br, quantity=quantity, color=f"C{i}", label=None if labels is None else labels[i])
     _legend_kinds(ax, branches)

@@ -137,6 +137,13 @@ class _Point:
     tangent: np.ndarray | None = None
 
 
+def _tangent_of(pt: _Point) -> np.ndarray:
+    """The tangent of a point on the branch (every point gets one when it joins)."""
+    if pt.tangent is None:
+        raise RuntimeError("continuation: a point on the branch has no tangent")
+    return pt.tangent
+
+
 class _Problem:
     def __init__(self, params: PanelParams, load_factor: float, parameter: str, dt: float) -> None:
         self.params = params
@@ -145,7 +152,7 @@ class _Problem:
         self.scale = PARAMETERS[parameter]
         self.dt = dt
         self.nx = 2 * params.n_modes
-        self._systems: dict[float, _System] = {}
+        self._systems: dict[tuple[float, bool], _System] = {}
 
     def value(self, y: np.ndarray) -> float:
         return float(y[-1] * self.scale)
@@ -428,10 +435,10 @@ def continue_orbits(
         y0 = np.concatenate((orbit.x0, [orbit.period, start / problem.scale]))
         e = np.zeros(nx + 2)
         e[-1] = 1.0
-        pt = problem.correct(y0, e, _steps(orbit.period, dt))
-        if pt is None:
+        first = problem.correct(y0, e, _steps(orbit.period, dt))
+        if first is None:
             raise OrbitNotConverged(f"{owner}: the start orbit does not converge at {parameter} = {start:g}")
-        t = e
+        pt, t = first, e
     t = problem.tangent(pt, t)
     if not from_hopf or direction is not None:
         want = direction if direction is not None else (1 if stop is None or stop >= start else -1)
@@ -455,15 +462,17 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
     h = ds
     reason = "max_points"
     period0 = float(pt.y[nx])
+    t_first = _tangent_of(pt)
     while len(points) < max_points:
         prev = points[-1]
-        y_pred = prev.y + h * prev.tangent
-        new = problem.correct(y_pred, prev.tangent, _steps(float(prev.y[nx]), dt), jac=prev.jac)
-        ok = new is not None
-        if ok:
-            new.tangent = problem.tangent(new, prev.tangent)
-            ok = (np.linalg.norm(new.y - prev.y) <= 2.0 * h and new.tangent @ prev.tangent > 0.8)
-        if not ok:
+        t_prev = _tangent_of(prev)
+        y_pred = prev.y + h * t_prev
+        new = problem.correct(y_pred, t_prev, _steps(float(prev.y[nx]), dt), jac=prev.jac)
+        if new is not None:
+            t_new = new.tangent = problem.tangent(new, t_prev)
+            if not (np.linalg.norm(new.y - prev.y) <= 2.0 * h and t_new @ t_prev > 0.8):
+                new = None
+        if new is None:
             h *= 0.5
             if h < ds_min:
                 reason = "step size underflow"
@@ -478,7 +487,7 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
             y_s[-1] = stop / problem.scale
             end = problem.correct(y_s, e, new.m, jac=new.jac)
             if end is not None:
-                end.tangent = problem.tangent(end, prev.tangent)
+                t_new = end.tangent = problem.tangent(end, t_prev)
                 new = end
                 reason = "stop"
         orb = problem.orbit(new)
@@ -506,7 +515,7 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
         tests.append(tv)
         if reason == "stop":
             break
-        if len(points) > 10 and np.linalg.norm(new.y - points[0].y) < h and new.tangent @ points[0].tangent > 0:
+        if len(points) > 10 and np.linalg.norm(new.y - points[0].y) < h and t_new @ t_first > 0:
             reason = "closed loop"        # back at the start: the branch is a closed curve
             break
         if orb.period > 50.0 * period0:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -122,8 +123,9 @@ class _System:
         return max_stable_dt(self.params, abs(self.omega))
 
     def shoot(self, x0: np.ndarray, period: float, m: int, tangents: bool = True
-              ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-        """``(phi_T(x0), M or None, trajectory (m + 1, 2N))``; raises if non-finite."""
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(phi_T(x0), M, trajectory (m + 1, 2N))`` (M empty, (2N, 0), without
+        ``tangents``); raises if non-finite."""
         h = period / m
         if not h > 0.0 or (self.check_dt and h > self.dt_limit):
             raise OrbitNotConverged(f"the step T/m = {h:.4g} left RK4's stable range (0, {self.dt_limit:.4g}]")
@@ -133,7 +135,7 @@ class _System:
                                   0.0, float(h), int(m), y, traj)
         if done < m:
             raise OrbitNotConverged(f"the trajectory turned non-finite after {done} of {m} steps")
-        return traj[-1].copy(), (y if tangents else None), traj
+        return traj[-1].copy(), y, traj
 
     def run(self, x0: np.ndarray, n_steps: int, h: float, rec_every: int = 1) -> np.ndarray:
         """States every ``rec_every`` steps of the fast single-trajectory kernel (no tangents)."""
@@ -316,7 +318,7 @@ def periodic_orbit(
     params = _check_params(params)
     load_factor = _check_load_factor(load_factor)
     period = _check_optional_positive(owner, "period", period)
-    dt = _check_optional_positive(owner, "dt", dt)
+    dt = positive(f"{owner}: dt", dt)
     window = _check_optional_positive(owner, "window", window)
     if t_transient is None:
         t_transient = 0.0 if (x0 is not None and period is not None) else 200.0
@@ -349,4 +351,5 @@ def with_parameter(params: PanelParams, load_factor: float, parameter: str, valu
     ``load_factor``) set to ``value``."""
     if parameter == "load_factor":
         return params, float(value)
-    return replace(params, **{parameter: float(value)}), load_factor
+    changes: dict[str, Any] = {parameter: float(value)}
+    return replace(params, **changes), load_factor

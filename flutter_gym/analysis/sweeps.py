@@ -35,6 +35,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numba
 import numpy as np
@@ -83,7 +84,8 @@ def _task(s: _Settings, coefs: np.ndarray, kinds: np.ndarray, tabs: np.ndarray, 
           n_modes: int, threads: int | None) -> dict[str, np.ndarray]:
     """One chunk (top-level, picklable): the kernel outputs of its lanes."""
     if threads is not None:
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        max_threads = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # numba sets it at import
+        numba.set_num_threads(min(threads, max_threads))
     inp = KernelInputs(coefs, kinds, tabs, x0s, n_modes)
     out: dict[str, np.ndarray] = {}
     if s.mode in ("stats", "class"):
@@ -189,7 +191,7 @@ class _Checkpoint:
     def save(self, i: int, inp: KernelInputs, s: _Settings, out: dict[str, np.ndarray]) -> None:
         p = self.path(i)
         tmp = p.with_name(f".{p.name}.tmp")  # not matched by chunk_*.npz while it is written
-        payload = dict(out, in_coefs=inp.coefs, in_kinds=inp.kinds, in_tabs=inp.tabs, in_x0s=inp.x0s,
+        payload: dict[str, Any] = dict(out, in_coefs=inp.coefs, in_kinds=inp.kinds, in_tabs=inp.tabs, in_x0s=inp.x0s,
                        in_settings=np.array(json.dumps(s.as_dict())))
         payload["hash"] = np.array(_chunk_hash(payload))
         with open(tmp, "wb") as fh:
@@ -206,10 +208,10 @@ class RunInfo:
     loaded: tuple[int, ...]
 
 
-def _catch_signals(stop: list[int]) -> dict[int, object]:
+def _catch_signals(stop: list[int]) -> dict[int, Any]:
     """Record SIGINT / SIGTERM in ``stop`` instead of dying (main thread only); returns the
     previous handlers."""
-    handlers: dict[int, object] = {}
+    handlers: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             handlers[sig] = signal.signal(sig, lambda signum, frame: stop.append(signum))

@@ -196,10 +196,10 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._bind_views()
         self._interval = cfg.control_interval
         self._started = False
-        self._renderer = None
+        self._renderer: FrameRenderer | None = None
         self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
         self._hist_len = 0
-        self._human = None
+        self._human: tuple[Any, Any] | None = None  # (figure, image) of render_mode="human"
         limit = requested_time_limit(PanelFlutterPullUpEnv)
         if limit is not None:
             episode_limit(cfg, limit, type(self).__name__)
@@ -272,11 +272,11 @@ class PanelFlutterPullUpEnv(gym.Env):
             start = options.get("start")
             x0 = options.get("x0")
         if x0 is not None:
-            x0 = np.asarray(x0, dtype=np.float64)
+            given, x0 = x0, np.asarray(x0, dtype=np.float64)
             if x0.shape != (self._core.nx,) or not np.all(np.isfinite(x0)):
                 raise ValueError(
                     f"PanelFlutterPullUpEnv.reset: options['x0'] must be a finite array of shape "
-                    f"({self._core.nx},), got {options['x0']!r}"
+                    f"({self._core.nx},), got {given!r}"
                 )
         else:
             if start is not None and start not in ("large_lco", "small_lco", "random", "paper"):

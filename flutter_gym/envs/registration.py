@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import sys
+from types import FrameType
 
 import gymnasium
 
@@ -45,9 +46,9 @@ def requested_time_limit(env_class: type, depth: int = 12) -> int | None:
     env after building it, so the env reads it from the calling frame to refuse a limit
     beyond its episode instead of ending earlier without a word.
     """
-    frame = sys._getframe(1)
+    frame: FrameType | None = sys._getframe(1)
     for _ in range(depth):
-        frame = frame.f_back
+        frame = frame.f_back if frame is not None else None
         if frame is None:
             return None
         if frame.f_code.co_name == "make" and frame.f_globals.get("__name__") == "gymnasium.envs.registration":

@@ -75,7 +75,7 @@ def _adapter_class() -> type:
         ``env_method("get_state", indices=[i])`` / ``env_method("set_state", s, indices=[i])``.
         """
 
-        metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+        metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}
 
         def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, randomized: bool,
                      parallel: bool | str, render_mode: str | None, env_kwargs: dict[str, Any]) -> None:
@@ -149,7 +149,7 @@ def _adapter_class() -> type:
                 }
                 for i in range(self.num_envs)
             ]
-            if self.randomized:  # the context of the step just flown (before any reset)
+            if isinstance(self.lanes, PanelFlutterPullUpRandomizedVectorEnv):  # the context just flown
                 ctx = self.lanes._context_info()
                 for i, row in enumerate(zip(*ctx.values())):
                     infos[i]["context"] = dict(zip(ctx, map(float, row)))
@@ -159,7 +159,7 @@ def _adapter_class() -> type:
                     self._video.clear()
             ended = np.flatnonzero(dones)
             if ended.size:
-                for i in ended:
+                for i in ended.tolist():
                     infos[i]["terminal_observation"] = obs[i].copy()
                     infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
                 self.lanes._reset_lanes(ended)

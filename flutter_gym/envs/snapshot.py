@@ -77,7 +77,7 @@ class EnvSnapshot:
             return False
         if (self.history is None) != (other.history is None):
             return False
-        if self.history is not None and not np.array_equal(self.history, other.history):
+        if self.history is not None and other.history is not None and not np.array_equal(self.history, other.history):
             return False
         return (self.nload == other.nload and self.rng == other.rng and self.started == other.started
                 and _same(self.context, other.context) and _same(self.extra, other.extra))
@@ -99,7 +99,7 @@ def _same(a: Any, b: Any) -> bool:
 
 def rng_state(rng: np.random.Generator | None) -> dict[str, Any] | None:
     """A deep copy of ``rng.bit_generator.state`` (None for None)."""
-    return None if rng is None else copy.deepcopy(rng.bit_generator.state)
+    return None if rng is None else dict(copy.deepcopy(rng.bit_generator.state))
 
 
 def restore_rng(state: dict[str, Any] | None, rng: np.random.Generator | None = None) -> np.random.Generator | None:

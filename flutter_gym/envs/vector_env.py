@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from gymnasium import spaces
@@ -246,6 +246,12 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         return tuple(self._video.frame(i, core.x[i], float(core.nload[i]), core.book[i]) for i in range(self.num_envs))
 
     # ---- snapshots ------------------------------------------------------------------------
+    @overload
+    def get_state(self, index: int) -> EnvSnapshot: ...
+
+    @overload
+    def get_state(self, index: None = None) -> list[EnvSnapshot]: ...
+
     def get_state(self, index: int | None = None) -> EnvSnapshot | list[EnvSnapshot]:
         """The snapshot of lane ``index`` (see :meth:`PanelFlutterPullUpEnv.get_state`), or
         with None a list of every lane's. ``started`` is False for a lane that the next
