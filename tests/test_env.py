@@ -46,10 +46,11 @@ def test_gymnasium_and_sb3_check_env_without_warnings():
 
     for kw in ({}, {"observation": "sensors"}):
         env = gym.make("PanelFlutterPullUp-v0", **kw)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            check_env(env.unwrapped)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check_env(env.unwrapped)  # both raise on a broken contract
             sb3_check_env(env.unwrapped, warn=True)
+        assert [str(w.message) for w in caught] == []
 
 
 def test_spaces_and_info_contract():
@@ -278,16 +279,34 @@ def test_sb3_adapter_terminal_observation_and_time_limit():
     assert obs[1, -1] == 1.0  # already reset: full episode left
 
 
-def test_sb3_ppo_and_sac_learn():
+def test_sb3_ppo_and_sac_smoke_run_updates_their_networks():
+    """A smoke test, not a learning curve: PPO and SAC run on the batched VecEnv without a
+    warning, take gradient steps (the weights move), store the env's finite rewards, and
+    act inside the action space."""
     import torch
     from stable_baselines3 import PPO, SAC
 
     torch.set_num_threads(1)
     venv = make_sb3_vec_env(4, seed=0, **SHORT)
+
+    def weights(model):
+        return torch.cat([p.detach().flatten().clone() for p in model.policy.parameters()])
+
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)
-        PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu").learn(128)
-        SAC("MlpPolicy", venv, learning_starts=8, batch_size=16, seed=0, device="cpu").learn(48)
+        ppo = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
+        before = weights(ppo)
+        ppo.learn(128)
+        sac = SAC("MlpPolicy", venv, learning_starts=8, batch_size=16, seed=0, device="cpu")
+        sac_before = weights(sac)
+        sac.learn(48)
+    assert ppo.num_timesteps == 128 and sac.num_timesteps == 48
+    assert not torch.equal(before, weights(ppo)) and not torch.equal(sac_before, weights(sac))
+    rewards = sac.replay_buffer.rewards[: sac.replay_buffer.pos]
+    assert rewards.shape == (12, 4) and np.all(np.isfinite(rewards)) and np.any(rewards != 0.0)
+    for model in (ppo, sac):
+        act, _ = model.predict(venv.reset(), deterministic=True)
+        assert act.shape == (4, 1) and np.all(np.abs(act) <= 1.0)
 
 
 def test_render_rgb_array(tmp_path):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -118,7 +120,10 @@ def test_forced_context_and_lam_scale():
 
 
 def test_checkers_pass():
-    check_env(gym.make(RID).unwrapped, skip_render_check=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(gym.make(RID).unwrapped, skip_render_check=True)  # raises on a broken contract
+    assert [str(w.message) for w in caught] == []
 
 
 @pytest.mark.parametrize("kwargs, match", [
