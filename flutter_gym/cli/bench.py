@@ -8,6 +8,7 @@ import io
 import json
 import sys
 import time
+from typing import TextIO
 
 from ..benchmarks import bench
 
@@ -17,8 +18,9 @@ __all__ = ["add_parser", "run"]
 class _Tee(io.TextIOBase):
     """A text stream that forwards to ``stream`` and keeps a copy of the text."""
 
-    def __init__(self, stream: io.TextIOBase) -> None:
-        self.stream, self.parts = stream, []
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.parts: list[str] = []
 
     def write(self, text: str) -> int:
         self.parts.append(text)

@@ -16,8 +16,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from dataclasses import asdict
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,9 +27,22 @@ from .. import plotting
 from ..analysis.branch_plots import overlay_branches, plot_branches
 from ..analysis.continuation import continue_orbits
 from ..analysis.orbits import periodic_orbit
-from ..analysis.sweeps import basin_map, bifurcation, class_map, lle_map
+from ..analysis.sweeps import (
+    BasinMap,
+    BifurcationResult,
+    ClassMap,
+    LyapunovMap,
+    basin_map,
+    bifurcation,
+    class_map,
+    lle_map,
+)
 from ..maneuvers import ConstantPullUp
+from ..params import PanelParams
 from .common import add_params_arguments, json_safe, params_from_args
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
 
 __all__ = ["add_parser", "run_continuation", "run_sweep"]
 
@@ -101,10 +116,67 @@ def _grid(lo: float, hi: float, num: int, what: str) -> np.ndarray:
     return np.linspace(lo, hi, num)
 
 
+@dataclass
+class _Result:
+    """One sweep's result, its summary, the arrays saved by ``--out`` and its figure."""
+
+    res: BifurcationResult | LyapunovMap | ClassMap | BasinMap
+    summary: dict[str, Any]
+    arrays: dict[str, Any]
+    plot: Callable[[], Figure]
+
+
+def _bifurcation(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
+    res = bifurcation(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
+                      load_factor=args.load_factor, **kw)
+    summary = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, load_factor=res.load_factor)
+    arrays = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, w_mean=res.w_mean, peaks=res.peaks,
+                  section_w=res.section_w, x_final=res.x_final, diverged=res.diverged)
+    return _Result(res, summary, arrays, lambda: plotting.plot_bifurcation(res))
+
+
+def _lle_map(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
+    res = lle_map(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
+                  load_factor=_grid(args.n_min, args.n_max, args.n_num, "n"), **kw)
+    summary = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle, lle_max=float(np.nanmax(res.lle)))
+    arrays = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle)
+    return _Result(res, summary, arrays, lambda: plotting.plot_lyapunov_map(res))
+
+
+def _class_map(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
+    res = class_map(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
+                    load_factor=_grid(args.n_min, args.n_max, args.n_num, "n"), **kw)
+    names = np.array(["diverged", *res.kinds])[res.kind + 1]
+    summary = dict(lam=res.lam, load_factor=res.load_factor, kind=names, n_orbits=res.n_orbits,
+                   lle=res.lle, counts={k: int(np.sum(names == k)) for k in ("diverged", *res.kinds)})
+    arrays = dict(lam=res.lam, load_factor=res.load_factor, kind=res.kind, lle=res.lle,
+                  n_orbits=res.n_orbits, period=res.period, w_max=res.w_max, w_min=res.w_min)
+    return _Result(res, summary, arrays, lambda: plotting.plot_class_map(res))
+
+
+def _basin(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
+    res = basin_map(params, ConstantPullUp(args.load_factor), args.x_coord, args.y_coord,
+                    _grid(args.x_min, args.x_max, args.x_num, "x"),
+                    _grid(args.y_min, args.y_max, args.y_num, "y"),
+                    attractor_tol=args.attractor_tol, **kw)
+    total = max(int(res.counts.sum()), 1)
+    summary = dict(points=int(res.label.size), attractors=[
+        dict(w_min=a[0], w_max=a[1], w_mean=a[2], fraction=c / total)
+        for a, c in zip(res.attractors, res.counts)
+    ], diverged=int(np.sum(res.label < 0)))
+    arrays = dict(x_values=res.x_values, y_values=res.y_values, label=res.label, attractors=res.attractors,
+                  counts=res.counts, w_min=res.w_min, w_max=res.w_max, w_mean=res.w_mean)
+    return _Result(res, summary, arrays, lambda: plotting.plot_basin_map(res))
+
+
+_SWEEPS = {"bifurcation": _bifurcation, "lle-map": _lle_map, "class-map": _class_map, "basin": _basin}
+
+
 def run_sweep(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym sweep ...``."""
     params = params_from_args(args)
-    kw: dict = dict(dt=args.dt, checkpoint_dir=args.checkpoint_dir, progress=False if args.no_progress else None)
+    kw: dict[str, Any] = dict(dt=args.dt, checkpoint_dir=args.checkpoint_dir,
+                              progress=False if args.no_progress else None)
     for name in ("t_transient", "t_measure", "chunk_size"):
         if getattr(args, name) is not None:
             kw[name] = getattr(args, name)
@@ -117,45 +189,14 @@ def run_sweep(args: argparse.Namespace) -> int:
         client = Client(args.dask_scheduler)
         kw["executor"] = client.get_executor()
     try:
-        if args.sweep == "bifurcation":
-            res = bifurcation(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
-                              load_factor=args.load_factor, **kw)
-            summary = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, load_factor=res.load_factor)
-            arrays = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, w_mean=res.w_mean, peaks=res.peaks,
-                          section_w=res.section_w, x_final=res.x_final, diverged=res.diverged)
-        elif args.sweep in ("lle-map", "class-map"):
-            lam = _grid(args.lam_min, args.lam_max, args.lam_num, "lam")
-            n = _grid(args.n_min, args.n_max, args.n_num, "n")
-            if args.sweep == "lle-map":
-                res = lle_map(params, lam=lam, load_factor=n, **kw)
-                summary = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle,
-                               lle_max=float(np.nanmax(res.lle)))
-                arrays = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle)
-            else:
-                res = class_map(params, lam=lam, load_factor=n, **kw)
-                names = np.array(["diverged", *res.kinds])[res.kind + 1]
-                summary = dict(lam=res.lam, load_factor=res.load_factor, kind=names, n_orbits=res.n_orbits,
-                               lle=res.lle, counts={k: int(np.sum(names == k)) for k in ("diverged", *res.kinds)})
-                arrays = dict(lam=res.lam, load_factor=res.load_factor, kind=res.kind, lle=res.lle,
-                              n_orbits=res.n_orbits, period=res.period, w_max=res.w_max, w_min=res.w_min)
-        else:
-            res = basin_map(params, ConstantPullUp(args.load_factor), args.x_coord, args.y_coord,
-                            _grid(args.x_min, args.x_max, args.x_num, "x"),
-                            _grid(args.y_min, args.y_max, args.y_num, "y"),
-                            attractor_tol=args.attractor_tol, **kw)
-            total = max(int(res.counts.sum()), 1)
-            summary = dict(points=int(res.label.size), attractors=[
-                dict(w_min=a[0], w_max=a[1], w_mean=a[2], fraction=c / total)
-                for a, c in zip(res.attractors, res.counts)
-            ], diverged=int(np.sum(res.label < 0)))
-            arrays = dict(x_values=res.x_values, y_values=res.y_values, label=res.label, attractors=res.attractors,
-                          counts=res.counts, w_min=res.w_min, w_max=res.w_max, w_mean=res.w_mean)
+        result = _SWEEPS[args.sweep](params, args, kw)
     finally:
         if client is not None:
             client.close()
+    res, arrays = result.res, result.arrays
     summary = dict(sweep=args.sweep, params=asdict(params), t_transient=res.t_transient, t_measure=res.t_measure,
                    chunks=dict(total=res.run.n_chunks, computed=len(res.run.computed), loaded=len(res.run.loaded)),
-                   **summary)
+                   **result.summary)
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         np.savez(args.out, **arrays, params=np.array(json.dumps(asdict(params))),
@@ -163,14 +204,7 @@ def run_sweep(args: argparse.Namespace) -> int:
                                                          ("sweep", "t_transient", "t_measure")}))))
         summary["out"] = args.out
     if args.plot:
-        if args.sweep == "bifurcation":
-            fig = plotting.plot_bifurcation(res)
-        elif args.sweep == "lle-map":
-            fig = plotting.plot_lyapunov_map(res)
-        elif args.sweep == "class-map":
-            fig = plotting.plot_class_map(res)
-        else:
-            fig = plotting.plot_basin_map(res)
+        fig = result.plot()
         Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(args.plot, dpi=120)
         summary["plot"] = args.plot

@@ -49,7 +49,7 @@ class LearnedPolicy:
     def action_fn(self) -> ActionFn:
         def fn(obs: np.ndarray, k: int, tau: float) -> np.ndarray:
             o = obs.astype(np.float32)
-            if self.obs_mean is not None:
+            if self.obs_mean is not None and self.obs_var is not None:
                 o = np.clip((o - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
                             -self.clip_obs, self.clip_obs).astype(np.float32)
             a, _ = self.model.predict(o, deterministic=True)
@@ -178,8 +178,11 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         if not isinstance(vn, VecNormalize):
             raise ValueError(f"evaluate: {str(vn_path)!r} is not a VecNormalize pickle")
         if vn.norm_obs:
-            pol.obs_mean = np.asarray(vn.obs_rms.mean, dtype=np.float32)
-            pol.obs_var = np.asarray(vn.obs_rms.var, dtype=np.float32)
+            rms = vn.obs_rms
+            if isinstance(rms, dict):  # a Dict observation space: one RunningMeanStd per key
+                raise ValueError(f"evaluate: {str(vn_path)!r} normalizes a Dict observation; the env's is a Box")
+            pol.obs_mean = np.asarray(rms.mean, dtype=np.float32)
+            pol.obs_var = np.asarray(rms.var, dtype=np.float32)
             pol.clip_obs = float(vn.clip_obs)
             pol.epsilon = float(vn.epsilon)
     return pol

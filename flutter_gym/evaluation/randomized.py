@@ -115,7 +115,7 @@ class LearnedController:
             obs = self._stack
         p = self.pol
         o = obs.astype(np.float32)
-        if p.obs_mean is not None:
+        if p.obs_mean is not None and p.obs_var is not None:
             o = np.clip((o - p.obs_mean) / np.sqrt(p.obs_var + p.epsilon), -p.clip_obs, p.clip_obs).astype(np.float32)
         return o
 
@@ -356,10 +356,10 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(name, "scripted", ep, level, {"family": "phase_timed"}))
         eps[name] = ep
     if mpc:
-        ctrl = NominalMPC(cfg)
-        ep = run_randomized(ctrl, seeds, {**task, "observation": "full"}, level_time)
-        rows.append(summarize_randomized(ctrl.name, "scripted", ep, level, {"family": "mpc", **ctrl.describe()}))
-        eps[ctrl.name] = ep
+        planner = NominalMPC(cfg)
+        ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
+        rows.append(summarize_randomized(planner.name, "scripted", ep, level, {"family": "mpc", **planner.describe()}))
+        eps[planner.name] = ep
     for pol in learned or []:
         ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)
         rows.append(summarize_randomized(pol.name, "learned", ep, level,

@@ -132,7 +132,9 @@ def _literal(text: str) -> Any:
         if isinstance(node, (ast.List, ast.Tuple)):
             return [conv(e) for e in node.elts]
         if isinstance(node, ast.Dict):
-            return {conv(k): conv(v) for k, v in zip(node.keys, node.values)}
+            if any(k is None for k in node.keys):
+                raise ValueError(f"train: '**' inside a dict is not supported, got {text!r}")
+            return {conv(k): conv(v) for k, v in zip(node.keys, node.values) if k is not None}
         return ast.literal_eval(node)
 
     return conv(tree.body)
@@ -335,6 +337,7 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
         venv.training = False  # PPO trains on with the statistics the clone was fitted with
         sync_envs_normalization(env, eval_env)
     mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=True)
+    mean = float(np.mean(mean))  # a float (return_episode_rewards=False)
     model.save(str(out / "best_model.zip"))
     if venv is not None:
         venv.save(str(out / "best_vecnormalize.pkl"))
@@ -395,12 +398,12 @@ def train(
     kwargs.update(env_kwargs or {})
     if seed + n_envs > GRID_SEED_BASE:
         raise ValueError(f"train: seed + n_envs must stay below {GRID_SEED_BASE} (disjoint from grid/eval seeds)")
-    out = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_dir = out / "checkpoints"
+    run_dir = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    ckpt_dir = run_dir / "checkpoints"
     torch.set_num_threads(max(1, int(threads)))
     set_random_seed(seed)
-    logger.info(f"train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={out}")
+    logger.info(f"train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={run_dir}")
 
     shaping = _vec_wrappers(run_cfg.get("env_wrapper"))
     wrappers: list[tuple[Any, dict[str, Any]]] = []  # wrappers that change the actions, not the reward
@@ -414,7 +417,7 @@ def train(
     randomized = env_id == RANDOMIZED_ENV_ID
     # the eval env gets a pass-through in place of each shaping wrapper: the same wrapper
     # depth (SB3's sync_envs_normalization walks both stacks together), no shaping
-    eval_shaping = [(_pass_through, {}) for _ in shaping]
+    eval_shaping: list[tuple[Any, dict[str, Any]]] = [(_pass_through, {}) for _ in shaping]
     # VecMonitor records the task's return: shaping (training only) goes on top of it
     env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)),
                 shaping)
@@ -456,7 +459,7 @@ def train(
             if norm is not False:
                 env = (VecNormalize.load(str(vn), base_env) if vn.is_file()
                        else VecNormalize(base_env, gamma=gamma, **norm))
-            model = cls.load(str(ck), env=env, tensorboard_log=str(out / "tb"), device="cpu")
+            model = cls.load(str(ck), env=env, tensorboard_log=str(run_dir / "tb"), device="cpu")
             rb = ckpt_dir / f"model_replay_buffer_{steps}_steps.pkl"
             if rb.is_file() and hasattr(model, "load_replay_buffer"):
                 model.load_replay_buffer(str(rb))
@@ -473,8 +476,9 @@ def train(
         if resume and candidates:
             logger.info("train: --resume: no loadable checkpoint, starting fresh")
         env = base_env if norm is False else VecNormalize(base_env, gamma=gamma, **norm)
-        model = cls(env=env, seed=seed, tensorboard_log=str(out / "tb"), device="cpu", verbose=verbose, **model_kwargs)
-    state = _load_state(out) if latest is not None else {}
+        model = cls(env=env, seed=seed, tensorboard_log=str(run_dir / "tb"), device="cpu", verbose=verbose,
+                    **model_kwargs)
+    state = _load_state(run_dir) if latest is not None else {}
     wall_before = float(state.get("wall_seconds", 0.0))
 
     t0 = time.perf_counter()
@@ -483,13 +487,13 @@ def train(
     def save_state() -> None:
         state.update(best_mean_reward=None if eval_cb.best_mean_reward == -float("inf") else eval_cb.best_mean_reward,
                      wall_seconds=wall_before + time.perf_counter() - t0, timesteps=int(model.num_timesteps))
-        _save_state(out, state)
+        _save_state(run_dir, state)
 
     class SaveVecNormalizeOnBest(BaseCallback):
         def _on_step(self) -> bool:
             venv = self.model.get_vec_normalize_env()
             if venv is not None:
-                _atomic_write(out / "best_vecnormalize.pkl", lambda t: venv.save(str(t)))
+                _atomic_write(run_dir / "best_vecnormalize.pkl", lambda t: venv.save(str(t)))
             save_state()
             return True
 
@@ -508,15 +512,15 @@ def train(
 
     n_eval = max(1, eval_freq // n_envs)
     eval_cb = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=n_eval, deterministic=True,
-                           best_model_save_path=str(out), log_path=str(out / "eval"),
+                           best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
                            callback_on_new_best=SaveVecNormalizeOnBest(), verbose=verbose)
     if latest is not None:
-        _restore_eval_history(eval_cb, out, latest[1], state)
+        _restore_eval_history(eval_cb, run_dir, latest[1], state)
     callbacks = CallbackList([AtomicCheckpoint(max(1, checkpoint_freq // n_envs)), eval_cb])
     bc_record = None
     if expert_spec is not None and latest is None:
         bc_record = _clone_expert(model, env, eval_env, eval_cb, expert_spec, kwargs, values, seed, n_envs,
-                                  run_cfg.get("behaviour_cloning") or {}, eval_episodes, out)
+                                  run_cfg.get("behaviour_cloning") or {}, eval_episodes, run_dir)
         save_state()
     elif expert_spec is not None and model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().training = False  # resumed: keep the cloned statistics
@@ -536,9 +540,9 @@ def train(
         ck = _save_checkpoint(model, ckpt_dir)
         logger.info(f"train: {interrupted}: saved {ck} ({model.num_timesteps} steps)")
     else:
-        _atomic_write(out / "model.zip", lambda t: _save_zip(model, t))
+        _atomic_write(run_dir / "model.zip", lambda t: _save_zip(model, t))
         if model.get_vec_normalize_env() is not None:
-            _atomic_write(out / "vecnormalize.pkl", lambda t: model.get_vec_normalize_env().save(str(t)))
+            _atomic_write(run_dir / "vecnormalize.pkl", lambda t: model.get_vec_normalize_env().save(str(t)))
     save_state()
     wall = float(state["wall_seconds"])
     record = {
@@ -556,7 +560,7 @@ def train(
         "threads": threads,
         "hyperparams": hp,
         "train_command": command or "flutter-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
-        "out": str(out),
+        "out": str(run_dir),
         "resumed_from": str(latest[0]) if latest else None,
         "action_values": None if values is None else values.tolist(),
         "expert": expert_spec,
@@ -568,15 +572,15 @@ def train(
                                 "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64)))
                                                 for r in eval_cb.evaluations_results]}
         record["best_mean_return"] = float(eval_cb.best_mean_reward)
-    _atomic_write(out / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
+    _atomic_write(run_dir / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
     if interrupted:
         logger.info(f"train: stopped by {interrupted} after {model.num_timesteps} steps; "
               "continue with --resume")
         return record
     logger.info(f"train: done, {model.num_timesteps} steps in {wall:.0f} s; saved "
-          f"{out / 'model.zip'}")
+          f"{run_dir / 'model.zip'}")
     if ship:
-        ship_policy(out, ship, record, ship_to)
+        ship_policy(run_dir, ship, record, ship_to)
     return record
 
 

@@ -43,7 +43,7 @@ class SmallCycleBonusWrapper(gym.Wrapper):
         self.bonus = float(bonus)
         self.per_step = float(per_step)
         self.threshold = float(threshold)
-        self.m = max(1, round(window / env.unwrapped.cfg.control_interval))
+        self.m = max(1, round(window / env.get_wrapper_attr("cfg").control_interval))
         self._amax: deque[float] = deque(maxlen=self.m)
 
     def reset(self, **kwargs: Any):
