@@ -34,6 +34,7 @@ from .config import EnvConfig
 from .context import NAMES, ContextBox, context_dict, params_of
 from .core import BatchCore, observation_bounds, start_state
 from .panel_env import PanelFlutterPullUpEnv, parse_config
+from .registration import RANDOMIZED_ENV_ID
 from .vector_env import PanelFlutterPullUpVectorEnv
 
 __all__ = [
@@ -45,7 +46,6 @@ __all__ = [
     "parse_randomized",
 ]
 
-RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
 #: Default sensor noise: standard deviation in observation units (w/h, (w/h)'/10).
 SENSOR_NOISE = 0.02
 #: The noise is a Gaussian truncated at this many standard deviations (bounded observations).

@@ -30,6 +30,7 @@ from ..analysis._common import pack_inputs, run_stats
 from ..analysis.lyapunov import run_tangent
 from ..envs.panel_env import parse_config
 from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
+from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..maneuvers import ScheduledPullUp
 from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE
 from ..validation import integer
@@ -320,7 +321,7 @@ def policy_task_kwargs(task: dict[str, Any], pol: LearnedPolicy) -> dict[str, An
     nominal task keeps its own observation mode (default the full state)."""
     kw = dict(task)
     own = dict(pol.env_kwargs)
-    if pol.entry.get("env_id", "PanelFlutterPullUp-v0") != "PanelFlutterPullUpRandomized-v0":
+    if pol.entry.get("env_id", ENV_ID) != RANDOMIZED_ENV_ID:
         own.setdefault("observation", "full")
     for k in _OBS_KEYS:
         if k in own:
@@ -364,7 +365,7 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)
         rows.append(summarize_randomized(pol.name, "learned", ep, level,
                                          {"algo": pol.entry.get("algo"), "file": pol.entry.get("file"),
-                                          "trained_on": pol.entry.get("env_id", "PanelFlutterPullUp-v0")}))
+                                          "trained_on": pol.entry.get("env_id", ENV_ID)}))
         eps[pol.name] = ep
     return rows, eps
 

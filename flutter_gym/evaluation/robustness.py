@@ -23,6 +23,7 @@ import numpy as np
 
 from ..envs.core import observation_map
 from ..envs.panel_env import parse_config
+from ..envs.registration import RANDOMIZED_ENV_ID
 from ..params import PanelParams
 from ..paths import HELDOUT_SEED_BASE
 from ..validation import integer
@@ -34,7 +35,6 @@ __all__ = ["LAM_SCALES", "NOISE_LEVELS", "robustness_rows", "save_robustness_plo
 
 LAM_SCALES = (0.98, 0.99, 0.995, 0.999, 1.0, 1.001, 1.005, 1.01, 1.02)
 NOISE_LEVELS = (0.0, 0.01, 0.02, 0.05, 0.1)
-RANDOMIZED_ID = "PanelFlutterPullUpRandomized-v0"
 
 
 def _noisy(fn: Any, k_state: int, level: float, seeds: list[int]) -> Any:
@@ -80,7 +80,7 @@ def robustness_rows(policies: list[LearnedPolicy], episodes: int = 20, seed: int
     seeds = [(HELDOUT_SEED_BASE if seed is None else seed) + i for i in range(episodes)]
     rows = []
     for pol in policies:
-        randomized = pol.entry.get("env_id") == RANDOMIZED_ID
+        randomized = pol.entry.get("env_id") == RANDOMIZED_ENV_ID
         one = _randomized_row if randomized else _nominal_row
         for param, scales in (("lam", lam_scales), ("noise", noise_levels)):
             for s in scales:
