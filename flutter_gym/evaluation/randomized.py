@@ -88,7 +88,8 @@ class ScriptedController:
 
 
 class LearnedController:
-    """An SB3 policy with its observation statistics, frame stack and recurrent state."""
+    """An SB3 policy with its observation statistics, frame stack, recurrent state and
+    decision rate (``action_repeat``: the observation is read every that many steps)."""
 
     kind = "learned"
 
@@ -96,12 +97,15 @@ class LearnedController:
         self.pol = pol
         self.name = pol.name
         self.frames = int(pol.entry.get("frame_stack") or 1)
+        self.repeat = int(pol.entry.get("action_repeat") or 1)
         self.recurrent = hasattr(pol.model.policy, "lstm_actor")
         self._stack: np.ndarray | None = None
         self._state: Any = None
         self._start: np.ndarray | None = None
+        self._held: np.ndarray | None = None
 
     def reset(self, venv: Any) -> None:
+        self._held = None
         self._stack = None
         self._state = None
         self._start = np.ones(venv.num_envs, dtype=bool)
@@ -121,6 +125,12 @@ class LearnedController:
         return o
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        if k % self.repeat and self._held is not None:  # a held decision (action_repeat)
+            return self._held
+        self._held = self._decide(obs)
+        return self._held
+
+    def _decide(self, obs: np.ndarray) -> np.ndarray:
         o = self._observe(obs)
         if self.recurrent:
             a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start, deterministic=True)
@@ -334,7 +344,8 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
                         expert: bool = True, mpc: bool = False, level_time: float = LEVEL_TIME
                         ) -> tuple[list[dict[str, Any]], dict[str, ContextEpisodes]]:
     """Rows of the randomized table (level flight first, then the scripted families' best
-    members, the phase-timed demonstrator, the MPC with ``mpc=True``, the learned policies)
+    members, the phase-timed demonstrator, with ``mpc=True`` the nominal-model MPC and the
+    oracle MPC that knows the context, the learned policies)
     and their episodes. Every row flies the same held-out episodes ``seed + i``."""
     episodes = integer("evaluate: episodes", episodes, minimum=1)
     seed = HELDOUT_SEED_BASE if seed is None else seed
@@ -357,10 +368,12 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(name, "scripted", ep, level, {"family": "phase_timed"}))
         eps[name] = ep
     if mpc:
-        planner = NominalMPC(cfg)
-        ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
-        rows.append(summarize_randomized(planner.name, "scripted", ep, level, {"family": "mpc", **planner.describe()}))
-        eps[planner.name] = ep
+        for model, family in (("nominal", "mpc"), ("context", "mpc_oracle")):
+            planner = NominalMPC(cfg, model=model)
+            ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
+            rows.append(summarize_randomized(planner.name, "scripted", ep, level,
+                                             {"family": family, **planner.describe()}))
+            eps[planner.name] = ep
     for pol in learned or []:
         ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)
         rows.append(summarize_randomized(pol.name, "learned", ep, level,
