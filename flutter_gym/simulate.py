@@ -7,7 +7,6 @@ kernel for a single trajectory, one batched (parallel, vectorised) kernel for ma
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,7 +17,7 @@ import numpy as np
 from . import kernels
 from .maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from .params import PanelParams, coefficients
-from .validation import positive
+from .validation import finite, positive
 
 __all__ = [
     "DivergenceWarning",
@@ -33,7 +32,7 @@ __all__ = [
 class SimulationDiverged(RuntimeError):
     """A single trajectory turned non-finite; ``.trajectory`` holds what was computed."""
 
-    def __init__(self, message: str, trajectory: "Trajectory", t_diverged: float) -> None:
+    def __init__(self, message: str, trajectory: Trajectory, t_diverged: float) -> None:
         super().__init__(message)
         self.trajectory = trajectory
         self.t_diverged = t_diverged
@@ -134,9 +133,8 @@ def simulate(
     plist = _as_list(params, PanelParams, "params")
     mlist = _as_list(maneuver if maneuver is not None else ConstantPullUp(1.0), Maneuver, "maneuver")
     dt = positive("simulate: dt", dt)
-    if isinstance(t_start, bool) or not isinstance(t_start, numbers.Real) or not math.isfinite(t_start):
-        raise ValueError(f"simulate: t_start must be a finite number, got {t_start!r}")
-    if isinstance(t_end, bool) or not isinstance(t_end, numbers.Real) or not math.isfinite(t_end) or t_end <= t_start:
+    t_start = finite("simulate: t_start", t_start)
+    if finite("simulate: t_end", t_end) <= t_start:
         raise ValueError(f"simulate: t_end must be a finite number > t_start={t_start!r}, got {t_end!r}")
     nsteps = max(1, math.ceil((t_end - t_start) / dt - 1e-9))
     if record_dt is None:
@@ -156,16 +154,18 @@ def simulate(
         raise ValueError(f"simulate: batch sizes of params, maneuver and x0 disagree: {sorted(sizes)}")
     batched = bool(sizes)
     b = sizes.pop() if batched else 1
-    plist = plist or [params] * b  # type: ignore[list-item]
+    plist = plist or [params] * b
     mlist = mlist or [maneuver if maneuver is not None else ConstantPullUp(1.0)] * b
     n = plist[0].n_modes
     if any(p.n_modes != n for p in plist):
-        raise ValueError(f"simulate: all params of a batch need the same n_modes, got {sorted({p.n_modes for p in plist})}")
+        raise ValueError("simulate: all params of a batch need the same n_modes, got "
+                         f"{sorted({p.n_modes for p in plist})}")
     if x0_arr is None:
         x0_arr = np.tile(default_initial_state(n), (b, 1))
     else:
         if x0_arr.ndim not in (1, 2) or x0_arr.shape[-1] != 2 * n:
-            raise ValueError(f"simulate: x0 must have shape ({2 * n},) or (B, {2 * n}) for n_modes={n}, got {x0_arr.shape}")
+            raise ValueError(f"simulate: x0 must have shape ({2 * n},) or (B, {2 * n}) for n_modes={n}, got "
+                             f"{x0_arr.shape}")
         if not np.all(np.isfinite(x0_arr)):
             raise ValueError("simulate: x0 must be finite")
         x0_arr = np.ascontiguousarray(np.broadcast_to(x0_arr, (b, 2 * n)), dtype=float)

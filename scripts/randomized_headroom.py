@@ -27,7 +27,7 @@ import numpy as np
 from flutter_gym.envs.randomized import parse_randomized
 from flutter_gym.evaluation.mpc import NominalMPC
 from flutter_gym.evaluation.randomized import FnController, ScriptedController, iqm, run_randomized
-from flutter_gym.evaluation.scripted import ScriptedPolicy, family_grid
+from flutter_gym.evaluation.scripted import family_grid
 from flutter_gym.paths import HELDOUT_SEED_BASE
 
 

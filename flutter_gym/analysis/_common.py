@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -12,7 +12,7 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from ..params import PanelParams, coefficients
 from ..simulate import default_initial_state, max_stable_dt
-from ..validation import positive
+from ..validation import finite, positive
 
 __all__ = ["KernelInputs", "Stats", "check_positive", "pack_inputs", "run_stats", "steps_of"]
 
@@ -42,7 +42,7 @@ class KernelInputs:
     def __len__(self) -> int:
         return self.x0s.shape[0]
 
-    def take(self, idx: slice | np.ndarray) -> "KernelInputs":
+    def take(self, idx: slice | np.ndarray) -> KernelInputs:
         return KernelInputs(self.coefs[idx], self.kinds[idx], self.tabs[idx], self.x0s[idx], self.n_modes)
 
 
@@ -56,9 +56,7 @@ def pack_inputs(
     t_end: float,
 ) -> KernelInputs:
     """Validate and pack B (params, maneuver, x0) triples; checks RK4 stability of ``dt``."""
-    for name, value in (("t_start", t_start), ("t_end", t_end)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-            raise ValueError(f"{owner}: {name} must be a finite number, got {value!r}")
+    t_start, t_end = finite(f"{owner}: t_start", t_start), finite(f"{owner}: t_end", t_end)
     plist = list(params)
     mlist = [ConstantPullUp(1.0) if m is None else m for m in maneuvers]
     for p in plist:
@@ -98,17 +96,26 @@ def pack_inputs(
     return KernelInputs(coefs, kinds, tabs, x0s, n)
 
 
+@dataclass
 class Stats:
-    """In-kernel reductions of a batch (see ``batch_stats`` in the kernel template).
+    """In-kernel reductions of a batch (``batch_stats``), leading axis B.
 
-    Attributes (leading axis B): w_min, w_max, w_mean, w_rms; n_peaks (counts) and peaks
-    (B, M): the last M local maxima of w, oldest first (NaN-padded); n_cross and cross
-    (B, M, 2 + 2N) = (t, w, x) at the last M section crossings, oldest first (NaN-padded);
-    x_final (B, 2N); done (B,) completed steps; n_steps.
+    ``peaks`` (B, M): the last M local maxima of w, oldest first (NaN-padded), ``n_peaks`` of
+    them in all; ``cross`` (B, M, 2 + 2N) = (t, w, x) at the last M section crossings, oldest
+    first (NaN-padded), ``n_cross`` in all; ``done`` the completed steps of ``n_steps``.
     """
 
-    def __init__(self, **arrays: np.ndarray) -> None:
-        self.__dict__.update(arrays)
+    w_min: np.ndarray
+    w_max: np.ndarray
+    w_mean: np.ndarray
+    w_rms: np.ndarray
+    n_peaks: np.ndarray
+    peaks: np.ndarray
+    n_cross: np.ndarray
+    cross: np.ndarray
+    x_final: np.ndarray
+    done: np.ndarray
+    n_steps: int
 
     @property
     def diverged(self) -> np.ndarray:

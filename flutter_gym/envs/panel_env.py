@@ -13,7 +13,7 @@ from gymnasium import spaces
 
 from ..params import coefficients
 from .config import EnvConfig, apply_preset
-from .core import RECORD_SPACING, BatchCore, episode_limit, start_state
+from .core import RECORD_SPACING, BatchCore, episode_limit, observation_bounds, start_state
 from .registration import requested_time_limit
 from .rendering import FrameRenderer, frame_title
 from .rewards import TERM_NAMES
@@ -190,10 +190,10 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._bind_views()
         self._interval = cfg.control_interval
         self._started = False
-        self._renderer = None
+        self._renderer: FrameRenderer | None = None
         self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
         self._hist_len = 0
-        self._human = None
+        self._human: tuple[Any, Any] | None = None  # (figure, image) of render_mode="human"
         limit = requested_time_limit(PanelFlutterPullUpEnv)
         if limit is not None:
             episode_limit(cfg, limit, type(self).__name__)
@@ -266,11 +266,11 @@ class PanelFlutterPullUpEnv(gym.Env):
             start = options.get("start")
             x0 = options.get("x0")
         if x0 is not None:
-            x0 = np.asarray(x0, dtype=np.float64)
+            given, x0 = x0, np.asarray(x0, dtype=np.float64)
             if x0.shape != (self._core.nx,) or not np.all(np.isfinite(x0)):
                 raise ValueError(
                     f"PanelFlutterPullUpEnv.reset: options['x0'] must be a finite array of shape "
-                    f"({self._core.nx},), got {options['x0']!r}"
+                    f"({self._core.nx},), got {given!r}"
                 )
         else:
             if start is not None and start not in ("large_lco", "small_lco", "random", "paper"):
@@ -396,6 +396,4 @@ class PanelFlutterPullUpEnv(gym.Env):
 
 
 def _bounds(core: BatchCore) -> tuple[np.ndarray, np.ndarray]:
-    from .core import observation_bounds
-
     return observation_bounds(core.cfg, core.k_state)

@@ -18,7 +18,9 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from ..validation import flag, integer
 from .core import RECORD_SPACING, check_parallel
+from .randomized import PanelFlutterPullUpRandomizedVectorEnv
 from .rendering import LaneVideo
 from .rewards import TERM_NAMES
 from .snapshot import EnvSnapshot
@@ -44,9 +46,8 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
     ``reseed=True``: every ``reset()`` seeds lane i with ``seed + i`` again, so repeated
     evaluations fly the same episodes (an EvalCallback's env).
     """
-    for name, flag in (("randomized", randomized), ("reseed", reseed)):
-        if not isinstance(flag, bool):
-            raise ValueError(f"make_sb3_vec_env: {name} must be True or False, got {flag!r}")
+    flag("make_sb3_vec_env: randomized", randomized)
+    flag("make_sb3_vec_env: reseed", reseed)
     if reseed and seed is None:
         raise ValueError("make_sb3_vec_env: reseed=True needs a seed")
     env = _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
@@ -74,28 +75,24 @@ def _adapter_class() -> type:
         ``env_method("get_state", indices=[i])`` / ``env_method("set_state", s, indices=[i])``.
         """
 
-        metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+        metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}
 
         def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, randomized: bool,
                      parallel: bool | str, render_mode: str | None, env_kwargs: dict[str, Any]) -> None:
-            if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-                raise ValueError(f"make_sb3_vec_env: num_envs must be an int >= 1, got {num_envs!r}")
-            if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-                raise ValueError(f"make_sb3_vec_env: seed must be an int or None, got {seed!r}")
+            num_envs = integer("make_sb3_vec_env: num_envs", num_envs, minimum=1)
+            if seed is not None:
+                seed = integer("make_sb3_vec_env: seed", seed, allowed="an int or None")
             check_parallel(parallel, "make_sb3_vec_env")
             if render_mode is not None and render_mode not in self.metadata["render_modes"]:
                 raise ValueError(
                     f"make_sb3_vec_env: render_mode must be None or one of {self.metadata['render_modes']} "
                     f"(lane 0 is drawn), got {render_mode!r}"
                 )
-            if randomized:
-                from .randomized import PanelFlutterPullUpRandomizedVectorEnv as Lanes
-            else:
-                Lanes = PanelFlutterPullUpVectorEnv
+            lanes_cls = PanelFlutterPullUpRandomizedVectorEnv if randomized else PanelFlutterPullUpVectorEnv
             # the native vector env owns the lanes (kernel, starts, contexts, noise); this
             # adapter only changes the autoreset convention
             self.randomized = randomized
-            self.lanes = Lanes(int(num_envs), max_episode_steps=max_episode_steps, parallel=parallel, **env_kwargs)
+            self.lanes = lanes_cls(int(num_envs), max_episode_steps=max_episode_steps, parallel=parallel, **env_kwargs)
             self.cfg = self.lanes.cfg
             self.params = self.cfg.params
             self.render_mode = render_mode
@@ -107,7 +104,8 @@ def _adapter_class() -> type:
             self._first_seeds = list(self._seeds)
             self._actions = np.zeros(self.num_envs)
             self._all = np.arange(self.num_envs)
-            self._video = LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1) if render_mode is not None else None
+            self._video = (LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1)
+                           if render_mode is not None else None)
 
         def reset(self):
             lanes = self.lanes
@@ -151,7 +149,7 @@ def _adapter_class() -> type:
                 }
                 for i in range(self.num_envs)
             ]
-            if self.randomized:  # the context of the step just flown (before any reset)
+            if isinstance(self.lanes, PanelFlutterPullUpRandomizedVectorEnv):  # the context just flown
                 ctx = self.lanes._context_info()
                 for i, row in enumerate(zip(*ctx.values())):
                     infos[i]["context"] = dict(zip(ctx, map(float, row)))
@@ -161,7 +159,7 @@ def _adapter_class() -> type:
                     self._video.clear()
             ended = np.flatnonzero(dones)
             if ended.size:
-                for i in ended:
+                for i in ended.tolist():
                     infos[i]["terminal_observation"] = obs[i].copy()
                     infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
                 self.lanes._reset_lanes(ended)
@@ -217,7 +215,8 @@ def _adapter_class() -> type:
         def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
             setattr(self, attr_name, value)
 
-        def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list[Any]:
+        def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
+                       **method_kwargs: Any) -> list[Any]:
             if method_name not in _LANE_METHODS:
                 raise NotImplementedError(
                     f"PanelFlutterSB3VecEnv has no per-env method {method_name!r}; it has {list(_LANE_METHODS)}"

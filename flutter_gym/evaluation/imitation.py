@@ -18,9 +18,13 @@ frozen by the caller), so the clone sees what PPO will see when it trains on fro
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from gymnasium.utils import seeding
+
+from ..envs.core import BatchCore, start_state
 
 __all__ = ["behaviour_clone", "expert_labels", "rollout_observations"]
 
@@ -30,7 +34,8 @@ def expert_labels(expert: Any, obs: np.ndarray, values: np.ndarray) -> np.ndarra
     a = expert.act(obs)
     idx = np.abs(a[:, None] - values[None, :]).argmin(1)
     if not np.allclose(values[idx], a, atol=1e-9):
-        raise ValueError(f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values {values}")
+        raise ValueError(f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values "
+                         f"{values}")
     return idx
 
 
@@ -39,10 +44,6 @@ def rollout_observations(cfg: Any, seeds: list[int], choose: Callable[[np.ndarra
     """Observations (episodes x steps, d) of episodes flown with ``choose(obs) -> indices``
     through the env's batch kernel; with ``flip`` > 0 that fraction of the flown actions is
     replaced by another index at random."""
-    from gymnasium.utils import seeding
-
-    from ..envs.core import BatchCore, start_state
-
     core = BatchCore(cfg, len(seeds))
     for i, s in enumerate(seeds):
         core.reset_lane(i, start_state(cfg, seeding.np_random(int(s))[0]))

@@ -26,9 +26,12 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
-__all__ = ["VEC_WRAPPERS", "ActionRepeatVecEnv", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper",
-           "check_action_repeat", "check_action_values"]
+from ..validation import integer
+
+__all__ = ["VEC_WRAPPERS", "ActionRepeatVecEnv", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv",
+           "SmallCycleBonusWrapper", "check_action_repeat", "check_action_values"]
 
 _LEVEL_TOL = 1e-9
 
@@ -42,7 +45,7 @@ class SmallCycleBonusWrapper(gym.Wrapper):
         self.bonus = float(bonus)
         self.per_step = float(per_step)
         self.threshold = float(threshold)
-        self.m = max(1, round(window / env.unwrapped.cfg.control_interval))
+        self.m = max(1, round(window / env.get_wrapper_attr("cfg").control_interval))
         self._amax: deque[float] = deque(maxlen=self.m)
 
     def reset(self, **kwargs: Any):
@@ -83,7 +86,6 @@ def DiscreteActionsVecEnv(venv: Any, values: Any):
     demonstrator holds (:mod:`flutter_gym.evaluation.expert`)."""
     vals = check_action_values(values)
     if _Lazy.discrete is None:
-        from gymnasium import spaces
         from stable_baselines3.common.vec_env import VecEnvWrapper
 
         class _DiscreteActionsVecEnv(VecEnvWrapper):
@@ -161,9 +163,7 @@ VEC_WRAPPERS = {
 
 def check_action_repeat(repeat: Any) -> int:
     """``action_repeat``: an int >= 1 (1 = every control step is a decision)."""
-    if isinstance(repeat, bool) or not isinstance(repeat, int) or repeat < 1:
-        raise ValueError(f"action_repeat must be an int >= 1, got {repeat!r}")
-    return repeat
+    return integer("action_repeat", repeat, minimum=1)
 
 
 def ActionRepeatVecEnv(venv: Any, repeat: int):
@@ -191,6 +191,8 @@ def ActionRepeatVecEnv(venv: Any, repeat: int):
                 self._actions = actions
 
             def step_wait(self):
+                if self._actions is None:
+                    raise RuntimeError("ActionRepeatVecEnv: step_wait() before step_async()")
                 total = np.zeros(self.num_envs, dtype=np.float32)
                 ended = np.zeros(self.num_envs, dtype=bool)
                 infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
