@@ -5,14 +5,15 @@ equilibrium exists (``docs/model.md``), all other parameters fixed. It never sim
 
 1. *Bracket.* Find a ``lam_lo`` with a stable equilibrium, starting at 0.9 x the flat-plate
    linear flutter value and stepping by factors of 1.25 down, then up. The equilibria at a
-   point are those of :func:`equilibria`'s starts (plus a few more random ones) solved by the
-   compiled, batched Newton ``static_newton_batch`` and held to its residual test.
+   point are those of :func:`equilibria`'s starts (plus a few more random ones) solved by a
+   compiled damped Newton and held to its residual test.
 2. *Track.* Follow every stable equilibrium at ``lam_lo`` in ``lam`` by pseudo-arclength
-   continuation (predictor along the tangent of ``F(a, lam) = 0``, corrector the compiled
-   Newton ``lam_correct`` on ``F`` plus the arclength condition), which passes folds and
+   continuation (predictor along the tangent of ``F(a, lam) = 0``, corrector a compiled
+   Newton on ``F`` plus the arclength condition), which passes folds and
    lets the equilibrium move with ``lam`` (buckling, pressure and maneuver deflect it). Along
    the branch ``m = max Re(eigenvalue)`` is monitored; where it changes sign to ``+`` (Hopf
-   flutter or a fold), ``scipy.optimize.brentq`` locates the crossing on the arclength.
+   flutter or a fold), Brent's method (as ``scipy.optimize.brentq``, ``xtol = 1e-12``)
+   locates the crossing on the arclength.
 3. *Verify.* The largest loss of stability ``lam*`` is checked (as in step 1, all points in
    one batch) at ``lam* (1 + 1e-7)`` and at ``1.05, 1.15, 1.3, 1.6 x lam*``: a stable equilibrium there
    (a branch that was unstable at ``lam_lo``, or a pitchfork's new branch) restarts step 2
@@ -30,26 +31,23 @@ with ``damping="signed"`` at ``M < sqrt 2`` no state is stable and the boundary 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.optimize
 
-from .. import kernels
-from ._common import arclength_tangent
+from . import _flutter_numba as _nb
 from ..params import PanelParams, coefficients
 from .equilibria import (
     DEDUP_TOL,
     RESIDUAL_TOL,
     STABILITY_TOL,
     _check_load_factor,
-    _starts,
-    _Static,
     _check_params,
     _eigs_from_static,
     _jacobian,
-    _max_real_from_static,
     _residual,
     equilibria,
 )
@@ -87,9 +85,13 @@ class _LamModel:
                    sensor=c0.sensor, gamma1=c1.gamma, delta1=c1.delta,
                    omega=float(params.omega(load_factor)))
 
-    @property
-    def kernels(self):
-        return kernels.kernels_for(self.p.size)
+    @functools.cached_property
+    def arrays(self) -> tuple:
+        """``(g0, g1, gamma1, omega, p, v1, cubic, s2, delta1)`` as the compiled tracking takes them."""
+        c = np.ascontiguousarray
+        return (c(self.g0, dtype=float), c(self.g1, dtype=float), float(self.gamma1), self.omega,
+                c(self.p, dtype=float), c(self.v1, dtype=float), c(self.cubic, dtype=float),
+                c(self.s2, dtype=float), float(self.delta1))
 
     def k(self, lam: float) -> np.ndarray:
         kk = self.g0 + lam * self.g1
@@ -108,59 +110,11 @@ class _LamModel:
     def jac(self, a: np.ndarray, lam: float) -> np.ndarray:
         return _jacobian(a, self.k(lam), self.cubic, self.s2)
 
-    def f_lam(self, a: np.ndarray) -> np.ndarray:
-        """``dF/dlam``."""
-        return self.g1 @ a + self.gamma1 * self.omega**2 * a - self.omega * self.v1
-
-    def max_real(self, a: np.ndarray, lam: float) -> float:
-        return float(_max_real_batch(self.jac(a, lam)[None], self.delta(lam))[0])
-
-
-def _max_real_batch(jacs: np.ndarray, delta: float) -> np.ndarray:
-    """``max Re`` of the state eigenvalues ``(-delta + sqrt(delta^2 - 4k))/2`` for the
-    eigenvalues ``k`` of each static Jacobian in ``jacs`` (B, N, N)."""
-    kk = np.linalg.eigvals(jacs)
-    return ((-delta + np.sqrt(delta * delta - 4.0 * kk.astype(complex)).real) / 2.0).max(axis=1)
 
 
 # --------------------------------------------------------------------------------------
-# Pseudo-arclength continuation in y = (a, lam / _LAM_SCALE)
+# Pseudo-arclength continuation in y = (a, lam / _LAM_SCALE) (compiled: _flutter_numba)
 # --------------------------------------------------------------------------------------
-
-
-def _ext_f(model: _LamModel, y: np.ndarray) -> np.ndarray:
-    return model.f(y[:-1], y[-1] * _LAM_SCALE)
-
-
-def _ext_jac(model: _LamModel, y: np.ndarray) -> np.ndarray:
-    """``[dF/da, dF/dtheta]`` (N x N+1)."""
-    a, lam = y[:-1], y[-1] * _LAM_SCALE
-    return np.hstack((model.jac(a, lam), _LAM_SCALE * model.f_lam(a)[:, None]))
-
-
-def _tangent(model: _LamModel, y: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
-    """Unit tangent of the branch at ``y``, oriented along ``t_prev``."""
-    return arclength_tangent(_ext_jac(model, y), t_prev)
-
-
-def _correct(model: _LamModel, y_pred: np.ndarray, t: np.ndarray) -> np.ndarray | None:
-    """Solve ``F(y) = 0, t . (y - y_pred) = 0`` from ``y_pred`` by Newton (the compiled
-    ``lam_correct``); None if it fails."""
-    y = np.empty_like(y_pred)
-    if not model.kernels.lam_correct(model.g0, model.g1, model.gamma1 * model.omega**2, model.p,
-                                     model.omega * model.v1, model.cubic, model.s2, _LAM_SCALE,
-                                     np.ascontiguousarray(y_pred, dtype=float), np.ascontiguousarray(t, dtype=float),
-                                     _CORRECT_ITERS, y):
-        return None
-    a, lam = y[:-1], y[-1] * _LAM_SCALE
-    scale = 1.0 + np.abs(model.k(lam)).sum(axis=1).max() * np.abs(a).max() + np.abs(model.b(lam)).max()
-    if np.abs(model.f(a, lam)).max() > 1e-10 * scale:
-        return None
-    return y
-
-
-def _max_real_y(model: _LamModel, y: np.ndarray) -> float:
-    return model.max_real(y[:-1], y[-1] * _LAM_SCALE)
 
 
 @dataclass(frozen=True)
@@ -173,49 +127,14 @@ def _track_branch(model: _LamModel, a0: np.ndarray, lam0: float, lam_stop: float
                   h0: float = 0.05, h_max: float = 0.1, h_min: float = 1e-7,
                   max_steps: int = 2000, xtol: float = 1e-12) -> _TrackResult:
     """Follow the stable branch through ``(a0, lam0)`` towards larger ``lam`` until it loses
-    stability (refined by brentq), leaves ``[lam0 / 2, lam_stop]``, or stops converging."""
-    y = np.append(np.asarray(a0, dtype=float), lam0 / _LAM_SCALE)
-    # initial tangent: da/dtheta = -J^-1 dF/dtheta, towards increasing lam
-    jac = model.jac(a0, lam0)
-    try:
-        da = -np.linalg.solve(jac, _LAM_SCALE * model.f_lam(a0))
-    except np.linalg.LinAlgError:
-        da = np.zeros_like(a0)
-    t = np.append(da, 1.0)
-    t /= np.linalg.norm(t)
-    m = _max_real_y(model, y)
-    lam_best = lam0
-    h = h0
-    for _ in range(max_steps):
-        y_new = _correct(model, y + h * t, t)
-        if y_new is None or np.linalg.norm(y_new - (y + h * t)) > 0.5 * h:
-            h *= 0.5
-            if h < h_min:
-                return _TrackResult(None, lam_best)       # lost the branch: report what we saw
-            continue
-        m_new = _max_real_y(model, y_new)
-        if m < 0.0 <= m_new:
-            y_base, t_base = y.copy(), t.copy()
-
-            def g(sigma: float) -> float:
-                if sigma == 0.0:
-                    return m
-                yy = _correct(model, y_base + sigma * t_base, t_base)
-                return m_new if yy is None else _max_real_y(model, yy)
-
-            sigma = scipy.optimize.brentq(g, 0.0, h, xtol=xtol, rtol=4 * np.finfo(float).eps)
-            yy = _correct(model, y_base + sigma * t_base, t_base)
-            lam_loss = float((yy if yy is not None else y_new)[-1] * _LAM_SCALE)
-            return _TrackResult(lam_loss, max(lam_best, lam_loss))
-        lam_new = float(y_new[-1] * _LAM_SCALE)
-        if m_new < 0.0:
-            lam_best = max(lam_best, lam_new)
-        t = _tangent(model, y_new, t)
-        y, m = y_new, m_new
-        if not lam0 / 2.0 <= lam_new <= lam_stop:
-            return _TrackResult(None, lam_best)
-        h = min(1.5 * h, h_max)
-    return _TrackResult(None, lam_best)
+    stability (located by Brent's method), leaves ``[lam0 / 2, lam_stop]``, or stops converging."""
+    status, lam_loss, lam_best = _nb.track_branch(
+        *model.arrays, _LAM_SCALE, _CORRECT_ITERS, np.ascontiguousarray(a0, dtype=float), float(lam0),
+        float(lam_stop), h0, h_max, h_min, max_steps, xtol, 4 * np.finfo(float).eps)
+    if status == _nb.TRACK_BRENT_FAILED:
+        raise RuntimeError(f"flutter_boundary: the loss of stability on the branch from lam = {lam0!r} "
+                           "was not located (Brent's method did not converge)")
+    return _TrackResult(float(lam_loss) if status == _nb.TRACK_LOSS else None, float(lam_best))
 
 
 # --------------------------------------------------------------------------------------
@@ -228,19 +147,17 @@ def flat_plate_flutter_lam(params: PanelParams, *, lam_max: float = 5000.0) -> f
     the first ``lam`` where ``max Re(eig)`` of ``[[0, I], [-G, -delta I]]`` turns positive
     after being negative, or None (e.g. the flat plate is never stable)."""
     params = _check_params(params)
-    model = _LamModel.build(params, 1.0)
+    return _flat_plate_lam(_LamModel.build(params, 1.0), lam_max)
 
-    def m(lam: float) -> float:
-        return _max_real_from_static(model.g0 + lam * model.g1, model.delta(lam))
 
+def _flat_plate_lam(model: _LamModel, lam_max: float) -> float | None:
+    """:func:`flat_plate_flutter_lam` from a model (its load terms are not used)."""
     grid = np.concatenate((np.linspace(1.0, 100.0, 12), np.geomspace(110.0, lam_max, 60)))
-    kk = np.linalg.eigvals(model.g0[None] + grid[:, None, None] * model.g1[None]).astype(complex)
-    dl = model.delta1 * np.sqrt(grid)[:, None]
-    vals = ((-dl + np.sqrt(dl * dl - 4.0 * kk).real) / 2.0).max(axis=1)
-    for (x0, m0), (x1, m1) in zip(zip(grid, vals), zip(grid[1:], vals[1:])):
-        if m0 < 0.0 <= m1:
-            return float(scipy.optimize.brentq(m, x0, x1, xtol=1e-12, rtol=4 * np.finfo(float).eps))
-    return None
+    g0, g1 = model.arrays[:2]
+    lam, converged = _nb.flat_plate_lam(g0, g1, float(model.delta1), grid, 1e-12, 4 * np.finfo(float).eps)
+    if not converged:
+        raise RuntimeError("flat_plate_flutter_lam: Brent's method did not converge")
+    return None if math.isnan(lam) else float(lam)
 
 
 #: Extra seeded random starts of the batched equilibrium search (beyond equilibria's own).
@@ -249,52 +166,36 @@ _EXTRA_STARTS = 8
 _BATCH_ITERS = 60
 
 
+@functools.lru_cache(maxsize=None)
+def _random_starts(n: int, count: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The random starts of ``equilibria._starts`` before scaling: directions ``z (count, n)``,
+    factors ``u`` and ``max |z|`` (the start is ``amp_ref * u * z / max |z|``)."""
+    rng = np.random.default_rng(seed)
+    z, u = np.empty((count, n)), np.empty(count)
+    for i in range(count):
+        z[i] = rng.standard_normal(n) / np.arange(1, n + 1)
+        u[i] = rng.uniform(0.3, 1.5)
+    zmax = np.abs(z).max(axis=1)
+    for x in (z, u, zmax):
+        x.flags.writeable = False
+    return z, u, zmax
+
+
 def _stable_many(model: _LamModel, lams: list[float]) -> list[list[np.ndarray]]:
     """The stable equilibria at each ``lam``: all starts of :func:`equilibria` (plus
-    ``_EXTRA_STARTS`` random ones) solved at once by the compiled batched, damped Newton
-    (``static_newton_batch``), held to the same residual test, deduplicated, and kept if
-    stable."""
+    ``_EXTRA_STARTS`` random ones) solved by the compiled damped Newton, held to the same
+    residual test, deduplicated, and kept if stable (``_flutter_numba.stable_equilibria``)."""
     n = model.p.size
-    rows, owner = [], []
-    for i, lam in enumerate(lams):
-        prob = _Static(k=model.k(lam), b=model.b(lam), cubic=model.cubic, s2=model.s2)
-        st = _starts(prob, 4 + _EXTRA_STARTS, 0)
-        rows += st
-        owner += [i] * len(st)
-    a = np.array(rows)
-    idx = np.array(owner)
-    ks = np.stack([model.k(lam) for lam in lams])[idx]
-    bs = np.stack([model.b(lam) for lam in lams])[idx]
-    cubic, s2 = model.cubic, model.s2
-
-    xs = np.empty_like(a)
-    fmax = np.empty(a.shape[0])
-    kernels.kernels_for(n).static_newton_batch(np.ascontiguousarray(ks), np.ascontiguousarray(bs),
-                                               np.ascontiguousarray(cubic, dtype=float),
-                                               np.ascontiguousarray(s2, dtype=float), a, _BATCH_ITERS,
-                                               1e-3 * RESIDUAL_TOL, xs, fmax)
-    a = xs
-    scale = 1.0 + np.abs(ks).sum(axis=2).max(axis=1) * np.abs(a).max(axis=1) + np.abs(bs).max(axis=1)
-    ok = np.all(np.isfinite(a), axis=1) & (fmax <= RESIDUAL_TOL * scale)
-    out: list[list[np.ndarray]] = [[] for _ in lams]
-    found: list[list[np.ndarray]] = [[] for _ in lams]
-    for i in range(len(lams)):
-        rows = a[ok & (idx == i)]
-        if not rows.size:
-            continue
-        # as equilibria's _is_new: a root is new unless within DEDUP_TOL (1 + |r|_inf) of a kept r
-        dist = np.abs(rows[:, None, :] - rows[None, :, :]).max(axis=2).tolist()
-        tol = (DEDUP_TOL * (1.0 + np.abs(rows).max(axis=1))).tolist()
-        keep: list[int] = []
-        for r in range(len(rows)):
-            if all(dist[r][k] > tol[k] for k in keep):
-                keep.append(r)
-        found[i] = [rows[k].copy() for k in keep]
-    for i, lam in enumerate(lams):
-        if found[i]:
-            mr = _max_real_batch(np.stack([model.jac(r, lam) for r in found[i]]), model.delta(lam))
-            out[i] = [r for r, m in zip(found[i], mr) if m < -STABILITY_TOL]
-    return out
+    rz, ru, rzmax = _random_starts(n, 4 + _EXTRA_STARTS, 0)
+    ks = np.stack([model.k(lam) for lam in lams])
+    bs = np.stack([model.b(lam) for lam in lams])
+    deltas = np.array([model.delta(lam) for lam in lams])
+    out = np.empty((len(lams), 6 + 4 * n + ru.size, n))
+    counts = np.zeros(len(lams), dtype=np.int64)
+    arr = model.arrays
+    _nb.stable_equilibria(ks, bs, deltas, arr[6], arr[7], rz, ru, rzmax, _BATCH_ITERS, 1e-3 * RESIDUAL_TOL,
+                          RESIDUAL_TOL, DEDUP_TOL, STABILITY_TOL, out, counts)
+    return [[out[i, j].copy() for j in range(counts[i])] for i in range(len(lams))]
 
 
 def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: float = 5000.0) -> float:
@@ -321,7 +222,7 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
         return 0.0
 
     # 1. bracket: a lam with a stable equilibrium
-    lam_f = flat_plate_flutter_lam(params, lam_max=lam_max)
+    lam_f = _flat_plate_lam(model, lam_max)
     x0 = 0.9 * lam_f if lam_f is not None else min(100.0, lam_max)
     candidates = [x0]
     for k in range(1, 40):
