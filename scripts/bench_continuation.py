@@ -6,9 +6,14 @@ Prints, each the best of several runs once compiled:
 - one periodic orbit of the base case (lam = 150, Rx = -3 pi^2), from the default state
   (simulated guess + Newton) and Newton alone from a perturbed state;
 - a 200-point branch (``--quick``: 50 points) of the large cycle in lam;
-- ``flutter_boundary`` on six cases against the previous implementation (loaded from
-  git: the same algorithm with ``equilibria()`` at every bracket / verification point and
-  ``scipy.optimize.root`` as the corrector), with the largest difference of the values.
+- ``flutter_boundary`` on six cases against two earlier implementations loaded from git:
+  ``PREVIOUS_COMMIT`` (the same algorithm with the generated kernels' batched Newton and
+  corrector, the rest in numpy/scipy: the values must agree to 1e-6 relative) and
+  ``BASELINE_COMMIT`` (``equilibria()`` at every bracket / verification point and
+  ``scipy.optimize.root`` as the corrector). All three are warmed up, then called in turn
+  ``repeat`` times; each time is the fastest call.
+- a calibration: one step of a plain-numpy RK4 of Eq. 20 (``benchmarks.bench.numpy_rk4``,
+  numpy-overhead bound like the baseline), to compare machines and load.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import argparse
 import importlib.util
 import math
 import os
+import platform
 import subprocess
 import sys
 import time
@@ -27,11 +33,18 @@ import numpy as np
 import flutter_gym as fg
 from flutter_gym.analysis import continue_orbits, flutter_boundary, periodic_orbit
 from flutter_gym.analysis.orbits import orbit_at
+from flutter_gym.benchmarks.bench import numpy_rhs, numpy_rk4
+from flutter_gym.simulate import default_initial_state
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = fg.PanelParams(lam=150.0, rx=-3 * math.pi**2)
 #: The commit before flutter_boundary was made fast (the baseline of the ratio).
 BASELINE_COMMIT = "18da197"
+#: The last implementation before the tracking and the equilibrium checks were compiled
+#: whole (_flutter_numba): the values it gives are the reference.
+PREVIOUS_COMMIT = "a2e4fd8"
+#: Plain-numpy RK4 step of the README's bench run (the machine of the issue's 95-137 ms).
+README_NUMPY_STEP_US = 40.8
 
 
 def best(fn, repeat: int) -> tuple[float, object]:
@@ -43,16 +56,16 @@ def best(fn, repeat: int) -> tuple[float, object]:
     return t_best, out
 
 
-def baseline_module():
-    """The previous flutter.py, imported as a sibling module of flutter_gym.analysis."""
+def baseline_module(commit: str = BASELINE_COMMIT):
+    """flutter.py of ``commit``, imported as a sibling module of flutter_gym.analysis."""
     try:
-        src = subprocess.run(["git", "-C", str(ROOT), "show", f"{BASELINE_COMMIT}:flutter_gym/analysis/flutter.py"],
+        src = subprocess.run(["git", "-C", str(ROOT), "show", f"{commit}:flutter_gym/analysis/flutter.py"],
                              check=True, capture_output=True, text=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
-    path = Path(os.environ.get("TMPDIR", "/tmp")) / "flutter_gym_flutter_baseline.py"
+    path = Path(os.environ.get("TMPDIR", "/tmp")) / f"flutter_gym_flutter_{commit}.py"
     path.write_text(src)
-    spec = importlib.util.spec_from_file_location("flutter_gym.analysis._flutter_baseline", path)
+    spec = importlib.util.spec_from_file_location(f"flutter_gym.analysis._flutter_{commit}", path)
     mod = importlib.util.module_from_spec(spec)
     mod.__package__ = "flutter_gym.analysis"
     sys.modules[spec.name] = mod
@@ -60,13 +73,19 @@ def baseline_module():
     return mod
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="50-point branch, fewer repeats")
-    args = ap.parse_args()
-    rep = 2 if args.quick else 5
-    print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores shared)")
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
+
+def orbits(quick: bool, rep: int) -> None:
+    """The periodic-orbit timings."""
     large = periodic_orbit(BASE)                 # compiles
     t, orb = best(lambda: periodic_orbit(BASE), rep)
     print(f"periodic_orbit(base case) from the default state: {1e3 * t:.1f} ms "
@@ -76,29 +95,64 @@ def main() -> int:
     t, orb = best(lambda: orbit_at(BASE, 1.0, x_pert, large.period * 1.001), rep)
     print(f"  Newton alone from a perturbed state (1e-3): {1e3 * t:.1f} ms ({orb.iterations} iterations)")
 
-    npts = 50 if args.quick else 200
+    npts = 50 if quick else 200
     t, br = best(lambda: continue_orbits(BASE, large, "lam", None, max_points=npts, ds_max=0.05), 1)
     print(f"continue_orbits, {len(br)} points (large cycle in lam, bifurcations located): {t:.2f} s "
           f"({1e3 * t / len(br):.1f} ms per point; {len(br.bifurcations)} bifurcations)")
 
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="50-point branch, fewer repeats")
+    ap.add_argument("--boundary-only", action="store_true", help="only the flutter_boundary timings")
+    args = ap.parse_args()
+    rep = 2 if args.quick else 5
+    print(f"{cpu_model()}, {os.cpu_count()} CPUs; load average at start: {os.getloadavg()[0]:.2f}")
+
+    if not args.boundary_only:
+        orbits(args.quick, rep)
+
     cases = [(fg.PanelParams(), 1.0), (fg.PanelParams(), 3.0), (fg.PanelParams(pressure=60.0), 2.0),
              (fg.PanelParams(rx=-1.5 * math.pi**2), 2.0), (BASE, 1.0), (BASE, 1.28)]
-    old = baseline_module()
-    worst_diff, ratios = 0.0, []
-    print("flutter_boundary (best of runs):")
+    impls = {"ours": flutter_boundary}
+    for label, commit in (("before", PREVIOUS_COMMIT), ("original", BASELINE_COMMIT)):
+        mod = baseline_module(commit)
+        if mod is None:
+            print(f"  ({label} = {commit} not readable from git: skipped)")
+        else:
+            impls[label] = mod.flutter_boundary
+    print(f"flutter_boundary, fastest of {rep} warm calls each (before = {PREVIOUS_COMMIT}, "
+          f"original = {BASELINE_COMMIT}):")
+    worst_t, worst_rel, speedups = 0.0, {k: 0.0 for k in impls}, {k: [] for k in impls}
     for p, n in cases:
-        flutter_boundary(p, n)
-        t_new, v_new = best(lambda: flutter_boundary(p, n), rep)
-        line = f"  Rx={p.rx / math.pi**2:+.1f} pi^2 P={p.pressure:g} n={n:g}: {1e3 * t_new:6.1f} ms  lam_c={v_new:.9f}"
-        if old is not None:
-            old.flutter_boundary(p, n)
-            t_old, v_old = best(lambda: old.flutter_boundary(p, n), max(1, rep // 2))
-            worst_diff = max(worst_diff, abs(v_new - v_old))
-            ratios.append(t_old / t_new)
-            line += f"   previous: {1e3 * t_old:6.1f} ms ({t_old / t_new:.1f}x)  |diff| {abs(v_new - v_old):.1e}"
-        print(line)
-    if ratios:
-        print(f"  speed-up {min(ratios):.1f}x .. {max(ratios):.1f}x; largest |difference| {worst_diff:.1e}")
+        values = {k: f(p, n) for k, f in impls.items()}            # warm-up (compiles ours)
+        times = {k: math.inf for k in impls}
+        for _ in range(rep):                                       # in turn: same load for all
+            for k, f in impls.items():
+                t = time.perf_counter()
+                f(p, n)
+                times[k] = min(times[k], time.perf_counter() - t)
+        worst_t = max(worst_t, times["ours"])
+        line = f"  Rx={p.rx / math.pi**2:+.1f} pi^2 P={p.pressure:g} n={n:g}: ours {1e3 * times['ours']:5.1f} ms"
+        for k in impls:
+            if k == "ours":
+                continue
+            rel = abs(values["ours"] - values[k]) / abs(values[k])
+            worst_rel[k] = max(worst_rel[k], rel)
+            speedups[k].append(times[k] / times["ours"])
+            line += f" | {k} {1e3 * times[k]:6.1f} ms ({times[k] / times['ours']:5.1f}x, rel. diff {rel:.0e})"
+        print(line + f"  lam_c={values['ours']:.9f}")
+    print(f"  slowest case {1e3 * worst_t:.1f} ms (target <= 20 ms)")
+    for k in impls:
+        if k != "ours":
+            print(f"  vs {k}: {min(speedups[k]):.1f}x .. {max(speedups[k]):.1f}x faster; "
+                  f"largest relative difference {worst_rel[k]:.1e} (target <= 1e-6)")
+    c = fg.coefficients(BASE)
+    f = numpy_rhs(c, fg.ConstantPullUp(1.0), BASE.ag_over_v0sq)
+    x0 = default_initial_state(BASE.n_modes)
+    t_np, _ = best(lambda: numpy_rk4(f, x0, 0.0, 1e-3, 500), 3)
+    print(f"calibration: plain-numpy RK4 step {1e6 * t_np / 500:.1f} us (the README's bench run, the "
+          f"machine of the issue's 95-137 ms: {README_NUMPY_STEP_US} us)")
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
     return 0
 

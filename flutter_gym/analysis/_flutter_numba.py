@@ -320,17 +320,24 @@ def _starts(k, b, cubic, s2, rz, ru, rzmax, out):
 
 @njit(cache=True)
 def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton_rtol, residual_tol,
-                      dedup_tol, stability_tol, out, counts):
+                      dedup_tol, stability_tol, stop_at_first, out, counts):
     """The stable equilibria at each ``lam`` (``ks (L, n, n)``, ``bs (L, n)``, ``deltas (L,)``):
     every start of :func:`_starts` solved by :func:`_newton`, kept when finite with
     ``|F|_inf <= residual_tol (1 + |K| |a| + |b|)``, deduplicated (a root is new unless within
     ``dedup_tol (1 + |r|_inf)`` of a kept ``r``, in start order) and stable
-    (``max Re < -stability_tol``). ``out (L, M, n)`` receives them, ``counts (L,)`` how many."""
+    (``max Re < -stability_tol``). ``out (L, M, n)`` receives them, ``counts (L,)`` how many;
+    with ``stop_at_first`` the ``lam`` after the first one with a stable equilibrium are
+    skipped (count 0)."""
     n = bs.shape[1]
     rows = np.empty((6 + 4 * n + rz.shape[0], n))
     roots = np.empty((rows.shape[0], n))
+    xs = np.empty((rows.shape[0], n))
+    fms = np.empty(rows.shape[0])
     jac = np.empty((n, n))
+    counts[:] = 0
     for l in range(ks.shape[0]):
+        if stop_at_first and l > 0 and counts[l - 1] > 0:
+            break
         k = ks[l]
         b = bs[l]
         cnt = _starts(k, b, cubic, s2, rz, ru, rzmax, rows)
@@ -342,12 +349,38 @@ def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton
                 row += abs(k[r, s])
             kn = max(kn, row)
             bn = max(bn, abs(b[r]))
+        # a start equal to an earlier one (a complex pair's two vectors give the same starts)
+        # has the same result; with b = 0, F is odd and Newton from -x0 ends at exactly -x
+        any_b = False
+        for i in range(n):
+            if b[i] != 0.0:
+                any_b = True
         nroot = 0
-        x = np.empty(n)
         for q in range(cnt):
-            for i in range(n):
-                x[i] = rows[q, i]
-            fm = _newton(k, b, cubic, s2, x, max_iter, newton_rtol)
+            src = -1
+            sign = 1.0
+            for e in range(q):
+                same = True
+                mirror = not any_b
+                for i in range(n):
+                    if rows[e, i] != rows[q, i]:
+                        same = False
+                    if rows[e, i] != -rows[q, i]:
+                        mirror = False
+                if same or mirror:
+                    src = e
+                    sign = 1.0 if same else -1.0
+                    break
+            x = xs[q]
+            if src >= 0:
+                for i in range(n):
+                    x[i] = sign * xs[src, i]
+                fm = fms[src]
+            else:
+                for i in range(n):
+                    x[i] = rows[q, i]
+                fm = _newton(k, b, cubic, s2, x, max_iter, newton_rtol)
+            fms[q] = fm
             finite = True
             xn = 0.0
             for i in range(n):
@@ -370,7 +403,6 @@ def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton
                 for i in range(n):
                     roots[nroot, i] = x[i]
                 nroot += 1
-        counts[l] = 0
         for p in range(nroot):
             _static_jac(k, cubic, s2, roots[p], jac)
             if _max_real(jac, deltas[l]) < -stability_tol:

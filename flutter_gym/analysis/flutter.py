@@ -181,10 +181,12 @@ def _random_starts(n: int, count: int, seed: int) -> tuple[np.ndarray, np.ndarra
     return z, u, zmax
 
 
-def _stable_many(model: _LamModel, lams: list[float]) -> list[list[np.ndarray]]:
+def _stable_many(model: _LamModel, lams: list[float], first: bool = False) -> list[list[np.ndarray]]:
     """The stable equilibria at each ``lam``: all starts of :func:`equilibria` (plus
     ``_EXTRA_STARTS`` random ones) solved by the compiled damped Newton, held to the same
-    residual test, deduplicated, and kept if stable (``_flutter_numba.stable_equilibria``)."""
+    residual test, deduplicated, and kept if stable (``_flutter_numba.stable_equilibria``).
+    With ``first``, the ``lam`` after the first one with a stable equilibrium are not
+    searched (their lists are empty)."""
     n = model.p.size
     rz, ru, rzmax = _random_starts(n, 4 + _EXTRA_STARTS, 0)
     ks = np.stack([model.k(lam) for lam in lams])
@@ -194,7 +196,7 @@ def _stable_many(model: _LamModel, lams: list[float]) -> list[list[np.ndarray]]:
     counts = np.zeros(len(lams), dtype=np.int64)
     arr = model.arrays
     _nb.stable_equilibria(ks, bs, deltas, arr[6], arr[7], rz, ru, rzmax, _BATCH_ITERS, 1e-3 * RESIDUAL_TOL,
-                          RESIDUAL_TOL, DEDUP_TOL, STABILITY_TOL, out, counts)
+                          RESIDUAL_TOL, DEDUP_TOL, STABILITY_TOL, first, out, counts)
     return [[out[i, j].copy() for j in range(counts[i])] for i in range(len(lams))]
 
 
@@ -232,7 +234,7 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
     lam_lo, stable = None, []
     chunks = [candidates[:1]] + [candidates[i:i + 8] for i in range(1, len(candidates), 8)]
     for chunk in chunks:
-        for x, st in zip(chunk, _stable_many(model, chunk)):
+        for x, st in zip(chunk, _stable_many(model, chunk, first=True)):
             if st:
                 lam_lo, stable = x, st
                 break
@@ -251,7 +253,7 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
             return math.inf
         checks = [lam_c * fac for fac in VERIFY_FACTORS if lam_c * fac <= lam_max]
         stable = []
-        for x, st in zip(checks, _stable_many(model, checks) if checks else []):
+        for x, st in zip(checks, _stable_many(model, checks, first=True) if checks else []):
             if st:
                 lam_lo, stable = x, st
                 break
