@@ -14,15 +14,19 @@ equilibrium exists (``docs/model.md``), all other parameters fixed. It never sim
    the branch ``m = max Re(eigenvalue)`` is monitored; where it changes sign to ``+`` (Hopf
    flutter or a fold), Brent's method (as ``scipy.optimize.brentq``, ``xtol = 1e-12``)
    locates the crossing on the arclength.
-3. *Verify.* The largest loss of stability ``lam*`` is checked (as in step 1, all points in
-   one batch) at ``lam* (1 + 1e-7)`` and at ``1.05, 1.15, 1.3, 1.6 x lam*``: a stable equilibrium there
+3. *Verify.* The largest loss of stability ``lam*`` is checked (as in step 1, in this order,
+   up to the first with a stable equilibrium) at ``lam* (1 + 1e-7)`` and at
+   ``1.05, 1.15, 1.3, 1.6 x lam*``: a stable equilibrium there
    (a branch that was unstable at ``lam_lo``, or a pitchfork's new branch) restarts step 2
    from that ``lam``. Stable windows born and dying entirely between the check points are
    beyond this (and any scan's) reach.
 
 The ``lam``-dependence is exactly linear in ``G``, ``gamma``, ``v`` and ``sqrt`` in
 ``delta``; the pieces are taken from :func:`flutter_gym.params.coefficients` at ``lam = 0``
-and ``lam = 1`` (so the model is still written down in one place).
+and ``lam = 1`` (so the model is still written down in one place). The loops of steps 1-3
+are compiled (:mod:`flutter_gym.analysis._flutter_numba`); they follow the numpy/scipy
+definitions operation by operation, so the boundary is that of the uncompiled algorithm to
+rounding.
 
 Caveats (``docs/model.md``): quasi-steady piston theory is doubtful at ``M = 1.3``, and the
 damping uses the magnitude of the printed (negative) factor by default (``damping="paper"``);
