@@ -154,11 +154,19 @@ def flat_plate_flutter_lam(params: PanelParams, *, lam_max: float = 5000.0) -> f
     return _flat_plate_lam(_LamModel.build(params, 1.0), lam_max)
 
 
+@functools.lru_cache(maxsize=64)
+def _flat_grid(lam_max: float) -> np.ndarray:
+    """The scan of :func:`flat_plate_flutter_lam` (read-only)."""
+    grid = np.concatenate((np.linspace(1.0, 100.0, 12), np.geomspace(110.0, lam_max, 60)))
+    grid.flags.writeable = False
+    return grid
+
+
 def _flat_plate_lam(model: _LamModel, lam_max: float) -> float | None:
     """:func:`flat_plate_flutter_lam` from a model (its load terms are not used)."""
-    grid = np.concatenate((np.linspace(1.0, 100.0, 12), np.geomspace(110.0, lam_max, 60)))
     g0, g1 = model.arrays[:2]
-    lam, converged = _nb.flat_plate_lam(g0, g1, float(model.delta1), grid, 1e-12, 4 * np.finfo(float).eps)
+    lam, converged = _nb.flat_plate_lam(g0, g1, float(model.delta1), _flat_grid(float(lam_max)), 1e-12,
+                                        4 * np.finfo(float).eps)
     if not converged:
         raise RuntimeError("flat_plate_flutter_lam: Brent's method did not converge")
     return None if math.isnan(lam) else float(lam)
@@ -193,9 +201,11 @@ def _stable_many(model: _LamModel, lams: list[float], first: bool = False) -> li
     searched (their lists are empty)."""
     n = model.p.size
     rz, ru, rzmax = _random_starts(n, 4 + _EXTRA_STARTS, 0)
-    ks = np.stack([model.k(lam) for lam in lams])
-    bs = np.stack([model.b(lam) for lam in lams])
-    deltas = np.array([model.delta(lam) for lam in lams])
+    lam = np.asarray(lams, dtype=float)
+    ks = model.g0[None] + lam[:, None, None] * model.g1[None]         # as model.k, for all lam
+    ks[:, np.arange(n), np.arange(n)] += (lam * model.gamma1 * model.omega**2)[:, None]
+    bs = model.p[None] + (lam * model.omega)[:, None] * model.v1[None]
+    deltas = model.delta1 * np.sqrt(np.maximum(lam, 0.0))
     out = np.empty((len(lams), 6 + 4 * n + ru.size, n))
     counts = np.zeros(len(lams), dtype=np.int64)
     arr = model.arrays
