@@ -73,6 +73,33 @@ def baseline_module(commit: str = BASELINE_COMMIT):
     return mod
 
 
+def original_work(mod, params: fg.PanelParams, n: float) -> tuple[int, int, int]:
+    """``(equilibria() calls, scipy.optimize.root calls, residual evaluations inside
+    equilibria())`` of one call of the original ``flutter_boundary`` (``mod``), counted by
+    wrapping them."""
+    import scipy.optimize
+
+    eq_mod = importlib.import_module("flutter_gym.analysis.equilibria")
+
+    counts = [0, 0, 0]
+
+    def counting(i, fn):
+        def wrapped(*a, **k):
+            counts[i] += 1
+            return fn(*a, **k)
+        return wrapped
+
+    saved = (mod.equilibria, scipy.optimize.root, eq_mod._residual)
+    mod.equilibria = counting(0, saved[0])
+    scipy.optimize.root = counting(1, saved[1])
+    eq_mod._residual = counting(2, saved[2])
+    try:
+        mod.flutter_boundary(params, n)
+    finally:
+        mod.equilibria, scipy.optimize.root, eq_mod._residual = saved
+    return counts[0], counts[1], counts[2]
+
+
 def cpu_model() -> str:
     try:
         with open("/proc/cpuinfo") as fh:
@@ -115,12 +142,14 @@ def main() -> int:
     cases = [(fg.PanelParams(), 1.0), (fg.PanelParams(), 3.0), (fg.PanelParams(pressure=60.0), 2.0),
              (fg.PanelParams(rx=-1.5 * math.pi**2), 2.0), (BASE, 1.0), (BASE, 1.28)]
     impls = {"ours": flutter_boundary}
+    original = None
     for label, commit in (("before", PREVIOUS_COMMIT), ("original", BASELINE_COMMIT)):
         mod = baseline_module(commit)
         if mod is None:
             print(f"  ({label} = {commit} not readable from git: skipped)")
         else:
             impls[label] = mod.flutter_boundary
+            original = mod if label == "original" else original
     print(f"flutter_boundary, fastest of {rep} warm calls each (before = {PREVIOUS_COMMIT}, "
           f"original = {BASELINE_COMMIT}):")
     worst_t, worst_rel, speedups = 0.0, {k: 0.0 for k in impls}, {k: [] for k in impls}
@@ -147,6 +176,11 @@ def main() -> int:
         if k != "ours":
             print(f"  vs {k}: {min(speedups[k]):.1f}x .. {max(speedups[k]):.1f}x faster; "
                   f"largest relative difference {worst_rel[k]:.1e} (target <= 1e-6)")
+    if original is not None:
+        for p, n in (cases[0], cases[4]):
+            ne, nr, nf = original_work(original, p, n)
+            print(f"  original's work, Rx={p.rx / math.pi**2:+.1f} pi^2 n={n:g}: {ne} equilibria() calls, "
+                  f"{nr} scipy.optimize.root calls, {nf} residual evaluations in equilibria()")
     c = fg.coefficients(BASE)
     f = numpy_rhs(c, fg.ConstantPullUp(1.0), BASE.ag_over_v0sq)
     x0 = default_initial_state(BASE.n_modes)
