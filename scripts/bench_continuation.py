@@ -73,15 +73,15 @@ def baseline_module(commit: str = BASELINE_COMMIT):
     return mod
 
 
-def original_work(mod, params: fg.PanelParams, n: float) -> tuple[int, int, int]:
+def original_work(mod, params: fg.PanelParams, n: float) -> tuple[int, int, int, int]:
     """``(equilibria() calls, scipy.optimize.root calls, residual evaluations inside
-    equilibria())`` of one call of the original ``flutter_boundary`` (``mod``), counted by
+    equilibria(), branches tracked)`` of one call of the original ``flutter_boundary`` (``mod``), counted by
     wrapping them."""
     import scipy.optimize
 
     eq_mod = importlib.import_module("flutter_gym.analysis.equilibria")
 
-    counts = [0, 0, 0]
+    counts = [0, 0, 0, 0]
 
     def counting(i, fn):
         def wrapped(*a, **k):
@@ -89,15 +89,16 @@ def original_work(mod, params: fg.PanelParams, n: float) -> tuple[int, int, int]
             return fn(*a, **k)
         return wrapped
 
-    saved = (mod.equilibria, scipy.optimize.root, eq_mod._residual)
+    saved = (mod.equilibria, scipy.optimize.root, eq_mod._residual, mod._track_branch)
     mod.equilibria = counting(0, saved[0])
     scipy.optimize.root = counting(1, saved[1])
     eq_mod._residual = counting(2, saved[2])
+    mod._track_branch = counting(3, saved[3])
     try:
         mod.flutter_boundary(params, n)
     finally:
-        mod.equilibria, scipy.optimize.root, eq_mod._residual = saved
-    return counts[0], counts[1], counts[2]
+        mod.equilibria, scipy.optimize.root, eq_mod._residual, mod._track_branch = saved
+    return counts[0], counts[1], counts[2], counts[3]
 
 
 def cpu_model() -> str:
@@ -178,9 +179,10 @@ def main() -> int:
                   f"largest relative difference {worst_rel[k]:.1e} (target <= 1e-6)")
     if original is not None:
         for p, n in (cases[0], cases[4]):
-            ne, nr, nf = original_work(original, p, n)
+            ne, nr, nf, nt = original_work(original, p, n)
             print(f"  original's work, Rx={p.rx / math.pi**2:+.1f} pi^2 n={n:g}: {ne} equilibria() calls, "
-                  f"{nr} scipy.optimize.root calls, {nf} residual evaluations in equilibria()")
+                  f"{nr} scipy.optimize.root calls, {nf} residual evaluations in equilibria(), "
+                  f"{nt} branches tracked")
     c = fg.coefficients(BASE)
     f = numpy_rhs(c, fg.ConstantPullUp(1.0), BASE.ag_over_v0sq)
     x0 = default_initial_state(BASE.n_modes)
