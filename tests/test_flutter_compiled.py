@@ -13,7 +13,7 @@ import scipy.linalg
 import flutter_gym as fg
 from flutter_gym.analysis import _flutter_numba as nb
 from flutter_gym.analysis import equilibria, flutter_boundary
-from flutter_gym.analysis.equilibria import _Static, _starts
+from flutter_gym.analysis.equilibria import _starts, _Static
 from flutter_gym.analysis.flutter import _LamModel, _random_starts
 
 PI = math.pi

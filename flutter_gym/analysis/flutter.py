@@ -42,8 +42,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.optimize
 
-from . import _flutter_numba as _nb
 from ..params import PanelParams, coefficients
+from . import _flutter_numba as _nb
 from .equilibria import (
     DEDUP_TOL,
     RESIDUAL_TOL,
@@ -178,7 +178,7 @@ _EXTRA_STARTS = 8
 _BATCH_ITERS = 60
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _random_starts(n: int, count: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The random starts of ``equilibria._starts`` before scaling: directions ``z (count, n)``,
     factors ``u`` and ``max |z|`` (the start is ``amp_ref * u * z / max |z|``)."""
