@@ -89,3 +89,14 @@ def test_eigenvalues_as_lapack():
         w_ref, v_ref = scipy.linalg.eig(a, b)
         np.testing.assert_allclose(sr + 1j * si, w_ref, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(v, v_ref, rtol=1e-10, atol=1e-12)
+
+
+def test_compiled_caches_are_guarded():
+    """A damaged numba cache entry of the compiled loops is recompiled, not fatal
+    (kernels' guard, as for the generated kernels)."""
+    from flutter_gym import kernels
+
+    if not hasattr(kernels, "_guard_caches"):
+        pytest.skip("kernels provides no cache guard")
+    for fn in (nb.stable_equilibria, nb.track_branch, nb.flat_plate_lam):
+        assert type(fn._cache).__name__ == "_GuardedCache"

@@ -750,3 +750,18 @@ def flat_plate_lam(g0, g1, delta1, grid, xtol, rtol):
             return xcur, False
         m_prev = m_cur
     return np.nan, True
+
+
+def _guard_caches() -> None:
+    """A damaged or unwritable numba cache entry of these functions is recompiled with a
+    warning instead of failing the run (the kernels' guard, when it is available)."""
+    try:
+        from ..kernels import _guard_caches as guard
+    except ImportError:
+        return
+    import sys
+
+    guard(sys.modules[__name__])
+
+
+_guard_caches()
