@@ -1,4 +1,5 @@
-"""Shim: scripts/bench_analysis_flutter.py moved into the package (flutter_gym/benchmarks/bench_analysis_flutter.py); this file keeps the old command working."""
+"""Shim: the benchmark lives in the package (flutter_gym/benchmarks/bench_analysis_flutter.py);
+this file keeps the old command working."""
 
 import runpy
 

@@ -29,7 +29,7 @@ from flutter_gym.analysis import equilibria, flutter_boundary, linear_eigenvalue
 PI = math.pi
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def lam_c_of(params: fg.PanelParams, n: float = 1.0) -> float:
     """flutter_boundary, cached: several tests look at the same case."""
     return flutter_boundary(params, n)

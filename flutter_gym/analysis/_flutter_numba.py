@@ -17,11 +17,14 @@ from __future__ import annotations
 
 import cmath
 import math
+import sys
 
 import llvmlite.binding as _llvm
 import numpy as np
 from numba import njit, types
 from numba.extending import get_cython_function_address
+
+from ..kernels import _guard_caches
 
 for _name in ("dgeev", "dggev"):
     _llvm.add_symbol(f"flutter_gym_{_name}", get_cython_function_address("scipy.linalg.cython_lapack", _name))
@@ -49,7 +52,8 @@ def _eigvals(a, wr, wi):
     work = np.empty(8 * n + 8)
     dummy = np.empty(1)
     info = np.zeros(1, np.int32)
-    _dgeev(job.ctypes, job.ctypes, ni.ctypes, at.ctypes, ni.ctypes, wr.ctypes, wi.ctypes,
+    # LAPACK through ctypes pointers: numba types this call, mypy cannot
+    _dgeev(job.ctypes, job.ctypes, ni.ctypes, at.ctypes, ni.ctypes, wr.ctypes, wi.ctypes,  # type: ignore[call-overload]
            dummy.ctypes, one.ctypes, dummy.ctypes, one.ctypes, work.ctypes, lw.ctypes, info.ctypes)
     return info[0] == 0
 
@@ -73,7 +77,7 @@ def _geneig(a, b, sr, si, v):
     lw = np.array([16 * n + 16], np.int32)
     work = np.empty(16 * n + 16)
     info = np.zeros(1, np.int32)
-    _dggev(jn.ctypes, jv.ctypes, ni.ctypes, at.ctypes, ni.ctypes, bt.ctypes, ni.ctypes, alphar.ctypes,
+    _dggev(jn.ctypes, jv.ctypes, ni.ctypes, at.ctypes, ni.ctypes, bt.ctypes, ni.ctypes, alphar.ctypes,  # type: ignore[call-overload]
            alphai.ctypes, beta.ctypes, dummy.ctypes, one.ctypes, vr.ctypes, ni.ctypes, work.ctypes,
            lw.ctypes, info.ctypes)
     if info[0] != 0:
@@ -211,7 +215,7 @@ def _newton(k, bb, cubic, s2, x, max_iter, rtol):
         kn = max(kn, row)
         bn = max(bn, abs(bb[r]))
     fm = _static_resid(k, bb, cubic, s2, x, f)
-    for it in range(max_iter):
+    for _it in range(max_iter):
         xn = 0.0
         for r in range(n):
             xn = max(xn, abs(x[r]))
@@ -335,11 +339,11 @@ def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton
     fms = np.empty(rows.shape[0])
     jac = np.empty((n, n))
     counts[:] = 0
-    for l in range(ks.shape[0]):
-        if stop_at_first and l > 0 and counts[l - 1] > 0:
+    for li in range(ks.shape[0]):
+        if stop_at_first and li > 0 and counts[li - 1] > 0:
             break
-        k = ks[l]
-        b = bs[l]
+        k = ks[li]
+        b = bs[li]
         cnt = _starts(k, b, cubic, s2, rz, ru, rzmax, rows)
         kn = 0.0
         bn = 0.0
@@ -405,10 +409,10 @@ def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton
                 nroot += 1
         for p in range(nroot):
             _static_jac(k, cubic, s2, roots[p], jac)
-            if _max_real(jac, deltas[l]) < -stability_tol:
+            if _max_real(jac, deltas[li]) < -stability_tol:
                 for i in range(n):
-                    out[l, counts[l], i] = roots[p, i]
-                counts[l] += 1
+                    out[li, counts[li], i] = roots[p, i]
+                counts[li] += 1
 
 
 # --------------------------------------------------------------------------------------
@@ -437,7 +441,7 @@ def _lam_correct(g0, g1, gdiag1, p, bv1, cubic, s2, scale, y_pred, t, max_iter, 
     d = np.empty(m)
     for i in range(m):
         y[i] = y_pred[i]
-    for it in range(max_iter):
+    for _it in range(max_iter):
         lam = y[n] * scale
         S = 0.0
         for s in range(n):
@@ -752,16 +756,6 @@ def flat_plate_lam(g0, g1, delta1, grid, xtol, rtol):
     return np.nan, True
 
 
-def _guard_caches() -> None:
-    """A damaged or unwritable numba cache entry of these functions is recompiled with a
-    warning instead of failing the run (the kernels' guard, when it is available)."""
-    try:
-        from ..kernels import _guard_caches as guard
-    except ImportError:
-        return
-    import sys
-
-    guard(sys.modules[__name__])
-
-
-_guard_caches()
+# A damaged or unwritable numba cache entry of these functions is recompiled with a warning
+# instead of failing the run (the kernels' guard).
+_guard_caches(sys.modules[__name__])

@@ -43,6 +43,7 @@ import numpy as np
 import scipy.optimize
 
 from ..params import PanelParams, coefficients
+from ..validation import positive
 from . import _flutter_numba as _nb
 from .equilibria import (
     DEDUP_TOL,
@@ -82,7 +83,7 @@ class _LamModel:
     omega: float
 
     @classmethod
-    def build(cls, params: PanelParams, load_factor: float) -> "_LamModel":
+    def build(cls, params: PanelParams, load_factor: float) -> _LamModel:
         c0 = coefficients(replace(params, lam=0.0))
         c1 = coefficients(replace(params, lam=1.0))
         return cls(g0=c0.G, g1=c1.G - c0.G, p=c0.p, v1=c1.v, cubic=c0.cubic, s2=c0.s2,
@@ -229,8 +230,7 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
     """
     params = _check_params(params)
     load_factor = _check_load_factor(load_factor)
-    if isinstance(lam_max, bool) or not isinstance(lam_max, (int, float)) or not (math.isfinite(lam_max) and lam_max > 0):
-        raise ValueError(f"lam_max must be a finite number > 0, got {lam_max!r}")
+    lam_max = positive("lam_max", lam_max)
     model = _LamModel.build(params, load_factor)
     if model.delta1 <= 0.0:
         # the trace of every linearisation [[0, I], [-J, -delta I]] is -N delta >= 0: some
@@ -305,7 +305,7 @@ def linear_eigenvalues(params: PanelParams, lam_values: np.ndarray, load_factor:
         else:
             sol = None
             if a is not None:
-                sol = scipy.optimize.root(lambda x: (model.f(x, lam), model.jac(x, lam)), a, jac=True,
+                sol = scipy.optimize.root(lambda x, lam=lam: (model.f(x, lam), model.jac(x, lam)), a, jac=True,
                                           method="hybr", options={"xtol": 1e-13})
             if sol is None or not sol.success:
                 eqs = equilibria(replace(params, lam=lam), load_factor)
