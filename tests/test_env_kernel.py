@@ -1,16 +1,14 @@
-"""The env kernel (flutter_gym/_kernel_src_env.py): lane-position independence, serial ==
-parallel, agreement with the core RK4, and no clash with the core template's local names."""
+"""The env kernel (flutter_gym/kernels/env.py): lane-position independence, serial ==
+parallel, agreement with the core RK4, and its reward is reward_terms."""
 
 from __future__ import annotations
-
-import re
 
 import numpy as np
 import pytest
 
 import flutter_gym as fg
-from flutter_gym import kernels
 from flutter_gym.envs.config import EnvConfig
+from flutter_gym.kernels import layout
 from flutter_gym.envs.core import BatchCore
 
 
@@ -81,24 +79,26 @@ def test_constant_load_matches_core_integrator():
     traj = fg.simulate(p, fg.ConstantPullUp(1.0), 0.1, dt=1e-3, x0=x0)
     np.testing.assert_allclose(core.x[0], np.concatenate((traj.a[-1], traj.adot[-1])), rtol=0, atol=1e-12)
     w = traj.w[1:]
-    assert core.stats[0, 0] == pytest.approx(np.mean(w**2), rel=1e-9)
-    assert core.stats[0, 1] == pytest.approx(w.min(), rel=1e-9)
-    assert core.stats[0, 2] == pytest.approx(w.max(), rel=1e-9)
+    assert core.stats[0, layout.ST_W2_MEAN] == pytest.approx(np.mean(w**2), rel=1e-9)
+    assert core.stats[0, layout.ST_W_MIN] == pytest.approx(w.min(), rel=1e-9)
+    assert core.stats[0, layout.ST_W_MAX] == pytest.approx(w.max(), rel=1e-9)
 
 
-def test_no_local_name_clash_with_the_core_template():
-    """The env block reuses the core's RK4 text; none of its own locals may shadow a
-    coefficient local (a clash once made d2, the Omega' coefficient of mode 3, wrong)."""
-    src = kernels._source(6)
-    i = src.index("def _env_block")
-    body = src[i:src.index("@njit", i)]
-    start = body.index("omd2 = (ramp_s if tb < ramp_tr else 0.0) * ag")
-    end = body.index("E[11 * ES + l] = y11")
-    loads = [ln for ln in body.splitlines() if re.match(r"^    \w+ = coef\[", ln)]
-    coef_locals = {ln.split("=")[0].strip() for ln in loads}
-    lane = set(re.findall(r"^\s+(\w+) = ", body[start:end], re.MULTILINE))
-    outside = "\n".join(ln for ln in (body[:start] + body[end:]).splitlines() if ln not in loads)
-    mine = set(re.findall(r"^\s+(\w+) = ", outside, re.MULTILINE)) | set(re.findall(r"for (\w+) in", outside))
-    mine |= {x for pair in re.findall(r"^\s+(\w+), (\w+) = ", outside, re.MULTILINE) for x in pair}
-    assert not (mine & coef_locals)
-    assert not (mine & lane) - {"om0", "omd0", "om1", "omd1", "om2", "omd2"}
+def test_reward_terms_are_the_kernels_reward():
+    """The kernel's reward columns are reward_terms of its own inputs (one function)."""
+    from flutter_gym.kernels.reward import reward_terms
+
+    core = _core(3, w_effort=0.5)
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        chaos_prev, ncmd_prev = core.book[:, layout.BOOK_CHAOS].copy(), core.book[:, layout.BOOK_NCMD_PREV].copy()
+        core.step(rng.uniform(-1, 1, 3))
+        st = core.stats
+        for b in range(3):
+            terms = reward_terms.py_func(core.cfgv, core.book[b, layout.BOOK_K], False, False,
+                                         st[b, layout.ST_W2_MEAN], st[b, layout.ST_LYAPUNOV_STEP], chaos_prev[b],
+                                         st[b, layout.ST_NCMD], ncmd_prev[b], st[b, layout.ST_PROGRESS])
+            assert terms[:5] == tuple(st[b, layout.ST_TERMS])
+            assert terms[5] == core.book[b, layout.BOOK_CHAOS]
+            assert st[b, layout.ST_REWARD] == sum(terms[:5])
+    assert np.any(st[:, layout.ST_R_EFFORT] < 0.0) and np.all(st[:, layout.ST_R_DEFLECTION] < 0.0)

@@ -45,7 +45,7 @@ def _read_only(monkeypatch, root: Path) -> None:
 
 @pytest.fixture(autouse=True)
 def _fresh_warnings(monkeypatch):
-    monkeypatch.setattr(kernels, "_WARNED", set())
+    monkeypatch.setattr(kernels.cache, "_WARNED", set())
 
 
 def _rhs(mod) -> np.ndarray:
@@ -125,7 +125,7 @@ def test_planted_fallback_is_not_imported(tmp_path, monkeypatch, mode, ref):
     real = os.getuid()
     if mode == 0o555:  # a foreign directory the victim cannot write
         monkeypatch.setattr(os, "getuid", lambda: real + 1)
-        monkeypatch.setattr(kernels, "_fallback_dir", lambda: d)
+        monkeypatch.setattr(kernels.cache, "_fallback_dir", lambda: d)
     with pytest.warns(kernels.CacheWarning, match="compiling in memory"):
         mod = kernels._load_module(N)
     monkeypatch.setattr(os, "getuid", lambda: real)

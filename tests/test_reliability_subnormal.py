@@ -3,8 +3,7 @@ identically in every driver, and change nothing before that."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
+import inspect
 
 import numpy as np
 import pytest
@@ -37,8 +36,11 @@ def _run(mod, x0: np.ndarray, nsteps: int, rec_every: int, batch: bool) -> np.nd
     return out
 
 
-def test_flush_constant_matches_the_kernel_source():
-    assert f"TINY = {kernels.FLUSH_TINY!r}" in kernels._source(6)
+def test_every_driver_flushes_at_the_same_threshold():
+    from flutter_gym.kernels import analysis, env, integrators
+
+    assert analysis.TINY == env.TINY == kernels.FLUSH_TINY
+    assert inspect.signature(integrators.make_integrators).parameters["tiny"].default == kernels.FLUSH_TINY
     assert kernels.FLUSH_TINY > 1e-150  # squares of kept components stay normal numbers
 
 
@@ -56,17 +58,12 @@ def test_decaying_run_has_no_subnormals_and_single_equals_batch():
 
 
 def _unflushed_module():
-    """The same kernels with TINY = 0 (no flush: the arithmetic before this change)."""
-    src = kernels._source(6).replace(f"TINY = {kernels.FLUSH_TINY!r}", "TINY = 0.0", 1)
+    """The same integrators with the flush threshold 0 (no flush), compiled in memory."""
+    from flutter_gym.kernels import cache, integrators
+
     name = "flutter_gym_kernels_n6_noflush_test"
-    path = kernels._cache_dir() / f"{name}.py"
-    if not path.exists() or path.read_text() != src:
-        path.write_text(src)
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    g = cache.exec_module(name, kernels._source(6), f"<{name}>")
+    return integrators.make_integrators(g, cache.make_jit(None, name), tiny=0.0)
 
 
 @pytest.mark.slow

@@ -5,7 +5,7 @@
     flutter-gym bench --only core      # (or python -m flutter_gym.benchmarks.bench ...)
 
 Sections: ``core`` (this file: the RK4 integrator against a plain-numpy RK4, scipy's
-DOP853 at matched accuracy, and a straightforward numba RK4), then the sections that other
+DOP853 at matched accuracy, and a plain, competent numba RK4 with its targets), then the sections that other
 features add in ``flutter_gym/benchmarks/bench_*.py`` (each exposes ``run(quick)``).
 """
 
@@ -95,8 +95,9 @@ def numpy_rk4(f, x0: np.ndarray, t0: float, dt: float, nsteps: int) -> np.ndarra
     return x
 
 
-@numba.njit(cache=True)
-def _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, omd, x, out):
+@numba.njit(cache=True, inline="always")
+def _plain_acc(G, F, d, cubic, s2, delta, W, x, out):
+    """a'' of Eq. 20 for a constant maneuver (forcing F = p + Omega v, W = gamma Omega^2)."""
     n = G.shape[0]
     S = 0.0
     for s in range(n):
@@ -105,31 +106,44 @@ def _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, omd, x, out):
         g = 0.0
         for s in range(n):
             g += G[r, s] * x[s]
+        out[n + r] = F[r] - delta * x[n + r] - g - (cubic[r] * S + W) * x[r]
         out[r] = x[n + r]
-        out[n + r] = (p[r] + omd * d[r] + om * v[r] - delta * x[n + r] - g
-                      - cubic[r] * x[r] * S - gamma * om * om * x[r])
 
 
 @numba.njit(cache=True)
-def naive_numba_rk4(G, p, d, v, cubic, s2, delta, gamma, om, x0, dt, nsteps):
-    """A straightforward numba RK4 (arrays, runtime N, constant maneuver): the baseline."""
-    nx = x0.size
-    x = x0.copy()
-    k1 = np.empty(nx); k2 = np.empty(nx); k3 = np.empty(nx); k4 = np.empty(nx); tmp = np.empty(nx)
+def plain_numba_rk4(G, p, d, v, cubic, s2, delta, gamma, om, x0, dt, nsteps, work):
+    """A plain, competent numba RK4: loops over range(N) (N at run time), the constant
+    forcing hoisted out of the loop, every work array preallocated (``work`` (6, 2N)), no
+    allocation per step. The baseline of the core section."""
+    n = G.shape[0]
+    nx = 2 * n
+    x, k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4], work[5]
+    F = p + om * v
+    W = gamma * om * om
+    for i in range(nx):
+        x[i] = x0[i]
     for _ in range(nsteps):
-        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, x, k1)
+        _plain_acc(G, F, d, cubic, s2, delta, W, x, k1)
         for i in range(nx):
             tmp[i] = x[i] + 0.5 * dt * k1[i]
-        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, tmp, k2)
+        _plain_acc(G, F, d, cubic, s2, delta, W, tmp, k2)
         for i in range(nx):
             tmp[i] = x[i] + 0.5 * dt * k2[i]
-        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, tmp, k3)
+        _plain_acc(G, F, d, cubic, s2, delta, W, tmp, k3)
         for i in range(nx):
             tmp[i] = x[i] + dt * k3[i]
-        _naive_acc(G, p, d, v, cubic, s2, delta, gamma, om, 0.0, tmp, k4)
+        _plain_acc(G, F, d, cubic, s2, delta, W, tmp, k4)
         for i in range(nx):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return x
+
+
+@numba.njit(cache=True, parallel=True)
+def plain_numba_rk4_batch(G, p, d, v, cubic, s2, delta, gamma, om, x0s, dt, nsteps, work):
+    """plain_numba_rk4 for B panels (G (B, N, N), p, d, v (B, N), delta, gamma, om (B,)),
+    panels in a prange; work (B, 6, 2N) preallocated."""
+    for b in numba.prange(x0s.shape[0]):
+        plain_numba_rk4(G[b], p[b], d[b], v[b], cubic, s2, delta[b], gamma[b], om[b], x0s[b], dt, nsteps, work[b])
 
 
 # ---------------------------------------------------------------- core section ---------
@@ -182,12 +196,12 @@ def run_single(name: str, man: fg.Maneuver, quick: bool) -> float:
           f"{'RK4 dt (steps)':<20}{'error':>10}{'time [ms]':>11}{'ns/step':>9}{'ours faster by':>16}")
     ns_step = math.inf
     for label, kw in DOP853_SETTINGS:
-        dop = lambda: solve_ivp(f, (0, t_end), x0, method="DOP853", **kw)  # noqa: E731
+        dop = lambda kw=kw: solve_ivp(f, (0, t_end), x0, method="DOP853", **kw)  # noqa: E731
         sol = dop()
         err_dop = float(np.max(np.abs(sol.y[:, -1] - ref)))
         dt, err_rk4 = matched_dt(ours, ref, err_dop, t_end)
         steps = round(t_end / dt)
-        t_ours = best_time(lambda: ours(dt))
+        t_ours = best_time(lambda dt=dt: ours(dt))
         t_dop = best_time(dop, repeats=2 if quick else 5, min_time=0.0)
         ns_step = min(ns_step, t_ours / steps * 1e9)
         print(f"  {label:<32}{sol.nfev:>10}{err_dop:10.2e}{t_dop * 1e3:11.1f}   "
@@ -206,8 +220,7 @@ def run_core(quick: bool) -> None:
     ns_level = run_single("level flight", fg.ConstantPullUp(1.0), quick)
     ns_pulse = run_single("half-sine pull-up", MANEUVER, quick)
 
-    p, n = CASE, CASE.n_modes
-    c = fg.coefficients(p)
+    n = CASE.n_modes
     x0 = default_initial_state(n)
     mod = kernels.kernels_for(n)
     b = 64 if quick else 256
@@ -220,18 +233,41 @@ def run_core(quick: bool) -> None:
     done = np.empty(b, dtype=np.int64)
     batch = lambda: mod.integrate_batch(coefs, kinds, tabs, x0s, 0.0, 1e-3, steps_b, steps_b, out, done)  # noqa: E731
     t_batch = best_time(batch, repeats=3)
-    om = float(p.omega(2.0))
-    naive_b = lambda: naive_numba_rk4(c.G, c.p, c.d, c.v, c.cubic, c.s2, c.delta, c.gamma, om, x0, 1e-3, steps_b)  # noqa: E731
-    t_naive_b = best_time(naive_b, repeats=3)
     single_b = lambda: mod.integrate_single(coefs[0], kinds[0], tabs[0], x0, 0.0, 1e-3, steps_b, steps_b, out[0])  # noqa: E731
     t_single_b = best_time(single_b, repeats=3)
+    # the plain, competent numba RK4 on the same panels
+    cs = [fg.coefficients(q) for q in params]
+    om = np.array([float(q.omega(2.0)) for q in params])
+    G, P, D, V = (np.stack([getattr(q, name) for q in cs]) for name in ("G", "p", "d", "v"))
+    delta, gamma = np.array([q.delta for q in cs]), np.array([q.gamma for q in cs])
+    work = np.zeros((b, 6, 2 * n))
+    plain_1 = lambda: plain_numba_rk4(G[0], P[0], D[0], V[0], cs[0].cubic, cs[0].s2, delta[0], gamma[0], om[0], x0,  # noqa: E731
+                                      1e-3, steps_b, work[0])
+    t_plain_1 = best_time(plain_1, repeats=3)
+    plain_b = lambda: plain_numba_rk4_batch(G, P, D, V, cs[0].cubic, cs[0].s2, delta, gamma, om, x0s, 1e-3,  # noqa: E731
+                                            steps_b, work)
+    t_plain_b = best_time(plain_b, repeats=3)
+    ref = plain_1()
+    mod.integrate_single(coefs[0], kinds[0], tabs[0], x0, 0.0, 1e-3, steps_b, steps_b, out[0])
+    agree = float(np.max(np.abs(out[0, 1] - ref)))
     ns_panel = t_batch / (b * steps_b) * 1e9
-    print(f"[core] batched, B = {b}, {numba.get_num_threads()} threads, constant pull-up n = 2, {steps_b} steps")
-    print(f"  {'implementation':<40}{'ns/panel-step':>14}{'Mpanel-steps/s':>16}{'batched faster by':>19}")
-    for label, per in (("flutter_gym batched kernel", ns_panel),
-                       ("flutter_gym single kernel", t_single_b / steps_b * 1e9),
-                       ("straightforward numba RK4 (single)", t_naive_b / steps_b * 1e9)):
-        print(f"  {label:<40}{per:14.2f}{1e3 / per:16.1f}{per / ns_panel:18.1f}x")
+    ns_single, ns_plain_1 = t_single_b / steps_b * 1e9, t_plain_1 / steps_b * 1e9
+    ns_plain_b = t_plain_b / (b * steps_b) * 1e9
+    print(f"[core] against a plain, competent numba RK4 (bench.plain_numba_rk4: loops over range(N), "
+          f"preallocated, no allocation per step), {n} modes, constant pull-up n = 2, {steps_b} steps, "
+          f"{numba.get_num_threads()} threads; final states agree to {agree:.1e}")
+    print(f"  {'implementation':<52}{'ns/panel-step':>14}{'Mpanel-steps/s':>16}")
+    for label, per in (("flutter_gym single kernel (integrate_single)", ns_single),
+                       ("plain numba RK4, single trajectory", ns_plain_1),
+                       (f"flutter_gym batched kernel (integrate_batch), B = {b}", ns_panel),
+                       (f"plain numba RK4 over B = {b} panels in a prange", ns_plain_b)):
+        print(f"  {label:<52}{per:14.2f}{1e3 / per:16.1f}")
+    r_single, r_batch = ns_single / ns_plain_1, ns_plain_b / ns_panel
+    print(f"  single trajectory: ours takes {r_single:.2f}x the plain kernel's time per step "
+          f"(target <= 0.3x: {'met' if r_single <= 0.3 else 'NOT met'})")
+    print(f"  batch B = {b}: ours runs {r_batch:.1f}x the plain kernel's panel-steps per second "
+          f"(target >= 12x: {'met' if r_batch >= 12.0 else 'NOT met'}); "
+          f"{ns_plain_1 / ns_panel:.1f}x the plain single-trajectory loop")
     print(f"  summary: {ns_level:.1f} ns per RK4 step (single, level flight), {ns_pulse:.1f} (half-sine pulse); "
           f"{ns_panel:.2f} ns per panel-step (batched)")
 
@@ -252,7 +288,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", choices=sorted(SECTIONS), action="append", help="run only these sections")
     args = ap.parse_args(argv)
     print(f"flutter_gym {fg.__version__} | {platform.processor() or platform.machine()} | "
-          f"{os.cpu_count()} cores | numpy {np.__version__} | numba {numba.__version__} | python {sys.version.split()[0]}")
+          f"{os.cpu_count()} cores | numpy {np.__version__} | numba {numba.__version__} | "
+          f"python {sys.version.split()[0]}")
     t0 = time.perf_counter()
     for name, file in SECTIONS.items():
         if args.only and name not in args.only:

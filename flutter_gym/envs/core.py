@@ -1,7 +1,7 @@
 """What the scalar env, the vector env and the SB3 adapter share: the compiled step kernel,
 the observation map, the starting states and the batched episode bookkeeping.
 
-All three call one compiled kernel, ``env_step`` of :mod:`flutter_gym._kernel_src_env`
+All three call one compiled kernel, ``env_step`` of :mod:`flutter_gym.kernels.env`
 (the scalar env with a batch of one), so they agree bit for bit.
 """
 
@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from .. import kernels
-from .._kernel_src_env import ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS
+from ..kernels.layout import CFG_REC_EVERY, CUBIC_OFF, ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS, SENSOR_OFF
 from ..params import PanelParams, coefficients, mode_shapes
 from ..simulate import simulate
 from .config import EnvConfig
@@ -134,7 +134,7 @@ def shadow_direction(n: int) -> np.ndarray:
 
 
 def config_vector(cfg: EnvConfig, limit_steps: int) -> np.ndarray:
-    """The ``cfg`` vector of the kernel (order: ``ENV_CFG`` of ``_kernel_src_env``)."""
+    """The ``cfg`` vector of the kernel (order: ``layout.ENV_CFG``)."""
     sub = cfg.substeps
     rec_every = max(1, int(round(RECORD_SPACING / cfg.dt)))
     values = {
@@ -153,7 +153,7 @@ def lane_shared_mask(n: int) -> np.ndarray:
     """Entries of the packed coefficients that every lane of ``env_step_lanes`` shares
     (``kappa``, ``cubic``, ``s2``, the sensor): all but G, p, d, v, delta, gamma, lam."""
     mask = np.zeros(kernels.coef_size(n), dtype=bool)
-    mask[n * n + 3 * n:n * n + 6 * n] = True  # cubic, s2, sensor
+    mask[n * n + CUBIC_OFF * n:n * n + (SENSOR_OFF + 1) * n] = True  # cubic, s2, sensor
     mask[-1] = True  # kappa
     return mask
 
@@ -210,9 +210,8 @@ class BatchCore:
         self.obs_dim = self.k_state + N_EXTRA
         self.limit = episode_limit(cfg, max_episode_steps, "BatchCore")
         self.cfgv = config_vector(cfg, self.limit)
-        self.rec_every = int(self.cfgv[ENV_CFG.index("rec_every")])
-        self.rec_every = min(self.rec_every, cfg.substeps)  # at least one record per step
-        self.cfgv[ENV_CFG.index("rec_every")] = self.rec_every
+        self.rec_every = min(int(self.cfgv[CFG_REC_EVERY]), cfg.substeps)  # at least one record per step
+        self.cfgv[CFG_REC_EVERY] = self.rec_every
         self.n_rec = cfg.substeps // self.rec_every
         b = num
         self.x = np.zeros((b, self.nx))

@@ -187,7 +187,7 @@ class ContextLanes:
         """Observations of all lanes (fresh float32 array): the kernel's plus each lane's
         noise row for its current step, then the context when it is observed."""
         core = self.core
-        k = core.book[:, 0].astype(np.int64)
+        k = core.book[:, kernels.layout.BOOK_K].astype(np.int64)
         np.minimum(k, self.noise.shape[1] - 1, out=k)
         obs = core.obs + self.noise[self._lanes, k]
         if self.task.context_in_obs:

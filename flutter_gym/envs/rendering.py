@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from ..kernels.layout import BOOK_CHAOS, BOOK_IMPULSE, BOOK_K
+
 __all__ = ["FrameRenderer", "LaneVideo", "frame_title"]
 
 #: Axis half-ranges of the deflection (w/h) and its rate; the smallest one that holds the data.
@@ -31,8 +33,8 @@ def _rung(ladder: tuple[float, ...], value: float) -> float:
 def frame_title(control_interval: float, required_turn: float, book: np.ndarray, nload: float) -> str:
     """The frame's title line from the bookkeeping row ``(k, impulse, chaos, ncmd_prev)``."""
     return (
-        f"tau = {book[0] * control_interval:5.1f}   n = {float(nload):4.2f}   "
-        f"turn {100.0 * book[1] / required_turn:5.1f} %   lambda_hat = {book[2]:+.2f}"
+        f"tau = {book[BOOK_K] * control_interval:5.1f}   n = {float(nload):4.2f}   "
+        f"turn {100.0 * book[BOOK_IMPULSE] / required_turn:5.1f} %   lambda_hat = {book[BOOK_CHAOS]:+.2f}"
     )
 
 

@@ -1,6 +1,7 @@
-"""Reward terms of ``PanelFlutterPullUp-v0`` (one place; scalar and batched forms).
+"""Reward terms of ``PanelFlutterPullUp-v0``.
 
-Per control step ``k`` (interval of length ``T``)::
+The reward is one function, :func:`~flutter_gym.kernels.reward.reward_terms`, which the
+compiled env step calls and whose docstring is the reference (re-exported here)::
 
     reward = deflection + chaos + effort + turn + termination
     deflection  = -w_deflection * mean_{substeps} (w/h)^2         (fatigue proxy)
@@ -11,26 +12,12 @@ Per control step ``k`` (interval of length ``T``)::
     termination = -w_termination  when the episode terminates (structural limit,
                   divergence), else 0
 
-``lambda_hat`` is an exponential moving average (time constant ``chaos_window``) of the
-per-interval log growth of the shadow-trajectory separation divided by ``T``; ``J`` is the
-achieved impulse ``int (n - 1) dtau``. The terms are returned in ``info["reward_terms"]``
-and sum exactly (in this order) to the reward.
+The terms are returned in ``info["reward_terms"]`` (keys ``TERM_NAMES``) and sum exactly,
+in this order, to the reward.
 """
 
 from __future__ import annotations
 
-__all__ = ["TERM_NAMES", "effort_term", "turn_term"]
+from ..kernels.reward import TERM_NAMES, reward_terms
 
-#: Keys of ``info["reward_terms"]``, in summation order.
-TERM_NAMES = ("deflection", "chaos", "effort", "turn", "termination")
-
-
-def effort_term(w_effort: float, ncmd: float, ncmd_prev: float, span: float) -> float:
-    """``-w_effort * ((ncmd - ncmd_prev)/span)^2`` (written as a product, like the batch)."""
-    d = (ncmd - ncmd_prev) / span
-    return -w_effort * (d * d)
-
-
-def turn_term(w_turn: float, progress: float) -> float:
-    """``-w_turn * max(1 - progress, 0)``."""
-    return -w_turn * max(1.0 - progress, 0.0)
+__all__ = ["TERM_NAMES", "reward_terms"]

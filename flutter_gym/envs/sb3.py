@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
+from ..kernels import layout as L
 from .core import RECORD_SPACING, check_parallel
 from .rendering import LaneVideo
 from .rewards import TERM_NAMES
@@ -132,15 +133,15 @@ def _adapter_class() -> type:
             core.step(self._actions)
             st = core.stats
             obs = self.lanes._observations()
-            rewards = st[:, 7].astype(np.float32)
-            term = st[:, 13] > 0.5
-            trunc = st[:, 14] > 0.5
+            rewards = st[:, L.ST_REWARD].astype(np.float32)
+            term = st[:, L.ST_TERMINATED] > 0.5
+            trunc = st[:, L.ST_TRUNCATED] > 0.5
             dones = term | trunc
             x = core.x.copy()
             load = core.nload.tolist()
-            prog = st[:, 16].tolist()
-            terms = st[:, 8:13].tolist()
-            reasons = REASON_NAMES[st[:, 15].astype(np.int64)]
+            prog = st[:, L.ST_PROGRESS].tolist()
+            terms = st[:, L.ST_TERMS].tolist()
+            reasons = REASON_NAMES[st[:, L.ST_REASON].astype(np.int64)]
             infos: list[dict[str, Any]] = [
                 {
                     "panel_state": x[i],

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from ..kernels.layout import BOOK_CHAOS, BOOK_IMPULSE, BOOK_K
+
 __all__ = ["EnvSnapshot", "restore_rng", "rng_state"]
 
 
@@ -53,17 +55,17 @@ class EnvSnapshot:
     @property
     def step(self) -> int:
         """Control steps taken in the episode."""
-        return int(self.book[0])
+        return int(self.book[BOOK_K])
 
     @property
     def turn_impulse(self) -> float:
         """``int (n - 1) dtau`` so far."""
-        return float(self.book[1])
+        return float(self.book[BOOK_IMPULSE])
 
     @property
     def chaos(self) -> float:
         """The exponential moving average of the finite-time Lyapunov estimate."""
-        return float(self.book[2])
+        return float(self.book[BOOK_CHAOS])
 
     def time(self, control_interval: float) -> float:
         """Time since the episode start, tau."""

@@ -12,6 +12,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..kernels import layout as L
 from ..params import coefficients
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
 from .panel_env import parse_config
@@ -187,22 +188,22 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         # one fresh copy of the kernel's outputs; reward and info are its (contiguous) rows
         st = core.stats.T.copy()
         book = core.book.T.copy()
-        reward = st[7]
-        terminated = st[13] > 0.5
-        truncated = st[14] > 0.5
+        reward = st[L.ST_REWARD]
+        terminated = st[L.ST_TERMINATED] > 0.5
+        truncated = st[L.ST_TRUNCATED] > 0.5
         info: dict[str, Any] = {
             "panel_state": core.x.copy(),
             "load_factor": core.nload.copy(),
-            "turn_progress": st[16],
-            "turn_impulse": book[1],
-            "reward_terms": dict(zip(TERM_NAMES, st[8:8 + len(TERM_NAMES)])),
-            "w_min": st[1],
-            "w_max": st[2],
-            "w_mean_square": st[0],
-            "chaos": book[2],
-            "lyapunov_step": st[3],
-            "time": book[0] * self.cfg.control_interval,
-            "reason": REASON_NAMES[st[15].astype(np.int64)],
+            "turn_progress": st[L.ST_PROGRESS],
+            "turn_impulse": book[L.BOOK_IMPULSE],
+            "reward_terms": dict(zip(TERM_NAMES, st[L.ST_TERMS], strict=True)),
+            "w_min": st[L.ST_W_MIN],
+            "w_max": st[L.ST_W_MAX],
+            "w_mean_square": st[L.ST_W2_MEAN],
+            "chaos": book[L.BOOK_CHAOS],
+            "lyapunov_step": st[L.ST_LYAPUNOV_STEP],
+            "time": book[L.BOOK_K] * self.cfg.control_interval,
+            "reason": REASON_NAMES[st[L.ST_REASON].astype(np.int64)],
         }
         redo = self._autoreset
         if np.count_nonzero(redo):

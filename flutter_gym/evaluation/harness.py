@@ -36,6 +36,7 @@ import numpy as np
 
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .scripted import ScriptedPolicy, load_best
+from ..kernels import layout as L
 from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, policies_dir
 from .train import ENV_ID
 
@@ -119,18 +120,18 @@ class EpisodeRecorder:
         """Record control step k, just flown by the core."""
         core, alive, man = self.core, self.alive, self.cfg.maneuver_steps
         st, nrec = core.stats, core.n_rec
-        self.ret += np.where(alive, st[:, 7], 0.0)
+        self.ret += np.where(alive, st[:, L.ST_REWARD], 0.0)
         self.load[alive, k] = core.nload[alive]
-        self.cmd[alive, k] = st[alive, 17]
+        self.cmd[alive, k] = st[alive, L.ST_NCMD]
         self.w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
-        self.chaos[alive, k] = core.book[alive, 2]
+        self.chaos[alive, k] = core.book[alive, L.BOOK_CHAOS]
         self.final_x[alive] = core.x[alive]
         self.final_n[alive] = core.nload[alive]
         if k == man - 1:
-            self.prog = np.where(alive, st[:, 16], self.prog)
-        term = alive & (st[:, 13] > 0.5)
+            self.prog = np.where(alive, st[:, L.ST_PROGRESS], self.prog)
+        term = alive & (st[:, L.ST_TERMINATED] > 0.5)
         if k < man - 1:
-            self.prog = np.where(term, st[:, 16], self.prog)
+            self.prog = np.where(term, st[:, L.ST_PROGRESS], self.prog)
         self.terminated |= term
         self.alive &= ~term
 

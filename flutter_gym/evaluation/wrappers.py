@@ -27,6 +27,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ..kernels import layout as L
+
 __all__ = ["VEC_WRAPPERS", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper",
            "check_action_values"]
 
@@ -132,12 +134,12 @@ def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0,
                 obs, rewards, dones, infos = self.venv.step_wait()
                 st = self.core.stats
                 load = np.array([inf["load_factor"] for inf in infos])
-                amax = np.maximum(np.abs(st[:, 1]), np.abs(st[:, 2]))
+                amax = np.maximum(np.abs(st[:, L.ST_W_MIN]), np.abs(st[:, L.ST_W_MAX]))
                 amax[np.abs(load - 1.0) > _LEVEL_TOL] = np.inf
                 self.ring[np.arange(self.num_envs), self.count % self.m] = amax
                 self.count += 1
                 ok = (self.count >= self.m) & (np.max(self.ring, axis=1) < self.threshold)
-                term = st[:, 13] > 0.5
+                term = st[:, L.ST_TERMINATED] > 0.5
                 for i in np.flatnonzero(ok & ~term):
                     extra = self.per_step + (self.bonus if dones[i] else 0.0)
                     if extra:
