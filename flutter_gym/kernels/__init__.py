@@ -86,8 +86,9 @@ def _attach(module: ModuleType, folder: Path | None) -> ModuleType:
     for part in parts:
         for name, value in vars(part).items():
             setattr(module, name, value)
-    for fn in (maneuver, maneuver_eps, pulse_stages, sincos_pulse, stage_maneuver):
-        setattr(module, fn.__name__, fn)
+    for name, fn in (("maneuver", maneuver), ("maneuver_eps", maneuver_eps), ("pulse_stages", pulse_stages),
+                     ("sincos_pulse", sincos_pulse), ("stage_maneuver", stage_maneuver)):
+        setattr(module, name, fn)
     return module
 
 

@@ -215,8 +215,8 @@ def make_jit(folder: Path | None, module: str) -> Callable[..., Any]:
 
     def jit(fn: Callable[..., Any], parallel: bool = False, name: str | None = None) -> Any:
         disp = numba.njit(parallel=parallel)(fn)
-        if folder is not None and not numba.config.DISABLE_JIT:
-            disp._cache = _GuardedCache(_TaggedCache(fn, folder, module, name or fn.__name__))
+        if folder is not None and not numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+            disp._cache = _GuardedCache(_TaggedCache(fn, folder, module, name or fn.__name__))  # type: ignore[attr-defined]
         return disp
 
     return jit

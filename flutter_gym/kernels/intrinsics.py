@@ -124,7 +124,7 @@ def _compiled() -> dict[str, Callable[..., Any]]:
             "plo_hi": shuffle((0, 3), unary=False), "pswap": shuffle((1, 0), unary=True)}
 
 
-if config.DISABLE_JIT:
+if config.DISABLE_JIT:  # type: ignore[attr-defined]
     fma, pfma, padd, psub, pmul, plo_hi, pswap = (_py_fma, _py_pfma, _py_padd, _py_psub, _py_pmul, _py_plo_hi,
                                                   _py_pswap)
 else:
