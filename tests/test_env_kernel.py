@@ -8,8 +8,8 @@ import pytest
 
 import flutter_gym as fg
 from flutter_gym.envs.config import EnvConfig
-from flutter_gym.kernels import layout
 from flutter_gym.envs.core import BatchCore
+from flutter_gym.kernels import layout
 
 
 def _core(b: int, **kw) -> BatchCore:

@@ -26,6 +26,7 @@ from scipy.integrate import solve_ivp
 import flutter_gym as fg
 from flutter_gym import kernels
 from flutter_gym.maneuvers import encode_maneuvers
+from flutter_gym.params import aero_pattern
 from flutter_gym.simulate import default_initial_state
 
 CASE = fg.PanelParams(lam=150.0, rx=-3.0 * np.pi**2)   # the paper's base case
@@ -146,6 +147,53 @@ def plain_numba_rk4_batch(G, p, d, v, cubic, s2, delta, gamma, om, x0s, dt, nste
         plain_numba_rk4(G[b], p[b], d[b], v[b], cubic, s2, delta[b], gamma[b], om[b], x0s[b], dt, nsteps, work[b])
 
 
+def specialised_numba_rk4(n: int):
+    """A numba RK4 specialised by a factory: N, the aero pattern A (its zeros skipped) and
+    ``r^2`` closed over as constants, otherwise the loops of :func:`plain_numba_rk4`.
+    Returns ``rk4(lam, gdiag, F, delta, W, kappa, x0, dt, nsteps, work)``."""
+    pattern = aero_pattern(n)
+    pairs = tuple((r, s) for r in range(n) for s in range(n) if pattern[r, s] != 0.0)
+    rows = tuple(r for r, _ in pairs)
+    cols = tuple(s for _, s in pairs)
+    vals = tuple(float(pattern[r, s]) for r, s in pairs)
+    r2 = tuple(float((r + 1) ** 2) for r in range(n))
+    m = len(pairs)
+    nx = 2 * n
+
+    @numba.njit(inline="always")
+    def acc(lam, gdiag, F, delta, W, kappa, x, out):
+        S = 0.0
+        for s in range(n):
+            S += r2[s] * x[s] * x[s]
+        for r in range(n):
+            out[n + r] = F[r] - delta * x[n + r] - (gdiag[r] + kappa * r2[r] * S + W) * x[r]
+            out[r] = x[n + r]
+        for q in range(m):
+            out[n + rows[q]] -= lam * vals[q] * x[cols[q]]
+
+    @numba.njit
+    def rk4(lam, gdiag, F, delta, W, kappa, x0, dt, nsteps, work):
+        x, k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4], work[5]
+        for i in range(nx):
+            x[i] = x0[i]
+        for _ in range(nsteps):
+            acc(lam, gdiag, F, delta, W, kappa, x, k1)
+            for i in range(nx):
+                tmp[i] = x[i] + 0.5 * dt * k1[i]
+            acc(lam, gdiag, F, delta, W, kappa, tmp, k2)
+            for i in range(nx):
+                tmp[i] = x[i] + 0.5 * dt * k2[i]
+            acc(lam, gdiag, F, delta, W, kappa, tmp, k3)
+            for i in range(nx):
+                tmp[i] = x[i] + dt * k3[i]
+            acc(lam, gdiag, F, delta, W, kappa, tmp, k4)
+            for i in range(nx):
+                x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        return x
+
+    return rk4
+
+
 # ---------------------------------------------------------------- core section ---------
 
 def matched_dt(final_state, ref: np.ndarray, target: float, t_end: float) -> tuple[float, float]:
@@ -247,7 +295,13 @@ def run_core(quick: bool) -> None:
     plain_b = lambda: plain_numba_rk4_batch(G, P, D, V, cs[0].cubic, cs[0].s2, delta, gamma, om, x0s, 1e-3,  # noqa: E731
                                             steps_b, work)
     t_plain_b = best_time(plain_b, repeats=3)
-    ref = plain_1()
+    spec = specialised_numba_rk4(n)
+    c0 = cs[0]
+    spec_1 = lambda: spec(c0.lam, np.diag(c0.G) - c0.lam * np.diag(aero_pattern(n)),  # noqa: E731
+                          P[0] + om[0] * V[0], delta[0], gamma[0] * om[0] ** 2, c0.kappa, x0, 1e-3, steps_b, work[0])
+    t_spec_1 = best_time(spec_1, repeats=3)
+    agree_spec = float(np.max(np.abs(spec_1().copy() - plain_1())))
+    ref = plain_1().copy()
     mod.integrate_single(coefs[0], kinds[0], tabs[0], x0, 0.0, 1e-3, steps_b, steps_b, out[0])
     agree = float(np.max(np.abs(out[0, 1] - ref)))
     ns_panel = t_batch / (b * steps_b) * 1e9
@@ -260,7 +314,8 @@ def run_core(quick: bool) -> None:
     for label, per in (("flutter_gym single kernel (integrate_single)", ns_single),
                        ("plain numba RK4, single trajectory", ns_plain_1),
                        (f"flutter_gym batched kernel (integrate_batch), B = {b}", ns_panel),
-                       (f"plain numba RK4 over B = {b} panels in a prange", ns_plain_b)):
+                       (f"plain numba RK4 over B = {b} panels in a prange", ns_plain_b),
+                       ("numba RK4 specialised to N, A, r^2 (reference)", t_spec_1 / steps_b * 1e9)):
         print(f"  {label:<52}{per:14.2f}{1e3 / per:16.1f}")
     r_single, r_batch = ns_single / ns_plain_1, ns_plain_b / ns_panel
     print(f"  single trajectory: ours takes {r_single:.2f}x the plain kernel's time per step "
@@ -268,6 +323,8 @@ def run_core(quick: bool) -> None:
     print(f"  batch B = {b}: ours runs {r_batch:.1f}x the plain kernel's panel-steps per second "
           f"(target >= 12x: {'met' if r_batch >= 12.0 else 'NOT met'}); "
           f"{ns_plain_1 / ns_panel:.1f}x the plain single-trajectory loop")
+    print(f"  reference: against the numba RK4 specialised to N (bench.specialised_numba_rk4, agrees to "
+          f"{agree_spec:.1e}) ours single takes {ns_single / (t_spec_1 / steps_b * 1e9):.2f}x its time per step")
     print(f"  summary: {ns_level:.1f} ns per RK4 step (single, level flight), {ns_pulse:.1f} (half-sine pulse); "
           f"{ns_panel:.2f} ns per panel-step (batched)")
 
