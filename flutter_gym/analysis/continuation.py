@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
@@ -34,8 +33,10 @@ import scipy.linalg
 import scipy.optimize
 
 from ..params import PanelParams, coefficients
+from ..validation import finite, integer, positive
 from ._common import arclength_tangent
 from .equilibria import _check_load_factor, _check_params, equilibria
+from .flutter import flutter_boundary
 from .orbits import RESIDUAL_TOL, Orbit, OrbitNotConverged, _make_orbit, _steps, _System, orbit_at, with_parameter
 
 __all__ = ["OrbitBranch", "PARAMETERS", "continue_many", "continue_orbits", "hopf_point", "switch_branch"]
@@ -136,6 +137,13 @@ class _Point:
     tangent: np.ndarray | None = None
 
 
+def _tangent_of(pt: _Point) -> np.ndarray:
+    """The tangent of a point on the branch (every point gets one when it joins)."""
+    if pt.tangent is None:
+        raise RuntimeError("continuation: a point on the branch has no tangent")
+    return pt.tangent
+
+
 class _Problem:
     def __init__(self, params: PanelParams, load_factor: float, parameter: str, dt: float) -> None:
         self.params = params
@@ -144,7 +152,7 @@ class _Problem:
         self.scale = PARAMETERS[parameter]
         self.dt = dt
         self.nx = 2 * params.n_modes
-        self._systems: dict[float, _System] = {}
+        self._systems: dict[tuple[float, bool], _System] = {}
 
     def value(self, y: np.ndarray) -> float:
         return float(y[-1] * self.scale)
@@ -305,8 +313,6 @@ def hopf_point(params: PanelParams, load_factor: float = 1.0) -> tuple[float, np
     Raises:
         ValueError: the boundary is not a Hopf point (a fold, or no finite boundary).
     """
-    from .flutter import flutter_boundary
-
     lam_c = flutter_boundary(params, load_factor)
     if not (math.isfinite(lam_c) and lam_c > 0.0):
         raise ValueError(f"hopf_point: no finite flutter boundary for {params!r} (lam_c = {lam_c})")
@@ -352,13 +358,6 @@ def _hopf_start(problem: _Problem, amplitude: float) -> tuple[_Point, np.ndarray
 # --------------------------------------------------------------------------------------
 # Continuation
 # --------------------------------------------------------------------------------------
-
-
-def _check_real(owner: str, name: str, value: object, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or (
-            positive and value <= 0):
-        raise ValueError(f"{owner}: {name} must be a finite number{' > 0' if positive else ''}, got {value!r}")
-    return float(value)
 
 
 def continue_orbits(
@@ -411,14 +410,13 @@ def continue_orbits(
     load_factor = _check_load_factor(load_factor)
     if parameter not in PARAMETERS:
         raise ValueError(f"{owner}: parameter must be one of {tuple(PARAMETERS)}, got {parameter!r}")
-    ds = _check_real(owner, "ds", ds, positive=True)
-    ds_max = max(_check_real(owner, "ds_max", ds_max, positive=True), ds)
-    ds_min = _check_real(owner, "ds_min", ds_min, positive=True)
-    dt = _check_real(owner, "dt", dt, positive=True)
+    ds = positive(f"{owner}: ds", ds)
+    ds_max = max(positive(f"{owner}: ds_max", ds_max), ds)
+    ds_min = positive(f"{owner}: ds_min", ds_min)
+    dt = positive(f"{owner}: dt", dt)
     if stop is not None:
-        stop = _check_real(owner, "stop", stop)
-    if isinstance(max_points, bool) or not isinstance(max_points, numbers.Integral) or max_points < 2:
-        raise ValueError(f"{owner}: max_points must be an int >= 2, got {max_points!r}")
+        stop = finite(f"{owner}: stop", stop)
+    max_points = integer(f"{owner}: max_points", max_points, minimum=2)
     if direction not in (None, 1, -1):
         raise ValueError(f"{owner}: direction must be +1, -1 or None, got {direction!r}")
     problem = _Problem(params, load_factor, parameter, dt)
@@ -428,7 +426,7 @@ def continue_orbits(
     if from_hopf:
         if orbit is not None:
             raise ValueError(f"{owner}: pass orbit=None with from_hopf=True")
-        pt, t, hopf = _hopf_start(problem, _check_real(owner, "hopf_amplitude", hopf_amplitude, positive=True))
+        pt, t, hopf = _hopf_start(problem, positive(f"{owner}: hopf_amplitude", hopf_amplitude))
     else:
         if not isinstance(orbit, Orbit):
             raise TypeError(f"{owner}: orbit must be an Orbit (from periodic_orbit), got {type(orbit).__name__}")
@@ -437,10 +435,10 @@ def continue_orbits(
         y0 = np.concatenate((orbit.x0, [orbit.period, start / problem.scale]))
         e = np.zeros(nx + 2)
         e[-1] = 1.0
-        pt = problem.correct(y0, e, _steps(orbit.period, dt))
-        if pt is None:
+        first = problem.correct(y0, e, _steps(orbit.period, dt))
+        if first is None:
             raise OrbitNotConverged(f"{owner}: the start orbit does not converge at {parameter} = {start:g}")
-        t = e
+        pt, t = first, e
     t = problem.tangent(pt, t)
     if not from_hopf or direction is not None:
         want = direction if direction is not None else (1 if stop is None or stop >= start else -1)
@@ -464,15 +462,17 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
     h = ds
     reason = "max_points"
     period0 = float(pt.y[nx])
+    t_first = _tangent_of(pt)
     while len(points) < max_points:
         prev = points[-1]
-        y_pred = prev.y + h * prev.tangent
-        new = problem.correct(y_pred, prev.tangent, _steps(float(prev.y[nx]), dt), jac=prev.jac)
-        ok = new is not None
-        if ok:
-            new.tangent = problem.tangent(new, prev.tangent)
-            ok = (np.linalg.norm(new.y - prev.y) <= 2.0 * h and new.tangent @ prev.tangent > 0.8)
-        if not ok:
+        t_prev = _tangent_of(prev)
+        y_pred = prev.y + h * t_prev
+        new = problem.correct(y_pred, t_prev, _steps(float(prev.y[nx]), dt), jac=prev.jac)
+        if new is not None:
+            t_new = new.tangent = problem.tangent(new, t_prev)
+            if not (np.linalg.norm(new.y - prev.y) <= 2.0 * h and t_new @ t_prev > 0.8):
+                new = None
+        if new is None:
             h *= 0.5
             if h < ds_min:
                 reason = "step size underflow"
@@ -487,7 +487,7 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
             y_s[-1] = stop / problem.scale
             end = problem.correct(y_s, e, new.m, jac=new.jac)
             if end is not None:
-                end.tangent = problem.tangent(end, prev.tangent)
+                t_new = end.tangent = problem.tangent(end, t_prev)
                 new = end
                 reason = "stop"
         orb = problem.orbit(new)
@@ -515,7 +515,7 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
         tests.append(tv)
         if reason == "stop":
             break
-        if len(points) > 10 and np.linalg.norm(new.y - points[0].y) < h and new.tangent @ points[0].tangent > 0:
+        if len(points) > 10 and np.linalg.norm(new.y - points[0].y) < h and t_new @ t_first > 0:
             reason = "closed loop"        # back at the start: the branch is a closed curve
             break
         if orb.period > 50.0 * period0:
@@ -549,29 +549,29 @@ def _locate(problem: _Problem, prev: _Point, tv0: dict[str, float], tv1: dict[st
     assert prev.tangent is not None
     t0 = prev.tangent
     m = prev.m
+    cache: dict[float, tuple[_Point, np.ndarray]] = {}  # corrected points do not depend on the kind
+
+    def at(sigma: float) -> tuple[_Point, np.ndarray] | None:
+        if sigma not in cache:
+            pt = problem.correct(prev.y + sigma * t0, t0, m, jac=prev.jac)
+            if pt is None:
+                return None
+            pt.tangent = problem.tangent(pt, t0)
+            cache[sigma] = (pt, problem.orbit(pt).floquet)
+        return cache[sigma]
+
+    def g(sigma: float, kind: str) -> float:
+        r = at(sigma)
+        if r is None:
+            raise OrbitNotConverged("no corrected point while locating")
+        return _test_values(r[0], r[1])[kind]
+
     for kind in kinds:
-        cache: dict[float, tuple[_Point, np.ndarray]] = {}
-
-        def at(sigma: float) -> tuple[_Point, np.ndarray] | None:
-            if sigma not in cache:
-                pt = problem.correct(prev.y + sigma * t0, t0, m, jac=prev.jac)
-                if pt is None:
-                    return None
-                pt.tangent = problem.tangent(pt, t0)
-                cache[sigma] = (pt, problem.orbit(pt).floquet)
-            return cache[sigma]
-
-        def g(sigma: float) -> float:
-            r = at(sigma)
-            if r is None:
-                raise OrbitNotConverged("no corrected point while locating")
-            return _test_values(r[0], r[1])[kind]
-
         try:
-            g0, g1 = g(0.0), g(h)
+            g0, g1 = g(0.0, kind), g(h, kind)
             if g0 * g1 >= 0.0:
                 continue
-            sigma = scipy.optimize.brentq(g, 0.0, h, xtol=1e-9 * max(h, 1e-12), rtol=1e-10, maxiter=60)
+            sigma = scipy.optimize.brentq(g, 0.0, h, args=(kind,), xtol=1e-9 * max(h, 1e-12), rtol=1e-10, maxiter=60)
         except (OrbitNotConverged, ValueError, RuntimeError):
             continue
         r = at(sigma)
@@ -616,13 +616,12 @@ def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: f
     """
     owner = "switch_branch"
     bps = [b for b in branch.bifurcation_points if b["kind"] == "branch_point"]
-    if isinstance(which, bool) or not isinstance(which, numbers.Integral) or not 0 <= which < len(bps):
-        raise ValueError(f"{owner}: which must index one of the {len(bps)} branch points, got {which!r}")
+    which = integer(f"{owner}: which", which, minimum=0, maximum=len(bps) - 1,
+                    allowed=f"the index of one of the {len(bps)} branch points")
     if side not in (1, -1):
         raise ValueError(f"{owner}: side must be +1 or -1, got {side!r}")
     bp = bps[which]
     problem = _Problem(branch.params, branch.load_factor, branch.parameter, dt)
-    nx = problem.nx
     y = np.concatenate((bp["x0"], [bp["period"], bp["value"] / problem.scale]))
     m = _steps(bp["period"], dt)
     _, jac, _, _ = problem.evaluate(y, m)

@@ -17,8 +17,8 @@ circle.
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
 from ..simulate import default_initial_state, max_stable_dt
+from ..validation import integer, positive
 from .equilibria import _check_load_factor, _check_params
 
 __all__ = ["Orbit", "OrbitNotConverged", "periodic_orbit"]
@@ -122,8 +123,9 @@ class _System:
         return max_stable_dt(self.params, abs(self.omega))
 
     def shoot(self, x0: np.ndarray, period: float, m: int, tangents: bool = True
-              ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-        """``(phi_T(x0), M or None, trajectory (m + 1, 2N))``; raises if non-finite."""
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(phi_T(x0), M, trajectory (m + 1, 2N))`` (M empty, (2N, 0), without
+        ``tangents``); raises if non-finite."""
         h = period / m
         if not h > 0.0 or (self.check_dt and h > self.dt_limit):
             raise OrbitNotConverged(f"the step T/m = {h:.4g} left RK4's stable range (0, {self.dt_limit:.4g}]")
@@ -133,7 +135,7 @@ class _System:
                                   0.0, float(h), int(m), y, traj)
         if done < m:
             raise OrbitNotConverged(f"the trajectory turned non-finite after {done} of {m} steps")
-        return traj[-1].copy(), (y if tangents else None), traj
+        return traj[-1].copy(), y, traj
 
     def run(self, x0: np.ndarray, n_steps: int, h: float, rec_every: int = 1) -> np.ndarray:
         """States every ``rec_every`` steps of the fast single-trajectory kernel (no tangents)."""
@@ -274,9 +276,7 @@ def _guess(system: _System, x_start: np.ndarray, t_transient: float, period: flo
 def _check_optional_positive(owner: str, name: str, value: object) -> float | None:
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}: {name} must be a finite number > 0 or None, got {value!r}")
-    return float(value)
+    return positive(f"{owner}: {name}", value, allowed="a finite number > 0 or None")
 
 
 def periodic_orbit(
@@ -318,15 +318,12 @@ def periodic_orbit(
     params = _check_params(params)
     load_factor = _check_load_factor(load_factor)
     period = _check_optional_positive(owner, "period", period)
-    dt = _check_optional_positive(owner, "dt", dt)
+    dt = positive(f"{owner}: dt", dt)
     window = _check_optional_positive(owner, "window", window)
     if t_transient is None:
         t_transient = 0.0 if (x0 is not None and period is not None) else 200.0
-    if isinstance(t_transient, bool) or not isinstance(t_transient, numbers.Real) or not (
-            math.isfinite(t_transient) and t_transient >= 0):
-        raise ValueError(f"{owner}: t_transient must be a finite number >= 0, got {t_transient!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, numbers.Integral) or max_iter < 1:
-        raise ValueError(f"{owner}: max_iter must be an int >= 1, got {max_iter!r}")
+    t_transient = positive(f"{owner}: t_transient", t_transient, allow_zero=True)
+    max_iter = integer(f"{owner}: max_iter", max_iter, minimum=1)
     system = _System(params, load_factor)
     if dt > system.dt_limit:
         raise ValueError(f"{owner}: dt={dt!r} exceeds RK4's stability limit {system.dt_limit:.4g}")
@@ -354,4 +351,5 @@ def with_parameter(params: PanelParams, load_factor: float, parameter: str, valu
     ``load_factor``) set to ``value``."""
     if parameter == "load_factor":
         return params, float(value)
-    return replace(params, **{parameter: float(value)}), load_factor
+    changes: dict[str, Any] = {parameter: float(value)}
+    return replace(params, **changes), load_factor

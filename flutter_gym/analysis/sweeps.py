@@ -35,13 +35,16 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
+import numba
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from tqdm.auto import tqdm
 
 from ..maneuvers import ConstantPullUp, Maneuver
 from ..params import PanelParams
+from ..validation import integer
 from ._common import KernelInputs, check_positive, pack_inputs, run_stats, steps_of
 from .classify import KINDS, classify_arrays
 from .lyapunov import run_tangent
@@ -81,9 +84,8 @@ def _task(s: _Settings, coefs: np.ndarray, kinds: np.ndarray, tabs: np.ndarray, 
           n_modes: int, threads: int | None) -> dict[str, np.ndarray]:
     """One chunk (top-level, picklable): the kernel outputs of its lanes."""
     if threads is not None:
-        import numba
-
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        max_threads = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # numba sets it at import
+        numba.set_num_threads(min(threads, max_threads))
     inp = KernelInputs(coefs, kinds, tabs, x0s, n_modes)
     out: dict[str, np.ndarray] = {}
     if s.mode in ("stats", "class"):
@@ -189,7 +191,7 @@ class _Checkpoint:
     def save(self, i: int, inp: KernelInputs, s: _Settings, out: dict[str, np.ndarray]) -> None:
         p = self.path(i)
         tmp = p.with_name(f".{p.name}.tmp")  # not matched by chunk_*.npz while it is written
-        payload = dict(out, in_coefs=inp.coefs, in_kinds=inp.kinds, in_tabs=inp.tabs, in_x0s=inp.x0s,
+        payload: dict[str, Any] = dict(out, in_coefs=inp.coefs, in_kinds=inp.kinds, in_tabs=inp.tabs, in_x0s=inp.x0s,
                        in_settings=np.array(json.dumps(s.as_dict())))
         payload["hash"] = np.array(_chunk_hash(payload))
         with open(tmp, "wb") as fh:
@@ -206,10 +208,10 @@ class RunInfo:
     loaded: tuple[int, ...]
 
 
-def _catch_signals(stop: list[int]) -> dict[int, object]:
+def _catch_signals(stop: list[int]) -> dict[int, Any]:
     """Record SIGINT / SIGTERM in ``stop`` instead of dying (main thread only); returns the
     previous handlers."""
-    handlers: dict[int, object] = {}
+    handlers: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             handlers[sig] = signal.signal(sig, lambda signum, frame: stop.append(signum))
@@ -240,10 +242,10 @@ def _run(
     progress: bool | None,
 ) -> tuple[dict[str, np.ndarray], RunInfo]:
     """Cut into chunks, run them (executor / in-process), checkpoint, and concatenate."""
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
-        raise ValueError(f"{what}: chunk_size must be an int >= 1, got {chunk_size!r}")
+    chunk_size = integer(f"{what}: chunk_size", chunk_size, minimum=1)
     if executor is not None and not isinstance(executor, cf.Executor):
-        raise TypeError(f"{what}: executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}")
+        raise TypeError(f"{what}: executor must be a concurrent.futures.Executor or None, got "
+                        f"{type(executor).__name__}")
     b = len(inp)
     bounds = [(lo, min(lo + chunk_size, b)) for lo in range(0, b, chunk_size)]
     ck = None
@@ -332,8 +334,7 @@ def _settings(owner: str, mode: str, dt: float, t_transient: float, t_measure: f
     mult = every if mode != "stats" else 1
     n_tr = steps_of(owner, "t_transient", t_transient, dt, mult, allow_zero=True)
     n_me = steps_of(owner, "t_measure", t_measure, dt, mult)
-    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 1:
-        raise ValueError(f"{owner}: max_points must be an int >= 1, got {max_points!r}")
+    max_points = integer(f"{owner}: max_points", max_points, minimum=1)
     return _Settings(mode, float(t_start), dt, n_tr, n_me, int(section), int(max_points), every)
 
 
@@ -569,8 +570,8 @@ def basin_map(
     maneuver: Maneuver | None = None,
     x_coord: int | str = "a1",
     y_coord: int | str = "adot1",
-    x_values: Sequence[float] | np.ndarray = np.linspace(-1.5, 1.5, 41),
-    y_values: Sequence[float] | np.ndarray = np.linspace(-3.0, 3.0, 41),
+    x_values: Sequence[float] | np.ndarray | None = None,
+    y_values: Sequence[float] | np.ndarray | None = None,
     base_state: np.ndarray | None = None,
     t_transient: float = 150.0,
     t_measure: float = 50.0,
@@ -584,7 +585,8 @@ def basin_map(
     """Basins of attraction over the slice ``(x_coord, y_coord)`` of the initial state.
 
     Each grid point starts from ``base_state`` (default zeros) with the two coordinates
-    replaced, runs ``t_transient + t_measure`` (default 200 tau per point), and is labelled
+    replaced (default grids: 41 values over [-1.5, 1.5] for x, over [-3, 3] for y), runs
+    ``t_transient + t_measure`` (default 200 tau per point), and is labelled
     by the attractor its ``(w_min, w_max, w_mean)`` over the last ``t_measure`` belongs to
     (groups of diameter below ``attractor_tol``).
     """
@@ -593,6 +595,8 @@ def basin_map(
     ix, iy = _coordinate_index(x_coord, n), _coordinate_index(y_coord, n)
     if ix == iy:
         raise ValueError(f"{owner}: x_coord and y_coord must differ, got {x_coord!r} and {y_coord!r}")
+    x_values = np.linspace(-1.5, 1.5, 41) if x_values is None else x_values
+    y_values = np.linspace(-3.0, 3.0, 41) if y_values is None else y_values
     xv, yv = _values(owner, "x_values", x_values), _values(owner, "y_values", y_values)
     base = np.zeros(2 * n) if base_state is None else np.asarray(base_state, dtype=float)
     if base.shape != (2 * n,) or not np.all(np.isfinite(base)):

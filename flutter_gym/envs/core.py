@@ -18,6 +18,7 @@ from .. import kernels
 from ..kernels.layout import CFG_REC_EVERY, CUBIC_OFF, ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS, SENSOR_OFF
 from ..params import PanelParams, coefficients, mode_shapes
 from ..simulate import simulate
+from ..validation import integer
 from .config import EnvConfig
 from .faster_of import FasterOf
 
@@ -170,16 +171,15 @@ def episode_limit(cfg: EnvConfig, max_episode_steps: Any, who: str) -> int:
     A larger value raises ``ValueError`` (the episode ends with its windows)."""
     if max_episode_steps is None:
         return cfg.episode_steps
-    if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
-        raise ValueError(f"{who}: max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}")
-    if max_episode_steps > cfg.episode_steps:
+    steps = integer(f"{who}: max_episode_steps", max_episode_steps, minimum=1, allowed="an int >= 1 or None")
+    if steps > cfg.episode_steps:
         raise ValueError(
-            f"{who}: max_episode_steps={int(max_episode_steps)} is beyond the episode's "
+            f"{who}: max_episode_steps={steps} is beyond the episode's "
             f"{cfg.episode_steps} steps ((maneuver_window + coast_window) / control_interval = "
             f"({cfg.maneuver_window:g} + {cfg.coast_window:g}) / {cfg.control_interval:g}); "
             f"lengthen coast_window for longer episodes"
         )
-    return int(max_episode_steps)
+    return steps
 
 
 class BatchCore:

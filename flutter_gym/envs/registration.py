@@ -1,8 +1,12 @@
-"""Registration of ``PanelFlutterPullUp-v0`` and ``PanelFlutterPullUpRandomized-v0`` with Gymnasium (called by ``import flutter_gym``)."""
+"""Registration of ``PanelFlutterPullUp-v0`` and ``PanelFlutterPullUpRandomized-v0`` with Gymnasium
+(called by ``import flutter_gym``)."""
 
 from __future__ import annotations
 
 import sys
+from types import FrameType
+
+import gymnasium
 
 __all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "register_envs", "requested_time_limit"]
 
@@ -19,8 +23,6 @@ def register_envs() -> None:
     max_episode_steps=k)`` with k up to the episode length ends episodes earlier, a larger k
     is a ``ValueError``.
     """
-    import gymnasium
-
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
             ENV_ID,
@@ -44,9 +46,9 @@ def requested_time_limit(env_class: type, depth: int = 12) -> int | None:
     env after building it, so the env reads it from the calling frame to refuse a limit
     beyond its episode instead of ending earlier without a word.
     """
-    frame = sys._getframe(1)
+    frame: FrameType | None = sys._getframe(1)
     for _ in range(depth):
-        frame = frame.f_back
+        frame = frame.f_back if frame is not None else None
         if frame is None:
             return None
         if frame.f_code.co_name == "make" and frame.f_globals.get("__name__") == "gymnasium.envs.registration":

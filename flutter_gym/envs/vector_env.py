@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 from gymnasium import spaces
-from numba import njit
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numba import njit
 
 from ..kernels import layout as L
 from ..params import coefficients
+from ..validation import integer
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
 from .panel_env import parse_config
 from .rendering import LaneVideo
@@ -49,7 +50,8 @@ def check_actions(actions: Any, num: int) -> np.ndarray:
         try:
             a = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got {actions!r}") from None
+            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got "
+                             f"{actions!r}") from None
     if a.shape == (num, 1):
         a = a[:, 0]
     elif a.shape != (num,):
@@ -92,8 +94,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
                  parallel: bool | str = "auto", **kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: num_envs must be an int >= 1, got {num_envs!r}")
+        num_envs = integer("PanelFlutterPullUpVectorEnv: num_envs", num_envs, minimum=1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"PanelFlutterPullUpVectorEnv: render_mode must be None or one of {self.metadata['render_modes']} "
@@ -126,7 +127,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if options:
             bad = sorted(set(options) - {"start", "reset_mask"})
             if bad:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', 'start']")
+                raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', "
+                                 "'start']")
             start = options.get("start")
             if "reset_mask" in options:
                 mask = np.asarray(options["reset_mask"])
@@ -245,6 +247,12 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         return tuple(self._video.frame(i, core.x[i], float(core.nload[i]), core.book[i]) for i in range(self.num_envs))
 
     # ---- snapshots ------------------------------------------------------------------------
+    @overload
+    def get_state(self, index: int) -> EnvSnapshot: ...
+
+    @overload
+    def get_state(self, index: None = None) -> list[EnvSnapshot]: ...
+
     def get_state(self, index: int | None = None) -> EnvSnapshot | list[EnvSnapshot]:
         """The snapshot of lane ``index`` (see :meth:`PanelFlutterPullUpEnv.get_state`), or
         with None a list of every lane's. ``started`` is False for a lane that the next
@@ -264,7 +272,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if index is None:
             states = list(state)  # type: ignore[arg-type]
             if len(states) != self.num_envs:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got {len(states)}")
+                raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got "
+                                 f"{len(states)}")
             for i, s in enumerate(states):
                 self.set_state(i, s)
             return
@@ -288,9 +297,8 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         """Restore what :meth:`_lane_extra` saved into lane i (nothing here)."""
 
     def _lane(self, index: Any) -> int:
-        if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < self.num_envs:
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: lane index must be an int in [0, {self.num_envs}), got {index!r}")
-        return int(index)
+        return integer("PanelFlutterPullUpVectorEnv: lane index", index, minimum=0, maximum=self.num_envs - 1,
+                       allowed=f"an int in [0, {self.num_envs})")
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._video is not None:

@@ -3,10 +3,10 @@
 On the large limit cycle in level flight the panel's state fixes the phase of the
 oscillation. Whether a given rate-limited trapezoid (ramp from n = 1 to ``n_peak`` at the
 g-onset limit, hold, ramp back) ends on the small cycle depends on the phase at which it
-starts -- and for ``n_peak = 2``, ``J = 1.05 J_req`` it does over an arc of the cycle about
-0.026 tau wide (4 % of the period). The control instants (every 0.1 tau) walk over the
-period (0.692 tau) in steps of 0.008 tau, so by waiting in level flight the controller can
-start the trapezoid inside that arc.
+starts -- and for ``n_peak = 2``, ``J = 1.05 J_req`` it does over a narrow arc of the cycle
+(``scripts/study_phase_timing.py``, ``docs/agents.md``). The control instants (every 0.1 tau)
+walk over the period (0.692 tau) in steps of 0.008 tau, so by waiting in level flight the
+controller can start the trapezoid inside that arc.
 
 :class:`PhaseTimedPullUp` is memoryless -- its action is a function of the observation
 (full state, load factor, turn progress, time left) -- so a policy network can learn it by
@@ -24,10 +24,14 @@ through the env's own kernel (:func:`landing_by_phase`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
+
+from ..envs.config import EnvConfig
+from ..envs.core import attractor_samples, observation_map
+from .episodes import SMALL_LCO_THRESHOLD, run_episodes
 
 __all__ = ["PhaseTimedPullUp", "landing_by_phase"]
 
@@ -55,8 +59,6 @@ class PhaseTimedPullUp:
     arc_samples: int = field(init=False)
 
     def __post_init__(self) -> None:
-        from ..envs.core import attractor_samples, observation_map
-
         cfg = self.cfg
         if cfg.observation != "full":
             raise ValueError(f"PhaseTimedPullUp: needs observation='full', got {cfg.observation!r}")
@@ -86,7 +88,8 @@ class PhaseTimedPullUp:
         self.centre, self.arc_samples = _longest_arc(lands)
         self.half_width = max(self.arc_samples // 2 - self.margin, 0)
         if self.arc_samples == 0:
-            raise ValueError(f"PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak {self.n_peak}")
+            raise ValueError("PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak "
+                             f"{self.n_peak}")
 
     def phase_index(self, obs: np.ndarray) -> np.ndarray:
         """Index of the nearest large-cycle sample to each observation's state part."""
@@ -108,15 +111,13 @@ class PhaseTimedPullUp:
         return np.where(start | flying, self.a_peak, self.a_level)
 
     def action_fn(self):
-        """``action_fn(obs, k, tau)`` for :func:`flutter_gym.evaluation.harness.run_episodes`."""
+        """``action_fn(obs, k, tau)`` for :func:`flutter_gym.evaluation.episodes.run_episodes`."""
         return lambda obs, k, tau: self.act(obs)
 
 
 def landing_by_phase(ctrl: PhaseTimedPullUp) -> np.ndarray:
     """Whether the trapezoid started at each sample of the large cycle (at once, through the
     env kernel) ends on the small cycle (the harness's criterion)."""
-    from .harness import SMALL_LCO_THRESHOLD, run_episodes
-
     x0 = ctrl.samples
     batch = run_episodes(lambda obs, k, tau: ctrl.act(obs, force_start=True), [0] * len(x0),
                          _task_kwargs(ctrl.cfg), x0=x0)
@@ -125,10 +126,6 @@ def landing_by_phase(ctrl: PhaseTimedPullUp) -> np.ndarray:
 
 def _task_kwargs(cfg: Any) -> dict[str, Any]:
     """The env kwargs that rebuild ``cfg`` (the fields that differ from the defaults)."""
-    from dataclasses import fields
-
-    from ..envs.config import EnvConfig
-
     default = EnvConfig()
     return {f.name: getattr(cfg, f.name) for f in fields(cfg) if getattr(cfg, f.name) != getattr(default, f.name)}
 

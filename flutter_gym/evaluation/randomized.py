@@ -17,22 +17,29 @@ breakdown of the tables).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.stats import trim_mean
 
+from ..analysis._common import pack_inputs, run_stats
+from ..analysis.lyapunov import run_tangent
+from ..envs.panel_env import parse_config
+from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
+from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
+from ..maneuvers import ScheduledPullUp
+from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE
+from ..validation import integer
+from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
+from .expert import PhaseTimedPullUp
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
-from .harness import (
-    LEVEL_TIME,
-    SMALL_LCO_THRESHOLD,
-    EpisodeRecorder,
-    LearnedPolicy,
-    _t_quantile,
-    chaotic_time_fraction,
-)
-from .scripted import ScriptedPolicy
+from .learned import LearnedPolicy
+from .mpc import NominalMPC
+from .scripted import FAMILIES, ScriptedPolicy, default_best_path, family_grid
 
 __all__ = [
     "CLASSES",
@@ -81,7 +88,8 @@ class ScriptedController:
 
 
 class LearnedController:
-    """An SB3 policy with its observation statistics, frame stack and recurrent state."""
+    """An SB3 policy with its observation statistics, frame stack, recurrent state and
+    decision rate (``action_repeat``: the observation is read every that many steps)."""
 
     kind = "learned"
 
@@ -89,12 +97,15 @@ class LearnedController:
         self.pol = pol
         self.name = pol.name
         self.frames = int(pol.entry.get("frame_stack") or 1)
+        self.repeat = int(pol.entry.get("action_repeat") or 1)
         self.recurrent = hasattr(pol.model.policy, "lstm_actor")
         self._stack: np.ndarray | None = None
         self._state: Any = None
         self._start: np.ndarray | None = None
+        self._held: np.ndarray | None = None
 
     def reset(self, venv: Any) -> None:
+        self._held = None
         self._stack = None
         self._state = None
         self._start = np.ones(venv.num_envs, dtype=bool)
@@ -109,11 +120,17 @@ class LearnedController:
             obs = self._stack
         p = self.pol
         o = obs.astype(np.float32)
-        if p.obs_mean is not None:
+        if p.obs_mean is not None and p.obs_var is not None:
             o = np.clip((o - p.obs_mean) / np.sqrt(p.obs_var + p.epsilon), -p.clip_obs, p.clip_obs).astype(np.float32)
         return o
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        if k % self.repeat and self._held is not None:  # a held decision (action_repeat)
+            return self._held
+        self._held = self._decide(obs)
+        return self._held
+
+    def _decide(self, obs: np.ndarray) -> np.ndarray:
         o = self._observe(obs)
         if self.recurrent:
             a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start, deterministic=True)
@@ -148,10 +165,6 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
                   level_time: float = LEVEL_TIME) -> tuple[np.ndarray, np.ndarray]:
     """Final class (index into :data:`CLASSES`, -1 for non-finite states) and amplitude of
     states ``x`` (B, 2N) flown back to level flight (module docstring)."""
-    from ..analysis._common import pack_inputs, run_stats
-    from ..analysis.lyapunov import run_tangent
-    from ..maneuvers import ScheduledPullUp
-
     if level_time < 25.0:
         raise ValueError(f"evaluate: level_time must be >= 25 tau for the final class, got {level_time!r}")
     b = x.shape[0]
@@ -161,7 +174,8 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
     if not np.any(ok):
         return codes, amp
     idx = np.flatnonzero(ok)
-    mans = [ScheduledPullUp((0.0, max(abs(float(n_final[i]) - 1.0) / rate, 1e-3)), (float(n_final[i]), 1.0)) for i in idx]
+    mans = [ScheduledPullUp((0.0, max(abs(float(n_final[i]) - 1.0) / rate, 1e-3)), (float(n_final[i]), 1.0))
+            for i in idx]
     inp = pack_inputs("evaluate", [params[i] for i in idx], mans, x[idx], dt, 0.0, level_time)
     n_all = int(round(level_time / dt))
     n_amp = int(round(10.0 / dt))
@@ -186,8 +200,6 @@ def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[st
     """Fly one episode per seed with ``controller`` in a native randomized vector env
     (``classify=False`` skips the final classes and the fatigue damage: a grid search's
     criterion is the return)."""
-    from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv
-
     b = len(seeds)
     if venv is None:
         venv = PanelFlutterPullUpRandomizedVectorEnv(b, **dict(env_kwargs or {}))
@@ -217,8 +229,6 @@ def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[st
 
 def iqm(x: np.ndarray) -> float:
     """Interquartile mean (rliable's ``aggregate_iqm``: the mean of the middle 50 %)."""
-    from scipy.stats import trim_mean
-
     return float(trim_mean(np.asarray(x, dtype=float).ravel(), proportiontocut=0.25))
 
 
@@ -227,7 +237,7 @@ def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: Conte
     """One row of the randomized table; ``level`` is level flight on the same episodes."""
     k = len(ep.seeds)
     r = ep.returns
-    ci = _t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
+    ci = t_quantile(k) * float(np.std(r, ddof=1)) / math.sqrt(k) if k > 1 else float("nan")
     absw = np.nanmax(np.abs(ep.w), axis=1)
     chaotic = chaotic_time_fraction(ep.chaos, ep.t_step)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -273,10 +283,6 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
     """Every member of a scripted family's grid on ``n_seeds`` training episodes (contexts of
     seeds ``seed + i``, default ``GRID_SEED_BASE + i``); the best member has the highest mean
     task return. Returns ``{"family", "seeds", "best", "grid"}``."""
-    from ..envs.randomized import parse_randomized
-    from .scripted import family_grid
-    from .train import GRID_SEED_BASE
-
     _, cfg = parse_randomized(dict(env_kwargs or {}))
     members = family_grid(family, cfg)
     if not members:
@@ -325,7 +331,7 @@ def policy_task_kwargs(task: dict[str, Any], pol: LearnedPolicy) -> dict[str, An
     nominal task keeps its own observation mode (default the full state)."""
     kw = dict(task)
     own = dict(pol.env_kwargs)
-    if pol.entry.get("env_id", "PanelFlutterPullUp-v0") != "PanelFlutterPullUpRandomized-v0":
+    if pol.entry.get("env_id", ENV_ID) != RANDOMIZED_ENV_ID:
         own.setdefault("observation", "full")
     for k in _OBS_KEYS:
         if k in own:
@@ -338,13 +344,10 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
                         expert: bool = True, mpc: bool = False, level_time: float = LEVEL_TIME
                         ) -> tuple[list[dict[str, Any]], dict[str, ContextEpisodes]]:
     """Rows of the randomized table (level flight first, then the scripted families' best
-    members, the phase-timed demonstrator, the MPC with ``mpc=True``, the learned policies)
+    members, the phase-timed demonstrator, with ``mpc=True`` the nominal-model MPC and the
+    oracle MPC that knows the context, the learned policies)
     and their episodes. Every row flies the same held-out episodes ``seed + i``."""
-    from ..envs.randomized import parse_randomized
-    from .train import HELDOUT_SEED_BASE
-
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"evaluate: episodes must be an int >= 1, got {episodes!r}")
+    episodes = integer("evaluate: episodes", episodes, minimum=1)
     seed = HELDOUT_SEED_BASE if seed is None else seed
     task = dict(env_kwargs or {})
     _, cfg = parse_randomized(task)
@@ -358,9 +361,6 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(p.name, "scripted", ep, level, {"family": p.family, "params": dict(p.params)}))
         eps[p.name] = ep
     if expert:
-        from .expert import PhaseTimedPullUp
-        from ..envs.panel_env import parse_config
-
         demo_task = {**task, "observation": "full"}
         name = "phase_timed (nominal model)"
         ctrl = FnController(name, "scripted", lambda: PhaseTimedPullUp(parse_config({})).action_fn())
@@ -368,28 +368,23 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(name, "scripted", ep, level, {"family": "phase_timed"}))
         eps[name] = ep
     if mpc:
-        from .mpc import NominalMPC
-
-        ctrl = NominalMPC(cfg)
-        ep = run_randomized(ctrl, seeds, {**task, "observation": "full"}, level_time)
-        rows.append(summarize_randomized(ctrl.name, "scripted", ep, level, {"family": "mpc", **ctrl.describe()}))
-        eps[ctrl.name] = ep
+        for model, family in (("nominal", "mpc"), ("context", "mpc_oracle")):
+            planner = NominalMPC(cfg, model=model)
+            ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
+            rows.append(summarize_randomized(planner.name, "scripted", ep, level,
+                                             {"family": family, **planner.describe()}))
+            eps[planner.name] = ep
     for pol in learned or []:
         ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)
         rows.append(summarize_randomized(pol.name, "learned", ep, level,
                                          {"algo": pol.entry.get("algo"), "file": pol.entry.get("file"),
-                                          "trained_on": pol.entry.get("env_id", "PanelFlutterPullUp-v0")}))
+                                          "trained_on": pol.entry.get("env_id", ENV_ID)}))
         eps[pol.name] = ep
     return rows, eps
 
 
 def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPolicy]:
     """The best member of every family from the randomized grid search (run ``run``)."""
-    import json
-    from pathlib import Path
-
-    from .scripted import FAMILIES, default_best_path
-
     path = Path(path) if path is not None else default_best_path().parent / "randomized.json"
     if not path.is_file():
         raise ValueError(f"evaluate: {str(path)!r} does not exist; run `python agents/grid_search_randomized.py`")

@@ -15,15 +15,17 @@ checkpoint (exit code 128 + signal). ``--ship NAME`` copies the best model and i
 VecNormalize into ``--ship-dir`` (default: ``flutter_gym/data/policies/`` of a source checkout;
 an installed package is never written to) and records it in ``manifest.json``.
 
-Seeds: training lanes are seeded ``seed + i`` (i < n_envs), the EvalCallback's lanes
-``EVAL_SEED_BASE + i``; ``flutter-gym evaluate`` uses ``HELDOUT_SEED_BASE + i`` and the scripted
-grid search ``GRID_SEED_BASE + i``: four disjoint ranges.
+Seeds (:mod:`flutter_gym.paths`): training lanes are seeded ``seed + i`` (i < n_envs), the
+EvalCallback's lanes ``EVAL_SEED_BASE + i``; ``flutter-gym evaluate`` uses
+``HELDOUT_SEED_BASE + i`` and the scripted grid search ``GRID_SEED_BASE + i``: four disjoint
+ranges.
 """
 
 from __future__ import annotations
 
 import ast
 import json
+import logging
 import os
 import re
 import shlex
@@ -36,30 +38,39 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+import numpy as np
 
-__all__ = [
-    "ALGOS",
-    "EVAL_SEED_BASE",
-    "GRID_SEED_BASE",
-    "HELDOUT_SEED_BASE",
-    "load_hyperparams",
-    "train",
-]
+from ..envs import make_sb3_vec_env
+from ..envs.panel_env import parse_config
+from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
+from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+from ..validation import integer
+from .expert import PhaseTimedPullUp
+from .imitation import behaviour_clone
+from .wrappers import (
+    VEC_WRAPPERS,
+    ActionRepeatVecEnv,
+    DiscreteActionsVecEnv,
+    check_action_repeat,
+    check_action_values,
+)
+
+__all__ = ["ALGOS", "ENV_IDS", "load_hyperparams", "ship_policy", "split_hyperparams", "train"]
+
+logger = logging.getLogger(__name__)
 
 #: SB3 algorithms offered by ``flutter-gym train`` (name -> SB3 class name).
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "recurrent_ppo": "RecurrentPPO"}
 #: Algorithms that live in sb3-contrib rather than SB3.
 CONTRIB_ALGOS = ("RecurrentPPO",)
 
-ENV_ID = "PanelFlutterPullUp-v0"
-RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
 ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID)
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
              "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
              # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
-             # and a demonstrator to clone before PPO trains on (evaluation/imitation.py)
-             "action_values", "expert", "behaviour_cloning")
+             # a demonstrator to clone before PPO trains on (evaluation/imitation.py), and
+             # a decision every `action_repeat` control steps
+             "action_values", "expert", "behaviour_cloning", "action_repeat")
 #: Demonstrators that ``expert:`` in a hyperparameter file can name.
 EXPERTS = ("phase_timed",)
 
@@ -128,7 +139,9 @@ def _literal(text: str) -> Any:
         if isinstance(node, (ast.List, ast.Tuple)):
             return [conv(e) for e in node.elts]
         if isinstance(node, ast.Dict):
-            return {conv(k): conv(v) for k, v in zip(node.keys, node.values)}
+            if any(k is None for k in node.keys):
+                raise ValueError(f"train: '**' inside a dict is not supported, got {text!r}")
+            return {conv(k): conv(v) for k, v in zip(node.keys, node.values) if k is not None}
         return ast.literal_eval(node)
 
     return conv(tree.body)
@@ -157,7 +170,6 @@ def split_hyperparams(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any
 def _action_noise(run: dict[str, Any]):
     if "noise_type" not in run:
         return None
-    import numpy as np
     from stable_baselines3.common.noise import (
         NormalActionNoise,
         OrnsteinUhlenbeckActionNoise,
@@ -175,8 +187,6 @@ def _action_noise(run: dict[str, Any]):
 def _vec_wrappers(spec: Any) -> list[tuple[Any, dict[str, Any]]]:
     """RL Zoo's ``env_wrapper`` (a name, or a list of names / {name: kwargs}) -> the VecEnv
     forms of :data:`flutter_gym.evaluation.wrappers.VEC_WRAPPERS`."""
-    from .wrappers import VEC_WRAPPERS
-
     if spec is None:
         return []
     items = spec if isinstance(spec, list) else [spec]
@@ -277,8 +287,6 @@ def _save_state(out: Path, state: dict[str, Any]) -> None:
 def _restore_eval_history(eval_cb: Any, out: Path, steps: int, state: dict[str, Any]) -> None:
     """The EvalCallback's history up to ``steps`` (evaluations.npz) and its best score (the
     one ``best_model.zip`` holds; from ``train_state.json``, else the history's best)."""
-    import numpy as np
-
     path = out / "eval" / "evaluations.npz"
     if path.is_file():
         try:
@@ -290,7 +298,7 @@ def _restore_eval_history(eval_cb: Any, out: Path, steps: int, state: dict[str, 
                 if "successes" in d:
                     eval_cb.evaluations_successes = np.asarray(d["successes"])[keep].tolist()
         except Exception as exc:  # a torn file: the history restarts, the best score does not
-            warnings.warn(f"train: --resume: cannot read {path} ({exc}); evaluation history restarts")
+            warnings.warn(f"train: --resume: cannot read {path} ({exc}); evaluation history restarts", stacklevel=2)
     best = state.get("best_mean_reward")
     if best is None and eval_cb.evaluations_results:
         best = max(float(np.mean(r)) for r in eval_cb.evaluations_results)
@@ -311,15 +319,12 @@ def _expert_spec(spec: Any, values: Any) -> dict[str, Any] | None:
 
 
 def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[str, Any], env_kwargs: dict[str, Any],
-                  values: Any, seed: int, n_envs: int, bc: dict[str, Any], eval_episodes: int, out: Path) -> dict[str, Any]:
+                  values: Any, seed: int, n_envs: int, bc: dict[str, Any], eval_episodes: int,
+                  out: Path) -> dict[str, Any]:
     """Behaviour cloning of the demonstrator into the fresh model, its evaluation as the first
     "best" of the EvalCallback, and frozen observation statistics for the PPO that follows."""
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import sync_envs_normalization
-
-    from ..envs.panel_env import parse_config
-    from .expert import PhaseTimedPullUp
-    from .imitation import behaviour_clone
 
     cfg = parse_config(dict(env_kwargs))
     expert = PhaseTimedPullUp(cfg, **{k: v for k, v in spec.items() if k != "name"})
@@ -328,24 +333,26 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     first = seed + n_envs + 1000  # training seeds, disjoint from the lanes' first episodes
     need = (2 + rounds) * episodes
     if first + need > GRID_SEED_BASE:
-        raise ValueError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below {GRID_SEED_BASE}")
+        raise ValueError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below "
+                         f"{GRID_SEED_BASE}")
     t0 = time.perf_counter()
     rec = behaviour_clone(model, expert, cfg, values, list(range(first, first + need)), episodes=episodes,
                           dagger_rounds=rounds, epochs=int(bc.get("epochs", 20)), seed=seed,
-                          log=lambda m: print(f"flutter-gym train: {m}", flush=True))
+                          log=lambda m: logger.info("train: %s", m))
     venv = model.get_vec_normalize_env()
     if venv is not None:
         venv.training = False  # PPO trains on with the statistics the clone was fitted with
         sync_envs_normalization(env, eval_env)
     mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=True)
+    mean = float(np.mean(mean))  # a float (return_episode_rewards=False)
     model.save(str(out / "best_model.zip"))
     if venv is not None:
         venv.save(str(out / "best_vecnormalize.pkl"))
     eval_cb.best_mean_reward = float(mean)
     rec.update(seconds=time.perf_counter() - t0, eval_mean_return=float(mean),
                expert_arc_samples=int(expert.arc_samples), seeds=[first, first + need - 1])
-    print(f"flutter-gym train: cloned {spec['name']} in {rec['seconds']:.0f} s; eval return {mean:.2f} "
-          f"(saved as the first best model)", flush=True)
+    logger.info(f"train: cloned {spec['name']} in {rec['seconds']:.0f} s; eval return {mean:.2f} "
+          f"(saved as the first best model)")
     return rec
 
 
@@ -384,10 +391,8 @@ def train(
         from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
     except ImportError as exc:  # pragma: no cover
         raise ImportError("flutter-gym train needs the 'train' extra: pip install 'flutter_gym[train]'") from exc
-    from ..envs import make_sb3_vec_env
 
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"train: seed must be an int >= 0, got {seed!r}")
+    seed = integer("train: seed", seed, minimum=0)
     if ship is not None:
         check_ship_name(ship)  # before training, not after
     ship_to = (Path(ship_dir) if ship_dir is not None else default_ship_dir()) if ship else None  # fail before training
@@ -400,19 +405,17 @@ def train(
     kwargs.update(env_kwargs or {})
     if seed + n_envs > GRID_SEED_BASE:
         raise ValueError(f"train: seed + n_envs must stay below {GRID_SEED_BASE} (disjoint from grid/eval seeds)")
-    out = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt_dir = out / "checkpoints"
+    run_dir = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    ckpt_dir = run_dir / "checkpoints"
     torch.set_num_threads(max(1, int(threads)))
     set_random_seed(seed)
-    print(f"flutter-gym train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={out}", flush=True)
+    logger.info(f"train: algo={algo} seed={seed} n_envs={n_envs} timesteps={total} out={run_dir}")
 
     shaping = _vec_wrappers(run_cfg.get("env_wrapper"))
     wrappers: list[tuple[Any, dict[str, Any]]] = []  # wrappers that change the actions, not the reward
     values = None
     if run_cfg.get("action_values") is not None:
-        from .wrappers import DiscreteActionsVecEnv, check_action_values
-
         values = check_action_values(run_cfg["action_values"])
         if algo != "ppo":
             raise ValueError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
@@ -421,20 +424,24 @@ def train(
     randomized = env_id == RANDOMIZED_ENV_ID
     # the eval env gets a pass-through in place of each shaping wrapper: the same wrapper
     # depth (SB3's sync_envs_normalization walks both stacks together), no shaping
-    eval_shaping = [(_pass_through, {}) for _ in shaping]
+    eval_shaping: list[tuple[Any, dict[str, Any]]] = [(_pass_through, {}) for _ in shaping]
     # VecMonitor records the task's return: shaping (training only) goes on top of it
     env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)),
                 shaping)
     # the evaluation env has no shaping: "best" and every reported number are the task return;
     # it re-seeds at every reset, so each evaluation flies the same episodes
-    eval_env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE,
-                                                       randomized=randomized, reseed=True, **kwargs), wrappers)), eval_shaping)
+    eval_lanes = make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, randomized=randomized, reseed=True,
+                                  **kwargs)
+    eval_env = _wrap(VecMonitor(_wrap(eval_lanes, wrappers)), eval_shaping)
+    repeat = run_cfg.get("action_repeat")
+    if repeat is not None:
+        repeat = check_action_repeat(repeat)
+        env, eval_env = ActionRepeatVecEnv(env, repeat), ActionRepeatVecEnv(eval_env, repeat)
     frames = run_cfg.get("frame_stack")
     if frames:
         from stable_baselines3.common.vec_env import VecFrameStack
 
-        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 2:
-            raise ValueError(f"train: frame_stack must be an int >= 2, got {frames!r}")
+        frames = integer("train: frame_stack", frames, minimum=2)
         env, eval_env = VecFrameStack(env, frames), VecFrameStack(eval_env, frames)
     norm = run_cfg["normalize"]
     gamma = model_kwargs.get("gamma", 0.99)
@@ -446,7 +453,7 @@ def train(
         cls = getattr(sb3, ALGOS[algo])
     candidates = _checkpoints(ckpt_dir) if resume else []
     if resume and not candidates:
-        print(f"flutter-gym train: --resume: no checkpoint in {ckpt_dir}, starting fresh", flush=True)
+        logger.info(f"train: --resume: no checkpoint in {ckpt_dir}, starting fresh")
     base_env = env
     if norm is not False:
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
@@ -461,26 +468,28 @@ def train(
             env = base_env
             vn = ckpt_dir / f"model_vecnormalize_{steps}_steps.pkl"
             if norm is not False:
-                env = VecNormalize.load(str(vn), base_env) if vn.is_file() else VecNormalize(base_env, gamma=gamma, **norm)
-            model = cls.load(str(ck), env=env, tensorboard_log=str(out / "tb"), device="cpu")
+                env = (VecNormalize.load(str(vn), base_env) if vn.is_file()
+                       else VecNormalize(base_env, gamma=gamma, **norm))
+            model = cls.load(str(ck), env=env, tensorboard_log=str(run_dir / "tb"), device="cpu")
             rb = ckpt_dir / f"model_replay_buffer_{steps}_steps.pkl"
             if rb.is_file() and hasattr(model, "load_replay_buffer"):
                 model.load_replay_buffer(str(rb))
         except Exception as exc:
             msg = f"train: --resume: checkpoint {ck} is damaged ({type(exc).__name__}: {exc}); trying the previous one"
-            warnings.warn(msg)
-            print(f"flutter-gym {msg}", flush=True)
+            warnings.warn(msg, stacklevel=2)
+            logger.warning(msg)
             model = None
             continue
         latest = (ck, steps)
-        print(f"flutter-gym train: resumed from {ck} ({model.num_timesteps} steps)", flush=True)
+        logger.info(f"train: resumed from {ck} ({model.num_timesteps} steps)")
         break
     if model is None:
         if resume and candidates:
-            print("flutter-gym train: --resume: no loadable checkpoint, starting fresh", flush=True)
+            logger.info("train: --resume: no loadable checkpoint, starting fresh")
         env = base_env if norm is False else VecNormalize(base_env, gamma=gamma, **norm)
-        model = cls(env=env, seed=seed, tensorboard_log=str(out / "tb"), device="cpu", verbose=verbose, **model_kwargs)
-    state = _load_state(out) if latest is not None else {}
+        model = cls(env=env, seed=seed, tensorboard_log=str(run_dir / "tb"), device="cpu", verbose=verbose,
+                    **model_kwargs)
+    state = _load_state(run_dir) if latest is not None else {}
     wall_before = float(state.get("wall_seconds", 0.0))
 
     t0 = time.perf_counter()
@@ -489,13 +498,13 @@ def train(
     def save_state() -> None:
         state.update(best_mean_reward=None if eval_cb.best_mean_reward == -float("inf") else eval_cb.best_mean_reward,
                      wall_seconds=wall_before + time.perf_counter() - t0, timesteps=int(model.num_timesteps))
-        _save_state(out, state)
+        _save_state(run_dir, state)
 
     class SaveVecNormalizeOnBest(BaseCallback):
         def _on_step(self) -> bool:
             venv = self.model.get_vec_normalize_env()
             if venv is not None:
-                _atomic_write(out / "best_vecnormalize.pkl", lambda t: venv.save(str(t)))
+                _atomic_write(run_dir / "best_vecnormalize.pkl", lambda t: venv.save(str(t)))
             save_state()
             return True
 
@@ -514,15 +523,15 @@ def train(
 
     n_eval = max(1, eval_freq // n_envs)
     eval_cb = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=n_eval, deterministic=True,
-                           best_model_save_path=str(out), log_path=str(out / "eval"),
+                           best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
                            callback_on_new_best=SaveVecNormalizeOnBest(), verbose=verbose)
     if latest is not None:
-        _restore_eval_history(eval_cb, out, latest[1], state)
+        _restore_eval_history(eval_cb, run_dir, latest[1], state)
     callbacks = CallbackList([AtomicCheckpoint(max(1, checkpoint_freq // n_envs)), eval_cb])
     bc_record = None
     if expert_spec is not None and latest is None:
         bc_record = _clone_expert(model, env, eval_env, eval_cb, expert_spec, kwargs, values, seed, n_envs,
-                                  run_cfg.get("behaviour_cloning") or {}, eval_episodes, out)
+                                  run_cfg.get("behaviour_cloning") or {}, eval_episodes, run_dir)
         save_state()
     elif expert_spec is not None and model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().training = False  # resumed: keep the cloned statistics
@@ -540,11 +549,11 @@ def train(
     interrupted = signal.Signals(stop[0]).name if stop else None
     if interrupted:
         ck = _save_checkpoint(model, ckpt_dir)
-        print(f"flutter-gym train: {interrupted}: saved {ck} ({model.num_timesteps} steps)", flush=True)
+        logger.info(f"train: {interrupted}: saved {ck} ({model.num_timesteps} steps)")
     else:
-        _atomic_write(out / "model.zip", lambda t: _save_zip(model, t))
+        _atomic_write(run_dir / "model.zip", lambda t: _save_zip(model, t))
         if model.get_vec_normalize_env() is not None:
-            _atomic_write(out / "vecnormalize.pkl", lambda t: model.get_vec_normalize_env().save(str(t)))
+            _atomic_write(run_dir / "vecnormalize.pkl", lambda t: model.get_vec_normalize_env().save(str(t)))
     save_state()
     wall = float(state["wall_seconds"])
     record = {
@@ -552,6 +561,7 @@ def train(
         "env_id": env_id,
         "env_kwargs": kwargs,
         "frame_stack": frames or None,
+        "action_repeat": repeat,
         "env_wrapper": run_cfg.get("env_wrapper"),
         "seed": seed,
         "n_envs": n_envs,
@@ -562,26 +572,27 @@ def train(
         "threads": threads,
         "hyperparams": hp,
         "train_command": command or "flutter-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
-        "out": str(out),
+        "out": str(run_dir),
         "resumed_from": str(latest[0]) if latest else None,
         "action_values": None if values is None else values.tolist(),
         "expert": expert_spec,
         "behaviour_cloning": bc_record,
     }
     if eval_cb.evaluations_timesteps:  # the whole curve, across resumes
-        import numpy as np
 
         record["eval_curve"] = {"timesteps": [int(t) for t in eval_cb.evaluations_timesteps],
-                                "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64))) for r in eval_cb.evaluations_results]}
+                                "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64)))
+                                                for r in eval_cb.evaluations_results]}
         record["best_mean_return"] = float(eval_cb.best_mean_reward)
-    _atomic_write(out / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
+    _atomic_write(run_dir / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
     if interrupted:
-        print(f"flutter-gym train: stopped by {interrupted} after {model.num_timesteps} steps; "
-              "continue with --resume", flush=True)
+        logger.info(f"train: stopped by {interrupted} after {model.num_timesteps} steps; "
+              "continue with --resume")
         return record
-    print(f"flutter-gym train: done, {model.num_timesteps} steps in {wall:.0f} s; saved {out / 'model.zip'}", flush=True)
+    logger.info(f"train: done, {model.num_timesteps} steps in {wall:.0f} s; saved "
+          f"{run_dir / 'model.zip'}")
     if ship:
-        ship_policy(out, ship, record, ship_to)
+        ship_policy(run_dir, ship, record, ship_to)
     return record
 
 
@@ -624,51 +635,10 @@ def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies
         "timesteps": record["timesteps"],
         "wall_seconds": round(float(record["wall_seconds"]), 1),
         **({"frame_stack": record["frame_stack"]} if record.get("frame_stack") else {}),
+        **({"action_repeat": record["action_repeat"]} if record.get("action_repeat") else {}),
         **({"action_values": record["action_values"]} if record.get("action_values") else {}),
         **({"expert": record["expert"]} if record.get("expert") else {}),
     })
     manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
-    print(f"flutter-gym train: shipped {dest / (name + '.zip')} (manifest {manifest_path})", flush=True)
+    logger.info(f"train: shipped {dest / (name + '.zip')} (manifest {manifest_path})")
     return dest / f"{name}.zip"
-
-
-def add_train_parser(subparsers: Any) -> None:
-    """Register ``flutter-gym train``."""
-    p = subparsers.add_parser("train", help="train an SB3 agent (ppo/sac/td3) on PanelFlutterPullUp-v0")
-    p.add_argument("--algo", choices=sorted(ALGOS), default="ppo")
-    p.add_argument("--seed", type=int, default=0, help="training seed, printed and saved (default %(default)s)")
-    p.add_argument("--hyperparams", type=str, default=None,
-                   help="RL-Zoo yml file, or the name of a shipped one (e.g. ppo_expert; default {algo})")
-    p.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the yml")
-    p.add_argument("--n-envs", type=int, default=None, help="override n_envs of the yml")
-    p.add_argument("--out", type=str, default=None, help="run directory (default ./runs/{algo}_s{seed})")
-    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in the run directory")
-    p.add_argument("--eval-freq", type=int, default=100_000, help="env steps between evaluations")
-    p.add_argument("--eval-episodes", type=int, default=32)
-    p.add_argument("--checkpoint-freq", type=int, default=250_000)
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    p.add_argument("--no-progress-bar", action="store_true")
-    p.add_argument("--ship", type=str, default=None, metavar="NAME",
-                   help="copy the best model to NAME.zip in --ship-dir and update its manifest.json")
-    p.add_argument("--ship-dir", type=str, default=None, metavar="DIR",
-                   help="directory of --ship (default: flutter_gym/data/policies of a source checkout; "
-                        "required for an installed package); evaluate it with --policy-dir DIR")
-    p.add_argument("--json", action="store_true", help="print the run record as JSON")
-    p.set_defaults(func=_cmd_train)
-
-
-def _cmd_train(args: Any) -> int:
-    import contextlib
-
-    with contextlib.redirect_stdout(sys.stderr):  # status lines, SB3 logs and the progress bar
-        rec = train(args.algo, seed=args.seed, hyperparams=args.hyperparams, out=args.out, timesteps=args.timesteps,
-                    n_envs=args.n_envs, resume=args.resume, eval_freq=args.eval_freq,
-                    eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq,
-                    progress_bar=not args.no_progress_bar, threads=args.threads, ship=args.ship,
-                    ship_dir=args.ship_dir)
-    if args.json:
-        print(json.dumps({k: v for k, v in rec.items() if k != "eval_curve"}, indent=2, default=str))
-    if rec.get("interrupted"):
-        return 128 + signal.Signals[rec["interrupted"]].value
-    return 0
-

@@ -4,7 +4,7 @@ The default reward scores the episode only. Whether the panel *stays* on the sma
 cycle afterwards is worth little inside it, and the buckled fixed point the panel reaches
 at n > 3.1 costs about what the small cycle does (w/h ~ -0.25): PPO on the default reward
 learns to park the panel there for the whole maneuver window and lets the forced ramp-down
-of the coast window decide the final cycle (7-17 % small; ``agents/README.md``).
+of the coast window decide the final cycle (``docs/agents.md``).
 
 ``SmallCycleBonus`` adds ``per_step`` to every control step at which the airplane has been
 in level flight (n = 1) and the sensor deflection has stayed below ``threshold`` (0.5; the
@@ -26,11 +26,13 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 from ..kernels import layout as L
+from ..validation import integer
 
-__all__ = ["VEC_WRAPPERS", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv", "SmallCycleBonusWrapper",
-           "check_action_values"]
+__all__ = ["VEC_WRAPPERS", "ActionRepeatVecEnv", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv",
+           "SmallCycleBonusWrapper", "check_action_repeat", "check_action_values"]
 
 _LEVEL_TOL = 1e-9
 
@@ -44,7 +46,7 @@ class SmallCycleBonusWrapper(gym.Wrapper):
         self.bonus = float(bonus)
         self.per_step = float(per_step)
         self.threshold = float(threshold)
-        self.m = max(1, round(window / env.unwrapped.cfg.control_interval))
+        self.m = max(1, round(window / env.get_wrapper_attr("cfg").control_interval))
         self._amax: deque[float] = deque(maxlen=self.m)
 
     def reset(self, **kwargs: Any):
@@ -67,6 +69,7 @@ class SmallCycleBonusWrapper(gym.Wrapper):
 class _Lazy:
     cls: Any = None
     discrete: Any = None
+    repeat: Any = None
 
 
 def check_action_values(values: Any) -> np.ndarray:
@@ -84,7 +87,6 @@ def DiscreteActionsVecEnv(venv: Any, values: Any):
     demonstrator holds (:mod:`flutter_gym.evaluation.expert`)."""
     vals = check_action_values(values)
     if _Lazy.discrete is None:
-        from gymnasium import spaces
         from stable_baselines3.common.vec_env import VecEnvWrapper
 
         class _DiscreteActionsVecEnv(VecEnvWrapper):
@@ -158,3 +160,52 @@ def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0,
 VEC_WRAPPERS = {
     "flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper": SmallCycleBonusVecEnv,
 }
+
+
+def check_action_repeat(repeat: Any) -> int:
+    """``action_repeat``: an int >= 1 (1 = every control step is a decision)."""
+    return integer("action_repeat", repeat, minimum=1)
+
+
+def ActionRepeatVecEnv(venv: Any, repeat: int):
+    """Hold each action for ``repeat`` control steps (an agent-side decision rate, like
+    frame skipping; the task and its reward are unchanged). The reward is the sum over the
+    held steps, so an episode's decisions sum to the task return. A lane whose episode ends
+    inside a repeat reports that step's ``done`` and ``info`` (terminal observation, Monitor
+    episode); its remaining held steps are flown in its next episode (they count in that
+    episode's task return, which VecMonitor below records) and the observation returned is
+    the current one, as SB3's autoreset expects."""
+    n = check_action_repeat(repeat)
+    if _Lazy.repeat is None:
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+
+        class _ActionRepeatVecEnv(VecEnvWrapper):
+            def __init__(self, venv: Any, n: int) -> None:
+                super().__init__(venv)
+                self.repeat = n
+                self._actions: np.ndarray | None = None
+
+            def reset(self):
+                return self.venv.reset()
+
+            def step_async(self, actions: np.ndarray) -> None:
+                self._actions = actions
+
+            def step_wait(self):
+                if self._actions is None:
+                    raise RuntimeError("ActionRepeatVecEnv: step_wait() before step_async()")
+                total = np.zeros(self.num_envs, dtype=np.float32)
+                ended = np.zeros(self.num_envs, dtype=bool)
+                infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+                for _ in range(self.repeat):
+                    self.venv.step_async(self._actions)
+                    obs, rew, done, info = self.venv.step_wait()
+                    total += np.where(ended, 0.0, rew).astype(np.float32)
+                    for i in range(self.num_envs):
+                        if not ended[i]:
+                            infos[i] = info[i]
+                    ended |= done
+                return obs, total, ended, infos
+
+        _Lazy.repeat = _ActionRepeatVecEnv
+    return _Lazy.repeat(venv, n)

@@ -20,6 +20,7 @@ from types import ModuleType
 
 import numpy as np
 
+from ..validation import integer
 from . import cache
 from .analysis import make_analysis
 from .cache import CacheWarning, cache_dir, exec_module, make_jit, write_source
@@ -112,6 +113,4 @@ def _load_module(n: int) -> ModuleType:
 @functools.cache
 def kernels_for(n: int) -> ModuleType:
     """The compiled kernels for ``n`` modes (generated step, cached on disk)."""
-    if not isinstance(n, (int, np.integer)) or not 1 <= int(n) <= 32:
-        raise ValueError(f"kernels_for: n must be an int in 1..32, got {n!r}")
-    return _load_module(int(n))
+    return _load_module(integer("kernels_for: n", n, 1, 32))

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from fractions import Fraction
 from typing import Any
 
+from llvmlite import ir
 from numba import config, types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -56,8 +57,6 @@ def _py_pswap(a: Pair) -> Pair:
 
 
 def _compiled() -> dict[str, Callable[..., Any]]:
-    from llvmlite import ir
-
     v2 = ir.VectorType(ir.DoubleType(), 2)
     p2 = types.UniTuple(types.float64, 2)
     i32 = ir.IntType(32)
