@@ -20,6 +20,7 @@ from types import ModuleType
 
 import numpy as np
 
+from ..paths import package_dir
 from ..validation import integer
 from . import cache
 from .analysis import make_analysis
@@ -72,7 +73,7 @@ def _source(n: int) -> str:
 def _digest(src: str) -> str:
     """Digest of the generated source and of the kernel modules that compile around it."""
     h = hashlib.sha256(src.encode())
-    for path in sorted(Path(__file__).parent.glob("*.py")):
+    for path in sorted((package_dir() / "kernels").glob("*.py")):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:12]
