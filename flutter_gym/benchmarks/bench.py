@@ -281,6 +281,8 @@ def run_core(quick: bool) -> None:
     done = np.empty(b, dtype=np.int64)
     batch = lambda: mod.integrate_batch(coefs, kinds, tabs, x0s, 0.0, 1e-3, steps_b, steps_b, out, done)  # noqa: E731
     t_batch = best_time(batch, repeats=3)
+    batch_1 = lambda: mod.integrate_batch_serial(coefs, kinds, tabs, x0s, 0.0, 1e-3, steps_b, steps_b, out, done)  # noqa: E731
+    t_batch_1 = best_time(batch_1, repeats=3)
     single_b = lambda: mod.integrate_single(coefs[0], kinds[0], tabs[0], x0, 0.0, 1e-3, steps_b, steps_b, out[0])  # noqa: E731
     t_single_b = best_time(single_b, repeats=3)
     # the plain, competent numba RK4 on the same panels
@@ -305,6 +307,7 @@ def run_core(quick: bool) -> None:
     mod.integrate_single(coefs[0], kinds[0], tabs[0], x0, 0.0, 1e-3, steps_b, steps_b, out[0])
     agree = float(np.max(np.abs(out[0, 1] - ref)))
     ns_panel = t_batch / (b * steps_b) * 1e9
+    ns_panel_1 = t_batch_1 / (b * steps_b) * 1e9
     ns_single, ns_plain_1 = t_single_b / steps_b * 1e9, t_plain_1 / steps_b * 1e9
     ns_plain_b = t_plain_b / (b * steps_b) * 1e9
     print(f"[core] against a plain, competent numba RK4 (bench.plain_numba_rk4: loops over range(N), "
@@ -314,6 +317,7 @@ def run_core(quick: bool) -> None:
     for label, per in (("flutter_gym single kernel (integrate_single)", ns_single),
                        ("plain numba RK4, single trajectory", ns_plain_1),
                        (f"flutter_gym batched kernel (integrate_batch), B = {b}", ns_panel),
+                       (f"flutter_gym batched kernel, one thread, B = {b}", ns_panel_1),
                        (f"plain numba RK4 over B = {b} panels in a prange", ns_plain_b),
                        ("numba RK4 specialised to N, A, r^2 (reference)", t_spec_1 / steps_b * 1e9)):
         print(f"  {label:<52}{per:14.2f}{1e3 / per:16.1f}")
@@ -322,7 +326,8 @@ def run_core(quick: bool) -> None:
           f"(target <= 0.3x: {'met' if r_single <= 0.3 else 'NOT met'})")
     print(f"  batch B = {b}: ours runs {r_batch:.1f}x the plain kernel's panel-steps per second "
           f"(target >= 12x: {'met' if r_batch >= 12.0 else 'NOT met'}); "
-          f"{ns_plain_1 / ns_panel:.1f}x the plain single-trajectory loop")
+          f"{ns_plain_1 / ns_panel:.1f}x the plain single-trajectory loop; on one thread each "
+          f"(integrate_batch_serial against the plain kernel panel after panel) {ns_plain_1 / ns_panel_1:.1f}x")
     print(f"  reference: against the numba RK4 specialised to N (bench.specialised_numba_rk4, agrees to "
           f"{agree_spec:.1e}) ours single takes {ns_single / (t_spec_1 / steps_b * 1e9):.2f}x its time per step")
     print(f"  summary: {ns_level:.1f} ns per RK4 step (single, level flight), {ns_pulse:.1f} (half-sine pulse); "
