@@ -17,9 +17,8 @@ LAZY_ALLOWED = frozenset({
     "torch", "stable_baselines3", "sb3_contrib", "rl_zoo3", "optuna", "rliable", "yaml", "tensorboard",
     "dask", "distributed", "rainflow", "moviepy", "matplotlib",
 })
-#: Files not yet held to the lazy-import rule: the kernel module being rewritten on its own
-#: branch (remove once that branch is merged).
-LAZY_EXEMPT = frozenset({"kernels.py"})
+#: Files not yet held to the lazy-import rule.
+LAZY_EXEMPT: frozenset[str] = frozenset()
 
 
 def _modules() -> dict[str, Path]:

@@ -9,9 +9,8 @@ from pathlib import Path
 from flutter_gym.cli import configure_logging
 
 PACKAGE = Path(__file__).resolve().parents[1] / "flutter_gym"
-#: Front ends that print: the CLI, the benchmark tables, the paper run (a ``python -m`` script);
-#: kernels.py is rewritten on another branch.
-PRINTING = ("cli/", "benchmarks/", "paper/", "kernels.py")
+#: Front ends that print: the CLI, the benchmark tables, the paper run (a ``python -m`` script).
+PRINTING = ("cli/", "benchmarks/", "paper/")
 
 
 def test_the_cli_shows_library_messages_on_stderr(capsys):

@@ -12,7 +12,7 @@ from flutter_gym.validation import finite, flag, integer, positive, real
 
 PACKAGE = Path(__file__).resolve().parents[1] / "flutter_gym"
 #: Files being rewritten on other branches (remove once those are merged).
-NOT_YET = {"kernels.py", "envs/core.py", "analysis/flutter.py"}
+NOT_YET = {"analysis/flutter.py"}
 
 
 def test_integer_accepts_ints_and_numpy_ints_in_range():

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
-from ..kernels import _guard_caches
+from ..kernels.cache import guard_caches
 
 for _name in ("dgeev", "dggev"):
     _llvm.add_symbol(f"flutter_gym_{_name}", get_cython_function_address("scipy.linalg.cython_lapack", _name))
@@ -758,4 +758,4 @@ def flat_plate_lam(g0, g1, delta1, grid, xtol, rtol):
 
 # A damaged or unwritable numba cache entry of these functions is recompiled with a warning
 # instead of failing the run (the kernels' guard).
-_guard_caches(sys.modules[__name__])
+guard_caches(sys.modules[__name__])
