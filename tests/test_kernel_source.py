@@ -18,10 +18,6 @@ from flutter_gym import kernels
 PACKAGE = Path(flutter_gym.__file__).parent
 
 
-#: Docstrings over 60 lines still in the package (the env's user documentation, to move to docs).
-KNOWN_LONG_DOCSTRINGS = {"envs/panel_env.py"}
-
-
 def _long_strings() -> tuple[list[str], list[str]]:
     """(code-like strings, docstrings) of 60 lines or more in the package."""
     code, docs = [], []
@@ -43,7 +39,7 @@ def _long_strings() -> tuple[list[str], list[str]]:
 def test_no_string_literal_longer_than_60_lines():
     code, docs = _long_strings()
     assert not code, code
-    assert set(docs) <= KNOWN_LONG_DOCSTRINGS, docs
+    assert not docs, docs
 
 
 def _generated_functions(n: int) -> dict[str, ast.FunctionDef]:

@@ -56,112 +56,48 @@ class PanelFlutterPullUpEnv(gym.Env):
     """A supersonic panel fluttering on an airplane that must fly a pull-up.
 
     ## Description
-    The model is Sipcic & Morino (1991), Eq. 20 (``docs/model.md``): a simply
-    supported 2-D panel in supersonic flow (6 Galerkin modes, quasi-steady piston theory,
-    von Karman tension), whose airplane flies a pull-up of load factor ``n(tau)``; the
-    maneuver enters through ``Omega = (n - 1) a g/v0^2`` and ``Omega'``. At the default
-    flight condition (``lam = 150, Rx = -3 pi^2, P = 0``) the level-flight panel has two
-    coexisting limit cycles: a large three-orbit snap-through cycle (max ``|w/h|`` = 0.641 at
-    ``z/a = 0.75``, where the paper's initial state ends) and a small simple-harmonic one
-    (0.365). The episode starts on the large cycle at a random phase. The agent commands the
-    load factor: within the maneuver window it must deliver a required turn, the impulse
-    ``J = int (n - 1) dtau`` (flight-path change ``(g/v0) int (n - 1) dt``); then it flies
-    level for the coast window (the command is ``n = 1`` there, the action is ignored).
-    Whether the pull-up leaves the panel on the small cycle depends on the phase of the
-    oscillation when the load changes, which a closed-loop policy observes and an open-loop
-    pull-up does not (the study behind the defaults: ``scripts/study_env_defaults.py``, its
-    tables in ``flutter_gym/envs/README.md``).
-
-    Time scale: ``t = tau sqrt(rho_m h a^4 / D)``. For the assumed aluminium panel
-    (E = 70 GPa, rho_m = 2700 kg/m^3, a = 0.3 m, h = 0.008 a = 2.4 mm, nu = 0.3; with the
-    paper's ``a g/v0^2 = 1.45e-5`` this is v0 = 450 m/s, M = 1.3 near sea level) one tau is
-    0.0243 s (``tau_seconds``), so the default 30-tau episode is 0.73 s of flight.
+    Sipcic & Morino (1991), Eq. 20 (``docs/model.md``): a simply supported 2-D panel in
+    supersonic flow (6 Galerkin modes, piston theory, von Karman tension) whose airplane
+    flies a pull-up of load factor ``n(tau)``. At the default flight condition (``lam = 150,
+    Rx = -3 pi^2, P = 0``) level flight has two coexisting limit cycles: a large snap-through
+    cycle (max ``|w/h|`` = 0.641 at ``z/a = 0.75``) and a small one (0.365). The episode
+    starts on the large cycle at a random phase. Within the maneuver window the agent must
+    deliver the turn ``J = int (n - 1) dtau >= required_turn``; then it flies level for the
+    coast window. Whether the pull-up leaves the panel on the small cycle depends on the
+    phase of the oscillation when the load changes, which a closed-loop policy observes.
 
     ## Action Space
-    ``Box(-1, 1, (1,), float32)``: the commanded load factor
-    ``n_cmd = n_min + (a + 1)/2 (n_max - n_min)`` (default ``[1, 6]``). The airplane follows
-    it at the g-onset limit ``|dn/dt| <= onset_rate_limit`` (g/s; default 15 g/s, i.e.
-    0.365 per tau), exactly (piecewise-linear ``n(tau)``, evaluated at every RK4 stage).
-    Out-of-box actions are clipped; NaN/inf or a shape other than ``(1,)`` raise ``ValueError``.
+    ``Box(-1, 1, (1,), float32)``: ``n_cmd = n_min + (a + 1)/2 (n_max - n_min)`` (default
+    ``[1, 6]``), followed at the g-onset limit ``onset_rate_limit`` (15 g/s). Out-of-box
+    actions are clipped; NaN/inf or a shape other than ``(1,)`` raise ``ValueError``.
 
     ## Observation Space
-    ``Box(float32)``, every component scaled to O(1) (clipped to the bounds):
-
-    | index | component (``observation="full"``) | scaling | bounds |
-    |---|---|---|---|
-    | 0..N-1 | modal amplitudes ``a_r = u_r/h`` | ``a_r r^2 / 0.5`` | +-10 |
-    | N..2N-1 | modal rates ``a_r'`` | ``a_r' r^2 / 10`` | +-10 |
-    | 2N | load factor ``n`` | ``2 (n - n_min)/(n_max - n_min) - 1`` | [-1, 1] |
-    | 2N+1 | turn progress ``J/J_req`` | as is | [-1, 2] |
-    | 2N+2 | maneuver window left | fraction of the window | [0, 1] |
-    | 2N+3 | episode left | fraction of the episode | [0, 1] |
-
-    With ``observation="sensors"`` (partial observation) the first 2N components are
-    replaced by ``w/h`` at the ``sensor_points`` (default z/a = 0.25, 0.5, 0.75; as is) and
-    ``(w/h)'/10`` there. On the large limit cycle the full-state components stay within
-    +-2.7 (max of ``a_2 r^2/0.5``).
+    ``observation="full"``: the modal amplitudes and rates (scaled), the load factor, the
+    turn progress ``J/J_req`` and the time left in the window and the episode.
+    ``observation="sensors"``: ``w/h`` and ``(w/h)'/10`` at ``sensor_points`` in place of
+    the modal state. Indices and scalings: ``docs/model.md``.
 
     ## Rewards
-    ``reward = deflection + chaos + effort + turn + termination`` with
-    ``deflection = -w_deflection mean((w/h)^2)`` over the step's RK4 steps (fatigue proxy),
-    ``chaos = -w_chaos max(lambda_hat, 0)``, lambda_hat the online finite-time largest
-    Lyapunov exponent (1/tau; a shadow trajectory at distance 1e-8 integrated by the same
-    RK4 step and renormalised every control interval, averaged exponentially over
-    ``chaos_window`` = 5 tau; its range on limit cycles and in chaos: ``flutter_gym/envs/README.md``),
-    ``effort = -w_effort ((n_cmd - n_cmd_prev)/(n_max - n_min))^2`` (n_cmd the command of
-    the step, 1 before the first), ``turn = -w_turn max(1 - J/J_req, 0)`` once, at the end of the maneuver window (or on
-    termination inside it), ``termination = -w_termination`` on termination. Defaults:
-    ``w_deflection = 1, w_chaos = 0.1, w_effort = 0.1, w_turn = 50, w_termination = 100``,
-    ``J_req = required_turn = 10`` (15 % of the 65.8 the window allows at the g-onset
-    limit).
-    ``info["reward_terms"]`` holds the five terms; they sum to the reward.
+    ``deflection + chaos + effort + turn + termination`` (:func:`flutter_gym.envs.rewards.reward_terms`;
+    the terms are in ``info["reward_terms"]`` and sum to the reward).
 
     ## Starting State
-    ``start="large_lco"`` (default): a state on the large limit cycle at a phase drawn
-    uniformly from ``self.np_random`` (one exact period of the cycle, precomputed per
-    ``params``). ``"small_lco"``: the same on the attractor reached from ``a_1' = 0.05``
-    (the small cycle at the default condition). ``"random"``: ``a_r ~ U(-0.5, 0.5)/r^2``,
-    ``a_r' ~ U(-10, 10)/r^2``. ``"paper"``: ``a_1' = 1``, the rest 0. ``reset(options=...)``
-    accepts ``{"start": ...}`` or ``{"x0": state}``. Level flight ``n = 1`` at the start.
+    ``start``: ``"large_lco"`` (default), ``"small_lco"``, ``"random"`` or ``"paper"``;
+    ``reset(options={"start": ...})`` or ``{"x0": state}``.
 
     ## Episode End
-    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (default 2.5,
-    well above what flown pull-ups reach; ``info["reason"] = "structural_limit"``) or the state diverges (non-finite or
-    ``|w/h| > 1e6``; ``"diverged"``). A diverged step returns only finite numbers: reward
-    ``-w_termination`` + effort + turn + chaos (the estimate before the step; the step's
-    deflection counts 0), the last finite state and observation (clipped), ``w_min``/``w_max``
-    clipped to +-1e6 and ``w_mean_square`` to 1e12. Truncated after ``maneuver_window + coast_window``
-    (default 20 + 10 tau = 300 steps of 0.1 tau) by the env itself, whatever the windows
-    (``info["reason"] = "time_limit"``); ``gym.make(..., max_episode_steps=k)`` ends it
-    after k steps, and a k beyond the episode raises ``ValueError``.
+    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` or the state
+    diverges; truncated after ``maneuver_window + coast_window`` (default 300 steps of
+    0.1 tau).
 
     ## Arguments
-    ``gym.make("PanelFlutterPullUp-v0", **kwargs)``, all validated (``ValueError`` naming
-    the value): ``params`` (PanelParams, default ``lam=150, rx=-3 pi^2``), ``start``,
-    ``maneuver_window`` (20 tau), ``coast_window`` (10 tau), ``control_interval`` (0.1 tau),
-    ``dt`` (1e-3, RK4), ``n_min``/``n_max`` (1, 6), ``onset_rate_limit`` (15 g/s),
-    ``tau_seconds`` (None: the aluminium panel above), ``required_turn`` (10),
-    ``w_deflection, w_chaos, w_effort, w_turn, w_termination``, ``chaos_window`` (5 tau),
-    ``structural_limit`` (2.5), ``observation`` ("full" | "sensors"), ``sensor_points``,
-    ``history`` (tau of deflection history drawn by ``render``), ``render_mode``
-    (None | "rgb_array" | "human"). ``params`` may also be a dict of PanelParams fields
-    replacing those of the default (``{"lam": 200, "rx": -39.48}``). Scenarios:
-    :data:`flutter_gym.envs.PRESETS`, also by name: ``preset="chaotic"``.
+    All validated (``ValueError`` naming the value); the list and defaults:
+    ``docs/model.md``. Named scenarios: :data:`flutter_gym.envs.PRESETS` (``preset=...``).
 
-    ## Snapshots
-    ``get_state()`` returns an :class:`~flutter_gym.envs.snapshot.EnvSnapshot` (picklable,
-    under 2 kB) of everything that defines the future: the panel state, the shadow
-    trajectory of the chaos estimate, n, the step count, turn impulse, chaos average and
-    previous command, the generator of the next starting state, and the render history.
-    ``set_state(s)`` restores it; the env then continues bit for bit, across ``reset()``
-    too. ``copy.deepcopy`` and ``pickle`` copy the whole env.
-
-    ## Vectorized environment
-    ``gym.make_vec("PanelFlutterPullUp-v0", num_envs=K)`` returns the native
-    :class:`~flutter_gym.envs.PanelFlutterPullUpVectorEnv` (NEXT_STEP autoreset, own time
-    limit): all K panels advance in one call of the same compiled kernel this env calls
-    with a batch of one, so lane i equals a scalar env reset with ``seed + i``, bit for bit.
-    :func:`~flutter_gym.envs.make_sb3_vec_env` wraps the same batch as an SB3 ``VecEnv``.
+    ## Snapshots and vector env
+    ``get_state()`` / ``set_state(s)``: everything that defines the future, restored bit for
+    bit. ``gym.make_vec(..., num_envs=K)``: the native vector env, lane i equal to a scalar
+    env reset with ``seed + i``.
 
     ## Version History
     * v0: initial version.

@@ -162,7 +162,7 @@ def render(res: dict) -> str:
     full = res.get("full_run")
     if full:
         timing = (f"{full['total_s']:.0f} s on {full['cpus']} cores shared with other jobs (1-min load average "
-                  f"{full['load_average_1min_end']:.1f} at the end; Fig. 2 includes compiling the 2-, 4- and 8-mode kernels when flutter_gym/kernels.py changed "
+                  f"{full['load_average_1min_end']:.1f} at the end; Fig. 2 includes compiling the 2-, 4- and 8-mode kernels when the kernel sources changed "
                   "since they were cached) (" + ", ".join(
                       f"Fig. {k}: {v:.0f} s" if k != "beyond" else f"beyond: {v:.0f} s"
                       for k, v in full["timings_s"].items()) + ")")
