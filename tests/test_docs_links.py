@@ -205,7 +205,7 @@ def test_readme_layout_matches_the_tree():
     for entry in top:
         assert (ROOT / entry).is_dir(), entry
     pkg = ROOT / "flutter_gym"
-    missing = [n for n in inner if not ((pkg / n.rstrip("/")).is_dir() or (pkg / f"{n.rstrip('/')}.py").is_file())]
+    missing = [n for n in inner if not ((pkg / n[:-1]).is_dir() if n.endswith("/") else (pkg / f"{n}.py").is_file())]
     assert missing == []
     packages = sorted(p.name for p in pkg.iterdir()
                       if p.is_dir() and not p.name.startswith(("_", ".")) and p.name != "__pycache__")
