@@ -92,3 +92,25 @@ def test_train_records_the_decision_rate(tmp_path):
     ev = np.load(tmp_path / "run" / "eval" / "evaluations.npz")
     assert ev["ep_lengths"].min() == ev["ep_lengths"].max() == 20
     assert np.all(ev["results"] < 0.0)
+
+
+def test_action_fn_restarts_its_stack_and_decisions_at_each_episode():
+    """The nominal harness's ``action_fn`` is the same decider: a frame stack of zeros and a
+    fresh decision at k = 0 of every episode."""
+    from flutter_gym.evaluation.learned import LearnedPolicy
+
+    seen = []
+
+    class Model:
+        policy = object()
+
+        def predict(self, obs, deterministic=True):
+            seen.append(obs.copy())
+            return np.zeros((obs.shape[0], 1), dtype=np.float32), None
+
+    fn = LearnedPolicy("m", Model(), {}, entry={"action_repeat": 2, "frame_stack": 2}).action_fn()
+    for episode in range(2):
+        for k in range(4):
+            fn(np.full((1, 1), 10.0 * episode + k, dtype=np.float32), k, 0.1 * k)
+    # decisions at k = 0, 2 of each episode; the stack holds the decision-time observations
+    np.testing.assert_array_equal(np.concatenate(seen), [[0, 0], [0, 2], [0, 10], [10, 12]])

@@ -22,7 +22,8 @@ from ..paths import policies_dir
 from .episodes import ActionFn
 from .wrappers import check_action_values
 
-__all__ = ["SB3_ALGOS", "SB3_CONTRIB_ALGOS", "LearnedPolicy", "load_learned", "load_manifest", "policy_env_kwargs"]
+__all__ = ["SB3_ALGOS", "SB3_CONTRIB_ALGOS", "LearnedPolicy", "PolicyActions", "load_learned", "load_manifest",
+           "policy_env_kwargs"]
 
 #: env kwargs that belong to the task (reward, windows) and are set by the evaluation, not
 #: by a learned policy's training kwargs.
@@ -47,17 +48,58 @@ class LearnedPolicy:
     action_values: np.ndarray | None = None
 
     def action_fn(self) -> ActionFn:
-        def fn(obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-            o = obs.astype(np.float32)
-            if self.obs_mean is not None and self.obs_var is not None:
-                o = np.clip((o - self.obs_mean) / np.sqrt(self.obs_var + self.epsilon),
-                            -self.clip_obs, self.clip_obs).astype(np.float32)
-            a, _ = self.model.predict(o, deterministic=True)
-            if self.action_values is not None:
-                return self.action_values[np.asarray(a, dtype=np.int64).reshape(-1)]
-            return np.asarray(a, dtype=np.float64).reshape(-1)
+        """A batched ``action_fn(obs, k, tau)`` flying this policy as it was trained: its
+        observation statistics, frame stack, recurrent state and decision rate
+        (``action_repeat``); its state restarts at ``k == 0``."""
+        return PolicyActions(self)
 
-        return fn
+
+class PolicyActions:
+    """The per-episode state of a learned policy in flight (see :meth:`LearnedPolicy.action_fn`)."""
+
+    def __init__(self, pol: LearnedPolicy) -> None:
+        self.pol = pol
+        self.frames = int(pol.entry.get("frame_stack") or 1)
+        self.repeat = int(pol.entry.get("action_repeat") or 1)
+        self.recurrent = hasattr(pol.model.policy, "lstm_actor")
+        self._stack: np.ndarray | None = None
+        self._state: Any = None
+        self._start: np.ndarray | None = None
+        self._held: np.ndarray | None = None
+
+    def __call__(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        if k == 0:
+            self._stack, self._state, self._held = None, None, None
+            self._start = np.ones(obs.shape[0], dtype=bool)
+        if k % self.repeat and self._held is not None:  # a held decision (action_repeat)
+            return self._held
+        self._held = self._decide(self._observe(obs))
+        return self._held
+
+    def _observe(self, obs: np.ndarray) -> np.ndarray:
+        if self.frames > 1:  # as SB3's VecFrameStack: zeros, newest frame last
+            d = obs.shape[1]
+            if self._stack is None:
+                self._stack = np.zeros((obs.shape[0], d * self.frames), dtype=np.float32)
+            self._stack[:, :-d] = self._stack[:, d:]
+            self._stack[:, -d:] = obs
+            obs = self._stack
+        p = self.pol
+        o = obs.astype(np.float32)
+        if p.obs_mean is not None and p.obs_var is not None:
+            o = np.clip((o - p.obs_mean) / np.sqrt(p.obs_var + p.epsilon), -p.clip_obs, p.clip_obs).astype(np.float32)
+        return o
+
+    def _decide(self, o: np.ndarray) -> np.ndarray:
+        if self.recurrent:
+            a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start,
+                                                    deterministic=True)
+            self._start = np.zeros_like(self._start)
+        else:
+            a, _ = self.pol.model.predict(o, deterministic=True)
+        if self.pol.action_values is not None:
+            return self.pol.action_values[np.asarray(a, dtype=np.int64).reshape(-1)]
+        return np.asarray(a, dtype=np.float64).reshape(-1)
 
 
 def _decode_env_kwargs(kw: dict[str, Any]) -> dict[str, Any]:

@@ -88,58 +88,21 @@ class ScriptedController:
 
 
 class LearnedController:
-    """An SB3 policy with its observation statistics, frame stack, recurrent state and
-    decision rate (``action_repeat``: the observation is read every that many steps)."""
+    """An SB3 policy flown as it was trained (:meth:`LearnedPolicy.action_fn`: observation
+    statistics, frame stack, recurrent state, decision rate)."""
 
     kind = "learned"
 
     def __init__(self, pol: LearnedPolicy) -> None:
         self.pol = pol
         self.name = pol.name
-        self.frames = int(pol.entry.get("frame_stack") or 1)
-        self.repeat = int(pol.entry.get("action_repeat") or 1)
-        self.recurrent = hasattr(pol.model.policy, "lstm_actor")
-        self._stack: np.ndarray | None = None
-        self._state: Any = None
-        self._start: np.ndarray | None = None
-        self._held: np.ndarray | None = None
+        self._fn = pol.action_fn()
 
     def reset(self, venv: Any) -> None:
-        self._held = None
-        self._stack = None
-        self._state = None
-        self._start = np.ones(venv.num_envs, dtype=bool)
-
-    def _observe(self, obs: np.ndarray) -> np.ndarray:
-        if self.frames > 1:  # as SB3's VecFrameStack: zeros, newest frame last
-            d = obs.shape[1]
-            if self._stack is None:
-                self._stack = np.zeros((obs.shape[0], d * self.frames), dtype=np.float32)
-            self._stack[:, :-d] = self._stack[:, d:]
-            self._stack[:, -d:] = obs
-            obs = self._stack
-        p = self.pol
-        o = obs.astype(np.float32)
-        if p.obs_mean is not None and p.obs_var is not None:
-            o = np.clip((o - p.obs_mean) / np.sqrt(p.obs_var + p.epsilon), -p.clip_obs, p.clip_obs).astype(np.float32)
-        return o
+        self._fn = self.pol.action_fn()
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-        if k % self.repeat and self._held is not None:  # a held decision (action_repeat)
-            return self._held
-        self._held = self._decide(obs)
-        return self._held
-
-    def _decide(self, obs: np.ndarray) -> np.ndarray:
-        o = self._observe(obs)
-        if self.recurrent:
-            a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start, deterministic=True)
-            self._start = np.zeros_like(self._start)
-        else:
-            a, _ = self.pol.model.predict(o, deterministic=True)
-        if self.pol.action_values is not None:
-            return self.pol.action_values[np.asarray(a, dtype=np.int64).reshape(-1)]
-        return np.asarray(a, dtype=np.float64).reshape(-1)
+        return self._fn(obs, k, tau)
 
 
 @dataclass
