@@ -198,7 +198,9 @@ def _max_real(jac, delta):
 
 @njit(cache=True)
 def _newton(k, bb, cubic, s2, x, max_iter, rtol):
-    """Damped Newton on ``F(x) = 0`` in place (as ``static_newton_batch``); returns ``|F|_inf``."""
+    """Damped Newton on ``F(x) = K x + cubic * x * (s2 . x^2) - b = 0`` in place: steps capped
+    at 2 max(1, |x|_inf) and halved (up to 4 times) while |F|_inf does not decrease; stops at
+    |F|_inf <= rtol (1 + |K| |x| + |b|) or a step below 1e-15 (1 + |x|). Returns |F|_inf."""
     n = x.shape[0]
     J = np.empty((n, n))
     f = np.empty(n)
@@ -432,8 +434,8 @@ def _kmat(g0, g1, gamma1, omega, lam, k):
 
 @njit(cache=True)
 def _lam_correct(g0, g1, gdiag1, p, bv1, cubic, s2, scale, y_pred, t, max_iter, y):
-    """Newton on ``F(a, lam) = 0, t . (y - y_pred) = 0`` for ``y = (a, lam / scale)`` (as the
-    kernels' ``lam_correct``); False if a pivot vanishes or ``y`` turns non-finite."""
+    """Newton on ``F(a, lam) = 0, t . (y - y_pred) = 0`` for ``y = (a, lam / scale)``; False if
+    a pivot vanishes or ``y`` turns non-finite."""
     n = g0.shape[0]
     m = n + 1
     A = np.empty((m, m))
@@ -575,51 +577,72 @@ def _brent_g(sigma, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cub
 
 
 @njit(cache=True)
-def _brent(xa, xb, fa, fb, xtol, rtol, maxiter, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p,
-           v1, cubic, s2, delta1, scale, max_iter, yy):
-    """Brent's method (as ``scipy.optimize.brentq``) on :func:`_brent_g` over ``[xa, xb]``
-    with ``fa = g(xa)``, ``fb = g(xb)`` of opposite signs; ``(root, converged)``."""
-    xpre, xcur, fpre, fcur = xa, xb, fa, fb
-    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
-    if fpre == 0.0:
-        return xpre, True
-    if fcur == 0.0:
+def _brent_next(st, xtol, rtol):
+    """One iteration of Brent's method (as ``scipy.optimize.brentq``) in reverse
+    communication. ``st`` = ``[xpre, xcur, xblk, fpre, fcur, fblk, spre, scur]`` with
+    ``fcur = f(xcur)``; returns ``(x, done)``: the root when ``done``, else the next point,
+    whose ``f`` the caller stores in ``st[4]``."""
+    xpre, xcur, xblk, fpre, fcur, fblk, spre, scur = st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7]
+    if fpre != 0.0 and fcur != 0.0 and (math.copysign(1.0, fpre) != math.copysign(1.0, fcur)):
+        xblk, fblk = xpre, fpre
+        spre = scur = xcur - xpre
+    if abs(fblk) < abs(fcur):
+        xpre, xcur, xblk = xcur, xblk, xcur
+        fpre, fcur, fblk = fcur, fblk, fcur
+    delta = (xtol + rtol * abs(xcur)) / 2.0
+    sbis = (xblk - xcur) / 2.0
+    if fcur == 0.0 or abs(sbis) < delta:
         return xcur, True
-    for _ in range(maxiter):
-        if fpre != 0.0 and fcur != 0.0 and (math.copysign(1.0, fpre) != math.copysign(1.0, fcur)):
-            xblk, fblk = xpre, fpre
-            spre = scur = xcur - xpre
-        if abs(fblk) < abs(fcur):
-            xpre, xcur, xblk = xcur, xblk, xcur
-            fpre, fcur, fblk = fcur, fblk, fcur
-        delta = (xtol + rtol * abs(xcur)) / 2.0
-        sbis = (xblk - xcur) / 2.0
-        if fcur == 0.0 or abs(sbis) < delta:
-            return xcur, True
-        if abs(spre) > delta and abs(fcur) < abs(fpre):
-            if xpre == xblk:
-                stry = -fcur * (xcur - xpre) / (fcur - fpre)          # interpolate
-            else:
-                dpre = (fpre - fcur) / (xpre - xcur)                  # extrapolate
-                dblk = (fblk - fcur) / (xblk - xcur)
-                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
-            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
-                spre = scur
-                scur = stry
-            else:
-                spre = sbis
-                scur = sbis
+    if abs(spre) > delta and abs(fcur) < abs(fpre):
+        if xpre == xblk:
+            stry = -fcur * (xcur - xpre) / (fcur - fpre)          # interpolate
+        else:
+            dpre = (fpre - fcur) / (xpre - xcur)                  # extrapolate
+            dblk = (fblk - fcur) / (xblk - xcur)
+            stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+        if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+            spre = scur
+            scur = stry
         else:
             spre = sbis
             scur = sbis
-        xpre, fpre = xcur, fcur
-        if abs(scur) > delta:
-            xcur += scur
-        else:
-            xcur += delta if sbis > 0.0 else -delta
-        fcur = _brent_g(xcur, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cubic, s2, delta1,
-                        scale, max_iter, yy)
+    else:
+        spre = sbis
+        scur = sbis
+    xpre, fpre = xcur, fcur
+    if abs(scur) > delta:
+        xcur += scur
+    else:
+        xcur += delta if sbis > 0.0 else -delta
+    st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7] = xpre, xcur, xblk, fpre, fcur, fblk, spre, scur
     return xcur, False
+
+
+@njit(cache=True)
+def _brent_start(xa, xb, fa, fb):
+    """Brent's state on ``[xa, xb]`` with ``fa = f(xa)``, ``fb = f(xb)`` (see :func:`_brent_next`)."""
+    st = np.zeros(8)
+    st[0], st[1], st[3], st[4] = xa, xb, fa, fb
+    return st
+
+
+@njit(cache=True)
+def _brent(xa, xb, fa, fb, xtol, rtol, maxiter, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p,
+           v1, cubic, s2, delta1, scale, max_iter, yy):
+    """Brent's method on :func:`_brent_g` over ``[xa, xb]`` with ``fa = g(xa)``, ``fb = g(xb)``
+    of opposite signs; ``(root, converged)``."""
+    if fa == 0.0:
+        return xa, True
+    if fb == 0.0:
+        return xb, True
+    st = _brent_start(xa, xb, fa, fb)
+    for _ in range(maxiter):
+        x, done = _brent_next(st, xtol, rtol)
+        if done:
+            return x, True
+        st[4] = _brent_g(x, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cubic, s2, delta1,
+                         scale, max_iter, yy)
+    return st[1], False
 
 
 @njit(cache=True)
@@ -714,44 +737,15 @@ def flat_plate_lam(g0, g1, delta1, grid, xtol, rtol):
     for i in range(1, grid.shape[0]):
         m_cur = _flat_m(g0, g1, delta1, grid[i])
         if m_prev < 0.0 <= m_cur:
-            xpre, xcur, fpre, fcur = grid[i - 1], grid[i], m_prev, m_cur
-            xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
-            if fcur == 0.0:
-                return xcur, True
+            if m_cur == 0.0:
+                return grid[i], True
+            st = _brent_start(grid[i - 1], grid[i], m_prev, m_cur)
             for _ in range(100):
-                if fpre != 0.0 and fcur != 0.0 and (math.copysign(1.0, fpre) != math.copysign(1.0, fcur)):
-                    xblk, fblk = xpre, fpre
-                    spre = scur = xcur - xpre
-                if abs(fblk) < abs(fcur):
-                    xpre, xcur, xblk = xcur, xblk, xcur
-                    fpre, fcur, fblk = fcur, fblk, fcur
-                delta = (xtol + rtol * abs(xcur)) / 2.0
-                sbis = (xblk - xcur) / 2.0
-                if fcur == 0.0 or abs(sbis) < delta:
-                    return xcur, True
-                if abs(spre) > delta and abs(fcur) < abs(fpre):
-                    if xpre == xblk:
-                        stry = -fcur * (xcur - xpre) / (fcur - fpre)
-                    else:
-                        dpre = (fpre - fcur) / (xpre - xcur)
-                        dblk = (fblk - fcur) / (xblk - xcur)
-                        stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
-                    if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
-                        spre = scur
-                        scur = stry
-                    else:
-                        spre = sbis
-                        scur = sbis
-                else:
-                    spre = sbis
-                    scur = sbis
-                xpre, fpre = xcur, fcur
-                if abs(scur) > delta:
-                    xcur += scur
-                else:
-                    xcur += delta if sbis > 0.0 else -delta
-                fcur = _flat_m(g0, g1, delta1, xcur)
-            return xcur, False
+                x, done = _brent_next(st, xtol, rtol)
+                if done:
+                    return x, True
+                st[4] = _flat_m(g0, g1, delta1, x)
+            return st[1], False
         m_prev = m_cur
     return np.nan, True
 
