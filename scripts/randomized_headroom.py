@@ -27,17 +27,13 @@ import numpy as np
 from flutter_gym.envs.randomized import parse_randomized
 from flutter_gym.evaluation.mpc import NominalMPC
 from flutter_gym.evaluation.randomized import FnController, ScriptedController, iqm, run_randomized
-from flutter_gym.evaluation.scripted import family_grid
+from flutter_gym.evaluation.scripted import ScriptedPolicy, family_grid
 from flutter_gym.paths import HELDOUT_SEED_BASE
-
-
-def _action(cfg, n: float) -> float:
-    return 2.0 * (n - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
 
 
 def _noisy_constant(cfg, n: float, sigma: float, hold: int, seed: int) -> FnController:
     """Constant command ``n`` plus N(0, sigma) in action units, redrawn every ``hold`` steps."""
-    a0 = _action(cfg, n)
+    a0 = ScriptedPolicy("constant", {"n": n}).action(0.0, cfg.n_min, cfg.n_max)
 
     def make():
         rng = np.random.default_rng(seed)
