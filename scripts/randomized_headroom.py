@@ -7,6 +7,8 @@ On the same held-out episodes of PanelFlutterPullUpRandomized-v0 it prints:
   per-episode best (an oracle that knows the context and picks its constant);
 * the sampled-shooting MPC planned on the nominal model and on the true context (the oracle
   MPC: true context, true state; no policy can have both), and where the oracle gains;
+* that oracle planned with a relative error on ``lam`` and noise on the state: how exactly
+  an estimator would have to know the flight condition and the panel state;
 * the same constant pull-ups flown with Gaussian exploration noise on the command, held for
   ``--hold`` control steps, at two noise levels: the landscape a stochastic policy sees;
 * per episode, the standard deviation of the return that the noise alone causes, against the
@@ -87,6 +89,10 @@ def main() -> None:
           + " / ".join(f"{q:.1f}" for q in np.quantile(gain, [0.25, 0.5, 0.75]))
           + f"; mean {gain[low].mean():.1f} in the half of the episodes with the lower returns, "
           f"{gain[~low].mean():.1f} in the other half")
+    print("the oracle MPC (4 tau horizon) planning with the errors an estimator would leave:")
+    for lam_error, state_noise in ((0.001, 0.0), (0.01, 0.0), (0.0, 0.02), (0.001, 0.02)):
+        ctrl = NominalMPC(cfg, horizon=40, model="context", lam_error=lam_error, state_noise=state_noise)
+        _row(ctrl.name, run_randomized(ctrl, seeds, full, classify=False).returns)
     print(f"constant pull-ups with exploration noise on the command (held {args.hold} steps, "
           f"{args.replicates} replicates):")
     noisy: dict[tuple[float, float], np.ndarray] = {}

@@ -104,6 +104,47 @@ def test_oracle_mpc_at_the_nominal_context_is_the_nominal_mpc():
     assert not np.array_equal(far.commands, nom_far.commands)
 
 
+def test_oracle_mpc_with_a_lam_error_plans_on_the_wrong_lam():
+    """Each lane's planning coefficients are those of its true context with lam scaled by
+    1 +- lam_error; the state noise perturbs the planning state by N(0, s/r^2) (rates 10x)."""
+    from dataclasses import replace
+
+    from flutter_gym import kernels
+    from flutter_gym.envs.randomized import PanelFlutterPullUpRandomizedVectorEnv
+    from flutter_gym.params import coefficients
+
+    kw = dict(maneuver_window=3.0, coast_window=1.0, transient=2.0, observation="full", required_turn=1.0)
+    _, cfg = parse_randomized(kw)
+    venv = PanelFlutterPullUpRandomizedVectorEnv(3, **kw)
+    venv.reset(seed=[1, 2, 3])
+    mpc = NominalMPC(cfg, horizon=2, replan=2, model="context", lam_error=0.01, state_noise=0.05, seed=4)
+    mpc.reset(venv)
+    m = len(mpc.candidates)
+    signs = np.random.default_rng(4).choice((-1.0, 1.0), size=3)
+    for i in range(3):
+        p = venv.lanes.params(i)
+        want = kernels.pack(coefficients(replace(p, lam=p.lam * (1.0 + signs[i] * 0.01))))
+        np.testing.assert_array_equal(mpc.plan.coefs[i * m], want)
+        assert not np.array_equal(mpc.plan.coefs[i * m], venv.core.coefs[i])
+    seen = {}
+    step = mpc.plan.step
+
+    def spy(acts):
+        seen.setdefault("x", mpc.plan.x.copy())
+        step(acts)
+
+    mpc.plan.step = spy
+    mpc.act(None, 0, 0.0)
+    err = seen["x"] - np.repeat(venv.core.x, m, axis=0)
+    nm = cfg.params.n_modes
+    scale = 0.05 / np.arange(1, nm + 1) ** 2.0
+    g = np.random.default_rng(4)
+    g.choice((-1.0, 1.0), size=3)  # the reset's lam-error signs come first
+    want = g.standard_normal((3, 2 * nm)) * np.concatenate((scale, 10.0 * scale))
+    np.testing.assert_allclose(err[::m], want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(err[m - 1::m], want, rtol=0, atol=1e-12)  # shared by a lane's candidates
+
+
 def test_grid_search_refuses_an_empty_grid():
     with pytest.raises(ValueError, match="meets the turn"):
         grid_search_randomized("constant", n_seeds=2, env_kwargs=SHORT)
@@ -117,6 +158,12 @@ def test_nominal_mpc_rejects_bad_settings():
         NominalMPC(cfg, horizon=0)
     with pytest.raises(ValueError, match="model must be one of"):
         NominalMPC(cfg, model="true")
+    with pytest.raises(ValueError, match="lam_error needs model='context'"):
+        NominalMPC(cfg, lam_error=0.01)
+    with pytest.raises(ValueError, match=r"lam_error must be in \[0, 1\)"):
+        NominalMPC(cfg, model="context", lam_error=1.0)
+    with pytest.raises(ValueError, match="state_noise"):
+        NominalMPC(cfg, state_noise=-0.1)
 
 
 def _cli(argv):

@@ -13,18 +13,25 @@ controls engineer would build, with model error but no observation error.
 
 ``model="context"`` plans with each lane's drawn flight condition instead: an oracle that
 knows the hidden context and the state. It is no baseline a policy could be, but it bounds
-what feedback over these commands can gain on the task.
+what feedback over these commands can gain on the task. ``lam_error`` and ``state_noise``
+degrade that oracle towards what an estimator could supply: the planning model's ``lam`` is
+off by the relative error ``lam_error`` (sign drawn per lane and episode), and the planning
+state carries Gaussian errors, ``state_noise / r^2`` on ``a_r`` and ten times that on
+``a_r'`` (the scaling of the env's sensor rates).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
+from .. import kernels
 from ..envs.core import BatchCore
 from ..kernels import layout as L
-from ..validation import integer
+from ..params import coefficients
+from ..validation import integer, positive
 
 __all__ = ["NominalMPC"]
 
@@ -40,9 +47,20 @@ class NominalMPC:
     kind = "mpc"
 
     def __init__(self, cfg: Any, candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
-                 horizon: int = 40, replan: int = 10, model: str = "nominal") -> None:
+                 horizon: int = 40, replan: int = 10, model: str = "nominal", lam_error: float = 0.0,
+                 state_noise: float = 0.0, seed: int = 0) -> None:
         if model not in MODELS:
             raise ValueError(f"NominalMPC: model must be one of {MODELS}, got {model!r}")
+        lam_error = positive("NominalMPC: lam_error", lam_error, allow_zero=True)
+        state_noise = positive("NominalMPC: state_noise", state_noise, allow_zero=True)
+        if not lam_error < 1.0:
+            raise ValueError(f"NominalMPC: lam_error must be in [0, 1), got {lam_error!r}")
+        if lam_error > 0.0 and model != "context":
+            raise ValueError(f"NominalMPC: lam_error needs model='context' (the nominal model is fixed), "
+                             f"got lam_error={lam_error!r} with model={model!r}")
+        self.lam_error, self.state_noise = lam_error, state_noise
+        self.seed = integer("NominalMPC: seed", seed, minimum=0)
+        self._rng = np.random.default_rng(self.seed)
         if not candidates or any(not cfg.n_min <= c <= cfg.n_max for c in candidates):
             raise ValueError(f"NominalMPC: candidates must lie in [{cfg.n_min}, {cfg.n_max}], got {candidates!r}")
         horizon = integer("NominalMPC: horizon", horizon, minimum=1)
@@ -53,7 +71,9 @@ class NominalMPC:
         self.horizon, self.replan, self.model = horizon, replan, model
         ci = cfg.control_interval
         what = "nominal model" if model == "nominal" else "true context: oracle"
-        self.name = f"mpc({what}, H = {horizon * ci:g} tau, every {replan * ci:g} tau)"
+        errors = (f", lam error {lam_error:.2%}" if lam_error else "") + (
+            f", state noise {state_noise:g}" if state_noise else "")
+        self.name = f"mpc({what}{errors}, H = {horizon * ci:g} tau, every {replan * ci:g} tau)"
         self.venv: Any = None
         self.plan: BatchCore | None = None
         self.cmd = np.zeros(0)
@@ -61,8 +81,9 @@ class NominalMPC:
     def describe(self) -> dict[str, Any]:
         model = ("nominal (lam 150, rx -3 pi^2, P 0)" if self.model == "nominal"
                  else "each episode's true flight condition (oracle)")
+        state = f"panel state with noise {self.state_noise:g}" if self.state_noise else "true panel state"
         return {"candidates": self.candidates.tolist(), "horizon_steps": self.horizon, "replan_steps": self.replan,
-                "model": f"{model}, true panel state"}
+                "model": f"{model}, {state}", "lam_error": self.lam_error, "state_noise": self.state_noise}
 
     def reset(self, venv: Any) -> None:
         self.venv = venv
@@ -71,7 +92,13 @@ class NominalMPC:
         if self.plan is None or self.plan.num != b * m:
             self.plan = BatchCore(self.cfg, b * m, parallel="auto", per_lane=per_lane)
         if per_lane:
-            np.copyto(self.plan.coefs, np.repeat(venv.core.coefs, m, axis=0))
+            coefs = venv.core.coefs
+            if self.lam_error:
+                signs = self._rng.choice((-1.0, 1.0), size=b)
+                coefs = np.stack([kernels.pack(coefficients(dataclasses.replace(
+                    p, lam=p.lam * (1.0 + s * self.lam_error)))) for p, s in
+                    zip((venv.lanes.params(i) for i in range(b)), signs)])
+            np.copyto(self.plan.coefs, np.repeat(coefs, m, axis=0))
         self.cmd = np.full(b, -1.0)
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
@@ -85,6 +112,11 @@ class NominalMPC:
         m = len(self.candidates)
         for name in ("x", "y", "nload", "book"):
             np.copyto(getattr(plan, name), np.repeat(getattr(core, name), m, axis=0))
+        if self.state_noise:
+            nm = core.nx // 2
+            scale = self.state_noise / np.arange(1, nm + 1) ** 2.0
+            err = self._rng.standard_normal((core.num, core.nx)) * np.concatenate((scale, 10.0 * scale))
+            plan.x += np.repeat(err, m, axis=0)
         acts = np.tile(self.actions, core.num)
         score = np.zeros(plan.num)
         alive = np.ones(plan.num, dtype=bool)
