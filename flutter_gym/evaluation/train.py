@@ -24,6 +24,7 @@ ranges.
 from __future__ import annotations
 
 import ast
+import importlib
 import json
 import logging
 import os
@@ -61,6 +62,9 @@ logger = logging.getLogger(__name__)
 
 #: SB3 algorithms offered by ``flutter-gym train`` (name -> SB3 class name).
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3", "recurrent_ppo": "RecurrentPPO"}
+#: Policies of this package a hyperparameter file may name: the module that registers each
+#: with its algorithm on import (imported by name, so SB3 and torch stay out of this module).
+PACKAGE_POLICIES = {"HiddenContextMlpPolicy": ("sac", "flutter_gym.evaluation.asymmetric")}
 #: Algorithms that live in sb3-contrib rather than SB3.
 CONTRIB_ALGOS = ("RecurrentPPO",)
 
@@ -445,6 +449,12 @@ def train(
         env, eval_env = VecFrameStack(env, frames), VecFrameStack(eval_env, frames)
     norm = run_cfg["normalize"]
     gamma = model_kwargs.get("gamma", 0.99)
+    policy = model_kwargs.get("policy")
+    if isinstance(policy, str) and policy in PACKAGE_POLICIES:
+        needs, module = PACKAGE_POLICIES[policy]
+        if algo != needs:
+            raise ValueError(f"train: policy {policy!r} is for --algo {needs}, got --algo {algo}")
+        importlib.import_module(module)
     if ALGOS[algo] in CONTRIB_ALGOS:
         import sb3_contrib
 

@@ -1,0 +1,69 @@
+"""The asymmetric SAC policy: its actor never sees the context; its critics do."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+
+from flutter_gym.envs import make_sb3_vec_env
+
+pytest.importorskip("stable_baselines3")
+
+
+def _model():
+    from stable_baselines3 import SAC
+
+    from flutter_gym.evaluation.asymmetric import POLICY_ALIAS
+
+    env = make_sb3_vec_env(2, seed=0, randomized=True, context_in_obs=True)
+    return SAC(POLICY_ALIAS, env, seed=0, learning_starts=10, policy_kwargs={"net_arch": [16, 16]},
+               device="cpu"), env
+
+
+def test_the_actor_ignores_the_context_and_the_critic_reads_it(tmp_path):
+    from stable_baselines3 import SAC
+
+    model, env = _model()
+    obs = env.reset()
+    assert obs.shape[1] == model.actor.features_extractor.keep + 3
+    other = obs.copy()
+    other[:, -3:] = np.array([0.9, -0.7, 0.3], dtype=np.float32)
+    a1, _ = model.predict(obs, deterministic=True)
+    a2, _ = model.predict(other, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    act = th.zeros((2, 1))
+    q1 = model.critic(th.as_tensor(obs), act)[0]
+    q2 = model.critic(th.as_tensor(other), act)[0]
+    assert not th.allclose(q1, q2)
+    model.learn(64)  # trains without error, and the actor stays blind
+    a1, _ = model.predict(obs, deterministic=True)
+    a2, _ = model.predict(other, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    model.save(tmp_path / "m.zip")
+    back = SAC.load(tmp_path / "m.zip", device="cpu")
+    np.testing.assert_array_equal(back.predict(other, deterministic=True)[0], a1)
+
+
+def test_the_policy_refuses_a_shared_extractor_and_a_short_observation():
+    from gymnasium import spaces
+
+    from flutter_gym.evaluation.asymmetric import HiddenContextExtractor
+
+    with pytest.raises(ValueError, match="longer than n_hidden=3"):
+        HiddenContextExtractor(spaces.Box(-1.0, 1.0, (3,)))
+    model, env = _model()
+    from stable_baselines3 import SAC
+
+    with pytest.raises(ValueError, match="share_features_extractor must be False"):
+        SAC("HiddenContextMlpPolicy", env, policy_kwargs={"share_features_extractor": True}, device="cpu")
+
+
+def test_train_refuses_the_policy_for_another_algorithm(tmp_path):
+    from flutter_gym.evaluation.train import train
+
+    hp = tmp_path / "hp.yml"
+    hp.write_text("PanelFlutterPullUpRandomized-v0:\n  n_envs: 2\n  n_timesteps: 64\n"
+                  "  policy: 'HiddenContextMlpPolicy'\n")
+    with pytest.raises(ValueError, match="is for --algo sac, got --algo ppo"):
+        train("ppo", seed=0, hyperparams=hp, out=tmp_path / "run")
