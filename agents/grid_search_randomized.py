@@ -6,6 +6,7 @@ learned ones do over training seeds. Writes ``randomized.json`` into the package
 ``flutter_gym/data/scripted/`` (``--out`` elsewhere; run from a source checkout).
 
     python agents/grid_search_randomized.py [--n-seeds 64] [--runs 3]
+        [--task '{"pressure_range": [0, 40]}' --out runs/scripted_variant.json]   # a task variant
 """
 
 from __future__ import annotations
@@ -25,13 +26,14 @@ def main() -> None:
     ap.add_argument("--n-seeds", type=int, default=64)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--out", default=str(scripted_dir() / "randomized.json"))
+    ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a task variant, as JSON")
     args = ap.parse_args()
-    out: dict[str, list] = {}
+    out: dict[str, list] = {"task": [args.task]} if args.task else {}
     for family in FAMILIES:
         out[family] = []
         for j in range(args.runs):
             t0 = time.perf_counter()
-            res = grid_search_randomized(family, args.n_seeds, GRID_SEED_BASE + 1000 * j)
+            res = grid_search_randomized(family, args.n_seeds, GRID_SEED_BASE + 1000 * j, env_kwargs=args.task)
             res["seconds"] = round(time.perf_counter() - t0, 1)
             print(f"{family} run {j}: best {res['best']['name']} {res['best']['mean_return']:.2f} "
                   f"({len(res['grid'])} members, {res['seconds']} s)", flush=True)

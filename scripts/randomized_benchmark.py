@@ -12,6 +12,10 @@ return, turn met, final-class fractions, chaotic time, max |w/h|, fatigue vs lev
 
     python scripts/randomized_benchmark.py --runs ppo_stack=runs/ppo_stack_s0,runs/ppo_stack_s1 \
         --episodes 64 --out docs/benchmarks/randomized.json --plot docs/figures/randomized_profiles.png
+
+A task variant (``--task``, env kwargs as JSON) needs its own grid search
+(``agents/grid_search_randomized.py --task ... --out F``, then ``--scripted F``), and runs
+trained on that variant.
 """
 
 from __future__ import annotations
@@ -57,7 +61,7 @@ def _load(run_dir: Path, rec: dict, zp: Path, vn: Path | None):
                         entry=entry)
 
 
-def _learned(run_dir: Path, validation: list[int] | None):
+def _learned(run_dir: Path, validation: list[int] | None, task: dict):
     """The run's policy: its EvalCallback's best model, or with ``validation`` seeds the saved
     model with the best mean task return on them (model selection on validation episodes,
     never on the held-out ones)."""
@@ -69,7 +73,7 @@ def _learned(run_dir: Path, validation: list[int] | None):
     scored = []
     for zp, vn in cands:
         pol = _load(run_dir, rec, zp, vn)
-        ep = run_randomized(LearnedController(pol), validation, policy_task_kwargs({}, pol), classify=False)
+        ep = run_randomized(LearnedController(pol), validation, policy_task_kwargs(task, pol), classify=False)
         scored.append((float(np.mean(ep.returns)), str(zp.relative_to(run_dir)), pol))
         print(f"  {run_dir.name}: {zp.relative_to(run_dir)} validation return {scored[-1][0]:.2f}", flush=True)
     best = max(scored, key=lambda t: t[0])
@@ -89,22 +93,30 @@ def main() -> None:
     ap.add_argument("--validation-episodes", type=int, default=0,
                     help="choose each run's model among its checkpoints by the mean task return on this many "
                          "validation episodes (EvalCallback seeds 50000 + i; default: the EvalCallback's best)")
+    ap.add_argument("--task", type=json.loads, default={},
+                    help="env kwargs of a task variant, as JSON (with --scripted from its grid search)")
     args = ap.parse_args()
     from rliable import library as rly
     from rliable import metrics
 
-    _, cfg = parse_randomized({})
+    task = dict(args.task)
+    _, cfg = parse_randomized(task)
     seeds = [args.seed + i for i in range(args.episodes)]
     t0 = time.perf_counter()
-    level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], args.episodes, cfg), seeds)
+    level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], args.episodes, cfg), seeds,
+                           task)
     scores: dict[str, np.ndarray] = {}
     rows: dict[str, list[dict]] = {}
     data = json.loads(Path(args.scripted).read_text())
+    searched = data.get("task", [{}])[0]
+    if searched != task:
+        raise SystemExit(f"randomized_benchmark: {args.scripted} was searched on the task {searched}, "
+                         f"not on --task {task}")
     for fam in FAMILIES:
         runs = []
         for res in data.get(fam, []):
             pol = ScriptedPolicy.from_dict(res["best"])
-            ep = run_randomized(ScriptedController([pol], args.episodes, cfg), seeds)
+            ep = run_randomized(ScriptedController([pol], args.episodes, cfg), seeds, task)
             runs.append(ep.returns)
             rows.setdefault(fam, []).append(summarize_randomized(pol.name, "scripted", ep, level,
                                                                  {"training_seeds": res["seeds"]}))
@@ -115,15 +127,19 @@ def main() -> None:
         runs = []
         validation = [EVAL_SEED_BASE + i for i in range(args.validation_episodes)]
         for d in dirs.split(","):
-            pol, rec, chosen = _learned(Path(d), validation)
-            ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs({}, pol))
+            pol, rec, chosen = _learned(Path(d), validation, task)
+            obs_keys = ("observation", "sensor_points", "context_in_obs")
+            trained = {k: v for k, v in pol.env_kwargs.items() if k not in obs_keys}
+            if trained != {k: v for k, v in task.items() if k not in obs_keys}:
+                raise SystemExit(f"randomized_benchmark: run {d} trained on {trained}, not on --task {task}")
+            ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol))
             runs.append(ep.returns)
             rows.setdefault(name, []).append(summarize_randomized(pol.name, "learned", ep, level, {
                 "algo": rec["algo"], "seed": rec["seed"], "timesteps": rec["timesteps"],
                 "wall_seconds": rec["wall_seconds"], "train_command": rec["train_command"], "selection": chosen}))
         scores[name] = np.stack(runs)
     agg, ci = rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=args.reps)
-    out = {"episodes": args.episodes, "seeds": [seeds[0], seeds[-1]], "reps": args.reps,
+    out = {"task": task, "episodes": args.episodes, "seeds": [seeds[0], seeds[-1]], "reps": args.reps,
            "iqm": {k: float(agg[k][0]) for k in scores},
            "iqm_ci95": {k: [float(ci[k][0, 0]), float(ci[k][1, 0])] for k in scores},
            "runs": {k: int(v.shape[0]) for k, v in scores.items()}, "rows": rows,
