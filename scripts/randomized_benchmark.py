@@ -109,7 +109,7 @@ def main() -> None:
     rows: dict[str, list[dict]] = {}
     data = json.loads(Path(args.scripted).read_text())
     searched = data.get("task", [{}])[0]
-    if searched != task:
+    if parse_randomized(searched) != parse_randomized(task):
         raise SystemExit(f"randomized_benchmark: {args.scripted} was searched on the task {searched}, "
                          f"not on --task {task}")
     for fam in FAMILIES:
@@ -130,7 +130,7 @@ def main() -> None:
             pol, rec, chosen = _learned(Path(d), validation, task)
             obs_keys = ("observation", "sensor_points", "context_in_obs")
             trained = {k: v for k, v in pol.env_kwargs.items() if k not in obs_keys}
-            if trained != {k: v for k, v in task.items() if k not in obs_keys}:
+            if parse_randomized(trained) != parse_randomized({k: v for k, v in task.items() if k not in obs_keys}):
                 raise SystemExit(f"randomized_benchmark: run {d} trained on {trained}, not on --task {task}")
             ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol))
             runs.append(ep.returns)

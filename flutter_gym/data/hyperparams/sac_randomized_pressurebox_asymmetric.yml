@@ -1,5 +1,5 @@
 # flutter-gym train only (action_repeat is not an RL Zoo key):
-#   flutter-gym train --algo sac --seed 0 --hyperparams sac_randomized_pressurebox_asymmetric --eval-freq 4000 --eval-episodes 32
+#   flutter-gym train --algo sac --seed 0 --hyperparams sac_randomized_pressurebox_asymmetric --eval-freq 5000 --eval-episodes 32
 # SAC, a decision every 10 control steps (timesteps count decisions), on a pressure-loaded
 # context box (Rx/pi^2 -3.6 .. -1.5, P 0-40): a task variant.
 # The context is in the observation for the critics only: the actor (flutter_gym.evaluation.asymmetric)
@@ -11,7 +11,7 @@ PanelFlutterPullUpRandomized-v0:
     pressure_range: [0, 40]
     context_in_obs: true
   n_envs: 8
-  n_timesteps: !!float 6e4
+  n_timesteps: !!float 1.5e5
   action_repeat: 10
   policy: 'HiddenContextMlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
