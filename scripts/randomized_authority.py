@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from flutter_gym.envs.randomized import parse_randomized
-from flutter_gym.evaluation.randomized import CLASSES, FnController, ScriptedController, iqm, run_randomized
+from flutter_gym.evaluation.randomized import CLASSES, FnController, iqm, member_returns, run_randomized
 from flutter_gym.evaluation.scripted import family_grid
 from flutter_gym.paths import GRID_SEED_BASE, HELDOUT_SEED_BASE
 
@@ -43,12 +43,6 @@ def _constant(name: str, action: float) -> FnController:
 def _level_classes(seeds: list[int], task: dict) -> np.ndarray:
     """Context class per episode: the final class of level flight (-1 = terminated)."""
     return run_randomized(_constant("level", -1.0), seeds, task).final_class
-
-
-def _grid_returns(members, seeds: list[int], task: dict, cfg) -> tuple[np.ndarray, np.ndarray]:
-    """Returns (member, episode) of the constant grid, and the episodes' contexts."""
-    ep = run_randomized(ScriptedController(members, len(seeds), cfg), seeds * len(members), task, classify=False)
-    return ep.returns.reshape(len(members), len(seeds)), ep.contexts[: len(seeds)]
 
 
 def _row(name: str, r: np.ndarray) -> None:
@@ -72,8 +66,8 @@ def main() -> None:
     test = [args.seed + i for i in range(args.episodes)]
     members = family_grid("constant", cfg)
     ns = np.array([m.params["n"] for m in members])
-    r_tr, c_tr = _grid_returns(members, train, task, cfg)
-    r_te, c_te = _grid_returns(members, test, task, cfg)
+    r_tr, _, c_tr = member_returns(members, train, task)
+    r_te, _, c_te = member_returns(members, test, task)
     k_tr, k_te = _level_classes(train, task), _level_classes(test, task)
     best = int(r_tr.mean(axis=1).argmax())
     print(f"task {json.dumps(task)}; {args.train} training episodes (seeds {train[0]}..), "

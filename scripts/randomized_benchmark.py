@@ -28,12 +28,13 @@ from pathlib import Path
 import numpy as np
 
 from flutter_gym.envs.randomized import parse_randomized
-from flutter_gym.evaluation.harness import load_learned
+from flutter_gym.evaluation.learned import load_run_model
 from flutter_gym.evaluation.randomized import (
     LearnedController,
     ScriptedController,
     policy_task_kwargs,
     run_randomized,
+    same_task,
     summarize_randomized,
 )
 from flutter_gym.evaluation.scripted import FAMILIES, ScriptedPolicy, default_best_path
@@ -53,14 +54,6 @@ def _candidates(run_dir: Path) -> list[tuple[Path, Path | None]]:
     return out
 
 
-def _load(run_dir: Path, rec: dict, zp: Path, vn: Path | None):
-    entry = {"algo": rec["algo"], "env_id": rec["env_id"], "frame_stack": rec.get("frame_stack"),
-             "action_repeat": rec.get("action_repeat"),
-             "action_values": rec.get("action_values"), "file": str(zp), "seed": rec["seed"]}
-    return load_learned(zp, vn, name=run_dir.name, algo=rec["algo"], env_kwargs=dict(rec.get("env_kwargs") or {}),
-                        entry=entry)
-
-
 def _learned(run_dir: Path, validation: list[int] | None, task: dict):
     """The run's policy: its EvalCallback's best model, or with ``validation`` seeds the saved
     model with the best mean task return on them (model selection on validation episodes,
@@ -69,10 +62,10 @@ def _learned(run_dir: Path, validation: list[int] | None, task: dict):
     cands = _candidates(run_dir)
     if not validation:
         zp, vn = cands[-1]
-        return _load(run_dir, rec, zp, vn), rec, None
+        return load_run_model(run_dir, zp, vn), rec, None
     scored = []
     for zp, vn in cands:
-        pol = _load(run_dir, rec, zp, vn)
+        pol = load_run_model(run_dir, zp, vn)
         ep = run_randomized(LearnedController(pol), validation, policy_task_kwargs(task, pol), classify=False)
         scored.append((float(np.mean(ep.returns)), str(zp.relative_to(run_dir)), pol))
         print(f"  {run_dir.name}: {zp.relative_to(run_dir)} validation return {scored[-1][0]:.2f}", flush=True)
@@ -109,7 +102,7 @@ def main() -> None:
     rows: dict[str, list[dict]] = {}
     data = json.loads(Path(args.scripted).read_text())
     searched = data.get("task", [{}])[0]
-    if parse_randomized(searched) != parse_randomized(task):
+    if not same_task(searched, task):
         raise SystemExit(f"randomized_benchmark: {args.scripted} was searched on the task {searched}, "
                          f"not on --task {task}")
     for fam in FAMILIES:
@@ -128,10 +121,8 @@ def main() -> None:
         validation = [EVAL_SEED_BASE + i for i in range(args.validation_episodes)]
         for d in dirs.split(","):
             pol, rec, chosen = _learned(Path(d), validation, task)
-            obs_keys = ("observation", "sensor_points", "context_in_obs")
-            trained = {k: v for k, v in pol.env_kwargs.items() if k not in obs_keys}
-            if parse_randomized(trained) != parse_randomized({k: v for k, v in task.items() if k not in obs_keys}):
-                raise SystemExit(f"randomized_benchmark: run {d} trained on {trained}, not on --task {task}")
+            if not same_task(pol.env_kwargs, task):
+                raise SystemExit(f"randomized_benchmark: run {d} trained on {pol.env_kwargs}, not on --task {task}")
             ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol))
             runs.append(ep.returns)
             rows.setdefault(name, []).append(summarize_randomized(pol.name, "learned", ep, level, {

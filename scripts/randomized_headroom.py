@@ -28,7 +28,7 @@ import numpy as np
 
 from flutter_gym.envs.randomized import parse_randomized
 from flutter_gym.evaluation.mpc import NominalMPC
-from flutter_gym.evaluation.randomized import FnController, ScriptedController, iqm, run_randomized
+from flutter_gym.evaluation.randomized import FnController, iqm, member_returns, run_randomized
 from flutter_gym.evaluation.scripted import ScriptedPolicy, family_grid
 from flutter_gym.paths import HELDOUT_SEED_BASE
 
@@ -68,8 +68,7 @@ def main() -> None:
     _, cfg = parse_randomized(task)
     seeds = [args.seed + i for i in range(args.episodes)]
     members = family_grid("constant", cfg)
-    ep = run_randomized(ScriptedController(members, args.episodes, cfg), seeds * len(members), task, classify=False)
-    r = ep.returns.reshape(len(members), args.episodes)
+    r, _, _ = member_returns(members, seeds, task)
     best = int(r.mean(axis=1).argmax())
     print(f"{args.episodes} episodes (seeds {seeds[0]}..{seeds[-1]}), task {json.dumps(task)}")
     print("deterministic constant pull-ups:")

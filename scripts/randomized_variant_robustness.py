@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from flutter_gym.envs.randomized import parse_randomized
-from flutter_gym.evaluation.harness import load_learned
+from flutter_gym.evaluation.learned import load_run_model
 from flutter_gym.evaluation.randomized import (
     LearnedController,
     ScriptedController,
@@ -33,16 +33,6 @@ from flutter_gym.evaluation.randomized import (
 from flutter_gym.evaluation.robustness import LAM_SCALES, NOISE_LEVELS
 from flutter_gym.evaluation.scripted import ScriptedPolicy
 from flutter_gym.paths import HELDOUT_SEED_BASE
-
-
-def _policy(run_dir: Path):
-    rec = json.loads((run_dir / "run.json").read_text())
-    entry = {"algo": rec["algo"], "env_id": rec["env_id"], "frame_stack": rec.get("frame_stack"),
-             "action_repeat": rec.get("action_repeat"), "action_values": rec.get("action_values"),
-             "seed": rec["seed"]}
-    vn = run_dir / "best_vecnormalize.pkl"
-    return load_learned(run_dir / "best_model.zip", vn if vn.is_file() else None, name=run_dir.name,
-                        algo=rec["algo"], env_kwargs=dict(rec.get("env_kwargs") or {}), entry=entry)
 
 
 def main() -> None:
@@ -60,7 +50,10 @@ def main() -> None:
     seeds = [args.seed + i for i in range(args.episodes)]
     searched = json.loads(Path(args.scripted).read_text())
     constants = [ScriptedPolicy.from_dict(res["best"]) for res in searched["constant"]]
-    pols = [_policy(Path(d)) for d in args.runs.split(",")]
+    pols = []
+    for d in args.runs.split(","):
+        vn = Path(d) / "best_vecnormalize.pkl"
+        pols.append(load_run_model(d, Path(d) / "best_model.zip", vn if vn.is_file() else None))
     rows = []
     for param, scales in (("lam", LAM_SCALES), ("noise", NOISE_LEVELS)):
         for s in scales:

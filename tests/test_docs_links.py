@@ -110,7 +110,7 @@ def test_every_link_fragment_names_a_heading():
     assert broken == []
 
 
-#: Phrases of a development diary: rounds of work, sessions, scratch experiments, past machines.
+#: Phrases of a development diary: rounds of work, working periods, scratch experiments, past machines.
 _HISTORY = re.compile(r"scratch|previous (vm|machine|session)|\bround [0-9]|\bsession\b|not committed"
                       r"|\bthe issue\b|\bissue [0-9]+|earlier versions?\b|of their day", re.I)
 #: Measured numbers that belong in docs/ next to their script, not in a docstring

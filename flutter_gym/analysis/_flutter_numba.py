@@ -197,6 +197,21 @@ def _max_real(jac, delta):
 
 
 @njit(cache=True)
+def _inf_norms(k, b):
+    """``(|K|_inf, |b|_inf)``: the largest absolute row sum of ``k`` and the largest |b_r|."""
+    n = b.shape[0]
+    kn = 0.0
+    bn = 0.0
+    for r in range(n):
+        row = 0.0
+        for s in range(n):
+            row += abs(k[r, s])
+        kn = max(kn, row)
+        bn = max(bn, abs(b[r]))
+    return kn, bn
+
+
+@njit(cache=True)
 def _newton(k, bb, cubic, s2, x, max_iter, rtol):
     """Damped Newton on ``F(x) = K x + cubic * x * (s2 . x^2) - b = 0`` in place: steps capped
     at 2 max(1, |x|_inf) and halved (up to 4 times) while |F|_inf does not decrease; stops at
@@ -208,14 +223,7 @@ def _newton(k, bb, cubic, s2, x, max_iter, rtol):
     rhs = np.empty(n)
     d = np.empty(n)
     xt = np.empty(n)
-    kn = 0.0
-    bn = 0.0
-    for r in range(n):
-        row = 0.0
-        for s in range(n):
-            row += abs(k[r, s])
-        kn = max(kn, row)
-        bn = max(bn, abs(bb[r]))
+    kn, bn = _inf_norms(k, bb)
     fm = _static_resid(k, bb, cubic, s2, x, f)
     for _it in range(max_iter):
         xn = 0.0
@@ -347,14 +355,7 @@ def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton
         k = ks[li]
         b = bs[li]
         cnt = _starts(k, b, cubic, s2, rz, ru, rzmax, rows)
-        kn = 0.0
-        bn = 0.0
-        for r in range(n):
-            row = 0.0
-            for s in range(n):
-                row += abs(k[r, s])
-            kn = max(kn, row)
-            bn = max(bn, abs(b[r]))
+        kn, bn = _inf_norms(k, b)
         # a start equal to an earlier one (a complex pair's two vectors give the same starts)
         # has the same result; with b = 0, F is odd and Newton from -x0 ends at exactly -x
         any_b = False
@@ -495,16 +496,10 @@ def _correct(g0, g1, gamma1, omega, p, v1, cubic, s2, scale, max_iter, y_pred, t
     b = p + lam * omega * v1
     f = np.empty(n)
     fm = _static_resid(k, b, cubic, s2, y[:n], f)
-    kn = 0.0
+    kn, bn = _inf_norms(k, b)
     an = 0.0
-    bn = 0.0
     for r in range(n):
-        row = 0.0
-        for s in range(n):
-            row += abs(k[r, s])
-        kn = max(kn, row)
         an = max(an, abs(y[r]))
-        bn = max(bn, abs(b[r]))
     return not fm > 1e-10 * (1.0 + kn * an + bn)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,7 +12,8 @@ import numpy as np
 from ..maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPullUp
 from ..params import DAMPING_CONVENTIONS, PanelParams
 
-__all__ = ["add_maneuver_arguments", "add_params_arguments", "json_safe", "maneuver_from_args", "params_from_args"]
+__all__ = ["add_maneuver_arguments", "add_params_arguments", "json_safe", "maneuver_from_args", "params_from_args",
+           "save_figure"]
 
 
 def add_params_arguments(ap: argparse.ArgumentParser) -> None:
@@ -89,3 +91,10 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, np.integer):
         return int(obj)
     return obj
+
+
+def save_figure(fig: Any, path: str | Path) -> str:
+    """Save a matplotlib figure at 120 dpi, creating the parent folders; returns the path."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    return str(path)

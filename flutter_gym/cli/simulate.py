@@ -17,7 +17,14 @@ from ..params import PanelParams
 from ..plotting import plot_response
 from ..simulate import SimulationDiverged, Trajectory, simulate
 from ..validation import positive
-from .common import add_maneuver_arguments, add_params_arguments, json_safe, maneuver_from_args, params_from_args
+from .common import (
+    add_maneuver_arguments,
+    add_params_arguments,
+    json_safe,
+    maneuver_from_args,
+    params_from_args,
+    save_figure,
+)
 
 __all__ = ["add_parser", "run", "summarize"]
 
@@ -70,9 +77,7 @@ def run(args: argparse.Namespace) -> int:
         summary["out"] = str(args.out)
     if args.plot:
         fig = plot_response(traj, title=f"{_short(params)}, {man!r}", tail=args.tail)
-        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.plot, dpi=120)
-        summary["plot"] = str(args.plot)
+        summary["plot"] = save_figure(fig, args.plot)
     if args.json:
         print(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     else:

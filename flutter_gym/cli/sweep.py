@@ -39,7 +39,7 @@ from ..analysis.sweeps import (
 )
 from ..maneuvers import ConstantPullUp
 from ..params import PanelParams
-from .common import add_params_arguments, json_safe, params_from_args
+from .common import add_params_arguments, json_safe, params_from_args, save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -204,10 +204,7 @@ def run_sweep(args: argparse.Namespace) -> int:
                                                          ("sweep", "t_transient", "t_measure")}))))
         summary["out"] = args.out
     if args.plot:
-        fig = result.plot()
-        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.plot, dpi=120)
-        summary["plot"] = args.plot
+        summary["plot"] = save_figure(result.plot(), args.plot)
     if args.json:
         json.dump(json_safe(summary), sys.stdout)
         print()
@@ -281,8 +278,7 @@ def run_continuation(args: argparse.Namespace) -> int:
             fig = overlay_branches(res, [branch])
         else:
             fig = plot_branches([branch])
-        fig.savefig(args.plot, dpi=120)
-        summary["plot"] = args.plot
+        summary["plot"] = save_figure(fig, args.plot)
     if args.json:
         json.dump(json_safe(summary), sys.stdout)
         print()

@@ -23,7 +23,7 @@ from .episodes import ActionFn
 from .wrappers import check_action_values
 
 __all__ = ["SB3_ALGOS", "SB3_CONTRIB_ALGOS", "LearnedPolicy", "PolicyActions", "load_learned", "load_manifest",
-           "policy_env_kwargs"]
+           "load_run_model", "policy_env_kwargs"]
 
 #: env kwargs that belong to the task (reward, windows) and are set by the evaluation, not
 #: by a learned policy's training kwargs.
@@ -228,6 +228,18 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
             pol.clip_obs = float(vn.clip_obs)
             pol.epsilon = float(vn.epsilon)
     return pol
+
+
+def load_run_model(run_dir: str | Path, model: str | Path, vecnormalize: str | Path | None = None) -> LearnedPolicy:
+    """A saved model of a ``flutter-gym train`` run directory (its best, final or a checkpoint
+    zip), with the algorithm, env kwargs and decider settings of the run's ``run.json``."""
+    run_dir = Path(run_dir)
+    rec = json.loads((run_dir / "run.json").read_text())
+    entry = {"algo": rec["algo"], "env_id": rec["env_id"], "frame_stack": rec.get("frame_stack"),
+             "action_repeat": rec.get("action_repeat"), "action_values": rec.get("action_values"),
+             "file": str(model), "seed": rec["seed"]}
+    return load_learned(model, vecnormalize, name=run_dir.name, algo=rec["algo"],
+                        env_kwargs=dict(rec.get("env_kwargs") or {}), entry=entry)
 
 
 def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:

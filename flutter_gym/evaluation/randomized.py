@@ -49,7 +49,9 @@ __all__ = [
     "ScriptedController",
     "final_classes",
     "iqm",
+    "member_returns",
     "run_randomized",
+    "same_task",
     "summarize_randomized",
 ]
 
@@ -241,6 +243,36 @@ def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: Conte
     return row
 
 
+_OBS_KEYS = ("observation", "sensor_points", "context_in_obs")
+
+
+def member_returns(members: list[ScriptedPolicy], seeds: list[int], env_kwargs: dict[str, Any] | None = None,
+                   lanes_per_call: int = 1024) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every scripted member flown on every episode ``seeds[i]``: the task returns and whether
+    the turn was met, each ``(member, episode)``, and the episodes' contexts ``(episode, 3)``
+    (at most ``lanes_per_call`` lanes per vector env)."""
+    _, cfg = parse_randomized(dict(env_kwargs or {}))
+    n = len(seeds)
+    per_call = max(1, lanes_per_call // n)
+    returns, met, contexts = [], [], np.zeros((n, 3))
+    for lo in range(0, len(members), per_call):
+        chunk = members[lo:lo + per_call]
+        ep = run_randomized(ScriptedController(chunk, n, cfg), list(seeds) * len(chunk), env_kwargs, classify=False)
+        returns.append(ep.returns.reshape(len(chunk), n))
+        met.append(((ep.turn_progress >= 1.0) & ~ep.terminated).reshape(len(chunk), n))
+        contexts = ep.contexts[:n]
+    return np.concatenate(returns), np.concatenate(met), contexts
+
+
+def same_task(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two sets of randomized-env kwargs fly the same task: equal after parsing
+    (defaults filled in), the observation keys aside."""
+    def strip(kw: dict[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in kw.items() if k not in _OBS_KEYS}
+
+    return parse_randomized(strip(a)) == parse_randomized(strip(b))
+
+
 def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = None,
                            env_kwargs: dict[str, Any] | None = None, lanes_per_call: int = 1024) -> dict[str, Any]:
     """Every member of a scripted family's grid on ``n_seeds`` training episodes (contexts of
@@ -253,16 +285,9 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
                          f"(required_turn={cfg.required_turn:g} in a {cfg.maneuver_window:g}-tau window)")
     base = GRID_SEED_BASE if seed is None else int(seed)
     seeds = [base + i for i in range(n_seeds)]
-    per_call = max(1, lanes_per_call // n_seeds)
-    means: list[float] = []
-    turn: list[float] = []
-    for lo in range(0, len(members), per_call):
-        chunk = members[lo:lo + per_call]
-        ep = run_randomized(ScriptedController(chunk, n_seeds, cfg), seeds * len(chunk), env_kwargs, classify=False)
-        r = ep.returns.reshape(len(chunk), n_seeds)
-        met = ((ep.turn_progress >= 1.0) & ~ep.terminated).reshape(len(chunk), n_seeds)
-        means += r.mean(axis=1).tolist()
-        turn += met.mean(axis=1).tolist()
+    returns, met, _ = member_returns(members, seeds, env_kwargs, lanes_per_call)
+    means: list[float] = returns.mean(axis=1).tolist()
+    turn: list[float] = met.mean(axis=1).tolist()
     best = int(np.argmax(means))
     return {"family": family, "task": "randomized", "seeds": [seeds[0], seeds[-1]], "n_seeds": n_seeds,
             "criterion": "max mean task return on the training contexts",
@@ -286,9 +311,6 @@ class FnController:
 
 
 #: Observation-side keys a learned policy brings to the randomized task (the rest is the task's).
-_OBS_KEYS = ("observation", "sensor_points", "context_in_obs")
-
-
 def policy_task_kwargs(task: dict[str, Any], pol: LearnedPolicy) -> dict[str, Any]:
     """The randomized task with a learned policy's observation: a policy trained on the
     nominal task keeps its own observation mode (default the full state)."""
