@@ -67,3 +67,51 @@ def test_train_refuses_the_policy_for_another_algorithm(tmp_path):
                   "  policy: 'HiddenContextMlpPolicy'\n")
     with pytest.raises(ValueError, match="is for --algo sac, got --algo ppo"):
         train("ppo", seed=0, hyperparams=hp, out=tmp_path / "run")
+
+
+def test_with_stacked_frames_the_actor_ignores_every_frames_context(tmp_path):
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    env = VecFrameStack(make_sb3_vec_env(2, seed=0, randomized=True, context_in_obs=True), 4)
+    model = SAC("HiddenContextMlpPolicy", env, seed=0, learning_starts=10, device="cpu",
+                policy_kwargs={"net_arch": [16, 16], "frames": 4})
+    ex = model.actor.features_extractor
+    assert (ex.frames, ex.width, ex.keep) == (4, ex.width, ex.width - 3) and ex.features_dim == 4 * ex.keep
+    obs = env.reset()
+    for _ in range(3):
+        obs, *_ = env.step(np.zeros((2, 1), dtype=np.float32))
+    other = obs.copy().reshape(2, 4, -1)
+    other[:, :, -3:] = np.array([0.9, -0.7, 0.3], dtype=np.float32)
+    other = other.reshape(2, -1)
+    a1, _ = model.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(model.predict(other, deterministic=True)[0], a1)
+    sensors = obs.copy()
+    sensors[:, 0] += 0.5  # the oldest frame's first sensor: the actor does read the history
+    assert not np.array_equal(model.predict(sensors, deterministic=True)[0], a1)
+    model.save(tmp_path / "m.zip")
+    back = SAC.load(tmp_path / "m.zip", device="cpu")
+    assert back.actor.features_extractor.frames == 4
+    np.testing.assert_array_equal(back.predict(other, deterministic=True)[0], a1)
+
+
+def test_the_extractor_refuses_frames_that_do_not_divide_the_observation():
+    from gymnasium import spaces
+
+    from flutter_gym.evaluation.asymmetric import HiddenContextExtractor
+
+    with pytest.raises(ValueError, match="of 3 equal frames"):
+        HiddenContextExtractor(spaces.Box(-1.0, 1.0, (20,)), frames=3)
+    with pytest.raises(ValueError, match="frames must be an integer >= 1, got 0"):
+        HiddenContextExtractor(spaces.Box(-1.0, 1.0, (20,)), frames=0)
+
+
+def test_train_refuses_frames_that_differ_from_the_frame_stack(tmp_path):
+    from flutter_gym.evaluation.train import train
+
+    hp = tmp_path / "hp.yml"
+    hp.write_text("PanelFlutterPullUpRandomized-v0:\n  n_envs: 2\n  n_timesteps: 64\n  frame_stack: 4\n"
+                  "  env_kwargs:\n    context_in_obs: true\n"
+                  "  policy: 'HiddenContextMlpPolicy'\n  policy_kwargs: \"dict(frames=2)\"\n")
+    with pytest.raises(ValueError, match=r"frames equal to frame_stack \(4\), got frames=2"):
+        train("sac", seed=0, hyperparams=hp, out=tmp_path / "run")

@@ -8,7 +8,9 @@ context's spread out of the value estimates during training (Pinto et al. 2018,
 "Asymmetric actor critic for image-based robot learning"), while the policy that acts, in
 training and at evaluation, sees only what a policy of the task may see. A hyperparameter
 file names it ``policy: 'HiddenContextMlpPolicy'``; importing this module registers that
-name with SAC (``flutter-gym train`` imports it when a file names it).
+name with SAC (``flutter-gym train`` imports it when a file names it). With a frame-stacked
+observation (``frame_stack: K``, SB3's ``VecFrameStack``: K frames side by side, each ending
+in the context), ``policy_kwargs: "dict(frames=K)"`` hides the context of every frame.
 """
 
 from __future__ import annotations
@@ -30,34 +32,43 @@ POLICY_ALIAS = "HiddenContextMlpPolicy"
 
 
 class HiddenContextExtractor(BaseFeaturesExtractor):
-    """The flat observation without its last ``n_hidden`` components."""
+    """The flat observation without the last ``n_hidden`` components of each of its ``frames``
+    equal frames (the context that ``context_in_obs=True`` appends to every frame)."""
 
-    def __init__(self, observation_space: spaces.Box, n_hidden: int = len(CONTEXT_FEATURES)) -> None:
-        size = int(observation_space.shape[0]) - n_hidden
-        if len(observation_space.shape) != 1 or size < 1:
-            raise ValueError(f"HiddenContextExtractor: needs a flat observation longer than n_hidden={n_hidden}, "
-                             f"got shape {observation_space.shape}")
-        super().__init__(observation_space, features_dim=size)
-        self.keep = size
+    def __init__(self, observation_space: spaces.Box, n_hidden: int = len(CONTEXT_FEATURES), frames: int = 1) -> None:
+        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+            raise ValueError(f"HiddenContextExtractor: frames must be an integer >= 1, got {frames!r}")
+        total = int(observation_space.shape[0]) if len(observation_space.shape) == 1 else 0
+        width = total // frames
+        if total < 1 or total % frames or width <= n_hidden:
+            raise ValueError(f"HiddenContextExtractor: needs a flat observation of {frames} equal frames, each longer "
+                             f"than n_hidden={n_hidden}, got shape {observation_space.shape}")
+        super().__init__(observation_space, features_dim=frames * (width - n_hidden))
+        self.frames, self.width, self.keep = frames, width, width - n_hidden
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
-        return observations[:, : self.keep]
+        framed = observations.reshape(observations.shape[0], self.frames, self.width)
+        return framed[:, :, : self.keep].reshape(observations.shape[0], -1)
 
 
 class HiddenContextSACPolicy(SACPolicy):
-    """SAC's policy with an actor blind to the context (the observation's last components)."""
+    """SAC's policy with an actor blind to the context (the last components of each frame)."""
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, frames: int = 1, **kwargs: Any) -> None:
         if kwargs.get("share_features_extractor"):
             raise ValueError("HiddenContextSACPolicy: share_features_extractor must be False")
+        self.frames = frames
         super().__init__(*args, **kwargs)
 
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> Actor:
         space = self.observation_space
         if not isinstance(space, spaces.Box):
             raise TypeError(f"HiddenContextSACPolicy: needs a Box observation space, got {space!r}")
-        extractor = HiddenContextExtractor(space).to(self.device)
+        extractor = HiddenContextExtractor(space, frames=self.frames).to(self.device)
         return Actor(**self._update_features_extractor(self.actor_kwargs, extractor)).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return super()._get_constructor_parameters() | {"frames": self.frames}
 
 
 SAC.policy_aliases[POLICY_ALIAS] = HiddenContextSACPolicy

@@ -454,6 +454,10 @@ def train(
         needs, module = PACKAGE_POLICIES[policy]
         if algo != needs:
             raise ValueError(f"train: policy {policy!r} is for --algo {needs}, got --algo {algo}")
+        stacked = (model_kwargs.get("policy_kwargs") or {}).get("frames", 1)
+        if stacked != (frames or 1):
+            raise ValueError(f"train: policy {policy!r} needs policy_kwargs frames equal to frame_stack "
+                             f"({frames or 1}), got frames={stacked!r}")
         importlib.import_module(module)
     if ALGOS[algo] in CONTRIB_ALGOS:
         import sb3_contrib
