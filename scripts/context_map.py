@@ -5,7 +5,7 @@ in level flight (n = 1) from the env's random start distribution (200 tau transi
 measured) and prints the fraction of each class; the figure shows the classes in the
 (lam, rx/pi^2) and (lam, P) planes. The task requires every class to cover >= 10 %.
 
-    python scripts/context_map.py [--draws 512] [--seed 0] [--out docs/figures/context_map.png]
+    python scripts/context_map.py [--draws 1024] [--seed 0] [--out docs/figures/context_map.png]
         [--lam-range 120 220 --rx-over-pi2-range -4 -2 --pressure-range 0 20]   # another box
 """
 
@@ -24,7 +24,7 @@ from flutter_gym.envs.context import ContextBox
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--draws", type=int, default=512)
+    ap.add_argument("--draws", type=int, default=1024)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--load-factor", type=float, default=1.0)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "docs" / "figures" / "context_map.png"))

@@ -35,9 +35,9 @@ class ContextFeature:
 
 #: The context features, in the order of ``info["context"]`` and of the appended observation.
 CONTEXT_FEATURES = (
-    ContextFeature("lam", 150.0, 140.0, 230.0, "dynamic pressure lambda = 2 q a^3/(beta D)"),
-    ContextFeature("rx_over_pi2", -3.0, -4.5, -1.5, "in-plane load Rx = Nx a^2/D, in units of pi^2"),
-    ContextFeature("pressure", 0.0, 0.0, 10.0, "static pressure differential P = dp a^4/(D h)"),
+    ContextFeature("lam", 150.0, 150.0, 230.0, "dynamic pressure lambda = 2 q a^3/(beta D)"),
+    ContextFeature("rx_over_pi2", -3.0, -4.2, -1.5, "in-plane load Rx = Nx a^2/D, in units of pi^2"),
+    ContextFeature("pressure", 0.0, 0.0, 25.0, "static pressure differential P = dp a^4/(D h)"),
 )
 NAMES = tuple(f.name for f in CONTEXT_FEATURES)
 

@@ -199,8 +199,8 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
 
     Keyword arguments: those of ``PanelFlutterPullUp-v0`` (``observation`` defaults to
     ``"sensors"``; ``start`` is not allowed; ``params`` is the panel, whose ``lam``, ``rx``
-    and ``pressure`` are drawn) plus ``lam_range`` ([140, 230]), ``rx_over_pi2_range``
-    ([-4.5, -1.5]), ``pressure_range`` ([0, 10]): uniform bounds of the context, each a pair
+    and ``pressure`` are drawn) plus ``lam_range`` ([150, 230]), ``rx_over_pi2_range``
+    ([-4.2, -1.5]), ``pressure_range`` ([0, 25]): uniform bounds of the context, each a pair
     of numbers (equal ends fix a feature); ``sensor_noise`` (0.02): standard deviation of the
     Gaussian noise (truncated at 5 sigma) added to the sensor part of the observation, in its
     units; ``context_in_obs`` (False): append the context, scaled to [-1, 1] over the box;
