@@ -1,12 +1,12 @@
 """Grid search of the scripted pull-up families on the randomized task's training contexts.
 
-Three disjoint sets of 64 training episodes (seeds GRID_SEED_BASE + 1000 j + i, j = 0, 1, 2)
-give three "runs" per family, so the scripted rows carry a run-to-run spread as the
+Five disjoint sets of 64 training episodes (seeds GRID_SEED_BASE + 1000 j + i, j = 0..4)
+give five "runs" per family, so the scripted rows carry a run-to-run spread as the
 learned ones do over training seeds. Writes ``randomized.json`` into the package's
 ``flutter_gym/data/scripted/`` (``--out`` elsewhere; run from a source checkout).
 
-    python agents/grid_search_randomized.py [--n-seeds 64] [--runs 3]
-        [--task '{"pressure_range": [0, 40]}' --out runs/scripted_variant.json]   # a task variant
+    python agents/grid_search_randomized.py [--n-seeds 64] [--runs 5]
+        [--task '{"pressure_range": [0, 40]}' --runs 3 --out runs/scripted_variant.json]   # a task variant
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from flutter_gym.paths import GRID_SEED_BASE, scripted_dir
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n-seeds", type=int, default=64)
-    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--out", default=str(scripted_dir() / "randomized.json"))
     ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a task variant, as JSON")
     args = ap.parse_args()

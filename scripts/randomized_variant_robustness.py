@@ -1,4 +1,4 @@
-"""Robustness of learned runs and the grid-searched constants on a randomized-task variant:
+"""Robustness of learned runs and the grid-searched constants on the randomized task or a variant:
 IQM and mean task return, turn met, against a relative perturbation of ``lam`` (the env's
 ``lam_scale``) and against the sensor noise level (``sensor_noise``), on the same held-out
 episodes.
@@ -7,7 +7,8 @@ Each run directory (``flutter-gym train`` output) flies its ``best_model.zip`` (
 EvalCallback chose on the validation episodes); the scripted rows are the constant family's
 grid-search results of ``--scripted``.
 
-    python scripts/randomized_variant_robustness.py --task '{"rx_over_pi2_range": [-3.6, -1.5],
+    python scripts/randomized_variant_robustness.py --runs runs/sac_s0,runs/sac_s1   # the task itself
+    python scripts/randomized_variant_robustness.py --task '{"lam_range": [140, 230], "rx_over_pi2_range": [-3.6, -1.5],
         "pressure_range": [0, 40]}' --scripted docs/benchmarks/randomized_pressurebox_scripted.json
         --runs runs/asym_s0,runs/asym_s1,runs/asym_s2 [--episodes 64] [--out F.json]
 """
@@ -31,14 +32,15 @@ from flutter_gym.evaluation.randomized import (
     run_randomized,
 )
 from flutter_gym.evaluation.robustness import LAM_SCALES, NOISE_LEVELS
-from flutter_gym.evaluation.scripted import ScriptedPolicy
+from flutter_gym.evaluation.scripted import ScriptedPolicy, default_best_path
 from flutter_gym.paths import HELDOUT_SEED_BASE
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--task", type=json.loads, required=True, help="env kwargs of the variant, as JSON")
-    ap.add_argument("--scripted", required=True, help="grid-search JSON of the variant")
+    ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a variant, as JSON")
+    ap.add_argument("--scripted", default=str(default_best_path().parent / "randomized.json"),
+                    help="grid-search JSON of the task (default the packaged one) or of the variant")
     ap.add_argument("--runs", required=True, help="comma-separated run directories")
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
