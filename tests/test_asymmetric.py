@@ -73,8 +73,10 @@ def test_with_stacked_frames_the_actor_ignores_every_frames_context(tmp_path):
     from stable_baselines3 import SAC
     from stable_baselines3.common.vec_env import VecFrameStack
 
+    from flutter_gym.evaluation.asymmetric import POLICY_ALIAS
+
     env = VecFrameStack(make_sb3_vec_env(2, seed=0, randomized=True, context_in_obs=True), 4)
-    model = SAC("HiddenContextMlpPolicy", env, seed=0, learning_starts=10, device="cpu",
+    model = SAC(POLICY_ALIAS, env, seed=0, learning_starts=10, device="cpu",
                 policy_kwargs={"net_arch": [16, 16], "frames": 4})
     ex = model.actor.features_extractor
     assert (ex.frames, ex.width, ex.keep) == (4, ex.width, ex.width - 3) and ex.features_dim == 4 * ex.keep
@@ -102,7 +104,7 @@ def test_the_extractor_refuses_frames_that_do_not_divide_the_observation():
 
     with pytest.raises(ValueError, match="of 3 equal frames"):
         HiddenContextExtractor(spaces.Box(-1.0, 1.0, (20,)), frames=3)
-    with pytest.raises(ValueError, match="frames must be an integer >= 1, got 0"):
+    with pytest.raises(ValueError, match="frames must be an int >= 1, got 0"):
         HiddenContextExtractor(spaces.Box(-1.0, 1.0, (20,)), frames=0)
 
 

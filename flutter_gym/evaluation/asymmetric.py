@@ -24,6 +24,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.sac.policies import Actor, SACPolicy
 
 from ..envs.context import CONTEXT_FEATURES
+from ..validation import integer
 
 __all__ = ["POLICY_ALIAS", "HiddenContextExtractor", "HiddenContextSACPolicy"]
 
@@ -36,8 +37,7 @@ class HiddenContextExtractor(BaseFeaturesExtractor):
     equal frames (the context that ``context_in_obs=True`` appends to every frame)."""
 
     def __init__(self, observation_space: spaces.Box, n_hidden: int = len(CONTEXT_FEATURES), frames: int = 1) -> None:
-        if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
-            raise ValueError(f"HiddenContextExtractor: frames must be an integer >= 1, got {frames!r}")
+        frames = integer("HiddenContextExtractor: frames", frames, minimum=1)
         total = int(observation_space.shape[0]) if len(observation_space.shape) == 1 else 0
         width = total // frames
         if total < 1 or total % frames or width <= n_hidden:
