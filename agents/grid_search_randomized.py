@@ -18,14 +18,14 @@ from pathlib import Path
 
 from flutter_gym.evaluation.randomized import grid_search_randomized
 from flutter_gym.evaluation.scripted import FAMILIES
-from flutter_gym.paths import GRID_SEED_BASE, scripted_dir
+from flutter_gym.paths import GRID_SEED_BASE, scripted_randomized_file
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n-seeds", type=int, default=64)
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--out", default=str(scripted_dir() / "randomized.json"))
+    ap.add_argument("--out", default=str(scripted_randomized_file()))
     ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a task variant, as JSON")
     args = ap.parse_args()
     out: dict[str, list] = {"task": [args.task]} if args.task else {}

@@ -34,6 +34,7 @@ __all__ = [
     "paper_report_dir",
     "policies_dir",
     "scripted_best_file",
+    "scripted_randomized_file",
     "scripted_dir",
     "source_checkout",
 ]
@@ -79,6 +80,11 @@ def scripted_dir() -> Path:
 def scripted_best_file() -> Path:
     """The best member of every scripted family (``best.json``)."""
     return scripted_dir() / "best.json"
+
+
+def scripted_randomized_file() -> Path:
+    """The randomized task's grid search, every run of every family (``randomized.json``)."""
+    return scripted_dir() / "randomized.json"
 
 
 def hyperparams_dir() -> Path:

@@ -37,8 +37,8 @@ from flutter_gym.evaluation.randomized import (
     same_task,
     summarize_randomized,
 )
-from flutter_gym.evaluation.scripted import FAMILIES, ScriptedPolicy, default_best_path
-from flutter_gym.paths import EVAL_SEED_BASE, HELDOUT_SEED_BASE
+from flutter_gym.evaluation.scripted import FAMILIES, ScriptedPolicy
+from flutter_gym.paths import EVAL_SEED_BASE, HELDOUT_SEED_BASE, scripted_randomized_file
 
 
 def _candidates(run_dir: Path) -> list[tuple[Path, Path | None]]:
@@ -79,7 +79,7 @@ def main() -> None:
                     help="an algorithm and its run directories (one per training seed); repeatable")
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
-    ap.add_argument("--scripted", default=str(default_best_path().parent / "randomized.json"))
+    ap.add_argument("--scripted", default=str(scripted_randomized_file()))
     ap.add_argument("--reps", type=int, default=5000, help="bootstrap replications")
     ap.add_argument("--out", default=None, help="JSON of every row and the interval estimates")
     ap.add_argument("--plot", default=None, help="performance-profile PNG (rliable)")

@@ -32,14 +32,14 @@ from flutter_gym.evaluation.randomized import (
     run_randomized,
 )
 from flutter_gym.evaluation.robustness import LAM_SCALES, NOISE_LEVELS
-from flutter_gym.evaluation.scripted import ScriptedPolicy, default_best_path
-from flutter_gym.paths import HELDOUT_SEED_BASE
+from flutter_gym.evaluation.scripted import ScriptedPolicy
+from flutter_gym.paths import HELDOUT_SEED_BASE, scripted_randomized_file
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a variant, as JSON")
-    ap.add_argument("--scripted", default=str(default_best_path().parent / "randomized.json"),
+    ap.add_argument("--scripted", default=str(scripted_randomized_file()),
                     help="grid-search JSON of the task (default the packaged one) or of the variant")
     ap.add_argument("--runs", required=True, help="comma-separated run directories")
     ap.add_argument("--episodes", type=int, default=64)

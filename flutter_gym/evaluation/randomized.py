@@ -32,14 +32,14 @@ from ..envs.panel_env import parse_config
 from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..maneuvers import ScheduledPullUp
-from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE
+from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE, scripted_randomized_file
 from ..validation import integer
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
 from .expert import PhaseTimedPullUp
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .learned import LearnedPolicy
 from .mpc import NominalMPC
-from .scripted import FAMILIES, ScriptedPolicy, default_best_path, family_grid
+from .scripted import FAMILIES, ScriptedPolicy, family_grid
 
 __all__ = [
     "CLASSES",
@@ -370,7 +370,7 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
 
 def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPolicy]:
     """The best member of every family from the randomized grid search (run ``run``)."""
-    path = Path(path) if path is not None else default_best_path().parent / "randomized.json"
+    path = Path(path) if path is not None else scripted_randomized_file()
     if not path.is_file():
         raise ValueError(f"evaluate: {str(path)!r} does not exist; run `python agents/grid_search_randomized.py`")
     data = json.loads(path.read_text())
