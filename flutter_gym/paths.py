@@ -127,9 +127,9 @@ def default_ship_dir() -> Path:
 
 
 def paper_report_dir() -> Path:
-    """The committed paper report (``scripts/paper/`` of a source checkout)."""
+    """The committed paper report (``docs/paper/`` of a source checkout)."""
     root = source_checkout()
     if root is None:
-        raise ValueError("reproduce: --update-report rewrites scripts/paper/ of a source checkout; "
+        raise ValueError("reproduce: --update-report rewrites docs/paper/ of a source checkout; "
                          "this flutter_gym is installed (use --out DIR)")
-    return root / "scripts" / "paper"
+    return root / "docs" / "paper"

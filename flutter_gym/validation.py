@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import math
 import numbers
+from typing import Any
 
 import numpy as np
 
-__all__ = ["finite", "flag", "integer", "positive", "real"]
+__all__ = ["check_action_values", "finite", "flag", "integer", "positive", "real"]
 
 
 def _as_float(value: object) -> float | None:
@@ -78,3 +79,11 @@ def flag(what: str, value: object) -> bool:
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{what} must be True or False, got {value!r}")
     return bool(value)
+
+
+def check_action_values(values: Any) -> np.ndarray:
+    """``action_values`` of a discrete policy: >= 2 distinct finite numbers in [-1, 1]."""
+    v = np.asarray(values, dtype=float).ravel() if values is not None else np.zeros(0)
+    if v.size < 2 or not np.all(np.isfinite(v)) or np.any(np.abs(v) > 1.0) or np.unique(v).size != v.size:
+        raise ValueError(f"action_values must be >= 2 distinct finite numbers in [-1, 1], got {values!r}")
+    return v

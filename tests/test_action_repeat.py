@@ -10,7 +10,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.vec_env import VecMonitor  # noqa: E402
 
 from flutter_gym.envs import make_sb3_vec_env  # noqa: E402
-from flutter_gym.evaluation.wrappers import ActionRepeatVecEnv, check_action_repeat  # noqa: E402
+from flutter_gym.training.wrappers import ActionRepeatVecEnv, check_action_repeat  # noqa: E402
 
 KW = dict(maneuver_window=1.0, coast_window=1.0, transient=1.0, required_turn=0.5)
 
@@ -80,7 +80,7 @@ def test_train_records_the_decision_rate(tmp_path):
 
     import yaml
 
-    from flutter_gym.evaluation.train import train
+    from flutter_gym.training.train import train
 
     block = {"env_kwargs": dict(KW), "n_envs": 2, "n_timesteps": 16, "action_repeat": 5, "policy": "MlpPolicy",
              "normalize": False, "n_steps": 8, "batch_size": 8, "n_epochs": 1}

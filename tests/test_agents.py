@@ -13,19 +13,13 @@ import numpy as np
 import pytest
 
 import flutter_gym  # noqa: F401
+from flutter_gym.controllers.scripted import FAMILIES, ScriptedPolicy, family_grid, flown_impulse
 from flutter_gym.envs import make_sb3_vec_env
 from flutter_gym.envs.panel_env import parse_config
+from flutter_gym.evaluation.grid_search import grid_search, load_best
 from flutter_gym.evaluation.harness import load_learned, load_manifest, run_episodes
-from flutter_gym.evaluation.scripted import (
-    FAMILIES,
-    ScriptedPolicy,
-    family_grid,
-    flown_impulse,
-    grid_search,
-    load_best,
-)
-from flutter_gym.evaluation.train import load_hyperparams, split_hyperparams
 from flutter_gym.paths import hyperparams_file, policies_dir, scripted_dir
+from flutter_gym.training.train import load_hyperparams, split_hyperparams
 
 
 def test_every_grid_member_is_built_to_meet_the_turn():
@@ -88,7 +82,7 @@ def test_shipped_best_json_is_the_argmax_of_its_grid():
 
 
 def test_small_cycle_bonus_gym_and_vec_forms_agree():
-    from flutter_gym.evaluation.wrappers import (
+    from flutter_gym.training.wrappers import (
         SmallCycleBonusVecEnv,
         SmallCycleBonusWrapper,
     )
@@ -177,7 +171,7 @@ def test_train_clones_the_demonstrator_then_trains_on(tmp_path):
     b = run_episodes(pol.action_fn(), [1_000_000], {}, level_time=6.0)
     assert np.nanmax(b.load_factor[0]) <= 2.0 + 1e-9      # only the two commands: n never exceeds 2
     with pytest.raises(ValueError, match="action_values .* need --algo ppo, got 'sac'"):
-        from flutter_gym.evaluation.train import train
+        from flutter_gym.training.train import train
 
         train("sac", hyperparams=yml, out=tmp_path / "sac", timesteps=8)
 

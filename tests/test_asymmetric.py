@@ -14,7 +14,7 @@ pytest.importorskip("stable_baselines3")
 def _model():
     from stable_baselines3 import SAC
 
-    from flutter_gym.evaluation.asymmetric import POLICY_ALIAS
+    from flutter_gym.training.policies import POLICY_ALIAS
 
     env = make_sb3_vec_env(2, seed=0, randomized=True, context_in_obs=True)
     return SAC(POLICY_ALIAS, env, seed=0, learning_starts=10, policy_kwargs={"net_arch": [16, 16]},
@@ -48,7 +48,7 @@ def test_the_actor_ignores_the_context_and_the_critic_reads_it(tmp_path):
 def test_the_policy_refuses_a_shared_extractor_and_a_short_observation():
     from gymnasium import spaces
 
-    from flutter_gym.evaluation.asymmetric import HiddenContextExtractor
+    from flutter_gym.training.policies import HiddenContextExtractor
 
     with pytest.raises(ValueError, match="longer than n_hidden=3"):
         HiddenContextExtractor(spaces.Box(-1.0, 1.0, (3,)))
@@ -60,7 +60,7 @@ def test_the_policy_refuses_a_shared_extractor_and_a_short_observation():
 
 
 def test_train_refuses_the_policy_for_another_algorithm(tmp_path):
-    from flutter_gym.evaluation.train import train
+    from flutter_gym.training.train import train
 
     hp = tmp_path / "hp.yml"
     hp.write_text("PanelFlutterPullUpRandomized-v0:\n  n_envs: 2\n  n_timesteps: 64\n"
@@ -73,7 +73,7 @@ def test_with_stacked_frames_the_actor_ignores_every_frames_context(tmp_path):
     from stable_baselines3 import SAC
     from stable_baselines3.common.vec_env import VecFrameStack
 
-    from flutter_gym.evaluation.asymmetric import POLICY_ALIAS
+    from flutter_gym.training.policies import POLICY_ALIAS
 
     env = VecFrameStack(make_sb3_vec_env(2, seed=0, randomized=True, context_in_obs=True), 4)
     model = SAC(POLICY_ALIAS, env, seed=0, learning_starts=10, device="cpu",
@@ -100,7 +100,7 @@ def test_with_stacked_frames_the_actor_ignores_every_frames_context(tmp_path):
 def test_the_extractor_refuses_frames_that_do_not_divide_the_observation():
     from gymnasium import spaces
 
-    from flutter_gym.evaluation.asymmetric import HiddenContextExtractor
+    from flutter_gym.training.policies import HiddenContextExtractor
 
     with pytest.raises(ValueError, match="of 3 equal frames"):
         HiddenContextExtractor(spaces.Box(-1.0, 1.0, (20,)), frames=3)
@@ -109,7 +109,7 @@ def test_the_extractor_refuses_frames_that_do_not_divide_the_observation():
 
 
 def test_train_refuses_frames_that_differ_from_the_frame_stack(tmp_path):
-    from flutter_gym.evaluation.train import train
+    from flutter_gym.training.train import train
 
     hp = tmp_path / "hp.yml"
     hp.write_text("PanelFlutterPullUpRandomized-v0:\n  n_envs: 2\n  n_timesteps: 64\n  frame_stack: 4\n"

@@ -92,7 +92,7 @@ def test_transient_rule_and_validation():
 @pytest.mark.parametrize("load_factor", [1.0, 1.5])
 def test_strong_compression_is_broadly_chaotic(load_factor):
     # Rx = -4 pi^2, lam in 120-220: chaos over most of the (lam, n) plane (the paper: "broadly";
-    # scripts/plot_analysis.py maps it). Here even level flight is chaotic (lle 1.73 at n = 1).
+    # experiments/analysis_figures/plot_analysis.py maps it). Here even level flight is chaotic (lle 1.73 at n = 1).
     r = classify(fg.PanelParams(lam=150.0, rx=-4.0 * np.pi**2), fg.ConstantPullUp(load_factor))
     assert r.kind == "chaotic"
     assert r.lle > 0.5
@@ -100,7 +100,7 @@ def test_strong_compression_is_broadly_chaotic(load_factor):
 
 def test_quasi_periodic_torus():
     # lam = 170, Rx = -3 pi^2, n = 1.6: the Poincare points fill closed curves (a 2-torus,
-    # scripts/plot_analysis.py class map), the leading exponent is zero.
+    # experiments/analysis_figures/plot_analysis.py class map), the leading exponent is zero.
     r = classify(fg.PanelParams(lam=170.0, rx=-3.0 * np.pi**2), fg.ConstantPullUp(1.6))
     assert r.kind == "quasi_periodic"
     assert abs(r.lle) < 0.01 and r.period is None

@@ -202,7 +202,7 @@ def PanelParams_default() -> fg.PanelParams:
 
 def test_chaos_estimate_separates_periodic_from_chaotic():
     """Online FTLE (5 tau EMA) stays near 0 on the limit cycle, clearly > 0 in the chaotic
-    preset (numbers of scripts/study_env_defaults.py)."""
+    preset (numbers of experiments/env_defaults/study_env_defaults.py)."""
     def run(kw, steps=300):
         env = PanelFlutterPullUpEnv(maneuver_window=100.0, coast_window=0.0, **kw)
         env.reset(seed=0)

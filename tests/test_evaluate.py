@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import flutter_gym  # noqa: F401  (registers the env)
+from flutter_gym.controllers.scripted import ScriptedPolicy
 from flutter_gym.envs.panel_env import parse_config
 from flutter_gym.evaluation.fatigue import (
     DEFAULT_SN,
@@ -27,7 +28,6 @@ from flutter_gym.evaluation.harness import (
     run_episodes,
     small_lco_amplitude,
 )
-from flutter_gym.evaluation.scripted import ScriptedPolicy
 
 pytest.importorskip("rainflow")
 

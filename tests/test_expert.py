@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from flutter_gym.controllers.phase_timed import PhaseTimedPullUp
 from flutter_gym.envs.config import EnvConfig
-from flutter_gym.evaluation.expert import PhaseTimedPullUp
 from flutter_gym.evaluation.harness import load_learned, run_episodes, summarize
 
 
@@ -41,7 +41,7 @@ def test_expert_refuses_what_it_cannot_fly():
 
 def test_discrete_actions_command_the_exact_box_values():
     from flutter_gym.envs import make_sb3_vec_env
-    from flutter_gym.evaluation.wrappers import DiscreteActionsVecEnv
+    from flutter_gym.training.wrappers import DiscreteActionsVecEnv
 
     venv = DiscreteActionsVecEnv(make_sb3_vec_env(3, seed=0), [-1.0, -0.6, 1.0])
     assert venv.action_space.n == 3
@@ -58,8 +58,8 @@ def test_behaviour_cloning_fits_the_demonstrator_and_loads_for_evaluation(expert
     from stable_baselines3.common.vec_env import VecNormalize
 
     from flutter_gym.envs import make_sb3_vec_env
-    from flutter_gym.evaluation.imitation import behaviour_clone
-    from flutter_gym.evaluation.wrappers import DiscreteActionsVecEnv
+    from flutter_gym.training.imitation import behaviour_clone
+    from flutter_gym.training.wrappers import DiscreteActionsVecEnv
 
     values = np.array([expert.a_level, expert.a_peak])
     env = VecNormalize(DiscreteActionsVecEnv(make_sb3_vec_env(4, seed=0), values), norm_reward=False)

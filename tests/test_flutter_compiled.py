@@ -11,10 +11,10 @@ import pytest
 import scipy.linalg
 
 import flutter_gym as fg
-from flutter_gym.analysis import _flutter_numba as nb
 from flutter_gym.analysis import equilibria, flutter_boundary
 from flutter_gym.analysis.equilibria import _starts, _Static
 from flutter_gym.analysis.flutter import _LamModel, _random_starts
+from flutter_gym.kernels import flutter as nb
 
 PI = math.pi
 BASE = fg.PanelParams(rx=-3 * PI**2)

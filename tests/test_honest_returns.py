@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from flutter_gym.evaluation.train import train  # noqa: E402
+from flutter_gym.training.train import train  # noqa: E402
 
 YML = """
 PanelFlutterPullUp-v0:
@@ -21,7 +21,7 @@ PanelFlutterPullUp-v0:
     coast_window: 2.0
     required_turn: 0.01
   env_wrapper:
-    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+    - flutter_gym.training.wrappers.SmallCycleBonusWrapper:
         bonus: 1000.0
         per_step: 50.0
         window: 0.5

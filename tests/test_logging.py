@@ -16,7 +16,7 @@ PRINTING = ("cli/", "benchmarks/", "paper/")
 def test_the_cli_shows_library_messages_on_stderr(capsys):
     configure_logging()
     configure_logging()  # idempotent: one handler
-    logging.getLogger("flutter_gym.evaluation.train").info("train: algo=ppo")
+    logging.getLogger("flutter_gym.training.train").info("train: algo=ppo")
     logging.getLogger("flutter_gym.evaluation.harness").debug("not shown")
     out = capsys.readouterr()
     assert out.err == "flutter-gym train: algo=ppo\n" and out.out == ""

@@ -69,7 +69,7 @@ def test_source_checkout_defaults(monkeypatch, tmp_path):
     monkeypatch.setattr(paths, "package_dir", lambda: pkg)
     assert paths.source_checkout() == pkg.parent
     assert paths.default_ship_dir() == pkg / "data" / "policies"
-    assert paths.paper_report_dir() == pkg.parent / "scripts" / "paper"
+    assert paths.paper_report_dir() == pkg.parent / "docs" / "paper"
 
 
 def test_no_other_module_locates_files_from_its_own_location():
@@ -85,7 +85,7 @@ def test_no_other_module_locates_files_from_its_own_location():
 
 
 def test_train_refuses_to_ship_into_an_installed_package_before_training(monkeypatch, tmp_path):
-    from flutter_gym.evaluation import train as train_mod
+    from flutter_gym.training import train as train_mod
 
     pytest.importorskip("stable_baselines3")
     monkeypatch.setattr(paths, "source_checkout", lambda: None)
@@ -96,7 +96,7 @@ def test_train_refuses_to_ship_into_an_installed_package_before_training(monkeyp
 
 
 def test_ship_policy_writes_where_it_is_told(tmp_path):
-    from flutter_gym.evaluation.train import ship_policy
+    from flutter_gym.training.train import ship_policy
 
     run = tmp_path / "run"
     run.mkdir()

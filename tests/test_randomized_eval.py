@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import flutter_gym as fg  # noqa: F401  (registers the envs)
+from flutter_gym.controllers.mpc import NominalMPC
+from flutter_gym.controllers.scripted import ScriptedPolicy
 from flutter_gym.envs.randomized import parse_randomized
-from flutter_gym.evaluation.mpc import NominalMPC
 from flutter_gym.evaluation.randomized import (
     CLASSES,
     ScriptedController,
@@ -17,7 +18,6 @@ from flutter_gym.evaluation.randomized import (
     run_randomized,
     summarize_randomized,
 )
-from flutter_gym.evaluation.scripted import ScriptedPolicy
 
 RID = "PanelFlutterPullUpRandomized-v0"
 SHORT = dict(maneuver_window=2.0, coast_window=1.0, transient=5.0)

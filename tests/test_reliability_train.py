@@ -19,7 +19,7 @@ import yaml
 pytestmark = pytest.mark.skipif(importlib.util.find_spec("stable_baselines3") is None, reason="needs the train extra")
 
 def _small_yml(tmp_path: Path) -> Path:
-    from flutter_gym.evaluation.train import hyperparams_path
+    from flutter_gym.training.train import hyperparams_path
 
     hp = yaml.safe_load(hyperparams_path(None, "ppo").read_text())
     block = hp["PanelFlutterPullUp-v0"]
@@ -34,7 +34,7 @@ def _sha(path: Path) -> str:
 
 
 def test_ship_name_is_checked_before_training(tmp_path):
-    from flutter_gym.evaluation.train import train
+    from flutter_gym.training.train import train
 
     with pytest.raises(ValueError, match="--ship name"):
         train("ppo", hyperparams=_small_yml(tmp_path), out=tmp_path / "run", timesteps=8, ship="../evil")
@@ -43,7 +43,7 @@ def test_ship_name_is_checked_before_training(tmp_path):
 
 @pytest.mark.slow
 def test_interrupt_then_resume_keeps_everything(tmp_path):
-    from flutter_gym.evaluation.train import _checkpoints, train
+    from flutter_gym.training.train import _checkpoints, train
 
     out = tmp_path / "run"
     kw = dict(hyperparams=_small_yml(tmp_path), out=out, seed=1, eval_freq=128, eval_episodes=2,

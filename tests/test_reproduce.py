@@ -1,4 +1,4 @@
-"""The paper reproduction (flutter_gym/paper; committed results in scripts/paper): REPORT.md is
+"""The paper reproduction (flutter_gym/paper; committed results in docs/paper): REPORT.md is
 rendered from results.json, the numbers of results.json are what the package computes now
 (cheap parts recomputed here), and a run writes only where it is told."""
 
@@ -16,11 +16,11 @@ import pytest
 
 import flutter_gym as fg
 
-PAPER = Path(__file__).resolve().parent.parent / "scripts" / "paper"
+PAPER = Path(__file__).resolve().parent.parent / "docs" / "paper"
 RESULTS = PAPER / "results.json"
 PI = math.pi
 
-pytestmark = pytest.mark.skipif(not RESULTS.exists(), reason="scripts/paper/results.json not generated")
+pytestmark = pytest.mark.skipif(not RESULTS.exists(), reason="docs/paper/results.json not generated")
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,7 @@ equilibrium exists (``docs/model.md``), all other parameters fixed. It never sim
 The ``lam``-dependence is exactly linear in ``G``, ``gamma``, ``v`` and ``sqrt`` in
 ``delta``; the pieces are taken from :func:`flutter_gym.params.coefficients` at ``lam = 0``
 and ``lam = 1`` (so the model is still written down in one place). The loops of steps 1-3
-are compiled (:mod:`flutter_gym.analysis._flutter_numba`); they follow the numpy/scipy
+are compiled (:mod:`flutter_gym.kernels.flutter`); they follow the numpy/scipy
 definitions operation by operation, so the boundary is that of the uncompiled algorithm to
 rounding.
 
@@ -42,9 +42,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.optimize
 
+from ..kernels import flutter as _nb
 from ..params import PanelParams, coefficients
 from ..validation import positive
-from . import _flutter_numba as _nb
 from .equilibria import (
     DEDUP_TOL,
     RESIDUAL_TOL,
@@ -118,7 +118,7 @@ class _LamModel:
 
 
 # --------------------------------------------------------------------------------------
-# Pseudo-arclength continuation in y = (a, lam / _LAM_SCALE) (compiled: _flutter_numba)
+# Pseudo-arclength continuation in y = (a, lam / _LAM_SCALE) (compiled: kernels.flutter)
 # --------------------------------------------------------------------------------------
 
 
@@ -197,7 +197,7 @@ def _random_starts(n: int, count: int, seed: int) -> tuple[np.ndarray, np.ndarra
 def _stable_many(model: _LamModel, lams: list[float], first: bool = False) -> list[list[np.ndarray]]:
     """The stable equilibria at each ``lam``: all starts of :func:`equilibria` (plus
     ``_EXTRA_STARTS`` random ones) solved by the compiled damped Newton, held to the same
-    residual test, deduplicated, and kept if stable (``_flutter_numba.stable_equilibria``).
+    residual test, deduplicated, and kept if stable (``kernels.flutter.stable_equilibria``).
     With ``first``, the ``lam`` after the first one with a stable equilibrium are not
     searched (their lists are empty)."""
     n = model.p.size

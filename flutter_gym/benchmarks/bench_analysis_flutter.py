@@ -9,7 +9,7 @@ equilibrium searches (the starts of :func:`equilibria`), tracks the stable branc
 continuation and root-finds on the largest real part of its eigenvalues (Brent's method),
 all compiled.
 
-Run ``python scripts/bench_analysis_flutter.py [--quick]``; ``scripts/bench.py`` calls
+Run ``flutter-gym bench [--quick]``; ``scripts/bench.py`` calls
 :func:`run`.
 """
 

@@ -14,7 +14,7 @@ points and extrapolated linearly to the whole map (printed as such).
 Peak memory: ``tracemalloc`` peak of Python-side allocations during the map, and the
 ``ru_maxrss`` of this process and of its worker processes (``resource.getrusage``).
 
-Run ``python scripts/bench_analysis_sweeps.py [--quick]``; ``scripts/bench.py`` calls
+Run ``flutter-gym bench [--quick]``; ``scripts/bench.py`` calls
 :func:`run`.
 """
 

@@ -8,7 +8,7 @@ Prints, at the default control interval (0.1 tau = 100 RK4 steps of 1e-3):
   * the SB3 adapter (make_sb3_vec_env) in env-steps/s.
 Timings are the best of several repeats (the machine is shared).
 
-    python scripts/bench_env.py [--quick]
+    flutter-gym bench [--quick]
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ Prints:
     transient), target >= 10x.
 Timings are the best of several repeats (the machine is shared).
 
-    python scripts/bench_randomized.py [--quick]
+    flutter-gym bench [--quick]
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ gymnasium's ``RecordVideo`` over one 300-step episode, mp4 encoding included.
 Frame times are the median, best and 90th percentile of single frames' wall time, and
 their mean CPU time (on a shared machine the wall time includes waiting for a core).
 
-    python scripts/bench_render.py [--quick]
+    flutter-gym bench [--quick]
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ from typing import Any
 from ..envs.registration import ENV_ID
 from ..evaluation.episodes import CHAOS_THRESHOLD, LEVEL_TIME, SMALL_LCO_THRESHOLD
 from ..evaluation.fatigue import DEFAULT_SN, stress_per_unit_w
+from ..evaluation.grid_search import load_best
 from ..evaluation.harness import evaluate, format_table, overlapping_seed_ranges
 from ..evaluation.learned import load_learned, load_manifest
 from ..evaluation.plots import save_evaluation_plots
@@ -22,7 +23,6 @@ from ..evaluation.randomized import (
 )
 from ..evaluation.randomized_plots import save_randomized_plots
 from ..evaluation.robustness import robustness_rows, save_robustness_plot
-from ..evaluation.scripted import load_best
 from ..paths import HELDOUT_SEED_BASE, RUNS_DIR
 
 __all__ = ["add_parser", "run"]

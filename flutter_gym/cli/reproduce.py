@@ -1,7 +1,7 @@
 """``flutter-gym reproduce``: the paper's Figs. 2-10 through :mod:`flutter_gym.paper.reproduce`.
 
 The run writes its PNGs, ``results.json`` and ``REPORT.md`` into ``--out`` (default
-``./out/paper``); ``--update-report`` rewrites the committed ``scripts/paper/`` of a source
+``./out/paper``); ``--update-report`` rewrites the committed ``docs/paper/`` of a source
 checkout instead. It runs in a child process (the run uses a process pool of its own); with
 ``--json`` the child's log goes to stderr and stdout carries one JSON document.
 """

@@ -1,5 +1,5 @@
 """``flutter-gym train``: an SB3 agent on the batched VecEnv of ``PanelFlutterPullUp-v0``
-(:mod:`flutter_gym.evaluation.train`)."""
+(:mod:`flutter_gym.training.train`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import json
 import signal
 import sys
 
-from ..evaluation.train import ALGOS, train
+from ..training.train import ALGOS, train
 
 __all__ = ["add_parser", "run"]
 

@@ -3,9 +3,9 @@
 A context is the triple ``(lam, rx_over_pi2, pressure)``: dynamic pressure, in-plane load
 in units of pi^2 and static pressure differential. Each feature is drawn independently and
 uniformly from its bounds (CARL-style context features with defaults and bounds); the
-default box is chosen from the response-class map of ``scripts/context_map.py``, where
+default box is chosen from the response-class map of ``experiments/randomized/context_map.py``, where
 level flight from a random state reaches a fixed point, the small limit cycle, the large
-limit cycle and chaos each in at least 10 % of the draws (``docs/randomized.md``).
+limit cycle and chaos each in at least 10 % of the draws (``experiments/randomized/README.md``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Scripted pull-ups, the evaluation harness and SB3 training for ``PanelFlutterPullUp-v0``
-(``flutter-gym evaluate`` / ``flutter-gym train``; see ``agents/README.md``)."""
+"""Flying policies on the tasks and scoring them (``flutter-gym evaluate``): episodes and
+their metrics, the grid search of the scripted families, the harness, robustness sweeps and
+their plots."""
 
 from __future__ import annotations

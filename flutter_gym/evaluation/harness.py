@@ -1,7 +1,7 @@
 """The whole evaluation behind ``flutter-gym evaluate``: every policy on the same held-out episodes.
 
-Scripted family best members (:mod:`~flutter_gym.evaluation.scripted`), optionally the
-hand-designed closed-loop demonstrator (:mod:`~flutter_gym.evaluation.expert`), and the shipped
+Scripted family best members (:mod:`~flutter_gym.controllers.scripted`), optionally the
+hand-designed closed-loop demonstrator (:mod:`~flutter_gym.controllers.phase_timed`), and the shipped
 or named learned policies (:mod:`~flutter_gym.evaluation.learned`) fly the same episodes with
 :func:`~flutter_gym.evaluation.episodes.run_episodes`; one row of metrics per policy.
 """
@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 from typing import Any
 
+from ..controllers.phase_timed import PhaseTimedPullUp
+from ..controllers.scripted import ScriptedPolicy
 from ..envs.panel_env import parse_config
 from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE
 from ..validation import integer
@@ -23,9 +25,8 @@ from .episodes import (
     small_lco_amplitude,
     summarize,
 )
-from .expert import PhaseTimedPullUp
+from .grid_search import evaluate_scripted_batch, load_best
 from .learned import LearnedPolicy, load_learned, load_manifest, policy_env_kwargs
-from .scripted import ScriptedPolicy, evaluate_scripted_batch, load_best
 
 __all__ = [
     "CHAOS_THRESHOLD",
@@ -53,7 +54,7 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
              ) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
     """Rows of the table and the per-policy episode batches (scripted first, with
     ``expert=True`` the hand-designed closed-loop demonstrator of
-    :mod:`~flutter_gym.evaluation.expert`, then learned)."""
+    :mod:`~flutter_gym.controllers.phase_timed`, then learned)."""
     episodes = integer("evaluate: episodes", episodes, minimum=1)
     seed = integer("evaluate: seed", seed, minimum=0)
     task = dict(env_kwargs or {})

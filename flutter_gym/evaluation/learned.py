@@ -19,8 +19,8 @@ import numpy as np
 
 from ..params import PanelParams
 from ..paths import policies_dir
+from ..validation import check_action_values
 from .episodes import ActionFn
-from .wrappers import check_action_values
 
 __all__ = ["SB3_ALGOS", "SB3_CONTRIB_ALGOS", "LearnedPolicy", "PolicyActions", "load_learned", "load_manifest",
            "load_run_model", "policy_env_kwargs"]

@@ -28,6 +28,9 @@ from scipy.stats import trim_mean
 
 from ..analysis._common import pack_inputs, run_stats
 from ..analysis.lyapunov import run_tangent
+from ..controllers.mpc import NominalMPC
+from ..controllers.phase_timed import PhaseTimedPullUp
+from ..controllers.scripted import FAMILIES, ScriptedPolicy, family_grid
 from ..envs.panel_env import parse_config
 from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
@@ -35,11 +38,8 @@ from ..maneuvers import ScheduledPullUp
 from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE, scripted_randomized_file
 from ..validation import integer
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
-from .expert import PhaseTimedPullUp
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .learned import LearnedPolicy
-from .mpc import NominalMPC
-from .scripted import FAMILIES, ScriptedPolicy, family_grid
 
 __all__ = [
     "CLASSES",
@@ -372,7 +372,8 @@ def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPol
     """The best member of every family from the randomized grid search (run ``run``)."""
     path = Path(path) if path is not None else scripted_randomized_file()
     if not path.is_file():
-        raise ValueError(f"evaluate: {str(path)!r} does not exist; run `python agents/grid_search_randomized.py`")
+        raise ValueError(f"evaluate: {str(path)!r} does not exist; run "
+                         "`python experiments/scripted_grid/grid_search_randomized.py`")
     data = json.loads(path.read_text())
     return [ScriptedPolicy.from_dict(data[f][run]["best"]) for f in FAMILIES if f in data and len(data[f]) > run]
 

@@ -14,7 +14,7 @@
 - ``jacobian``: the analytic state Jacobian ``d x'/d x`` (2N x 2N); ``rhs``: x' (loop form).
 
 The static problem (equilibria, the flutter boundary's tracking) is compiled in
-:mod:`flutter_gym.analysis._flutter_numba`.
+:mod:`flutter_gym.kernels.flutter`.
 """
 
 from __future__ import annotations

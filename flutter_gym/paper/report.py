@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..paths import source_checkout
+from .continuation import render_section
 
 LAM_C_ORDER = ["P0_n1", "P0_n3", "P30_n3", "P60_n3", "P60_n1", "P60_n2", "Rx1.5_n1", "Rx1.5_n2", "Rx1.5_n3"]
 
@@ -372,15 +372,12 @@ decides the outcome (Fig. 10c), as the paper expected near basin boundaries.
 - Basin maps are 2-D slices of a 12-D state space; the projection of 12-D states onto a slice (the
   end-of-pull-up figure) is indicative only, as its agreement figure shows.
 """
-    return s + _appended_sections()
+    return s + _appended_sections(res)
 
 
-def _appended_sections() -> str:
-    """Sections rendered by other scripts, appended to the report of a source checkout:
-    ``scripts/paper/continuation_section.md`` (written by ``scripts/paper/continuation.py``)."""
-    root = source_checkout()
-    extra = None if root is None else root / "scripts" / "paper" / "continuation_section.md"
-    return extra.read_text() if extra is not None and extra.is_file() else ""
+def _appended_sections(res: dict) -> str:
+    """The continuation section, when ``res`` holds its numbers."""
+    return render_section(res["continuation"]) if "continuation" in res else ""
 
 
 def r4_lle(res: dict) -> float:

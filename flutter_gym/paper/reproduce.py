@@ -2,13 +2,13 @@
 
 Writes ``figNN*.png``, ``results.json`` (every number of the report) and ``REPORT.md``
 (rendered from it by :mod:`flutter_gym.paper.report`) into ``--out`` (default
-``./out/paper``); ``--update-report`` writes into the committed ``scripts/paper/`` of a
+``./out/paper``); ``--update-report`` writes into the committed ``docs/paper/`` of a
 source checkout instead.
 
     flutter-gym reproduce                        # everything (prints its total time)
     flutter-gym reproduce --figure 5             # one figure (merged into the out dir's results.json)
     flutter-gym reproduce --figure beyond        # the class map and the basin maps
-    flutter-gym reproduce --update-report        # rewrite scripts/paper/ (source checkout)
+    flutter-gym reproduce --update-report        # rewrite docs/paper/ (source checkout)
     python -m flutter_gym.paper.reproduce ...    # the same, without the CLI
 
 Windows (dimensionless tau, RK4 dt = 1e-3, the paper's x0 a_1' = 1 unless stated):
@@ -51,7 +51,7 @@ from flutter_gym.analysis import (
     power_spectrum,
 )
 from flutter_gym.analysis.classify import KINDS
-from flutter_gym.paper import add_arguments, output_dir, report
+from flutter_gym.paper import add_arguments, continuation, output_dir, report
 from flutter_gym.paths import PAPER_OUT_DIR
 from flutter_gym.simulate import default_initial_state
 
@@ -724,8 +724,13 @@ def beyond(res: dict) -> None:
 
 # ------------------------------------------------------------------------------------------
 
+def continuation_step(res: dict) -> None:
+    """Periodic orbits and their continuation (:mod:`flutter_gym.paper.continuation`)."""
+    continuation.run(res.setdefault("continuation", {}), OUT)
+
+
 STEPS = {"2": fig2, "3": fig3, "4": fig4, "5": fig5, "6": fig6, "7": fig7, "8": fig8, "9": fig9, "10": fig10,
-         "beyond": beyond}
+         "beyond": beyond, "continuation": continuation_step}
 
 
 def _jsonable(x):

@@ -7,7 +7,7 @@ PanelFlutterPullUp-v0:
   # level flight with |w/h| < 0.5 over the last 1 tau (on the small cycle), +30 at the end of
   # such an episode; the evaluation task is the unchanged default env
   env_wrapper:
-    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+    - flutter_gym.training.wrappers.SmallCycleBonusWrapper:
         bonus: 30.0
         per_step: 0.5
         window: 1.0

@@ -1,4 +1,4 @@
-# flutter-gym train only (action_values is not an RL Zoo key); run 11 of agents/README.md:
+# flutter-gym train only (action_values is not an RL Zoo key); run 11 of docs/training.md:
 #   flutter-gym train --algo ppo --seed 0 --hyperparams ppo_discrete
 # ppo.yml (small-cycle shaping) with the categorical head of ppo_expert.yml and no demonstrator:
 # does pure RL find the phase timing once the commands are exact?
@@ -7,7 +7,7 @@ PanelFlutterPullUp-v0:
   n_timesteps: !!float 1.5e6
   action_values: [-1.0, -0.6]      # n = 1 and n = 2 with the default bounds [1, 6]
   env_wrapper:
-    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+    - flutter_gym.training.wrappers.SmallCycleBonusWrapper:
         bonus: 30.0
         per_step: 0.5
         window: 1.0

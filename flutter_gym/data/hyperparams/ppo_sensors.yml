@@ -1,4 +1,4 @@
-# RL Zoo format; run 9 of agents/README.md: ppo.yml with the sensor-only observation.
+# RL Zoo format; run 9 of docs/training.md: ppo.yml with the sensor-only observation.
 # One episode = 300 control steps (20 tau maneuver + 10 tau coast, 0.1 tau each).
 PanelFlutterPullUp-v0:
   n_envs: 32
@@ -9,7 +9,7 @@ PanelFlutterPullUp-v0:
   # level flight with |w/h| < 0.5 over the last 1 tau (on the small cycle), +30 at the end of
   # such an episode; the evaluation task is the unchanged default env
   env_wrapper:
-    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+    - flutter_gym.training.wrappers.SmallCycleBonusWrapper:
         bonus: 30.0
         per_step: 0.5
         window: 1.0

@@ -4,7 +4,7 @@ PanelFlutterPullUp-v0:
   n_timesteps: !!float 3e5
   # same training-time shaping as ppo.yml (flutter_gym/evaluation/wrappers.py)
   env_wrapper:
-    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+    - flutter_gym.training.wrappers.SmallCycleBonusWrapper:
         bonus: 30.0
         per_step: 0.5
         window: 1.0

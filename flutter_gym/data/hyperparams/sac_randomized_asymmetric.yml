@@ -4,7 +4,7 @@
 # decisions), the last 8 decisions' observations stacked (memory: the offset of a limit
 # cycle, which shows the hidden pressure load, needs more than one snapshot).
 # Asymmetric actor-critic: context_in_obs appends the flight condition for the critics only;
-# the actor (flutter_gym.evaluation.asymmetric, frames=8) never sees it in any frame, so the
+# the actor (flutter_gym.training.policies, frames=8) never sees it in any frame, so the
 # policy that acts reads the noisy sensors alone. No shaping, no demonstrator.
 PanelFlutterPullUpRandomized-v0:
   env_kwargs:

@@ -1,0 +1,86 @@
+"""Robustness of learned runs and the grid-searched constants on the randomized task or a variant:
+IQM and mean task return, turn met, against a relative perturbation of ``lam`` (the env's
+``lam_scale``) and against the sensor noise level (``sensor_noise``), on the same held-out
+episodes.
+
+Each run directory (``flutter-gym train`` output) flies its ``best_model.zip`` (the model the
+EvalCallback chose on the validation episodes); the scripted rows are the constant family's
+grid-search results of ``--scripted``.
+
+    python experiments/randomized/randomized_variant_robustness.py --runs runs/sac_s0,runs/sac_s1   # the task itself
+    python experiments/randomized/randomized_variant_robustness.py \
+        --task '{"lam_range": [140, 230], "rx_over_pi2_range": [-3.6, -1.5], "pressure_range": [0, 40]}' \
+        --scripted experiments/randomized/results/randomized_pressurebox_scripted.json
+        --runs runs/asym_s0,runs/asym_s1,runs/asym_s2 [--episodes 64] [--out F.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from flutter_gym.controllers.scripted import ScriptedPolicy
+from flutter_gym.envs.randomized import parse_randomized
+from flutter_gym.evaluation.learned import load_run_model
+from flutter_gym.evaluation.randomized import (
+    LearnedController,
+    ScriptedController,
+    iqm,
+    policy_task_kwargs,
+    run_randomized,
+)
+from flutter_gym.evaluation.robustness import LAM_SCALES, NOISE_LEVELS
+from flutter_gym.paths import HELDOUT_SEED_BASE, scripted_randomized_file
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a variant, as JSON")
+    ap.add_argument("--scripted", default=str(scripted_randomized_file()),
+                    help="grid-search JSON of the task (default the packaged one) or of the variant")
+    ap.add_argument("--runs", required=True, help="comma-separated run directories")
+    ap.add_argument("--episodes", type=int, default=64)
+    ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
+    ap.add_argument("--out", default=None)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    task = dict(args.task)
+    _, cfg = parse_randomized(task)
+    seeds = [args.seed + i for i in range(args.episodes)]
+    searched = json.loads(Path(args.scripted).read_text())
+    constants = [ScriptedPolicy.from_dict(res["best"]) for res in searched["constant"]]
+    pols = []
+    for d in args.runs.split(","):
+        vn = Path(d) / "best_vecnormalize.pkl"
+        pols.append(load_run_model(d, Path(d) / "best_model.zip", vn if vn.is_file() else None))
+    rows = []
+    for param, scales in (("lam", LAM_SCALES), ("noise", NOISE_LEVELS)):
+        for s in scales:
+            kw = {**task, ("lam_scale" if param == "lam" else "sensor_noise"): float(s)}
+            for kind, controllers in (("learned", [(p.name, LearnedController(p), policy_task_kwargs(kw, p))
+                                                   for p in pols]),
+                                      ("scripted", [(c.name, ScriptedController([c], len(seeds), cfg), kw)
+                                                    for c in constants])):
+                eps = [run_randomized(ctrl, seeds, env, classify=False) for _, ctrl, env in controllers]
+                r = np.stack([e.returns for e in eps])
+                turn = np.mean([np.mean((e.turn_progress >= 1.0) & ~e.terminated) for e in eps])
+                row = {"kind": kind, "param": param, "scale": float(s), "runs": [n for n, _, _ in controllers],
+                       "iqm": float(np.mean([iqm(x) for x in r])), "mean_return": float(r.mean()),
+                       "turn_met_fraction": float(turn)}
+                rows.append(row)
+                print(f"{param:5s} {s:6g}  {kind:8s} IQM {row['iqm']:6.1f}  mean {row['mean_return']:6.1f}  "
+                      f"turn met {row['turn_met_fraction']:.2f}", flush=True)
+    if args.out:
+        Path(args.out).write_text(json.dumps({"task": task, "episodes": args.episodes, "seeds": [seeds[0], seeds[-1]],
+                                              "rows": rows, "seconds": round(time.perf_counter() - t0, 1)},
+                                             indent=1) + "\n")
+        print(f"saved {args.out}")
+    print(f"({time.perf_counter() - t0:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,5 +1,0 @@
-"""Shim: the benchmark moved into the package (flutter_gym/benchmarks/bench.py); this keeps the old command."""
-
-import runpy
-
-runpy.run_module("flutter_gym.benchmarks.bench", run_name="__main__")
