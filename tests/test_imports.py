@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parents[1] / "flutter_gym"
+from tests.helpers import PACKAGE
 
 #: Top-level packages that may be imported inside a function: optional extras (train, dask,
 #: fatigue, video) and matplotlib, whose import costs about a second and which the physics,

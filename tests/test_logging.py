@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import logging
 import re
-from pathlib import Path
 
 from flutter_gym.cli import configure_logging
+from tests.helpers import PACKAGE
 
-PACKAGE = Path(__file__).resolve().parents[1] / "flutter_gym"
 #: Front ends that print: the CLI, the benchmark tables, the paper run (a ``python -m`` script).
 PRINTING = ("cli/", "benchmarks/", "paper/")
 

@@ -176,3 +176,10 @@ def test_pack_checks_the_structure_the_kernels_are_generated_for():
                 dataclasses.replace(c, v=np.ones(5))):
         with pytest.raises(ValueError, match="G = lam A \\+ diag and p_r = v_r = 0 for even r"):
             kernels.pack(bad)
+
+
+def test_mach_beyond_range_is_a_value_error():
+    with pytest.raises(ValueError, match=r"PanelParams.mach must be > 1 and <= 1e100"):
+        fg.PanelParams(mach=1e300)
+    p = fg.PanelParams(mach=1e100)
+    assert math.isfinite(p.beta) and math.isfinite(p.damping_factor)

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+import flutter_gym as fg
+from flutter_gym.analysis import lyapunov_exponent
 from flutter_gym.validation import finite, flag, integer, positive, real
+from tests.helpers import PACKAGE
 
-PACKAGE = Path(__file__).resolve().parents[1] / "flutter_gym"
 #: Files being rewritten on other branches (remove once those are merged).
 NOT_YET = {"analysis/flutter.py"}
 
@@ -75,3 +77,11 @@ def test_no_hand_rolled_int_checks_outside_validation():
             continue
         found += [f"{rel}:{i}" for i, line in enumerate(path.read_text().splitlines(), 1) if pattern.search(line)]
     assert not found, "use flutter_gym.validation (integer, real, finite, positive, flag): " + ", ".join(found)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_analysis_t_start_must_be_finite(bad):
+    with pytest.raises(ValueError, match="t_start must be a finite number"):
+        lyapunov_exponent(fg.PanelParams(), t_transient=1.0, t_measure=1.0, t_start=bad)
+    with pytest.raises(ValueError, match="t_start must be a finite number"):
+        fg.classify(fg.PanelParams(), t_start=bad)

@@ -307,7 +307,7 @@ classifier's section `a_1' = 0` (upward) {sec['crossings_per_period']} times per
 {sec['mean_spacing']:.4f} tau; the closest two {sec['closest_pair']:.3g} apart in the state). The classifier
 (section 2: "8 orbits, period 2.221") clusters the crossings on `(w, a)` with a tolerance relative to the range
 and multiplies the cluster count by the mean spacing, so its period is not the orbit's: the shooting period is
-the one after which the simulation returns (checked in tests/test_continuation.py).
+the one after which the simulation returns (checked in tests/analysis/test_continuation.py).
 Going down in lam the orbit period-doubles again and again: {casc} (each doubled orbit found by simulating just
 past the doubling and shooting with twice the period, then continued). The ratios of successive intervals are
 {ratio_text}, approaching Feigenbaum's 4.669: a period-doubling cascade, which accumulates near lam = 148.74.
