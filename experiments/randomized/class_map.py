@@ -16,12 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..maneuvers import ConstantPullUp
-from ..params import PanelParams
-from ..validation import integer
-from ._common import pack_inputs, run_stats
-from .classify import classify_arrays
-from .lyapunov import run_tangent
+from flutter_gym.analysis._common import pack_inputs, run_stats
+from flutter_gym.analysis.classify import classify_arrays
+from flutter_gym.analysis.lyapunov import run_tangent
+from flutter_gym.maneuvers import ConstantPullUp
+from flutter_gym.params import PanelParams
+from flutter_gym.validation import integer
 
 __all__ = ["MAP_CLASSES", "ClassMapResult", "response_class_map"]
 
