@@ -46,7 +46,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
     p.add_argument("--expert", action="store_true",
                    help="also fly the hand-designed closed-loop demonstrator that ppo_phase_timed was "
-                        "cloned from (flutter_gym/evaluation/expert.py; kind 'scripted', family 'phase_timed')")
+                        "cloned from (flutter_gym/controllers/phase_timed.py; kind 'scripted', family 'phase_timed')")
     p.add_argument("--level-time", type=float, default=LEVEL_TIME,
                    help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
     p.add_argument("--plots", type=str, default=str(RUNS_DIR / "evaluate"),

@@ -56,48 +56,92 @@ class PanelFlutterPullUpEnv(gym.Env):
     """A supersonic panel fluttering on an airplane that must fly a pull-up.
 
     ## Description
-    Sipcic & Morino (1991), Eq. 20 (``docs/model.md``): a simply supported 2-D panel in
-    supersonic flow (6 Galerkin modes, piston theory, von Karman tension) whose airplane
-    flies a pull-up of load factor ``n(tau)``. At the default flight condition (``lam = 150,
-    Rx = -3 pi^2, P = 0``) level flight has two coexisting limit cycles: a large snap-through
-    cycle (max ``|w/h|`` = 0.641 at ``z/a = 0.75``) and a small one (0.365). The episode
-    starts on the large cycle at a random phase. Within the maneuver window the agent must
-    deliver the turn ``J = int (n - 1) dtau >= required_turn``; then it flies level for the
-    coast window. Whether the pull-up leaves the panel on the small cycle depends on the
-    phase of the oscillation when the load changes, which a closed-loop policy observes.
+    Sipcic & Morino (1991), Eq. 20 (equations: ``docs/model.md``): a simply supported 2-D
+    panel in supersonic flow (6 Galerkin modes, piston theory, von Karman tension) whose
+    airplane flies a pull-up of load factor ``n(tau)``. At the default flight condition
+    (``lam = 150, Rx = -3 pi^2, P = 0``) level flight has two coexisting limit cycles: a
+    large snap-through cycle (max ``|w/h|`` = 0.641 at ``z/a = 0.75``) and a small one
+    (0.365). The episode starts on the large cycle at a random phase. Within the maneuver
+    window (20 tau) the agent must deliver the turn ``J = int (n - 1) dtau >= J_req = 10``;
+    then it flies level for the coast window (10 tau). Whether the pull-up leaves the panel
+    on the small cycle depends on the phase of the oscillation when the load changes.
+    One control step is ``0.1 tau`` (100 RK4 steps of ``dt = 1e-3``).
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: ``n_cmd = n_min + (a + 1)/2 (n_max - n_min)`` (default
-    ``[1, 6]``), followed at the g-onset limit ``onset_rate_limit`` (15 g/s). Out-of-box
-    actions are clipped; NaN/inf or a shape other than ``(1,)`` raise ``ValueError``.
+    ``[1, 6]``), followed at the g-onset limit ``onset_rate_limit`` (15 g/s, 0.365 per tau):
+    ``n(tau)`` is piecewise linear and enters Eq. 20 at every RK4 stage. In the coast window
+    the command is ``n = 1`` whatever the action. Out-of-box actions are clipped; NaN/inf or
+    a shape other than ``(1,)`` raise ``ValueError``.
 
     ## Observation Space
-    ``observation="full"``: the modal amplitudes and rates (scaled), the load factor, the
-    turn progress ``J/J_req`` and the time left in the window and the episode.
-    ``observation="sensors"``: ``w/h`` and ``(w/h)'/10`` at ``sensor_points`` in place of
-    the modal state. Indices and scalings: ``docs/model.md``.
+    ``Box(float32)`` of ``2N + 4`` components (16 for 6 modes), clipped to finite bounds.
+    ``observation="full"`` (default):
+
+    | index | component | scaling |
+    |---|---|---|
+    | ``0..N-1`` | modal amplitudes ``a_r`` | ``a_r r^2 / 0.5`` |
+    | ``N..2N-1`` | modal rates ``a_r'`` | ``a_r' r^2 / 10`` |
+    | ``2N`` | load factor ``n`` | ``2 (n - n_min)/(n_max - n_min) - 1`` |
+    | ``2N+1`` | turn progress ``J/J_req`` | as is |
+    | ``2N+2`` | maneuver window left | fraction of the window |
+    | ``2N+3`` | episode left | fraction of the episode |
+
+    ``observation="sensors"``: the first ``2N`` components are ``w/h`` and ``(w/h)'/10`` at
+    ``sensor_points`` (default ``z/a = 0.25, 0.5, 0.75``) instead of the modal state.
 
     ## Rewards
-    ``deflection + chaos + effort + turn + termination`` (:func:`flutter_gym.envs.rewards.reward_terms`;
-    the terms are in ``info["reward_terms"]`` and sum to the reward).
+    Per control step, ``deflection + chaos + effort + turn + termination``
+    (:func:`flutter_gym.envs.rewards.reward_terms`; the terms are in ``info["reward_terms"]``
+    and sum to the reward):
+
+    - ``deflection = -w_deflection * mean over the step of (w/h)^2`` (a fatigue proxy; ``w/h``
+      at the sensor ``z/a = 0.75``);
+    - ``chaos = -w_chaos * max(lambda_hat, 0)``, ``lambda_hat`` the online finite-time largest
+      Lyapunov exponent (a shadow trajectory at distance ``1e-8``, renormalised every step,
+      its growth rate averaged with ``alpha = min(1, control_interval/chaos_window)``);
+    - ``effort = -w_effort * ((n_cmd,k - n_cmd,k-1)/(n_max - n_min))^2``;
+    - ``turn = -w_turn * max(1 - J/J_req, 0)``, once, at the end of the maneuver window (or
+      on termination inside it);
+    - ``termination = -w_termination`` when the episode terminates.
+
+    Defaults: ``w_deflection = 1, w_chaos = 0.1, w_effort = 0.1, w_turn = 50,
+    w_termination = 100``.
 
     ## Starting State
-    ``start``: ``"large_lco"`` (default), ``"small_lco"``, ``"random"`` or ``"paper"``;
-    ``reset(options={"start": ...})`` or ``{"x0": state}``.
+    ``start="large_lco"`` (default): on the large limit cycle at a phase drawn uniformly from
+    ``np_random`` (one exact period, computed per ``params``). ``"small_lco"``: the same on
+    the attractor reached from ``a_1' = 0.05``. ``"random"``: ``a_r ~ U(-0.5, 0.5)/r^2``,
+    ``a_r' ~ U(-10, 10)/r^2``. ``"paper"``: ``a_1' = 1``, the rest 0.
+    ``reset(options={"start": ...})`` or ``{"x0": state}``. Every episode starts at ``n = 1``.
 
     ## Episode End
-    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` or the state
-    diverges; truncated after ``maneuver_window + coast_window`` (default 300 steps of
-    0.1 tau).
+    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (2.5) or the state
+    diverges (then the reward is finite, the last finite state is returned, and
+    ``info["reason"]`` is ``"structural_limit"`` or ``"diverged"``); truncated by the env
+    itself after ``maneuver_window + coast_window`` (300 steps; ``"time_limit"``).
+    ``gym.make(..., max_episode_steps=k)`` ends an episode after ``k`` steps; a ``k`` beyond
+    the episode raises ``ValueError``.
 
     ## Arguments
-    All validated (``ValueError`` naming the value); the list and defaults:
-    ``docs/model.md``. Named scenarios: :data:`flutter_gym.envs.PRESETS` (``preset=...``).
+    Each validated (``ValueError`` naming the value): ``params`` (a ``PanelParams``, or a
+    dict of its fields replacing the default's, e.g. ``{"lam": 200}``), ``start``,
+    ``maneuver_window`` (20 tau), ``coast_window`` (10 tau), ``control_interval`` (0.1 tau),
+    ``dt`` (``1e-3``), ``n_min``/``n_max`` (1, 6), ``onset_rate_limit`` (15 g/s),
+    ``tau_seconds`` (None: the assumed 2.4 mm aluminium panel, 0.0243 s per tau),
+    ``required_turn`` (10), the five reward weights, ``chaos_window`` (5 tau),
+    ``structural_limit`` (2.5), ``observation`` (``"full"`` | ``"sensors"``),
+    ``sensor_points``, ``history`` (tau of deflection history drawn by ``render``),
+    ``render_mode`` (None | ``"rgb_array"`` | ``"human"``), ``preset`` (a name of
+    :data:`flutter_gym.envs.PRESETS`).
 
-    ## Snapshots and vector env
-    ``get_state()`` / ``set_state(s)``: everything that defines the future, restored bit for
-    bit. ``gym.make_vec(..., num_envs=K)``: the native vector env, lane i equal to a scalar
-    env reset with ``seed + i``.
+    ## Vectorized environment
+    ``gym.make_vec("PanelFlutterPullUp-v0", num_envs=K)``: the native vector env (NEXT_STEP
+    autoreset), the K panels in one call of the same compiled kernel, lane ``i`` equal to a
+    scalar env reset with ``seed + i`` bit for bit. ``flutter_gym.envs.make_sb3_vec_env``
+    wraps the same batch as a Stable-Baselines3 ``VecEnv``. ``get_state()`` /
+    ``set_state(s)``: a picklable snapshot of everything that defines the future, restored
+    bit for bit; ``copy.deepcopy`` and ``pickle`` work.
 
     ## Version History
     * v0: initial version.

@@ -195,19 +195,58 @@ class ContextLanes:
 
 
 class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
-    """``PanelFlutterPullUp-v0`` over randomized flight conditions (module docstring).
+    """The pull-up task over hidden, randomized flight conditions, observed through noisy sensors.
 
-    Keyword arguments: those of ``PanelFlutterPullUp-v0`` (``observation`` defaults to
-    ``"sensors"``; ``start`` is not allowed; ``params`` is the panel, whose ``lam``, ``rx``
-    and ``pressure`` are drawn) plus ``lam_range`` ([150, 230]), ``rx_over_pi2_range``
-    ([-4.2, -1.5]), ``pressure_range`` ([0, 25]): uniform bounds of the context, each a pair
-    of numbers (equal ends fix a feature); ``sensor_noise`` (0.02): standard deviation of the
-    Gaussian noise (truncated at 5 sigma) added to the sensor part of the observation, in its
-    units; ``context_in_obs`` (False): append the context, scaled to [-1, 1] over the box;
-    ``transient`` (30 tau): level flight before the episode; ``lam_scale`` (1): the flown lam
-    is the drawn one times this (model-error studies). ``reset(options={"context": [lam,
-    rx_over_pi2, pressure]})`` flies a given context (the draws are still made).
-    ``info["context"]`` holds the flown context.
+    ## Description
+    ``PanelFlutterPullUp-v0``'s task (its reward, windows, turn and termination unchanged) in
+    a flight condition drawn anew in every episode and hidden from the agent: the context
+    ``(lam, rx_over_pi2, pressure)``, each feature uniform within its bounds
+    (:mod:`flutter_gym.envs.context`). The default box gives level flight every response
+    class the panel has (fixed point, small or large limit cycle, chaos); how hard to pull
+    depends on the hidden condition, since a pull-up loads the panel like a static pressure.
+
+    ## Action Space
+    As ``PanelFlutterPullUp-v0``: ``Box(-1, 1, (1,), float32)``, the commanded load factor
+    ``n in [n_min, n_max]`` followed at the g-onset limit.
+
+    ## Observation Space
+    ``observation="sensors"`` by default: ``w/h`` and ``(w/h)'/10`` at ``sensor_points``
+    (``z/a = 0.25, 0.5, 0.75``) with Gaussian noise of standard deviation ``sensor_noise``
+    (0.02, observation units, truncated at 5 sigma), then the load factor, the turn progress
+    and the time left (``2N + 4`` components). ``context_in_obs=True`` appends the context,
+    scaled to ``[-1, 1]`` over the box (for privileged critics or studies).
+
+    ## Rewards
+    As ``PanelFlutterPullUp-v0`` (deflection, chaos, effort, turn, termination; the terms in
+    ``info["reward_terms"]``).
+
+    ## Starting State
+    At ``reset`` the env draws the context, then a random state (``a_r ~ U(-0.5, 0.5)/r^2``,
+    ``a_r' ~ U(-10, 10)/r^2``), and flies ``transient`` tau (30) of level flight through the
+    batched kernel: the episode starts on whatever attractor that context has.
+    ``reset(options={"context": [lam, rx_over_pi2, pressure]})`` flies a given context (the
+    draws are still made). ``info["context"]`` holds the flown context.
+
+    ## Episode End
+    As ``PanelFlutterPullUp-v0``: terminated at the structural limit or on divergence,
+    truncated after the maneuver and coast windows (300 steps).
+
+    ## Arguments
+    Those of ``PanelFlutterPullUp-v0`` (``observation`` defaults to ``"sensors"``; ``start``
+    is not allowed; ``params`` is the panel, whose ``lam``, ``rx`` and ``pressure`` are
+    drawn), plus ``lam_range`` ([150, 230]), ``rx_over_pi2_range`` ([-4.2, -1.5]),
+    ``pressure_range`` ([0, 25]): the context's bounds, each a pair of numbers (equal ends
+    fix a feature); ``sensor_noise`` (0.02); ``context_in_obs`` (False); ``transient``
+    (30 tau); ``lam_scale`` (1: the flown ``lam`` is the drawn one times this, for
+    model-error studies). Each validated (``ValueError`` naming the value).
+
+    ## Vectorized environment
+    ``gym.make_vec(..., num_envs=K)``: the native vector env, one coefficient row per lane in
+    the same compiled kernel; lane ``i`` equals a scalar env reset with ``seed + i``, context
+    included. ``flutter_gym.envs.make_sb3_vec_env(K, randomized=True)`` wraps it for SB3.
+
+    ## Version History
+    * v0: initial version.
     """
 
     _per_lane = True

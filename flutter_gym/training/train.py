@@ -72,7 +72,7 @@ ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID)
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
              "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
              # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
-             # a demonstrator to clone before PPO trains on (evaluation/imitation.py), and
+             # a demonstrator to clone before PPO trains on (training/imitation.py), and
              # a decision every `action_repeat` control steps
              "action_values", "expert", "behaviour_cloning", "action_repeat")
 #: Demonstrators that ``expert:`` in a hyperparameter file can name.

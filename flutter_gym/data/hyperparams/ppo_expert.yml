@@ -1,7 +1,7 @@
 # flutter-gym train only (the keys action_values / expert / behaviour_cloning are not RL Zoo's):
 #   flutter-gym train --algo ppo --seed 0 --hyperparams ppo_expert --ship ppo_phase_timed
 # PPO with a categorical head over two exact commands (level flight, n = 2), initialised by
-# behaviour cloning + DAgger of the phase-timing demonstrator (flutter_gym/evaluation/expert.py),
+# behaviour cloning + DAgger of the phase-timing demonstrator (flutter_gym/controllers/phase_timed.py),
 # then trained on by PPO on the default reward (no shaping). The evaluation task is the default env.
 PanelFlutterPullUp-v0:
   n_envs: 32

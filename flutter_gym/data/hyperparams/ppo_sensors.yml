@@ -5,7 +5,7 @@ PanelFlutterPullUp-v0:
   n_timesteps: !!float 1.5e6
   env_kwargs:
     observation: sensors
-  # training-time shaping (flutter_gym/evaluation/wrappers.py): +0.5 per control step in
+  # training-time shaping (flutter_gym/training/wrappers.py): +0.5 per control step in
   # level flight with |w/h| < 0.5 over the last 1 tau (on the small cycle), +30 at the end of
   # such an episode; the evaluation task is the unchanged default env
   env_wrapper:

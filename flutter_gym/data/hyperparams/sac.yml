@@ -2,7 +2,7 @@
 PanelFlutterPullUp-v0:
   n_envs: 8
   n_timesteps: !!float 3e5
-  # same training-time shaping as ppo.yml (flutter_gym/evaluation/wrappers.py)
+  # same training-time shaping as ppo.yml (flutter_gym/training/wrappers.py)
   env_wrapper:
     - flutter_gym.training.wrappers.SmallCycleBonusWrapper:
         bonus: 30.0
