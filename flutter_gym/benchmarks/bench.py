@@ -341,7 +341,13 @@ SECTIONS = {
     "env": "bench_env.py",
     "randomized": "bench_randomized.py",
     "render": "bench_render.py",
+    "continuation": "bench_continuation.py",
+    "subnormal": "bench_subnormal.py",
+    "threads": "bench_threads_under_load.py",
 }
+#: Sections run only when named (``--only``): they time other things than the claims' kernels
+#: or load the machine on purpose.
+OPT_IN = ("continuation", "subnormal", "threads")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -354,7 +360,7 @@ def main(argv: list[str] | None = None) -> int:
           f"python {sys.version.split()[0]}")
     t0 = time.perf_counter()
     for name, file in SECTIONS.items():
-        if args.only and name not in args.only:
+        if (args.only and name not in args.only) or (not args.only and name in OPT_IN):
             continue
         if file is None:
             run_core(args.quick)

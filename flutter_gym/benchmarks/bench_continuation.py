@@ -1,6 +1,6 @@
 """Timings of the periodic-orbit tools and of the flutter boundary.
 
-    python flutter_gym/benchmarks/bench_continuation.py [--quick]
+    flutter-gym bench --only continuation [--quick]   (or python -m flutter_gym.benchmarks.bench_continuation)
 
 Prints, each the best of several runs once compiled:
 - one periodic orbit of the base case (lam = 150, Rx = -3 pi^2), from the default state
@@ -136,11 +136,16 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="50-point branch, fewer repeats")
     ap.add_argument("--boundary-only", action="store_true", help="only the flutter_boundary timings")
     args = ap.parse_args()
-    rep = 2 if args.quick else 5
+    return run(args.quick, boundary_only=args.boundary_only)
+
+
+def run(quick: bool = False, boundary_only: bool = False) -> int:
+    """The section ``flutter-gym bench --only continuation``."""
+    rep = 2 if quick else 5
     print(f"{cpu_model()}, {os.cpu_count()} CPUs; load average at start: {os.getloadavg()[0]:.2f}")
 
-    if not args.boundary_only:
-        orbits(args.quick, rep)
+    if not boundary_only:
+        orbits(quick, rep)
 
     cases = [(fg.PanelParams(), 1.0), (fg.PanelParams(), 3.0), (fg.PanelParams(pressure=60.0), 2.0),
              (fg.PanelParams(rx=-1.5 * math.pi**2), 2.0), (BASE, 1.0), (BASE, 1.28)]

@@ -8,7 +8,7 @@ bench times 100 tau at the start and 100 tau starting from the state reached at
 ``T_LATE`` tau, per RK4 step: the single kernel (``simulate`` of one trajectory), the batched
 kernel (``simulate`` of 16) and ``lyapunov_exponent`` at ``damping="high_mach"``.
 
-Run ``python flutter_gym/benchmarks/bench_subnormal.py [--quick]`` (about 10 s; ``--quick`` halves the windows).
+Run ``flutter-gym bench --only subnormal [--quick]`` (about 10 s; ``--quick`` halves the windows).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def _per_step_ns(params: fg.PanelParams, x0: np.ndarray, t0: float, span: float,
     return best / (span / DT) / batch * 1e9
 
 
-def run(quick: bool = False) -> dict[str, float]:
+def measure(quick: bool = False) -> dict[str, float]:
     """Early and late per-step costs (ns) and their ratios; the Lyapunov exponent's time (s)."""
     span = 50.0 if quick else 100.0
     p = fg.PanelParams(lam=300.0)
@@ -68,13 +68,19 @@ def run(quick: bool = False) -> dict[str, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="50-tau timing windows instead of 100")
-    res = run(ap.parse_args().quick)
+    run(ap.parse_args().quick)
+
+
+def run(quick: bool = False) -> dict[str, float]:
+    """The section ``flutter-gym bench --only subnormal``: measure and print."""
+    res = measure(quick)
     for name in ("single", "batch16"):
         print(f"{name:8s} early {res[f'{name}_early_ns']:7.1f} ns/step  late (t = {T_LATE:g}) "
               f"{res[f'{name}_late_ns']:7.1f} ns/step  ratio {res[f'{name}_ratio']:.2f}  "
               f"max|x| at t = {T_LATE:g}: {res[f'{name}_max_abs_state_late']:.3g}")
     print(f"lyapunov_exponent(lam=300, damping='high_mach') = {res['lyapunov_high_mach']:+.4f} "
           f"in {res['lyapunov_high_mach_s']:.2f} s")
+    return res
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """The env's threaded kernel on a loaded machine: native vector env (K = 64) with the serial
 and the threaded kernel, on idle cores and with busy processes competing for them.
 
-    python flutter_gym/benchmarks/bench_threads_under_load.py [--busy 1]
+    python -m flutter_gym.benchmarks.bench_threads_under_load [--busy 1]
 
 Why ``parallel="auto"`` (flutter_gym/envs/faster_of.py) is the default rather than
 ``parallel=True``: threads that wait for a descheduled partner lose to the serial kernel.
@@ -43,9 +43,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--busy", type=int, default=1, help="busy processes in the loaded run (default 1)")
     args = ap.parse_args()
+    run(busy=args.busy)
+
+
+def run(quick: bool = False, busy: int = 1) -> None:
+    """The section ``flutter-gym bench --only threads``: the vector env's serial and threaded
+    kernels, idle and beside ``busy`` spinning processes."""
     env_steps_per_s(False), env_steps_per_s(True)  # compile / warm up
-    for busy in (0, args.busy):
-        procs = [mp.Process(target=_spin, daemon=True) for _ in range(busy)]
+    for spinning in (0, busy):
+        procs = [mp.Process(target=_spin, daemon=True) for _ in range(spinning)]
         for p in procs:
             p.start()
         time.sleep(0.5)
@@ -55,7 +61,7 @@ def main() -> None:
             for p in procs:
                 p.terminate()
                 p.join()
-        print(f"{busy} busy process(es), {numba.get_num_threads()} numba threads ({numba.threading_layer()}): "
+        print(f"{spinning} busy process(es), {numba.get_num_threads()} numba threads ({numba.threading_layer()}): "
               f"serial {s:9.0f} env-steps/s, threaded {t:9.0f}: threaded / serial = {t / s:4.2f}")
 
 

@@ -48,7 +48,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``flutter-gym bench``."""
     bench = subparsers.add_parser("bench", help="every speed claim as ratios side by side (flutter_gym/benchmarks)")
     bench.add_argument("--quick", action="store_true")
-    bench.add_argument("--only", action="append", help="section name (core, flutter, sweeps, env)")
+    bench.add_argument("--only", action="append",
+                       help="a section: core, flutter, sweeps, env, randomized, render; and, only when named, "
+                            "continuation, subnormal, threads")
     bench.add_argument("--json", action="store_true",
                        help="print one JSON document holding the printed tables (shown on stderr as they run)")
     bench.set_defaults(func=run)
