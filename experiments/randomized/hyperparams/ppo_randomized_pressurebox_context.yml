@@ -1,5 +1,5 @@
 # flutter-gym train only (action_repeat is not an RL Zoo key):
-#   flutter-gym train --algo ppo --seed 0 --hyperparams ppo_randomized_pressurebox_context --eval-freq 20000 --eval-episodes 32
+#   flutter-gym train --algo ppo --seed 0 --hyperparams experiments/randomized/hyperparams/ppo_randomized_pressurebox_context.yml --eval-freq 20000 --eval-episodes 32
 # PPO, a decision every 10 control steps, on a pressure-loaded context box (lam 140-230,
 # Rx/pi^2 -3.6 .. -1.5, P 0-40): a task variant.
 # The context is in the observation: a diagnostic, not a policy of the task.

@@ -1,4 +1,4 @@
-# RL Zoo format; also read by `flutter-gym train --algo ppo --hyperparams ppo_randomized`.
+# RL Zoo format; also read by `flutter-gym train --algo ppo --hyperparams experiments/randomized/hyperparams/ppo_randomized.yml`.
 # The randomized task (hidden flight condition, noisy sensors); no shaping, no demonstrator.
 PanelFlutterPullUpRandomized-v0:
   n_envs: 32

@@ -1,4 +1,4 @@
-# RL Zoo format; also read by `flutter-gym train --algo sac --hyperparams sac_randomized`.
+# RL Zoo format; also read by `flutter-gym train --algo sac --hyperparams experiments/randomized/hyperparams/sac_randomized.yml`.
 # The randomized task (hidden flight condition, noisy sensors); no shaping, no demonstrator.
 PanelFlutterPullUpRandomized-v0:
   n_envs: 8
