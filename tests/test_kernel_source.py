@@ -18,19 +18,33 @@ from flutter_gym import kernels
 PACKAGE = Path(flutter_gym.__file__).parent
 
 
+#: A task's env class docstring is its reference page (docs/tasks/, rendered by
+#: scripts/task_pages.py), Gymnasium's sections in full: it may run to this many lines.
+TASK_DOCSTRING_LINES = 120
+
+
+def _is_task_reference(node: ast.ClassDef) -> bool:
+    doc = ast.get_docstring(node) or ""
+    return "## Version History" in doc and doc.count("\n") < TASK_DOCSTRING_LINES
+
+
 def _long_strings() -> tuple[list[str], list[str]]:
-    """(code-like strings, docstrings) of 60 lines or more in the package."""
+    """(code-like strings, docstrings) of 60 lines or more in the package (a task's
+    reference docstring up to ``TASK_DOCSTRING_LINES``)."""
     code, docs = [], []
     for path in sorted(PACKAGE.rglob("*.py")):
         tree = ast.parse(path.read_text())
-        docstrings = set()
+        docstrings, exempt = set(), set()
         for node in ast.walk(tree):
             if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and node.body:
                 first = node.body[0]
                 if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant):
                     docstrings.add(id(first.value))
+                    if isinstance(node, ast.ClassDef) and _is_task_reference(node):
+                        exempt.add(id(first.value))
         for node in ast.walk(tree):
-            if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value.count("\n") >= 60:
+            if (isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value.count("\n") >= 60
+                    and id(node) not in exempt):
                 where = str(path.relative_to(PACKAGE))
                 (docs if id(node) in docstrings else code).append(where)
     return code, docs
