@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from .config import PRESETS, EnvConfig, panel_time_scale
 from .context import CONTEXT_FEATURES, ContextBox
+from .landing import PanelFlutterPullUpLandingEnv, PanelFlutterPullUpLandingVectorEnv
 from .panel_env import PanelFlutterPullUpEnv
 from .randomized import PanelFlutterPullUpRandomizedEnv, PanelFlutterPullUpRandomizedVectorEnv
 from .sb3 import make_sb3_vec_env
@@ -16,6 +17,8 @@ __all__ = [
     "PRESETS",
     "EnvConfig",
     "PanelFlutterPullUpEnv",
+    "PanelFlutterPullUpLandingEnv",
+    "PanelFlutterPullUpLandingVectorEnv",
     "PanelFlutterPullUpRandomizedEnv",
     "PanelFlutterPullUpRandomizedVectorEnv",
     "PanelFlutterPullUpVectorEnv",

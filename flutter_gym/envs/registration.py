@@ -8,10 +8,11 @@ from types import FrameType
 
 import gymnasium
 
-__all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "register_envs", "requested_time_limit"]
+__all__ = ["ENV_ID", "LANDING_ENV_ID", "RANDOMIZED_ENV_ID", "register_envs", "requested_time_limit"]
 
 ENV_ID = "PanelFlutterPullUp-v0"
 RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
+LANDING_ENV_ID = "PanelFlutterPullUpLanding-v0"
 
 
 def register_envs() -> None:
@@ -34,6 +35,12 @@ def register_envs() -> None:
             RANDOMIZED_ENV_ID,
             entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedEnv",
             vector_entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedVectorEnv",
+        )
+    if LANDING_ENV_ID not in gymnasium.registry:
+        gymnasium.register(
+            LANDING_ENV_ID,
+            entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingEnv",
+            vector_entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingVectorEnv",
         )
 
 

@@ -14,6 +14,7 @@ import dataclasses
 from functools import lru_cache
 from typing import Any
 
+import gymnasium
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -21,6 +22,7 @@ from gymnasium.utils import seeding
 from ..kernels import layout as L
 from ..validation import flag, integer
 from .core import RECORD_SPACING, check_parallel
+from .landing import PanelFlutterPullUpLandingVectorEnv
 from .randomized import PanelFlutterPullUpRandomizedVectorEnv
 from .rendering import LaneVideo
 from .rewards import TERM_NAMES
@@ -35,10 +37,12 @@ _LANE_METHODS = ("get_state", "set_state", "render")
 
 def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: int | None = None,
                      randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
-                     reseed: bool = False, **env_kwargs: Any):
+                     reseed: bool = False, env_id: str | None = None, **env_kwargs: Any):
     """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
-    as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``); lane i is seeded
-    ``seed + i`` at the first reset.
+    as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``, or as the task
+    registered as ``env_id``, e.g. ``"PanelFlutterPullUpLanding-v0"``: its native vector env's
+    lanes, its registered kwargs under ``env_kwargs``); lane i is seeded ``seed + i`` at the
+    first reset.
 
     ``parallel``: the kernel for more than 16 panels, ``"auto"`` (default: whichever has
     been faster in this run), ``True`` (numba threads) or ``False`` (serial); same numbers.
@@ -51,9 +55,28 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
     flag("make_sb3_vec_env: reseed", reseed)
     if reseed and seed is None:
         raise ValueError("make_sb3_vec_env: reseed=True needs a seed")
-    env = _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
+    lanes_cls, env_kwargs = _task_lanes(env_id, randomized, env_kwargs)
+    env = _adapter_class()(num_envs, seed, max_episode_steps, lanes_cls, parallel, render_mode, env_kwargs)
     env._reseed = reseed
     return env
+
+
+def _task_lanes(env_id: Any, randomized: bool, env_kwargs: dict[str, Any]) -> tuple[type, dict[str, Any]]:
+    """The native vector env class of the task and the kwargs to build it with."""
+    if env_id is None:
+        return (PanelFlutterPullUpRandomizedVectorEnv if randomized else PanelFlutterPullUpVectorEnv), env_kwargs
+    ours = sorted(k for k, s in gymnasium.registry.items()
+                  if str(s.entry_point).startswith("flutter_gym.") and s.vector_entry_point)
+    if not isinstance(env_id, str) or env_id not in ours:
+        raise ValueError(f"make_sb3_vec_env: env_id must be one of {ours}, got {env_id!r}")
+    spec = gymnasium.spec(env_id)
+    entry = spec.vector_entry_point
+    lanes_cls = gymnasium.envs.registration.load_env_creator(entry) if isinstance(entry, str) else entry
+    if not (isinstance(lanes_cls, type) and issubclass(lanes_cls, PanelFlutterPullUpVectorEnv)):
+        raise ValueError(f"make_sb3_vec_env: {env_id!r} has no native vector env of flutter_gym's lanes")
+    if randomized and not issubclass(lanes_cls, PanelFlutterPullUpRandomizedVectorEnv):
+        raise ValueError(f"make_sb3_vec_env: randomized=True contradicts env_id={env_id!r}; give one of them")
+    return lanes_cls, {**spec.kwargs, **env_kwargs}
 
 
 def __getattr__(name: str) -> Any:
@@ -78,7 +101,7 @@ def _adapter_class() -> type:
 
         metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}
 
-        def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, randomized: bool,
+        def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, lanes_cls: type,
                      parallel: bool | str, render_mode: str | None, env_kwargs: dict[str, Any]) -> None:
             num_envs = integer("make_sb3_vec_env: num_envs", num_envs, minimum=1)
             if seed is not None:
@@ -89,10 +112,9 @@ def _adapter_class() -> type:
                     f"make_sb3_vec_env: render_mode must be None or one of {self.metadata['render_modes']} "
                     f"(lane 0 is drawn), got {render_mode!r}"
                 )
-            lanes_cls = PanelFlutterPullUpRandomizedVectorEnv if randomized else PanelFlutterPullUpVectorEnv
             # the native vector env owns the lanes (kernel, starts, contexts, noise); this
             # adapter only changes the autoreset convention
-            self.randomized = randomized
+            self.randomized = issubclass(lanes_cls, PanelFlutterPullUpRandomizedVectorEnv)
             self.lanes = lanes_cls(int(num_envs), max_episode_steps=max_episode_steps, parallel=parallel, **env_kwargs)
             self.cfg = self.lanes.cfg
             self.params = self.cfg.params
@@ -135,6 +157,13 @@ def _adapter_class() -> type:
             term = st[:, L.ST_TERMINATED] > 0.5
             trunc = st[:, L.ST_TRUNCATED] > 0.5
             dones = term | trunc
+            landing = isinstance(self.lanes, PanelFlutterPullUpLandingVectorEnv)
+            lc = landed = amp = None
+            if landing:  # the terminal limit-cycle term, judged before the lanes restart
+                lc = np.zeros(self.num_envs)
+                if dones.any():
+                    lc, landed, amp = self.lanes.landing_outcome(term, trunc)
+                    rewards = (st[:, L.ST_REWARD] + lc).astype(np.float32)
             x = core.x.copy()
             load = core.nload.tolist()
             prog = st[:, L.ST_PROGRESS].tolist()
@@ -150,6 +179,9 @@ def _adapter_class() -> type:
                 }
                 for i in range(self.num_envs)
             ]
+            if lc is not None:
+                for i, v in enumerate(lc.tolist()):
+                    infos[i]["reward_terms"]["limit_cycle"] = v
             if isinstance(self.lanes, PanelFlutterPullUpRandomizedVectorEnv):  # the context just flown
                 ctx = self.lanes._context_info()
                 for i, row in enumerate(zip(*ctx.values())):
@@ -163,6 +195,9 @@ def _adapter_class() -> type:
                 for i in ended.tolist():
                     infos[i]["terminal_observation"] = obs[i].copy()
                     infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                    if landed is not None and amp is not None:
+                        infos[i]["landed"] = bool(landed[i])
+                        infos[i]["landing_amplitude"] = float(amp[i])
                 self.lanes._reset_lanes(ended)
                 obs[ended] = self.lanes._observations()[ended]
             return obs, rewards, dones, infos
