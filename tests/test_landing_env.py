@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from scipy.stats import kstest
 
 import flutter_gym as fg
 from flutter_gym.envs import landing
@@ -67,6 +68,7 @@ def test_windows(window):
         if te or tr:
             break
     assert steps == round((window + 0.5) / 0.1) and info["reason"] == "time_limit"
+    assert gym.make(LID, maneuver_window=window).unwrapped.cfg.maneuver_window == window  # v0's name
     assert info["turn_progress"] >= 1.0 and isinstance(info["landed"], bool)
 
 
@@ -89,9 +91,17 @@ def test_start_is_on_the_large_cycle_of_the_drawn_condition():
     # ... of the drawn condition: the amplitude grows with lam along one curve
     fit = np.polyval(np.polyfit(lam, amp, 1), lam)
     assert np.corrcoef(lam, amp)[0, 1] > 0.98 and np.max(np.abs(amp - fit)) < 0.01
-    # at a random phase: the starting deflections spread over the cycle
-    w0 = info0["panel_state"][:, :6] @ fg.coefficients(venv.unwrapped.cfg.params).sensor
-    assert w0.min() < -0.4 and w0.max() > 0.4
+    # at a uniformly random phase: the time from the start to the first period's largest w,
+    # over the period (the first return of the state, 0.677-0.708 tau), is uniform on [0, 1)
+    x0 = info0["panel_state"]
+    tr = fg.simulate([fg.PanelParams(lam=v, rx=-3 * np.pi**2) for v in lam], None, 0.8, dt=1e-3, x0=x0)
+    x = np.concatenate((tr.a, tr.adot), axis=-1)
+    scale = np.max(np.abs(x), axis=(0, 1))
+    back = np.max(np.abs(x[:, 600:760] - x0[:, None]) / scale, axis=2)
+    assert back.min(axis=1).max() < 0.03  # on a closed orbit (to the 1e-3 tau sampling)
+    period = tr.t[600 + back.argmin(axis=1)]
+    phase = np.array([tr.t[np.argmax(tr.w[i, tr.t < period[i]])] / period[i] for i in range(k)])
+    assert kstest(phase, "uniform").pvalue > 0.05
 
 
 def test_judge_is_the_harness_small_lco_test():
@@ -179,6 +189,17 @@ def test_vector_lane_equals_scalar_env_bit_for_bit_with_autoreset():
     assert ends == 2 * k
 
 
+def test_a_time_limit_ends_the_episode_with_its_judge():
+    env = gym.make(LID, window=5.0, coast_window=0.5, max_episode_steps=20)
+    env.reset(seed=2)
+    for k in range(20):
+        _, r, te, tr, info = env.step(np.array([1.0], np.float32))
+        assert ("landed" in info) == (k == 19)
+    assert tr and not te and info["landing_amplitude"] > 0.0
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        gym.make(LID, window=5.0, coast_window=0.5, max_episode_steps=56)
+
+
 def test_sb3_adapter_flies_the_landing_lanes():
     pytest.importorskip("stable_baselines3")
     from flutter_gym.envs import make_sb3_vec_env
@@ -244,7 +265,7 @@ def test_snapshot_and_pickle_continue_bit_for_bit():
     ({"required_turn": 0.0}, "required_turn"),
     ({"dt": 3e-4}, "dt"),
     ({"start": "small_lco"}, "start"),
-    ({"maneuver_window": 40.0}, "maneuver_window"),
+    ({"window": 20.0, "maneuver_window": 40.0}, "maneuver_window"),
     ({"windw": 40.0}, "windw"),
 ])
 def test_bad_kwargs_raise_value_error_naming_them(kwargs, match):

@@ -76,7 +76,7 @@ SMALL_LCO_THRESHOLD = 0.5
 #: Keyword arguments of the landing task on top of ``PanelFlutterPullUp-v0``'s.
 LANDING_KEYS = ("window", "w_limit_cycle")
 #: ``EnvConfig`` fields that the landing task sets itself.
-FIXED_KEYS = ("start", "maneuver_window")
+FIXED_KEYS = ("start",)
 #: ``info["reward_terms"]`` keys: the kernel's terms, then the terminal one.
 TERM_NAMES = ("deflection", "chaos", "effort", "turn", "termination", "limit_cycle")
 
@@ -101,13 +101,17 @@ def parse_landing(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandin
     unknown = sorted(set(kw) - allowed)
     if unknown:
         hint = {"start": " (every episode starts on the large cycle of the drawn condition)",
-                "maneuver_window": " (the maneuver window is window=...)",
                 "preset": " (presets are for PanelFlutterPullUp-v0)"}
         notes = "".join(hint.get(name, "") for name in unknown)
         raise UnknownKeywordError(f"{owner}: unknown keyword argument(s) {unknown}{notes}; allowed: {sorted(allowed)}")
     task = LandingTask(w_limit_cycle=positive(f"{owner}: w_limit_cycle", kw.pop("w_limit_cycle", W_LIMIT_CYCLE),
                                               allow_zero=True))
-    kw["maneuver_window"] = positive(f"{owner}: window", kw.pop("window", WINDOW), allowed="a finite number > 0 (tau)")
+    if "window" in kw and "maneuver_window" in kw and kw["window"] != kw["maneuver_window"]:
+        raise ValueError(f"{owner}: window={kw['window']!r} and maneuver_window={kw['maneuver_window']!r} (the same "
+                         "thing, PanelFlutterPullUp-v0's name) disagree; give one")
+    window = kw.pop("maneuver_window", WINDOW)
+    window = kw.pop("window", window)
+    kw["maneuver_window"] = positive(f"{owner}: window", window, allowed="a finite number > 0 (tau)")
     kw.setdefault("lam_range", LAM_RANGE)
     kw.setdefault("rx_over_pi2_range", RX_OVER_PI2_RANGE)
     kw.setdefault("pressure_range", PRESSURE_RANGE)
@@ -283,10 +287,10 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     ## Arguments
     Those of ``PanelFlutterPullUp-v0`` (validated, ``ValueError`` naming the value; the turn
     ``required_turn``, ``n_min``, ``n_max``, ``onset_rate_limit``, ``coast_window``, weights,
-    ``dt``, ``control_interval``, ``sensor_points``, ``observation``) except ``start``,
-    ``maneuver_window`` and ``preset``, plus:
+    ``dt``, ``control_interval``, ``sensor_points``, ``observation``) except ``start`` and
+    ``preset``, plus:
 
-    * ``window`` (40): the maneuver window, tau;
+    * ``window`` (40): the maneuver window, tau (``maneuver_window``, v0's name, is the same);
     * ``lam_range`` ([147, 153]), ``rx_over_pi2_range`` ([-3, -3]), ``pressure_range``
       ([0, 0]): uniform bounds of the context, each a pair (equal ends fix a feature);
     * ``sensor_noise`` (0.01): noise standard deviation, observation units;
@@ -328,6 +332,7 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
         self._lane0 = np.zeros(1, dtype=np.int64)
         # a TimeLimit of gym.make(..., max_episode_steps=k) ends the episode after step k: judge there
         self._limit = requested_time_limit(PanelFlutterPullUpEnv) or self.cfg.episode_steps
+        self._early = self._limit < self.cfg.episode_steps
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = super().reset(seed=seed, options=options)
@@ -335,9 +340,9 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
         return obs, info
 
     def step(self, action: Any):
-        obs, reward, terminated, truncated, info = super().step(action)
+        obs, reward, terminated, truncated, info = PanelFlutterPullUpEnv.step(self, action)
         terms = info["reward_terms"]
-        if not (terminated or truncated or self._book_row[0] >= self._limit):
+        if not (terminated or truncated or (self._early and self._book_row[0] >= self._limit)):
             terms["limit_cycle"] = 0.0
             return obs, reward, terminated, truncated, info
         amp = math.inf if terminated else float(self._judge.amplitude(self._core, self._lane0)[0])
