@@ -138,12 +138,13 @@ def test_a_landing_scores_clearly_better_than_the_same_maneuver_on_the_large_cyc
 
 @pytest.mark.slow
 def test_phase_timed_expert_lands_and_outscores_level_flight():
-    from flutter_gym.evaluation.expert import PhaseTimedPullUp
+    from flutter_gym.controllers.phase_timed import PhaseTimedPullUp
 
-    cfg = EnvConfig(params=fg.PanelParams(lam=150.0, rx=-3 * np.pi**2), maneuver_window=40.0, observation="full")
+    # the rule is built by flying every phase of the large cycle: a 20 tau window keeps that short
+    cfg = EnvConfig(params=fg.PanelParams(lam=150.0, rx=-3 * np.pi**2), maneuver_window=20.0, observation="full")
     expert = PhaseTimedPullUp(cfg)
     k = 16
-    venv = gym.make_vec(LID, num_envs=k, lam_range=[150, 150], sensor_noise=0.0, observation="full")
+    venv = gym.make_vec(LID, num_envs=k, lam_range=[150, 150], sensor_noise=0.0, observation="full", window=20.0)
     obs, _ = venv.reset(seed=0)
     ret, done = np.zeros(k), np.zeros(k, dtype=bool)
     while not done.all():
@@ -218,6 +219,11 @@ def test_sb3_adapter_flies_the_landing_lanes():
     assert [i["reward_terms"]["limit_cycle"] for i in infos] == list(vinfo["reward_terms"]["limit_cycle"])
     with pytest.raises(ValueError, match="env_id"):
         make_sb3_vec_env(2, env_id="CartPole-v1")
+    with pytest.raises(ValueError, match="randomized=True"):
+        make_sb3_vec_env(2, randomized=True, env_id="PanelFlutterPullUp-v0")
+    rid = "PanelFlutterPullUpRandomized-v0"  # a task by its id is the task by its flag
+    by_id = make_sb3_vec_env(2, seed=1, env_id=rid, transient=1.0).reset()
+    assert np.array_equal(by_id, make_sb3_vec_env(2, seed=1, randomized=True, transient=1.0).reset())
 
 
 def test_context_in_info_and_obs_and_fixed_features():
