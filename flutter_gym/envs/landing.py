@@ -225,8 +225,7 @@ class LandingLanes(ContextLanes):
 
 
 class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
-    """Land a fluttering panel on its small limit cycle during a pull-up, in a flight
-    condition known only to within a few per cent.
+    """Land the panel on its small limit cycle in a pull-up whose flight condition is known to a few per cent.
 
     ## Description
     Sipcic & Morino (1991), Eq. 20 (``docs/model.md``), in the base case of
