@@ -221,9 +221,16 @@ def test_sb3_adapter_flies_the_landing_lanes():
         make_sb3_vec_env(2, env_id="CartPole-v1")
     with pytest.raises(ValueError, match="randomized=True"):
         make_sb3_vec_env(2, randomized=True, env_id="PanelFlutterPullUp-v0")
-    rid = "PanelFlutterPullUpRandomized-v0"  # a task by its id is the task by its flag
-    by_id = make_sb3_vec_env(2, seed=1, env_id=rid, transient=1.0).reset()
-    assert np.array_equal(by_id, make_sb3_vec_env(2, seed=1, randomized=True, transient=1.0).reset())
+    by_id = make_sb3_vec_env(2, seed=1, env_id="PanelFlutterPullUp-v0").reset()  # the default task, by its id
+    assert np.array_equal(by_id, make_sb3_vec_env(2, seed=1).reset())
+    gym.register("FlutterGymShortLanding-v0", entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingEnv",
+                 vector_entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingVectorEnv",
+                 kwargs={"window": 5.0, "coast_window": 1.0})
+    try:  # the registered kwargs of a version, under the caller's
+        sb = make_sb3_vec_env(2, env_id="FlutterGymShortLanding-v0", coast_window=2.0)
+        assert (sb.cfg.maneuver_window, sb.cfg.coast_window) == (5.0, 2.0)
+    finally:
+        del gym.registry["FlutterGymShortLanding-v0"]
 
 
 def test_context_in_info_and_obs_and_fixed_features():
