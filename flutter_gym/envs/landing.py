@@ -229,88 +229,56 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
 
     ## Description
     Sipcic & Morino (1991), Eq. 20 (``docs/model.md``), in the base case of
-    ``PanelFlutterPullUp-v0`` (``Rx = -3 pi^2, P = 0``) where level flight has two
-    coexisting limit cycles: a large snap-through cycle (max ``|w/h|`` about 0.61-0.67 for
-    ``lam`` in 147-153) and a small one (about 0.365). Every episode draws a hidden flight
-    condition (context ``lam``, ``rx_over_pi2``, ``pressure``) from the env's ``np_random``
-    and starts on the large cycle of that condition. Within the maneuver window (``window``
-    tau) the agent commands the load factor; it must deliver the turn ``J = int (n - 1)
-    dtau >= required_turn`` and leave the panel on the small cycle. Then it flies level for
-    ``coast_window`` tau. At the episode's end the env judges, with its own kernel, on which
-    cycle the panel stays (the limit-cycle character) and pays for a landing. Every draw,
-    the start included, comes from the env's generator; the flight condition is in
-    ``info["context"]`` (and in the observation with ``context_in_obs=True``).
+    ``PanelFlutterPullUp-v0`` (``Rx = -3 pi^2, P = 0``), where level flight has a large
+    snap-through limit cycle and a small one. Every episode draws a hidden flight condition
+    (``lam``, ``rx_over_pi2``, ``pressure``) from ``np_random`` and starts on the large cycle
+    of that condition. In the maneuver window the agent commands the load factor; it must
+    deliver the turn and leave the panel on the small cycle; then it flies level. At the end
+    the env's own kernel judges on which cycle the panel stays and pays for a landing.
 
     ## Action Space
-    ``Box(-1, 1, (1,), float32)``: ``n_cmd = n_min + (a + 1)/2 (n_max - n_min)`` (default
-    ``[1, 6]``), followed at the g-onset limit ``onset_rate_limit`` (15 g/s, 0.365 per tau).
-    Out-of-box actions are clipped; NaN/inf or a shape other than ``(1,)`` raise ``ValueError``.
+    ``Box(-1, 1, (1,), float32)``: ``n_cmd = n_min + (a + 1)/2 (n_max - n_min)`` (``[1, 6]``),
+    followed at the g-onset limit (15 g/s). Out-of-box actions are clipped.
 
     ## Observation Space
-    ``Box`` of float32, by default (``observation="sensors"``) 10 entries: ``w/h`` at
-    ``sensor_points`` (default z/a = 0.25, 0.5, 0.75), ``(w/h)'/10`` there, then the load
-    factor scaled to [-1, 1] over ``[n_min, n_max]``, the turn progress ``J/J_req``, the time
-    left in the maneuver window and in the episode (fractions). The sensor entries carry
-    Gaussian noise of standard deviation ``sensor_noise`` (in these units, truncated at 5
-    sigma), seeded per episode. ``observation="full"`` gives the scaled modal state instead
-    of the sensors (``docs/model.md``). ``context_in_obs=True`` appends the context, each
-    feature scaled to [-1, 1] over its range (0 for a fixed feature).
+    ``observation="sensors"`` (default): ``w/h`` and ``(w/h)'/10`` at ``sensor_points``
+    (``z/a = 0.25, 0.5, 0.75``) with Gaussian noise of ``sensor_noise`` (observation units,
+    truncated at 5 sigma), then the load factor, the turn progress and the time left (10
+    float32). ``observation="full"``: the scaled modal state instead. ``context_in_obs=True``
+    appends the context, scaled to ``[-1, 1]`` over its ranges (0 for a fixed feature).
 
     ## Rewards
-    Per step the terms of ``PanelFlutterPullUp-v0`` (``deflection``, ``chaos``, ``effort``,
-    ``turn``, ``termination``; :mod:`flutter_gym.kernels.reward`), and at the episode's
-    truncation the **limit-cycle character** ``limit_cycle = w_limit_cycle`` if the panel
-    landed, else 0. Landed: from the final state the load factor ramps back to 1 at the
-    g-onset limit, then level flight, 30 tau in all (``LEVEL_TIME``) through the env's RK4
-    kernel with the episode's flight condition; landed when ``max |w/h|`` at the sensor over
-    the last 5 tau is below 0.5 (``SMALL_LCO_THRESHOLD``), the evaluation harness's test of
-    "small LCO". A terminated episode has not landed. The terms are in
-    ``info["reward_terms"]`` and sum to the reward.
+    The per-step terms of ``PanelFlutterPullUp-v0`` plus, at the episode's truncation, the
+    **limit-cycle character** ``limit_cycle = w_limit_cycle`` if the panel landed, else 0.
+    Landed: from the final state the load factor ramps back to 1 at the g-onset limit, then
+    level flight, 30 tau in all, through the env's kernel in the episode's condition;
+    ``max |w/h|`` at the sensor over the last 5 tau below 0.5 (the evaluation harness's
+    "small LCO"). The terms are in ``info["reward_terms"]`` and sum to the reward.
 
     ## Starting State
-    On the large limit cycle of the drawn condition at a random phase: a uniformly drawn
-    sample of one period of the large cycle of the features' nominal condition (``lam = 150,
-    Rx = -3 pi^2, P = 0``, reached from the paper's ``a_1' = 1``), then ``transient`` tau
-    (default 20) of level flight at the drawn condition through the batched kernel. Far
-    outside the default box (where the base case's cycle lies outside the drawn condition's
-    large-cycle basin, or that cycle does not exist) the start is wherever that flight leads.
-    ``reset(options={"context": [lam, rx_over_pi2, pressure]})`` flies a given condition.
+    A uniformly drawn sample of one period of the large cycle at ``lam = 150, Rx = -3 pi^2,
+    P = 0`` (reached from ``a_1' = 1``), then ``transient`` tau of level flight in the drawn
+    condition: its large cycle at a random phase. ``reset(options={"context": [lam,
+    rx_over_pi2, pressure]})`` flies a given condition.
 
     ## Episode End
-    Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` or the state
-    diverges; truncated after ``window + coast_window`` (default 40 + 10 tau, 500 steps of
-    0.1 tau; ``info["reason"] == "time_limit"``). The last step's info has ``"landed"``
-    (bool) and ``"landing_amplitude"`` (the judged ``max |w/h|``, inf when terminated).
-    ``info["panel_state"]`` is the modal state ``(a, a')`` after every step.
+    Terminated at the structural limit or on divergence (not landed); truncated after
+    ``window + coast_window`` (500 steps by default). The last step's info holds
+    ``"landed"`` and ``"landing_amplitude"``; every step's ``"panel_state"`` and ``"context"``.
 
     ## Arguments
-    Those of ``PanelFlutterPullUp-v0`` (validated, ``ValueError`` naming the value; the turn
-    ``required_turn``, ``n_min``, ``n_max``, ``onset_rate_limit``, ``coast_window``, weights,
-    ``dt``, ``control_interval``, ``sensor_points``, ``observation``) except ``start`` and
-    ``preset``, plus:
-
-    * ``window`` (40): the maneuver window, tau (``maneuver_window``, v0's name, is the same);
-    * ``lam_range`` ([147, 153]), ``rx_over_pi2_range`` ([-3, -3]), ``pressure_range``
-      ([0, 0]): uniform bounds of the context, each a pair (equal ends fix a feature);
-    * ``sensor_noise`` (0.01): noise standard deviation, observation units;
-    * ``context_in_obs`` (False): append the context to the observation;
-    * ``transient`` (20): level flight (tau) at the drawn condition before the episode;
-    * ``w_limit_cycle`` (50): the limit-cycle character term of a landed episode;
-    * ``lam_scale`` (1): the flown lam is the drawn one times this (model-error studies);
-    * ``params``: the panel (a ``PanelParams``; its lam, rx and pressure are drawn).
-
-    An unknown keyword raises :class:`UnknownKeywordError` (a ``TypeError`` and a
-    ``ValueError``) naming it.
+    Those of ``PanelFlutterPullUp-v0`` but ``start`` and ``preset`` (``required_turn``,
+    ``coast_window``, ...), plus ``window`` (40 tau; alias ``maneuver_window``),
+    ``lam_range`` ([147, 153]), ``rx_over_pi2_range`` ([-3, -3]), ``pressure_range`` ([0, 0])
+    (equal ends fix a feature), ``sensor_noise`` (0.01), ``context_in_obs`` (False),
+    ``transient`` (20 tau), ``w_limit_cycle`` (50), ``lam_scale`` (1) and ``params`` (the
+    panel). Bad values raise ``ValueError``, unknown names :class:`UnknownKeywordError` (a
+    ``ValueError`` and a ``TypeError``), each naming the argument.
 
     ## Vectorized environment
-    ``gym.make_vec("PanelFlutterPullUpLanding-v0", num_envs=K)`` builds
-    :class:`PanelFlutterPullUpLandingVectorEnv`: K lanes, each with its own context, stepped
-    by one call of the compiled kernel and judged at their ends in one batched call; lane i
-    equals a scalar env reset with ``seed + i``, bit for bit. ``info["landed"]`` and
-    ``info["landing_amplitude"]`` are masked (``_landed``) to the lanes that ended.
-    ``flutter_gym.envs.make_sb3_vec_env(K, env_id="PanelFlutterPullUpLanding-v0")`` is the
-    SB3 ``VecEnv`` over the same lanes. ``get_state()`` / ``set_state()`` snapshots, copies
-    and pickling work as in the randomized task.
+    ``gym.make_vec(..., num_envs=K)``: K lanes in one kernel call, judged at their ends in one
+    batched call; lane i equals a scalar env reset with ``seed + i``, bit for bit.
+    ``make_sb3_vec_env(K, env_id="PanelFlutterPullUpLanding-v0")`` wraps it for SB3.
 
     ## Version History
     * v0: initial version.
