@@ -271,13 +271,16 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     ``coast_window``, ...), plus ``window`` (40 tau; alias ``maneuver_window``),
     ``lam_range`` ([147, 153]), ``rx_over_pi2_range`` ([-3, -3]), ``pressure_range`` ([0, 0])
     (equal ends fix a feature), ``sensor_noise`` (0.01), ``context_in_obs`` (False),
-    ``transient`` (20 tau), ``w_limit_cycle`` (50), ``lam_scale`` (1) and ``params`` (the
-    panel). Bad values raise ``ValueError``, unknown names :class:`UnknownKeywordError` (a
+    ``transient`` (20 tau), ``w_limit_cycle`` (50), ``lam_scale`` (1: the flown ``lam`` is the
+    drawn one times this, for model-error studies) and ``params`` (the panel, a
+    ``PanelParams`` whose ``lam``, ``rx`` and ``pressure`` are drawn). Bad values raise ``ValueError``, unknown names :class:`UnknownKeywordError` (a
     ``ValueError`` and a ``TypeError``), each naming the argument.
 
     ## Vectorized environment
     ``gym.make_vec(..., num_envs=K)``: K lanes in one kernel call, judged at their ends in one
     batched call; lane i equals a scalar env reset with ``seed + i``, bit for bit.
+    ``info["landed"]`` and ``info["landing_amplitude"]`` are masked (``"_landed"``) to the
+    lanes that ended in the step.
     ``make_sb3_vec_env(K, env_id="PanelFlutterPullUpLanding-v0")`` wraps it for SB3.
 
     ## Version History
