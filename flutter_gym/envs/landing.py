@@ -273,8 +273,9 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     (equal ends fix a feature), ``sensor_noise`` (0.01), ``context_in_obs`` (False),
     ``transient`` (20 tau), ``w_limit_cycle`` (50), ``lam_scale`` (1: the flown ``lam`` is the
     drawn one times this, for model-error studies) and ``params`` (the panel, a
-    ``PanelParams`` whose ``lam``, ``rx`` and ``pressure`` are drawn). Bad values raise ``ValueError``, unknown names :class:`UnknownKeywordError` (a
-    ``ValueError`` and a ``TypeError``), each naming the argument.
+    ``PanelParams`` whose ``lam``, ``rx`` and ``pressure`` are drawn). Bad values raise
+    ``ValueError``, unknown names :class:`UnknownKeywordError` (a ``ValueError`` and a
+    ``TypeError``), each naming the argument.
 
     ## Vectorized environment
     ``gym.make_vec(..., num_envs=K)``: K lanes in one kernel call, judged at their ends in one
