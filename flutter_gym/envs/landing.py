@@ -29,7 +29,6 @@ from .context import CONTEXT_FEATURES, params_of
 from .core import BatchCore, attractor_samples
 from .panel_env import PanelFlutterPullUpEnv
 from .randomized import (
-    NOISE_TRUNCATION,
     TASK_KEYS,
     ContextLanes,
     PanelFlutterPullUpRandomizedEnv,
@@ -65,10 +64,10 @@ WINDOW = 40.0
 TRANSIENT = 20.0
 #: Default weight of the limit-cycle character term (reward of a landed episode's end).
 W_LIMIT_CYCLE = 50.0
-#: The judge of a landing, the evaluation harness's "small LCO" test
-#: (``flutter_gym.evaluation.episodes``, which the envs do not import; a test checks they
-#: agree): level flight after the episode (tau), its records' spacing (tau), the tail
-#: judged (tau) and the largest ``|w/h|`` over that tail of a landed panel.
+#: The judge of a landing, also the evaluation harness's "small LCO" test
+#: (``flutter_gym.evaluation.episodes`` imports it): level flight after the episode (tau),
+#: its records' spacing (tau), the tail judged (tau) and the largest ``|w/h|`` over that
+#: tail of a landed panel.
 LEVEL_TIME = 30.0
 JUDGE_RECORD_DT = 0.01
 JUDGE_WINDOW = 5.0
@@ -196,32 +195,9 @@ class LandingLanes(ContextLanes):
         nominal = np.array([f.default for f in CONTEXT_FEATURES])
         self.seed_cycle = attractor_samples(params_of(cfg.params, nominal), cfg.dt, "large_lco")
 
-    def reset(self, idx: np.ndarray, rngs: list[np.random.Generator],
-              forced: np.ndarray | None = None) -> None:
-        """Start episodes on lanes ``idx`` (rngs[i] draws lane i's context, phase and noise;
-        ``forced`` (len(idx), 3) replaces the drawn contexts, the draws still being made)."""
-        idx = np.asarray(idx, dtype=np.int64)
-        if idx.size == 0:
-            return
-        core, task, cfg = self.core, self.task, self.cfg
-        ks = core.k_state
-        x0s = np.empty((idx.size, core.nx))
-        seed = self.seed_cycle
-        for j, i in enumerate(idx):
-            rng = rngs[i]
-            ctx = task.box.draw(rng)
-            self.contexts[i] = ctx if forced is None else forced[j]
-            core.set_lane_coefficients(int(i), kernels.pack(coefficients(self.params(int(i)))))
-            x0s[j] = seed[int(rng.integers(seed.shape[0]))]
-            z = rng.standard_normal((cfg.episode_steps + 1, ks))
-            np.clip(z, -NOISE_TRUNCATION, NOISE_TRUNCATION, out=z)
-            self.noise[i, :, :ks] = z * task.sensor_noise
-        if self._nsteps:
-            x0s = self._transient(idx, x0s)
-        for j, i in enumerate(idx):
-            core.reset_lane(int(i), x0s[j])
-        if task.context_in_obs:
-            self._ctx_obs[idx] = task.box.normalized(self.contexts[idx]).astype(np.float32)
+    def _start(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniformly drawn sample of the base case's large cycle."""
+        return self.seed_cycle[int(rng.integers(self.seed_cycle.shape[0]))]
 
 
 class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):

@@ -152,7 +152,7 @@ class ContextLanes:
             ctx = task.box.draw(rng)
             self.contexts[i] = ctx if forced is None else forced[j]
             core.set_lane_coefficients(int(i), kernels.pack(coefficients(self.params(int(i)))))
-            x0s[j] = start_state(cfg, rng, "random")
+            x0s[j] = self._start(rng)
             z = rng.standard_normal((cfg.episode_steps + 1, ks))
             np.clip(z, -NOISE_TRUNCATION, NOISE_TRUNCATION, out=z)
             self.noise[i, :, :ks] = z * task.sensor_noise
@@ -162,6 +162,10 @@ class ContextLanes:
             core.reset_lane(int(i), x0s[j])
         if task.context_in_obs:
             self._ctx_obs[idx] = task.box.normalized(self.contexts[idx]).astype(np.float32)
+
+    def _start(self, rng: np.random.Generator) -> np.ndarray:
+        """A lane's state before the transient, drawn from its generator."""
+        return start_state(self.cfg, rng, "random")
 
     def _transient(self, idx: np.ndarray, x0s: np.ndarray) -> np.ndarray:
         mod = self.core.mod

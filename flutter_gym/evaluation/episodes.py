@@ -30,6 +30,7 @@ from gymnasium.utils import seeding
 from scipy.stats import t as student_t
 
 from ..envs.core import BatchCore, start_state
+from ..envs.landing import LEVEL_TIME, SMALL_LCO_THRESHOLD
 from ..envs.panel_env import parse_config
 from ..kernels import layout as L
 from ..maneuvers import ScheduledPullUp
@@ -52,9 +53,7 @@ __all__ = [
     "t_quantile",
 ]
 
-SMALL_LCO_THRESHOLD = 0.5
 CHAOS_THRESHOLD = 0.3
-LEVEL_TIME = 30.0
 #: The chaos estimate is an EMA started at 0 with a 5 tau window: steps before this tau are
 #: not counted in the chaotic-time fraction.
 CHAOS_WARMUP = 5.0
