@@ -17,7 +17,7 @@ from .simulate import DivergenceWarning, SimulationDiverged, Trajectory, simulat
 
 _register_envs()
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "Coefficients",

@@ -85,7 +85,7 @@ def test_train_records_the_decision_rate(tmp_path):
     block = {"env_kwargs": dict(KW), "n_envs": 2, "n_timesteps": 16, "action_repeat": 5, "policy": "MlpPolicy",
              "normalize": False, "n_steps": 8, "batch_size": 8, "n_epochs": 1}
     yml = tmp_path / "rep.yml"
-    yml.write_text(yaml.safe_dump({"PanelFlutterPullUpRandomized-v0": block}))
+    yml.write_text(yaml.safe_dump({"PanelFlutterPullUpRandomized-v1": block}))
     train("ppo", hyperparams=yml, out=tmp_path / "run", eval_freq=8, eval_episodes=2, progress_bar=False)
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     assert run["action_repeat"] == 5 and run["timesteps"] == 16

@@ -63,7 +63,7 @@ def test_train_refuses_the_policy_for_another_algorithm(tmp_path):
     from flutter_gym.evaluation.train import train
 
     hp = tmp_path / "hp.yml"
-    hp.write_text("PanelFlutterPullUpRandomized-v0:\n  n_envs: 2\n  n_timesteps: 64\n"
+    hp.write_text("PanelFlutterPullUpRandomized-v1:\n  n_envs: 2\n  n_timesteps: 64\n"
                   "  policy: 'HiddenContextMlpPolicy'\n")
     with pytest.raises(ValueError, match="is for --algo sac, got --algo ppo"):
         train("ppo", seed=0, hyperparams=hp, out=tmp_path / "run")
@@ -112,7 +112,7 @@ def test_train_refuses_frames_that_differ_from_the_frame_stack(tmp_path):
     from flutter_gym.evaluation.train import train
 
     hp = tmp_path / "hp.yml"
-    hp.write_text("PanelFlutterPullUpRandomized-v0:\n  n_envs: 2\n  n_timesteps: 64\n  frame_stack: 4\n"
+    hp.write_text("PanelFlutterPullUpRandomized-v1:\n  n_envs: 2\n  n_timesteps: 64\n  frame_stack: 4\n"
                   "  env_kwargs:\n    context_in_obs: true\n"
                   "  policy: 'HiddenContextMlpPolicy'\n  policy_kwargs: \"dict(frames=2)\"\n")
     with pytest.raises(ValueError, match=r"frames equal to frame_stack \(4\), got frames=2"):

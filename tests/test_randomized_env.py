@@ -1,4 +1,4 @@
-"""PanelFlutterPullUpRandomized-v0: contexts, noise, bit identity of lanes, validation."""
+"""PanelFlutterPullUpRandomized-v1: contexts, noise, bit identity of lanes, validation."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from flutter_gym.envs.core import BatchCore
 from flutter_gym.envs.panel_env import parse_config
 from flutter_gym.params import coefficients
 
-RID = "PanelFlutterPullUpRandomized-v0"
+RID = "PanelFlutterPullUpRandomized-v1"
 
 
 def test_context_drawn_from_np_random_within_bounds_and_reproducible():

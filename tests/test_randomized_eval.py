@@ -19,7 +19,7 @@ from flutter_gym.evaluation.randomized import (
 )
 from flutter_gym.evaluation.scripted import ScriptedPolicy
 
-RID = "PanelFlutterPullUpRandomized-v0"
+RID = "PanelFlutterPullUpRandomized-v1"
 SHORT = dict(maneuver_window=2.0, coast_window=1.0, transient=5.0)
 
 

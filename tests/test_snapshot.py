@@ -222,7 +222,7 @@ def test_sb3_lane_snapshot_env_method_and_pickle():
         assert np.array_equal(obs[0], r[0][2]) and rew[0] == r[1][2] and done[0] == r[2][2]
 
 
-RID = "PanelFlutterPullUpRandomized-v0"
+RID = "PanelFlutterPullUpRandomized-v1"
 RSHORT = dict(SHORT, transient=1.0, context_in_obs=True)
 
 

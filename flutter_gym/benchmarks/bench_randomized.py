@@ -1,4 +1,4 @@
-"""Benchmark of PanelFlutterPullUpRandomized-v0 (runnable alone; also `bench.py --only randomized`).
+"""Benchmark of PanelFlutterPullUpRandomized-v1 (runnable alone; also `bench.py --only randomized`).
 
 Prints:
   * the scalar env's step split into the kernel call and Python overhead (target: overhead
@@ -24,7 +24,7 @@ import numpy as np
 
 from flutter_gym.benchmarks.bench_env import _best
 
-RID = "PanelFlutterPullUpRandomized-v0"
+RID = "PanelFlutterPullUpRandomized-v1"
 
 
 def _scalar(env_id: str, reps: int, n: int) -> tuple[float, float]:
@@ -56,7 +56,7 @@ def _scalar(env_id: str, reps: int, n: int) -> tuple[float, float]:
 
 def run(quick: bool = False) -> None:
     reps, n = (5, 100) if quick else (15, 300)
-    print("== PanelFlutterPullUpRandomized-v0 (N = 6, 0.1 tau control steps, 30 tau transient per reset) ==")
+    print("== PanelFlutterPullUpRandomized-v1 (N = 6, 0.1 tau control steps, 30 tau transient per reset) ==")
     for eid in ("PanelFlutterPullUp-v0", RID):
         t, k = _scalar(eid, reps, n)
         print(f"{eid:34s} env.step {t * 1e6:7.1f} us, kernel {k * 1e6:6.1f} us, overhead "

@@ -1,4 +1,4 @@
-"""Flight-condition contexts of ``PanelFlutterPullUpRandomized-v0``.
+"""Flight-condition contexts of ``PanelFlutterPullUpRandomized-v1``.
 
 A context is the triple ``(lam, rx_over_pi2, pressure)``: dynamic pressure, in-plane load
 in units of pi^2 and static pressure differential. Each feature is drawn independently and

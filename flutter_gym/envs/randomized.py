@@ -1,4 +1,4 @@
-"""``PanelFlutterPullUpRandomized-v0``: the pull-up task over randomized flight conditions.
+"""``PanelFlutterPullUpRandomized-v1``: the pull-up task over randomized flight conditions.
 
 Every episode draws a hidden context (``lam``, ``rx_over_pi2``, ``pressure``; see
 :mod:`flutter_gym.envs.context`) from the env's ``np_random``, starts the panel from a
@@ -13,6 +13,14 @@ The draws of one episode, in order, all from the env's generator: the context (t
 uniforms), the random initial state, the noise table of the episode. The transient runs
 through the batched RK4 kernel (bit-identical for one lane or many), so lane i of the
 vector env equals a scalar env reset with ``seed + i``, context included.
+
+Version History (the context box is the default ``lam_range``, ``rx_over_pi2_range``,
+``pressure_range``; everything else is shared):
+
+* v1 (flutter_gym 0.2.0): lam 150-230, Rx/pi^2 -4.2..-1.5, P 0-25, a pressure-loaded box
+  where each response class keeps at least 10 % of the draws (``docs/randomized.md``).
+* v0 (flutter_gym 0.1.0): lam 140-230, Rx/pi^2 -4.5..-1.5, P 0-10; still registered, with
+  that box as its registered keyword arguments.
 """
 
 from __future__ import annotations
@@ -195,7 +203,8 @@ class ContextLanes:
 
 
 class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
-    """``PanelFlutterPullUp-v0`` over randomized flight conditions (module docstring).
+    """``PanelFlutterPullUp-v0`` over randomized flight conditions (module docstring):
+    ``PanelFlutterPullUpRandomized-v1`` (``-v0``: its first box, see Version History).
 
     Keyword arguments: those of ``PanelFlutterPullUp-v0`` (``observation`` defaults to
     ``"sensors"``; ``start`` is not allowed; ``params`` is the panel, whose ``lam``, ``rx``
@@ -208,6 +217,9 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
     is the drawn one times this (model-error studies). ``reset(options={"context": [lam,
     rx_over_pi2, pressure]})`` flies a given context (the draws are still made).
     ``info["context"]`` holds the flown context.
+
+    Version History: v1, today's box (the defaults above); v0, lam 140-230, Rx/pi^2
+    -4.5..-1.5, P 0-10 (module docstring).
     """
 
     _per_lane = True
@@ -296,7 +308,7 @@ def _forced_context(value: Any, owner: str) -> np.ndarray:
 
 
 class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
-    """The native vector twin of ``PanelFlutterPullUpRandomized-v0``: K lanes, each with its
+    """The native vector twin of ``PanelFlutterPullUpRandomized-v1`` (and ``-v0``): K lanes, each with its
     own context, stepped by one call of ``env_step_lanes``. Lane i equals a scalar env reset
     with ``seed + i``, bit for bit, context included. ``reset(options={"context": (K, 3)})``
     forces the lanes' contexts (with ``reset_mask``: one row per masked lane)."""

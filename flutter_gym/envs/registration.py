@@ -1,17 +1,21 @@
-"""Registration of ``PanelFlutterPullUp-v0`` and ``PanelFlutterPullUpRandomized-v0`` with Gymnasium
-(called by ``import flutter_gym``)."""
+"""Registration of ``PanelFlutterPullUp-v0`` and ``PanelFlutterPullUpRandomized-v1`` (``-v0``: its
+earlier context box) with Gymnasium (called by ``import flutter_gym``)."""
 
 from __future__ import annotations
 
 import sys
 from types import FrameType
+from typing import Any
 
 import gymnasium
 
-__all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "register_envs", "requested_time_limit"]
+__all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "RANDOMIZED_V0_ID", "register_envs", "requested_time_limit", "task_kwargs"]
 
 ENV_ID = "PanelFlutterPullUp-v0"
-RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
+RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v1"
+#: The randomized task with its first context box (the results of flutter_gym 0.1 before c216bb0).
+RANDOMIZED_V0_ID = "PanelFlutterPullUpRandomized-v0"
+RANDOMIZED_V0_KWARGS = {"lam_range": [140.0, 230.0], "rx_over_pi2_range": [-4.5, -1.5], "pressure_range": [0.0, 10.0]}
 
 
 def register_envs() -> None:
@@ -35,6 +39,23 @@ def register_envs() -> None:
             entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedEnv",
             vector_entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedVectorEnv",
         )
+    if RANDOMIZED_V0_ID not in gymnasium.registry:
+        gymnasium.register(
+            RANDOMIZED_V0_ID,
+            entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedEnv",
+            vector_entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedVectorEnv",
+            kwargs=dict(RANDOMIZED_V0_KWARGS),
+        )
+
+
+def task_kwargs(env_id: str) -> dict[str, Any]:
+    """The keyword arguments ``env_id`` is registered with (its version's defaults), to pass
+    to the env classes built without ``gym.make``; ValueError for an unregistered id."""
+    register_envs()
+    if env_id not in gymnasium.registry:
+        raise ValueError(f"task_kwargs: {env_id!r} is not registered; flutter_gym tasks: "
+                         f"{sorted(k for k, v in gymnasium.registry.items() if str(v.entry_point).startswith('flutter_gym'))}")
+    return dict(gymnasium.registry[env_id].kwargs)
 
 
 def requested_time_limit(env_class: type, depth: int = 12) -> int | None:

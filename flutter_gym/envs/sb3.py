@@ -37,7 +37,7 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
                      randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
                      reseed: bool = False, **env_kwargs: Any):
     """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
-    as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``); lane i is seeded
+    as ``PanelFlutterPullUpRandomized-v1`` with ``randomized=True``); lane i is seeded
     ``seed + i`` at the first reset.
 
     ``parallel``: the kernel for more than 16 panels, ``"auto"`` (default: whichever has

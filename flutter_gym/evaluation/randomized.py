@@ -1,4 +1,4 @@
-"""Evaluation on ``PanelFlutterPullUpRandomized-v0``: every policy flies the same held-out
+"""Evaluation on ``PanelFlutterPullUpRandomized-v1``: every policy flies the same held-out
 episodes (episode i = the env reset with seed ``seed + i``: same context, start and sensor
 noise) in one native vector env, so the returns are the task's, unshaped.
 

@@ -1,6 +1,6 @@
 # RL Zoo format; also read by `flutter-gym train --algo ppo --hyperparams ppo_randomized`.
 # The randomized task (hidden flight condition, noisy sensors); no shaping, no demonstrator.
-PanelFlutterPullUpRandomized-v0:
+PanelFlutterPullUpRandomized-v1:
   n_envs: 32
   n_timesteps: !!float 4e5
   policy: 'MlpPolicy'

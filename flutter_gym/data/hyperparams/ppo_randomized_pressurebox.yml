@@ -2,7 +2,7 @@
 #   flutter-gym train --algo ppo --seed 0 --hyperparams ppo_randomized_pressurebox --eval-freq 20000 --eval-episodes 32
 # PPO, a decision every 10 control steps, on a pressure-loaded context box (lam 140-230,
 # Rx/pi^2 -3.6 .. -1.5, P 0-40): a task variant.
-PanelFlutterPullUpRandomized-v0:
+PanelFlutterPullUpRandomized-v1:
   env_kwargs:
     lam_range: [140, 230]
     rx_over_pi2_range: [-3.6, -1.5]

@@ -1,6 +1,6 @@
 # RL Zoo format; also read by `flutter-gym train --algo sac --hyperparams sac_randomized`.
 # The randomized task (hidden flight condition, noisy sensors); no shaping, no demonstrator.
-PanelFlutterPullUpRandomized-v0:
+PanelFlutterPullUpRandomized-v1:
   n_envs: 8
   n_timesteps: !!float 2e5
   policy: 'MlpPolicy'

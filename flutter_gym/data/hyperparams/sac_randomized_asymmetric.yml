@@ -6,7 +6,7 @@
 # Asymmetric actor-critic: context_in_obs appends the flight condition for the critics only;
 # the actor (flutter_gym.evaluation.asymmetric, frames=8) never sees it in any frame, so the
 # policy that acts reads the noisy sensors alone. No shaping, no demonstrator.
-PanelFlutterPullUpRandomized-v0:
+PanelFlutterPullUpRandomized-v1:
   env_kwargs:
     context_in_obs: true
   n_envs: 8

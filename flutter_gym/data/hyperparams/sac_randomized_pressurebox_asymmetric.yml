@@ -4,7 +4,7 @@
 # context box (lam 140-230, Rx/pi^2 -3.6 .. -1.5, P 0-40): a task variant.
 # The context is in the observation for the critics only: the actor (flutter_gym.evaluation.asymmetric)
 # never sees it, so it is a policy of the task; asymmetric actor-critic.
-PanelFlutterPullUpRandomized-v0:
+PanelFlutterPullUpRandomized-v1:
   env_kwargs:
     lam_range: [140, 230]
     rx_over_pi2_range: [-3.6, -1.5]

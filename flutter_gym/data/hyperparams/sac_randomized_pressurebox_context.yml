@@ -3,7 +3,7 @@
 # SAC, a decision every 10 control steps (timesteps count decisions), on a pressure-loaded
 # context box (lam 140-230, Rx/pi^2 -3.6 .. -1.5, P 0-40): a task variant.
 # The context is in the observation: a diagnostic, not a policy of the task.
-PanelFlutterPullUpRandomized-v0:
+PanelFlutterPullUpRandomized-v1:
   env_kwargs:
     lam_range: [140, 230]
     rx_over_pi2_range: [-3.6, -1.5]
