@@ -53,8 +53,8 @@ def task_kwargs(env_id: str) -> dict[str, Any]:
     to the env classes built without ``gym.make``; ValueError for an unregistered id."""
     register_envs()
     if env_id not in gymnasium.registry:
-        raise ValueError(f"task_kwargs: {env_id!r} is not registered; flutter_gym tasks: "
-                         f"{sorted(k for k, v in gymnasium.registry.items() if str(v.entry_point).startswith('flutter_gym'))}")
+        ours = sorted(k for k, v in gymnasium.registry.items() if str(v.entry_point).startswith("flutter_gym"))
+        raise ValueError(f"task_kwargs: {env_id!r} is not registered; flutter_gym tasks: {ours}")
     return dict(gymnasium.registry[env_id].kwargs)
 
 

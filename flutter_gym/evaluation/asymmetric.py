@@ -54,6 +54,9 @@ class HiddenContextExtractor(BaseFeaturesExtractor):
 class HiddenContextSACPolicy(SACPolicy):
     """SAC's policy with an actor blind to the context (the last components of each frame)."""
 
+    #: The actor never reads the appended context (``LearnedPolicy.observes``).
+    hides_context = True
+
     def __init__(self, *args: Any, frames: int = 1, **kwargs: Any) -> None:
         if kwargs.get("share_features_extractor"):
             raise ValueError("HiddenContextSACPolicy: share_features_extractor must be False")

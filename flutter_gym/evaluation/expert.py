@@ -48,6 +48,10 @@ class PhaseTimedPullUp:
             landing arc.
     """
 
+    #: A rule on the full observation of the nominal task (labels: :mod:`..evaluation.labels`).
+    kind = "scripted"
+    observes = "full_state"
+
     cfg: Any
     n_peak: float = 2.0
     impulse_factor: float = 1.05

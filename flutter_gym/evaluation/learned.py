@@ -20,6 +20,7 @@ import numpy as np
 from ..params import PanelParams
 from ..paths import policies_dir
 from .episodes import ActionFn
+from .labels import observes_of_kwargs
 from .wrappers import check_action_values
 
 __all__ = ["SB3_ALGOS", "SB3_CONTRIB_ALGOS", "LearnedPolicy", "PolicyActions", "load_learned", "load_manifest",
@@ -52,6 +53,14 @@ class LearnedPolicy:
         observation statistics, frame stack, recurrent state and decision rate
         (``action_repeat``); its state restarts at ``k == 0``."""
         return PolicyActions(self)
+
+    def observes(self, env_kwargs: dict[str, Any], default_observation: str) -> str:
+        """What the actor reads flying an env built with ``env_kwargs`` (``observes`` of
+        :mod:`~flutter_gym.evaluation.labels`): the modal state or the sensors, and an
+        appended context unless the actor is blind to it (``policy.hides_context``)."""
+        observation = str(env_kwargs.get("observation", default_observation))
+        blind = bool(getattr(self.model.policy, "hides_context", False))
+        return observes_of_kwargs(observation, bool(env_kwargs.get("context_in_obs")) and not blind)
 
 
 class PolicyActions:

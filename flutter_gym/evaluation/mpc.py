@@ -44,8 +44,6 @@ class NominalMPC:
     """Receding-horizon choice among constant commands, planned on the nominal model
     (``model="context"``: on each lane's true flight condition, an oracle)."""
 
-    kind = "mpc"
-
     def __init__(self, cfg: Any, candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
                  horizon: int = 40, replan: int = 10, model: str = "nominal", lam_error: float = 0.0,
                  state_noise: float = 0.0, seed: int = 0) -> None:
@@ -69,6 +67,10 @@ class NominalMPC:
         self.candidates = np.asarray(candidates, dtype=float)
         self.actions = 2.0 * (self.candidates - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
         self.horizon, self.replan, self.model = horizon, replan, model
+        # labels (flutter_gym.evaluation.labels): it reads the true panel state, and with
+        # model="context" the hidden flight condition too; on a sensor task it is a reference
+        self.observes = "full_state" if model == "nominal" else "full_state+context"
+        self.kind = "reference" if model == "context" or cfg.observation != "full" else "scripted"
         ci = cfg.control_interval
         what = "nominal model" if model == "nominal" else "true context: oracle"
         errors = (f", lam error {lam_error:.2%}" if lam_error else "") + (

@@ -65,7 +65,7 @@ class Controller(Protocol):
     """A policy for a batch of lanes: ``reset(venv)`` at the start, then ``act`` per step."""
 
     name: str
-    kind: str
+    kind: str  # scripted | learned | reference (flutter_gym.evaluation.labels; most also carry `observes`)
 
     def reset(self, venv: Any) -> None: ...
 
@@ -76,6 +76,7 @@ class ScriptedController:
     """Open-loop commands: lanes ``j * per + s`` fly ``policies[j]``."""
 
     kind = "scripted"
+    observes = "sensors"  # the clock only: no more than the sensors
 
     def __init__(self, policies: list[ScriptedPolicy], per: int, cfg: Any, name: str | None = None) -> None:
         self.policies, self.per, self.cfg = policies, per, cfg
@@ -299,8 +300,8 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
 class FnController:
     """A batched ``action_fn(obs, k, tau)`` (e.g. the phase-timed demonstrator) as a controller."""
 
-    def __init__(self, name: str, kind: str, make_fn: Any) -> None:
-        self.name, self.kind, self._make = name, kind, make_fn
+    def __init__(self, name: str, kind: str, make_fn: Any, observes: str = "sensors") -> None:
+        self.name, self.kind, self._make, self.observes = name, kind, make_fn, observes
         self._fn: Any = None
 
     def reset(self, venv: Any) -> None:

@@ -1,0 +1,163 @@
+"""``benchmark.json``: its statistics, its Markdown table and its performance-profile figure.
+
+The file holds per-episode test returns of every row (a learned row per training run,
+``{algo}_s{seed}``); everything here is recomputed from those returns, so a reader can redo
+it without retraining:
+
+    python -m flutter_gym.evaluation.benchmark_report DIR/benchmark.json   # prints the table
+
+The baseline of the paired comparisons is the best scripted row: the ``scripted`` row with the
+highest mean test return (chosen on the test split, a choice that can only favour the
+scripted side). "beats" means the paired interval of the mean difference excludes zero.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .statistics import DEFAULT_REPS, aggregate, row_statistics
+
+__all__ = ["best_scripted", "claims", "load_benchmark", "markdown_table", "save_profile", "summarize_benchmark",
+           "write_benchmark"]
+
+
+def load_benchmark(path: str | Path) -> dict[str, Any]:
+    """A ``benchmark.json``; ValueError when it lacks the documented keys."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"benchmark: {str(path)!r} does not exist")
+    doc = json.loads(path.read_text())
+    missing = [k for k in ("task", "env_id", "test_seeds", "rows") if k not in doc]
+    if missing:
+        raise ValueError(f"benchmark: {str(path)!r} lacks {missing}")
+    return doc
+
+
+def best_scripted(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The scripted row with the highest mean return (None without scripted rows)."""
+    scripted = [r for r in rows if r["kind"] == "scripted"]
+    return max(scripted, key=lambda r: float(np.mean(r["returns"]))) if scripted else None
+
+
+def summarize_benchmark(doc: dict[str, Any], reps: int = DEFAULT_REPS, seed: int = 0) -> dict[str, Any]:
+    """Statistics of every row and of every learned algorithm over its runs, each paired with
+    the best scripted row on the same test episodes."""
+    rows = doc["rows"]
+    base = best_scripted(rows)
+    b = None if base is None else np.asarray(base["returns"], dtype=float)
+    out: dict[str, Any] = {"baseline": None if base is None else base["name"], "reps": reps, "seed": seed,
+                           "confidence": 0.95, "rows": {}, "algorithms": {}}
+    for r in rows:
+        out["rows"][r["name"]] = row_statistics(r["returns"], None if r is base else b, reps, seed)
+    for algo, scores in aggregate(rows).items():
+        if scores.shape[0] > 1:
+            out["algorithms"][algo] = row_statistics(scores, b, reps, seed)
+    return out
+
+
+def _fmt(d: dict[str, float]) -> str:
+    return f"{d['point']:.2f} [{d['low']:.2f}, {d['high']:.2f}]"
+
+
+def _share(row: dict[str, Any], key: str, value: Any) -> str:
+    vals = row.get("metrics", {}).get(key)
+    return "-" if not vals else f"{np.mean([v == value for v in vals]):.2f}"
+
+
+def markdown_table(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> str:
+    """The table of a benchmark: every row, then every algorithm over its runs."""
+    stats = stats or doc.get("statistics") or summarize_benchmark(doc)
+    randomized = any("final_class" in r.get("metrics", {}) for r in doc["rows"])
+    head = ["row", "kind", "observes", "runs", "mean [95 % CI]", "IQM [95 % CI]",
+            f"mean minus {stats['baseline']} [95 % CI]", "episodes won", "verdict", "turn met",
+            "ends on the small cycle"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def line(name: str, kind: str, observes: str, s: dict[str, Any], row: dict[str, Any] | None) -> str:
+        p = s.get("paired")
+        small = "-" if row is None else (_share(row, "final_class", "small_lco") if randomized
+                                         else _share(row, "small_lco", 1))
+        turn = "-" if row is None else _share(row, "turn_met", 1)
+        cells = [name, kind, observes, str(s["runs"]), _fmt(s["mean"]), _fmt(s["iqm"]),
+                 "(baseline)" if p is None else _fmt(p["mean"]), "-" if p is None else f"{p['win_fraction']:.2f}",
+                 "-" if p is None else p["verdict"], turn, small]
+        return "| " + " | ".join(cells) + " |"
+
+    for r in doc["rows"]:
+        lines.append(line(r["name"], r["kind"], r["observes"], stats["rows"][r["name"]], r))
+    for algo, s in stats["algorithms"].items():
+        obs = sorted({r["observes"] for r in doc["rows"] if r.get("algo") == algo and r["kind"] == "learned"})
+        lines.append(line(f"{algo} (all runs)", "learned", "/".join(obs), s, None))
+    return "\n".join(lines)
+
+
+def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str]:
+    """One sentence per learned row or algorithm against the baseline, worded by the verdict."""
+    stats = stats or doc.get("statistics") or summarize_benchmark(doc)
+    words = {"beats": "beats", "behind": "is behind", "tie": "ties with (the interval covers zero)"}
+    out = []
+    items = [(r["name"], stats["rows"][r["name"]]) for r in doc["rows"] if r["kind"] == "learned"]
+    items += [(f"{a} over its runs", s) for a, s in stats["algorithms"].items()]
+    for name, s in items:
+        p = s.get("paired")
+        if p is None:
+            continue
+        out.append(f"{name} {words[p['verdict']]} {stats['baseline']}: paired mean difference {_fmt(p['mean'])}, "
+                   f"IQM difference {_fmt(p['iqm'])}, better on {p['win_fraction']:.0%} of "
+                   f"{s['runs'] * s['episodes']} episodes.")
+    return out
+
+
+def save_profile(doc: dict[str, Any], path: str | Path, reps: int = 200) -> str:
+    """The performance profile (fraction of episodes above each return, rliable's) of every row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import library as rly
+    from rliable import plot_utils
+
+    scores = {r["name"]: np.atleast_2d(np.asarray(r["returns"], dtype=float)) for r in doc["rows"]}
+    for algo, s in aggregate(doc["rows"]).items():
+        if s.shape[0] > 1:
+            scores[f"{algo} (all runs)"] = s
+    allv = np.concatenate([s.ravel() for s in scores.values()])
+    taus = np.linspace(np.percentile(allv, 1), np.percentile(allv, 99), 81)
+    prof, prof_ci = rly.create_performance_profile(scores, taus, reps=reps)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    plot_utils.plot_performance_profiles(prof, taus, performance_profile_cis=prof_ci, ax=ax,
+                                         xlabel="task return", ylabel="fraction of test episodes above")
+    ax.legend([*scores], fontsize=7, loc="lower left")
+    ax.set_title(f"{doc['env_id']}: {len(doc['test_seeds'])} test episodes")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
+
+
+def write_benchmark(doc: dict[str, Any], path: str | Path) -> None:
+    """``benchmark.json`` with every list of numbers on one line (atomic)."""
+    text = json.dumps(doc, indent=1)
+    text = re.sub(r"\[\s*([-0-9.eE+,\s\"a-z_nul]*?)\s*\]",
+                  lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]"
+                  if m.group(1).strip() else "[]", text)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text + "\n")
+    tmp.replace(path)
+
+
+if __name__ == "__main__":  # pragma: no cover - a reader's tool
+    d = load_benchmark(sys.argv[1])
+    print(markdown_table(d))
+    print()
+    print("\n".join(claims(d)))
