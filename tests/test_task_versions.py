@@ -88,7 +88,7 @@ def test_every_task_is_in_the_golden_file():
     assert not missing, (f"tasks {missing} are not pinned: add them with `PYTHONPATH=. python "
                          f"tests/test_task_versions.py --update`")
     gone = sorted(set(golden["tasks"]) - set(tasks))
-    assert not gone, f"pinned tasks {gone} are no longer registered: keep them, or make them refuse naming the successor"
+    assert not gone, f"pinned tasks {gone} are no longer registered: keep them or refuse naming the successor"
 
 
 @pytest.mark.parametrize("env_id", flutter_gym_tasks())

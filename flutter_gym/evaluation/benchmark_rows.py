@@ -19,16 +19,18 @@ from typing import Any
 
 import numpy as np
 
+from ..controllers.mpc import NominalMPC
+from ..controllers.phase_timed import PhaseTimedPullUp
+from ..controllers.scripted import FAMILIES, ScriptedPolicy
 from ..envs.panel_env import parse_config
 from ..envs.randomized import parse_randomized
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID, task_kwargs
 from ..paths import scripted_randomized_file
 from ..splits import Splits, split_of
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeBatch, chaotic_time_fraction, run_episodes
-from .expert import PhaseTimedPullUp
+from .grid_search import load_best
 from .labels import row_kind, task_observes
 from .learned import LearnedPolicy, policy_env_kwargs
-from .mpc import NominalMPC
 from .randomized import (
     CLASSES,
     ContextEpisodes,
@@ -40,7 +42,6 @@ from .randomized import (
     run_randomized,
     same_task,
 )
-from .scripted import FAMILIES, ScriptedPolicy, load_best
 
 __all__ = ["TASK_ALIASES", "Task", "baseline_rows", "fly_learned", "resolve_task", "scripted_members"]
 
