@@ -21,6 +21,7 @@ so the executors give the same per-episode results.
 
 from __future__ import annotations
 
+import importlib.metadata as md
 import json
 import logging
 import multiprocessing
@@ -43,6 +44,7 @@ from .evaluation.benchmark_rows import Task, baseline_rows, fly_learned, resolve
 from .evaluation.learned import LearnedPolicy, load_run_model
 from .evaluation.statistics import DEFAULT_REPS
 from .paths import RUNS_DIR
+from .training.train import hyperparams_env_id, load_hyperparams, split_hyperparams, train
 from .validation import integer
 
 __all__ = ["EXECUTORS", "BenchmarkConfig", "run_benchmark", "run_seed"]
@@ -96,8 +98,6 @@ def _train_command(job: dict[str, Any]) -> str:
 
 def _trained(job: dict[str, Any]) -> dict[str, Any]:
     """The run record of a finished training (reused), else train (resuming a checkpoint)."""
-    from .training.train import train
-
     run_dir = Path(job["run_dir"])
     rec_path = run_dir / "run.json"
     if rec_path.is_file() and (run_dir / "model.zip").is_file():
@@ -242,8 +242,6 @@ def _collect(jobs: list[dict[str, Any]], futures: list[Any], say: Callable[[str]
 
 
 def _versions() -> dict[str, Any]:
-    import importlib.metadata as md
-
     out: dict[str, Any] = {"flutter_gym": __version__, "python": platform.python_version(),
                            "platform": platform.platform()}
     for pkg in ("numpy", "numba", "gymnasium", "stable_baselines3", "sb3_contrib", "torch", "rliable"):
@@ -278,8 +276,6 @@ def _baselines(task: Task, test: list[int], out: Path, references: bool, say: Ca
 
 
 def _jobs(cfg: BenchmarkConfig, task: Task, val: list[int], test: list[int], out: Path) -> list[dict[str, Any]]:
-    from .training.train import hyperparams_env_id, load_hyperparams, split_hyperparams
-
     if cfg.algo is None:
         return []
     env_id = hyperparams_env_id(cfg.hyperparams, cfg.algo)

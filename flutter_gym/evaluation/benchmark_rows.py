@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import gymnasium
 import numpy as np
 
 from ..controllers.mpc import NominalMPC
@@ -73,8 +74,6 @@ class Task:
 def resolve_task(task: str) -> Task:
     """``nominal``, ``randomized`` or a registered env id of the nominal or randomized task
     (e.g. ``PanelFlutterPullUpRandomized-v0``); ValueError otherwise."""
-    import gymnasium
-
     env_id = TASK_ALIASES.get(task, task)
     splits = split_of(env_id)  # names the tasks with splits
     kwargs = task_kwargs(env_id)
