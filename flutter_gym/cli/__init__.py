@@ -1,4 +1,4 @@
-"""The ``flutter-gym`` command: simulate, sweep, reproduce, evaluate, train and bench.
+"""The ``flutter-gym`` command: simulate, sweep, reproduce, evaluate, train, benchmark and bench.
 
 One module per command, each with ``add_parser(subparsers)`` and its handler ``run(args)``;
 ``--json`` prints one machine-readable document on stdout (logs and progress on stderr).
@@ -13,13 +13,13 @@ import sys
 from collections.abc import Sequence
 
 from .. import __version__
-from . import bench, evaluate, reproduce, simulate, sweep, train
+from . import bench, benchmark, evaluate, reproduce, simulate, sweep, train
 from .common import add_params_arguments, maneuver_from_args, params_from_args
 
 __all__ = ["add_params_arguments", "build_parser", "main", "maneuver_from_args", "params_from_args"]
 
 #: The command modules, in the order of ``flutter-gym --help``.
-COMMANDS = (simulate, sweep, reproduce, evaluate, train, bench)
+COMMANDS = (simulate, sweep, reproduce, evaluate, train, benchmark, bench)
 
 
 class _StderrHandler(logging.Handler):

@@ -15,10 +15,10 @@ checkpoint (exit code 128 + signal). ``--ship NAME`` copies the best model and i
 VecNormalize into ``--ship-dir`` (default: ``flutter_gym/data/policies/`` of a source checkout;
 an installed package is never written to) and records it in ``manifest.json``.
 
-Seeds (:mod:`flutter_gym.paths`): training lanes are seeded ``seed + i`` (i < n_envs), the
-EvalCallback's lanes ``EVAL_SEED_BASE + i``; ``flutter-gym evaluate`` uses
-``HELDOUT_SEED_BASE + i`` and the scripted grid search ``GRID_SEED_BASE + i``: four disjoint
-ranges.
+Seeds (:mod:`flutter_gym.splits`): training lanes are seeded ``seed + i`` (i < n_envs), in the
+task's train split below the grid search's seeds (a seed whose lanes reach the validation or
+test split is refused); the EvalCallback flies the first ``eval_episodes`` episodes of the
+validation split; ``flutter-gym evaluate`` and ``flutter-gym benchmark`` report the test split.
 """
 
 from __future__ import annotations
@@ -41,11 +41,13 @@ from typing import Any
 
 import numpy as np
 
+from .. import __version__
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..envs import make_sb3_vec_env
 from ..envs.panel_env import parse_config
-from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
-from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID, task_kwargs
+from ..paths import GRID_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
+from ..splits import check_training_seeds, split_of
 from ..validation import integer
 from .imitation import behaviour_clone
 from .wrappers import (
@@ -68,7 +70,7 @@ PACKAGE_POLICIES = {"HiddenContextMlpPolicy": ("sac", "flutter_gym.training.poli
 #: Algorithms that live in sb3-contrib rather than SB3.
 CONTRIB_ALGOS = ("RecurrentPPO",)
 
-ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID)
+ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID)
 _ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
              "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
              # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
@@ -381,7 +383,7 @@ def train(
     verbose: int = 0,
 ) -> dict[str, Any]:
     """Train ``algo`` on the task of the hyperparameter file (``PanelFlutterPullUp-v0`` or
-    ``PanelFlutterPullUpRandomized-v0``); returns the run record (also ``run.json``). The
+    ``PanelFlutterPullUpRandomized-v1`` or ``-v0``); returns the run record (also ``run.json``). The
     EvalCallback, the best model and the recorded curve use the unshaped task return."""
     try:
         import stable_baselines3 as sb3
@@ -405,10 +407,15 @@ def train(
     model_kwargs, run_cfg = split_hyperparams(hp)
     n_envs = int(n_envs if n_envs is not None else run_cfg.get("n_envs", 1))
     total = int(timesteps if timesteps is not None else float(run_cfg["n_timesteps"]))
-    kwargs = dict(run_cfg.get("env_kwargs") or {})
+    kwargs = task_kwargs(env_id)  # the version's registered defaults (e.g. the -v0 box)
+    kwargs.update(run_cfg.get("env_kwargs") or {})
     kwargs.update(env_kwargs or {})
-    if seed + n_envs > GRID_SEED_BASE:
-        raise ValueError(f"train: seed + n_envs must stay below {GRID_SEED_BASE} (disjoint from grid/eval seeds)")
+    check_training_seeds(env_id, seed, n_envs)  # names a validation or test seed
+    validation = split_of(env_id).validation
+    eval_episodes = integer("train: eval_episodes", eval_episodes, minimum=1)
+    if eval_episodes > validation.size:
+        raise ValueError(f"train: eval_episodes={eval_episodes} exceeds the {validation.size} episodes of the "
+                         f"validation split of {env_id} (seeds {validation})")
     run_dir = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     ckpt_dir = run_dir / "checkpoints"
@@ -425,7 +432,7 @@ def train(
             raise ValueError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
         wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
     expert_spec = _expert_spec(run_cfg.get("expert"), values)
-    randomized = env_id == RANDOMIZED_ENV_ID
+    randomized = env_id in (RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID)
     # the eval env gets a pass-through in place of each shaping wrapper: the same wrapper
     # depth (SB3's sync_envs_normalization walks both stacks together), no shaping
     eval_shaping: list[tuple[Any, dict[str, Any]]] = [(_pass_through, {}) for _ in shaping]
@@ -434,7 +441,7 @@ def train(
                 shaping)
     # the evaluation env has no shaping: "best" and every reported number are the task return;
     # it re-seeds at every reset, so each evaluation flies the same episodes
-    eval_lanes = make_sb3_vec_env(min(eval_episodes, 32), seed=EVAL_SEED_BASE, randomized=randomized, reseed=True,
+    eval_lanes = make_sb3_vec_env(min(eval_episodes, 32), seed=validation.start, randomized=randomized, reseed=True,
                                   **kwargs)
     eval_env = _wrap(VecMonitor(_wrap(eval_lanes, wrappers)), eval_shaping)
     repeat = run_cfg.get("action_repeat")
@@ -645,6 +652,7 @@ def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies
         "vecnormalize": vn_name,
         "train_command": record["train_command"],
         "seed": record["seed"],
+        "flutter_gym_version": __version__,
         "train_env_wrapper": record.get("env_wrapper"),
         "timesteps": record["timesteps"],
         "wall_seconds": round(float(record["wall_seconds"]), 1),
