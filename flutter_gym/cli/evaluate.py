@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..envs.registration import ENV_ID
+from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..evaluation.episodes import CHAOS_THRESHOLD, LEVEL_TIME, SMALL_LCO_THRESHOLD
 from ..evaluation.fatigue import DEFAULT_SN, stress_per_unit_w
 from ..evaluation.grid_search import load_best
@@ -24,6 +24,7 @@ from ..evaluation.randomized import (
 from ..evaluation.randomized_plots import save_randomized_plots
 from ..evaluation.robustness import robustness_rows, save_robustness_plot
 from ..paths import HELDOUT_SEED_BASE, RUNS_DIR
+from ..splits import split_of
 
 __all__ = ["add_parser", "run"]
 
@@ -33,9 +34,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "evaluate", help="scripted pull-ups vs shipped learned policies on held-out seeds (table, plots, --json)")
     p.add_argument("--episodes", type=int, default=None,
-                   help="episodes (seeds) per policy (default 30 on the nominal task, 64 on the randomized one)")
-    p.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE,
-                   help="first held-out seed; episode i uses seed + i (default %(default)s)")
+                   help="episodes (seeds) per policy (default: the task's test split, 30 nominal, 1024 randomized)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="first held-out seed; episode i uses seed + i (default: the task's test split, "
+                        "flutter_gym/splits.py)")
     p.add_argument("--scripted", type=str, default=None,
                    help="best-member file of the grid search (default: the shipped data/scripted/best.json)")
     p.add_argument("--no-scripted", action="store_true", help="skip the scripted families")
@@ -46,14 +48,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
     p.add_argument("--expert", action="store_true",
                    help="also fly the hand-designed closed-loop demonstrator that ppo_phase_timed was "
-                        "cloned from (flutter_gym/evaluation/expert.py; kind 'scripted', family 'phase_timed')")
+                        "cloned from (flutter_gym/controllers/phase_timed.py, family 'phase_timed'; kind 'scripted' "
+                        "on the nominal task, 'reference' on the randomized one, where it reads the true state)")
     p.add_argument("--level-time", type=float, default=LEVEL_TIME,
                    help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
     p.add_argument("--plots", type=str, default=str(RUNS_DIR / "evaluate"),
                    help="directory for the PNGs (default %(default)s); '' to skip")
     p.add_argument("--json", action="store_true", help="print one JSON document ({'policies': [...]}) only")
     p.add_argument("--task", choices=("nominal", "randomized", "both"), default="both",
-                   help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v0 or both (default), one table each")
+                   help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v1 or both (default), one table each")
     p.add_argument("--mpc", action="store_true",
                    help="also fly the sampled-shooting MPC on the nominal model (randomized task)")
     p.add_argument("--robustness", action="store_true",
@@ -66,12 +69,17 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym evaluate``."""
     if args.robustness:
         return _robustness(args)
-    args.randomized_episodes = 64 if args.episodes is None else args.episodes
-    args.episodes = 30 if args.episodes is None else args.episodes
-    clash = overlapping_seed_ranges(args.seed, args.episodes)
-    if clash:
-        print(f"flutter-gym evaluate: warning: seeds {args.seed}..{args.seed + args.episodes - 1} overlap "
-              f"{', '.join(clash)}; they are not held out", file=sys.stderr)
+    nominal_test, randomized_test = split_of(ENV_ID).test, split_of(RANDOMIZED_ENV_ID).test
+    args.randomized_episodes = randomized_test.size if args.episodes is None else args.episodes
+    args.randomized_seed = randomized_test.start if args.seed is None else args.seed
+    args.episodes = nominal_test.size if args.episodes is None else args.episodes
+    args.seed = nominal_test.start if args.seed is None else args.seed
+    for env_id, first, n in ((ENV_ID, args.seed, args.episodes),
+                             (RANDOMIZED_ENV_ID, args.randomized_seed, args.randomized_episodes)):
+        clash = overlapping_seed_ranges(first, n, env_id)
+        if clash and args.task in ("both", "nominal" if env_id == ENV_ID else "randomized"):
+            print(f"flutter-gym evaluate: warning: {env_id} seeds {first}..{first + n - 1} overlap "
+                  f"{', '.join(clash)}; they are not held out", file=sys.stderr)
     scripted = [] if args.no_scripted else load_best(args.scripted)
     learned = [] if args.no_shipped else load_manifest()
     if args.policy_dir:
@@ -92,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     rrows: list[dict[str, Any]] = []
     if args.task in ("randomized", "both"):
         rscripted = [] if args.no_scripted else load_randomized_scripted()
-        rrows, reps = evaluate_randomized(args.randomized_episodes, args.seed, rscripted, learned, None,
+        rrows, reps = evaluate_randomized(args.randomized_episodes, args.randomized_seed, rscripted, learned, None,
                                           expert=args.expert, mpc=args.mpc, level_time=args.level_time)
         for r in rrows:
             if r.get("family") == "level_flight":
@@ -120,8 +128,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _print_randomized(args: argparse.Namespace, rows: list[dict[str, Any]], plots: list[str]) -> int:
     n = args.randomized_episodes
-    print(f"\nflutter-gym evaluate: PanelFlutterPullUpRandomized-v0, {n} held-out episodes (contexts) per "
-          f"policy, seeds {args.seed}..{args.seed + n - 1}")
+    print(f"\nflutter-gym evaluate: {RANDOMIZED_ENV_ID}, {n} held-out episodes (contexts) per "
+          f"policy, seeds {args.randomized_seed}..{args.randomized_seed + n - 1}")
     print(format_randomized_table(rows))
     print("\nmean return per context class (the attractor level flight keeps in that context):")
     print(format_class_breakdown(rows))
@@ -141,7 +149,7 @@ def _robustness(args: argparse.Namespace) -> int:
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
         learned.append(load_learned(zp, vn or None))
-    rows = robustness_rows(learned, args.robustness_episodes, args.seed,
+    rows = robustness_rows(learned, args.robustness_episodes, HELDOUT_SEED_BASE if args.seed is None else args.seed,
                            log=lambda m: print(m, file=sys.stderr, flush=True))
     if args.plots:
         path = save_robustness_plot(rows, str(Path(args.plots) / "robustness.png"))

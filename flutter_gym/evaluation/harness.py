@@ -14,7 +14,9 @@ from typing import Any
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..controllers.scripted import ScriptedPolicy
 from ..envs.panel_env import parse_config
-from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE
+from ..envs.registration import ENV_ID
+from ..paths import HELDOUT_SEED_BASE
+from ..splits import split_of
 from ..validation import integer
 from .episodes import (
     CHAOS_THRESHOLD,
@@ -26,6 +28,7 @@ from .episodes import (
     summarize,
 )
 from .grid_search import evaluate_scripted_batch, load_best
+from .labels import row_kind, task_observes
 from .learned import LearnedPolicy, load_learned, load_manifest, policy_env_kwargs
 
 __all__ = [
@@ -63,9 +66,11 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
     learned = load_manifest() if learned is None else learned
     rows: list[dict[str, Any]] = []
     batches: dict[str, EpisodeBatch] = {}
+    tobs = task_observes(parse_config(dict(task)))
     if scripted:
         srows, sb = evaluate_scripted_batch(scripted, seeds, task, level_time)
         for r, b in zip(srows, sb):
+            r["observes"] = "sensors"  # an open-loop profile: the clock only
             rows.append(r)
             batches[r["name"]] = b
     if expert:
@@ -79,33 +84,37 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
                           "closed-loop)", "scripted", b,
                           {"family": "phase_timed",
                            "params": {"n_peak": demo.n_peak, "impulse_factor": demo.impulse_factor,
-                                      "margin": demo.margin}})
+                                      "margin": demo.margin},
+                           "kind": row_kind(demo.kind, demo.observes, tobs), "observes": demo.observes})
             rows.append(r)
             batches[r["name"]] = b
     for pol in learned:
         kw = policy_env_kwargs(task, pol.env_kwargs)
         b = run_episodes(pol.action_fn(), seeds, kw, level_time)
-        r = summarize(pol.name, "learned", b, {"algo": pol.entry.get("algo"), "file": pol.entry.get("file")})
+        obs = pol.observes(kw, "full")
+        r = summarize(pol.name, "learned", b, {"algo": pol.entry.get("algo"), "file": pol.entry.get("file"),
+                                               "kind": row_kind("learned", obs, tobs), "observes": obs})
         rows.append(r)
         batches[pol.name] = b
     return rows, batches
 
 
-def overlapping_seed_ranges(seed: int, episodes: int) -> list[str]:
-    """Names of the reserved seed ranges that [seed, seed + episodes) touches."""
-    ranges = {"training lanes (0..GRID_SEED_BASE)": (0, GRID_SEED_BASE),
-              "grid search": (GRID_SEED_BASE, GRID_SEED_BASE + 10_000),
-              "training EvalCallback": (EVAL_SEED_BASE, EVAL_SEED_BASE + 10_000)}
-    return [k for k, (a, b) in ranges.items() if seed < b and seed + episodes > a]
+def overlapping_seed_ranges(seed: int, episodes: int, env_id: str = ENV_ID) -> list[str]:
+    """Names of the splits other than the test split of ``env_id`` (:mod:`flutter_gym.splits`:
+    training lanes, grid search, EvalCallback) that [seed, seed + episodes) touches."""
+    sp = split_of(env_id)
+    ranges = {f"the train split ({sp.train}: training lanes, grid search)": sp.train,
+              f"the validation split ({sp.validation}: EvalCallback, model selection)": sp.validation}
+    return [k for k, r in ranges.items() if r.overlaps(seed, episodes)]
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    head = ("policy", "kind", "return (mean ± 95% CI)", "turn met", "small LCO", "chaotic time",
+    head = ("policy", "kind", "observes", "return (mean ± 95% CI)", "turn met", "small LCO", "chaotic time",
             "max |w/h|", "damage/episode")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append("| " + " | ".join((
-            r["name"], r["kind"], f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
+            r["name"], r["kind"], r.get("observes", "-"), f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
             f"{r['turn_met_fraction']:.2f}", f"{r['small_lco_fraction']:.2f}", f"{r['chaotic_time_fraction']:.3f}",
             f"{r['max_abs_w']:.3f}", f"{r['fatigue_damage']:.2e}")) + " |")
     return "\n".join(lines)

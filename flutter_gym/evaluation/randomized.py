@@ -35,10 +35,12 @@ from ..envs.panel_env import parse_config
 from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..maneuvers import ScheduledPullUp
-from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE, scripted_randomized_file
+from ..paths import GRID_SEED_BASE, scripted_randomized_file
+from ..splits import split_of
 from ..validation import integer
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
+from .labels import row_kind, task_observes
 from .learned import LearnedPolicy
 
 __all__ = [
@@ -325,46 +327,62 @@ def policy_task_kwargs(task: dict[str, Any], pol: LearnedPolicy) -> dict[str, An
     return kw
 
 
-def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: list[ScriptedPolicy] | None = None,
-                        learned: list[LearnedPolicy] | None = None, env_kwargs: dict[str, Any] | None = None,
+def evaluate_randomized(episodes: int | None = None, seed: int | None = None,
+                        scripted: list[ScriptedPolicy] | None = None, learned: list[LearnedPolicy] | None = None,
+                        env_kwargs: dict[str, Any] | None = None,
                         expert: bool = True, mpc: bool = False, level_time: float = LEVEL_TIME
                         ) -> tuple[list[dict[str, Any]], dict[str, ContextEpisodes]]:
     """Rows of the randomized table (level flight first, then the scripted families' best
     members, the phase-timed demonstrator, with ``mpc=True`` the nominal-model MPC and the
     oracle MPC that knows the context, the learned policies)
-    and their episodes. Every row flies the same held-out episodes ``seed + i``."""
-    episodes = integer("evaluate: episodes", episodes, minimum=1)
-    seed = HELDOUT_SEED_BASE if seed is None else seed
+    and their episodes. Every row flies the same held-out episodes ``seed + i`` (default: the
+    test split of the task, :mod:`flutter_gym.splits`); each row carries ``kind`` and
+    ``observes`` (:mod:`~flutter_gym.evaluation.labels`)."""
+    test = split_of(RANDOMIZED_ENV_ID).test
+    episodes = integer("evaluate: episodes", test.size if episodes is None else episodes, minimum=1)
+    seed = test.start if seed is None else seed
     task = dict(env_kwargs or {})
     _, cfg = parse_randomized(task)
+    tobs = task_observes(cfg)
+
+    def labels(kind: str, observes: str) -> dict[str, str]:
+        return {"kind": row_kind(kind, observes, tobs), "observes": observes}
+
     seeds = [seed + i for i in range(episodes)]
     level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], episodes, cfg), seeds,
                            task, level_time)
-    rows = [summarize_randomized("level flight (n = 1)", "scripted", level, level, {"family": "level_flight"})]
+    sc = labels(ScriptedController.kind, ScriptedController.observes)
+    rows = [summarize_randomized("level flight (n = 1)", "scripted", level, level, {"family": "level_flight", **sc})]
     eps: dict[str, ContextEpisodes] = {rows[0]["name"]: level}
     for p in scripted or []:
         ep = run_randomized(ScriptedController([p], episodes, cfg), seeds, task, level_time)
-        rows.append(summarize_randomized(p.name, "scripted", ep, level, {"family": p.family, "params": dict(p.params)}))
+        rows.append(summarize_randomized(p.name, "scripted", ep, level,
+                                         {"family": p.family, "params": dict(p.params), **sc}))
         eps[p.name] = ep
     if expert:
         demo_task = {**task, "observation": "full"}
         name = "phase_timed (nominal model)"
-        ctrl = FnController(name, "scripted", lambda: PhaseTimedPullUp(parse_config({})).action_fn())
+        ctrl = FnController(name, PhaseTimedPullUp.kind, lambda: PhaseTimedPullUp(parse_config({})).action_fn(),
+                            observes=PhaseTimedPullUp.observes)
         ep = run_randomized(ctrl, seeds, demo_task, level_time)
-        rows.append(summarize_randomized(name, "scripted", ep, level, {"family": "phase_timed"}))
+        rows.append(summarize_randomized(name, ctrl.kind, ep, level,
+                                         {"family": "phase_timed", **labels(ctrl.kind, ctrl.observes)}))
         eps[name] = ep
     if mpc:
         for model, family in (("nominal", "mpc"), ("context", "mpc_oracle")):
             planner = NominalMPC(cfg, model=model)
             ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
-            rows.append(summarize_randomized(planner.name, "scripted", ep, level,
-                                             {"family": family, **planner.describe()}))
+            rows.append(summarize_randomized(planner.name, planner.kind, ep, level,
+                                             {"family": family, **planner.describe(),
+                                              **labels(planner.kind, planner.observes)}))
             eps[planner.name] = ep
     for pol in learned or []:
-        ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol), level_time)
+        kw = policy_task_kwargs(task, pol)
+        ep = run_randomized(LearnedController(pol), seeds, kw, level_time)
         rows.append(summarize_randomized(pol.name, "learned", ep, level,
                                          {"algo": pol.entry.get("algo"), "file": pol.entry.get("file"),
-                                          "trained_on": pol.entry.get("env_id", ENV_ID)}))
+                                          "trained_on": pol.entry.get("env_id", ENV_ID),
+                                          **labels("learned", pol.observes(kw, "sensors"))}))
         eps[pol.name] = ep
     return rows, eps
 
@@ -380,13 +398,14 @@ def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPol
 
 
 def format_randomized_table(rows: list[dict[str, Any]]) -> str:
-    head = ("policy", "kind", "return (mean ± 95% CI)", "IQM", "turn met", "final: fixed / small / large / chaos",
-            "chaotic time", "max |w/h|", "fatigue vs level")
+    head = ("policy", "kind", "observes", "return (mean ± 95% CI)", "IQM", "turn met",
+            "final: fixed / small / large / chaos", "chaotic time", "max |w/h|", "fatigue vs level")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         f = r["final_class_fractions"]
         lines.append("| " + " | ".join((
-            r["name"], r["kind"], f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}", f"{r['iqm_return']:.1f}",
+            r["name"], r["kind"], r.get("observes", "-"), f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
+            f"{r['iqm_return']:.1f}",
             f"{r['turn_met_fraction']:.2f}",
             f"{f['fixed_point']:.2f} / {f['small_lco']:.2f} / {f['large_lco']:.2f} / {f['chaotic']:.2f}",
             f"{r['chaotic_time_fraction']:.3f}", f"{r['max_abs_w']:.3f}",
