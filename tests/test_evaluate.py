@@ -124,7 +124,7 @@ def test_evaluate_json_schema_two_seeds(tmp_path):
     assert {p.get("family") for p in pols if p["kind"] == "scripted"} == {"constant", "sinusoidal", "trapezoid"}
     assert any(p["kind"] == "learned" for p in pols), "the shipped policy must be evaluated"
     for p in pols:
-        for key in ("name", "kind", "mean_return", "small_lco_fraction", "turn_met_fraction",
+        for key in ("name", "kind", "observes", "mean_return", "small_lco_fraction", "turn_met_fraction",
                     "return_ci95", "chaotic_time_fraction", "max_abs_w", "fatigue_damage"):
             assert key in p, key
         assert isinstance(p["name"], str) and math.isfinite(p["mean_return"])

@@ -184,10 +184,16 @@ def test_evaluate_randomized_json_rows_carry_the_task(tmp_path):
     assert rc == 0
     rows = data["policies"]
     assert {r["task"] for r in rows} == {"randomized"}
-    assert {r["kind"] for r in rows} <= {"scripted", "learned"}
+    assert {r["kind"] for r in rows} <= {"scripted", "learned", "reference"}
     assert {r["family"] for r in rows if r["kind"] == "scripted"} == {"constant", "sinusoidal", "trapezoid"}
     nominal = [r for r in rows if r.get("trained_on") == "PanelFlutterPullUp-v0"]
     assert nominal, "the nominal shipped policies are evaluated on the randomized task as they are"
+    # they read the true modal state, which the randomized task does not give: references
+    assert {(r["kind"], r["observes"]) for r in nominal} == {("reference", "full_state")}
+    sac = next(r for r in rows if r["name"] == "sac_randomized")
+    assert (sac["kind"], sac["observes"]) == ("learned", "sensors")  # its actor is blind to the context
+    assert sac["trained_on"] == "PanelFlutterPullUpRandomized-v1"
+    assert {r["observes"] for r in rows if r["kind"] == "scripted"} == {"sensors"}
     for r in rows:
         assert r["episodes"] == 2 and 0.0 <= r["small_lco_fraction"] <= 1.0
         assert set(r["final_class_fractions"]) == {"fixed_point", "small_lco", "large_lco", "chaotic",

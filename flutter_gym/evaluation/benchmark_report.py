@@ -5,6 +5,11 @@ The file holds per-episode test returns of every row (a learned row per training
 it without retraining:
 
     python -m flutter_gym.evaluation.benchmark_report DIR/benchmark.json   # prints the table
+    python -m flutter_gym.evaluation.benchmark_report --update README.md   # rewrites its blocks
+
+A Markdown document quotes a benchmark between ``<!-- benchmark: PATH -->`` and
+``<!-- /benchmark -->`` (PATH relative to the repository root); :func:`render_block` writes
+what goes between them, and the repository's tests check every such block against its file.
 
 The baseline of the paired comparisons is the best scripted row: the ``scripted`` row with the
 highest mean test return (chosen on the test split, a choice that can only favour the
@@ -14,6 +19,7 @@ scripted side). "beats" means the paired interval of the mean difference exclude
 from __future__ import annotations
 
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -23,8 +29,11 @@ import numpy as np
 
 from .statistics import DEFAULT_REPS, aggregate, row_statistics
 
-__all__ = ["best_scripted", "claims", "load_benchmark", "markdown_table", "save_profile", "summarize_benchmark",
-           "write_benchmark"]
+__all__ = ["BLOCK", "best_scripted", "claims", "load_benchmark", "markdown_table", "render_block", "save_profile",
+           "summarize_benchmark", "update_document", "write_benchmark"]
+
+#: A quoted benchmark in a Markdown document: the file, and the generated text.
+BLOCK = re.compile(r"(<!-- benchmark: (?P<path>\S+) -->\n)(?P<body>.*?)(<!-- /benchmark -->)", re.S)
 
 
 def load_benchmark(path: str | Path) -> dict[str, Any]:
@@ -156,8 +165,42 @@ def write_benchmark(doc: dict[str, Any], path: str | Path) -> None:
     tmp.replace(path)
 
 
+def render_block(doc: dict[str, Any], path: str, link: str | None = None) -> str:
+    """The generated text of a quoted benchmark: what was flown, the table, the claims (the
+    statistics stored in the file, which the tests recompute from its returns); ``link`` is
+    ``path`` relative to the quoting document."""
+    link = link or path
+    n = len(doc["test_seeds"])
+    stats = doc["statistics"]
+    head = (f"{doc['env_id']}, {n} test episodes (seeds {doc['test_seeds'][0]}..{doc['test_seeds'][-1]}), "
+            f"every row on the same episodes; 95 % intervals from {stats['reps']} bootstrap replicates over "
+            f"episodes (and runs); paired against {stats['baseline']}, the best scripted row. "
+            f"Data: [{path}]({link}) (`{doc['commands']['benchmark']}`, {doc['versions'].get('cpu', '?')}).")
+    return head + "\n\n" + markdown_table(doc, stats) + "\n\n" + "\n".join(f"- {c}" for c in claims(doc, stats)) + "\n"
+
+
+def update_document(md: str | Path, root: str | Path = ".") -> bool:
+    """Rewrite every quoted benchmark of ``md`` from its file; whether the text changed."""
+    md = Path(md)
+    text = md.read_text()
+
+    def sub(m: re.Match[str]) -> str:
+        target = Path(root) / m.group("path")
+        link = os.path.relpath(target, md.parent)
+        return m.group(1) + render_block(load_benchmark(target), m.group("path"), link) + m.group(4)
+
+    new = BLOCK.sub(sub, text)
+    if new != text:
+        md.write_text(new)
+    return new != text
+
+
 if __name__ == "__main__":  # pragma: no cover - a reader's tool
-    d = load_benchmark(sys.argv[1])
-    print(markdown_table(d))
-    print()
-    print("\n".join(claims(d)))
+    if sys.argv[1:2] == ["--update"]:
+        for f in sys.argv[2:]:
+            print(f"{f}: {'rewritten' if update_document(f) else 'up to date'}")
+    else:
+        d = load_benchmark(sys.argv[1])
+        print(markdown_table(d))
+        print()
+        print("\n".join(claims(d)))
