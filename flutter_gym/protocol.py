@@ -144,6 +144,8 @@ def run_seed(job: dict[str, Any]) -> dict[str, Any]:
     pol = load_run_model(run_dir, run_dir / pick["model"], vn_path)
     name = f"{job['algo']}_s{job['seed']}"
     row = fly_learned(pol, task, _seeds(job["test_seeds"]), name=name, seed=job["seed"])
+    hp = Path(str(job["hyperparams"])).stem if job["hyperparams"] else job["algo"]
+    row["group"] = f"{row['algo']} ({hp})"  # the runs of one algorithm, pooled by the statistics
     row["selection"] = {"split": "validation", "validation_seeds": job["validation_seeds"],
                         "candidates": candidates, "picked": pick["model"]}
     row["train"] = {"timesteps": rec.get("timesteps"), "wall_seconds": rec.get("wall_seconds"),

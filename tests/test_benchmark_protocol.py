@@ -61,6 +61,7 @@ def test_local_and_dask_give_the_same_episodes_and_a_rerun_trains_nothing(tmp_pa
     assert learned["ppo_s0"]["selection"]["split"] == "validation"
     assert {r["algo"] for r in doc["rows"] if r["kind"] == "learned"} == {"PPO"}
     stats = summarize_benchmark(doc, reps=100)
+    assert list(stats["algorithms"]) == ["PPO (tiny)"] and stats["algorithms"]["PPO (tiny)"]["runs"] == 2
     assert stats == json.loads(json.dumps(doc["statistics"]))
     assert np.isclose(stats["rows"]["ppo_s0"]["mean"]["point"], np.mean(learned["ppo_s0"]["returns"]))
     assert "ppo_s1" in markdown_table(doc)

@@ -100,9 +100,9 @@ def markdown_table(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> 
 
     for r in doc["rows"]:
         lines.append(line(r["name"], r["kind"], r["observes"], stats["rows"][r["name"]], r))
-    for algo, s in stats["algorithms"].items():
-        obs = sorted({r["observes"] for r in doc["rows"] if r.get("algo") == algo and r["kind"] == "learned"})
-        lines.append(line(f"{algo} (all runs)", "learned", "/".join(obs), s, None))
+    for group, s in stats["algorithms"].items():
+        obs = sorted({r["observes"] for r in doc["rows"] if r.get("group") == group})
+        lines.append(line(f"{group}, all runs", "learned", "/".join(obs), s, None))
     return "\n".join(lines)
 
 
@@ -112,7 +112,7 @@ def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str
     words = {"beats": "beats", "behind": "is behind", "tie": "ties with (the interval covers zero)"}
     out = []
     items = [(r["name"], stats["rows"][r["name"]]) for r in doc["rows"] if r["kind"] == "learned"]
-    items += [(f"{a} over its runs", s) for a, s in stats["algorithms"].items()]
+    items += [(f"{a} over its {s['runs']} runs", s) for a, s in stats["algorithms"].items()]
     for name, s in items:
         p = s.get("paired")
         if p is None:
@@ -135,7 +135,7 @@ def save_profile(doc: dict[str, Any], path: str | Path, reps: int = 200) -> str:
     scores = {r["name"]: np.atleast_2d(np.asarray(r["returns"], dtype=float)) for r in doc["rows"]}
     for algo, s in aggregate(doc["rows"]).items():
         if s.shape[0] > 1:
-            scores[f"{algo} (all runs)"] = s
+            scores[f"{algo}, all runs"] = s
     allv = np.concatenate([s.ravel() for s in scores.values()])
     taus = np.linspace(np.percentile(allv, 1), np.percentile(allv, 99), 81)
     prof, prof_ci = rly.create_performance_profile(scores, taus, reps=reps)

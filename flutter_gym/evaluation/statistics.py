@@ -176,8 +176,9 @@ def row_statistics(returns: Any, baseline: Any | None = None, reps: int = DEFAUL
     return out
 
 
-def aggregate(rows: list[dict[str, Any]], group: str = "algo") -> dict[str, np.ndarray]:
-    """Learned rows of one algorithm stacked into ``(runs, episodes)`` matrices, by ``row[group]``."""
+def aggregate(rows: list[dict[str, Any]], group: str = "group") -> dict[str, np.ndarray]:
+    """The training runs of one algorithm (learned rows with the same ``row[group]``, e.g.
+    ``"SAC (sac_randomized_asymmetric)"``) stacked into ``(runs, episodes)`` matrices."""
     out: dict[str, list[list[float]]] = {}
     for r in rows:
         if r.get("kind") == "learned" and r.get(group):
