@@ -120,7 +120,9 @@ def test_evaluate_json_schema_two_seeds(tmp_path):
     assert set(data) == {"policies"}
     pols = data["policies"]
     kinds = {p["kind"] for p in pols}
-    assert kinds <= {"scripted", "learned"}
+    assert kinds <= {"scripted", "learned", "reference"}
+    # the nominal task observes the full state: nothing there is a reference
+    assert {p["kind"] for p in pols if p["task"] == "nominal"} <= {"scripted", "learned"}
     assert {p.get("family") for p in pols if p["kind"] == "scripted"} == {"constant", "sinusoidal", "trapezoid"}
     assert any(p["kind"] == "learned" for p in pols), "the shipped policy must be evaluated"
     for p in pols:
