@@ -33,7 +33,7 @@ from typing import Any
 from .paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE
 from .validation import integer
 
-__all__ = ["SPLITS", "SeedRange", "Splits", "check_training_seeds", "split_of"]
+__all__ = ["SPLITS", "SeedRange", "Splits", "check_training_seeds", "grid_seeds", "split_of"]
 
 
 @dataclass(frozen=True)
@@ -108,6 +108,18 @@ def split_of(env_id: str) -> Splits:
         return SPLITS[env_id]
     except KeyError:
         raise ValueError(f"splits: no fixed splits for {env_id!r}; tasks with splits: {sorted(SPLITS)}") from None
+
+
+def grid_seeds(env_id: str, n: int, start: int | None = None, owner: str = "grid search") -> list[int]:
+    """Seeds ``start .. start + n - 1`` of a scripted grid search (default: from the grid
+    range of ``env_id``); ValueError unless they all lie in its train split."""
+    sp = split_of(env_id)
+    n = integer(f"{owner}: n_seeds", n, minimum=1)
+    first = sp.grid.start if start is None else integer(f"{owner}: seed", start, minimum=0)
+    if not (first in sp.train and first + n - 1 in sp.train):
+        raise ValueError(f"{owner}: seeds {first}..{first + n - 1} leave the train split of {env_id} ({sp.train}); "
+                         f"a grid search selects on training episodes only")
+    return list(range(first, first + n))
 
 
 def check_training_seeds(env_id: str, seed: int, n_lanes: int, owner: str = "train") -> None:

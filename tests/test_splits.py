@@ -67,3 +67,14 @@ def test_labels_come_from_the_controllers():
     assert row_kind("learned", "sensors+context", "sensors") == "reference"
     with pytest.raises(ValueError, match="observes must be one of"):
         row_kind("learned", "pixels", "sensors")
+
+
+def test_grid_searches_stay_in_the_train_split():
+    from flutter_gym.splits import grid_seeds
+
+    assert grid_seeds("PanelFlutterPullUpRandomized-v1", 64)[:2] == [20_000, 20_001]
+    assert grid_seeds("PanelFlutterPullUpRandomized-v1", 64, 24_000)[-1] == 24_063
+    with pytest.raises(ValueError, match="leave the train split"):
+        grid_seeds("PanelFlutterPullUpRandomized-v1", 64, 3_000_000)
+    with pytest.raises(ValueError, match="leave the train split"):
+        grid_seeds("PanelFlutterPullUp-v0", 32, 49_990)

@@ -13,7 +13,9 @@ import numpy as np
 
 from ..controllers.scripted import FAMILIES, ScriptedPolicy, family_grid
 from ..envs.panel_env import parse_config
-from ..paths import GRID_SEED_BASE, scripted_best_file
+from ..envs.registration import ENV_ID
+from ..paths import scripted_best_file
+from ..splits import grid_seeds
 from .episodes import LEVEL_TIME, ActionFn, EpisodeBatch, run_episodes, start_states, summarize
 
 __all__ = ["evaluate_scripted_batch", "grid_search", "load_best", "scripted_action_fn"]
@@ -59,8 +61,7 @@ def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: 
     members = grid if grid is not None else family_grid(family, cfg)
     if not members:
         raise ValueError(f"grid_search: the {family} grid is empty")
-    base = GRID_SEED_BASE if seed is None else int(seed)
-    seeds = [base + i for i in range(n_seeds)]
+    seeds = grid_seeds(ENV_ID, n_seeds, seed, "grid_search")  # the train split only
     rows, _ = evaluate_scripted_batch(members, seeds, env_kwargs or {})
     best = max(range(len(rows)), key=lambda i: rows[i]["mean_return"])
     return {"family": family, "seeds": [seeds[0], seeds[-1]], "n_seeds": n_seeds,

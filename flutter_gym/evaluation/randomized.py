@@ -35,8 +35,8 @@ from ..envs.panel_env import parse_config
 from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..maneuvers import ScheduledPullUp
-from ..paths import GRID_SEED_BASE, scripted_randomized_file
-from ..splits import split_of
+from ..paths import scripted_randomized_file
+from ..splits import grid_seeds, split_of
 from ..validation import integer
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
@@ -279,15 +279,14 @@ def same_task(a: dict[str, Any], b: dict[str, Any]) -> bool:
 def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = None,
                            env_kwargs: dict[str, Any] | None = None, lanes_per_call: int = 1024) -> dict[str, Any]:
     """Every member of a scripted family's grid on ``n_seeds`` training episodes (contexts of
-    seeds ``seed + i``, default ``GRID_SEED_BASE + i``); the best member has the highest mean
-    task return. Returns ``{"family", "seeds", "best", "grid"}``."""
+    seeds ``seed + i``, default the grid range of the train split, :mod:`flutter_gym.splits`);
+    the best member has the highest mean task return. Returns ``{"family", "seeds", "best", "grid"}``."""
     _, cfg = parse_randomized(dict(env_kwargs or {}))
     members = family_grid(family, cfg)
     if not members:
         raise ValueError(f"grid_search_randomized: no member of the {family} grid meets the turn "
                          f"(required_turn={cfg.required_turn:g} in a {cfg.maneuver_window:g}-tau window)")
-    base = GRID_SEED_BASE if seed is None else int(seed)
-    seeds = [base + i for i in range(n_seeds)]
+    seeds = grid_seeds(RANDOMIZED_ENV_ID, n_seeds, seed, "grid_search_randomized")  # the train split only
     returns, met, _ = member_returns(members, seeds, env_kwargs, lanes_per_call)
     means: list[float] = returns.mean(axis=1).tolist()
     turn: list[float] = met.mean(axis=1).tolist()
