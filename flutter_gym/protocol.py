@@ -324,9 +324,14 @@ def run_benchmark(cfg: BenchmarkConfig, shipped: list[LearnedPolicy] | None = No
         row["train_command"] = pol.entry.get("train_command")
         rows.append(row)
     base, source = _baselines(task, test, out, cfg.references, say)
+    contexts = None
+    for r in base + rows:  # the same test episodes fly the same contexts in every row: kept once
+        ctx = r.get("metrics", {}).pop("context", None)
+        contexts = contexts or ctx
     doc: dict[str, Any] = {
         "task": cfg.task, "env_id": task.env_id, "flutter_gym_version": __version__,
         "test_seeds": test, "validation_seeds": val, "splits": task.splits.to_dict(),
+        "test_contexts": {"names": ["lam", "rx_over_pi2", "pressure"], "values": contexts} if contexts else None,
         "rows": base + rows,
         "scripted_source": source,
         "config": asdict(cfg),

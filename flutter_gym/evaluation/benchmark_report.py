@@ -109,7 +109,8 @@ def markdown_table(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> 
 def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str]:
     """One sentence per learned row or algorithm against the baseline, worded by the verdict."""
     stats = stats or doc.get("statistics") or summarize_benchmark(doc)
-    words = {"beats": "beats", "behind": "is behind", "tie": "ties with (the interval covers zero)"}
+    words = {"beats": "ahead (the paired interval excludes zero)",
+             "behind": "behind (the paired interval excludes zero)", "tie": "a tie (the paired interval covers zero)"}
     out = []
     items = [(r["name"], stats["rows"][r["name"]]) for r in doc["rows"] if r["kind"] == "learned"]
     items += [(f"{a} over its {s['runs']} runs", s) for a, s in stats["algorithms"].items()]
@@ -117,8 +118,8 @@ def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str
         p = s.get("paired")
         if p is None:
             continue
-        out.append(f"{name} {words[p['verdict']]} {stats['baseline']}: paired mean difference {_fmt(p['mean'])}, "
-                   f"IQM difference {_fmt(p['iqm'])}, better on {p['win_fraction']:.0%} of "
+        out.append(f"{name} against {stats['baseline']}: on the mean {words[p['verdict']]}, {_fmt(p['mean'])}; "
+                   f"on the IQM {words[p['verdict_iqm']]}, {_fmt(p['iqm'])}; better on {p['win_fraction']:.0%} of "
                    f"{s['runs'] * s['episodes']} episodes.")
     return out
 
@@ -130,7 +131,6 @@ def save_profile(doc: dict[str, Any], path: str | Path, reps: int = 200) -> str:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from rliable import library as rly
-    from rliable import plot_utils
 
     scores = {r["name"]: np.atleast_2d(np.asarray(r["returns"], dtype=float)) for r in doc["rows"]}
     for algo, s in aggregate(doc["rows"]).items():
@@ -140,9 +140,14 @@ def save_profile(doc: dict[str, Any], path: str | Path, reps: int = 200) -> str:
     taus = np.linspace(np.percentile(allv, 1), np.percentile(allv, 99), 81)
     prof, prof_ci = rly.create_performance_profile(scores, taus, reps=reps)
     fig, ax = plt.subplots(figsize=(8, 4.5))
-    plot_utils.plot_performance_profiles(prof, taus, performance_profile_cis=prof_ci, ax=ax,
-                                         xlabel="task return", ylabel="fraction of test episodes above")
-    ax.legend([*scores], fontsize=7, loc="lower left")
+    colors = plt.get_cmap("tab10")
+    for i, name in enumerate(scores):
+        ax.plot(taus, prof[name], color=colors(i % 10), lw=1.4, label=name)
+        ax.fill_between(taus, prof_ci[name][0], prof_ci[name][1], color=colors(i % 10), alpha=0.15, lw=0)
+    ax.set_xlabel("task return")
+    ax.set_ylabel("fraction of test episodes above")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
     ax.set_title(f"{doc['env_id']}: {len(doc['test_seeds'])} test episodes")
     fig.tight_layout()
     path = Path(path)
