@@ -84,7 +84,7 @@ def markdown_table(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> 
     stats = stats or doc.get("statistics") or summarize_benchmark(doc)
     randomized = any("final_class" in r.get("metrics", {}) for r in doc["rows"])
     head = ["row", "kind", "observes", "runs", "mean [95 % CI]", "IQM [95 % CI]",
-            f"mean minus {stats['baseline']} [95 % CI]", "episodes won", "verdict", "turn met",
+            f"mean minus {stats['baseline']} [95 % CI]", "episodes won", "verdict (mean)", "turn met",
             "ends on the small cycle"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
