@@ -14,13 +14,8 @@ uniforms), the random initial state, the noise table of the episode. The transie
 through the batched RK4 kernel (bit-identical for one lane or many), so lane i of the
 vector env equals a scalar env reset with ``seed + i``, context included.
 
-Version History (the context box is the default ``lam_range``, ``rx_over_pi2_range``,
-``pressure_range``; everything else is shared):
-
-* v1 (flutter_gym 0.2.0): lam 150-230, Rx/pi^2 -4.2..-1.5, P 0-25, a pressure-loaded box
-  where each response class keeps at least 10 % of the draws (``docs/randomized.md``).
-* v0 (flutter_gym 0.1.0): lam 140-230, Rx/pi^2 -4.5..-1.5, P 0-10; still registered, with
-  that box as its registered keyword arguments.
+The versions of the task (``-v1``, ``-v0``: their context boxes) are in the Version History
+of :class:`PanelFlutterPullUpRandomizedEnv`.
 """
 
 from __future__ import annotations
@@ -203,23 +198,62 @@ class ContextLanes:
 
 
 class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
-    """``PanelFlutterPullUp-v0`` over randomized flight conditions (module docstring):
-    ``PanelFlutterPullUpRandomized-v1`` (``-v0``: its first box, see Version History).
+    """The pull-up task over hidden, randomized flight conditions, observed through noisy sensors.
 
-    Keyword arguments: those of ``PanelFlutterPullUp-v0`` (``observation`` defaults to
-    ``"sensors"``; ``start`` is not allowed; ``params`` is the panel, whose ``lam``, ``rx``
-    and ``pressure`` are drawn) plus ``lam_range`` ([150, 230]), ``rx_over_pi2_range``
-    ([-4.2, -1.5]), ``pressure_range`` ([0, 25]): uniform bounds of the context, each a pair
-    of numbers (equal ends fix a feature); ``sensor_noise`` (0.02): standard deviation of the
-    Gaussian noise (truncated at 5 sigma) added to the sensor part of the observation, in its
-    units; ``context_in_obs`` (False): append the context, scaled to [-1, 1] over the box;
-    ``transient`` (30 tau): level flight before the episode; ``lam_scale`` (1): the flown lam
-    is the drawn one times this (model-error studies). ``reset(options={"context": [lam,
-    rx_over_pi2, pressure]})`` flies a given context (the draws are still made).
-    ``info["context"]`` holds the flown context.
+    ## Description
+    ``PanelFlutterPullUp-v0``'s task (its reward, windows, turn and termination unchanged) in
+    a flight condition drawn anew in every episode and hidden from the agent: the context
+    ``(lam, rx_over_pi2, pressure)``, each feature uniform within its bounds
+    (:mod:`flutter_gym.envs.context`). The default box gives level flight every response
+    class the panel has (fixed point, small or large limit cycle, chaos); how hard to pull
+    depends on the hidden condition, since a pull-up loads the panel like a static pressure.
 
-    Version History: v1, today's box (the defaults above); v0, lam 140-230, Rx/pi^2
-    -4.5..-1.5, P 0-10 (module docstring).
+    ## Action Space
+    As ``PanelFlutterPullUp-v0``: ``Box(-1, 1, (1,), float32)``, the commanded load factor
+    ``n in [n_min, n_max]`` followed at the g-onset limit.
+
+    ## Observation Space
+    ``observation="sensors"`` by default: ``w/h`` and ``(w/h)'/10`` at ``sensor_points``
+    (``z/a = 0.25, 0.5, 0.75``) with Gaussian noise of standard deviation ``sensor_noise``
+    (0.02, observation units, truncated at 5 sigma), then the load factor, the turn progress
+    and the time left (``2N + 4`` components). ``context_in_obs=True`` appends the context,
+    scaled to ``[-1, 1]`` over the box (for privileged critics or studies).
+
+    ## Rewards
+    As ``PanelFlutterPullUp-v0`` (deflection, chaos, effort, turn, termination; the terms in
+    ``info["reward_terms"]``).
+
+    ## Starting State
+    At ``reset`` the env draws the context, then a random state (``a_r ~ U(-0.5, 0.5)/r^2``,
+    ``a_r' ~ U(-10, 10)/r^2``), and flies ``transient`` tau (30) of level flight through the
+    batched kernel: the episode starts on whatever attractor that context has.
+    ``reset(options={"context": [lam, rx_over_pi2, pressure]})`` flies a given context (the
+    draws are still made). ``info["context"]`` holds the flown context.
+
+    ## Episode End
+    As ``PanelFlutterPullUp-v0``: terminated at the structural limit or on divergence,
+    truncated after the maneuver and coast windows (300 steps).
+
+    ## Arguments
+    Those of ``PanelFlutterPullUp-v0`` (``observation`` defaults to ``"sensors"``; ``start``
+    is not allowed; ``params`` is the panel, whose ``lam``, ``rx`` and ``pressure`` are
+    drawn), plus ``lam_range`` ([150, 230]), ``rx_over_pi2_range`` ([-4.2, -1.5]),
+    ``pressure_range`` ([0, 25]): the context's bounds, each a pair of numbers (equal ends
+    fix a feature); ``sensor_noise`` (0.02); ``context_in_obs`` (False); ``transient``
+    (30 tau); ``lam_scale`` (1: the flown ``lam`` is the drawn one times this, for
+    model-error studies). Each validated (``ValueError`` naming the value).
+
+    ## Vectorized environment
+    ``gym.make_vec(..., num_envs=K)``: the native vector env, one coefficient row per lane in
+    the same compiled kernel; lane ``i`` equals a scalar env reset with ``seed + i``, context
+    included. ``flutter_gym.envs.make_sb3_vec_env(K, randomized=True)`` wraps it for SB3.
+
+    ## Version History
+    * v1 (``PanelFlutterPullUpRandomized-v1``, flutter_gym 0.2.0): the box above, lam 150-230,
+      Rx/pi^2 -4.2..-1.5, P 0-25 (pressure-loaded; each response class at least 10 % of the
+      draws).
+    * v0 (``PanelFlutterPullUpRandomized-v0``, flutter_gym 0.1.0): lam 140-230, Rx/pi^2
+      -4.5..-1.5, P 0-10; still registered, with that box as its registered keyword arguments.
     """
 
     _per_lane = True
