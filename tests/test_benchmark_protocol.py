@@ -79,3 +79,13 @@ def test_bad_arguments_name_the_value(tmp_path):
         run_benchmark(BenchmarkConfig(task="randomized", algo="ppo", hyperparams="ppo", out=str(tmp_path)))
     with pytest.raises(ValueError, match="needs --executor dask"):
         run_benchmark(BenchmarkConfig(task="nominal", algo="ppo", scheduler="tcp://x:8786", out=str(tmp_path)))
+
+
+def test_the_command_reports_bad_input(tmp_path, capsys):
+    from flutter_gym.cli import main
+
+    assert main(["benchmark", "--task", "nominal", "--algo", "ppo", "--test-episodes", "31",
+                 "--out", str(tmp_path)]) == 2
+    assert "31 episodes exceed the split's 30" in capsys.readouterr().err
+    assert main(["benchmark", "--task", "randomized", "--shipped", "nope", "--out", str(tmp_path)]) == 2
+    assert "no such policy" in capsys.readouterr().err
