@@ -1,7 +1,7 @@
 """The results dataset: every committed ``benchmark.json`` is self-consistent (its statistics
 recompute from its per-episode returns, its episodes are its task's test split, its rows are
 labelled), and every benchmark a Markdown document quotes is the text generated from its file.
-Regenerate a quoting document with ``python -m flutter_gym.evaluation.benchmark_report --update FILE``."""
+Regenerate a quoting document with ``flutter-gym benchmark --update-docs FILE``."""
 
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ def test_every_quoted_benchmark_is_the_generated_text():
             link = os.path.relpath(ROOT / path, (ROOT / md).parent)
             if m.group("body") != render_block(load_benchmark(ROOT / path), path, link):
                 stale.append(f"{md}: {path}")
-    assert stale == [], "regenerate with python -m flutter_gym.evaluation.benchmark_report --update FILE"
+    assert stale == [], "regenerate with flutter-gym benchmark --update-docs FILE"
 
 
 def test_no_beats_without_a_paired_interval_above_zero():

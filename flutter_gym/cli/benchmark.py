@@ -7,7 +7,7 @@ import json
 import shlex
 import sys
 
-from ..evaluation.benchmark_report import claims, markdown_table
+from ..evaluation.benchmark_report import claims, load_benchmark, markdown_table, update_document
 from ..evaluation.learned import load_manifest
 from ..protocol import EXECUTORS, BenchmarkConfig, run_benchmark
 from ..training.train import ALGOS
@@ -46,11 +46,25 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="skip the reference rows (phase-timed demonstrator, nominal and oracle MPC)")
     p.add_argument("--reps", type=int, default=2000, help="bootstrap replicates of the intervals")
     p.add_argument("--json", action="store_true", help="print the statistics as JSON")
+    p.add_argument("--report", metavar="BENCHMARK_JSON", default=None,
+                   help="instead of running: print the table and claims of a benchmark.json")
+    p.add_argument("--update-docs", nargs="+", metavar="MARKDOWN", default=None,
+                   help="instead of running: rewrite the quoted benchmarks (<!-- benchmark: PATH --> blocks) "
+                        "of these files from their benchmark.json, paths relative to the current directory")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym benchmark``."""
+    if args.update_docs:
+        for md in args.update_docs:
+            print(f"{md}: {'rewritten' if update_document(md) else 'up to date'}")
+        return 0
+    if args.report:
+        doc = load_benchmark(args.report)
+        print(json.dumps(doc["statistics"], indent=2) if args.json else markdown_table(doc) + "\n\n" +
+              "\n".join(claims(doc)))
+        return 0
     shipped = []
     if args.shipped:
         have = {p.name: p for p in load_manifest()}

@@ -4,8 +4,8 @@ The file holds per-episode test returns of every row (a learned row per training
 ``{algo}_s{seed}``); everything here is recomputed from those returns, so a reader can redo
 it without retraining:
 
-    python -m flutter_gym.evaluation.benchmark_report DIR/benchmark.json   # prints the table
-    python -m flutter_gym.evaluation.benchmark_report --update README.md   # rewrites its blocks
+    flutter-gym benchmark --report DIR/benchmark.json   # prints the table and the claims
+    flutter-gym benchmark --update-docs README.md       # rewrites its quoted benchmarks
 
 A Markdown document quotes a benchmark between ``<!-- benchmark: PATH -->`` and
 ``<!-- /benchmark -->`` (PATH relative to the repository root); :func:`render_block` writes
@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -198,14 +197,3 @@ def update_document(md: str | Path, root: str | Path = ".") -> bool:
     if new != text:
         md.write_text(new)
     return new != text
-
-
-if __name__ == "__main__":  # pragma: no cover - a reader's tool
-    if sys.argv[1:2] == ["--update"]:
-        for f in sys.argv[2:]:
-            print(f"{f}: {'rewritten' if update_document(f) else 'up to date'}")
-    else:
-        d = load_benchmark(sys.argv[1])
-        print(markdown_table(d))
-        print()
-        print("\n".join(claims(d)))
