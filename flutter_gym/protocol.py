@@ -291,7 +291,7 @@ def _jobs(cfg: BenchmarkConfig, task: Task, val: list[int], test: list[int], out
              "target_timesteps": target, "run_dir": str((out / "runs" / f"{cfg.algo}_s{s}").resolve()),
              "env_id": task.env_id, "validation_seeds": [val[0], len(val)], "test_seeds": [test[0], len(test)],
              "eval_freq": eval_freq, "eval_episodes": min(32, len(val)),
-             "checkpoint_freq": max(1, target // 10)} for s in range(cfg.seeds)]
+             "checkpoint_freq": max(1, target // 10), "flutter_gym_version": __version__} for s in range(cfg.seeds)]
 
 
 def run_benchmark(cfg: BenchmarkConfig, shipped: list[LearnedPolicy] | None = None, command: str | None = None,
