@@ -1,4 +1,4 @@
-"""``PanelFlutterPullUpRandomized-v0``: the pull-up task over randomized flight conditions.
+"""``PanelFlutterPullUpRandomized-v1``: the pull-up task over randomized flight conditions.
 
 Every episode draws a hidden context (``lam``, ``rx_over_pi2``, ``pressure``; see
 :mod:`flutter_gym.envs.context`) from the env's ``np_random``, starts the panel from a
@@ -13,6 +13,9 @@ The draws of one episode, in order, all from the env's generator: the context (t
 uniforms), the random initial state, the noise table of the episode. The transient runs
 through the batched RK4 kernel (bit-identical for one lane or many), so lane i of the
 vector env equals a scalar env reset with ``seed + i``, context included.
+
+The versions of the task (``-v1``, ``-v0``: their context boxes) are in the Version History
+of :class:`PanelFlutterPullUpRandomizedEnv`.
 """
 
 from __future__ import annotations
@@ -250,7 +253,11 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
     included. ``flutter_gym.envs.make_sb3_vec_env(K, randomized=True)`` wraps it for SB3.
 
     ## Version History
-    * v0: initial version.
+    * v1 (``PanelFlutterPullUpRandomized-v1``, flutter_gym 0.2.0): the box above, lam 150-230,
+      Rx/pi^2 -4.2..-1.5, P 0-25 (pressure-loaded; each response class at least 10 % of the
+      draws).
+    * v0 (``PanelFlutterPullUpRandomized-v0``, flutter_gym 0.1.0): lam 140-230, Rx/pi^2
+      -4.5..-1.5, P 0-10; still registered, with that box as its registered keyword arguments.
     """
 
     _per_lane = True
@@ -339,7 +346,7 @@ def _forced_context(value: Any, owner: str) -> np.ndarray:
 
 
 class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
-    """The native vector twin of ``PanelFlutterPullUpRandomized-v0``: K lanes, each with its
+    """The native vector twin of ``PanelFlutterPullUpRandomized-v1`` (and ``-v0``): K lanes, each with its
     own context, stepped by one call of ``env_step_lanes``. Lane i equals a scalar env reset
     with ``seed + i``, bit for bit, context included. ``reset(options={"context": (K, 3)})``
     forces the lanes' contexts (with ``reset_mask``: one row per masked lane)."""

@@ -1,6 +1,6 @@
 # RL Zoo format; also read by `flutter-gym train --algo ppo --hyperparams experiments/randomized/hyperparams/ppo_randomized.yml`.
 # The randomized task (hidden flight condition, noisy sensors); no shaping, no demonstrator.
-PanelFlutterPullUpRandomized-v0:
+PanelFlutterPullUpRandomized-v1:
   n_envs: 32
   n_timesteps: !!float 4e5
   policy: 'MlpPolicy'
