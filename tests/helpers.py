@@ -21,7 +21,7 @@ PACKAGE = ROOT / "flutter_gym"
 SHORT = MappingProxyType({"maneuver_window": 2.0, "coast_window": 1.0})
 
 #: the randomized task's id
-RID = "PanelFlutterPullUpRandomized-v0"
+RID = "PanelFlutterPullUpRandomized-v1"
 
 #: the paper's base case (lam = 150, Rx = -3 pi^2): the two coexisting limit cycles
 BASE = fg.PanelParams(lam=150.0, rx=-3.0 * math.pi**2)

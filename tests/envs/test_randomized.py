@@ -1,4 +1,4 @@
-"""PanelFlutterPullUpRandomized-v0: contexts, noise, bit identity of lanes, validation."""
+"""PanelFlutterPullUpRandomized-v1: contexts, noise, bit identity of lanes, validation."""
 
 from __future__ import annotations
 
