@@ -16,9 +16,12 @@ import pytest
 from flutter_gym.cli import build_parser
 from tests.helpers import ROOT
 
-#: quick-start commands not run here, and why (each is still parsed by the CLI's parser)
+#: the quick-start subcommands run here: seconds each
+CHEAP = ("simulate", "sweep")
+#: the others, not run, and why (each is still parsed by the CLI's parser)
 NOT_RUN = {
     "train": "trains a policy for minutes (tests/training runs train with small numbers)",
+    "benchmark": "the whole protocol: trains and tests every seed, an hour or more (tests/test_benchmark_protocol.py)",
     "evaluate": "the main job, minutes (scripts/check_wheel.sh runs it in CI, tests/evaluation with 2 episodes)",
     "reproduce": "paper figures, minutes (tests/paper/test_reproduce.py)",
     "bench": "speed benchmarks time themselves for minutes (flutter-gym bench)",
@@ -56,7 +59,8 @@ def _env() -> dict[str, str]:
 
 
 def _param(i: int, argv: list[str]):
-    marks = [pytest.mark.skip(reason=NOT_RUN[argv[1]])] if argv[1] in NOT_RUN else []
+    why = NOT_RUN.get(argv[1], f"not known to be cheap: add {argv[1]!r} to CHEAP in {__name__} to run it")
+    marks = [] if argv[1] in CHEAP else [pytest.mark.skip(reason=why)]
     return pytest.param(argv, id=f"{i}-{argv[1]}", marks=marks)
 
 
