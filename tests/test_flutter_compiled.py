@@ -94,5 +94,7 @@ def test_eigenvalues_as_lapack():
 def test_compiled_caches_are_guarded():
     """A damaged numba cache entry of the compiled loops is recompiled, not fatal
     (kernels' guard, as for the generated kernels)."""
+    from flutter_gym.kernels import cache, numba_internals
+
     for fn in (nb.stable_equilibria, nb.track_branch, nb.flat_plate_lam):
-        assert type(fn._cache).__name__ == "_GuardedCache"
+        assert isinstance(cache.disk_cache(fn), numba_internals.GuardedCache)

@@ -133,7 +133,7 @@ def _track_branch(model: _LamModel, a0: np.ndarray, lam0: float, lam_stop: float
                   max_steps: int = 2000, xtol: float = 1e-12) -> _TrackResult:
     """Follow the stable branch through ``(a0, lam0)`` towards larger ``lam`` until it loses
     stability (located by Brent's method), leaves ``[lam0 / 2, lam_stop]``, or stops converging."""
-    status, lam_loss, lam_best = _nb.track_branch(  # type: ignore[call-arg]  # a numba dispatcher
+    status, lam_loss, lam_best = _nb.track_branch(
         *model.arrays, _LAM_SCALE, _CORRECT_ITERS, np.ascontiguousarray(a0, dtype=float), float(lam0),
         float(lam_stop), h0, h_max, h_min, max_steps, xtol, 4 * np.finfo(float).eps)
     if status == _nb.TRACK_BRENT_FAILED:

@@ -12,8 +12,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from ..kernels.arrays import rgb_channels
 from ..kernels.layout import BOOK_CHAOS, BOOK_IMPULSE, BOOK_K
 
 __all__ = ["FrameRenderer", "LaneVideo", "frame_title"]
@@ -36,20 +36,6 @@ def frame_title(control_interval: float, required_turn: float, book: np.ndarray,
         f"tau = {book[BOOK_K] * control_interval:5.1f}   n = {float(nload):4.2f}   "
         f"turn {100.0 * book[BOOK_IMPULSE] / required_turn:5.1f} %   lambda_hat = {book[BOOK_CHAOS]:+.2f}"
     )
-
-
-@njit(cache=True)
-def _rgb(rgba: np.ndarray) -> np.ndarray:
-    """A new (H, W, 3) array of the RGB channels of rgba (H, W, 4): numpy's strided copy
-    of a frame takes several times longer."""
-    h, w, _ = rgba.shape
-    out = np.empty((h, w, 3), np.uint8)
-    for i in range(h):
-        for j in range(w):
-            out[i, j, 0] = rgba[i, j, 0]
-            out[i, j, 1] = rgba[i, j, 1]
-            out[i, j, 2] = rgba[i, j, 2]
-    return out
 
 
 class _MonoText:
@@ -164,7 +150,7 @@ class FrameRenderer:
         self.canvas.restore_region(self._background)
         for ax, artist in self._moving:
             ax.draw_artist(artist)
-        rgb = _rgb(np.asarray(self.canvas.buffer_rgba()))
+        rgb = rgb_channels(np.asarray(self.canvas.buffer_rgba()))
         self.text.stamp(rgb, title, top=int(0.04 * rgb.shape[0]), center=rgb.shape[1] // 2)
         return rgb
 

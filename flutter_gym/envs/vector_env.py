@@ -10,9 +10,9 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba import njit
 
 from ..kernels import layout as L
+from ..kernels.arrays import in_unit_box
 from ..params import coefficients
 from ..validation import integer
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
@@ -31,15 +31,6 @@ REASON_NAMES = np.array(["", "diverged", "structural_limit", "time_limit"], dtyp
 _NATIVE_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 
 
-@njit(cache=True)
-def _in_box(a: np.ndarray) -> bool:
-    """Whether every entry lies in [-1, 1] (NaN does not): one pass, no temporaries."""
-    for v in a:
-        if not (-1.0 <= v <= 1.0):
-            return False
-    return True
-
-
 def check_actions(actions: Any, num: int) -> np.ndarray:
     """Actions (num,) in [-1, 1] (clipped) from shape (num, 1) (or (num,)); NaN/inf or
     another shape raise ``ValueError``. A native float32/float64 array is used as it is (no
@@ -56,7 +47,7 @@ def check_actions(actions: Any, num: int) -> np.ndarray:
         a = a[:, 0]
     elif a.shape != (num,):
         raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
-    if not _in_box(a):
+    if not in_unit_box(a):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
         a = np.clip(a, -1.0, 1.0)

@@ -6,6 +6,11 @@ factories over that step: the integrators (:mod:`~flutter_gym.kernels.integrator
 analysis drivers (:mod:`~flutter_gym.kernels.analysis`) and the environment step
 (:mod:`~flutter_gym.kernels.env`). :func:`kernels_for` returns the generated module with
 those kernels attached; compiled code is cached on disk (:mod:`~flutter_gym.kernels.cache`).
+The package's other compiled functions live here too and cache the same way
+(``cached_njit``): the flutter-boundary loops (:mod:`~flutter_gym.kernels.flutter`), the
+envs' array helpers (:mod:`~flutter_gym.kernels.arrays`) and the benchmarks' plain numba
+baselines (:mod:`~flutter_gym.kernels.baselines`). numba's private caching API is used only
+in :mod:`~flutter_gym.kernels.numba_internals`.
 
 State layout: ``x = (a_1..a_N, a_1'..a_N')``. Packed coefficients: see :func:`pack`.
 Maneuvers: ``(kind, table)`` from :mod:`flutter_gym.maneuvers`.

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import getpass
+import hashlib
 import importlib.machinery
 import importlib.util
 import linecache
@@ -29,10 +30,10 @@ from types import ModuleType
 from typing import Any
 
 import numba
-from numba.core.caching import CompileResultCacheImpl, FunctionCache, IndexDataCacheFile, _CacheLocator
-from numba.core.dispatcher import Dispatcher
 
-__all__ = ["CacheWarning", "cache_dir", "exec_module", "guard_caches", "make_jit", "write_source"]
+from . import numba_internals
+
+__all__ = ["CacheWarning", "cache_dir", "cached_njit", "disk_cache", "exec_module", "make_jit", "write_source"]
 
 
 class CacheWarning(UserWarning):
@@ -122,110 +123,142 @@ def cache_dir() -> Path | None:
     return None
 
 
-class _GuardedCache:
-    """A numba function cache that never fails the run: an entry that cannot be loaded is
-    removed (warning naming its files) and recompiled; a failed save (full disk, read-only)
-    warns once and keeps the compiled code in memory."""
+def _on_damaged(files: list[Path], exc: BaseException) -> None:
+    warnings.warn(f"flutter_gym: damaged numba cache entry {', '.join(map(str, files)) or '?'} "
+                  f"({type(exc).__name__}: {exc}); removed it and recompiling", CacheWarning, stacklevel=4)
 
-    def __init__(self, inner: Any) -> None:
-        self._inner = inner
 
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._inner, name)
+def _on_unsaved(path: str, exc: OSError) -> None:
+    _warn_once(f"flutter_gym: cannot save to the kernel cache {path} ({exc}); this run keeps the compiled "
+               "kernels in memory")
 
-    def _entry_files(self) -> list[Path]:
-        cf = getattr(self._inner, "_cache_file", None)
-        if cf is None:
-            return []
-        folder = Path(cf._cache_path)
-        return [folder / cf._index_name] + sorted(folder.glob(cf._data_name_pattern.replace("{number:d}", "*")))
+
+def _guard(inner: Any) -> numba_internals.GuardedCache:
+    """``inner`` (a numba function cache) guarded: a damaged entry is removed and recompiled
+    (``CacheWarning``), a failed save (full disk, read-only) warns once."""
+    return numba_internals.GuardedCache(inner, _on_damaged, _on_unsaved)
+
+
+def _internals_usable() -> bool:
+    """Whether numba's caching internals are as :mod:`.numba_internals` expects; otherwise one
+    ``CacheWarning`` naming what moved and the fallback."""
+    if numba_internals.PROBLEM is None:
+        return True
+    _warn_once(f"flutter_gym: numba {numba.__version__}'s caching internals are not as expected "
+               f"({numba_internals.PROBLEM}); plain functions use numba's cache=True in the kernel cache "
+               "directory, the kernels built per number of modes compile in memory (not cached)")
+    return False
+
+
+class _LazyCache:
+    """The on-disk cache of an ordinary compiled function, made at its first compile (so
+    importing a module neither reads ``FLUTTER_GYM_CACHE`` nor creates directories): in
+    :func:`cache_dir` ``/__pycache__`` as ``<module>.<qualname>-<line>.pyXY``, stale when
+    the function's source file changes (its sha256), guarded; nothing on disk when
+    :func:`cache_dir` is None (``ValueError`` from it propagates, as from the kernels)."""
+
+    def __init__(self, fn: Callable[..., Any]) -> None:
+        self._fn = fn
+        self._inner: numba_internals.GuardedCache | None = None
+        self._resolved = False
+
+    def resolve(self) -> numba_internals.GuardedCache | None:
+        """The guarded cache (None: compiled in memory)."""
+        if not self._resolved:
+            folder = cache_dir()
+            if folder is not None:
+                fn = self._fn
+                stamp = hashlib.sha256(Path(fn.__code__.co_filename).read_bytes()).hexdigest()
+                base = (f"{fn.__module__}.{fn.__qualname__}-{fn.__code__.co_firstlineno}."
+                        f"{numba_internals.python_tag()}").replace("<", "").replace(">", "")
+                self._inner = _guard(numba_internals.folder_cache(fn, folder / "__pycache__", base, stamp))
+            self._resolved = True
+        return self._inner
+
+    @property
+    def cache_path(self) -> str:
+        inner = self.resolve()
+        return str(inner.cache_path) if inner is not None else "<in memory>"
 
     def load_overload(self, sig: Any, target_context: Any) -> Any:
-        try:
-            return self._inner.load_overload(sig, target_context)
-        except Exception as exc:  # damaged entry: EOFError, UnpicklingError, ...
-            files = [f for f in self._entry_files() if f.exists()]
-            for f in files:
-                try:
-                    f.unlink()
-                except OSError:
-                    pass
-            warnings.warn(f"flutter_gym: damaged numba cache entry {', '.join(map(str, files)) or '?'} "
-                          f"({type(exc).__name__}: {exc}); removed it and recompiling", CacheWarning, stacklevel=2)
-            return None
+        inner = self.resolve()
+        return inner.load_overload(sig, target_context) if inner is not None else None
 
     def save_overload(self, sig: Any, data: Any) -> None:
-        try:
-            self._inner.save_overload(sig, data)
-        except OSError as exc:  # ENOSPC, EROFS, EACCES: the compiled code is used from memory
-            _warn_once(f"flutter_gym: cannot save to the kernel cache {getattr(self._inner, 'cache_path', '?')} "
-                       f"({exc}); this run keeps the compiled kernels in memory")
-def guard_caches(module: ModuleType) -> None:
-    """Give every cached numba function of ``module`` (ordinary ``@njit(cache=True)`` code)
-    the same guard as the kernels: a damaged entry is recompiled, a failed save warns."""
-    for obj in list(vars(module).values()):
-        if isinstance(obj, Dispatcher) and hasattr(obj, "_cache") and hasattr(obj._cache, "_cache_file"):
-            obj._cache = _GuardedCache(obj._cache)
+        inner = self.resolve()
+        if inner is not None:
+            inner.save_overload(sig, data)
+
+    def flush(self) -> None:
+        inner = self.resolve()
+        if inner is not None:
+            inner.flush()
 
 
-class _FolderLocator(_CacheLocator):
-    """numba cache locator: a fixed folder; the stamp is the tag of the generated code."""
-
-    def __init__(self, folder: Path, stamp: str, py_file: str) -> None:
-        self._folder = str(folder)
-        self._stamp = stamp
-        self._py_file = py_file
-
-    def ensure_cache_path(self) -> None:
-        os.makedirs(self._folder, mode=0o700, exist_ok=True)
-
-    def get_cache_path(self) -> str:
-        return self._folder
-
-    def get_source_stamp(self) -> str:
-        return self._stamp
-
-    def get_disambiguator(self) -> str:
-        return "0"
-
-    @classmethod
-    def from_function(cls, py_func: Any, py_file: str) -> None:
-        return None
+def disk_cache(dispatcher: Any) -> numba_internals.GuardedCache | None:
+    """The guarded on-disk cache of a compiled function (None: none, or compiled in memory)."""
+    cache = numba_internals.cache_of(dispatcher)
+    if isinstance(cache, _LazyCache):
+        return cache.resolve()
+    return cache if isinstance(cache, numba_internals.GuardedCache) else None
 
 
-class _TaggedCache(FunctionCache):
-    """numba's function cache for a kernel built by a factory (a closure over N and the
-    generated step): entries named ``<module>.<function>`` in ``folder/__pycache__`` and keyed
-    by the module name, whose digest covers the generated source and the kernel modules
-    (numba's own key would pickle the closure's dispatchers, different in every process)."""
+def _fallback_njit(fn: Callable[..., Any], options: dict[str, Any]) -> Any:
+    """``numba.njit(cache=True)`` with numba's cache directory set to the kernel cache
+    while numba picks the cache's place (at decoration), and the same guard; compiled in
+    memory when the kernel cache is unusable."""
+    try:
+        folder = cache_dir()
+    except ValueError as exc:
+        _warn_once(f"flutter_gym: {exc}; compiling in memory (not cached)")
+        folder = None
+    if folder is None:
+        return numba.njit(**options)(fn)
+    config: Any = numba.config
+    previous = config.CACHE_DIR
+    config.CACHE_DIR = str(folder / "numba")
+    try:
+        disp = numba.njit(cache=True, **options)(fn)
+    finally:
+        config.CACHE_DIR = previous
+    numba_internals.guard_existing(disp, _on_damaged, _on_unsaved)
+    return disp
 
-    def __init__(self, py_func: Any, folder: Path, module: str, name: str) -> None:
-        self._name = repr(py_func)
-        self._py_func = py_func
-        impl = CompileResultCacheImpl.__new__(CompileResultCacheImpl)
-        impl._lineno = py_func.__code__.co_firstlineno
-        impl._locator = _FolderLocator(folder / "__pycache__", module, py_func.__code__.co_filename)
-        base = f"{module}.{name}-0.py{sys.version_info[0]}{sys.version_info[1]}"
-        impl._filename_base = base
-        self._impl = impl
-        self._cache_path = impl._locator.get_cache_path()
-        self._cache_file = IndexDataCacheFile(cache_path=self._cache_path, filename_base=base,
-                                              source_stamp=module)
-        self._tag = (module, name)
-        self.enable()
 
-    def _index_key(self, sig: Any, codegen: Any) -> tuple[Any, ...]:
-        return (sig, codegen.magic_tuple(), self._tag)
+def cached_njit(fn: Callable[..., Any] | None = None, **options: Any) -> Any:
+    """``numba.njit(**options)`` whose compiled code is cached in the kernel cache directory
+    (:func:`cache_dir`, never beside the source), guarded as the kernels are: a damaged
+    entry is recompiled, a failed save warns. ``@cached_njit`` or ``@cached_njit(parallel=True)``."""
+    if "cache" in options:
+        raise TypeError("cached_njit: the cache is the package's; do not pass cache=")
+
+    def wrap(f: Callable[..., Any]) -> Any:
+        if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+            return numba.njit(**options)(f)
+        if not _internals_usable():
+            return _fallback_njit(f, options)
+        disp = numba.njit(**options)(f)
+        numba_internals.install(disp, _LazyCache(f))
+        return disp
+
+    return wrap if fn is None else wrap(fn)
 
 
 def make_jit(folder: Path | None, module: str) -> Callable[..., Any]:
-    """``jit(fn, parallel=False, name=None)``: ``fn`` compiled by numba, cached in ``folder``
-    as ``<module>.<name>`` (default the function's name; not cached when ``folder`` is None)."""
+    """``jit(fn, parallel=False, name=None)``: ``fn`` (a kernel built by a factory: a closure
+    over N and the generated step) compiled by numba and cached in ``folder/__pycache__`` as
+    ``<module>.<name>`` (default the function's name), keyed by the module name, whose
+    digest covers the generated source and the kernel modules (numba's own key would pickle
+    the closure's dispatchers, different in every process). Not cached when ``folder`` is
+    None or numba's caching internals moved (:mod:`.numba_internals`)."""
 
     def jit(fn: Callable[..., Any], parallel: bool = False, name: str | None = None) -> Any:
         disp = numba.njit(parallel=parallel)(fn)
-        if folder is not None and not numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
-            disp._cache = _GuardedCache(_TaggedCache(fn, folder, module, name or fn.__name__))  # type: ignore[attr-defined]
+        if folder is not None and not numba.config.DISABLE_JIT and _internals_usable():  # type: ignore[attr-defined]
+            label = name or fn.__name__
+            base = f"{module}.{label}-0.{numba_internals.python_tag()}"
+            inner = numba_internals.folder_cache(fn, folder / "__pycache__", base, module, tag=(module, label))
+            numba_internals.install(disp, _guard(inner))
         return disp
 
     return jit

@@ -1,6 +1,6 @@
 """Compiled inner loops of :func:`flutter_gym.analysis.flutter_boundary`.
 
-Plain ``@njit`` functions of arrays, generic in the number of modes:
+Plain compiled functions (``cached_njit``) of arrays, generic in the number of modes:
 
 - :func:`stable_equilibria`: the starts of :func:`~flutter_gym.analysis.equilibria`
   (plus given random ones) at several ``lam``, the damped batched Newton, the residual test,
@@ -17,14 +17,13 @@ from __future__ import annotations
 
 import cmath
 import math
-import sys
 
 import llvmlite.binding as _llvm
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.extending import get_cython_function_address
 
-from ..kernels.cache import guard_caches
+from .cache import cached_njit
 
 for _name in ("dgeev", "dggev"):
     _llvm.add_symbol(f"flutter_gym_{_name}", get_cython_function_address("scipy.linalg.cython_lapack", _name))
@@ -40,7 +39,7 @@ TRACK_LOST, TRACK_LOSS, TRACK_LEFT, TRACK_STEPS, TRACK_BRENT_FAILED = 0, 1, 2, 3
 # --------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@cached_njit
 def _eigvals(a, wr, wi):
     """Eigenvalues ``wr + i wi`` of the square ``a`` (not modified); False if LAPACK fails."""
     n = a.shape[0]
@@ -58,7 +57,7 @@ def _eigvals(a, wr, wi):
     return info[0] == 0
 
 
-@njit(cache=True)
+@cached_njit
 def _geneig(a, b, sr, si, v):
     """``a v = s b v`` as ``scipy.linalg.eig(a, b)``: eigenvalues ``sr + i si`` and unit
     eigenvectors ``v`` (complex, columns); False if LAPACK fails."""
@@ -115,7 +114,7 @@ def _geneig(a, b, sr, si, v):
     return True
 
 
-@njit(cache=True)
+@cached_njit
 def _solve_pivot(J, rhs, out):
     """``out = J^-1 rhs`` by Gaussian elimination with partial pivoting (``J``, ``rhs``
     overwritten); False if a pivot vanishes."""
@@ -154,7 +153,7 @@ def _solve_pivot(J, rhs, out):
 # --------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@cached_njit
 def _static_resid(k, b, cubic, s2, x, f):
     S = 0.0
     for s in range(x.shape[0]):
@@ -169,7 +168,7 @@ def _static_resid(k, b, cubic, s2, x, f):
     return fm
 
 
-@njit(cache=True)
+@cached_njit
 def _static_jac(k, cubic, s2, a, jac):
     n = a.shape[0]
     S = 0.0
@@ -181,7 +180,7 @@ def _static_jac(k, cubic, s2, a, jac):
         jac[r, r] += cubic[r] * S
 
 
-@njit(cache=True)
+@cached_njit
 def _max_real(jac, delta):
     """``max Re (-delta + sqrt(delta^2 - 4 k)) / 2`` over the eigenvalues ``k`` of ``jac``."""
     n = jac.shape[0]
@@ -196,7 +195,7 @@ def _max_real(jac, delta):
     return best
 
 
-@njit(cache=True)
+@cached_njit
 def _inf_norms(k, b):
     """``(|K|_inf, |b|_inf)``: the largest absolute row sum of ``k`` and the largest |b_r|."""
     n = b.shape[0]
@@ -211,7 +210,7 @@ def _inf_norms(k, b):
     return kn, bn
 
 
-@njit(cache=True)
+@cached_njit
 def _newton(k, bb, cubic, s2, x, max_iter, rtol):
     """Damped Newton on ``F(x) = K x + cubic * x * (s2 . x^2) - b = 0`` in place: steps capped
     at 2 max(1, |x|_inf) and halved (up to 4 times) while |F|_inf does not decrease; stops at
@@ -268,7 +267,7 @@ def _newton(k, bb, cubic, s2, x, max_iter, rtol):
     return fm
 
 
-@njit(cache=True)
+@cached_njit
 def _starts(k, b, cubic, s2, rz, ru, rzmax, out):
     """The starts of ``equilibria._starts`` (rows of ``out``, which needs
     ``6 + 4 n + rz.shape[0]`` rows); returns their number. The random ones are
@@ -332,7 +331,7 @@ def _starts(k, b, cubic, s2, rz, ru, rzmax, out):
     return cnt
 
 
-@njit(cache=True)
+@cached_njit
 def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton_rtol, residual_tol,
                       dedup_tol, stability_tol, stop_at_first, out, counts):
     """The stable equilibria at each ``lam`` (``ks (L, n, n)``, ``bs (L, n)``, ``deltas (L,)``):
@@ -423,7 +422,7 @@ def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton
 # --------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@cached_njit
 def _kmat(g0, g1, gamma1, omega, lam, k):
     """``K(lam) = g0 + lam g1 + lam gamma1 omega^2 I`` into ``k``."""
     n = g0.shape[0]
@@ -433,7 +432,7 @@ def _kmat(g0, g1, gamma1, omega, lam, k):
         k[r, r] += lam * gamma1 * omega**2
 
 
-@njit(cache=True)
+@cached_njit
 def _lam_correct(g0, g1, gdiag1, p, bv1, cubic, s2, scale, y_pred, t, max_iter, y):
     """Newton on ``F(a, lam) = 0, t . (y - y_pred) = 0`` for ``y = (a, lam / scale)``; False if
     a pivot vanishes or ``y`` turns non-finite."""
@@ -482,7 +481,7 @@ def _lam_correct(g0, g1, gdiag1, p, bv1, cubic, s2, scale, y_pred, t, max_iter, 
     return True
 
 
-@njit(cache=True)
+@cached_njit
 def _correct(g0, g1, gamma1, omega, p, v1, cubic, s2, scale, max_iter, y_pred, t, y):
     """Corrector plus the residual test ``|F|_inf <= 1e-10 (1 + |K| |a| + |b|)``."""
     n = g0.shape[0]
@@ -503,7 +502,7 @@ def _correct(g0, g1, gamma1, omega, p, v1, cubic, s2, scale, max_iter, y_pred, t
     return not fm > 1e-10 * (1.0 + kn * an + bn)
 
 
-@njit(cache=True)
+@cached_njit
 def _max_real_y(g0, g1, gamma1, omega, cubic, s2, delta1, scale, y):
     n = g0.shape[0]
     lam = y[n] * scale
@@ -514,7 +513,7 @@ def _max_real_y(g0, g1, gamma1, omega, cubic, s2, delta1, scale, y):
     return _max_real(jac, delta1 * math.sqrt(max(lam, 0.0)))
 
 
-@njit(cache=True)
+@cached_njit
 def _ext_jac(g0, g1, gamma1, omega, v1, cubic, s2, scale, y, out):
     """``[dF/da, scale dF/dlam]`` into the first n rows of ``out`` (n + 1, n + 1)."""
     n = g0.shape[0]
@@ -531,7 +530,7 @@ def _ext_jac(g0, g1, gamma1, omega, v1, cubic, s2, scale, y, out):
         out[r, n] = scale * (fl + gamma1 * omega**2 * y[r] - omega * v1[r])
 
 
-@njit(cache=True)
+@cached_njit
 def _tangent(g0, g1, gamma1, omega, v1, cubic, s2, scale, y, t_prev, t):
     """Unit tangent at ``y`` oriented along ``t_prev`` (``t_prev`` if the bordered system is
     singular), into ``t``."""
@@ -559,7 +558,7 @@ def _tangent(g0, g1, gamma1, omega, v1, cubic, s2, scale, y, t_prev, t):
             t[i] = -t[i]
 
 
-@njit(cache=True)
+@cached_njit
 def _brent_g(sigma, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cubic, s2, delta1,
              scale, max_iter, yy):
     """The max real part at arclength ``sigma`` from ``y_base`` (``m_new`` if the corrector fails)."""
@@ -571,7 +570,7 @@ def _brent_g(sigma, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cub
     return _max_real_y(g0, g1, gamma1, omega, cubic, s2, delta1, scale, yy)
 
 
-@njit(cache=True)
+@cached_njit
 def _brent_next(st, xtol, rtol):
     """One iteration of Brent's method (as ``scipy.optimize.brentq``) in reverse
     communication. ``st`` = ``[xpre, xcur, xblk, fpre, fcur, fblk, spre, scur]`` with
@@ -613,7 +612,7 @@ def _brent_next(st, xtol, rtol):
     return xcur, False
 
 
-@njit(cache=True)
+@cached_njit
 def _brent_start(xa, xb, fa, fb):
     """Brent's state on ``[xa, xb]`` with ``fa = f(xa)``, ``fb = f(xb)`` (see :func:`_brent_next`)."""
     st = np.zeros(8)
@@ -621,7 +620,7 @@ def _brent_start(xa, xb, fa, fb):
     return st
 
 
-@njit(cache=True)
+@cached_njit
 def _brent(xa, xb, fa, fb, xtol, rtol, maxiter, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p,
            v1, cubic, s2, delta1, scale, max_iter, yy):
     """Brent's method on :func:`_brent_g` over ``[xa, xb]`` with ``fa = g(xa)``, ``fb = g(xb)``
@@ -640,7 +639,7 @@ def _brent(xa, xb, fa, fb, xtol, rtol, maxiter, m0, m_new, y_base, t_base, g0, g
     return st[1], False
 
 
-@njit(cache=True)
+@cached_njit
 def track_branch(g0, g1, gamma1, omega, p, v1, cubic, s2, delta1, scale, max_iter, a0, lam0, lam_stop,
                  h0, h_max, h_min, max_steps, xtol, rtol):
     """Follow the branch through the stable ``(a0, lam0)`` towards larger ``lam`` until it
@@ -713,7 +712,7 @@ def track_branch(g0, g1, gamma1, omega, p, v1, cubic, s2, delta1, scale, max_ite
 # --------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@cached_njit
 def _flat_m(g0, g1, delta1, lam):
     n = g0.shape[0]
     k = np.empty((n, n))
@@ -723,7 +722,7 @@ def _flat_m(g0, g1, delta1, lam):
     return _max_real(k, delta1 * math.sqrt(max(lam, 0.0)))
 
 
-@njit(cache=True)
+@cached_njit
 def flat_plate_lam(g0, g1, delta1, grid, xtol, rtol):
     """First ``lam`` of ``grid`` order where ``max Re`` of ``[[0, I], [-G(lam), -delta I]]``
     turns from negative to ``>= 0`` (Brent between the grid points); NaN if none.
@@ -743,8 +742,3 @@ def flat_plate_lam(g0, g1, delta1, grid, xtol, rtol):
             return st[1], False
         m_prev = m_cur
     return np.nan, True
-
-
-# A damaged or unwritable numba cache entry of these functions is recompiled with a warning
-# instead of failing the run (the kernels' guard).
-guard_caches(sys.modules[__name__])
