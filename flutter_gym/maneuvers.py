@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .validation import real
+from .validation import InputError, InputTypeError, real
 
 __all__ = [
     "KIND_CONSTANT",
@@ -90,7 +90,7 @@ class SinusoidalPullUp(Maneuver):
         for name in ("load_factor", "t_start", "t_end"):
             object.__setattr__(self, name, real(f"SinusoidalPullUp.{name}", getattr(self, name)))
         if not self.t_end > self.t_start:
-            raise ValueError(
+            raise InputError(
                 f"SinusoidalPullUp needs t_end > t_start, got t_start={self.t_start!r}, t_end={self.t_end!r}"
             )
 
@@ -129,17 +129,17 @@ class ScheduledPullUp(Maneuver):
             t = np.asarray(self.times, dtype=float).ravel()
             n = np.asarray(self.load_factors, dtype=float).ravel()
         except (TypeError, ValueError) as exc:
-            raise TypeError(f"ScheduledPullUp: times and load_factors must be sequences of numbers ({exc})") from None
+            raise InputTypeError(f"ScheduledPullUp: times and load_factors must be sequences of numbers ({exc})") from None
         if t.size == 0:
-            raise ValueError("ScheduledPullUp needs at least one (time, load_factor) point, got none")
+            raise InputError("ScheduledPullUp needs at least one (time, load_factor) point, got none")
         if t.shape != n.shape:
-            raise ValueError(
+            raise InputError(
                 f"ScheduledPullUp: times and load_factors must have the same length, got {t.size} and {n.size}"
             )
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(n))):
-            raise ValueError(f"ScheduledPullUp: times and load_factors must be finite, got {t!r}, {n!r}")
+            raise InputError(f"ScheduledPullUp: times and load_factors must be finite, got {t!r}, {n!r}")
         if np.any(np.diff(t) <= 0.0):
-            raise ValueError(f"ScheduledPullUp: times must be strictly increasing, got {t!r}")
+            raise InputError(f"ScheduledPullUp: times must be strictly increasing, got {t!r}")
         object.__setattr__(self, "times", tuple(t.tolist()))
         object.__setattr__(self, "load_factors", tuple(n.tolist()))
 

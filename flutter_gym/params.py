@@ -18,7 +18,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .validation import integer, real
+from .validation import InputError, integer, real
 
 __all__ = [
     "DAMPING_CONVENTIONS",
@@ -96,9 +96,9 @@ class PanelParams:
         }
         for name, (ok, allowed) in bounds.items():
             if not ok:
-                raise ValueError(f"PanelParams.{name} must be {allowed}, got {getattr(self, name)!r}")
+                raise InputError(f"PanelParams.{name} must be {allowed}, got {getattr(self, name)!r}")
         if not isinstance(self.damping, str) or self.damping not in DAMPING_CONVENTIONS:
-            raise ValueError(
+            raise InputError(
                 f"PanelParams.damping must be one of {DAMPING_CONVENTIONS}, got {self.damping!r}"
             )
 

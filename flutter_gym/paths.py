@@ -18,6 +18,8 @@ import os
 from importlib.resources import files
 from pathlib import Path
 
+from .validation import InputError
+
 __all__ = [
     "EVAL_SEED_BASE",
     "GRID_SEED_BASE",
@@ -97,7 +99,7 @@ def hyperparams_file(name: str) -> Path:
     path = hyperparams_dir() / f"{name}.yml"
     if not path.is_file():
         have = sorted(p.stem for p in hyperparams_dir().glob("*.yml"))
-        raise ValueError(f"hyperparams: no shipped file {name!r}; the package ships {have}")
+        raise InputError(f"hyperparams: no shipped file {name!r}; the package ships {have}")
     return path
 
 
@@ -121,7 +123,7 @@ def default_ship_dir() -> Path:
     """Where ``flutter-gym train --ship`` copies a policy when no directory is named: the
     package's own policies directory, only in a writable source checkout."""
     if source_checkout() is None or not os.access(policies_dir(), os.W_OK):
-        raise ValueError("train: --ship needs --ship-dir DIR here: the installed package's data is not "
+        raise InputError("train: --ship needs --ship-dir DIR here: the installed package's data is not "
                          "written to (only a source checkout's flutter_gym/data/policies is the default)")
     return policies_dir()
 
@@ -130,6 +132,6 @@ def paper_report_dir() -> Path:
     """The committed paper report (``docs/paper/`` of a source checkout)."""
     root = source_checkout()
     if root is None:
-        raise ValueError("reproduce: --update-report rewrites docs/paper/ of a source checkout; "
+        raise InputError("reproduce: --update-report rewrites docs/paper/ of a source checkout; "
                          "this flutter_gym is installed (use --out DIR)")
     return root / "docs" / "paper"

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .analysis.poincare import _coordinate_index
+from .validation import InputError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -40,7 +41,7 @@ def plot_response(traj: Trajectory, *, title: str | None = None, tail: float = 0
     """Time history of the sensor deflection ``w/h`` (with the load factor) and the phase
     plane ``(w, dw/dtau)`` of the last ``tail`` fraction of the run (a single trajectory)."""
     if traj.batched:
-        raise ValueError("plot_response needs a single trajectory, got a batch")
+        raise InputError("plot_response needs a single trajectory, got a batch")
 
     fig, axes = _figure(1, 2, figsize=(11.0, 4.2))
     ax_t, ax_p = axes[0]
@@ -78,7 +79,7 @@ def plot_equilibria(lam_values: Sequence[float], equilibria: Sequence[Sequence[E
         title: figure title.
     """
     if len(lam_values) != len(equilibria):
-        raise ValueError(f"lam_values and equilibria must have the same length, got "
+        raise InputError(f"lam_values and equilibria must have the same length, got "
                          f"{len(lam_values)} and {len(equilibria)}")
     fig, axes = _figure(2, 1, figsize=(7.0, 6.0), sharex=True)
     ax_w, ax_m = axes[0, 0], axes[1, 0]
@@ -111,7 +112,7 @@ def plot_flutter_eigenvalues(lam_values: Sequence[float], eigenvalues: np.ndarra
     eig = np.asarray(eigenvalues)
     lam = np.asarray(lam_values, dtype=float)
     if eig.ndim != 2 or eig.shape[0] != lam.size:
-        raise ValueError(f"eigenvalues must be (len(lam_values), 2N), got shape {eig.shape} for {lam.size} lam values")
+        raise InputError(f"eigenvalues must be (len(lam_values), 2N), got shape {eig.shape} for {lam.size} lam values")
     fig, axes = _figure(2, 1, figsize=(7.0, 6.0), sharex=True)
     ax_f, ax_r = axes[0, 0], axes[1, 0]
     lam_rep = np.repeat(lam[:, None], eig.shape[1], axis=1)
@@ -166,7 +167,7 @@ def plot_phase_plane(traj: Trajectory, x: str = "a1", y: str = "adot1", *, t_min
         return w if name == "w" else tr_x[..., _coordinate_index(name, tr_x.shape[-1] // 2)]
 
     if traj.batched:
-        raise ValueError("plot_phase_plane needs a single trajectory, got a batch")
+        raise InputError("plot_phase_plane needs a single trajectory, got a batch")
     keep = np.ones(traj.t.size, bool) if t_min is None else traj.t >= t_min
     fig, axes = _figure(figsize=(6.0, 5.0))
     ax = axes[0, 0]

@@ -17,7 +17,7 @@ import numpy as np
 from . import kernels
 from .maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from .params import PanelParams, coefficients
-from .validation import finite, positive
+from .validation import InputError, finite, positive
 
 __all__ = [
     "DivergenceWarning",
@@ -135,7 +135,7 @@ def simulate(
     dt = positive("simulate: dt", dt)
     t_start = finite("simulate: t_start", t_start)
     if finite("simulate: t_end", t_end) <= t_start:
-        raise ValueError(f"simulate: t_end must be a finite number > t_start={t_start!r}, got {t_end!r}")
+        raise InputError(f"simulate: t_end must be a finite number > t_start={t_start!r}, got {t_end!r}")
     nsteps = max(1, math.ceil((t_end - t_start) / dt - 1e-9))
     if record_dt is None:
         rec_every = 1
@@ -144,30 +144,30 @@ def simulate(
         ratio = record_dt / dt
         rec_every = round(ratio)
         if rec_every < 1 or abs(ratio - rec_every) > 1e-9 * max(1.0, ratio):
-            raise ValueError(f"simulate: record_dt={record_dt!r} must be a whole multiple of dt={dt!r}")
+            raise InputError(f"simulate: record_dt={record_dt!r} must be a whole multiple of dt={dt!r}")
 
     x0_arr = None if x0 is None else np.asarray(x0, dtype=float)
     sizes = {len(v) for v in (plist, mlist) if v is not None}
     if x0_arr is not None and x0_arr.ndim == 2:
         sizes.add(x0_arr.shape[0])
     if len(sizes) > 1:
-        raise ValueError(f"simulate: batch sizes of params, maneuver and x0 disagree: {sorted(sizes)}")
+        raise InputError(f"simulate: batch sizes of params, maneuver and x0 disagree: {sorted(sizes)}")
     batched = bool(sizes)
     b = sizes.pop() if batched else 1
     plist = plist or [params] * b
     mlist = mlist or [maneuver if maneuver is not None else ConstantPullUp(1.0)] * b
     n = plist[0].n_modes
     if any(p.n_modes != n for p in plist):
-        raise ValueError("simulate: all params of a batch need the same n_modes, got "
+        raise InputError("simulate: all params of a batch need the same n_modes, got "
                          f"{sorted({p.n_modes for p in plist})}")
     if x0_arr is None:
         x0_arr = np.tile(default_initial_state(n), (b, 1))
     else:
         if x0_arr.ndim not in (1, 2) or x0_arr.shape[-1] != 2 * n:
-            raise ValueError(f"simulate: x0 must have shape ({2 * n},) or (B, {2 * n}) for n_modes={n}, got "
+            raise InputError(f"simulate: x0 must have shape ({2 * n},) or (B, {2 * n}) for n_modes={n}, got "
                              f"{x0_arr.shape}")
         if not np.all(np.isfinite(x0_arr)):
-            raise ValueError("simulate: x0 must be finite")
+            raise InputError("simulate: x0 must be finite")
         x0_arr = np.ascontiguousarray(np.broadcast_to(x0_arr, (b, 2 * n)), dtype=float)
 
     _check_dt(plist, mlist, dt, t_start, t_end)
@@ -225,7 +225,7 @@ def _check_dt(plist: list[PanelParams], mlist: list[Maneuver], dt: float, t0: fl
         omega = float(np.max(np.abs(m.omega(grid, p.ag_over_v0sq))))
         limit = max_stable_dt(p, omega)
         if dt > limit:
-            raise ValueError(
+            raise InputError(
                 f"simulate: dt={dt!r} exceeds RK4's stability limit {limit:.4g} for the stiffest "
                 f"mode of {p} (linearised about the flat plate); use dt <= {0.5 * limit:.3g}"
             )

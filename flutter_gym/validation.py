@@ -12,7 +12,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["check_action_values", "finite", "flag", "integer", "positive", "real"]
+__all__ = ["InputError", "InputTypeError", "check_action_values", "finite", "flag", "integer", "positive", "real"]
+
+
+class InputError(ValueError):
+    """Bad input to the package (an argument, a file, an environment variable): the message
+    names the value and what is allowed. ``flutter-gym`` prints it as one line (exit 2); any
+    other exception is a bug and shows its traceback."""
+
+
+class InputTypeError(InputError, TypeError):
+    """Bad input of the wrong type (also a ``TypeError``)."""
 
 
 def _as_float(value: object) -> float | None:
@@ -27,9 +37,9 @@ def real(what: str, value: object) -> float:
     is not finite."""
     out = _as_float(value)
     if out is None:
-        raise TypeError(f"{what} must be a real number, got {value!r}")
+        raise InputTypeError(f"{what} must be a real number, got {value!r}")
     if not math.isfinite(out):
-        raise ValueError(f"{what} must be finite, got {value!r}")
+        raise InputError(f"{what} must be finite, got {value!r}")
     return out
 
 
@@ -37,7 +47,7 @@ def finite(what: str, value: object) -> float:
     """``value`` as a finite float, else ValueError ("must be a finite number")."""
     out = _as_float(value)
     if out is None or not math.isfinite(out):
-        raise ValueError(f"{what} must be a finite number, got {value!r}")
+        raise InputError(f"{what} must be a finite number, got {value!r}")
     return out
 
 
@@ -47,7 +57,7 @@ def positive(what: str, value: object, allow_zero: bool = False, allowed: str | 
     out = _as_float(value)
     if out is None or not math.isfinite(out) or not (out >= 0.0 if allow_zero else out > 0.0):
         allowed = allowed or f"a finite number {'>= 0' if allow_zero else '> 0'}"
-        raise ValueError(f"{what} must be {allowed}, got {value!r}")
+        raise InputError(f"{what} must be {allowed}, got {value!r}")
     return out
 
 
@@ -59,7 +69,7 @@ def integer(what: str, value: object, minimum: int | None = None, maximum: int |
     ``allowed`` replaces the message's description of the allowed values."""
     n = int(value) if not isinstance(value, bool) and isinstance(value, numbers.Integral) else None
     if n is None and type_error:
-        raise TypeError(f"{what} must be an int, got {value!r}")
+        raise InputTypeError(f"{what} must be an int, got {value!r}")
     if n is None or (minimum is not None and n < minimum) or (maximum is not None and n > maximum):
         if allowed is None:
             if minimum is not None and maximum is not None:
@@ -70,14 +80,14 @@ def integer(what: str, value: object, minimum: int | None = None, maximum: int |
                 allowed = f"an int <= {maximum}"
             else:
                 allowed = "an int"
-        raise ValueError(f"{what} must be {allowed}, got {value!r}")
+        raise InputError(f"{what} must be {allowed}, got {value!r}")
     return n
 
 
 def flag(what: str, value: object) -> bool:
     """``value`` as a bool if it is True or False (numpy's too), else ValueError."""
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{what} must be True or False, got {value!r}")
+        raise InputError(f"{what} must be True or False, got {value!r}")
     return bool(value)
 
 
@@ -85,5 +95,5 @@ def check_action_values(values: Any) -> np.ndarray:
     """``action_values`` of a discrete policy: >= 2 distinct finite numbers in [-1, 1]."""
     v = np.asarray(values, dtype=float).ravel() if values is not None else np.zeros(0)
     if v.size < 2 or not np.all(np.isfinite(v)) or np.any(np.abs(v) > 1.0) or np.unique(v).size != v.size:
-        raise ValueError(f"action_values must be >= 2 distinct finite numbers in [-1, 1], got {values!r}")
+        raise InputError(f"action_values must be >= 2 distinct finite numbers in [-1, 1], got {values!r}")
     return v

@@ -12,7 +12,7 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, Maneuver, encode_maneuvers
 from ..params import PanelParams, coefficients
 from ..simulate import default_initial_state, max_stable_dt
-from ..validation import finite, positive
+from ..validation import InputError, finite, positive
 
 __all__ = ["KernelInputs", "Stats", "check_positive", "pack_inputs", "run_stats", "steps_of"]
 
@@ -66,10 +66,10 @@ def pack_inputs(
         if not isinstance(m, Maneuver):
             raise TypeError(f"{owner}: maneuver must be a Maneuver or None, got {type(m).__name__}")
     if len(plist) != len(mlist):
-        raise ValueError(f"{owner}: {len(plist)} params but {len(mlist)} maneuvers")
+        raise InputError(f"{owner}: {len(plist)} params but {len(mlist)} maneuvers")
     n = plist[0].n_modes
     if any(p.n_modes != n for p in plist):
-        raise ValueError(f"{owner}: all params need the same n_modes, got {sorted({p.n_modes for p in plist})}")
+        raise InputError(f"{owner}: all params need the same n_modes, got {sorted({p.n_modes for p in plist})}")
     b = len(plist)
     if x0s is None:
         x0s = np.tile(default_initial_state(n), (b, 1))
@@ -78,16 +78,16 @@ def pack_inputs(
         if x0s.ndim == 1:
             x0s = np.tile(x0s, (b, 1))
         if x0s.shape != (b, 2 * n):
-            raise ValueError(f"{owner}: x0 must have shape ({2 * n},) or ({b}, {2 * n}), got {x0s.shape}")
+            raise InputError(f"{owner}: x0 must have shape ({2 * n},) or ({b}, {2 * n}), got {x0s.shape}")
         if not np.all(np.isfinite(x0s)):
-            raise ValueError(f"{owner}: x0 must be finite")
+            raise InputError(f"{owner}: x0 must be finite")
     uniq = list(dict.fromkeys(zip(plist, mlist)))
     grid = np.linspace(t_start, t_end, 9)
     for p, m in uniq:
         omega = float(np.max(np.abs(m.omega(grid, p.ag_over_v0sq))))
         limit = max_stable_dt(p, omega)
         if dt > limit:
-            raise ValueError(
+            raise InputError(
                 f"{owner}: dt={dt!r} exceeds RK4's stability limit {limit:.4g} for {p}; use dt <= {0.5 * limit:.3g}"
             )
     packed = {p: kernels.pack(coefficients(p)) for p in dict.fromkeys(plist)}
@@ -135,7 +135,7 @@ def run_stats(
     """Run the ``batch_stats`` kernel on a packed batch (no trajectory is stored)."""
     b, nx = inp.x0s.shape
     if not 0 <= section < nx:
-        raise ValueError(f"section must be a state index in 0..{nx - 1}, got {section!r}")
+        raise InputError(f"section must be a state index in 0..{nx - 1}, got {section!r}")
     mod = kernels.kernels_for(inp.n_modes)
     m = max(int(max_points), 1)
     x_final = np.empty((b, nx))

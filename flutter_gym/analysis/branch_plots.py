@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..params import coefficients
+from ..validation import InputError
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -52,7 +53,7 @@ def plot_branch(ax: Axes, branch: OrbitBranch, *, quantity: str = "w_max", color
     """Draw one branch on ``ax``: ``quantity`` (``"w_max"``, ``"amplitude"``, ``"period"``)
     against the parameter; with ``both`` and ``quantity="w_max"`` also ``w_min``."""
     if quantity not in ("w_max", "amplitude", "period"):
-        raise ValueError(f"plot_branch: quantity must be 'w_max', 'amplitude' or 'period', got {quantity!r}")
+        raise InputError(f"plot_branch: quantity must be 'w_max', 'amplitude' or 'period', got {quantity!r}")
     ys = [getattr(branch, quantity)]
     if quantity == "w_max" and both:
         ys.append(branch.w_min)
@@ -106,7 +107,7 @@ def plot_branches(branches: Sequence[OrbitBranch], *, quantity: str = "w_max", l
     else:
         root = ax.get_figure(root=True)
         if root is None:
-            raise ValueError("plot_branches: ax must belong to a figure")
+            raise InputError("plot_branches: ax must belong to a figure")
         fig = root
     for i, br in enumerate(branches):
         plot_branch(ax, br, quantity=quantity, color=f"C{i}", label=None if labels is None else labels[i])

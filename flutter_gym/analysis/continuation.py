@@ -33,7 +33,7 @@ import scipy.linalg
 import scipy.optimize
 
 from ..params import PanelParams, coefficients
-from ..validation import finite, integer, positive
+from ..validation import InputError, finite, integer, positive
 from ._common import arclength_tangent
 from .equilibria import _check_load_factor, _check_params, equilibria
 from .flutter import flutter_boundary
@@ -315,11 +315,11 @@ def hopf_point(params: PanelParams, load_factor: float = 1.0) -> tuple[float, np
     """
     lam_c = flutter_boundary(params, load_factor)
     if not (math.isfinite(lam_c) and lam_c > 0.0):
-        raise ValueError(f"hopf_point: no finite flutter boundary for {params!r} (lam_c = {lam_c})")
+        raise InputError(f"hopf_point: no finite flutter boundary for {params!r} (lam_c = {lam_c})")
     p = replace(params, lam=lam_c)
     eqs = equilibria(p, load_factor)
     if not eqs:
-        raise ValueError(f"hopf_point: no equilibrium found at lam_c = {lam_c:.6g}")
+        raise InputError(f"hopf_point: no equilibrium found at lam_c = {lam_c:.6g}")
     eq = min(eqs, key=lambda e: abs(e.max_real))
     n = params.n_modes
     sys_ = _System(p, load_factor)
@@ -330,14 +330,14 @@ def hopf_point(params: PanelParams, load_factor: float = 1.0) -> tuple[float, np
     i = int(np.argmax(eig.real - 1e3 * (eig.imag <= 0.0)))
     lam_i = eig[i]
     if lam_i.imag <= 0.0 or abs(lam_i.real) > 1e-6 * abs(lam_i):
-        raise ValueError(f"hopf_point: the stability loss at lam_c = {lam_c:.6g} is not a Hopf point "
+        raise InputError(f"hopf_point: the stability loss at lam_c = {lam_c:.6g} is not a Hopf point "
                          f"(critical eigenvalue {lam_i:.4g}): a fold of the equilibrium branch")
     return float(lam_c), x_eq, float(lam_i.imag), vec[:, i]
 
 
 def _hopf_start(problem: _Problem, amplitude: float) -> tuple[_Point, np.ndarray, tuple[float, float]]:
     if problem.parameter != "lam":
-        raise ValueError(f"continue_orbits: from_hopf=True needs parameter='lam' (the flutter boundary), "
+        raise InputError(f"continue_orbits: from_hopf=True needs parameter='lam' (the flutter boundary), "
                          f"got {problem.parameter!r}")
     lam_c, x_eq, omega, v = hopf_point(problem.params, problem.load_factor)
     n = problem.nx // 2
@@ -409,7 +409,7 @@ def continue_orbits(
     params = _check_params(params)
     load_factor = _check_load_factor(load_factor)
     if parameter not in PARAMETERS:
-        raise ValueError(f"{owner}: parameter must be one of {tuple(PARAMETERS)}, got {parameter!r}")
+        raise InputError(f"{owner}: parameter must be one of {tuple(PARAMETERS)}, got {parameter!r}")
     ds = positive(f"{owner}: ds", ds)
     ds_max = max(positive(f"{owner}: ds_max", ds_max), ds)
     ds_min = positive(f"{owner}: ds_min", ds_min)
@@ -418,20 +418,20 @@ def continue_orbits(
         stop = finite(f"{owner}: stop", stop)
     max_points = integer(f"{owner}: max_points", max_points, minimum=2)
     if direction not in (None, 1, -1):
-        raise ValueError(f"{owner}: direction must be +1, -1 or None, got {direction!r}")
+        raise InputError(f"{owner}: direction must be +1, -1 or None, got {direction!r}")
     problem = _Problem(params, load_factor, parameter, dt)
     nx = problem.nx
     start = getattr(params, parameter) if parameter != "load_factor" else load_factor
     hopf = None
     if from_hopf:
         if orbit is not None:
-            raise ValueError(f"{owner}: pass orbit=None with from_hopf=True")
+            raise InputError(f"{owner}: pass orbit=None with from_hopf=True")
         pt, t, hopf = _hopf_start(problem, positive(f"{owner}: hopf_amplitude", hopf_amplitude))
     else:
         if not isinstance(orbit, Orbit):
             raise TypeError(f"{owner}: orbit must be an Orbit (from periodic_orbit), got {type(orbit).__name__}")
         if orbit.params.n_modes != params.n_modes:
-            raise ValueError(f"{owner}: the orbit has {orbit.params.n_modes} modes, params {params.n_modes}")
+            raise InputError(f"{owner}: the orbit has {orbit.params.n_modes} modes, params {params.n_modes}")
         y0 = np.concatenate((orbit.x0, [orbit.period, start / problem.scale]))
         e = np.zeros(nx + 2)
         e[-1] = 1.0
@@ -619,7 +619,7 @@ def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: f
     which = integer(f"{owner}: which", which, minimum=0, maximum=len(bps) - 1,
                     allowed=f"the index of one of the {len(bps)} branch points")
     if side not in (1, -1):
-        raise ValueError(f"{owner}: side must be +1 or -1, got {side!r}")
+        raise InputError(f"{owner}: side must be +1 or -1, got {side!r}")
     bp = bps[which]
     problem = _Problem(branch.params, branch.load_factor, branch.parameter, dt)
     y = np.concatenate((bp["x0"], [bp["period"], bp["value"] / problem.scale]))

@@ -44,7 +44,7 @@ import scipy.optimize
 
 from ..kernels import flutter as _nb
 from ..params import PanelParams, coefficients
-from ..validation import positive
+from ..validation import InputError, positive
 from .equilibria import (
     DEDUP_TOL,
     RESIDUAL_TOL,
@@ -293,7 +293,7 @@ def linear_eigenvalues(params: PanelParams, lam_values: np.ndarray, load_factor:
     load_factor = _check_load_factor(load_factor)
     lams = np.asarray(lam_values, dtype=float)
     if lams.ndim != 1 or lams.size == 0 or not np.all(np.isfinite(lams)) or np.any(lams < 0):
-        raise ValueError(f"lam_values must be a non-empty 1-D array of finite values >= 0, got {lam_values!r}")
+        raise InputError(f"lam_values must be a non-empty 1-D array of finite values >= 0, got {lam_values!r}")
     model = _LamModel.build(params, load_factor)
     order = np.argsort(lams)
     out = np.empty((lams.size, 2 * params.n_modes), dtype=complex)

@@ -26,7 +26,7 @@ from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
 from ..simulate import default_initial_state, max_stable_dt
-from ..validation import integer, positive
+from ..validation import InputError, integer, positive
 from .equilibria import _check_load_factor, _check_params
 
 __all__ = ["Orbit", "OrbitNotConverged", "periodic_orbit"]
@@ -326,13 +326,13 @@ def periodic_orbit(
     max_iter = integer(f"{owner}: max_iter", max_iter, minimum=1)
     system = _System(params, load_factor)
     if dt > system.dt_limit:
-        raise ValueError(f"{owner}: dt={dt!r} exceeds RK4's stability limit {system.dt_limit:.4g}")
+        raise InputError(f"{owner}: dt={dt!r} exceeds RK4's stability limit {system.dt_limit:.4g}")
     if x0 is None:
         start = default_initial_state(params.n_modes)
     else:
         start = np.asarray(x0, dtype=float)
         if start.shape != (system.nx,) or not np.all(np.isfinite(start)):
-            raise ValueError(f"{owner}: x0 must be a finite array of shape ({system.nx},), got shape {start.shape}")
+            raise InputError(f"{owner}: x0 must be a finite array of shape ({system.nx},), got shape {start.shape}")
     if window is None:
         window = max(20.0, 6.0 * (period or 0.0))
     xg, tg = _guess(system, start, float(t_transient), period, dt, window)

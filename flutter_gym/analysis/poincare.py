@@ -19,7 +19,7 @@ from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.signal import find_peaks
 
 from ..simulate import Trajectory
-from ..validation import integer
+from ..validation import InputError, integer
 
 __all__ = ["PeakMap", "PoincareSection", "count_distinct", "peak_map", "poincare_section"]
 
@@ -73,7 +73,7 @@ def _coordinate_index(coordinate: int | str, n: int) -> int:
                 r = int(name[len(prefix):])
                 if 1 <= r <= n:
                     return off + r - 1
-        raise ValueError(f"coordinate must be 'a1'..'a{n}', 'adot1'..'adot{n}' or an int in 0..{2 * n - 1}, got "
+        raise InputError(f"coordinate must be 'a1'..'a{n}', 'adot1'..'adot{n}' or an int in 0..{2 * n - 1}, got "
                          f"{coordinate!r}")
     return integer("coordinate", coordinate, minimum=0, maximum=2 * n - 1,
                    allowed=f"an int in 0..{2 * n - 1} or a name like 'adot1'")
@@ -83,7 +83,7 @@ def _single(traj: Trajectory, owner: str) -> None:
     if not isinstance(traj, Trajectory):
         raise TypeError(f"{owner}: traj must be a Trajectory, got {type(traj).__name__}")
     if traj.batched:
-        raise ValueError(f"{owner}: pass a single (unbatched) Trajectory, got a batch of {traj.w.shape[0]}")
+        raise InputError(f"{owner}: pass a single (unbatched) Trajectory, got a batch of {traj.w.shape[0]}")
 
 
 def poincare_section(
@@ -103,7 +103,7 @@ def poincare_section(
     """
     _single(traj, "poincare_section")
     if direction not in ("up", "down", "both"):
-        raise ValueError(f"poincare_section: direction must be 'up', 'down' or 'both', got {direction!r}")
+        raise InputError(f"poincare_section: direction must be 'up', 'down' or 'both', got {direction!r}")
     x = traj.x
     n = x.shape[1] // 2
     idx = _coordinate_index(coordinate, n)

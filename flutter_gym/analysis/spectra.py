@@ -8,6 +8,7 @@ import numpy as np
 from scipy.signal import find_peaks, welch
 
 from ..simulate import Trajectory
+from ..validation import InputError
 
 __all__ = ["PowerSpectrum", "power_spectrum"]
 
@@ -53,16 +54,16 @@ def power_spectrum(
         signal: "w" (sensor deflection) or "a<r>" (a modal amplitude).
     """
     if not isinstance(traj, Trajectory) or traj.batched:
-        raise ValueError("power_spectrum: traj must be a single (unbatched) Trajectory")
+        raise InputError("power_spectrum: traj must be a single (unbatched) Trajectory")
     sel = np.ones(traj.t.size, bool) if t_min is None else traj.t >= t_min
     if signal == "w":
         y = traj.w[sel]
     elif signal.startswith("a") and signal[1:].isdigit() and 1 <= int(signal[1:]) <= traj.a.shape[1]:
         y = traj.a[sel, int(signal[1:]) - 1]
     else:
-        raise ValueError(f"power_spectrum: signal must be 'w' or 'a1'..'a{traj.a.shape[1]}', got {signal!r}")
+        raise InputError(f"power_spectrum: signal must be 'w' or 'a1'..'a{traj.a.shape[1]}', got {signal!r}")
     if y.size < 16 or not np.all(np.isfinite(y)):
-        raise ValueError(f"power_spectrum: need >= 16 finite samples after t_min, got {y.size}")
+        raise InputError(f"power_spectrum: need >= 16 finite samples after t_min, got {y.size}")
     dt = float(np.mean(np.diff(traj.t)))
     if nperseg is None:
         nperseg = int(min(y.size, max(256, y.size // 8)))

@@ -44,7 +44,7 @@ from tqdm.auto import tqdm
 
 from ..maneuvers import ConstantPullUp, Maneuver
 from ..params import PanelParams
-from ..validation import integer
+from ..validation import InputError, integer
 from ._common import KernelInputs, check_positive, pack_inputs, run_stats, steps_of
 from .classify import KINDS, classify_arrays
 from .lyapunov import run_tangent
@@ -136,13 +136,13 @@ class _Checkpoint:
             try:
                 old = json.loads(manifest.read_text())
                 if not isinstance(old, dict):
-                    raise ValueError(f"a JSON {type(old).__name__}, not an object")
+                    raise InputError(f"a JSON {type(old).__name__}, not an object")
             except (OSError, ValueError) as exc:
                 warnings.warn(f"{what}: {manifest} is unreadable ({exc}); rewriting it (every chunk is checked "
                               "against its own inputs and hash)", RuntimeWarning, stacklevel=3)
                 old = None
         if old is not None and old.get("digest") != digest:
-            raise ValueError(
+            raise InputError(
                 f"checkpoint_dir={str(self.root)!r} holds chunks of a different sweep "
                 f"({old.get('sweep')!r}, digest {str(old.get('digest'))[:12]}); use an empty directory"
             )
@@ -341,7 +341,7 @@ def _settings(owner: str, mode: str, dt: float, t_transient: float, t_measure: f
 def _values(owner: str, name: str, values: object) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(values, dtype=float))
     if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{owner}: {name} must be a non-empty 1-D sequence of finite numbers, got {values!r}")
+        raise InputError(f"{owner}: {name} must be a non-empty 1-D sequence of finite numbers, got {values!r}")
     return arr
 
 
@@ -395,7 +395,7 @@ def bifurcation(
     owner = "bifurcation"
     lam_v = _values(owner, "lam", lam)
     if np.any(lam_v < 0):
-        raise ValueError(f"{owner}: lam values must be >= 0, got min {lam_v.min()!r}")
+        raise InputError(f"{owner}: lam values must be >= 0, got min {lam_v.min()!r}")
     s = _settings(owner, "stats", dt, t_transient, t_measure, params.n_modes, max_points, dt)
     plist = [replace(params, lam=float(v)) for v in lam_v]
     man = ConstantPullUp(load_factor)
@@ -594,13 +594,13 @@ def basin_map(
     n = params.n_modes
     ix, iy = _coordinate_index(x_coord, n), _coordinate_index(y_coord, n)
     if ix == iy:
-        raise ValueError(f"{owner}: x_coord and y_coord must differ, got {x_coord!r} and {y_coord!r}")
+        raise InputError(f"{owner}: x_coord and y_coord must differ, got {x_coord!r} and {y_coord!r}")
     x_values = np.linspace(-1.5, 1.5, 41) if x_values is None else x_values
     y_values = np.linspace(-3.0, 3.0, 41) if y_values is None else y_values
     xv, yv = _values(owner, "x_values", x_values), _values(owner, "y_values", y_values)
     base = np.zeros(2 * n) if base_state is None else np.asarray(base_state, dtype=float)
     if base.shape != (2 * n,) or not np.all(np.isfinite(base)):
-        raise ValueError(f"{owner}: base_state must be a finite ({2 * n},) array, got shape {base.shape}")
+        raise InputError(f"{owner}: base_state must be a finite ({2 * n},) array, got shape {base.shape}")
     tol = check_positive(owner, "attractor_tol", attractor_tol)
     s = _settings(owner, "stats", dt, t_transient, t_measure, n, 1, dt)
     gx, gy = np.meshgrid(xv, yv)

@@ -10,9 +10,11 @@ import argparse
 import json
 import logging
 import sys
+import traceback
 from collections.abc import Sequence
 
 from .. import __version__
+from ..validation import InputError
 from . import bench, evaluate, reproduce, simulate, sweep, train
 from .common import add_params_arguments, maneuver_from_args, params_from_args
 
@@ -54,17 +56,34 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _fail(args: argparse.Namespace, message: str) -> None:
+    print(f"flutter-gym {args.command}: {message}", file=sys.stderr)
+    if getattr(args, "json", False):  # the caller still gets one document
+        print(json.dumps({"error": message}))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``flutter-gym`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    """Run ``flutter-gym`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code.
+
+    Bad input (:class:`~flutter_gym.validation.InputError`, and argparse's own errors) is one
+    line on stderr and exit 2; a system error (``OSError``: a missing directory, a full disk)
+    one line and exit 1; anything else is a bug: its traceback, a line asking to report it,
+    exit 1."""
     args = build_parser().parse_args(argv)
     configure_logging()
     try:
         tail = getattr(args, "tail", None)
         if tail is not None and not 0.0 < tail <= 1.0:
-            raise ValueError(f"--tail must be in (0, 1], got {tail!r}")
+            raise InputError(f"--tail must be in (0, 1], got {tail!r}")
         return int(args.func(args) or 0)
-    except (ValueError, TypeError) as err:
-        print(f"flutter-gym {args.command}: {err}", file=sys.stderr)
-        if getattr(args, "json", False):  # the caller still gets one document
-            print(json.dumps({"error": str(err)}))
+    except InputError as err:
+        _fail(args, str(err))
         return 2
+    except OSError as err:
+        _fail(args, f"{type(err).__name__}: {err}")
+        return 1
+    except Exception as err:
+        traceback.print_exc()
+        _fail(args, f"internal error ({type(err).__name__}: {err}); this is a bug in flutter_gym {__version__}: "
+                    "please report it to the maintainers with the traceback above and the command line")
+        return 1

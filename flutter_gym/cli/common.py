@@ -11,6 +11,7 @@ import numpy as np
 
 from ..maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPullUp
 from ..params import DAMPING_CONVENTIONS, PanelParams
+from ..validation import InputError
 
 __all__ = ["add_maneuver_arguments", "add_params_arguments", "json_safe", "maneuver_from_args", "params_from_args",
            "save_figure"]
@@ -65,12 +66,12 @@ def maneuver_from_args(args: argparse.Namespace) -> Maneuver:
     if args.maneuver == "sinusoidal":
         return SinusoidalPullUp(args.load_factor, args.pull_start, args.pull_end)
     if not args.schedule:
-        raise ValueError("--maneuver scheduled needs --schedule 't:n,t:n,...'")
+        raise InputError("--maneuver scheduled needs --schedule 't:n,t:n,...'")
     try:
         knots = [tuple(float(v) for v in item.split(":")) for item in args.schedule.split(",")]
         times, loads = zip(*knots)
     except ValueError:
-        raise ValueError("--schedule must look like '0:1,2:3,5:1' (time:load_factor pairs), got "
+        raise InputError("--schedule must look like '0:1,2:3,5:1' (time:load_factor pairs), got "
                          f"{args.schedule!r}") from None
     return ScheduledPullUp(times, loads)
 

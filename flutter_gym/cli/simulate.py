@@ -16,7 +16,7 @@ import numpy as np
 from ..params import PanelParams
 from ..plotting import plot_response
 from ..simulate import SimulationDiverged, Trajectory, simulate
-from ..validation import positive
+from ..validation import InputError, positive
 from .common import (
     add_maneuver_arguments,
     add_params_arguments,
@@ -34,7 +34,7 @@ def _x0_from_arg(text: str | None, n: int) -> np.ndarray | None:
         return None
     vals = np.array([float(v) for v in text.split(",")])
     if vals.size != 2 * n:
-        raise ValueError(f"--x0 needs {2 * n} comma-separated numbers (a_1..a_N, a_1'..a_N'), got {vals.size}")
+        raise InputError(f"--x0 needs {2 * n} comma-separated numbers (a_1..a_N, a_1'..a_N'), got {vals.size}")
     return vals
 
 

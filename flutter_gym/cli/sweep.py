@@ -39,6 +39,7 @@ from ..analysis.sweeps import (
 )
 from ..maneuvers import ConstantPullUp
 from ..params import PanelParams
+from ..validation import InputError
 from .common import add_params_arguments, json_safe, params_from_args, save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -112,7 +113,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _grid(lo: float, hi: float, num: int, what: str) -> np.ndarray:
     if num < 1:
-        raise ValueError(f"--{what}-num must be >= 1, got {num}")
+        raise InputError(f"--{what}-num must be >= 1, got {num}")
     return np.linspace(lo, hi, num)
 
 
@@ -185,7 +186,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         try:
             from distributed import Client
         except ImportError as exc:  # pragma: no cover
-            raise ValueError("--dask-scheduler needs the 'dask' extra: pip install 'flutter_gym[dask]'") from exc
+            raise InputError("--dask-scheduler needs the 'dask' extra: pip install 'flutter_gym[dask]'") from exc
         client = Client(args.dask_scheduler)
         kw["executor"] = client.get_executor()
     try:

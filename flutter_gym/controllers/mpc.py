@@ -31,7 +31,7 @@ from .. import kernels
 from ..envs.core import BatchCore
 from ..kernels import layout as L
 from ..params import coefficients
-from ..validation import integer, positive
+from ..validation import InputError, integer, positive
 
 __all__ = ["NominalMPC"]
 
@@ -50,19 +50,19 @@ class NominalMPC:
                  horizon: int = 40, replan: int = 10, model: str = "nominal", lam_error: float = 0.0,
                  state_noise: float = 0.0, seed: int = 0) -> None:
         if model not in MODELS:
-            raise ValueError(f"NominalMPC: model must be one of {MODELS}, got {model!r}")
+            raise InputError(f"NominalMPC: model must be one of {MODELS}, got {model!r}")
         lam_error = positive("NominalMPC: lam_error", lam_error, allow_zero=True)
         state_noise = positive("NominalMPC: state_noise", state_noise, allow_zero=True)
         if not lam_error < 1.0:
-            raise ValueError(f"NominalMPC: lam_error must be in [0, 1), got {lam_error!r}")
+            raise InputError(f"NominalMPC: lam_error must be in [0, 1), got {lam_error!r}")
         if lam_error > 0.0 and model != "context":
-            raise ValueError(f"NominalMPC: lam_error needs model='context' (the nominal model is fixed), "
+            raise InputError(f"NominalMPC: lam_error needs model='context' (the nominal model is fixed), "
                              f"got lam_error={lam_error!r} with model={model!r}")
         self.lam_error, self.state_noise = lam_error, state_noise
         self.seed = integer("NominalMPC: seed", seed, minimum=0)
         self._rng = np.random.default_rng(self.seed)
         if not candidates or any(not cfg.n_min <= c <= cfg.n_max for c in candidates):
-            raise ValueError(f"NominalMPC: candidates must lie in [{cfg.n_min}, {cfg.n_max}], got {candidates!r}")
+            raise InputError(f"NominalMPC: candidates must lie in [{cfg.n_min}, {cfg.n_max}], got {candidates!r}")
         horizon = integer("NominalMPC: horizon", horizon, minimum=1)
         replan = integer("NominalMPC: replan", replan, minimum=1)
         self.cfg = cfg

@@ -32,6 +32,7 @@ import numpy as np
 from ..envs.config import EnvConfig
 from ..envs.core import attractor_samples, observation_map
 from ..evaluation.episodes import SMALL_LCO_THRESHOLD, run_episodes
+from ..validation import InputError
 
 __all__ = ["PhaseTimedPullUp", "landing_by_phase"]
 
@@ -61,16 +62,16 @@ class PhaseTimedPullUp:
     def __post_init__(self) -> None:
         cfg = self.cfg
         if cfg.observation != "full":
-            raise ValueError(f"PhaseTimedPullUp: needs observation='full', got {cfg.observation!r}")
+            raise InputError(f"PhaseTimedPullUp: needs observation='full', got {cfg.observation!r}")
         if not cfg.n_min < self.n_peak <= cfg.n_max:
-            raise ValueError(f"PhaseTimedPullUp: n_peak must lie in ({cfg.n_min}, {cfg.n_max}], got {self.n_peak!r}")
+            raise InputError(f"PhaseTimedPullUp: n_peak must lie in ({cfg.n_min}, {cfg.n_max}], got {self.n_peak!r}")
         if not self.impulse_factor >= 1.0:
-            raise ValueError(f"PhaseTimedPullUp: impulse_factor must be >= 1, got {self.impulse_factor!r}")
+            raise InputError(f"PhaseTimedPullUp: impulse_factor must be >= 1, got {self.impulse_factor!r}")
         rate = cfg.rate_per_tau
         dn = self.n_peak - 1.0
         j_total = self.impulse_factor * cfg.required_turn
         if dn * dn / rate > j_total:
-            raise ValueError(f"PhaseTimedPullUp: the ramps alone deliver more than {j_total:g}; lower n_peak")
+            raise InputError(f"PhaseTimedPullUp: the ramps alone deliver more than {j_total:g}; lower n_peak")
         # the ramp down at the limit adds dn^2 / (2 rate): command n_peak until the impulse
         # lacks only that, deciding half a control step early (the observation is float32)
         self.hold_until = j_total / dn  # tau from the start of the ramp up to the ramp down
@@ -88,7 +89,7 @@ class PhaseTimedPullUp:
         self.centre, self.arc_samples = _longest_arc(lands)
         self.half_width = max(self.arc_samples // 2 - self.margin, 0)
         if self.arc_samples == 0:
-            raise ValueError("PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak "
+            raise InputError("PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak "
                              f"{self.n_peak}")
 
     def phase_index(self, obs: np.ndarray) -> np.ndarray:

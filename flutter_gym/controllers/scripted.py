@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from ..validation import InputError
+
 __all__ = [
     "FAMILIES",
     "ScriptedPolicy",
@@ -45,12 +47,12 @@ class ScriptedPolicy:
 
     def __post_init__(self) -> None:
         if self.family not in FAMILIES:
-            raise ValueError(f"ScriptedPolicy: family must be one of {FAMILIES}, got {self.family!r}")
+            raise InputError(f"ScriptedPolicy: family must be one of {FAMILIES}, got {self.family!r}")
         need = {"constant": ("n",), "sinusoidal": ("n_amp", "t_start", "duration"),
                 "trapezoid": ("n_hold", "t_start", "t_hold", "rate")}[self.family]
         missing = [k for k in need if k not in self.params]
         if missing:
-            raise ValueError(f"ScriptedPolicy({self.family}): missing parameter(s) {missing}; needs {list(need)}")
+            raise InputError(f"ScriptedPolicy({self.family}): missing parameter(s) {missing}; needs {list(need)}")
         object.__setattr__(self, "params", {k: float(self.params[k]) for k in need})
 
     @property
@@ -155,7 +157,7 @@ def family_grid(family: str, cfg: Any, margin: float = 1.02) -> list[ScriptedPol
             cands.append(ScriptedPolicy("trapezoid", {"n_hold": n_hold, "t_start": t1,
                                                       "t_hold": round(t_hold, 4), "rate": r}))
     else:
-        raise ValueError(f"family_grid: family must be one of {FAMILIES}, got {family!r}")
+        raise InputError(f"family_grid: family must be one of {FAMILIES}, got {family!r}")
     for c in cands:
         if flown_impulse(c, cfg) >= margin * jreq:
             out.append(c)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..params import PanelParams
 from ..simulate import max_stable_dt
-from ..validation import real
+from ..validation import InputError, InputTypeError, real
 
 __all__ = [
     "ALUMINIUM",
@@ -70,9 +70,9 @@ def params_from(value: object) -> PanelParams:
         allowed = [f.name for f in fields(PanelParams)]
         bad = sorted(str(k) for k in value if k not in allowed)
         if bad:
-            raise ValueError(f"PanelFlutterPullUpEnv: params has unknown field(s) {bad}; allowed: {allowed}")
+            raise InputError(f"PanelFlutterPullUpEnv: params has unknown field(s) {bad}; allowed: {allowed}")
         return replace(default_params(), **dict(value))
-    raise TypeError(
+    raise InputTypeError(
         f"PanelFlutterPullUpEnv: params must be a PanelParams or a dict of its fields, got {value!r}"
     )
 
@@ -85,7 +85,7 @@ def apply_preset(kwargs: Mapping[str, Any]) -> dict[str, Any]:
         return kw
     name = kw.pop("preset")
     if not isinstance(name, str) or name not in PRESETS:
-        raise ValueError(f"PanelFlutterPullUpEnv: preset must be one of {sorted(PRESETS)}, got {name!r}")
+        raise InputError(f"PanelFlutterPullUpEnv: preset must be one of {sorted(PRESETS)}, got {name!r}")
     return {**PRESETS[name], **kw}
 
 
@@ -130,19 +130,19 @@ class EnvConfig:
         else:
             object.__setattr__(self, "tau_seconds", _real("tau_seconds", self.tau_seconds))
         if not isinstance(self.start, str) or self.start not in STARTS:
-            raise ValueError(f"PanelFlutterPullUpEnv: start must be one of {STARTS}, got {self.start!r}")
+            raise InputError(f"PanelFlutterPullUpEnv: start must be one of {STARTS}, got {self.start!r}")
         if not isinstance(self.observation, str) or self.observation not in OBSERVATIONS:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpEnv: observation must be one of {OBSERVATIONS}, got {self.observation!r}"
             )
         try:
             pts = tuple(float(z) for z in self.sensor_points)
         except (TypeError, ValueError):
-            raise TypeError(
+            raise InputTypeError(
                 f"PanelFlutterPullUpEnv: sensor_points must be a sequence of numbers, got {self.sensor_points!r}"
             ) from None
         if not pts or not all(0.0 < z < 1.0 for z in pts):
-            raise ValueError(
+            raise InputError(
                 "PanelFlutterPullUpEnv: sensor_points must be a non-empty sequence in (0, 1), got "
                 f"{self.sensor_points!r}"
             )
@@ -153,38 +153,38 @@ class EnvConfig:
         )
         for name in positive:
             if not getattr(self, name) > 0.0:
-                raise ValueError(f"PanelFlutterPullUpEnv: {name} must be > 0, got {getattr(self, name)!r}")
+                raise InputError(f"PanelFlutterPullUpEnv: {name} must be > 0, got {getattr(self, name)!r}")
         for name in ("coast_window", "w_deflection", "w_chaos", "w_effort", "w_turn", "w_termination"):
             if getattr(self, name) < 0.0:
-                raise ValueError(f"PanelFlutterPullUpEnv: {name} must be >= 0, got {getattr(self, name)!r}")
+                raise InputError(f"PanelFlutterPullUpEnv: {name} must be >= 0, got {getattr(self, name)!r}")
         if not self.n_min >= 0.0:
-            raise ValueError(f"PanelFlutterPullUpEnv: n_min must be >= 0, got {self.n_min!r}")
+            raise InputError(f"PanelFlutterPullUpEnv: n_min must be >= 0, got {self.n_min!r}")
         if not self.n_max > self.n_min:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpEnv: n_max must be > n_min={self.n_min!r}, got {self.n_max!r}"
             )
         if not self.n_min <= 1.0 <= self.n_max:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpEnv: [n_min, n_max] must contain level flight n = 1, got "
                 f"[{self.n_min!r}, {self.n_max!r}]"
             )
         ratio = self.control_interval / self.dt
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpEnv: control_interval={self.control_interval!r} must be a whole "
                 f"multiple of dt={self.dt!r}"
             )
         for name in ("maneuver_window", "coast_window"):
             k = getattr(self, name) / self.control_interval
             if abs(k - round(k)) > 1e-9 * max(1.0, k):
-                raise ValueError(
+                raise InputError(
                     f"PanelFlutterPullUpEnv: {name}={getattr(self, name)!r} must be a whole multiple "
                     f"of control_interval={self.control_interval!r}"
                 )
         omega = (self.n_max - 1.0) * self.params.ag_over_v0sq
         limit = max_stable_dt(self.params, omega)
         if self.dt > 0.5 * limit:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpEnv: dt={self.dt!r} is beyond half RK4's stability limit "
                 f"{limit:.4g} for {self.params}; use dt <= {0.5 * limit:.3g}"
             )

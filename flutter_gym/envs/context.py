@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..params import PanelParams
+from ..validation import InputError
 
 __all__ = ["CONTEXT_FEATURES", "ContextBox", "ContextFeature"]
 
@@ -48,9 +49,9 @@ def _bounds(owner: str, name: str, value: Any, default: tuple[float, float]) -> 
     try:
         lo, hi = (float(v) for v in value)
     except (TypeError, ValueError):
-        raise ValueError(f"{owner}: {name} must be a pair [low, high] of numbers, got {value!r}") from None
+        raise InputError(f"{owner}: {name} must be a pair [low, high] of numbers, got {value!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
-        raise ValueError(f"{owner}: {name} must be finite with low <= high, got {value!r}")
+        raise InputError(f"{owner}: {name} must be finite with low <= high, got {value!r}")
     return lo, hi
 
 
@@ -72,7 +73,7 @@ class ContextBox:
             pressure=_bounds(owner, "pressure_range", pressure_range, cls.pressure),
         )
         if box.lam[0] < 0.0:
-            raise ValueError(f"{owner}: lam_range must lie in [0, inf), got {list(box.lam)}")
+            raise InputError(f"{owner}: lam_range must lie in [0, inf), got {list(box.lam)}")
         return box
 
     @property

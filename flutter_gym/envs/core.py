@@ -18,7 +18,7 @@ from .. import kernels
 from ..kernels.layout import CFG_REC_EVERY, CUBIC_OFF, ENV_BLOCK, ENV_BOOK, ENV_CFG, ENV_STATS, SENSOR_OFF
 from ..params import PanelParams, coefficients, mode_shapes
 from ..simulate import simulate
-from ..validation import integer
+from ..validation import InputError, integer
 from .config import EnvConfig
 from .faster_of import FasterOf
 
@@ -126,7 +126,7 @@ def start_state(cfg: EnvConfig, rng: np.random.Generator, start: str | None = No
     if start in ("large_lco", "small_lco"):
         orbit = attractor_samples(cfg.params, cfg.dt, start)
         return orbit[int(rng.integers(orbit.shape[0]))].copy()
-    raise ValueError(f"PanelFlutterPullUpEnv: start must be one of large_lco, small_lco, random, paper; got {start!r}")
+    raise InputError(f"PanelFlutterPullUpEnv: start must be one of large_lco, small_lco, random, paper; got {start!r}")
 
 
 def shadow_direction(n: int) -> np.ndarray:
@@ -162,7 +162,7 @@ def lane_shared_mask(n: int) -> np.ndarray:
 def check_parallel(parallel: Any, who: str) -> None:
     """``parallel`` must be True, False or "auto" (ValueError naming the value otherwise)."""
     if not (isinstance(parallel, bool) or (isinstance(parallel, str) and parallel == "auto")):
-        raise ValueError(f"{who}: parallel must be True, False or 'auto', got {parallel!r}")
+        raise InputError(f"{who}: parallel must be True, False or 'auto', got {parallel!r}")
 
 
 def episode_limit(cfg: EnvConfig, max_episode_steps: Any, who: str) -> int:
@@ -173,7 +173,7 @@ def episode_limit(cfg: EnvConfig, max_episode_steps: Any, who: str) -> int:
         return cfg.episode_steps
     steps = integer(f"{who}: max_episode_steps", max_episode_steps, minimum=1, allowed="an int >= 1 or None")
     if steps > cfg.episode_steps:
-        raise ValueError(
+        raise InputError(
             f"{who}: max_episode_steps={steps} is beyond the episode's "
             f"{cfg.episode_steps} steps ((maneuver_window + coast_window) / control_interval = "
             f"({cfg.maneuver_window:g} + {cfg.coast_window:g}) / {cfg.control_interval:g}); "
@@ -252,11 +252,11 @@ class BatchCore:
         """Give lane i its own packed coefficients (a ``per_lane`` core only); lanes may
         differ in the flight condition, not in the panel (ValueError otherwise)."""
         if not self.per_lane:
-            raise ValueError("BatchCore.set_lane_coefficients: this core shares one set of coefficients "
+            raise InputError("BatchCore.set_lane_coefficients: this core shares one set of coefficients "
                              "(construct it with per_lane=True)")
         m = self._shared_mask
         if packed.shape != self.coef.shape or not np.array_equal(packed[m], self.coef[m]):
-            raise ValueError("BatchCore.set_lane_coefficients: a lane's coefficients must have the core's "
+            raise InputError("BatchCore.set_lane_coefficients: a lane's coefficients must have the core's "
                              f"shape {self.coef.shape} and its kappa, sensor (alpha, nu, n_modes, sensor_z); "
                              "flight-condition entries (lam, rx, pressure, mach, mu_over_mach) may differ")
         self.coefs[i] = packed
@@ -283,7 +283,7 @@ class BatchCore:
                   "book": (np.shape(book), self.book.shape[1:]), "obs": (np.shape(obs), (self.obs_dim,))}
         for name, (got, want) in shapes.items():
             if got != want:
-                raise ValueError(f"set_state: snapshot {name} has shape {got}, this env needs {want}")
+                raise InputError(f"set_state: snapshot {name} has shape {got}, this env needs {want}")
         self.x[i] = x
         self.y[i] = y
         self.nload[i] = nload

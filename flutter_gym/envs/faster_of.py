@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..validation import integer
+from ..validation import InputError, integer
 
 __all__ = ["FasterOf"]
 
@@ -38,7 +38,7 @@ class FasterOf:
                  clock: Callable[[], float] = time.perf_counter) -> None:
         probe_every = integer("FasterOf: probe_every", probe_every, minimum=2)
         if not 0.0 < alpha <= 1.0:
-            raise ValueError(f"FasterOf: alpha must be in (0, 1], got {alpha!r}")
+            raise InputError(f"FasterOf: alpha must be in (0, 1], got {alpha!r}")
         burst = integer("FasterOf: burst", burst, minimum=2, maximum=probe_every - 1,
                         allowed="an int in [2, probe_every)")
         self.fns = (first, second)

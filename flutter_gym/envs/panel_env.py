@@ -12,6 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ..params import coefficients
+from ..validation import InputError
 from .config import EnvConfig, apply_preset
 from .core import RECORD_SPACING, BatchCore, episode_limit, observation_bounds, start_state
 from .registration import requested_time_limit
@@ -43,12 +44,12 @@ def check_action(action: Any) -> float:
     try:
         arr = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"PanelFlutterPullUpEnv: action must be a float array of shape (1,), got {action!r}") from None
+        raise InputError(f"PanelFlutterPullUpEnv: action must be a float array of shape (1,), got {action!r}") from None
     if arr.shape != (1,):
-        raise ValueError(f"PanelFlutterPullUpEnv: action must have shape (1,), got shape {arr.shape}: {action!r}")
+        raise InputError(f"PanelFlutterPullUpEnv: action must have shape (1,), got shape {arr.shape}: {action!r}")
     a = float(arr[0])
     if not math.isfinite(a):
-        raise ValueError(f"PanelFlutterPullUpEnv: action must be finite, got {action!r}")
+        raise InputError(f"PanelFlutterPullUpEnv: action must be finite, got {action!r}")
     return -1.0 if a < -1.0 else (min(a, 1.0))
 
 
@@ -111,7 +112,7 @@ class PanelFlutterPullUpEnv(gym.Env):
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
@@ -159,7 +160,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     def set_state(self, state: EnvSnapshot) -> None:
         """Restore a snapshot taken by :meth:`get_state`."""
         if not isinstance(state, EnvSnapshot):
-            raise ValueError(f"PanelFlutterPullUpEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
+            raise InputError(f"PanelFlutterPullUpEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
         self._core.set_lane_state(0, state.x, state.y, state.nload, state.book, state.obs)
         self._np_random = restore_rng(state.rng, self._np_random)
         self._started = bool(state.started)
@@ -198,19 +199,19 @@ class PanelFlutterPullUpEnv(gym.Env):
         if options:
             bad = sorted(set(options) - {"start", "x0"})
             if bad:
-                raise ValueError(f"PanelFlutterPullUpEnv.reset: unknown option(s) {bad}; allowed: ['start', 'x0']")
+                raise InputError(f"PanelFlutterPullUpEnv.reset: unknown option(s) {bad}; allowed: ['start', 'x0']")
             start = options.get("start")
             x0 = options.get("x0")
         if x0 is not None:
             given, x0 = x0, np.asarray(x0, dtype=np.float64)
             if x0.shape != (self._core.nx,) or not np.all(np.isfinite(x0)):
-                raise ValueError(
+                raise InputError(
                     f"PanelFlutterPullUpEnv.reset: options['x0'] must be a finite array of shape "
                     f"({self._core.nx},), got {given!r}"
                 )
         else:
             if start is not None and start not in ("large_lco", "small_lco", "random", "paper"):
-                raise ValueError(
+                raise InputError(
                     f"PanelFlutterPullUpEnv.reset: options['start'] must be one of large_lco, small_lco, "
                     f"random, paper; got {start!r}"
                 )

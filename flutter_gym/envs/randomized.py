@@ -29,7 +29,7 @@ from gymnasium.vector.utils import batch_space
 from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
-from ..validation import flag, positive
+from ..validation import InputError, flag, positive
 from .config import EnvConfig
 from .context import NAMES, ContextBox, context_dict, params_of
 from .core import BatchCore, observation_bounds, start_state
@@ -74,7 +74,7 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
     (``observation="sensors"`` by default; ``start`` is the transient's and cannot be set)."""
     kw = dict(kwargs)
     if "start" in kw:
-        raise ValueError(f"{owner}: start cannot be set: every episode starts from a random state after "
+        raise InputError(f"{owner}: start cannot be set: every episode starts from a random state after "
                          f"a level-flight transient (set transient=...)")
     context_in_obs = flag(f"{owner}: context_in_obs", kw.pop("context_in_obs", False))
     box = ContextBox.from_ranges(owner, kw.pop("lam_range", None), kw.pop("rx_over_pi2_range", None),
@@ -89,14 +89,14 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
     kw.setdefault("observation", "sensors")
     base = kw.pop("params", PanelParams())
     if not isinstance(base, PanelParams):
-        raise ValueError(f"{owner}: params (the panel; its lam, rx and pressure are drawn) must be a "
+        raise InputError(f"{owner}: params (the panel; its lam, rx and pressure are drawn) must be a "
                          f"PanelParams, got {base!r}")
     # validate dt etc. at the stiffest corner of the box, then use the nominal context
     parse_config({**kw, "params": params_of(base, box.high, task.lam_scale)})
     cfg = parse_config({**kw, "params": params_of(base, box.nominal), "start": "random"})
     steps = task.transient / cfg.dt
     if task.transient > 0.0 and abs(steps - round(steps)) > 1e-9 * steps:
-        raise ValueError(f"{owner}: transient={task.transient!r} must be a whole multiple of dt={cfg.dt!r}")
+        raise InputError(f"{owner}: transient={task.transient!r} must be a whole multiple of dt={cfg.dt!r}")
     return task, cfg
 
 
@@ -229,7 +229,7 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
         if options:
             bad = sorted(set(options) - {"context"})
             if bad:
-                raise ValueError(f"{type(self).__name__}.reset: unknown option(s) {bad}; allowed: ['context']")
+                raise InputError(f"{type(self).__name__}.reset: unknown option(s) {bad}; allowed: ['context']")
             forced = _forced_context(options["context"], type(self).__name__)
         self._lanes.reset(np.zeros(1, dtype=np.int64), [self.np_random], forced)
         self.params = self._lanes.params(0)
@@ -274,9 +274,9 @@ def _restore_lane(lanes: ContextLanes, i: int, state: Any) -> None:
     """Put lane i in the context of ``state`` (coefficients rebuilt as ``ContextLanes.reset`` does)."""
     extra = state.extra
     if not {"context", "noise", "context_obs"} <= set(extra):
-        raise ValueError(f"{RANDOMIZED_ENV_ID}.set_state: the snapshot has no context (taken from another env?)")
+        raise InputError(f"{RANDOMIZED_ENV_ID}.set_state: the snapshot has no context (taken from another env?)")
     if np.shape(extra["noise"]) != lanes.noise.shape[1:]:
-        raise ValueError(f"{RANDOMIZED_ENV_ID}.set_state: snapshot noise has shape {np.shape(extra['noise'])}, "
+        raise InputError(f"{RANDOMIZED_ENV_ID}.set_state: snapshot noise has shape {np.shape(extra['noise'])}, "
                          f"this env needs {lanes.noise.shape[1:]}")
     lanes.contexts[i] = extra["context"]
     lanes.core.set_lane_coefficients(int(i), kernels.pack(coefficients(lanes.params(int(i)))))
@@ -288,10 +288,10 @@ def _forced_context(value: Any, owner: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64).reshape(-1, len(NAMES))
     except (TypeError, ValueError):
-        raise ValueError(f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got "
+        raise InputError(f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got "
                          f"{value!r}") from None
     if not np.all(np.isfinite(arr)) or np.any(arr[:, 0] < 0.0):
-        raise ValueError(f"{owner}.reset: options['context'] must be finite with lam >= 0, got {value!r}")
+        raise InputError(f"{owner}.reset: options['context'] must be finite with lam >= 0, got {value!r}")
     return arr
 
 
@@ -321,7 +321,7 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
         if "context" in options:
             self._forced = _forced_context(options.pop("context"), type(self).__name__)
         if "start" in options:
-            raise ValueError(f"{type(self).__name__}.reset: unknown option(s) ['start']; allowed: "
+            raise InputError(f"{type(self).__name__}.reset: unknown option(s) ['start']; allowed: "
                              "['context', 'reset_mask']")
         obs, info = super().reset(seed=seed, options=options or None)
         self._forced = None
@@ -332,7 +332,7 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
     def _reset_lanes(self, idx: np.ndarray, start: str | None = None) -> None:
         forced = self._forced
         if forced is not None and forced.shape[0] != len(idx):
-            raise ValueError(f"{type(self).__name__}.reset: options['context'] needs {len(idx)} rows "
+            raise InputError(f"{type(self).__name__}.reset: options['context'] needs {len(idx)} rows "
                              f"(one per lane reset), got {forced.shape[0]}")
         self.lanes.reset(np.asarray(idx), self._rngs, forced)
 

@@ -19,7 +19,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from ..kernels import layout as L
-from ..validation import flag, integer
+from ..validation import InputError, flag, integer
 from .core import RECORD_SPACING, check_parallel
 from .randomized import PanelFlutterPullUpRandomizedVectorEnv
 from .rendering import LaneVideo
@@ -50,7 +50,7 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
     flag("make_sb3_vec_env: randomized", randomized)
     flag("make_sb3_vec_env: reseed", reseed)
     if reseed and seed is None:
-        raise ValueError("make_sb3_vec_env: reseed=True needs a seed")
+        raise InputError("make_sb3_vec_env: reseed=True needs a seed")
     env = _adapter_class()(num_envs, seed, max_episode_steps, randomized, parallel, render_mode, env_kwargs)
     env._reseed = reseed
     return env
@@ -85,7 +85,7 @@ def _adapter_class() -> type:
                 seed = integer("make_sb3_vec_env: seed", seed, allowed="an int or None")
             check_parallel(parallel, "make_sb3_vec_env")
             if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-                raise ValueError(
+                raise InputError(
                     f"make_sb3_vec_env: render_mode must be None or one of {self.metadata['render_modes']} "
                     f"(lane 0 is drawn), got {render_mode!r}"
                 )
@@ -171,7 +171,7 @@ def _adapter_class() -> type:
         def render(self, mode: str | None = None) -> np.ndarray | None:
             """Lane 0's ``rgb_array`` frame (None without a render_mode)."""
             if mode is not None and mode != self.render_mode:
-                raise ValueError(f"PanelFlutterSB3VecEnv.render: mode must be {self.render_mode!r}, got {mode!r}")
+                raise InputError(f"PanelFlutterSB3VecEnv.render: mode must be {self.render_mode!r}, got {mode!r}")
             if self._video is None:
                 return None
             core = self.core

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..kernels.layout import BOOK_CHAOS, BOOK_IMPULSE, BOOK_K
+from ..validation import InputError
 
 __all__ = ["EnvSnapshot", "restore_rng", "rng_state"]
 
@@ -111,7 +112,7 @@ def restore_rng(state: dict[str, Any] | None, rng: np.random.Generator | None = 
         return rng
     name = state.get("bit_generator") if isinstance(state, dict) else None
     if not isinstance(name, str) or not hasattr(np.random, name):
-        raise ValueError(f"set_state: rng must be a bit_generator.state dict, got {state!r}")
+        raise InputError(f"set_state: rng must be a bit_generator.state dict, got {state!r}")
     if rng is None or type(rng.bit_generator).__name__ != name:
         rng = np.random.Generator(getattr(np.random, name)())
     rng.bit_generator.state = copy.deepcopy(state)

@@ -14,7 +14,7 @@ from gymnasium.vector.utils import batch_space
 from ..kernels import layout as L
 from ..kernels.arrays import in_unit_box
 from ..params import coefficients
-from ..validation import integer
+from ..validation import InputError, integer
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
 from .panel_env import parse_config
 from .rendering import LaneVideo
@@ -41,15 +41,15 @@ def check_actions(actions: Any, num: int) -> np.ndarray:
         try:
             a = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got "
+            raise InputError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got "
                              f"{actions!r}") from None
     if a.shape == (num, 1):
         a = a[:, 0]
     elif a.shape != (num,):
-        raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
+        raise InputError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
     if not in_unit_box(a):
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
+            raise InputError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
         a = np.clip(a, -1.0, 1.0)
     return a
 
@@ -62,7 +62,7 @@ def lane_seeds(seed: int | list[int | None] | None, num: int) -> list[int | None
         return [int(seed) + i for i in range(num)]
     seeds = list(seed)
     if len(seeds) != num:
-        raise ValueError(f"PanelFlutterPullUpVectorEnv: need {num} seeds, got {len(seeds)}")
+        raise InputError(f"PanelFlutterPullUpVectorEnv: need {num} seeds, got {len(seeds)}")
     return seeds
 
 
@@ -87,7 +87,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
                  parallel: bool | str = "auto", **kwargs: Any) -> None:
         num_envs = integer("PanelFlutterPullUpVectorEnv: num_envs", num_envs, minimum=1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpVectorEnv: render_mode must be None or one of {self.metadata['render_modes']} "
                 f"(lane 0 is drawn), got {render_mode!r}"
             )
@@ -118,18 +118,18 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if options:
             bad = sorted(set(options) - {"start", "reset_mask"})
             if bad:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', "
+                raise InputError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', "
                                  "'start']")
             start = options.get("start")
             if "reset_mask" in options:
                 mask = np.asarray(options["reset_mask"])
                 if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
-                    raise ValueError(
+                    raise InputError(
                         f"PanelFlutterPullUpVectorEnv.reset: reset_mask must be a bool array of shape "
                         f"({self.num_envs},), got dtype {mask.dtype} and shape {mask.shape}"
                     )
                 if not self._rngs and not mask.all():
-                    raise ValueError("PanelFlutterPullUpVectorEnv.reset: the first reset must reset every lane "
+                    raise InputError("PanelFlutterPullUpVectorEnv.reset: the first reset must reset every lane "
                                      "(reset_mask all True)")
         if not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
@@ -263,14 +263,14 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if index is None:
             states = list(state)  # type: ignore[arg-type]
             if len(states) != self.num_envs:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got "
+                raise InputError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got "
                                  f"{len(states)}")
             for i, s in enumerate(states):
                 self.set_state(i, s)
             return
         i = self._lane(index)
         if not isinstance(state, EnvSnapshot):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
+            raise InputError(f"PanelFlutterPullUpVectorEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
         self.core.set_lane_state(i, state.x, state.y, state.nload, state.book, state.obs)
         if not self._rngs:
             self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]

@@ -34,6 +34,7 @@ from ..envs.panel_env import parse_config
 from ..kernels import layout as L
 from ..maneuvers import ScheduledPullUp
 from ..simulate import simulate
+from ..validation import InputError
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 
 __all__ = [
@@ -169,7 +170,7 @@ def small_lco_amplitude(cfg: Any, x: np.ndarray, n_final: np.ndarray, level_time
     """max |w/h| over the last ``window`` tau of ``level_time`` tau flown from states ``x``
     (B, 2N): the load factor ramps from ``n_final`` back to 1 at the g-onset limit, then level."""
     if level_time <= window:
-        raise ValueError(f"evaluate: level_time must exceed {window} tau, got {level_time!r}")
+        raise InputError(f"evaluate: level_time must exceed {window} tau, got {level_time!r}")
     ok = np.all(np.isfinite(x), axis=1) & np.isfinite(n_final)
     out = np.full(x.shape[0], np.inf)
     if not np.any(ok):

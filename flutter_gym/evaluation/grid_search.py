@@ -14,6 +14,7 @@ import numpy as np
 from ..controllers.scripted import FAMILIES, ScriptedPolicy, family_grid
 from ..envs.panel_env import parse_config
 from ..paths import GRID_SEED_BASE, scripted_best_file
+from ..validation import InputError
 from .episodes import LEVEL_TIME, ActionFn, EpisodeBatch, run_episodes, start_states, summarize
 
 __all__ = ["evaluate_scripted_batch", "grid_search", "load_best", "scripted_action_fn"]
@@ -58,7 +59,7 @@ def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: 
     cfg = parse_config(dict(env_kwargs or {}))
     members = grid if grid is not None else family_grid(family, cfg)
     if not members:
-        raise ValueError(f"grid_search: the {family} grid is empty")
+        raise InputError(f"grid_search: the {family} grid is empty")
     base = GRID_SEED_BASE if seed is None else int(seed)
     seeds = [base + i for i in range(n_seeds)]
     rows, _ = evaluate_scripted_batch(members, seeds, env_kwargs or {})
@@ -86,7 +87,7 @@ def load_best(path: str | Path | None = None) -> list[ScriptedPolicy]:
     """The best member of every family from ``best.json`` (grid-search output; default the shipped one)."""
     path = Path(path) if path is not None else default_best_path()
     if not path.is_file():
-        raise ValueError(f"scripted: {str(path)!r} does not exist; run "
+        raise InputError(f"scripted: {str(path)!r} does not exist; run "
                          "`python experiments/scripted_grid/grid_search.py` first")
     data = json.loads(path.read_text())
     return [ScriptedPolicy.from_dict(data[f]) for f in FAMILIES if f in data]

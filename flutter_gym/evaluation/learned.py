@@ -19,7 +19,7 @@ import numpy as np
 
 from ..params import PanelParams
 from ..paths import policies_dir
-from ..validation import check_action_values
+from ..validation import InputError, check_action_values
 from .episodes import ActionFn
 
 __all__ = ["SB3_ALGOS", "SB3_CONTRIB_ALGOS", "LearnedPolicy", "PolicyActions", "load_learned", "load_manifest",
@@ -123,7 +123,7 @@ def _guess_algo(path: Path) -> str:
         return "SAC"
     if "n_steps" in keys and "gae_lambda" in keys:
         return "A2C"
-    raise ValueError(f"evaluate: cannot tell the SB3 algorithm of {str(path)!r}; name it in a manifest ('algo')")
+    raise InputError(f"evaluate: cannot tell the SB3 algorithm of {str(path)!r}; name it in a manifest ('algo')")
 
 
 def _run_record(path: Path) -> dict[str, Any]:
@@ -145,7 +145,7 @@ def _refuse_missing_vecnormalize(path: Path, run: dict[str, Any]) -> None:
     found = [str(c) for c in beside if c.is_file()]
     if trained_normalized or found:
         hint = f" (e.g. --policy {path}:{found[0]})" if found else ""
-        raise ValueError(f"evaluate: {str(path)!r} was trained with VecNormalize; name its pickle as "
+        raise InputError(f"evaluate: {str(path)!r} was trained with VecNormalize; name its pickle as "
                          f"ZIP:VECNORMALIZE{hint}: without the observation statistics the policy acts "
                          "on unscaled observations")
 
@@ -166,19 +166,19 @@ def _algo_class(algo: str) -> Any:
         try:
             import sb3_contrib
         except ImportError as exc:
-            raise ValueError(f"evaluate: algo {algo!r} needs sb3-contrib: pip install sb3-contrib") from exc
+            raise InputError(f"evaluate: algo {algo!r} needs sb3-contrib: pip install sb3-contrib") from exc
         return getattr(sb3_contrib, algo)
-    raise ValueError(f"evaluate: algo must be one of {list(SB3_ALGOS + SB3_CONTRIB_ALGOS)}, got {algo!r}")
+    raise InputError(f"evaluate: algo must be one of {list(SB3_ALGOS + SB3_CONTRIB_ALGOS)}, got {algo!r}")
 
 
 def _inside(d: Path, name: Any, what: str) -> Path:
     """``d / name`` when it resolves (symbolic links too) inside ``d``; ValueError otherwise."""
     if not isinstance(name, str) or not name:
-        raise ValueError(f"evaluate: manifest {what} must be a file name relative to {str(d)!r}, got {name!r}")
+        raise InputError(f"evaluate: manifest {what} must be a file name relative to {str(d)!r}, got {name!r}")
     path = d / name
     root = d.resolve()
     if Path(name).is_absolute() or not path.resolve().is_relative_to(root) or path.resolve() == root:
-        raise ValueError(f"evaluate: manifest {what} must resolve inside {str(d)!r}, got {name!r}")
+        raise InputError(f"evaluate: manifest {what} must resolve inside {str(d)!r}, got {name!r}")
     return path
 
 
@@ -194,7 +194,7 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         raise ImportError("learned policies need the 'train' extra: pip install 'flutter_gym[train]'") from exc
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"evaluate: policy file {str(path)!r} does not exist")
+        raise InputError(f"evaluate: policy file {str(path)!r} does not exist")
     run = _run_record(path)
     if vecnormalize is None:
         _refuse_missing_vecnormalize(path, run)
@@ -206,23 +206,23 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         if values is None:
             values = run.get("action_values")
         if values is None:
-            raise ValueError(f"evaluate: {str(path)!r} has a discrete action space; its action_values "
+            raise InputError(f"evaluate: {str(path)!r} has a discrete action space; its action_values "
                              "(manifest entry or run.json beside it) are missing")
         pol.action_values = check_action_values(values)
         if len(pol.action_values) != model.action_space.n:
-            raise ValueError(f"evaluate: {str(path)!r} has {model.action_space.n} actions, action_values {values!r}")
+            raise InputError(f"evaluate: {str(path)!r} has {model.action_space.n} actions, action_values {values!r}")
     if vecnormalize is not None:
         vn_path = Path(vecnormalize)
         if not vn_path.is_file():
-            raise ValueError(f"evaluate: VecNormalize file {str(vn_path)!r} does not exist")
+            raise InputError(f"evaluate: VecNormalize file {str(vn_path)!r} does not exist")
         with open(vn_path, "rb") as fh:
             vn = pickle.load(fh)
         if not isinstance(vn, VecNormalize):
-            raise ValueError(f"evaluate: {str(vn_path)!r} is not a VecNormalize pickle")
+            raise InputError(f"evaluate: {str(vn_path)!r} is not a VecNormalize pickle")
         if vn.norm_obs:
             rms = vn.obs_rms
             if isinstance(rms, dict):  # a Dict observation space: one RunningMeanStd per key
-                raise ValueError(f"evaluate: {str(vn_path)!r} normalizes a Dict observation; the env's is a Box")
+                raise InputError(f"evaluate: {str(vn_path)!r} normalizes a Dict observation; the env's is a Box")
             pol.obs_mean = np.asarray(rms.mean, dtype=np.float32)
             pol.obs_var = np.asarray(rms.var, dtype=np.float32)
             pol.clip_obs = float(vn.clip_obs)
@@ -248,21 +248,21 @@ def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
     mf = d / "manifest.json"
     if not mf.is_file():
         if policy_dir is not None:
-            raise ValueError(f"evaluate: {str(mf)!r} does not exist")
+            raise InputError(f"evaluate: {str(mf)!r} does not exist")
         return []
     try:
         entries = json.loads(mf.read_text())
     except ValueError as exc:
-        raise ValueError(f"evaluate: {str(mf)!r} is not valid JSON ({exc})") from None
+        raise InputError(f"evaluate: {str(mf)!r} is not valid JSON ({exc})") from None
     if not isinstance(entries, list):
-        raise ValueError(f"evaluate: {str(mf)!r} must hold a list of policies")  # noqa: TRY004 - file content
+        raise InputError(f"evaluate: {str(mf)!r} must hold a list of policies")  # noqa: TRY004 - file content
     out = []
     for e in entries:
         if not isinstance(e, dict):
-            raise ValueError(f"evaluate: manifest entries must be objects, got {e!r}")
+            raise InputError(f"evaluate: manifest entries must be objects, got {e!r}")
         for key in ("file", "algo", "env_id", "env_kwargs", "vecnormalize", "train_command", "seed"):
             if key not in e:
-                raise ValueError(f"evaluate: manifest entry {e!r} lacks {key!r}")
+                raise InputError(f"evaluate: manifest entry {e!r} lacks {key!r}")
         f = _inside(d, e["file"], "file")
         vn = _inside(d, e["vecnormalize"], "vecnormalize") if e["vecnormalize"] else None
         _algo_class(e["algo"])  # whitelisted before anything is unpickled

@@ -36,7 +36,7 @@ from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_rando
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..maneuvers import ScheduledPullUp
 from ..paths import GRID_SEED_BASE, HELDOUT_SEED_BASE, scripted_randomized_file
-from ..validation import integer
+from ..validation import InputError, integer
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .learned import LearnedPolicy
@@ -131,7 +131,7 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
     """Final class (index into :data:`CLASSES`, -1 for non-finite states) and amplitude of
     states ``x`` (B, 2N) flown back to level flight (module docstring)."""
     if level_time < 25.0:
-        raise ValueError(f"evaluate: level_time must be >= 25 tau for the final class, got {level_time!r}")
+        raise InputError(f"evaluate: level_time must be >= 25 tau for the final class, got {level_time!r}")
     b = x.shape[0]
     codes = np.full(b, -1, dtype=np.int64)
     amp = np.full(b, np.inf)
@@ -281,7 +281,7 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
     _, cfg = parse_randomized(dict(env_kwargs or {}))
     members = family_grid(family, cfg)
     if not members:
-        raise ValueError(f"grid_search_randomized: no member of the {family} grid meets the turn "
+        raise InputError(f"grid_search_randomized: no member of the {family} grid meets the turn "
                          f"(required_turn={cfg.required_turn:g} in a {cfg.maneuver_window:g}-tau window)")
     base = GRID_SEED_BASE if seed is None else int(seed)
     seeds = [base + i for i in range(n_seeds)]
@@ -372,7 +372,7 @@ def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPol
     """The best member of every family from the randomized grid search (run ``run``)."""
     path = Path(path) if path is not None else scripted_randomized_file()
     if not path.is_file():
-        raise ValueError(f"evaluate: {str(path)!r} does not exist; run "
+        raise InputError(f"evaluate: {str(path)!r} does not exist; run "
                          "`python experiments/scripted_grid/grid_search_randomized.py`")
     data = json.loads(path.read_text())
     return [ScriptedPolicy.from_dict(data[f][run]["best"]) for f in FAMILIES if f in data and len(data[f]) > run]

@@ -31,6 +31,7 @@ from typing import Any
 
 import numba
 
+from ..validation import InputError
 from . import numba_internals
 
 __all__ = ["CacheWarning", "cache_dir", "cached_njit", "disk_cache", "exec_module", "make_jit", "write_source"]
@@ -109,7 +110,7 @@ def cache_dir() -> Path | None:
         try:
             return _private_dir(Path(root))
         except PermissionError as exc:
-            raise ValueError(f"FLUTTER_GYM_CACHE={root!r}: {exc}") from None
+            raise InputError(f"FLUTTER_GYM_CACHE={root!r}: {exc}") from None
         except _Unwritable as exc:
             _warn_once(f"flutter_gym: kernel cache unusable ({exc}); compiling in memory (not cached)")
             return None

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..params import Coefficients, aero_pattern
+from ..validation import InputError
 
 __all__ = [
     "BLOCK", "ENV_BLOCK", "ENV_BOOK", "ENV_CFG", "ENV_STATS", "FLUSH_TINY", "STATUS_DIVERGED", "STATUS_OK",
@@ -43,7 +44,7 @@ def pack(c: Coefficients) -> np.ndarray:
     n = c.n_modes
     off = c.G - c.lam * aero_pattern(n)
     if np.any(off[~np.eye(n, dtype=bool)] != 0.0) or np.any(c.p[1::2] != 0.0) or np.any(c.v[1::2] != 0.0):
-        raise ValueError("pack: coefficients must have G = lam A + diag and p_r = v_r = 0 for even r "
+        raise InputError("pack: coefficients must have G = lam A + diag and p_r = v_r = 0 for even r "
                          "(the structure of Eq. 20-21 that the kernels are generated for)")
     return np.concatenate(
         (c.G.ravel(), c.p, c.d, c.v, c.cubic, c.s2, c.sensor, [c.delta, c.gamma, c.lam, c.kappa])

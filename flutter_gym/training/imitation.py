@@ -25,6 +25,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from ..envs.core import BatchCore, start_state
+from ..validation import InputError
 
 __all__ = ["behaviour_clone", "expert_labels", "rollout_observations"]
 
@@ -34,7 +35,7 @@ def expert_labels(expert: Any, obs: np.ndarray, values: np.ndarray) -> np.ndarra
     a = expert.act(obs)
     idx = np.abs(a[:, None] - values[None, :]).argmin(1)
     if not np.allclose(values[idx], a, atol=1e-9):
-        raise ValueError(f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values "
+        raise InputError(f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values "
                          f"{values}")
     return idx
 
@@ -88,7 +89,7 @@ def behaviour_clone(model: Any, expert: Any, cfg: Any, values: np.ndarray, seeds
 
     need = (2 + dagger_rounds) * episodes
     if len(seeds) < need:
-        raise ValueError(f"behaviour_clone: needs {need} seeds, got {len(seeds)}")
+        raise InputError(f"behaviour_clone: needs {need} seeds, got {len(seeds)}")
     values = np.asarray(values, dtype=float)
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)

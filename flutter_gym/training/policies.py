@@ -24,7 +24,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.sac.policies import Actor, SACPolicy
 
 from ..envs.context import CONTEXT_FEATURES
-from ..validation import integer
+from ..validation import InputError, integer
 
 __all__ = ["POLICY_ALIAS", "HiddenContextExtractor", "HiddenContextSACPolicy"]
 
@@ -41,7 +41,7 @@ class HiddenContextExtractor(BaseFeaturesExtractor):
         total = int(observation_space.shape[0]) if len(observation_space.shape) == 1 else 0
         width = total // frames
         if total < 1 or total % frames or width <= n_hidden:
-            raise ValueError(f"HiddenContextExtractor: needs a flat observation of {frames} equal frames, each longer "
+            raise InputError(f"HiddenContextExtractor: needs a flat observation of {frames} equal frames, each longer "
                              f"than n_hidden={n_hidden}, got shape {observation_space.shape}")
         super().__init__(observation_space, features_dim=frames * (width - n_hidden))
         self.frames, self.width, self.keep = frames, width, width - n_hidden
@@ -56,7 +56,7 @@ class HiddenContextSACPolicy(SACPolicy):
 
     def __init__(self, *args: Any, frames: int = 1, **kwargs: Any) -> None:
         if kwargs.get("share_features_extractor"):
-            raise ValueError("HiddenContextSACPolicy: share_features_extractor must be False")
+            raise InputError("HiddenContextSACPolicy: share_features_extractor must be False")
         self.frames = frames
         super().__init__(*args, **kwargs)
 

@@ -46,7 +46,7 @@ from ..envs import make_sb3_vec_env
 from ..envs.panel_env import parse_config
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..paths import EVAL_SEED_BASE, GRID_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
-from ..validation import integer
+from ..validation import InputError, integer
 from .imitation import behaviour_clone
 from .wrappers import (
     VEC_WRAPPERS,
@@ -86,7 +86,7 @@ def hyperparams_path(path: str | Path | None, algo: str) -> Path:
         return hyperparams_file(path or algo)
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"train: hyperparameter file {str(path)!r} does not exist")
+        raise InputError(f"train: hyperparameter file {str(path)!r} does not exist")
     return path
 
 
@@ -99,7 +99,7 @@ def hyperparams_env_id(path: str | Path | None, algo: str) -> str:
     data = yaml.safe_load(path.read_text())
     found = [e for e in ENV_IDS if isinstance(data, dict) and e in data]
     if not found:
-        raise ValueError(f"train: {str(path)!r} has no block for any of {list(ENV_IDS)} (RL Zoo format)")
+        raise InputError(f"train: {str(path)!r} has no block for any of {list(ENV_IDS)} (RL Zoo format)")
     return found[0]
 
 
@@ -110,12 +110,12 @@ def load_hyperparams(algo: str, path: str | Path | None = None, env_id: str = EN
     import yaml
 
     if algo not in ALGOS:
-        raise ValueError(f"train: algo must be one of {sorted(ALGOS)}, got {algo!r}")
+        raise InputError(f"train: algo must be one of {sorted(ALGOS)}, got {algo!r}")
     path = hyperparams_path(path, algo)
     with open(path) as fh:
         data = yaml.safe_load(fh)
     if not isinstance(data, dict) or env_id not in data:
-        raise ValueError(f"train: {str(path)!r} has no block for {env_id!r} (RL Zoo format: one key per env id)")
+        raise InputError(f"train: {str(path)!r} has no block for {env_id!r} (RL Zoo format: one key per env id)")
     return dict(data[env_id])
 
 
@@ -144,7 +144,7 @@ def _literal(text: str) -> Any:
             return [conv(e) for e in node.elts]
         if isinstance(node, ast.Dict):
             if any(k is None for k in node.keys):
-                raise ValueError(f"train: '**' inside a dict is not supported, got {text!r}")
+                raise InputError(f"train: '**' inside a dict is not supported, got {text!r}")
             return {conv(k): conv(v) for k, v in zip(node.keys, node.values) if k is not None}
         return ast.literal_eval(node)
 
@@ -185,7 +185,7 @@ def _action_noise(run: dict[str, Any]):
         return NormalActionNoise(np.zeros(1), std * np.ones(1))
     if kind == "ornstein-uhlenbeck":
         return OrnsteinUhlenbeckActionNoise(np.zeros(1), std * np.ones(1))
-    raise ValueError(f"train: noise_type must be 'normal' or 'ornstein-uhlenbeck', got {kind!r}")
+    raise InputError(f"train: noise_type must be 'normal' or 'ornstein-uhlenbeck', got {kind!r}")
 
 
 def _vec_wrappers(spec: Any) -> list[tuple[Any, dict[str, Any]]]:
@@ -198,7 +198,7 @@ def _vec_wrappers(spec: Any) -> list[tuple[Any, dict[str, Any]]]:
     for item in items:
         name, kw = (next(iter(item.items())) if isinstance(item, dict) else (item, {}))
         if name not in VEC_WRAPPERS:
-            raise ValueError(f"train: env_wrapper {name!r} has no batched form; allowed: {sorted(VEC_WRAPPERS)}")
+            raise InputError(f"train: env_wrapper {name!r} has no batched form; allowed: {sorted(VEC_WRAPPERS)}")
         out.append((VEC_WRAPPERS[name], dict(kw or {})))
     return out
 
@@ -316,9 +316,9 @@ def _expert_spec(spec: Any, values: Any) -> dict[str, Any] | None:
         return None
     name, kw = (next(iter(spec.items())) if isinstance(spec, dict) else (spec, {}))
     if name not in EXPERTS:
-        raise ValueError(f"train: expert must be one of {list(EXPERTS)}, got {name!r}")
+        raise InputError(f"train: expert must be one of {list(EXPERTS)}, got {name!r}")
     if values is None:
-        raise ValueError("train: an expert needs action_values (the demonstrator's exact actions)")
+        raise InputError("train: an expert needs action_values (the demonstrator's exact actions)")
     return {"name": name, **dict(kw or {})}
 
 
@@ -337,7 +337,7 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     first = seed + n_envs + 1000  # training seeds, disjoint from the lanes' first episodes
     need = (2 + rounds) * episodes
     if first + need > GRID_SEED_BASE:
-        raise ValueError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below "
+        raise InputError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below "
                          f"{GRID_SEED_BASE}")
     t0 = time.perf_counter()
     rec = behaviour_clone(model, expert, cfg, values, list(range(first, first + need)), episodes=episodes,
@@ -408,7 +408,7 @@ def train(
     kwargs = dict(run_cfg.get("env_kwargs") or {})
     kwargs.update(env_kwargs or {})
     if seed + n_envs > GRID_SEED_BASE:
-        raise ValueError(f"train: seed + n_envs must stay below {GRID_SEED_BASE} (disjoint from grid/eval seeds)")
+        raise InputError(f"train: seed + n_envs must stay below {GRID_SEED_BASE} (disjoint from grid/eval seeds)")
     run_dir = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     ckpt_dir = run_dir / "checkpoints"
@@ -422,7 +422,7 @@ def train(
     if run_cfg.get("action_values") is not None:
         values = check_action_values(run_cfg["action_values"])
         if algo != "ppo":
-            raise ValueError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
+            raise InputError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
         wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
     expert_spec = _expert_spec(run_cfg.get("expert"), values)
     randomized = env_id == RANDOMIZED_ENV_ID
@@ -453,10 +453,10 @@ def train(
     if isinstance(policy, str) and policy in PACKAGE_POLICIES:
         needs, module = PACKAGE_POLICIES[policy]
         if algo != needs:
-            raise ValueError(f"train: policy {policy!r} is for --algo {needs}, got --algo {algo}")
+            raise InputError(f"train: policy {policy!r} is for --algo {needs}, got --algo {algo}")
         stacked = (model_kwargs.get("policy_kwargs") or {}).get("frames", 1)
         if stacked != (frames or 1):
-            raise ValueError(f"train: policy {policy!r} needs policy_kwargs frames equal to frame_stack "
+            raise InputError(f"train: policy {policy!r} needs policy_kwargs frames equal to frame_stack "
                              f"({frames or 1}), got frames={stacked!r}")
         importlib.import_module(module)
     if ALGOS[algo] in CONTRIB_ALGOS:
@@ -613,7 +613,7 @@ def train(
 def check_ship_name(name: Any) -> str:
     """A ``--ship`` name: letters, digits, '_', '-', '.' (not '.' or '..'); ValueError otherwise."""
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name) or name in (".", ".."):
-        raise ValueError(f"train: --ship name must be letters, digits, '_', '-', '.', got {name!r}")
+        raise InputError(f"train: --ship name must be letters, digits, '_', '-', '.', got {name!r}")
     return name
 
 
