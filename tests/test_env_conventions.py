@@ -10,7 +10,7 @@ import pytest
 
 import flutter_gym  # noqa: F401  (registers the env)
 from flutter_gym.envs import PRESETS, PanelFlutterPullUpVectorEnv, make_sb3_vec_env
-from flutter_gym.envs.faster_of import FasterOf
+from flutter_gym.envs.kernel_chooser import FastestKernelChooser
 from flutter_gym.params import PanelParams
 
 SHORT = dict(maneuver_window=2.0, coast_window=1.0)  # 30 steps
@@ -74,7 +74,7 @@ def test_sb3_parallel_switch_same_numbers():
     assert envs[False].core.fn is mod.env_step
     if numba.get_num_threads() > 1:
         assert envs[True].core.fn is mod.env_step_parallel
-        assert isinstance(envs["auto"].core.fn, FasterOf)
+        assert isinstance(envs["auto"].core.fn, FastestKernelChooser)
     obs = {p: e.reset() for p, e in envs.items()}
     acts = np.random.default_rng(0).uniform(-1, 1, size=(12, n, 1))
     for a in acts:

@@ -49,7 +49,7 @@ def test_parallel_kernel_equals_serial():
 
 
 def test_parallel_choice_gives_the_same_episode_and_checks_its_value():
-    """parallel=False / True / "auto" (the FasterOf choice, which switches kernels while it
+    """parallel=False / True / "auto" (the FastestKernelChooser choice, which switches kernels while it
     times them) step the vector env to the same bits."""
     import gymnasium as gym
 

@@ -3,7 +3,7 @@ and the threaded kernel, on idle cores and with busy processes competing for the
 
     python flutter_gym/benchmarks/bench_threads_under_load.py [--busy 1]
 
-Why ``parallel="auto"`` (flutter_gym/envs/faster_of.py) is the default rather than
+Why ``parallel="auto"`` (flutter_gym/envs/kernel_chooser.py) is the default rather than
 ``parallel=True``: threads that wait for a descheduled partner lose to the serial kernel.
 """
 

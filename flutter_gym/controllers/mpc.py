@@ -29,7 +29,7 @@ import numpy as np
 
 from .. import kernels
 from ..envs.core import BatchCore
-from ..kernels import layout as L
+from ..kernels.layout import BOOK_IMPULSE, BOOK_K, ST_REWARD, ST_TERMINATED
 from ..params import coefficients
 from ..validation import InputError, integer, positive
 
@@ -122,12 +122,12 @@ class NominalMPC:
         alive = np.ones(plan.num, dtype=bool)
         for _ in range(self.horizon):
             plan.step(acts)
-            score += np.where(alive, plan.stats[:, L.ST_REWARD], 0.0)
-            alive &= plan.stats[:, L.ST_TERMINATED] < 0.5
-        k_end = plan.book[:, L.BOOK_K]
+            score += np.where(alive, plan.stats[:, ST_REWARD], 0.0)
+            alive &= plan.stats[:, ST_TERMINATED] < 0.5
+        k_end = plan.book[:, BOOK_K]
         left = np.maximum(cfg.maneuver_steps - k_end, 0.0) * cfg.control_interval
         inside = (k_end < cfg.maneuver_steps) & alive
-        j_final = plan.book[:, L.BOOK_IMPULSE] + (np.tile(self.candidates, core.num) - 1.0) * left
+        j_final = plan.book[:, BOOK_IMPULSE] + (np.tile(self.candidates, core.num) - 1.0) * left
         score += np.where(inside, -cfg.w_turn * np.maximum(1.0 - j_final / cfg.required_turn, 0.0), 0.0)
         best = np.argmax(score.reshape(core.num, m), axis=1)
         self.cmd = self.actions[best]

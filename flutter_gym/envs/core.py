@@ -20,7 +20,7 @@ from ..params import PanelParams, coefficients, mode_shapes
 from ..simulate import simulate
 from ..validation import InputError, integer
 from .config import EnvConfig
-from .faster_of import FasterOf
+from .kernel_chooser import FastestKernelChooser
 
 __all__ = [
     "EPS_SHADOW",
@@ -188,7 +188,7 @@ class BatchCore:
     ``parallel`` chooses the kernel when there is more than one block of 16 panels:
     ``False`` the serial ``env_step``, ``True`` ``env_step_parallel`` (numba threads over
     the blocks), ``"auto"`` (default) whichever of the two has been faster in this run
-    (:class:`~flutter_gym.envs.faster_of.FasterOf`): threads pay on idle cores and lose on
+    (:class:`~flutter_gym.envs.kernel_chooser.FastestKernelChooser`): threads pay on idle cores and lose on
     a loaded machine. All three give the same numbers bit for bit.
 
     Arrays are preallocated and updated in place by the kernel: ``x`` (B, 2N), ``nload``,
@@ -242,7 +242,7 @@ class BatchCore:
         self.fn = serial
         if self.num > ENV_BLOCK and numba.get_num_threads() > 1:
             if self.parallel == "auto":
-                self.fn = FasterOf(serial, threaded)
+                self.fn = FastestKernelChooser(serial, threaded)
             elif self.parallel:
                 self.fn = threaded
         self.args = (coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from ..kernels import layout as L
+from ..kernels.layout import ST_PROGRESS, ST_REASON, ST_REWARD, ST_TERMINATED, ST_TERMS, ST_TRUNCATED
 from ..validation import InputError, flag, integer
 from .core import RECORD_SPACING, check_parallel
 from .randomized import PanelFlutterPullUpRandomizedVectorEnv
@@ -131,15 +131,15 @@ def _adapter_class() -> type:
             core.step(self._actions)
             st = core.stats
             obs = self.lanes._observations()
-            rewards = st[:, L.ST_REWARD].astype(np.float32)
-            term = st[:, L.ST_TERMINATED] > 0.5
-            trunc = st[:, L.ST_TRUNCATED] > 0.5
+            rewards = st[:, ST_REWARD].astype(np.float32)
+            term = st[:, ST_TERMINATED] > 0.5
+            trunc = st[:, ST_TRUNCATED] > 0.5
             dones = term | trunc
             x = core.x.copy()
             load = core.nload.tolist()
-            prog = st[:, L.ST_PROGRESS].tolist()
-            terms = st[:, L.ST_TERMS].tolist()
-            reasons = REASON_NAMES[st[:, L.ST_REASON].astype(np.int64)]
+            prog = st[:, ST_PROGRESS].tolist()
+            terms = st[:, ST_TERMS].tolist()
+            reasons = REASON_NAMES[st[:, ST_REASON].astype(np.int64)]
             infos: list[dict[str, Any]] = [
                 {
                     "panel_state": x[i],

@@ -11,8 +11,22 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..kernels import layout as L
 from ..kernels.arrays import in_unit_box
+from ..kernels.layout import (
+    BOOK_CHAOS,
+    BOOK_IMPULSE,
+    BOOK_K,
+    ST_LYAPUNOV_STEP,
+    ST_PROGRESS,
+    ST_REASON,
+    ST_REWARD,
+    ST_TERMINATED,
+    ST_TERMS,
+    ST_TRUNCATED,
+    ST_W2_MEAN,
+    ST_W_MAX,
+    ST_W_MIN,
+)
 from ..params import coefficients
 from ..validation import InputError, integer
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
@@ -181,22 +195,22 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         # one fresh copy of the kernel's outputs; reward and info are its (contiguous) rows
         st = core.stats.T.copy()
         book = core.book.T.copy()
-        reward = st[L.ST_REWARD]
-        terminated = st[L.ST_TERMINATED] > 0.5
-        truncated = st[L.ST_TRUNCATED] > 0.5
+        reward = st[ST_REWARD]
+        terminated = st[ST_TERMINATED] > 0.5
+        truncated = st[ST_TRUNCATED] > 0.5
         info: dict[str, Any] = {
             "panel_state": core.x.copy(),
             "load_factor": core.nload.copy(),
-            "turn_progress": st[L.ST_PROGRESS],
-            "turn_impulse": book[L.BOOK_IMPULSE],
-            "reward_terms": dict(zip(TERM_NAMES, st[L.ST_TERMS], strict=True)),
-            "w_min": st[L.ST_W_MIN],
-            "w_max": st[L.ST_W_MAX],
-            "w_mean_square": st[L.ST_W2_MEAN],
-            "chaos": book[L.BOOK_CHAOS],
-            "lyapunov_step": st[L.ST_LYAPUNOV_STEP],
-            "time": book[L.BOOK_K] * self.cfg.control_interval,
-            "reason": REASON_NAMES[st[L.ST_REASON].astype(np.int64)],
+            "turn_progress": st[ST_PROGRESS],
+            "turn_impulse": book[BOOK_IMPULSE],
+            "reward_terms": dict(zip(TERM_NAMES, st[ST_TERMS], strict=True)),
+            "w_min": st[ST_W_MIN],
+            "w_max": st[ST_W_MAX],
+            "w_mean_square": st[ST_W2_MEAN],
+            "chaos": book[BOOK_CHAOS],
+            "lyapunov_step": st[ST_LYAPUNOV_STEP],
+            "time": book[BOOK_K] * self.cfg.control_interval,
+            "reason": REASON_NAMES[st[ST_REASON].astype(np.int64)],
         }
         redo = self._autoreset
         if np.count_nonzero(redo):

@@ -31,7 +31,7 @@ from scipy.stats import t as student_t
 
 from ..envs.core import BatchCore, start_state
 from ..envs.panel_env import parse_config
-from ..kernels import layout as L
+from ..kernels.layout import BOOK_CHAOS, ST_NCMD, ST_PROGRESS, ST_REWARD, ST_TERMINATED
 from ..maneuvers import ScheduledPullUp
 from ..simulate import simulate
 from ..validation import InputError
@@ -110,18 +110,18 @@ class EpisodeRecorder:
         """Record control step k, just flown by the core."""
         core, alive, man = self.core, self.alive, self.cfg.maneuver_steps
         st, nrec = core.stats, core.n_rec
-        self.ret += np.where(alive, st[:, L.ST_REWARD], 0.0)
+        self.ret += np.where(alive, st[:, ST_REWARD], 0.0)
         self.load[alive, k] = core.nload[alive]
-        self.cmd[alive, k] = st[alive, L.ST_NCMD]
+        self.cmd[alive, k] = st[alive, ST_NCMD]
         self.w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
-        self.chaos[alive, k] = core.book[alive, L.BOOK_CHAOS]
+        self.chaos[alive, k] = core.book[alive, BOOK_CHAOS]
         self.final_x[alive] = core.x[alive]
         self.final_n[alive] = core.nload[alive]
         if k == man - 1:
-            self.prog = np.where(alive, st[:, L.ST_PROGRESS], self.prog)
-        term = alive & (st[:, L.ST_TERMINATED] > 0.5)
+            self.prog = np.where(alive, st[:, ST_PROGRESS], self.prog)
+        term = alive & (st[:, ST_TERMINATED] > 0.5)
         if k < man - 1:
-            self.prog = np.where(term, st[:, L.ST_PROGRESS], self.prog)
+            self.prog = np.where(term, st[:, ST_PROGRESS], self.prog)
         self.terminated |= term
         self.alive &= ~term
 

@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..kernels import layout as L
+from ..kernels.layout import ST_TERMINATED, ST_W_MAX, ST_W_MIN
 from ..validation import check_action_values, integer
 
 __all__ = ["VEC_WRAPPERS", "ActionRepeatVecEnv", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv",
@@ -128,12 +128,12 @@ def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0,
                 obs, rewards, dones, infos = self.venv.step_wait()
                 st = self.core.stats
                 load = np.array([inf["load_factor"] for inf in infos])
-                amax = np.maximum(np.abs(st[:, L.ST_W_MIN]), np.abs(st[:, L.ST_W_MAX]))
+                amax = np.maximum(np.abs(st[:, ST_W_MIN]), np.abs(st[:, ST_W_MAX]))
                 amax[np.abs(load - 1.0) > _LEVEL_TOL] = np.inf
                 self.ring[np.arange(self.num_envs), self.count % self.m] = amax
                 self.count += 1
                 ok = (self.count >= self.m) & (np.max(self.ring, axis=1) < self.threshold)
-                term = st[:, L.ST_TERMINATED] > 0.5
+                term = st[:, ST_TERMINATED] > 0.5
                 for i in np.flatnonzero(ok & ~term):
                     extra = self.per_step + (self.bonus if dones[i] else 0.0)
                     if extra:

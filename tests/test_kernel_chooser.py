@@ -1,11 +1,11 @@
-"""FasterOf: the run-time choice between the serial and the threaded env kernel."""
+"""FastestKernelChooser: the run-time choice between the serial and the threaded env kernel."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from flutter_gym.envs.faster_of import FasterOf
+from flutter_gym.envs.kernel_chooser import FastestKernelChooser
 
 
 class FakeClock:
@@ -32,7 +32,7 @@ def _kernels(clock: FakeClock, costs: list[float], log: list[int], wake: float =
 
 def test_uses_the_faster_and_follows_a_change_of_load():
     clock, costs, log = FakeClock(), [2.0, 1.0], []
-    chooser = FasterOf(*_kernels(clock, costs, log), probe_every=20, alpha=0.5, clock=clock)
+    chooser = FastestKernelChooser(*_kernels(clock, costs, log), probe_every=20, alpha=0.5, clock=clock)
     for _ in range(100):
         chooser(0)
     assert log[:6] == [0, 0, 0, 1, 1, 1]              # a start-up burst of each
@@ -50,7 +50,7 @@ def test_a_probe_is_not_judged_by_its_wake_up_call():
     """Kernel 1 is faster (1 against 2) but its first call after kernel 0 costs 5: a burst
     whose first call is untimed still finds it faster, at the start and after each probe."""
     clock, log = FakeClock(), []
-    chooser = FasterOf(*_kernels(clock, [2.0, 1.0], log, wake=4.0), probe_every=16, clock=clock)
+    chooser = FastestKernelChooser(*_kernels(clock, [2.0, 1.0], log, wake=4.0), probe_every=16, clock=clock)
     for _ in range(200):
         chooser(0)
     assert chooser.choice == 1 and chooser.cost[1] == 1.0
@@ -59,11 +59,11 @@ def test_a_probe_is_not_judged_by_its_wake_up_call():
 
 def test_returns_the_kernels_result_and_checks_its_arguments():
     clock, log = FakeClock(), []
-    chooser = FasterOf(*_kernels(clock, [1.0, 1.0], log), clock=clock)
+    chooser = FastestKernelChooser(*_kernels(clock, [1.0, 1.0], log), clock=clock)
     assert [chooser(10) for _ in range(6)] == [10, 10, 10, 11, 11, 11]
     with pytest.raises(ValueError, match="probe_every must be an int >= 2, got 1"):
-        FasterOf(np.sin, np.cos, probe_every=1)
+        FastestKernelChooser(np.sin, np.cos, probe_every=1)
     with pytest.raises(ValueError, match="alpha must be in"):
-        FasterOf(np.sin, np.cos, alpha=0.0)
+        FastestKernelChooser(np.sin, np.cos, alpha=0.0)
     with pytest.raises(ValueError, match=r"burst must be an int in \[2, probe_every\), got 1"):
-        FasterOf(np.sin, np.cos, burst=1)
+        FastestKernelChooser(np.sin, np.cos, burst=1)

@@ -3,7 +3,7 @@ env kernel, which give the same numbers bit for bit).
 
 Threads pay on idle cores and lose on a loaded machine (a thread that waits for a
 descheduled partner), and which case holds changes while a program runs (a training loop's
-own threads, other jobs). :class:`FasterOf` times its calls, uses whichever kernel has been
+own threads, other jobs). :class:`FastestKernelChooser` times its calls, uses whichever kernel has been
 faster, and re-times the other one every ``probe_every`` calls, so it follows the load at
 a cost of about ``burst / probe_every`` of the time difference.
 
@@ -21,10 +21,10 @@ from typing import Any
 
 from ..validation import InputError, integer
 
-__all__ = ["FasterOf"]
+__all__ = ["FastestKernelChooser"]
 
 
-class FasterOf:
+class FastestKernelChooser:
     """Call ``fns[0]`` or ``fns[1]`` (same results), whichever has been faster.
 
     Start-up: a burst of each (its first call untimed: compilation, thread start-up); then
@@ -36,10 +36,10 @@ class FasterOf:
     def __init__(self, first: Callable[..., Any], second: Callable[..., Any], probe_every: int = 64,
                  alpha: float = 0.1, burst: int = 3,
                  clock: Callable[[], float] = time.perf_counter) -> None:
-        probe_every = integer("FasterOf: probe_every", probe_every, minimum=2)
+        probe_every = integer("FastestKernelChooser: probe_every", probe_every, minimum=2)
         if not 0.0 < alpha <= 1.0:
-            raise InputError(f"FasterOf: alpha must be in (0, 1], got {alpha!r}")
-        burst = integer("FasterOf: burst", burst, minimum=2, maximum=probe_every - 1,
+            raise InputError(f"FastestKernelChooser: alpha must be in (0, 1], got {alpha!r}")
+        burst = integer("FastestKernelChooser: burst", burst, minimum=2, maximum=probe_every - 1,
                         allowed="an int in [2, probe_every)")
         self.fns = (first, second)
         self.probe_every = probe_every
