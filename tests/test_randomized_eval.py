@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import flutter_gym as fg  # noqa: F401  (registers the envs)
-from flutter_gym.controllers.mpc import NominalMPC
+from flutter_gym.controllers.mpc import NominalMPC, OracleMPC
 from flutter_gym.controllers.scripted import ScriptedPolicy
 from flutter_gym.envs.randomized import parse_randomized
 from flutter_gym.evaluation.randomized import (
@@ -95,11 +95,11 @@ def test_oracle_mpc_at_the_nominal_context_is_the_nominal_mpc():
     _, cfg = parse_randomized(kw)
     seeds = [11, 12]
     nom = run_randomized(NominalMPC(cfg, horizon=5, replan=5), seeds, kw, classify=False)
-    ora = run_randomized(NominalMPC(cfg, horizon=5, replan=5, model="context"), seeds, kw, classify=False)
+    ora = run_randomized(OracleMPC(cfg, horizon=5, replan=5), seeds, kw, classify=False)
     np.testing.assert_array_equal(nom.commands, ora.commands)
     np.testing.assert_array_equal(nom.returns, ora.returns)
     kw_far = {**kw, "lam_range": [220.0, 220.0], "rx_over_pi2_range": [-2.0, -2.0], "pressure_range": [8.0, 8.0]}
-    far = run_randomized(NominalMPC(cfg, horizon=5, replan=5, model="context"), seeds, kw_far, classify=False)
+    far = run_randomized(OracleMPC(cfg, horizon=5, replan=5), seeds, kw_far, classify=False)
     nom_far = run_randomized(NominalMPC(cfg, horizon=5, replan=5), seeds, kw_far, classify=False)
     assert not np.array_equal(far.commands, nom_far.commands)
 
@@ -117,7 +117,7 @@ def test_oracle_mpc_with_a_lam_error_plans_on_the_wrong_lam():
     _, cfg = parse_randomized(kw)
     venv = PanelFlutterPullUpRandomizedVectorEnv(3, **kw)
     venv.reset(seed=[1, 2, 3])
-    mpc = NominalMPC(cfg, horizon=2, replan=2, model="context", lam_error=0.01, state_noise=0.05, seed=4)
+    mpc = OracleMPC(cfg, horizon=2, replan=2, lam_error=0.01, state_noise=0.05, seed=4)
     mpc.reset(venv)
     m = len(mpc.candidates)
     signs = np.random.default_rng(4).choice((-1.0, 1.0), size=3)
@@ -156,14 +156,24 @@ def test_nominal_mpc_rejects_bad_settings():
         NominalMPC(cfg, candidates=(0.5, 2.0))
     with pytest.raises(ValueError, match="horizon"):
         NominalMPC(cfg, horizon=0)
-    with pytest.raises(ValueError, match="model must be one of"):
-        NominalMPC(cfg, model="true")
-    with pytest.raises(ValueError, match="lam_error needs model='context'"):
-        NominalMPC(cfg, lam_error=0.01)
-    with pytest.raises(ValueError, match=r"lam_error must be in \[0, 1\)"):
-        NominalMPC(cfg, model="context", lam_error=1.0)
+    with pytest.raises(TypeError, match="lam_error"):  # the nominal model has no lam to get wrong
+        NominalMPC(cfg, lam_error=0.01)  # type: ignore[call-arg]
+    with pytest.raises(ValueError, match=r"OracleMPC: lam_error must be in \[0, 1\)"):
+        OracleMPC(cfg, lam_error=1.0)
     with pytest.raises(ValueError, match="state_noise"):
         NominalMPC(cfg, state_noise=-0.1)
+    with pytest.raises(ValueError, match="OracleMPC: horizon"):
+        OracleMPC(cfg, horizon=0)
+
+
+def test_mpc_labels_say_what_they_read():
+    """Both plan on the true panel state, which the sensor task does not give a policy; the
+    oracle also knows the hidden flight condition."""
+    _, cfg = parse_randomized({})
+    nominal, oracle = NominalMPC(cfg), OracleMPC(cfg)
+    assert (nominal.kind, nominal.observes, nominal.model) == ("reference", "full_state", "nominal")
+    assert (oracle.kind, oracle.observes, oracle.model) == ("reference", "full_state+context", "context")
+    assert "oracle" in oracle.name and "oracle" not in nominal.name
 
 
 def _cli(argv):

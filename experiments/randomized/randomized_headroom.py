@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-from flutter_gym.controllers.mpc import NominalMPC
+from flutter_gym.controllers.mpc import NominalMPC, OracleMPC
 from flutter_gym.controllers.scripted import ScriptedPolicy, family_grid
 from flutter_gym.envs.randomized import parse_randomized
 from flutter_gym.evaluation.randomized import FnController, iqm, member_returns, run_randomized
@@ -78,8 +78,8 @@ def main() -> None:
     _row(f"best single constant: {members[best].name}", r[best])
     _row("per-episode best constant (oracle: knows the context)", r.max(axis=0))
     full = {**task, "observation": "full"}
-    for model, horizon in (("nominal", 40), ("context", 40), ("context", 100)):
-        ctrl = NominalMPC(cfg, horizon=horizon, model=model)
+    for planner_class, horizon in ((NominalMPC, 40), (OracleMPC, 40), (OracleMPC, 100)):
+        ctrl = planner_class(cfg, horizon=horizon)
         oracle = run_randomized(ctrl, seeds, full, classify=False).returns
         _row(ctrl.name, oracle)
     gain = oracle - r[best]
@@ -90,7 +90,7 @@ def main() -> None:
           f"{gain[~low].mean():.1f} in the other half")
     print("the oracle MPC (4 tau horizon) planning with the errors an estimator would leave:")
     for lam_error, state_noise in ((0.001, 0.0), (0.01, 0.0), (0.0, 0.02), (0.001, 0.02)):
-        ctrl = NominalMPC(cfg, horizon=40, model="context", lam_error=lam_error, state_noise=state_noise)
+        ctrl = OracleMPC(cfg, horizon=40, lam_error=lam_error, state_noise=state_noise)
         _row(ctrl.name, run_randomized(ctrl, seeds, full, classify=False).returns)
     print(f"constant pull-ups with exploration noise on the command (held {args.hold} steps, "
           f"{args.replicates} replicates):")

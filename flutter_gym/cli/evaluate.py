@@ -55,7 +55,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--task", choices=("nominal", "randomized", "both"), default="both",
                    help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v0 or both (default), one table each")
     p.add_argument("--mpc", action="store_true",
-                   help="also fly the sampled-shooting MPC on the nominal model (randomized task)")
+                   help="also fly the sampled-shooting MPCs, NominalMPC and OracleMPC (references: they read "
+                        "the true state; randomized task)")
     p.add_argument("--robustness", action="store_true",
                    help="instead of the tables: every shipped policy against lam perturbations and sensor noise")
     p.add_argument("--robustness-episodes", type=int, default=20)

@@ -1,5 +1,6 @@
-"""A sampled-shooting model-predictive controller that plans with the nominal model
-(or, as a ceiling for what any controller could reach, with the true flight condition).
+"""Sampled-shooting model-predictive controllers: :class:`NominalMPC` plans with the nominal
+model, :class:`OracleMPC` (a ceiling for what any controller could reach) with the true
+flight condition. Both are references (``kind = "reference"``): they read the true state.
 
 Every ``replan`` control steps inside the maneuver window it copies each lane's full env
 state (panel state, shadow direction, load factor, episode book: the snapshot that
@@ -11,7 +12,7 @@ maneuver window, the turn penalty is predicted as if the candidate were held to 
 It is state feedback (it reads the true panel state, not the noisy sensors): a reference a
 controls engineer would build, with model error but no observation error.
 
-``model="context"`` plans with each lane's drawn flight condition instead: an oracle that
+:class:`OracleMPC` plans with each lane's drawn flight condition instead: an oracle that
 knows the hidden context and the state. It is no baseline a policy could be, but it bounds
 what feedback over these commands can gain on the task. ``lam_error`` and ``state_noise``
 degrade that oracle towards what an estimator could supply: the planning model's ``lam`` is
@@ -33,46 +34,38 @@ from ..kernels.layout import BOOK_IMPULSE, BOOK_K, ST_REWARD, ST_TERMINATED
 from ..params import coefficients
 from ..validation import InputError, integer, positive
 
-__all__ = ["NominalMPC"]
-
-
-#: Planning models: the nominal flight condition, or each lane's true (hidden) one.
-MODELS = ("nominal", "context")
+__all__ = ["NominalMPC", "OracleMPC"]
 
 
 class NominalMPC:
-    """Receding-horizon choice among constant commands, planned on the nominal model
-    (``model="context"``: on each lane's true flight condition, an oracle)."""
+    """Receding-horizon choice among constant commands, planned on the nominal model. It
+    reads the true panel state, which a policy of the sensor task does not get: a reference."""
 
-    kind = "mpc"
+    kind = "reference"
+    observes = "full_state"
+    #: The planning model: ``"nominal"``, or each lane's true flight condition (``"context"``).
+    model = "nominal"
+    #: Relative error of the planning model's ``lam`` (:class:`OracleMPC` only).
+    lam_error = 0.0
 
     def __init__(self, cfg: Any, candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
-                 horizon: int = 40, replan: int = 10, model: str = "nominal", lam_error: float = 0.0,
-                 state_noise: float = 0.0, seed: int = 0) -> None:
-        if model not in MODELS:
-            raise InputError(f"NominalMPC: model must be one of {MODELS}, got {model!r}")
-        lam_error = positive("NominalMPC: lam_error", lam_error, allow_zero=True)
-        state_noise = positive("NominalMPC: state_noise", state_noise, allow_zero=True)
-        if not lam_error < 1.0:
-            raise InputError(f"NominalMPC: lam_error must be in [0, 1), got {lam_error!r}")
-        if lam_error > 0.0 and model != "context":
-            raise InputError(f"NominalMPC: lam_error needs model='context' (the nominal model is fixed), "
-                             f"got lam_error={lam_error!r} with model={model!r}")
-        self.lam_error, self.state_noise = lam_error, state_noise
-        self.seed = integer("NominalMPC: seed", seed, minimum=0)
+                 horizon: int = 40, replan: int = 10, state_noise: float = 0.0, seed: int = 0) -> None:
+        who = type(self).__name__
+        self.state_noise = positive(f"{who}: state_noise", state_noise, allow_zero=True)
+        self.seed = integer(f"{who}: seed", seed, minimum=0)
         self._rng = np.random.default_rng(self.seed)
         if not candidates or any(not cfg.n_min <= c <= cfg.n_max for c in candidates):
-            raise InputError(f"NominalMPC: candidates must lie in [{cfg.n_min}, {cfg.n_max}], got {candidates!r}")
-        horizon = integer("NominalMPC: horizon", horizon, minimum=1)
-        replan = integer("NominalMPC: replan", replan, minimum=1)
+            raise InputError(f"{who}: candidates must lie in [{cfg.n_min}, {cfg.n_max}], got {candidates!r}")
+        horizon = integer(f"{who}: horizon", horizon, minimum=1)
+        replan = integer(f"{who}: replan", replan, minimum=1)
         self.cfg = cfg
         self.candidates = np.asarray(candidates, dtype=float)
         self.actions = 2.0 * (self.candidates - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
-        self.horizon, self.replan, self.model = horizon, replan, model
+        self.horizon, self.replan = horizon, replan
         ci = cfg.control_interval
-        what = "nominal model" if model == "nominal" else "true context: oracle"
-        errors = (f", lam error {lam_error:.2%}" if lam_error else "") + (
-            f", state noise {state_noise:g}" if state_noise else "")
+        what = "nominal model" if self.model == "nominal" else "true context: oracle"
+        errors = (f", lam error {self.lam_error:.2%}" if self.lam_error else "") + (
+            f", state noise {self.state_noise:g}" if self.state_noise else "")
         self.name = f"mpc({what}{errors}, H = {horizon * ci:g} tau, every {replan * ci:g} tau)"
         self.venv: Any = None
         self.plan: BatchCore | None = None
@@ -131,3 +124,22 @@ class NominalMPC:
         score += np.where(inside, -cfg.w_turn * np.maximum(1.0 - j_final / cfg.required_turn, 0.0), 0.0)
         best = np.argmax(score.reshape(core.num, m), axis=1)
         self.cmd = self.actions[best]
+
+
+class OracleMPC(NominalMPC):
+    """:class:`NominalMPC` planned on each lane's true (hidden) flight condition: an oracle
+    that knows the context and the state, a bound rather than a baseline. ``lam_error`` (in
+    [0, 1)) and ``state_noise`` degrade it towards what an estimator could supply."""
+
+    kind = "reference"
+    observes = "full_state+context"
+    model = "context"
+
+    def __init__(self, cfg: Any, candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
+                 horizon: int = 40, replan: int = 10, lam_error: float = 0.0, state_noise: float = 0.0,
+                 seed: int = 0) -> None:
+        lam_error = positive("OracleMPC: lam_error", lam_error, allow_zero=True)
+        if not lam_error < 1.0:
+            raise InputError(f"OracleMPC: lam_error must be in [0, 1), got {lam_error!r}")
+        self.lam_error = lam_error
+        super().__init__(cfg, candidates, horizon, replan, state_noise, seed)

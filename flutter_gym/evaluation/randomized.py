@@ -28,7 +28,7 @@ from scipy.stats import trim_mean
 
 from ..analysis._common import pack_inputs, run_stats
 from ..analysis.lyapunov import run_tangent
-from ..controllers.mpc import NominalMPC
+from ..controllers.mpc import NominalMPC, OracleMPC
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..controllers.scripted import FAMILIES, ScriptedPolicy, family_grid
 from ..envs.panel_env import parse_config
@@ -353,10 +353,10 @@ def evaluate_randomized(episodes: int = 64, seed: int | None = None, scripted: l
         rows.append(summarize_randomized(name, "scripted", ep, level, {"family": "phase_timed"}))
         eps[name] = ep
     if mpc:
-        for model, family in (("nominal", "mpc"), ("context", "mpc_oracle")):
-            planner = NominalMPC(cfg, model=model)
+        for planner_class, family in ((NominalMPC, "mpc"), (OracleMPC, "mpc_oracle")):
+            planner = planner_class(cfg)
             ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
-            rows.append(summarize_randomized(planner.name, "scripted", ep, level,
+            rows.append(summarize_randomized(planner.name, planner.kind, ep, level,
                                              {"family": family, **planner.describe()}))
             eps[planner.name] = ep
     for pol in learned or []:
