@@ -32,19 +32,36 @@ def test_gym_make_episode_ends_with_its_windows():
     assert _episode_length(env) == (50, "time_limit")
 
 
-def test_gym_make_max_episode_steps_honoured_or_refused():
+def test_gym_make_max_episode_steps_is_gymnasiums_time_limit():
+    """gym.make's max_episode_steps is gymnasium's TimeLimit: up to the episode length it
+    ends episodes earlier; beyond it the env's own end comes first (gymnasium gives the env
+    no way to see the wrapper's limit, so it cannot refuse it)."""
     env = gym.make("PanelFlutterPullUp-v0", max_episode_steps=12, **SHORT)
     assert _episode_length(env)[0] == 12
-    assert _episode_length(gym.make("PanelFlutterPullUp-v0", max_episode_steps=30, **SHORT))[0] == 30
-    with pytest.raises(ValueError, match=r"max_episode_steps=31 is beyond the episode's 30 steps"):
-        gym.make("PanelFlutterPullUp-v0", max_episode_steps=31, **SHORT)
-    with pytest.raises(ValueError, match=r"max_episode_steps=400 is beyond the episode's 300 steps"):
-        gym.make("PanelFlutterPullUp-v0", max_episode_steps=400)
-    with pytest.raises(ValueError, match=r"PanelFlutterPullUpRandomizedEnv: max_episode_steps=31 is beyond"):
-        gym.make("PanelFlutterPullUpRandomized-v0", max_episode_steps=31, transient=1.0, **SHORT)
+    assert _episode_length(gym.make("PanelFlutterPullUp-v0", max_episode_steps=30, **SHORT)) == (30, "time_limit")
+    assert _episode_length(gym.make("PanelFlutterPullUp-v0", max_episode_steps=31, **SHORT)) == (30, "time_limit")
     rnd = gym.make("PanelFlutterPullUpRandomized-v0", max_episode_steps=9, transient=1.0, **SHORT)
     assert _episode_length(rnd)[0] == 9
     assert gym.spec("PanelFlutterPullUpRandomized-v0").max_episode_steps is None
+
+
+def test_env_max_episode_steps_honoured_or_refused():
+    """The envs' own max_episode_steps: the env ends the episode there itself (reason
+    "time_limit", as at the end of its windows); beyond the episode length a ValueError."""
+    from flutter_gym.envs import PanelFlutterPullUpEnv, PanelFlutterPullUpRandomizedEnv
+
+    assert _episode_length(PanelFlutterPullUpEnv(max_episode_steps=12, **SHORT)) == (12, "time_limit")
+    assert _episode_length(PanelFlutterPullUpEnv(max_episode_steps=30, **SHORT)) == (30, "time_limit")
+    with pytest.raises(ValueError, match=r"PanelFlutterPullUpEnv: max_episode_steps=31 is beyond the episode's 30"):
+        PanelFlutterPullUpEnv(max_episode_steps=31, **SHORT)
+    with pytest.raises(ValueError, match=r"max_episode_steps=400 is beyond the episode's 300 steps"):
+        PanelFlutterPullUpEnv(max_episode_steps=400)
+    with pytest.raises(ValueError, match=r"PanelFlutterPullUpRandomizedEnv: max_episode_steps=31 is beyond"):
+        PanelFlutterPullUpRandomizedEnv(max_episode_steps=31, transient=1.0, **SHORT)
+    rnd = PanelFlutterPullUpRandomizedEnv(max_episode_steps=9, transient=1.0, **SHORT)
+    assert _episode_length(rnd) == (9, "time_limit")
+    with pytest.raises(ValueError, match="max_episode_steps must be an int >= 1 or None"):
+        PanelFlutterPullUpEnv(max_episode_steps=0, **SHORT)
 
 
 def test_vector_and_sb3_max_episode_steps():

@@ -15,7 +15,6 @@ from ..params import coefficients
 from ..validation import InputError
 from .config import EnvConfig, apply_preset
 from .core import RECORD_SPACING, BatchCore, episode_limit, observation_bounds, start_state
-from .registration import requested_time_limit
 from .rendering import FrameRenderer, frame_title
 from .rewards import TERM_NAMES
 from .snapshot import EnvSnapshot, restore_rng, rng_state
@@ -89,7 +88,10 @@ class PanelFlutterPullUpEnv(gym.Env):
     ## Episode End
     Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` or the state
     diverges; truncated after ``maneuver_window + coast_window`` (default 300 steps of
-    0.1 tau).
+    0.1 tau), or after ``max_episode_steps`` steps (the env's own argument: at most the
+    episode length, ``ValueError`` beyond). ``gym.make(..., max_episode_steps=k)`` adds
+    gymnasium's ``TimeLimit``, which ends episodes after k steps; a k beyond the episode
+    length changes nothing (gymnasium does not tell the env that limit).
 
     ## Arguments
     All validated (``ValueError`` naming the value); the list and defaults:
@@ -110,7 +112,8 @@ class PanelFlutterPullUpEnv(gym.Env):
     #: The flight condition flown, copied into every step's ``info["context"]`` when set.
     _context: dict[str, float] | None = None
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InputError(
                 f"PanelFlutterPullUpEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -119,7 +122,8 @@ class PanelFlutterPullUpEnv(gym.Env):
         self.cfg = cfg = parse_config(kwargs)
         self.render_mode = render_mode
         self.params = cfg.params
-        self._core = core = BatchCore(cfg, 1, per_lane=self._per_lane)
+        limit = episode_limit(cfg, max_episode_steps, type(self).__name__)
+        self._core = core = BatchCore(cfg, 1, limit, per_lane=self._per_lane)
         self.observation_space = spaces.Box(*_bounds(core), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._span = cfg.n_max - cfg.n_min
@@ -131,9 +135,6 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
         self._hist_len = 0
         self._human: tuple[Any, Any] | None = None  # (figure, image) of render_mode="human"
-        limit = requested_time_limit(PanelFlutterPullUpEnv)
-        if limit is not None:
-            episode_limit(cfg, limit, type(self).__name__)
 
     def _bind_views(self) -> None:
         """Views of lane 0 of the batch core and its step function (rebuilt on unpickling)."""

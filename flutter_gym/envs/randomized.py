@@ -212,10 +212,11 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
 
     _per_lane = True
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
         task, cfg = parse_randomized(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
-        super().__init__(render_mode=render_mode, **base_kwargs)
+        super().__init__(render_mode=render_mode, max_episode_steps=max_episode_steps, **base_kwargs)
         self.task = task
         self._lanes = ContextLanes(task, self.cfg, self._core)
         self.observation_space = spaces.Box(*self._lanes.observation_space_bounds(), dtype=np.float32)

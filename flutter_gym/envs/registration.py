@@ -3,12 +3,9 @@
 
 from __future__ import annotations
 
-import sys
-from types import FrameType
-
 import gymnasium
 
-__all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "register_envs", "requested_time_limit"]
+__all__ = ["ENV_ID", "RANDOMIZED_ENV_ID", "register_envs"]
 
 ENV_ID = "PanelFlutterPullUp-v0"
 RANDOMIZED_ENV_ID = "PanelFlutterPullUpRandomized-v0"
@@ -19,9 +16,11 @@ def register_envs() -> None:
 
     No ``max_episode_steps`` is registered: the envs end their episodes themselves at the
     end of their windows (``truncated``, ``info["reason"] == "time_limit"``), whatever they
-    are, so ``gym.make`` adds no ``TimeLimit`` unless asked; ``gym.make(...,
-    max_episode_steps=k)`` with k up to the episode length ends episodes earlier, a larger k
-    is a ``ValueError``.
+    are, so ``gym.make`` adds no ``TimeLimit`` unless asked. ``gym.make(...,
+    max_episode_steps=k)`` adds gymnasium's ``TimeLimit``: k up to the episode length ends
+    episodes earlier, a larger k changes nothing (gymnasium gives an env no way to see that
+    limit). The envs' own ``max_episode_steps`` argument (``gym.make_vec``, the env classes)
+    is checked: beyond the episode length it is a ``ValueError``.
     """
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(
@@ -35,28 +34,3 @@ def register_envs() -> None:
             entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedEnv",
             vector_entry_point="flutter_gym.envs.randomized:PanelFlutterPullUpRandomizedVectorEnv",
         )
-
-
-def requested_time_limit(env_class: type, depth: int = 12) -> int | None:
-    """The ``max_episode_steps`` of the ``gymnasium.make`` call constructing an
-    ``env_class`` (or subclass) now, or else the registered one (None outside
-    ``gymnasium.make``, for another env's ``make`` or when it adds no ``TimeLimit``).
-
-    ``gymnasium.make`` keeps that argument for the ``TimeLimit`` wrapper it puts around the
-    env after building it, so the env reads it from the calling frame to refuse a limit
-    beyond its episode instead of ending earlier without a word.
-    """
-    frame: FrameType | None = sys._getframe(1)
-    for _ in range(depth):
-        frame = frame.f_back if frame is not None else None
-        if frame is None:
-            return None
-        if frame.f_code.co_name == "make" and frame.f_globals.get("__name__") == "gymnasium.envs.registration":
-            creator = frame.f_locals.get("env_creator")
-            if not (isinstance(creator, type) and issubclass(creator, env_class)):
-                return None
-            value = frame.f_locals.get("max_episode_steps")
-            if value is None:  # the registered limit, if any
-                value = getattr(frame.f_locals.get("env_spec"), "max_episode_steps", None)
-            return value if isinstance(value, int) and not isinstance(value, bool) and value > 0 else None
-    return None
