@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 
 import flutter_gym as fg
-from flutter_gym.analysis import lyapunov_exponent
+from flutter_gym.analysis import flutter_boundary, lyapunov_exponent
 from flutter_gym.envs import PanelFlutterPullUpRandomizedVectorEnv
 
 
@@ -53,6 +53,8 @@ def outputs() -> dict[str, np.ndarray]:
         tr = fg.simulate([q, fg.PanelParams(n_modes=n, lam=200.0)], fg.ConstantPullUp(2.0), 3.0, dt=1e-3)
         out[f"simulate_batch_n{n}"] = np.concatenate((tr.a, tr.adot), axis=-1)
     out["lyapunov"] = np.array([lyapunov_exponent(fg.PanelParams(lam=150.0, rx=-3.0 * np.pi**2))])
+    out["flutter_boundary"] = np.array([flutter_boundary(fg.PanelParams(rx=rx), n)
+                                        for rx in (-3.0 * np.pi**2, -1.5 * np.pi**2) for n in (1.0, 3.0)])
     return out
 
 
@@ -67,6 +69,9 @@ def main() -> int:
         ref = np.load(args.compare)
         same = True
         for key, value in res.items():
+            if key not in ref:
+                print(f"{key:<24}{'(not in the reference)':>11}")
+                continue
             other = ref[key]
             equal = other.shape == value.shape and np.array_equal(other, value, equal_nan=True)
             diff = float(np.nanmax(np.abs(other - value))) if other.shape == value.shape else float("nan")
