@@ -1,14 +1,18 @@
-"""Where compiled kernels live: a private cache directory, numba caches keyed by the
+"""Where compiled code lives: a private cache directory, numba caches keyed by the
 generated source, and the import of the generated module.
 
 The generated source is written to a cache directory (``FLUTTER_GYM_CACHE``, default
 ``~/.cache/flutter_gym``) and numba's compiled functions are cached next to it, keyed by a
 digest of the generated source and of the kernel modules, so only the first use of an
-``N`` on a machine pays the compile time. Code is imported only from a directory owned by
-the current user and not writable by group or others (the fallback when the home cache
-cannot be written is a per-user directory, mode 0700, under the temporary directory); a
-damaged numba cache entry is removed and recompiled (``CacheWarning``); a cache that cannot
-be written (read-only, full disk) means compiling in memory, with one ``CacheWarning``.
+``N`` on a machine pays the compile time. The package's other compiled functions
+(:func:`cached_njit`) cache in the same directory, never beside the source. Code is
+imported only from a directory owned by the current user and not writable by group or
+others (the fallback when the home cache cannot be written is a per-user directory, mode
+0700, under the temporary directory); a damaged numba cache entry is removed and recompiled
+(``CacheWarning``); a cache that cannot be written (read-only, full disk) means compiling in
+memory, with one ``CacheWarning``. numba's private caching API is used only through
+:mod:`~flutter_gym.kernels.numba_internals`; when it moved (another numba), one
+``CacheWarning`` and numba's own ``cache=True`` in the same directory.
 """
 
 from __future__ import annotations
