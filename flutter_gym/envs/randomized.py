@@ -1,4 +1,4 @@
-"""``PanelFlutterPullUpRandomized-v0``: the pull-up task over randomized flight conditions.
+"""``PanelFlutterPullUpRandomized-v1``: the pull-up task over randomized flight conditions.
 
 Every episode draws a hidden context (``lam``, ``rx_over_pi2``, ``pressure``; see
 :mod:`flutter_gym.envs.context`) from the env's ``np_random``, starts the panel from a
@@ -13,6 +13,9 @@ The draws of one episode, in order, all from the env's generator: the context (t
 uniforms), the random initial state, the noise table of the episode. The transient runs
 through the batched RK4 kernel (bit-identical for one lane or many), so lane i of the
 vector env equals a scalar env reset with ``seed + i``, context included.
+
+The versions of the task (``-v1``, ``-v0``: their context boxes) are in the Version History
+of :class:`PanelFlutterPullUpRandomizedEnv`.
 """
 
 from __future__ import annotations
@@ -152,7 +155,7 @@ class ContextLanes:
             ctx = task.box.draw(rng)
             self.contexts[i] = ctx if forced is None else forced[j]
             core.set_lane_coefficients(int(i), kernels.pack(coefficients(self.params(int(i)))))
-            x0s[j] = start_state(cfg, rng, "random")
+            x0s[j] = self._start(rng)
             z = rng.standard_normal((cfg.episode_steps + 1, ks))
             np.clip(z, -NOISE_TRUNCATION, NOISE_TRUNCATION, out=z)
             self.noise[i, :, :ks] = z * task.sensor_noise
@@ -162,6 +165,10 @@ class ContextLanes:
             core.reset_lane(int(i), x0s[j])
         if task.context_in_obs:
             self._ctx_obs[idx] = task.box.normalized(self.contexts[idx]).astype(np.float32)
+
+    def _start(self, rng: np.random.Generator) -> np.ndarray:
+        """A lane's state before the transient, drawn from its generator."""
+        return start_state(self.cfg, rng, "random")
 
     def _transient(self, idx: np.ndarray, x0s: np.ndarray) -> np.ndarray:
         mod = self.core.mod
@@ -246,7 +253,11 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
     included. ``flutter_gym.envs.make_sb3_vec_env(K, randomized=True)`` wraps it for SB3.
 
     ## Version History
-    * v0: initial version.
+    * v1 (``PanelFlutterPullUpRandomized-v1``, flutter_gym 0.2.0): the box above, lam 150-230,
+      Rx/pi^2 -4.2..-1.5, P 0-25 (pressure-loaded; each response class at least 10 % of the
+      draws).
+    * v0 (``PanelFlutterPullUpRandomized-v0``, flutter_gym 0.1.0): lam 140-230, Rx/pi^2
+      -4.5..-1.5, P 0-10; still registered, with that box as its registered keyword arguments.
     """
 
     _per_lane = True
@@ -336,7 +347,7 @@ def _forced_context(value: Any, owner: str) -> np.ndarray:
 
 
 class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
-    """The native vector twin of ``PanelFlutterPullUpRandomized-v0``: K lanes, each with its
+    """The native vector twin of ``PanelFlutterPullUpRandomized-v1`` (and ``-v0``): K lanes, each with its
     own context, stepped by one call of ``env_step_lanes``. Lane i equals a scalar env reset
     with ``seed + i``, bit for bit, context included. ``reset(options={"context": (K, 3)})``
     forces the lanes' contexts (with ``reset_mask``: one row per masked lane)."""
