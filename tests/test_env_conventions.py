@@ -40,9 +40,9 @@ def test_gym_make_max_episode_steps_is_gymnasiums_time_limit():
     assert _episode_length(env)[0] == 12
     assert _episode_length(gym.make("PanelFlutterPullUp-v0", max_episode_steps=30, **SHORT)) == (30, "time_limit")
     assert _episode_length(gym.make("PanelFlutterPullUp-v0", max_episode_steps=31, **SHORT)) == (30, "time_limit")
-    rnd = gym.make("PanelFlutterPullUpRandomized-v0", max_episode_steps=9, transient=1.0, **SHORT)
+    rnd = gym.make("PanelFlutterPullUpRandomized-v1", max_episode_steps=9, transient=1.0, **SHORT)
     assert _episode_length(rnd)[0] == 9
-    assert gym.spec("PanelFlutterPullUpRandomized-v0").max_episode_steps is None
+    assert gym.spec("PanelFlutterPullUpRandomized-v1").max_episode_steps is None
 
 
 def test_env_max_episode_steps_honoured_or_refused():
