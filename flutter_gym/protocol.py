@@ -45,7 +45,7 @@ from .evaluation.learned import LearnedPolicy, load_run_model
 from .evaluation.statistics import DEFAULT_REPS
 from .paths import RUNS_DIR
 from .training.train import hyperparams_env_id, load_hyperparams, split_hyperparams, train
-from .validation import integer
+from .validation import InputError, integer
 
 __all__ = ["EXECUTORS", "BenchmarkConfig", "run_benchmark", "run_seed"]
 
@@ -282,7 +282,7 @@ def _jobs(cfg: BenchmarkConfig, task: Task, val: list[int], test: list[int], out
         return []
     env_id = hyperparams_env_id(cfg.hyperparams, cfg.algo)
     if env_id != task.env_id:
-        raise ValueError(f"benchmark: --hyperparams {cfg.hyperparams or cfg.algo!r} trains on {env_id}, not on "
+        raise InputError(f"benchmark: --hyperparams {cfg.hyperparams or cfg.algo!r} trains on {env_id}, not on "
                          f"--task {cfg.task} ({task.env_id}); name a hyperparameter file of that task")
     _, run_cfg = split_hyperparams(load_hyperparams(cfg.algo, cfg.hyperparams, env_id))
     target = int(cfg.timesteps if cfg.timesteps is not None else float(run_cfg["n_timesteps"]))
@@ -300,12 +300,12 @@ def run_benchmark(cfg: BenchmarkConfig, shipped: list[LearnedPolicy] | None = No
     they are, no training). Returns the ``benchmark.json`` document."""
     say = log or (lambda m: logger.info(f"benchmark: {m}"))
     if cfg.executor not in EXECUTORS:
-        raise ValueError(f"benchmark: executor must be one of {EXECUTORS}, got {cfg.executor!r}")
+        raise InputError(f"benchmark: executor must be one of {EXECUTORS}, got {cfg.executor!r}")
     integer("benchmark: seeds", cfg.seeds, minimum=1)
     if cfg.scheduler and cfg.executor != "dask":
-        raise ValueError(f"benchmark: --scheduler {cfg.scheduler!r} needs --executor dask")
+        raise InputError(f"benchmark: --scheduler {cfg.scheduler!r} needs --executor dask")
     if cfg.algo is None and not shipped:
-        raise ValueError("benchmark: name --algo (train and compare) or shipped policies (--shipped NAME)")
+        raise InputError("benchmark: name --algo (train and compare) or shipped policies (--shipped NAME)")
     task = resolve_task(cfg.task)
     val = task.splits.validation.seeds(cfg.validation_episodes, "benchmark: --validation-episodes")
     test = task.splits.test.seeds(cfg.test_episodes, "benchmark: --test-episodes")

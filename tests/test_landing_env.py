@@ -191,14 +191,16 @@ def test_vector_lane_equals_scalar_env_bit_for_bit_with_autoreset():
 
 
 def test_a_time_limit_ends_the_episode_with_its_judge():
-    env = gym.make(LID, window=5.0, coast_window=0.5, max_episode_steps=20)
+    from flutter_gym.envs.landing import PanelFlutterPullUpLandingEnv
+
+    env = PanelFlutterPullUpLandingEnv(window=5.0, coast_window=0.5, max_episode_steps=20)
     env.reset(seed=2)
     for k in range(20):
         _, r, te, tr, info = env.step(np.array([1.0], np.float32))
         assert ("landed" in info) == (k == 19)
-    assert tr and not te and info["landing_amplitude"] > 0.0
+    assert tr and not te and info["landing_amplitude"] > 0.0 and info["reason"] == "time_limit"
     with pytest.raises(ValueError, match="max_episode_steps"):
-        gym.make(LID, window=5.0, coast_window=0.5, max_episode_steps=56)
+        PanelFlutterPullUpLandingEnv(window=5.0, coast_window=0.5, max_episode_steps=56)
 
 
 def test_sb3_adapter_flies_the_landing_lanes():

@@ -6,7 +6,7 @@ import gymnasium as gym
 import pytest
 
 import flutter_gym  # noqa: F401
-from flutter_gym.controllers.mpc import NominalMPC
+from flutter_gym.controllers.mpc import NominalMPC, OracleMPC
 from flutter_gym.controllers.phase_timed import PhaseTimedPullUp
 from flutter_gym.envs.randomized import parse_randomized
 from flutter_gym.evaluation.labels import row_kind
@@ -56,7 +56,7 @@ def test_train_refuses_a_test_seed_before_training(tmp_path):
 def test_labels_come_from_the_controllers():
     _, cfg = parse_randomized({})
     assert (ScriptedController.kind, ScriptedController.observes) == ("scripted", "sensors")
-    oracle, nominal = NominalMPC(cfg, model="context"), NominalMPC(cfg, model="nominal")
+    oracle, nominal = OracleMPC(cfg), NominalMPC(cfg)
     assert (oracle.kind, oracle.observes) == ("reference", "full_state+context")
     assert (nominal.kind, nominal.observes) == ("reference", "full_state")  # the true state on a sensor task
     assert (PhaseTimedPullUp.kind, PhaseTimedPullUp.observes) == ("scripted", "full_state")

@@ -44,7 +44,7 @@ import scipy.optimize
 
 from ..kernels import flutter as _nb
 from ..params import PanelParams, coefficients
-from ..validation import positive
+from ..validation import InputError, positive
 from .equilibria import (
     DEDUP_TOL,
     RESIDUAL_TOL,
@@ -133,7 +133,7 @@ def _track_branch(model: _LamModel, a0: np.ndarray, lam0: float, lam_stop: float
                   max_steps: int = 2000, xtol: float = 1e-12) -> _TrackResult:
     """Follow the stable branch through ``(a0, lam0)`` towards larger ``lam`` until it loses
     stability (located by Brent's method), leaves ``[lam0 / 2, lam_stop]``, or stops converging."""
-    status, lam_loss, lam_best = _nb.track_branch(  # type: ignore[call-arg]  # a numba dispatcher
+    status, lam_loss, lam_best = _nb.track_branch(
         *model.arrays, _LAM_SCALE, _CORRECT_ITERS, np.ascontiguousarray(a0, dtype=float), float(lam0),
         float(lam_stop), h0, h_max, h_min, max_steps, xtol, 4 * np.finfo(float).eps)
     if status == _nb.TRACK_BRENT_FAILED:
@@ -293,7 +293,7 @@ def linear_eigenvalues(params: PanelParams, lam_values: np.ndarray, load_factor:
     load_factor = _check_load_factor(load_factor)
     lams = np.asarray(lam_values, dtype=float)
     if lams.ndim != 1 or lams.size == 0 or not np.all(np.isfinite(lams)) or np.any(lams < 0):
-        raise ValueError(f"lam_values must be a non-empty 1-D array of finite values >= 0, got {lam_values!r}")
+        raise InputError(f"lam_values must be a non-empty 1-D array of finite values >= 0, got {lam_values!r}")
     model = _LamModel.build(params, load_factor)
     order = np.argsort(lams)
     out = np.empty((lams.size, 2 * params.n_modes), dtype=complex)

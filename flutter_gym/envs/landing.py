@@ -23,7 +23,7 @@ from gymnasium.vector.utils import batch_space
 from .. import kernels
 from ..maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, encode_maneuvers
 from ..params import coefficients
-from ..validation import positive
+from ..validation import InputError, positive
 from .config import EnvConfig
 from .context import CONTEXT_FEATURES, params_of
 from .core import BatchCore, attractor_samples
@@ -36,7 +36,7 @@ from .randomized import (
     RandomizedTask,
     parse_randomized,
 )
-from .registration import LANDING_ENV_ID, requested_time_limit
+from .registration import LANDING_ENV_ID
 from .vector_env import PanelFlutterPullUpVectorEnv
 
 __all__ = [
@@ -106,7 +106,7 @@ def parse_landing(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandin
     task = LandingTask(w_limit_cycle=positive(f"{owner}: w_limit_cycle", kw.pop("w_limit_cycle", W_LIMIT_CYCLE),
                                               allow_zero=True))
     if "window" in kw and "maneuver_window" in kw and kw["window"] != kw["maneuver_window"]:
-        raise ValueError(f"{owner}: window={kw['window']!r} and maneuver_window={kw['maneuver_window']!r} (the same "
+        raise InputError(f"{owner}: window={kw['window']!r} and maneuver_window={kw['maneuver_window']!r} (the same "
                          "thing, PanelFlutterPullUp-v0's name) disagree; give one")
     window = kw.pop("maneuver_window", WINDOW)
     window = kw.pop("window", window)
@@ -119,10 +119,10 @@ def parse_landing(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandin
     try:
         randomized, cfg = parse_randomized(kw, owner)
     except ValueError as exc:  # name the landing keyword, not the base env's field
-        raise ValueError(str(exc).replace("maneuver_window", "window")) from None
+        raise InputError(str(exc).replace("maneuver_window", "window")) from None
     ratio = JUDGE_RECORD_DT / cfg.dt
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ValueError(f"{owner}: dt={cfg.dt!r} must divide {JUDGE_RECORD_DT} (the spacing of the landing "
+        raise InputError(f"{owner}: dt={cfg.dt!r} must divide {JUDGE_RECORD_DT} (the spacing of the landing "
                          "judge's records)")
     return randomized, task, cfg
 
@@ -239,8 +239,10 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
 
     ## Episode End
     Terminated at the structural limit or on divergence (not landed); truncated after
-    ``window + coast_window`` (500 steps by default). The last step's info holds
+    ``window + coast_window`` (500 steps by default) or the env's own ``max_episode_steps``
+    (at most that; the landing is judged there too). The last step's info holds
     ``"landed"`` and ``"landing_amplitude"``; every step's ``"panel_state"`` and ``"context"``.
+    ``gym.make(..., max_episode_steps=k)``'s ``TimeLimit`` ends an episode unjudged.
 
     ## Arguments
     Those of ``PanelFlutterPullUp-v0`` but ``start`` and ``preset`` (``required_turn``,
@@ -264,10 +266,12 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     * v0: initial version.
     """
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
         randomized, task, cfg = parse_landing(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
-        PanelFlutterPullUpEnv.__init__(self, render_mode=render_mode, **base_kwargs)
+        PanelFlutterPullUpEnv.__init__(self, render_mode=render_mode, max_episode_steps=max_episode_steps,
+                                       **base_kwargs)
         self.task = randomized
         self.landing = task
         self._lanes = LandingLanes(randomized, self.cfg, self._core)
@@ -277,9 +281,6 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
         self._context = self._lanes.context(0)
         self._judge = LandingJudge(self.cfg)
         self._lane0 = np.zeros(1, dtype=np.int64)
-        # a TimeLimit of gym.make(..., max_episode_steps=k) ends the episode after step k: judge there
-        self._limit = requested_time_limit(PanelFlutterPullUpEnv) or self.cfg.episode_steps
-        self._early = self._limit < self.cfg.episode_steps
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = super().reset(seed=seed, options=options)
@@ -289,7 +290,7 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = PanelFlutterPullUpEnv.step(self, action)
         terms = info["reward_terms"]
-        if not (terminated or truncated or (self._early and self._book_row[0] >= self._limit)):
+        if not (terminated or truncated):
             terms["limit_cycle"] = 0.0
             return obs, reward, terminated, truncated, info
         amp = math.inf if terminated else float(self._judge.amplitude(self._core, self._lane0)[0])

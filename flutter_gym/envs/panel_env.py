@@ -12,9 +12,9 @@ import numpy as np
 from gymnasium import spaces
 
 from ..params import coefficients
+from ..validation import InputError
 from .config import EnvConfig, apply_preset
 from .core import RECORD_SPACING, BatchCore, episode_limit, observation_bounds, start_state
-from .registration import requested_time_limit
 from .rendering import FrameRenderer, frame_title
 from .rewards import TERM_NAMES
 from .snapshot import EnvSnapshot, restore_rng, rng_state
@@ -43,12 +43,12 @@ def check_action(action: Any) -> float:
     try:
         arr = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"PanelFlutterPullUpEnv: action must be a float array of shape (1,), got {action!r}") from None
+        raise InputError(f"PanelFlutterPullUpEnv: action must be a float array of shape (1,), got {action!r}") from None
     if arr.shape != (1,):
-        raise ValueError(f"PanelFlutterPullUpEnv: action must have shape (1,), got shape {arr.shape}: {action!r}")
+        raise InputError(f"PanelFlutterPullUpEnv: action must have shape (1,), got shape {arr.shape}: {action!r}")
     a = float(arr[0])
     if not math.isfinite(a):
-        raise ValueError(f"PanelFlutterPullUpEnv: action must be finite, got {action!r}")
+        raise InputError(f"PanelFlutterPullUpEnv: action must be finite, got {action!r}")
     return -1.0 if a < -1.0 else (min(a, 1.0))
 
 
@@ -119,9 +119,11 @@ class PanelFlutterPullUpEnv(gym.Env):
     Terminated when ``|w/h|`` at the sensor exceeds ``structural_limit`` (2.5) or the state
     diverges (then the reward is finite, the last finite state is returned, and
     ``info["reason"]`` is ``"structural_limit"`` or ``"diverged"``); truncated by the env
-    itself after ``maneuver_window + coast_window`` (300 steps; ``"time_limit"``).
-    ``gym.make(..., max_episode_steps=k)`` ends an episode after ``k`` steps; a ``k`` beyond
-    the episode raises ``ValueError``.
+    itself after ``maneuver_window + coast_window`` (300 steps; ``"time_limit"``), or after
+    ``max_episode_steps`` steps (the env's own argument: at most the episode length,
+    ``ValueError`` beyond). ``gym.make(..., max_episode_steps=k)`` adds gymnasium's
+    ``TimeLimit``, which ends episodes after ``k`` steps; a ``k`` beyond the episode changes
+    nothing (gymnasium does not tell the env that limit).
 
     ## Arguments
     Each validated (``ValueError`` naming the value): ``params`` (a ``PanelParams``, or a
@@ -133,7 +135,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     ``structural_limit`` (2.5), ``observation`` (``"full"`` | ``"sensors"``),
     ``sensor_points``, ``history`` (tau of deflection history drawn by ``render``),
     ``render_mode`` (None | ``"rgb_array"`` | ``"human"``), ``preset`` (a name of
-    :data:`flutter_gym.envs.PRESETS`).
+    :data:`flutter_gym.envs.PRESETS`), ``max_episode_steps`` (None: the episode length).
 
     ## Vectorized environment
     ``gym.make_vec("PanelFlutterPullUp-v0", num_envs=K)``: the native vector env (NEXT_STEP
@@ -153,16 +155,18 @@ class PanelFlutterPullUpEnv(gym.Env):
     #: The flight condition flown, copied into every step's ``info["context"]`` when set.
     _context: dict[str, float] | None = None
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
         self.cfg = cfg = parse_config(kwargs)
         self.render_mode = render_mode
         self.params = cfg.params
-        self._core = core = BatchCore(cfg, 1, per_lane=self._per_lane)
+        limit = episode_limit(cfg, max_episode_steps, type(self).__name__)
+        self._core = core = BatchCore(cfg, 1, limit, per_lane=self._per_lane)
         self.observation_space = spaces.Box(*_bounds(core), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self._span = cfg.n_max - cfg.n_min
@@ -174,9 +178,6 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._hist = np.zeros((max(1, int(round(cfg.history / RECORD_SPACING))), 2))
         self._hist_len = 0
         self._human: tuple[Any, Any] | None = None  # (figure, image) of render_mode="human"
-        limit = requested_time_limit(PanelFlutterPullUpEnv)
-        if limit is not None:
-            episode_limit(cfg, limit, type(self).__name__)
 
     def _bind_views(self) -> None:
         """Views of lane 0 of the batch core and its step function (rebuilt on unpickling)."""
@@ -203,7 +204,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     def set_state(self, state: EnvSnapshot) -> None:
         """Restore a snapshot taken by :meth:`get_state`."""
         if not isinstance(state, EnvSnapshot):
-            raise ValueError(f"PanelFlutterPullUpEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
+            raise InputError(f"PanelFlutterPullUpEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
         self._core.set_lane_state(0, state.x, state.y, state.nload, state.book, state.obs)
         self._np_random = restore_rng(state.rng, self._np_random)
         self._started = bool(state.started)
@@ -242,19 +243,19 @@ class PanelFlutterPullUpEnv(gym.Env):
         if options:
             bad = sorted(set(options) - {"start", "x0"})
             if bad:
-                raise ValueError(f"PanelFlutterPullUpEnv.reset: unknown option(s) {bad}; allowed: ['start', 'x0']")
+                raise InputError(f"PanelFlutterPullUpEnv.reset: unknown option(s) {bad}; allowed: ['start', 'x0']")
             start = options.get("start")
             x0 = options.get("x0")
         if x0 is not None:
             given, x0 = x0, np.asarray(x0, dtype=np.float64)
             if x0.shape != (self._core.nx,) or not np.all(np.isfinite(x0)):
-                raise ValueError(
+                raise InputError(
                     f"PanelFlutterPullUpEnv.reset: options['x0'] must be a finite array of shape "
                     f"({self._core.nx},), got {given!r}"
                 )
         else:
             if start is not None and start not in ("large_lco", "small_lco", "random", "paper"):
-                raise ValueError(
+                raise InputError(
                     f"PanelFlutterPullUpEnv.reset: options['start'] must be one of large_lco, small_lco, "
                     f"random, paper; got {start!r}"
                 )

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..validation import InputError
 from .statistics import DEFAULT_REPS, aggregate, row_statistics
 
 __all__ = ["BLOCK", "best_scripted", "claims", "load_benchmark", "markdown_table", "render_block", "save_profile",
@@ -39,11 +40,11 @@ def load_benchmark(path: str | Path) -> dict[str, Any]:
     """A ``benchmark.json``; ValueError when it lacks the documented keys."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"benchmark: {str(path)!r} does not exist")
+        raise InputError(f"benchmark: {str(path)!r} does not exist")
     doc = json.loads(path.read_text())
     missing = [k for k in ("task", "env_id", "test_seeds", "rows") if k not in doc]
     if missing:
-        raise ValueError(f"benchmark: {str(path)!r} lacks {missing}")
+        raise InputError(f"benchmark: {str(path)!r} lacks {missing}")
     return doc
 
 

@@ -32,9 +32,10 @@ from scipy.stats import t as student_t
 from ..envs.core import BatchCore, start_state
 from ..envs.landing import LEVEL_TIME, SMALL_LCO_THRESHOLD
 from ..envs.panel_env import parse_config
-from ..kernels import layout as L
+from ..kernels.layout import BOOK_CHAOS, ST_NCMD, ST_PROGRESS, ST_REWARD, ST_TERMINATED
 from ..maneuvers import ScheduledPullUp
 from ..simulate import simulate
+from ..validation import InputError
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 
 __all__ = [
@@ -108,18 +109,18 @@ class EpisodeRecorder:
         """Record control step k, just flown by the core."""
         core, alive, man = self.core, self.alive, self.cfg.maneuver_steps
         st, nrec = core.stats, core.n_rec
-        self.ret += np.where(alive, st[:, L.ST_REWARD], 0.0)
+        self.ret += np.where(alive, st[:, ST_REWARD], 0.0)
         self.load[alive, k] = core.nload[alive]
-        self.cmd[alive, k] = st[alive, L.ST_NCMD]
+        self.cmd[alive, k] = st[alive, ST_NCMD]
         self.w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
-        self.chaos[alive, k] = core.book[alive, L.BOOK_CHAOS]
+        self.chaos[alive, k] = core.book[alive, BOOK_CHAOS]
         self.final_x[alive] = core.x[alive]
         self.final_n[alive] = core.nload[alive]
         if k == man - 1:
-            self.prog = np.where(alive, st[:, L.ST_PROGRESS], self.prog)
-        term = alive & (st[:, L.ST_TERMINATED] > 0.5)
+            self.prog = np.where(alive, st[:, ST_PROGRESS], self.prog)
+        term = alive & (st[:, ST_TERMINATED] > 0.5)
         if k < man - 1:
-            self.prog = np.where(term, st[:, L.ST_PROGRESS], self.prog)
+            self.prog = np.where(term, st[:, ST_PROGRESS], self.prog)
         self.terminated |= term
         self.alive &= ~term
 
@@ -168,7 +169,7 @@ def small_lco_amplitude(cfg: Any, x: np.ndarray, n_final: np.ndarray, level_time
     """max |w/h| over the last ``window`` tau of ``level_time`` tau flown from states ``x``
     (B, 2N): the load factor ramps from ``n_final`` back to 1 at the g-onset limit, then level."""
     if level_time <= window:
-        raise ValueError(f"evaluate: level_time must exceed {window} tau, got {level_time!r}")
+        raise InputError(f"evaluate: level_time must exceed {window} tau, got {level_time!r}")
     ok = np.all(np.isfinite(x), axis=1) & np.isfinite(n_final)
     out = np.full(x.shape[0], np.inf)
     if not np.any(ok):

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import trim_mean
 
-from ..validation import integer
+from ..validation import InputError, integer
 
 __all__ = ["DEFAULT_REPS", "Interval", "aggregate", "as_scores", "interval_estimates", "paired_difference",
            "row_statistics", "unpaired_difference", "verdict", "win_fraction"]
@@ -61,10 +61,10 @@ def as_scores(returns: Any, owner: str = "statistics") -> np.ndarray:
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or a.shape[0] < 1 or a.shape[1] < 2:
-        raise ValueError(f"{owner}: returns must be (episodes,) or (runs, episodes) with at least 2 episodes, "
+        raise InputError(f"{owner}: returns must be (episodes,) or (runs, episodes) with at least 2 episodes, "
                          f"got shape {np.shape(returns)}")
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{owner}: returns must be finite")
+        raise InputError(f"{owner}: returns must be finite")
     return a
 
 
@@ -95,7 +95,7 @@ def _bootstrap(func: Any, arrays: tuple[np.ndarray, ...], reps: int, seed: int) 
 
 def _intervals(point: np.ndarray, dist: np.ndarray, confidence: float) -> dict[str, Interval]:
     if not 0.0 < confidence < 1.0:
-        raise ValueError(f"statistics: confidence must lie in (0, 1), got {confidence!r}")
+        raise InputError(f"statistics: confidence must lie in (0, 1), got {confidence!r}")
     q = 100.0 * np.array([(1.0 - confidence) / 2.0, (1.0 + confidence) / 2.0])
     lo, hi = np.percentile(dist, q, axis=0)
     return {s: Interval(float(point[i]), float(lo[i]), float(hi[i])) for i, s in enumerate(STATISTICS)}
@@ -111,7 +111,7 @@ def interval_estimates(returns: Any, reps: int = DEFAULT_REPS, seed: int = 0,
 def _paired_arrays(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray]:
     x, y = as_scores(a), as_scores(b)
     if x.shape[1] != y.shape[1]:
-        raise ValueError(f"statistics: a paired comparison needs the same episodes, got {x.shape[1]} and "
+        raise InputError(f"statistics: a paired comparison needs the same episodes, got {x.shape[1]} and "
                          f"{y.shape[1]}")
     if x.shape[0] != y.shape[0]:  # a one-run row (scripted, reference) is the same in every run
         if y.shape[0] == 1:
@@ -119,7 +119,7 @@ def _paired_arrays(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray]:
         elif x.shape[0] == 1:
             x = np.repeat(x, y.shape[0], axis=0)
         else:
-            raise ValueError(f"statistics: rows of {x.shape[0]} and {y.shape[0]} runs cannot be paired; "
+            raise InputError(f"statistics: rows of {x.shape[0]} and {y.shape[0]} runs cannot be paired; "
                              "pair a row with a one-run row or with one of as many runs")
     return x, y
 
