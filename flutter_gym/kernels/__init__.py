@@ -30,6 +30,7 @@ from .env import make_env_kernels
 from .integrators import make_integrators
 from .layout import BLOCK, FLUSH_TINY, STATUS_DIVERGED, STATUS_OK, coef_size, pack
 from .maneuver import maneuver, maneuver_eps, pulse_stages, sincos_pulse, stage_maneuver
+from .planning import make_planning_kernels
 
 __all__ = ["BLOCK", "FLUSH_TINY", "STATUS_DIVERGED", "STATUS_OK", "CacheWarning", "coef_size", "kernels_for",
            "pack", "rk4_stability_limit"]
@@ -85,6 +86,7 @@ def _attach(module: ModuleType, folder: Path | None) -> ModuleType:
     parts = [make_integrators(module, jit)]
     parts.append(make_analysis(module, jit, parts[0]))
     parts.append(make_env_kernels(module, jit))
+    parts.append(make_planning_kernels(module, jit))
     for part in parts:
         for name, value in vars(part).items():
             setattr(module, name, value)
