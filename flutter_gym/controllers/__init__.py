@@ -1,0 +1,1 @@
+"""Controllers flown by the evaluation: scripted rules, MPC references and estimators."""

@@ -1,0 +1,159 @@
+"""The panel's modal state from its noisy sensors: a least-squares fit through the model.
+
+:class:`ModalWindowEstimator` keeps every episode's sensor observations and commands. To
+estimate the state at step k it fits the state at the start of a short window (the last
+``window`` control steps) so that the model -- the nominal flight condition, flown with the
+commands actually given through the compiled rollout of :mod:`flutter_gym.kernels.planning`
+-- reproduces the window's ``window + 1`` observations in the least-squares sense, with a
+weak prior on the previous estimate carried forward (Gauss-Newton, Jacobian by forward
+differences, all episodes and perturbations in one rollout). The estimate is the fitted
+trajectory's end. Mode 4 has a node at every sensor point (z/a = 0.25, 0.5, 0.75); only the
+dynamics over the window make it observable.
+
+The first guess of an episode is the nearest state, in observation space, on the nominal
+large limit cycle (the task starts on the large cycle).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numba
+import numpy as np
+
+from .. import kernels
+from ..envs.core import POS_SCALE, RATE_SCALE, attractor_samples, observation_map
+from ..kernels.planning import rollout_buffers
+from ..params import coefficients
+from ..validation import integer, positive
+
+__all__ = ["ModalWindowEstimator"]
+
+
+class ModalWindowEstimator:
+    """Moving-window least-squares estimate of the modal state (module docstring).
+
+    Args:
+        cfg: the env's configuration (``observation="sensors"``); its ``params`` are the model.
+        window: control steps of the fitted window.
+        iterations: Gauss-Newton iterations per estimate (``first_iterations`` for the first).
+        noise: the sensors' noise standard deviation (observation units), the residuals' scale.
+        prior: standard deviation of the prior on the window's first state, in the units of
+            the full observation (``a_r r^2 / 0.5``, ``a_r' r^2 / 10``).
+        lam_factor: the model's ``lam`` is ``cfg.params.lam`` times this.
+    """
+
+    def __init__(self, cfg: Any, window: int = 10, iterations: int = 2, first_iterations: int = 6,
+                 noise: float = 0.01, prior: float = 0.3, lam_factor: float = 1.0) -> None:
+        if cfg.observation != "sensors":
+            raise ValueError(f"ModalWindowEstimator: needs observation='sensors', got {cfg.observation!r}")
+        self.cfg = cfg
+        self.window = integer("ModalWindowEstimator: window", window, minimum=1)
+        self.iterations = integer("ModalWindowEstimator: iterations", iterations, minimum=1)
+        self.first_iterations = integer("ModalWindowEstimator: first_iterations", first_iterations, minimum=1)
+        self.noise = positive("ModalWindowEstimator: noise", noise)
+        self.prior = positive("ModalWindowEstimator: prior", prior)
+        params = dataclasses.replace(cfg.params, lam=cfg.params.lam * positive("ModalWindowEstimator: lam_factor",
+                                                                                lam_factor))
+        self.coef = kernels.pack(coefficients(params))
+        self.mod = kernels.kernels_for(cfg.params.n_modes)
+        self.M = np.ascontiguousarray(observation_map(cfg))
+        self.k_state = self.M.shape[0]
+        n = cfg.params.n_modes
+        self.nx = 2 * n
+        r2 = np.arange(1, n + 1, dtype=float) ** 2
+        self.scale = np.concatenate((POS_SCALE / r2, RATE_SCALE / r2))  # full-observation unit per component
+        cycle = attractor_samples(cfg.params, cfg.dt, "large_lco")
+        self.cycle = cycle
+        self.cycle_obs = cycle @ self.M.T
+        self.dt = cfg.dt
+        self.sub = cfg.substeps
+        self.b = 0
+
+    def reset(self, b: int) -> None:
+        """Start b episodes."""
+        steps = self.cfg.episode_steps + 1
+        self.b = b
+        self.y = np.zeros((b, steps, self.k_state))
+        self.n = np.ones((b, steps))
+        self.c = np.ones((b, steps))
+        self.xhat = np.full((b, steps, self.nx), np.nan)
+        self.k = -1
+        self.fitted = -1  # last step a fit covered
+
+    def ready(self, k: int) -> bool:
+        """Whether a whole window has been observed by step k."""
+        return k >= self.window
+
+    def observe(self, obs: np.ndarray, k: int) -> None:
+        """Record the observations (B, d) of step k (before the command of step k)."""
+        cfg = self.cfg
+        ks = self.k_state
+        o = np.asarray(obs, dtype=float)
+        self.y[:, k] = o[:, :ks]
+        self.n[:, k] = cfg.n_min + (o[:, ks] + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
+        self.k = k
+        if k == 0:
+            d = ((self.y[:, 0, None, :] - self.cycle_obs[None]) ** 2).sum(-1)
+            self.xhat[:, 0] = self.cycle[d.argmin(1)]
+            self.fitted = 0
+
+    def command(self, cmd: np.ndarray) -> None:
+        """Record the load factors commanded at the current step."""
+        self.c[:, self.k] = cmd
+
+    def _roll(self, x0: np.ndarray, k0: int, steps: int, lanes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Observations (L, steps + 1, K) and states (L, steps + 1, NX) flown from x0 (L, NX)
+        at step k0 with lane ``lanes``' recorded commands."""
+        m = x0.shape[0]
+        maug = np.ascontiguousarray(np.vstack((self.M, np.eye(self.nx))))
+        x = np.ascontiguousarray(x0, dtype=float).copy()
+        n = self.n[lanes, k0].copy()
+        cmds = np.ascontiguousarray(self.c[lanes, k0:k0 + steps])
+        wmax, nend, imp, out = rollout_buffers(m, steps, maug.shape[0])
+        fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
+        fn(np.ascontiguousarray(np.broadcast_to(self.coef, (m, self.coef.size))), self.dt, self.sub,
+           self.cfg.rate_per_tau, self.cfg.params.ag_over_v0sq, x, n, cmds, wmax, nend, imp, out, maug)
+        k = self.k_state
+        obs = np.concatenate(((x0 @ self.M.T)[:, None], out[:, :, :k]), axis=1)
+        states = np.concatenate((x0[:, None], out[:, :, k:]), axis=1)
+        return obs, states
+
+    def estimate(self) -> np.ndarray:
+        """The state (B, NX) at the last observed step."""
+        k = self.k
+        if k <= 0:
+            return self.xhat[:, 0].copy()
+        b, nx = self.b, self.nx
+        w = min(self.window, k)
+        k0 = k - w
+        lanes = np.arange(b)
+        if self.fitted < k0:  # carry the last fit forward to the window's start
+            _, st = self._roll(self.xhat[:, self.fitted], self.fitted, k0 - self.fitted, lanes)
+            self.xhat[:, self.fitted:k0 + 1] = st
+        prior = self.xhat[:, k0].copy()
+        x0 = prior.copy()
+        yk = self.y[:, k0:k + 1].reshape(b, -1)
+        eps = 1e-6 * self.scale
+        wp = 1.0 / (self.prior * self.scale) ** 2
+        iters = self.first_iterations if self.fitted == 0 else self.iterations
+        rep = np.repeat(lanes, nx + 1)
+        for _ in range(iters):
+            trial = np.repeat(x0, nx + 1, axis=0).reshape(b, nx + 1, nx)
+            trial[:, 1:] += np.diag(eps)[None]
+            obs, _ = self._roll(trial.reshape(-1, nx), k0, w, rep)
+            obs = obs.reshape(b, nx + 1, -1)
+            base = obs[:, 0]
+            jac = (obs[:, 1:] - base[:, None]) / eps[None, :, None]  # (B, NX, Y)
+            res = (yk - base) / self.noise
+            jw = jac / self.noise
+            lhs = np.einsum("biy,bjy->bij", jw, jw) + np.diag(wp)[None]
+            rhs = np.einsum("biy,by->bi", jw, res) - wp * (x0 - prior)
+            dx = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+            ok = np.all(np.isfinite(dx), axis=1)
+            x0 = np.where(ok[:, None], x0 + dx, x0)
+        _, st = self._roll(x0, k0, w, lanes)
+        self.xhat[:, k0:k + 1] = st
+        self.fitted = k
+        return self.xhat[:, k].copy()

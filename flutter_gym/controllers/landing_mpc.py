@@ -1,0 +1,331 @@
+"""Sampled-shooting MPC that walks the panel from the large limit cycle onto the small one.
+
+Every ``replan`` tau inside the maneuver window the controller samples ``plans``
+rate-limited load-factor plans per episode and flies each one, from the current state, on
+every member of an ensemble of planning models (``lam`` times each factor of
+``ensemble``), all episodes x plans x members in one call of the compiled
+:func:`~flutter_gym.kernels.planning` rollout. It keeps the plan with the best mean score
+and flies its commands until the next replan.
+
+A plan is four segments from now: level flight (n = 1) for ``t1``, command ``c2`` for
+``t2``, command ``c3`` for ``t3``, then level flight to the end; the load factor follows at
+the g-onset limit. Fresh plans take ``t2`` from the impulse the turn still needs; the others
+perturb the previous best plan, shifted by the time flown since.
+
+Score (per member, then averaged): a plan that flies the last ``settle`` tau of its horizon
+level with the envelope ``max |w/h|`` below ``neighbourhood`` (the small cycle's
+neighbourhood) gains ``1 + lead_weight * lead``, ``lead`` the time it has been inside
+before the horizon ends -- the horizon ends at the window's end or after ``horizon`` tau,
+so the landing is sought *before* the window closes; an envelope above the neighbourhood
+costs ``10 * excess``; a turn short at the window's end (the whole plan's impulse, exact)
+costs ``turn_weight * deficit``. Once the turn is met and level flight from the current
+state is predicted to stay inside the neighbourhood over the whole horizon on every
+member, the controller has *landed*: it commands level flight from then on.
+
+The state the plans start from: the env's true panel state (``observes="full_state"``), or
+an estimate from the noisy sensors (:class:`~flutter_gym.controllers.estimation.
+ModalWindowEstimator`, ``observes="sensors"``). The planning models: the nominal flight
+condition (the env's ``cfg.params``), or each episode's true one (``model="context"``: the
+oracle, ``observes="full_state+context"``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+
+from .. import kernels
+from ..kernels import layout as L
+from ..kernels.planning import rollout_buffers
+from ..params import PanelParams, coefficients
+from ..validation import integer, positive
+from .estimation import ModalWindowEstimator
+
+__all__ = ["LandingMPC", "MPCSettings", "oracle_mpc", "robust_mpc", "sensor_mpc"]
+
+MODELS = ("nominal", "context")
+STATES = ("true", "sensors")
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """Tuning of :class:`LandingMPC` (times in tau)."""
+
+    plans: int = 128
+    ensemble: tuple[float, ...] = (1.0, 0.9925, 1.0075)
+    replan: float = 1.0
+    horizon: float = 20.0
+    settle: float = 1.0
+    tail: float = 3.0
+    neighbourhood: float = 0.42
+    lead_weight: float = 0.05
+    turn_weight: float = 50.0
+    turn_margin: float = 0.03
+    plan_dt: float = 2e-3
+    perturbed: float = 0.5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        integer("MPCSettings: plans", self.plans, minimum=4)
+        if not self.ensemble or any(not 0.5 < float(f) < 1.5 for f in self.ensemble):
+            raise ValueError(f"MPCSettings: ensemble must be a non-empty tuple of lam factors in (0.5, 1.5), "
+                             f"got {self.ensemble!r}")
+        for name in ("replan", "horizon", "settle", "neighbourhood", "plan_dt"):
+            positive(f"MPCSettings: {name}", getattr(self, name))
+        positive("MPCSettings: tail", self.tail, allow_zero=True)
+        for name in ("lead_weight", "turn_weight", "turn_margin"):
+            positive(f"MPCSettings: {name}", getattr(self, name), allow_zero=True)
+        if not 0.0 <= self.perturbed < 1.0:
+            raise ValueError(f"MPCSettings: perturbed must be in [0, 1), got {self.perturbed!r}")
+        integer("MPCSettings: seed", self.seed, minimum=0)
+
+
+def _ramp_impulse(n: np.ndarray, cmds: np.ndarray, rate: float, T: float) -> np.ndarray:
+    """Turn impulse of command sequences ``cmds`` (M, S) from load factors ``n`` (M,)."""
+    n = n.copy()
+    total = np.zeros_like(n)
+    for j in range(cmds.shape[1]):
+        c = cmds[:, j]
+        dn = c - n
+        tr = np.abs(dn) / rate
+        s = np.sign(dn) * rate
+        full = tr >= T
+        imp_full = (n - 1.0) * T + 0.5 * s * T * T
+        imp_part = (n - 1.0) * tr + 0.5 * s * tr * tr + (c - 1.0) * (T - tr)
+        total += np.where(full, imp_full, imp_part)
+        n = np.where(full, n + s * T, c)
+    return total
+
+
+class LandingMPC:
+    """The landing MPC (module docstring) for a batch of episodes."""
+
+    kind = "reference"
+
+    def __init__(self, cfg: Any, settings: MPCSettings | None = None, model: str = "nominal", state: str = "true",
+                 estimator: ModalWindowEstimator | None = None, name: str | None = None) -> None:
+        if model not in MODELS:
+            raise ValueError(f"LandingMPC: model must be one of {MODELS}, got {model!r}")
+        if state not in STATES:
+            raise ValueError(f"LandingMPC: state must be one of {STATES}, got {state!r}")
+        if state == "sensors" and model == "context":
+            raise ValueError("LandingMPC: state='sensors' plans on the nominal model (model='nominal')")
+        self.cfg = cfg
+        self.s = settings or MPCSettings()
+        ratio = cfg.control_interval / self.s.plan_dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(f"LandingMPC: plan_dt={self.s.plan_dt!r} must divide control_interval="
+                             f"{cfg.control_interval!r}")
+        self.plan_sub = int(round(ratio))
+        self.model, self.state = model, state
+        self.observes = {"context": "full_state+context", "nominal": "full_state"}[model] if state == "true" \
+            else "sensors"
+        self.deployable = state == "sensors"
+        if state == "sensors" and estimator is None:
+            estimator = ModalWindowEstimator(cfg)
+        self.estimator = estimator
+        ci = cfg.control_interval
+        self.replan_steps = max(1, int(round(self.s.replan / ci)))
+        self.horizon_steps = max(1, int(round(self.s.horizon / ci)))
+        self.settle_steps = max(1, int(round(self.s.settle / ci)))
+        self.tail_steps = int(round(self.s.tail / ci))
+        self.factors = np.asarray(self.s.ensemble, dtype=float) if model == "nominal" else np.ones(1)
+        what = {"nominal": f"nominal model x{len(self.factors)}", "context": "true lam (oracle)"}[model]
+        self.name = name or f"landing_mpc({what}, {'sensors' if state == 'sensors' else 'true state'})"
+        self.mod = kernels.kernels_for(cfg.params.n_modes)
+        self.venv: Any = None
+
+    # ---- episode start --------------------------------------------------------------------
+    def _member_params(self, venv: Any) -> list[list[PanelParams]]:
+        b = venv.num_envs
+        if self.model == "context":
+            return [[venv.lanes.params(i)] for i in range(b)]
+        base = self.cfg.params
+        row = [dataclasses.replace(base, lam=base.lam * float(f)) for f in self.factors]
+        return [row] * b
+
+    def reset(self, venv: Any) -> None:
+        """Start a batch of episodes in ``venv`` (a native vector env of the task)."""
+        self.venv = venv
+        b = venv.num_envs
+        self.b = b
+        self.rng = np.random.default_rng(self.s.seed)
+        packed: dict[PanelParams, np.ndarray] = {}
+        rows = []
+        for members in self._member_params(venv):
+            rows.append([packed.setdefault(p, kernels.pack(coefficients(p))) for p in members])
+        self.coefs = np.asarray(rows)  # (B, E, C)
+        self.landed = np.zeros(b, dtype=bool)
+        self.landed_at = np.full(b, -1)
+        self.best = np.zeros((b, 5))  # t1, c2, t2, c3, t3 of the plan being flown
+        self.have_best = np.zeros(b, dtype=bool)
+        self.best_k = np.zeros(b, dtype=np.int64)
+        self.cmd = np.ones(b)
+        self.replans = 0
+        self.log: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []  # (k, lanes, best score, members landed)
+        if self.estimator is not None:
+            self.estimator.reset(b)
+
+    # ---- control --------------------------------------------------------------------------
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        """Actions (B,) in [-1, 1] for step k."""
+        cfg = self.cfg
+        if self.estimator is not None:
+            self.estimator.observe(obs, k)
+        if k < cfg.maneuver_steps:
+            ready = self.estimator is None or self.estimator.ready(k)
+            if ready and k % self.replan_steps == 0 and not self.landed.all():
+                self._replan(obs, k)
+            self.cmd = np.where(self.landed, 1.0, self._commands_at(k))
+        else:
+            self.cmd = np.ones(self.b)
+        if self.estimator is not None:
+            self.estimator.command(self.cmd)
+        return 2.0 * (self.cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+
+    def _commands_at(self, k: int) -> np.ndarray:
+        j = (k - self.best_k)[:, None].astype(float)
+        return self._segments(self.best, j, self.cfg.control_interval)[:, 0]
+
+    @staticmethod
+    def _segments(p: np.ndarray, j: np.ndarray, ci: float) -> np.ndarray:
+        """Commands at steps j (M, S) of plans p (M, 5)."""
+        s1 = np.rint(p[:, 0] / ci)[:, None]
+        s2 = s1 + np.rint(p[:, 2] / ci)[:, None]
+        s3 = s2 + np.rint(p[:, 4] / ci)[:, None]
+        return np.where(j < s1, 1.0, np.where(j < s2, p[:, 1:2], np.where(j < s3, p[:, 3:4], 1.0)))
+
+    def _current(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """State (B, NX), load factor and turn impulse the plans start from."""
+        cfg = self.cfg
+        if self.state == "true":
+            core = self.venv.core
+            return core.x.copy(), core.nload.copy(), core.book[:, L.BOOK_IMPULSE].copy()
+        assert self.estimator is not None
+        ks = self.estimator.k_state
+        n = cfg.n_min + (obs[:, ks].astype(float) + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
+        j = obs[:, ks + 1].astype(float) * cfg.required_turn
+        return self.estimator.estimate(), n, j
+
+    def _sample(self, active: np.ndarray, k: int, n: np.ndarray, j_now: np.ndarray) -> np.ndarray:
+        """Plans (A, P, 5) for the active lanes."""
+        cfg, s, rng = self.cfg, self.s, self.rng
+        a, p = active.size, s.plans
+        rate = cfg.rate_per_tau
+        t_left = (cfg.maneuver_steps - k) * cfg.control_interval
+        plans = np.empty((a, p, 5))
+        t1 = rng.uniform(0.0, min(3.0, 0.25 * t_left), (a, p)) * (rng.random((a, p)) < 0.7)
+        c2 = rng.uniform(1.5, 4.0, (a, p))
+        c3 = rng.uniform(1.0, 1.45, (a, p))
+        t3 = rng.uniform(0.0, 4.0, (a, p))
+        need = np.maximum(cfg.required_turn * (1.0 + rng.uniform(0.0, 2.0 * s.turn_margin, (a, p)))
+                          - j_now[active, None], 0.0)
+        nc = n[active, None]
+        up = 0.5 * ((nc - 1.0) + (c2 - 1.0)) * np.abs(c2 - nc) / rate
+        down = 0.5 * ((c2 - 1.0) + (c3 - 1.0)) * np.abs(c2 - c3) / rate
+        tail = (c3 - 1.0) * t3 + 0.5 * (c3 - 1.0) ** 2 / rate
+        t2 = np.abs(c2 - nc) / rate + np.maximum(need - up - down - tail, 0.0) / (c2 - 1.0)
+        t2 = np.where(need > 0.0, t2, rng.uniform(0.0, 1.0, (a, p)) * (rng.random((a, p)) < 0.3))
+        plans[..., 0], plans[..., 1], plans[..., 2], plans[..., 3], plans[..., 4] = t1, c2, t2, c3, t3
+        plans[:, 0] = (0.0, 1.0, 0.0, 1.0, 0.0)  # level flight from now
+        had = self.have_best[active]
+        if np.any(had):
+            prev = self._shifted(active, k)
+            m = max(1, int(round(s.perturbed * p)))
+            noise = rng.standard_normal((a, m, 5)) * np.array((0.3, 0.25, 0.3, 0.05, 0.4))
+            pert = prev[:, None, :] + noise
+            pert[:, 0] = prev
+            pert[..., 0] = np.maximum(pert[..., 0], 0.0)
+            pert[..., 2] = np.maximum(pert[..., 2], 0.0)
+            pert[..., 4] = np.maximum(pert[..., 4], 0.0)
+            pert[..., 1] = np.clip(pert[..., 1], cfg.n_min, cfg.n_max)
+            pert[..., 3] = np.clip(pert[..., 3], cfg.n_min, cfg.n_max)
+            plans[had, 1:1 + m] = pert[had]
+        return plans
+
+    def _shifted(self, active: np.ndarray, k: int) -> np.ndarray:
+        """The lanes' current plans re-expressed from step k (time flown taken off the segments)."""
+        p = self.best[active].copy()
+        el = (k - self.best_k[active]) * self.cfg.control_interval
+        for i in (0, 2, 4):
+            used = np.minimum(p[:, i], el)
+            p[:, i] -= used
+            el = el - used
+        return p
+
+    def _replan(self, obs: np.ndarray, k: int) -> None:
+        cfg, s = self.cfg, self.s
+        ci = cfg.control_interval
+        active = np.flatnonzero(~self.landed)
+        x, n, j_now = self._current(obs)
+        steps_left = cfg.maneuver_steps - k
+        # the horizon: to the window's end (or ``horizon`` tau), then ``tail`` tau more; after
+        # the window the env flies level whatever is commanded
+        h = min(steps_left, self.horizon_steps) + self.tail_steps
+        plans = self._sample(active, k, n, j_now)  # (A, P, 5)
+        a, p = plans.shape[:2]
+        e = self.coefs.shape[1]
+        flat = plans.reshape(a * p, 5)
+        steps = np.arange(steps_left, dtype=float)[None, :]
+        cmds_all = self._segments(flat, steps, ci)  # (A*P, S)
+        n_ap = np.repeat(n[active], p)
+        j_end = np.repeat(j_now[active], p) + _ramp_impulse(n_ap, cmds_all, cfg.rate_per_tau, ci)
+        deficit = np.maximum(1.0 - j_end / cfg.required_turn, 0.0)
+        # one rollout: lanes (active episode, plan, member)
+        coefs = np.ascontiguousarray(np.broadcast_to(self.coefs[active][:, None], (a, p, e, self.coefs.shape[2]))
+                                     .reshape(a * p * e, -1))
+        xr = np.repeat(x[active], p * e, axis=0)
+        nr = np.repeat(n[active], p * e)
+        cmds_h = np.ones((a * p, h))
+        cut = min(h, steps_left)
+        cmds_h[:, :cut] = cmds_all[:, :cut]
+        cm = np.ascontiguousarray(np.repeat(cmds_h, e, axis=0))
+        wmax, nend, imp, ob = rollout_buffers(a * p * e, h, 0)
+        fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
+        fn(coefs, s.plan_dt, self.plan_sub, cfg.rate_per_tau, cfg.params.ag_over_v0sq, xr, nr, cm, wmax, nend, imp,
+           ob, np.zeros((0, xr.shape[1])))
+        self.replans += 1
+        wmax = wmax.reshape(a, p, e, h)
+        nend = nend.reshape(a, p, e, h)
+        inside = wmax < s.neighbourhood
+        # trailing steps inside the neighbourhood, per (lane, plan, member)
+        trail = np.argmax(~inside[..., ::-1], axis=-1)
+        trail = np.where(inside.all(axis=-1), h, trail)
+        settle = min(self.settle_steps + self.tail_steps, h)
+        level = np.all(nend[..., h - settle:] <= 1.0 + 1e-12, axis=-1)
+        landed = level & (trail >= settle)
+        excess = np.maximum(wmax[..., h - settle:].max(axis=-1) - s.neighbourhood, 0.0)
+        score_m = landed * (1.0 + s.lead_weight * trail * ci) - 10.0 * excess - 0.5 * (~level)
+        score = score_m.mean(axis=-1) - s.turn_weight * deficit.reshape(a, p)
+        best = np.argmax(score, axis=1)
+        self.log.append((k, active, score[np.arange(a), best], landed[np.arange(a), best].mean(axis=-1)))
+        self.best[active] = plans[np.arange(a), best]
+        self.have_best[active] = True
+        self.best_k[active] = k
+        # landed: turn met and level flight predicted inside over the whole horizon on every member
+        met = j_now[active] >= cfg.required_turn
+        stay = np.all(trail[:, 0, :] >= h, axis=-1) & (h >= settle)
+        now = met & stay
+        self.landed[active[now]] = True
+        self.landed_at[active[now]] = k
+
+
+def robust_mpc(cfg: Any, settings: MPCSettings | None = None) -> LandingMPC:
+    """Nominal model with an ensemble over lam, true panel state: a reference."""
+    return LandingMPC(cfg, settings, model="nominal", state="true", name="robust_mpc")
+
+
+def oracle_mpc(cfg: Any, settings: MPCSettings | None = None) -> LandingMPC:
+    """Each episode's true lam and the true state: a reference (an upper bound)."""
+    s = dataclasses.replace(settings or MPCSettings(), ensemble=(1.0,))
+    return LandingMPC(cfg, s, model="context", state="true", name="oracle_mpc")
+
+
+def sensor_mpc(cfg: Any, settings: MPCSettings | None = None,
+               estimator: ModalWindowEstimator | None = None) -> LandingMPC:
+    """Nominal model with the ensemble, the state estimated from the noisy sensors: deployable."""
+    return LandingMPC(cfg, settings, model="nominal", state="sensors", estimator=estimator, name="sensor_mpc")
