@@ -42,10 +42,12 @@ class ModalWindowEstimator:
         prior: standard deviation of the prior on the window's first state, in the units of
             the full observation (``a_r r^2 / 0.5``, ``a_r' r^2 / 10``).
         lam_factor: the model's ``lam`` is ``cfg.params.lam`` times this.
+        restart: a fit whose cost per observation exceeds this restarts from nearby states
+            of the cycles and from perturbed priors (the best fit is kept).
     """
 
-    def __init__(self, cfg: Any, window: int = 10, iterations: int = 2, first_iterations: int = 6,
-                 noise: float = 0.01, prior: float = 0.3, lam_factor: float = 1.0) -> None:
+    def __init__(self, cfg: Any, window: int = 10, iterations: int = 3, first_iterations: int = 8,
+                 noise: float = 0.01, prior: float = 0.3, lam_factor: float = 1.0, restart: float = 3.0) -> None:
         if cfg.observation != "sensors":
             raise ValueError(f"ModalWindowEstimator: needs observation='sensors', got {cfg.observation!r}")
         self.cfg = cfg
@@ -54,6 +56,7 @@ class ModalWindowEstimator:
         self.first_iterations = integer("ModalWindowEstimator: first_iterations", first_iterations, minimum=1)
         self.noise = positive("ModalWindowEstimator: noise", noise)
         self.prior = positive("ModalWindowEstimator: prior", prior)
+        self.restart = positive("ModalWindowEstimator: restart", restart)
         params = dataclasses.replace(cfg.params, lam=cfg.params.lam * positive("ModalWindowEstimator: lam_factor",
                                                                                 lam_factor))
         self.coef = kernels.pack(coefficients(params))
@@ -67,6 +70,8 @@ class ModalWindowEstimator:
         cycle = attractor_samples(cfg.params, cfg.dt, "large_lco")
         self.cycle = cycle
         self.cycle_obs = cycle @ self.M.T
+        self.library = np.concatenate((cycle, attractor_samples(cfg.params, cfg.dt, "small_lco")))
+        self.library_obs = self.library @ self.M.T
         self.dt = cfg.dt
         self.sub = cfg.substeps
         self.b = 0
@@ -120,6 +125,54 @@ class ModalWindowEstimator:
         states = np.concatenate((x0[:, None], out[:, :, k:]), axis=1)
         return obs, states
 
+    def _fit(self, x0: np.ndarray, prior: np.ndarray, yk: np.ndarray, k0: int, w: int, lanes: np.ndarray,
+             iters: int) -> tuple[np.ndarray, np.ndarray]:
+        """Levenberg-Marquardt from window start states x0 (L, NX) of lanes ``lanes``: the
+        fitted states and their costs."""
+        m, nx = x0.shape
+        eps = 1e-6 * self.scale
+        wp = 1.0 / (self.prior * self.scale) ** 2
+        rep = np.repeat(lanes, nx + 1)
+        mu = np.full(m, 1e-3)
+        cost = self._cost(x0, prior, yk, k0, w, lanes, wp)
+        for _ in range(iters):
+            trial = np.repeat(x0, nx + 1, axis=0).reshape(m, nx + 1, nx)
+            trial[:, 1:] += np.diag(eps)[None]
+            obs, _ = self._roll(trial.reshape(-1, nx), k0, w, rep)
+            obs = obs.reshape(m, nx + 1, -1)
+            base = obs[:, 0]
+            jw = (obs[:, 1:] - base[:, None]) / (eps[None, :, None] * self.noise)  # (L, NX, Y)
+            res = (yk - base) / self.noise
+            jtj = np.einsum("biy,bjy->bij", jw, jw) + np.diag(wp)[None]
+            rhs = np.einsum("biy,by->bi", jw, res) - wp * (x0 - prior)
+            diag = np.einsum("bii->bi", jtj)
+            lhs = jtj + (mu[:, None] * diag)[:, :, None] * np.eye(nx)[None]
+            dx = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+            dx = np.where(np.all(np.isfinite(dx), axis=1, keepdims=True), dx, 0.0)
+            new = self._cost(x0 + dx, prior, yk, k0, w, lanes, wp)
+            better = new < cost  # keep a step that lowers the cost
+            x0 = np.where(better[:, None], x0 + dx, x0)
+            cost = np.where(better, new, cost)
+            mu = np.where(better, mu * 0.1, mu * 10.0)
+        return x0, cost
+
+    def _starts(self, prior: np.ndarray, y0: np.ndarray) -> np.ndarray:
+        """Restart states (L, S, NX): the nearest cycle samples to the window's first
+        observation y0 (L, K), and the prior perturbed."""
+        d = ((y0[:, None, :] - self.library_obs[None]) ** 2).sum(-1)
+        near = self.library[np.argsort(d, axis=1)[:, :4]]
+        rng = np.random.default_rng(0)
+        pert = prior[:, None] + rng.standard_normal((prior.shape[0], 4, self.nx)) * self.scale * 0.3
+        return np.concatenate((near, pert), axis=1)
+
+    def _cost(self, x0: np.ndarray, prior: np.ndarray, yk: np.ndarray, k0: int, w: int, lanes: np.ndarray,
+              wp: np.ndarray) -> np.ndarray:
+        """Weighted least-squares cost of window start states x0 (B, NX)."""
+        obs, _ = self._roll(x0, k0, w, lanes)
+        r = (yk - obs.reshape(yk.shape)) / self.noise
+        c = (r * r).sum(axis=1) + (wp * (x0 - prior) ** 2).sum(axis=1)
+        return np.where(np.isfinite(c), c, np.inf)
+
     def estimate(self) -> np.ndarray:
         """The state (B, NX) at the last observed step."""
         k = self.k
@@ -135,24 +188,21 @@ class ModalWindowEstimator:
         prior = self.xhat[:, k0].copy()
         x0 = prior.copy()
         yk = self.y[:, k0:k + 1].reshape(b, -1)
-        eps = 1e-6 * self.scale
-        wp = 1.0 / (self.prior * self.scale) ** 2
         iters = self.first_iterations if self.fitted == 0 else self.iterations
-        rep = np.repeat(lanes, nx + 1)
-        for _ in range(iters):
-            trial = np.repeat(x0, nx + 1, axis=0).reshape(b, nx + 1, nx)
-            trial[:, 1:] += np.diag(eps)[None]
-            obs, _ = self._roll(trial.reshape(-1, nx), k0, w, rep)
-            obs = obs.reshape(b, nx + 1, -1)
-            base = obs[:, 0]
-            jac = (obs[:, 1:] - base[:, None]) / eps[None, :, None]  # (B, NX, Y)
-            res = (yk - base) / self.noise
-            jw = jac / self.noise
-            lhs = np.einsum("biy,bjy->bij", jw, jw) + np.diag(wp)[None]
-            rhs = np.einsum("biy,by->bi", jw, res) - wp * (x0 - prior)
-            dx = np.linalg.solve(lhs, rhs[..., None])[..., 0]
-            ok = np.all(np.isfinite(dx), axis=1)
-            x0 = np.where(ok[:, None], x0 + dx, x0)
+        x0, cost = self._fit(x0, prior, yk, k0, w, lanes, iters)
+        bad = np.flatnonzero(cost > self.restart * yk.shape[1])
+        if bad.size:  # a poor fit: restart from nearby cycle states and perturbed priors
+            starts = self._starts(prior[bad], yk[bad, :self.k_state])  # (nb, S, NX)
+            ns = starts.shape[1]
+            xs, cs = self._fit(starts.reshape(-1, nx), starts.reshape(-1, nx),
+                               np.repeat(yk[bad], ns, axis=0), k0, w, np.repeat(lanes[bad], ns),
+                               self.first_iterations)
+            cs = cs.reshape(bad.size, ns)
+            pick = cs.argmin(axis=1)
+            better = cs[np.arange(bad.size), pick] < cost[bad]
+            x0[bad[better]] = xs.reshape(bad.size, ns, nx)[np.arange(bad.size), pick][better]
+            cost[bad[better]] = cs[np.arange(bad.size), pick][better]
+        self.cost = cost / yk.shape[1]
         _, st = self._roll(x0, k0, w, lanes)
         self.xhat[:, k0:k + 1] = st
         self.fitted = k
