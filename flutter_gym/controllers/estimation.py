@@ -57,9 +57,8 @@ class ModalWindowEstimator:
         self.noise = positive("ModalWindowEstimator: noise", noise)
         self.prior = positive("ModalWindowEstimator: prior", prior)
         self.restart = positive("ModalWindowEstimator: restart", restart)
-        params = dataclasses.replace(cfg.params, lam=cfg.params.lam * positive("ModalWindowEstimator: lam_factor",
-                                                                                lam_factor))
-        self.coef = kernels.pack(coefficients(params))
+        self.lam_factor0 = positive("ModalWindowEstimator: lam_factor", lam_factor)
+        self.coef = self._pack(self.lam_factor0)
         self.mod = kernels.kernels_for(cfg.params.n_modes)
         self.M = np.ascontiguousarray(observation_map(cfg))
         self.k_state = self.M.shape[0]
@@ -76,16 +75,28 @@ class ModalWindowEstimator:
         self.sub = cfg.substeps
         self.b = 0
 
+    def _pack(self, factor: float) -> np.ndarray:
+        """Packed coefficients of the model with ``lam`` times ``factor``."""
+        return kernels.pack(coefficients(dataclasses.replace(self.cfg.params, lam=self.cfg.params.lam * factor)))
+
+    def set_lam_factors(self, factors: np.ndarray) -> None:
+        """Give each episode's model its own ``lam`` factor (B,)."""
+        self.lam_factor = np.asarray(factors, dtype=float).copy()
+        self.coefs = np.stack([self._pack(float(f)) for f in self.lam_factor])
+
     def reset(self, b: int) -> None:
         """Start b episodes."""
         steps = self.cfg.episode_steps + 1
         self.b = b
+        self.lam_factor = np.full(b, self.lam_factor0)
+        self.coefs = np.tile(self.coef, (b, 1))
         self.y = np.zeros((b, steps, self.k_state))
         self.n = np.ones((b, steps))
         self.c = np.ones((b, steps))
         self.xhat = np.full((b, steps, self.nx), np.nan)
         self.k = -1
         self.fitted = -1  # last step a fit covered
+        self._id: tuple[np.ndarray, np.ndarray] | None = None  # (state at step 0, lam factor) of identify
 
     def ready(self, k: int) -> bool:
         """Whether a whole window has been observed by step k."""
@@ -108,9 +119,10 @@ class ModalWindowEstimator:
         """Record the load factors commanded at the current step."""
         self.c[:, self.k] = cmd
 
-    def _roll(self, x0: np.ndarray, k0: int, steps: int, lanes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _roll(self, x0: np.ndarray, k0: int, steps: int, lanes: np.ndarray, coefs: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
         """Observations (L, steps + 1, K) and states (L, steps + 1, NX) flown from x0 (L, NX)
-        at step k0 with lane ``lanes``' recorded commands."""
+        at step k0 with lane ``lanes``' recorded commands (and models, unless ``coefs``)."""
         m = x0.shape[0]
         maug = np.ascontiguousarray(np.vstack((self.M, np.eye(self.nx))))
         x = np.ascontiguousarray(x0, dtype=float).copy()
@@ -118,7 +130,7 @@ class ModalWindowEstimator:
         cmds = np.ascontiguousarray(self.c[lanes, k0:k0 + steps])
         wmax, nend, imp, out = rollout_buffers(m, steps, maug.shape[0])
         fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
-        fn(np.ascontiguousarray(np.broadcast_to(self.coef, (m, self.coef.size))), self.dt, self.sub,
+        fn(np.ascontiguousarray(self.coefs[lanes] if coefs is None else coefs), self.dt, self.sub,
            self.cfg.rate_per_tau, self.cfg.params.ag_over_v0sq, x, n, cmds, wmax, nend, imp, out, maug)
         k = self.k_state
         obs = np.concatenate(((x0 @ self.M.T)[:, None], out[:, :, :k]), axis=1)
@@ -155,6 +167,58 @@ class ModalWindowEstimator:
             cost = np.where(better, new, cost)
             mu = np.where(better, mu * 0.1, mu * 10.0)
         return x0, cost
+
+    def identify(self) -> np.ndarray:
+        """Fit each episode's ``lam`` factor with its state at step 0 to every observation so
+        far (Levenberg-Marquardt over 2N + 1 unknowns); the models take the fitted factors.
+        Returns them (B,)."""
+        k = self.k
+        b, nx = self.b, self.nx
+        lanes = np.arange(b)
+        if self._id is None:
+            self._id = (self.xhat[:, 0].copy(), self.lam_factor.copy())
+        x0, f = self._id
+        yk = self.y[:, :k + 1].reshape(b, -1)
+        eps = np.concatenate((1e-6 * self.scale, [1e-6]))
+        mu = np.full(b, 1e-3)
+
+        def cost_of(x: np.ndarray, fac: np.ndarray) -> np.ndarray:
+            obs, _ = self._roll(x, 0, k, lanes, np.stack([self._pack(float(v)) for v in fac]))
+            r = (yk - obs.reshape(yk.shape)) / self.noise
+            c = (r * r).sum(axis=1)
+            return np.where(np.isfinite(c), c, np.inf)
+
+        cost = cost_of(x0, f)
+        for _ in range(self.first_iterations):
+            th = np.concatenate((x0, f[:, None]), axis=1)
+            trial = np.repeat(th, nx + 2, axis=0).reshape(b, nx + 2, nx + 1)
+            trial[:, 1:] += np.diag(eps)[None]
+            trial = trial.reshape(-1, nx + 1)
+            coefs = np.stack([self._pack(float(v)) for v in trial[:, nx]])
+            obs, _ = self._roll(trial[:, :nx], 0, k, np.repeat(lanes, nx + 2), coefs)
+            obs = obs.reshape(b, nx + 2, -1)
+            base = obs[:, 0]
+            jw = (obs[:, 1:] - base[:, None]) / (eps[None, :, None] * self.noise)
+            res = (yk - base) / self.noise
+            jtj = np.einsum("biy,bjy->bij", jw, jw)
+            rhs = np.einsum("biy,by->bi", jw, res)
+            diag = np.einsum("bii->bi", jtj) + 1e-12
+            d = np.linalg.solve(jtj + (mu[:, None] * diag)[:, :, None] * np.eye(nx + 1)[None], rhs[..., None])[..., 0]
+            d = np.where(np.all(np.isfinite(d), axis=1, keepdims=True), d, 0.0)
+            fn = np.clip(f + d[:, nx], 0.8, 1.2)
+            new = cost_of(x0 + d[:, :nx], fn)
+            better = new < cost
+            x0 = np.where(better[:, None], x0 + d[:, :nx], x0)
+            f = np.where(better, fn, f)
+            cost = np.where(better, new, cost)
+            mu = np.where(better, mu * 0.1, mu * 10.0)
+        self._id = (x0, f)
+        self.set_lam_factors(f)
+        _, st = self._roll(x0, 0, k, lanes)
+        self.xhat[:, :k + 1] = st
+        self.fitted = k
+        self.cost = cost / yk.shape[1]
+        return f.copy()
 
     def _starts(self, prior: np.ndarray, y0: np.ndarray) -> np.ndarray:
         """Restart states (L, S, NX): the nearest cycle samples to the window's first

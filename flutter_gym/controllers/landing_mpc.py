@@ -45,7 +45,7 @@ from ..params import PanelParams, coefficients
 from ..validation import integer, positive
 from .estimation import ModalWindowEstimator
 
-__all__ = ["LandingMPC", "MPCSettings", "oracle_mpc", "robust_mpc", "sensor_mpc"]
+__all__ = ["LandingMPC", "MPCSettings", "adaptive_mpc", "oracle_mpc", "robust_mpc", "sensor_mpc"]
 
 MODELS = ("nominal", "context")
 STATES = ("true", "sensors")
@@ -65,7 +65,7 @@ class MPCSettings:
     lead_weight: float = 0.05
     turn_weight: float = 50.0
     turn_margin: float = 0.03
-    plan_dt: float = 2e-3
+    plan_dt: float = 4e-3
     perturbed: float = 0.5
     seed: int = 0
 
@@ -107,7 +107,8 @@ class LandingMPC:
     kind = "reference"
 
     def __init__(self, cfg: Any, settings: MPCSettings | None = None, model: str = "nominal", state: str = "true",
-                 estimator: ModalWindowEstimator | None = None, name: str | None = None) -> None:
+                 estimator: ModalWindowEstimator | None = None, name: str | None = None,
+                 identify: float = 0.0) -> None:
         if model not in MODELS:
             raise ValueError(f"LandingMPC: model must be one of {MODELS}, got {model!r}")
         if state not in STATES:
@@ -134,6 +135,10 @@ class LandingMPC:
         self.settle_steps = max(1, int(round(self.s.settle / ci)))
         self.tail_steps = int(round(self.s.tail / ci))
         self.factors = np.asarray(self.s.ensemble, dtype=float) if model == "nominal" else np.ones(1)
+        identify = positive("LandingMPC: identify", identify, allow_zero=True)
+        if identify and state != "sensors":
+            raise ValueError("LandingMPC: identify (estimating lam) needs state='sensors'")
+        self.identify_steps = int(round(identify / ci))
         what = {"nominal": f"nominal model x{len(self.factors)}", "context": "true lam (oracle)"}[model]
         self.name = name or f"landing_mpc({what}, {'sensors' if state == 'sensors' else 'true state'})"
         self.mod = kernels.kernels_for(cfg.params.n_modes)
@@ -165,6 +170,7 @@ class LandingMPC:
         self.have_best = np.zeros(b, dtype=bool)
         self.best_k = np.zeros(b, dtype=np.int64)
         self.cmd = np.ones(b)
+        self.lam_hat = np.full(b, self.cfg.params.lam)
         self.replans = 0
         self.log: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []  # (k, lanes, best score, members landed)
         if self.estimator is not None:
@@ -177,7 +183,9 @@ class LandingMPC:
         if self.estimator is not None:
             self.estimator.observe(obs, k)
         if k < cfg.maneuver_steps:
-            ready = self.estimator is None or self.estimator.ready(k)
+            if self.identify_steps and 0 < k <= self.identify_steps and k % self.estimator_window() == 0:
+                self._identify(k)
+            ready = (self.estimator is None or self.estimator.ready(k)) and k >= self.identify_steps
             if ready and k % self.replan_steps == 0 and not self.landed.all():
                 self._replan(obs, k)
             self.cmd = np.where(self.landed, 1.0, self._commands_at(k))
@@ -186,6 +194,21 @@ class LandingMPC:
         if self.estimator is not None:
             self.estimator.command(self.cmd)
         return 2.0 * (self.cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+
+    def estimator_window(self) -> int:
+        assert self.estimator is not None
+        return self.estimator.window
+
+    def _identify(self, k: int) -> None:
+        """Fit each episode's lam from the sensors so far; at the end of the identification
+        flight, centre the planning ensemble on it."""
+        assert self.estimator is not None
+        f = self.estimator.identify()
+        self.lam_hat = f * self.cfg.params.lam
+        if k + self.estimator.window > self.identify_steps:
+            base = self.cfg.params
+            self.coefs = np.stack([np.stack([kernels.pack(coefficients(dataclasses.replace(base, lam=lh * float(g))))
+                                             for g in self.factors]) for lh in self.lam_hat])
 
     def _commands_at(self, k: int) -> np.ndarray:
         j = (k - self.best_k)[:, None].astype(float)
@@ -312,6 +335,13 @@ class LandingMPC:
         now = met & stay
         self.landed[active[now]] = True
         self.landed_at[active[now]] = k
+
+
+def adaptive_mpc(cfg: Any, settings: MPCSettings | None = None, identify: float = 3.0) -> LandingMPC:
+    """From the sensors: ``identify`` tau of level flight fit each episode's lam (and state),
+    then the sensor MPC plans on the fitted lam with a narrow ensemble: deployable."""
+    s = settings or dataclasses.replace(MPCSettings(), ensemble=(1.0, 0.999, 1.001))
+    return LandingMPC(cfg, s, model="nominal", state="sensors", name="adaptive_mpc", identify=identify)
 
 
 def robust_mpc(cfg: Any, settings: MPCSettings | None = None) -> LandingMPC:

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers.landing_mpc import MPCSettings, oracle_mpc, robust_mpc, sensor_mpc
-from ..controllers.phase_timed import PhaseTimedPullUp
+from ..controllers.landing_mpc import MPCSettings, adaptive_mpc, oracle_mpc, robust_mpc, sensor_mpc
+from ..evaluation.expert import PhaseTimedPullUp
 from ..envs.core import observation_map
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..kernels import layout as L
@@ -104,8 +104,9 @@ class ConstantController:
 
 
 def reference_controllers(cfg: Any, settings: MPCSettings | None = None) -> list[Any]:
-    """The robust MPC (true state), the sensor MPC (deployable) and the oracle MPC."""
-    return [robust_mpc(cfg, settings), sensor_mpc(cfg, settings), oracle_mpc(cfg, settings)]
+    """The robust MPC (true state), the sensor MPC and the adaptive sensor MPC (deployable),
+    and the oracle MPC (true lam and state)."""
+    return [robust_mpc(cfg, settings), sensor_mpc(cfg, settings), adaptive_mpc(cfg), oracle_mpc(cfg, settings)]
 
 
 def fly_landing(controller: Any, seeds: list[int], env_kwargs: dict[str, Any] | None = None,
