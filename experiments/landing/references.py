@@ -1,0 +1,97 @@
+"""Landing fraction of the landing task's references against the maneuver window.
+
+Every controller flies the same held-out episodes of ``PanelFlutterPullUpLanding-v0``
+(seeds ``HELDOUT_SEED_BASE + i``, the default of ``flutter-gym evaluate``) for each window:
+the robust MPC (true state, nominal model, lam ensemble), the sensor MPC, the adaptive
+sensor MPC (lam fitted from the sensors), the oracle MPC (true lam and state), the
+open-loop phase-timed rule and a grid of constant pull-ups. Per-episode returns, landed
+flags, turn met and the hidden lam go to ``results/references.json`` after every
+(window, controller) pair; a rerun skips the pairs already there (resume).
+
+    NUMBA_NUM_THREADS=1 python experiments/landing/references.py --windows 20 40 80 --episodes 64
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+from flutter_gym.controllers import landing_mpc
+from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
+from flutter_gym.evaluation.landing_references import ConstantController, PhaseTimedController, fly_landing
+from flutter_gym.paths import HELDOUT_SEED_BASE
+
+RESULTS = Path(__file__).resolve().parent / "results" / "references.json"
+MPCS = ("robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc")
+CONSTANTS = (1.3, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
+
+
+def load(path: Path) -> dict[str, Any]:
+    if path.exists():
+        return json.loads(path.read_text())
+    return {"task": "PanelFlutterPullUpLanding-v0", "cpu": platform.processor() or platform.machine(), "runs": []}
+
+
+def save(path: Path, data: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
+def controllers(cfg: Any, names: list[str]) -> list[Any]:
+    out: list[Any] = []
+    for name in names:
+        if name in MPCS:
+            out.append(getattr(landing_mpc, name)(cfg))
+        elif name == "phase_timed":
+            out.append(PhaseTimedController(cfg))
+        elif name == "constants":
+            out.extend(ConstantController(cfg, n) for n in CONSTANTS)
+        else:
+            raise ValueError(f"references: unknown controller {name!r}; allowed: {[*MPCS, 'phase_timed', 'constants']}")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--windows", type=float, nargs="+", default=[20.0, 40.0, 80.0])
+    ap.add_argument("--episodes", type=int, default=64)
+    ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
+    ap.add_argument("--controllers", nargs="+", default=["phase_timed", "constants", *MPCS])
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args()
+    data = load(args.out)
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    for window in args.windows:
+        venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), window=window)
+        for ctrl in controllers(venv.cfg, args.controllers):
+            done = [r for r in data["runs"] if r["window"] == window and r["name"] == ctrl.name
+                    and r["seeds"] == seeds]
+            if done:
+                continue
+            t0 = time.perf_counter()
+            res = fly_landing(ctrl, seeds, venv=venv)
+            row = {"window": window, **res.as_dict(), "settings": _settings(ctrl)}
+            data["runs"].append(row)
+            save(args.out, data)
+            print(f"window {window:4g}  {ctrl.name:28s} landed {row['landing_fraction']:.3f}  turn met "
+                  f"{row['turn_met_fraction']:.3f}  {(time.perf_counter() - t0) / len(seeds):.2f} s/episode", flush=True)
+
+
+def _settings(ctrl: Any) -> dict[str, Any]:
+    s = getattr(ctrl, "s", None)
+    if s is None:
+        return {}
+    out = {k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(s).items()}
+    out["identify_steps"] = getattr(ctrl, "identify_steps", 0)
+    return out
+
+
+if __name__ == "__main__":
+    main()
