@@ -80,8 +80,9 @@ def main() -> None:
             row = {"window": window, **res.as_dict(), "settings": _settings(ctrl)}
             data["runs"].append(row)
             save(args.out, data)
+            per = (time.perf_counter() - t0) / len(seeds)
             print(f"window {window:4g}  {ctrl.name:28s} landed {row['landing_fraction']:.3f}  turn met "
-                  f"{row['turn_met_fraction']:.3f}  {(time.perf_counter() - t0) / len(seeds):.2f} s/episode", flush=True)
+                  f"{row['turn_met_fraction']:.3f}  {per:.2f} s/episode", flush=True)
 
 
 def _settings(ctrl: Any) -> dict[str, Any]:

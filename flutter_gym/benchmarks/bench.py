@@ -340,6 +340,7 @@ SECTIONS = {
     "sweeps": "bench_analysis_sweeps.py",
     "env": "bench_env.py",
     "randomized": "bench_randomized.py",
+    "planning": "bench_planning.py",
     "render": "bench_render.py",
 }
 

@@ -128,10 +128,10 @@ class ModalWindowEstimator:
         x = np.ascontiguousarray(x0, dtype=float).copy()
         n = self.n[lanes, k0].copy()
         cmds = np.ascontiguousarray(self.c[lanes, k0:k0 + steps])
-        wmax, nend, imp, out = rollout_buffers(m, steps, maug.shape[0])
+        wmax, nend, imp, out = rollout_buffers(m, steps, maug.shape[0], loads=False)
         fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
         fn(np.ascontiguousarray(self.coefs[lanes] if coefs is None else coefs), self.dt, self.sub,
-           self.cfg.rate_per_tau, self.cfg.params.ag_over_v0sq, x, n, cmds, wmax, nend, imp, out, maug)
+           self.cfg.rate_per_tau, self.cfg.params.ag_over_v0sq, x, n, cmds, 1, wmax, nend, imp, out, maug)
         k = self.k_state
         obs = np.concatenate(((x0 @ self.M.T)[:, None], out[:, :, :k]), axis=1)
         states = np.concatenate((x0[:, None], out[:, :, k:]), axis=1)
@@ -191,9 +191,9 @@ class ModalWindowEstimator:
         cost = cost_of(x0, f)
         for _ in range(self.first_iterations):
             th = np.concatenate((x0, f[:, None]), axis=1)
-            trial = np.repeat(th, nx + 2, axis=0).reshape(b, nx + 2, nx + 1)
-            trial[:, 1:] += np.diag(eps)[None]
-            trial = trial.reshape(-1, nx + 1)
+            cube = np.repeat(th, nx + 2, axis=0).reshape(b, nx + 2, nx + 1)
+            cube[:, 1:] += np.diag(eps)[None]
+            trial = cube.reshape(-1, nx + 1)
             coefs = np.stack([self._pack(float(v)) for v in trial[:, nx]])
             obs, _ = self._roll(trial[:, :nx], 0, k, np.repeat(lanes, nx + 2), coefs)
             obs = obs.reshape(b, nx + 2, -1)

@@ -84,21 +84,26 @@ class MPCSettings:
         integer("MPCSettings: seed", self.seed, minimum=0)
 
 
-def _ramp_impulse(n: np.ndarray, cmds: np.ndarray, rate: float, T: float) -> np.ndarray:
-    """Turn impulse of command sequences ``cmds`` (M, S) from load factors ``n`` (M,)."""
+def _ramp_path(n: np.ndarray, cmds: np.ndarray, rate: float, T: float, until: int) -> tuple[np.ndarray, np.ndarray]:
+    """Turn impulse over the first ``until`` steps of command sequences ``cmds`` (M, S) from
+    load factors ``n`` (M,), and the load factor at the end of every step (M, S): the
+    env's rate-limited ramp."""
     n = n.copy()
     total = np.zeros_like(n)
+    path = np.empty(cmds.shape)
     for j in range(cmds.shape[1]):
         c = cmds[:, j]
         dn = c - n
         tr = np.abs(dn) / rate
         s = np.sign(dn) * rate
         full = tr >= T
-        imp_full = (n - 1.0) * T + 0.5 * s * T * T
-        imp_part = (n - 1.0) * tr + 0.5 * s * tr * tr + (c - 1.0) * (T - tr)
-        total += np.where(full, imp_full, imp_part)
+        if j < until:
+            imp_full = (n - 1.0) * T + 0.5 * s * T * T
+            imp_part = (n - 1.0) * tr + 0.5 * s * tr * tr + (c - 1.0) * (T - tr)
+            total += np.where(full, imp_full, imp_part)
         n = np.where(full, n + s * T, c)
-    return total
+        path[:, j] = n
+    return total, path
 
 
 class LandingMPC:
@@ -293,33 +298,29 @@ class LandingMPC:
         a, p = plans.shape[:2]
         e = self.coefs.shape[1]
         flat = plans.reshape(a * p, 5)
-        steps = np.arange(steps_left, dtype=float)[None, :]
-        cmds_all = self._segments(flat, steps, ci)  # (A*P, S)
-        n_ap = np.repeat(n[active], p)
-        j_end = np.repeat(j_now[active], p) + _ramp_impulse(n_ap, cmds_all, cfg.rate_per_tau, ci)
-        deficit = np.maximum(1.0 - j_end / cfg.required_turn, 0.0)
-        # one rollout: lanes (active episode, plan, member)
+        steps = np.arange(max(steps_left, h), dtype=float)[None, :]
+        cmds = self._segments(flat, steps, ci)  # (A*P, S)
+        cmds[:, steps_left:] = 1.0  # after the window the env flies level
+        j_add, npath = _ramp_path(np.repeat(n[active], p), cmds, cfg.rate_per_tau, ci, steps_left)
+        deficit = np.maximum(1.0 - (np.repeat(j_now[active], p) + j_add) / cfg.required_turn, 0.0)
+        # one rollout: lanes (active episode, plan, member); the members of a plan share its commands
         coefs = np.ascontiguousarray(np.broadcast_to(self.coefs[active][:, None], (a, p, e, self.coefs.shape[2]))
                                      .reshape(a * p * e, -1))
         xr = np.repeat(x[active], p * e, axis=0)
         nr = np.repeat(n[active], p * e)
-        cmds_h = np.ones((a * p, h))
-        cut = min(h, steps_left)
-        cmds_h[:, :cut] = cmds_all[:, :cut]
-        cm = np.ascontiguousarray(np.repeat(cmds_h, e, axis=0))
-        wmax, nend, imp, ob = rollout_buffers(a * p * e, h, 0)
+        cm = np.ascontiguousarray(cmds[:, :h])
+        wmax, nend, imp, ob = rollout_buffers(a * p * e, h, 0, loads=False)
         fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
-        fn(coefs, s.plan_dt, self.plan_sub, cfg.rate_per_tau, cfg.params.ag_over_v0sq, xr, nr, cm, wmax, nend, imp,
+        fn(coefs, s.plan_dt, self.plan_sub, cfg.rate_per_tau, cfg.params.ag_over_v0sq, xr, nr, cm, e, wmax, nend, imp,
            ob, np.zeros((0, xr.shape[1])))
         self.replans += 1
         wmax = wmax.reshape(a, p, e, h)
-        nend = nend.reshape(a, p, e, h)
         inside = wmax < s.neighbourhood
         # trailing steps inside the neighbourhood, per (lane, plan, member)
         trail = np.argmax(~inside[..., ::-1], axis=-1)
         trail = np.where(inside.all(axis=-1), h, trail)
         settle = min(self.settle_steps + self.tail_steps, h)
-        level = np.all(nend[..., h - settle:] <= 1.0 + 1e-12, axis=-1)
+        level = np.all(npath[:, h - settle:h] <= 1.0 + 1e-12, axis=-1).reshape(a, p, 1)
         landed = level & (trail >= settle)
         excess = np.maximum(wmax[..., h - settle:].max(axis=-1) - s.neighbourhood, 0.0)
         score_m = landed * (1.0 + s.lead_weight * trail * ci) - 10.0 * excess - 0.5 * (~level)

@@ -2,12 +2,14 @@
 
 ``plan_rollout`` flies B panels, each with its own packed coefficients (a flight condition
 per lane: plans x ensemble members x episodes in one batch), over H control intervals. In
-interval j lane b commands ``cmds[b, j]``; the load factor ramps towards it at the g-onset
+interval j lane b commands ``cmds[b // per, j]`` (``per`` consecutive lanes, e.g. the
+ensemble members of one plan, share a row of commands); the load factor ramps towards it at the g-onset
 limit exactly as in :func:`flutter_gym.kernels.env.env_step` (Omega evaluated at every RK4
 stage by the same ``ramp_omega``), with the generated RK4 step of the core kernels. No shadow
 trajectory, no reward: per interval it writes the envelope ``max |w|`` at the sensor over
-the interval's RK4 steps, the load factor and turn impulse at its end, and ``M @ x`` at its
-end (the observation map; pass ``M`` with zero rows to skip). ``x`` and ``n`` are updated in
+the interval's RK4 steps, the load factor and turn impulse at its end (skipped when
+``nend`` / ``imp`` have no columns), and ``M @ x`` at its end (the observation map; pass
+``M`` with zero rows to skip). ``x`` and ``n`` are updated in
 place to the end of the last interval. A lane whose ``|w|`` exceeds 1e6 or turns non-finite
 stops there (its later envelopes are ``inf``).
 
@@ -16,8 +18,9 @@ over lanes, which LLVM vectorises); ``plan_rollout_parallel`` runs the blocks in
 Both give the same numbers bit for bit.
 
 Arguments: coefs (B, C); h the RK4 step; substeps per interval; rate the g-onset limit
-(dn/dtau); ag (a g / v0^2); x (B, NX) in/out; n (B,) in/out; cmds (B, H) commanded load
-factors; wmax (B, H), nend (B, H), imp (B, H) out; obs (B, H, K) out; M (K, NX).
+(dn/dtau); ag (a g / v0^2); x (B, NX) in/out; n (B,) in/out; cmds (B / per, H) commanded
+load factors; per; wmax (B, H), nend (B, H or 0), imp (B, H or 0) out; obs (B, H, K) out;
+M (K, NX).
 """
 
 from __future__ import annotations
@@ -43,19 +46,21 @@ def make_planning_kernels(g: ModuleType, jit: Callable[..., Any]) -> SimpleNames
     """``plan_rollout`` and ``plan_rollout_parallel`` for the generated module ``g``."""
     block = _make_block(g)
 
-    def plan_rollout(coefs, h, substeps, rate, ag, x, n, cmds, wmax, nend, imp, obs, M):
+    def plan_rollout(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M):
         """H intervals of B lanes (module docstring), blocks in sequence."""
         nb = x.shape[0]
         for blk in range((nb + PLAN_BLOCK - 1) // PLAN_BLOCK):
             lo = blk * PLAN_BLOCK
-            block(coefs, h, substeps, rate, ag, x, n, cmds, wmax, nend, imp, obs, M, lo, min(PLAN_BLOCK, nb - lo))
+            block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo,
+                  min(PLAN_BLOCK, nb - lo))
 
-    def plan_rollout_parallel(coefs, h, substeps, rate, ag, x, n, cmds, wmax, nend, imp, obs, M):
+    def plan_rollout_parallel(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M):
         """plan_rollout with the blocks in a prange (same results, bit for bit)."""
         nb = x.shape[0]
         for blk in prange((nb + PLAN_BLOCK - 1) // PLAN_BLOCK):
             lo = blk * PLAN_BLOCK
-            block(coefs, h, substeps, rate, ag, x, n, cmds, wmax, nend, imp, obs, M, lo, min(PLAN_BLOCK, nb - lo))
+            block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo,
+                  min(PLAN_BLOCK, nb - lo))
 
     return SimpleNamespace(plan_rollout=jit(plan_rollout, name="plan_rollout"),
                            plan_rollout_parallel=jit(plan_rollout_parallel, parallel=True,
@@ -74,10 +79,11 @@ def _make_block(g: ModuleType) -> Any:
                                                               g.load_c, g.store_c)
 
     @njit
-    def plan_block(coefs, h, substeps, rate, ag, x, n, cmds, wmax, nend, imp, obs, M, lo, w):
+    def plan_block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo, w):
         """Lanes lo..lo+w-1 of plan_rollout."""
-        H = cmds.shape[1]
+        H = wmax.shape[1]
         K = M.shape[0]
+        keep_n = nend.shape[1] > 0
         T = substeps * h
         sensor = coefs[lo, SENSOR:SENSOR + N]  # the panel (sensor point) is shared by all lanes
         E = np.zeros(rows * ES)
@@ -91,7 +97,7 @@ def _make_block(g: ModuleType) -> Any:
             for j in range(w):
                 b = lo + j
                 n0 = n[b]
-                nc = cmds[b, step_j]
+                nc = cmds[b // per, step_j]
                 dn = nc - n0
                 sr = 0.0 if dn == 0.0 else (rate if dn > 0.0 else -rate)
                 E[R_N0 * ES + j] = n0
@@ -123,10 +129,11 @@ def _make_block(g: ModuleType) -> Any:
                     E[R_OK * ES + ln] = E[R_OK * ES + ln] if aw < 1e6 else 0.0
             for j in range(w):
                 b = lo + j
-                di, ne = ramp_end(n[b], cmds[b, step_j], rate, T)
+                di, ne = ramp_end(n[b], cmds[b // per, step_j], rate, T)
                 n[b] = ne
-                nend[b, step_j] = ne
-                imp[b, step_j] = di
+                if keep_n:
+                    nend[b, step_j] = ne
+                    imp[b, step_j] = di
                 ok = E[R_OK * ES + j] > 0.5
                 wmax[b, step_j] = E[R_MAX * ES + j] if ok else math.inf
                 if not ok:  # a diverged lane restarts from zero each interval: finite, flagged
@@ -146,7 +153,8 @@ def _make_block(g: ModuleType) -> Any:
     return plan_block
 
 
-def rollout_buffers(num: int, horizon: int, k_obs: int) -> tuple[np.ndarray, ...]:
-    """Output arrays (wmax, nend, imp, obs) of plan_rollout for ``num`` lanes."""
-    return (np.zeros((num, horizon)), np.zeros((num, horizon)), np.zeros((num, horizon)),
-            np.zeros((num, horizon, k_obs)))
+def rollout_buffers(num: int, horizon: int, k_obs: int, loads: bool = True) -> tuple[np.ndarray, ...]:
+    """Output arrays (wmax, nend, imp, obs) of plan_rollout for ``num`` lanes (``loads``
+    False: no load factor and impulse records)."""
+    cols = horizon if loads else 0
+    return (np.zeros((num, horizon)), np.zeros((num, cols)), np.zeros((num, cols)), np.zeros((num, horizon, k_obs)))
