@@ -11,6 +11,7 @@ from typing import Any
 from ..envs.registration import ENV_ID
 from ..evaluation.episodes import CHAOS_THRESHOLD, LEVEL_TIME, SMALL_LCO_THRESHOLD
 from ..evaluation.fatigue import DEFAULT_SN, stress_per_unit_w
+from ..evaluation.grid_search import load_best
 from ..evaluation.harness import evaluate, format_table, overlapping_seed_ranges
 from ..evaluation.learned import load_learned, load_manifest
 from ..evaluation.plots import save_evaluation_plots
@@ -22,7 +23,6 @@ from ..evaluation.randomized import (
 )
 from ..evaluation.randomized_plots import save_randomized_plots
 from ..evaluation.robustness import robustness_rows, save_robustness_plot
-from ..evaluation.scripted import load_best
 from ..paths import HELDOUT_SEED_BASE, RUNS_DIR
 
 __all__ = ["add_parser", "run"]
@@ -46,7 +46,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
     p.add_argument("--expert", action="store_true",
                    help="also fly the hand-designed closed-loop demonstrator that ppo_phase_timed was "
-                        "cloned from (flutter_gym/evaluation/expert.py; kind 'scripted', family 'phase_timed')")
+                        "cloned from (flutter_gym/controllers/phase_timed.py; kind 'scripted', family 'phase_timed')")
     p.add_argument("--level-time", type=float, default=LEVEL_TIME,
                    help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
     p.add_argument("--plots", type=str, default=str(RUNS_DIR / "evaluate"),

@@ -2,9 +2,9 @@
 PanelFlutterPullUp-v0:
   n_envs: 8
   n_timesteps: !!float 3e5
-  # same training-time shaping as ppo.yml (flutter_gym/evaluation/wrappers.py)
+  # same training-time shaping as ppo.yml (flutter_gym/training/wrappers.py)
   env_wrapper:
-    - flutter_gym.evaluation.wrappers.SmallCycleBonusWrapper:
+    - flutter_gym.training.wrappers.SmallCycleBonusWrapper:
         bonus: 30.0
         per_step: 0.5
         window: 1.0
