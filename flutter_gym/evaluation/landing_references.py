@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from ..controllers.landing_mpc import MPCSettings, adaptive_mpc, oracle_mpc, robust_mpc, sensor_mpc
+from ..controllers.phase_timed import PhaseTimedPullUp
 from ..envs.core import observation_map
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
-from ..evaluation.expert import PhaseTimedPullUp
 from ..kernels import layout as L
 
 __all__ = ["ConstantController", "LandingEpisodes", "PhaseTimedController", "fly_controllers", "fly_landing",
