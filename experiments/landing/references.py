@@ -9,11 +9,14 @@ flags, turn met and the hidden lam go to ``results/references.json`` after every
 (window, controller) pair; a rerun skips the pairs already there (resume).
 
     NUMBA_NUM_THREADS=1 python experiments/landing/references.py --windows 20 40 80 --episodes 64
+    NUMBA_NUM_THREADS=1 python experiments/landing/references.py --windows 20 --controllers robust_mpc \
+        --settings '{"replan": 0.5}' --out experiments/landing/results/variants.json
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -44,11 +47,17 @@ def save(path: Path, data: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-def controllers(cfg: Any, names: list[str]) -> list[Any]:
+def controllers(cfg: Any, names: list[str], settings: dict[str, Any] | None = None) -> list[Any]:
     out: list[Any] = []
     for name in names:
         if name in MPCS:
-            out.append(getattr(landing_mpc, name)(cfg))
+            if settings:  # a variant: the controller's own settings with these replaced, named by them
+                ctrl = getattr(landing_mpc, name)(cfg)
+                ctrl = getattr(landing_mpc, name)(cfg, dataclasses.replace(ctrl.s, **settings))
+                ctrl.name += "[" + ",".join(f"{k}={v}" for k, v in sorted(settings.items())) + "]"
+                out.append(ctrl)
+            else:
+                out.append(getattr(landing_mpc, name)(cfg))
         elif name == "phase_timed":
             out.append(PhaseTimedController(cfg))
         elif name == "constants":
@@ -65,12 +74,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
     ap.add_argument("--controllers", nargs="+", default=["phase_timed", "constants", *MPCS])
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--settings", type=json.loads, default=None,
+                    help='MPCSettings overrides of the MPCs, JSON (e.g. \'{"replan": 0.5}\'): a named variant')
     args = ap.parse_args()
     data = load(args.out)
     seeds = list(range(args.seed, args.seed + args.episodes))
     for window in args.windows:
         venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), window=window)
-        for ctrl in controllers(venv.cfg, args.controllers):
+        for ctrl in controllers(venv.cfg, args.controllers, args.settings):
             done = [r for r in data["runs"] if r["window"] == window and r["name"] == ctrl.name
                     and r["seeds"] == seeds]
             if done:
