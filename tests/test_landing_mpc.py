@@ -23,7 +23,7 @@ from flutter_gym.controllers.landing_mpc import (
 from flutter_gym.envs.config import EnvConfig
 from flutter_gym.envs.core import POS_SCALE, RATE_SCALE, BatchCore, start_state
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
-from flutter_gym.evaluation.landing_references import ConstantController, fly_controllers, fly_landing
+from flutter_gym.evaluation.landing_references import ConstantController, fly_controllers, fly_landing, summary_row
 from flutter_gym.kernels.planning import rollout_buffers
 from flutter_gym.params import coefficients
 
@@ -161,6 +161,9 @@ def test_oracle_lands_and_controllers_are_labelled():
     assert const.turn_met.all() and not const.landed.any()
     assert np.mean(oracle.returns[oracle.landed]) > np.mean(const.returns) + 40.0  # the landing term counts
     assert (oracle.kind, oracle.observes) == ("reference", "full_state+context")
+    row = summary_row(oracle)
+    assert row["landing_fraction"] == oracle.landed.mean() and row["returns"] == oracle.returns.tolist()
+    assert (row["kind"], row["observes"], row["episodes"]) == ("reference", "full_state+context", 4)
     labels = {c.name: (c.kind, c.observes, c.deployable) for c in (robust_mpc(cfg), sensor_mpc(cfg), adaptive_mpc(cfg))}
     assert labels == {"robust_mpc": ("reference", "full_state", False), "sensor_mpc": ("reference", "sensors", True),
                       "adaptive_mpc": ("reference", "sensors", True)}

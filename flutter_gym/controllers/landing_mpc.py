@@ -131,7 +131,8 @@ class LandingMPC:
         self.observes = {"context": "full_state+context", "nominal": "full_state"}[model] if state == "true" \
             else "sensors"
         self.deployable = state == "sensors"
-        if state == "sensors" and estimator is None:
+        self._own_estimator = state == "sensors" and estimator is None
+        if self._own_estimator:
             estimator = ModalWindowEstimator(cfg)
         self.estimator = estimator
         ci = cfg.control_interval
@@ -179,6 +180,9 @@ class LandingMPC:
         self.replans = 0
         self.log: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []  # (k, lanes, best score, members landed)
         if self.estimator is not None:
+            task = getattr(venv, "task", None)
+            if self._own_estimator and task is not None:  # weigh the residuals by the env's sensor noise
+                self.estimator.noise = max(float(task.sensor_noise), 1e-3)
             self.estimator.reset(b)
 
     # ---- control --------------------------------------------------------------------------

@@ -29,9 +29,10 @@ from ..controllers.phase_timed import PhaseTimedPullUp
 from ..envs.core import observation_map
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..kernels import layout as L
+from .episodes import t_quantile
 
 __all__ = ["ConstantController", "LandingEpisodes", "PhaseTimedController", "fly_controllers", "fly_landing",
-           "reference_controllers"]
+           "reference_controllers", "summary_row"]
 
 
 @dataclass
@@ -57,6 +58,19 @@ class LandingEpisodes:
                 "amplitude": [float(a) if np.isfinite(a) else None for a in self.amplitude],
                 "seconds": self.seconds, "landing_fraction": float(np.mean(self.landed)),
                 "turn_met_fraction": float(np.mean(self.turn_met))}
+
+
+def summary_row(ep: LandingEpisodes) -> dict[str, Any]:
+    """One row of an evaluation table: ``name, kind, observes, mean_return,
+    landing_fraction`` (also as ``small_lco_fraction``), ``turn_met_fraction``, the return's
+    95 % interval half-width, the episodes and their seeds' range, and the per-episode
+    returns in seed order."""
+    k = len(ep.seeds)
+    sd = float(np.std(ep.returns, ddof=1)) if k > 1 else float("nan")
+    return {"name": ep.name, "kind": ep.kind, "observes": ep.observes, "mean_return": float(np.mean(ep.returns)),
+            "landing_fraction": float(np.mean(ep.landed)), "small_lco_fraction": float(np.mean(ep.landed)),
+            "turn_met_fraction": float(np.mean(ep.turn_met)), "return_ci95": t_quantile(k) * sd / np.sqrt(k),
+            "episodes": k, "seeds": [ep.seeds[0], ep.seeds[-1]] if k else [], "returns": ep.returns.tolist()}
 
 
 class PhaseTimedController:
