@@ -6,7 +6,8 @@ the robust MPC (true state, nominal model, lam ensemble), the sensor MPC, the ad
 sensor MPC (lam fitted from the sensors), the oracle MPC (true lam and state), the
 open-loop phase-timed rule and a grid of constant pull-ups. Per-episode returns, landed
 flags, turn met and the hidden lam go to ``results/references.json`` after every
-(window, controller) pair; a rerun skips the pairs already there (resume).
+(window, controller) pair; a rerun skips the pairs already there (resume), and a rerun with
+more ``--episodes`` flies only the missing ones and appends them.
 
     NUMBA_NUM_THREADS=1 python experiments/landing/references.py --windows 20 40 80 --episodes 64
     NUMBA_NUM_THREADS=1 python experiments/landing/references.py --windows 20 --controllers robust_mpc \
@@ -20,7 +21,6 @@ import dataclasses
 import json
 import os
 import platform
-import time
 from pathlib import Path
 from typing import Any
 
@@ -80,20 +80,35 @@ def main() -> None:
     data = load(args.out)
     seeds = list(range(args.seed, args.seed + args.episodes))
     for window in args.windows:
-        venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), window=window)
-        for ctrl in controllers(venv.cfg, args.controllers, args.settings):
-            done = [r for r in data["runs"] if r["window"] == window and r["name"] == ctrl.name
-                    and r["seeds"] == seeds]
-            if done:
+        venv = None
+        for ctrl in controllers(PanelFlutterPullUpLandingVectorEnv(1, window=window).cfg, args.controllers,
+                                args.settings):
+            old = [r for r in data["runs"] if r["window"] == window and r["name"] == ctrl.name]
+            have = old[0]["seeds"] if old else []
+            if have == seeds[:len(have)] and len(have) >= len(seeds):
                 continue
-            t0 = time.perf_counter()
-            res = fly_landing(ctrl, seeds, venv=venv)
+            todo = seeds[len(have):] if have == seeds[:len(have)] else seeds
+            if venv is None or venv.num_envs != len(todo):
+                venv = PanelFlutterPullUpLandingVectorEnv(len(todo), window=window)
+            res = fly_landing(ctrl, todo, venv=venv)
             row = {"window": window, **res.as_dict(), "settings": _settings(ctrl)}
-            data["runs"].append(row)
+            if old and todo is not seeds:  # extend the row with more episodes (flown as a separate batch)
+                row = _extend(old[0], row)
+            data["runs"] = [r for r in data["runs"] if r not in old] + [row]
             save(args.out, data)
-            per = (time.perf_counter() - t0) / len(seeds)
             print(f"window {window:4g}  {ctrl.name:28s} landed {row['landing_fraction']:.3f}  turn met "
-                  f"{row['turn_met_fraction']:.3f}  {per:.2f} s/episode", flush=True)
+                  f"{row['turn_met_fraction']:.3f}  {res.seconds / len(todo):.2f} s/episode "
+                  f"({len(todo)} episodes flown, {len(row['seeds'])} in all)", flush=True)
+
+
+def _extend(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:
+    row = dict(new)
+    for key in ("seeds", "returns", "landed", "turn_met", "lam", "amplitude"):
+        row[key] = old[key] + new[key]
+    row["seconds"] = old["seconds"] + new["seconds"]
+    row["landing_fraction"] = sum(row["landed"]) / len(row["landed"])
+    row["turn_met_fraction"] = sum(row["turn_met"]) / len(row["turn_met"])
+    return row
 
 
 def _settings(ctrl: Any) -> dict[str, Any]:
