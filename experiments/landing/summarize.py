@@ -1,4 +1,4 @@
-"""Tables and figures of ``results/references.json`` (written by ``references.py``).
+"""Tables and figures of ``results/references*.json`` (written by ``references.py``).
 
 Prints, per window, each controller's landing fraction with its Wilson 95 % interval and
 the turn met; the best constant pull-up of the grid (picked on these test episodes, so
@@ -59,8 +59,32 @@ def rows_by_window(data: dict[str, Any]) -> dict[float, dict[str, dict[str, Any]
     return out
 
 
+def load_all() -> dict[str, Any]:
+    """``results/references*.json`` merged: rows of one (window, controller) on disjoint
+    seeds are joined (seed order of the files)."""
+    merged: dict[tuple[float, str], dict[str, Any]] = {}
+    cpu = None
+    for path in sorted(RESULTS.parent.glob("references*.json")):
+        data = json.loads(path.read_text())
+        cpu = cpu or data.get("cpu")
+        for r in data["runs"]:
+            key = (r["window"], r["name"])
+            if key not in merged:
+                merged[key] = dict(r)
+                continue
+            m = merged[key]
+            if set(m["seeds"]) & set(r["seeds"]):
+                raise ValueError(f"summarize: {key} has overlapping seeds in {path.name}")
+            for k in ("seeds", "returns", "landed", "turn_met", "lam", "amplitude"):
+                m[k] = m[k] + r[k]
+            m["seconds"] += r["seconds"]
+            m["landing_fraction"] = float(np.mean(m["landed"]))
+            m["turn_met_fraction"] = float(np.mean(m["turn_met"]))
+    return {"cpu": cpu, "runs": list(merged.values())}
+
+
 def main() -> None:
-    data = json.loads(RESULTS.read_text())
+    data = load_all()
     by_w = rows_by_window(data)
     summary: dict[str, Any] = {"windows": {}, "cpu": data.get("cpu")}
     for window in sorted(by_w):
