@@ -4,7 +4,7 @@ Every ``replan`` tau inside the maneuver window the controller samples ``plans``
 rate-limited load-factor plans per episode and flies each one, from the current state, on
 every member of an ensemble of planning models (``lam`` times each factor of
 ``ensemble``), all episodes x plans x members in one call of the compiled
-:func:`~flutter_gym.kernels.planning` rollout. It keeps the plan with the best mean score
+:mod:`~flutter_gym.kernels.planning` rollout. It keeps the plan with the best mean score
 and flies its commands until the next replan.
 
 A plan is four segments from now: level flight (n = 1) for ``t1``, command ``c2`` for
@@ -12,15 +12,22 @@ A plan is four segments from now: level flight (n = 1) for ``t1``, command ``c2`
 the g-onset limit. Fresh plans take ``t2`` from the impulse the turn still needs; the others
 perturb the previous best plan, shifted by the time flown since.
 
-Score (per member, then averaged): a plan that flies the last ``settle`` tau of its horizon
-level with the envelope ``max |w/h|`` below ``neighbourhood`` (the small cycle's
-neighbourhood) gains ``1 + lead_weight * lead``, ``lead`` the time it has been inside
-before the horizon ends -- the horizon ends at the window's end or after ``horizon`` tau,
+The horizon runs to the window's end (at most ``horizon`` tau ahead), then ``tail`` tau
+more of level flight (what the env flies after the window). Score per member, then
+averaged: a plan that flies the last ``settle + tail`` tau of the horizon level with the
+envelope ``max |w/h|`` below ``neighbourhood`` (the small cycle's neighbourhood) gains
+``1 + lead_weight * lead``, ``lead`` the time it has been inside before the horizon ends,
 so the landing is sought *before* the window closes; an envelope above the neighbourhood
-costs ``10 * excess``; a turn short at the window's end (the whole plan's impulse, exact)
-costs ``turn_weight * deficit``. Once the turn is met and level flight from the current
-state is predicted to stay inside the neighbourhood over the whole horizon on every
-member, the controller has *landed*: it commands level flight from then on.
+there costs ``10 * excess``; a plan not level there costs 0.5; a turn short at the window's
+end (the whole plan's impulse, exact) costs ``turn_weight * deficit``. Once the turn is met
+and level flight from the current state is predicted to stay inside the neighbourhood
+over the whole horizon on every member, the controller has *landed*: it commands level
+flight from then on.
+
+With ``identify`` (the adaptive MPC, from the sensors) it flies level for ``identify`` tau,
+fits each episode's ``lam`` and state to the sensors
+(:meth:`~flutter_gym.controllers.estimation.ModalWindowEstimator.identify`), and centres
+the ensemble on the fitted ``lam``.
 
 The state the plans start from: the env's true panel state (``observes="full_state"``), or
 an estimate from the noisy sensors (:class:`~flutter_gym.controllers.estimation.
