@@ -7,8 +7,8 @@ ways and prints the seconds per episode side by side:
 
   * batched: K = 64 episodes in one native vector env, all their plans in one kernel call
     per replan (target: at most 2 s per episode on 2 cores);
-  * unbatched: the same planner flying the episodes one at a time (a vector env of one
-    lane per episode, its 128 plans x 3 members per call), the first few of the K.
+  * unbatched: the same planner flying the same K episodes one at a time (a vector env of
+    one lane per episode, its 128 plans x 3 members per call).
 
 Both use the numba threads available (set ``NUMBA_NUM_THREADS``). Wall and CPU seconds
 (``time.process_time``, all threads) are printed, with the load average: on a shared
@@ -62,8 +62,9 @@ def _unbatched(make, seeds: list[int], repeats: int) -> tuple[float, float, floa
 
 def run(quick: bool = False, episodes: int = 64, unbatched: int | None = None, repeats: int | None = None,
         planners: tuple[str, ...] = ("robust_mpc",)) -> None:
-    unbatched = (2 if quick else 6) if unbatched is None else unbatched
-    repeats = (1 if quick else 2) if repeats is None else repeats
+    episodes = 16 if quick else episodes
+    unbatched = episodes if unbatched is None else min(unbatched, episodes)
+    repeats = 1 if repeats is None else repeats
     seeds = list(range(HELDOUT_SEED_BASE, HELDOUT_SEED_BASE + episodes))
     venv = PanelFlutterPullUpLandingVectorEnv(1)
     print(f"== landing MPC planning (PanelFlutterPullUpLanding-v0, window {venv.cfg.maneuver_window:g} tau, "
@@ -75,7 +76,8 @@ def run(quick: bool = False, episodes: int = 64, unbatched: int | None = None, r
         make = PLANNERS[name]
         tb, cb, fb = _batched(make, seeds, repeats)
         tu, cu, fu = _unbatched(make, seeds[:unbatched], repeats)
-        print(f"{name:13s} batched, {episodes} episodes per call: {tb:6.2f} s/episode wall, {cb:6.2f} s CPU "
+        same = "the same episodes" if unbatched == episodes else f"the first {unbatched} of them"
+        print(f"{name:13s} ({same}) batched, {episodes} episodes per call: {tb:6.2f} s/episode wall, {cb:6.2f} s CPU "
               f"(landed {fb:.2f}) | unbatched, 1 at a time ({unbatched} episodes): {tu:6.2f} s/episode wall, "
               f"{cu:6.2f} s CPU (landed {fu:.2f}) | {tu / tb:4.1f}x wall, {cu / cb:4.1f}x CPU; target batched "
               f"<= 2 s/episode wall: {'met' if tb <= 2.0 else 'NOT met'} (load average "
