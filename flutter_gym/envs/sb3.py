@@ -39,7 +39,7 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
                      randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
                      reseed: bool = False, env_id: str | None = None, **env_kwargs: Any):
     """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
-    as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``, or as the task
+    as ``PanelFlutterPullUpRandomized-v1`` with ``randomized=True``, or as the task
     registered as ``env_id``, e.g. ``"PanelFlutterPullUpLanding-v0"``: its native vector env's
     lanes, its registered kwargs under ``env_kwargs``); lane i is seeded ``seed + i`` at the
     first reset.
