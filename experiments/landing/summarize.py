@@ -105,7 +105,7 @@ def main() -> None:
             idx = np.clip(np.digitize(delta, BINS) - 1, 0, len(BINS) - 2)
             per_bin = [float(landed[idx == i].mean()) if np.any(idx == i) else None for i in range(len(BINS) - 1)]
             counts = [int(np.sum(idx == i)) for i in range(len(BINS) - 1)]
-            table[label] = {"landing_fraction": float(landed.mean()), "ci95": [lo, hi],
+            table[name] = {"picked": r.get("picked"), "landing_fraction": float(landed.mean()), "ci95": [lo, hi],
                             "turn_met_fraction": r["turn_met_fraction"], "mean_return": float(np.mean(r["returns"])),
                             "episodes": int(landed.size), "per_delta_bin": per_bin, "bin_counts": counts,
                             "kind": r["kind"], "observes": r["observes"]}
@@ -124,7 +124,41 @@ def main() -> None:
                       f"{p['a_only']} vs {p['b_only']} episodes")
         summary["windows"][str(window)] = {"rows": table, "paired": pairs}
     (HERE / "results" / "summary.json").write_text(json.dumps(summary, indent=1))
+    (HERE / "results" / "tables.md").write_text(_markdown(summary))
     _figures(by_w)
+
+
+def _markdown(summary: dict[str, Any]) -> str:
+    """The README's tables: landing fraction against the window, by delta bin at each
+    window, and the paired comparisons."""
+    ws = sorted(summary["windows"], key=float)
+    names: list[str] = []
+    for w in ws:
+        names += [n for n in summary["windows"][w]["rows"] if n not in names]
+    out = ["| controller | " + " | ".join(f"{float(w):g} tau" for w in ws) + " |",
+           "|---|" + "---|" * len(ws)]
+    for n in names:
+        cells = []
+        for w in ws:
+            r = summary["windows"][w]["rows"].get(n)
+            pick = f", {r['picked']}" if r and r.get("picked") else ""
+            cells.append("-" if r is None else f"{r['landing_fraction']:.2f} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] "
+                         f"({r['episodes']}{pick})")
+        out.append(f"| {n} | " + " | ".join(cells) + " |")
+    heads = [f"{100 * a:+.1f}..{100 * b:+.1f} %" for a, b in zip(BINS[:-1], BINS[1:])]
+    for w in ws:
+        rows = summary["windows"][w]["rows"]
+        out += ["", f"Window {float(w):g} tau (episodes per bin in parentheses):", "",
+                "| controller | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]
+        for n, r in rows.items():
+            cells = ["-" if v is None else f"{v:.2f} ({c})" for v, c in zip(r["per_delta_bin"], r["bin_counts"])]
+            out.append(f"| {n} | " + " | ".join(cells) + " |")
+    out += ["", "| window | a - b | difference [95 % CI] | a only | b only |", "|---|---|---|---|---|"]
+    for w in ws:
+        for pair, p in summary["windows"][w]["paired"].items():
+            out.append(f"| {float(w):g} | {pair} | {p['difference']:+.3f} [{p['ci95'][0]:+.3f}, {p['ci95'][1]:+.3f}] "
+                       f"| {p['a_only']} | {p['b_only']} |")
+    return "\n".join(out) + "\n"
 
 
 def _figures(by_w: dict[float, dict[str, dict[str, Any]]]) -> None:
