@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .paths import EVAL_SEED_BASE, GRID_SEED_BASE, HELDOUT_SEED_BASE
-from .validation import integer
+from .validation import InputError, integer
 
 __all__ = ["SPLITS", "SeedRange", "Splits", "check_training_seeds", "grid_seeds", "split_of"]
 
@@ -54,7 +54,7 @@ class SeedRange:
         """The first ``n`` seeds of the range (all of them by default); ValueError beyond its size."""
         n = self.size if n is None else integer(f"{owner}: episodes", n, minimum=1)
         if n > self.size:
-            raise ValueError(f"{owner}: {n} episodes exceed the split's {self.size} (seeds {self.start}.."
+            raise InputError(f"{owner}: {n} episodes exceed the split's {self.size} (seeds {self.start}.."
                              f"{self.stop - 1})")
         return list(range(self.start, self.start + n))
 
@@ -107,7 +107,7 @@ def split_of(env_id: str) -> Splits:
     try:
         return SPLITS[env_id]
     except KeyError:
-        raise ValueError(f"splits: no fixed splits for {env_id!r}; tasks with splits: {sorted(SPLITS)}") from None
+        raise InputError(f"splits: no fixed splits for {env_id!r}; tasks with splits: {sorted(SPLITS)}") from None
 
 
 def grid_seeds(env_id: str, n: int, start: int | None = None, owner: str = "grid search") -> list[int]:
@@ -117,7 +117,7 @@ def grid_seeds(env_id: str, n: int, start: int | None = None, owner: str = "grid
     n = integer(f"{owner}: n_seeds", n, minimum=1)
     first = sp.grid.start if start is None else integer(f"{owner}: seed", start, minimum=0)
     if not (first in sp.train and first + n - 1 in sp.train):
-        raise ValueError(f"{owner}: seeds {first}..{first + n - 1} leave the train split of {env_id} ({sp.train}); "
+        raise InputError(f"{owner}: seeds {first}..{first + n - 1} leave the train split of {env_id} ({sp.train}); "
                          f"a grid search selects on training episodes only")
     return list(range(first, first + n))
 
@@ -130,8 +130,8 @@ def check_training_seeds(env_id: str, seed: int, n_lanes: int, owner: str = "tra
         rng: SeedRange = getattr(sp, name)
         if rng.overlaps(seed, n_lanes):
             bad = max(seed, rng.start)
-            raise ValueError(f"{owner}: seed {bad} lies in the {name} split of {env_id} (seeds {rng}); training "
+            raise InputError(f"{owner}: seed {bad} lies in the {name} split of {env_id} (seeds {rng}); training "
                              f"lanes seed .. seed + n_envs - 1 must lie in the train split ({sp.train})")
     if seed + n_lanes > sp.grid.start:
-        raise ValueError(f"{owner}: seed + n_envs = {seed + n_lanes} must stay at most {sp.grid.start}: the training "
+        raise InputError(f"{owner}: seed + n_envs = {seed + n_lanes} must stay at most {sp.grid.start}: the training "
                          f"lanes use seeds below the grid search's ({sp.grid}), inside the train split ({sp.train})")

@@ -11,6 +11,7 @@ from ..evaluation.benchmark_report import claims, load_benchmark, markdown_table
 from ..evaluation.learned import load_manifest
 from ..protocol import EXECUTORS, BenchmarkConfig, run_benchmark
 from ..training.train import ALGOS
+from ..validation import InputError
 
 __all__ = ["add_parser", "run"]
 
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         have = {p.name: p for p in load_manifest()}
         missing = [n for n in args.shipped if n not in have]
         if missing:
-            raise ValueError(f"benchmark: --shipped {missing}: no such policy; the package ships {sorted(have)}")
+            raise InputError(f"benchmark: --shipped {missing}: no such policy; the package ships {sorted(have)}")
         shipped = [have[n] for n in args.shipped]
     cfg = BenchmarkConfig(task=args.task, algo=args.algo, hyperparams=args.hyperparams, seeds=args.seeds,
                           timesteps=args.timesteps, out=args.out, executor=args.executor, scheduler=args.scheduler,

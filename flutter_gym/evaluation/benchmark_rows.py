@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from ..controllers.mpc import NominalMPC
+from ..controllers.mpc import NominalMPC, OracleMPC
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..controllers.scripted import FAMILIES, ScriptedPolicy
 from ..envs.panel_env import parse_config
@@ -28,6 +28,7 @@ from ..envs.randomized import parse_randomized
 from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID, task_kwargs
 from ..paths import scripted_randomized_file
 from ..splits import Splits, split_of
+from ..validation import InputError
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeBatch, chaotic_time_fraction, run_episodes
 from .grid_search import load_best
 from .labels import row_kind, task_observes
@@ -79,7 +80,7 @@ def resolve_task(task: str) -> Task:
     kwargs = task_kwargs(env_id)
     randomized = str(gymnasium.spec(env_id).entry_point).startswith("flutter_gym.envs.randomized:")
     if not randomized and env_id != ENV_ID:
-        raise ValueError(f"benchmark: --task {task!r}: benchmark rows exist for {sorted(TASK_ALIASES)} and the "
+        raise InputError(f"benchmark: --task {task!r}: benchmark rows exist for {sorted(TASK_ALIASES)} and the "
                          f"versions of {RANDOMIZED_ENV_ID.rsplit('-', 1)[0]}, not for {env_id}")
     return Task(env_id, kwargs, splits, randomized)
 
@@ -204,11 +205,11 @@ def baseline_rows(task: Task, seeds: list[int], members: list[ScriptedPolicy], r
     rows.append(_row(name, row_kind(demo.kind, demo.observes, tobs), demo.observes, ep, task.randomized,
                      extra={"family": "phase_timed", "params": params}))
     if task.randomized:
-        for model in ("nominal", "context"):
-            planner = NominalMPC(cfg, model=model)
+        for planner_class in (NominalMPC, OracleMPC):
+            planner = planner_class(cfg)
             say(f"flying {planner.name}")
             ep = run_randomized(planner, seeds, full, level_time)
             rows.append(_row(planner.name, row_kind(planner.kind, planner.observes, tobs), planner.observes, ep,
-                             True, extra={"family": "mpc" if model == "nominal" else "mpc_oracle",
+                             True, extra={"family": "mpc" if planner.model == "nominal" else "mpc_oracle",
                                           **planner.describe()}))
     return rows

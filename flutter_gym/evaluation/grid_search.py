@@ -16,6 +16,7 @@ from ..envs.panel_env import parse_config
 from ..envs.registration import ENV_ID
 from ..paths import scripted_best_file
 from ..splits import grid_seeds
+from ..validation import InputError
 from .episodes import LEVEL_TIME, ActionFn, EpisodeBatch, run_episodes, start_states, summarize
 
 __all__ = ["evaluate_scripted_batch", "grid_search", "load_best", "scripted_action_fn"]
@@ -60,7 +61,7 @@ def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: 
     cfg = parse_config(dict(env_kwargs or {}))
     members = grid if grid is not None else family_grid(family, cfg)
     if not members:
-        raise ValueError(f"grid_search: the {family} grid is empty")
+        raise InputError(f"grid_search: the {family} grid is empty")
     seeds = grid_seeds(ENV_ID, n_seeds, seed, "grid_search")  # the train split only
     rows, _ = evaluate_scripted_batch(members, seeds, env_kwargs or {})
     best = max(range(len(rows)), key=lambda i: rows[i]["mean_return"])
@@ -87,7 +88,7 @@ def load_best(path: str | Path | None = None) -> list[ScriptedPolicy]:
     """The best member of every family from ``best.json`` (grid-search output; default the shipped one)."""
     path = Path(path) if path is not None else default_best_path()
     if not path.is_file():
-        raise ValueError(f"scripted: {str(path)!r} does not exist; run "
+        raise InputError(f"scripted: {str(path)!r} does not exist; run "
                          "`python experiments/scripted_grid/grid_search.py` first")
     data = json.loads(path.read_text())
     return [ScriptedPolicy.from_dict(data[f]) for f in FAMILIES if f in data]

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..validation import InputError
+
 __all__ = ["KINDS", "OBSERVES", "observes_of_kwargs", "row_kind", "task_observes"]
 
 KINDS = ("scripted", "learned", "reference")
@@ -27,7 +29,7 @@ OBSERVES = ("sensors", "full_state", "full_state+context", "sensors+context")
 
 def _parts(observes: str) -> tuple[int, bool]:
     if observes not in OBSERVES:
-        raise ValueError(f"labels: observes must be one of {OBSERVES}, got {observes!r}")
+        raise InputError(f"labels: observes must be one of {OBSERVES}, got {observes!r}")
     return (1 if observes.startswith("full_state") else 0), observes.endswith("+context")
 
 
@@ -46,6 +48,6 @@ def task_observes(cfg: Any) -> str:
 def row_kind(kind: str, observes: str, task: str) -> str:
     """``kind``, or ``"reference"`` when ``observes`` holds more than the task's observation ``task``."""
     if kind not in KINDS:
-        raise ValueError(f"labels: kind must be one of {KINDS}, got {kind!r}")
+        raise InputError(f"labels: kind must be one of {KINDS}, got {kind!r}")
     (s, c), (ts, tc) = _parts(observes), _parts(task)
     return "reference" if s > ts or (c and not tc) else kind

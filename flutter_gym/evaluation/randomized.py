@@ -28,7 +28,7 @@ from scipy.stats import trim_mean
 
 from ..analysis._common import pack_inputs, run_stats
 from ..analysis.lyapunov import run_tangent
-from ..controllers.mpc import NominalMPC
+from ..controllers.mpc import NominalMPC, OracleMPC
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..controllers.scripted import FAMILIES, ScriptedPolicy, family_grid
 from ..envs.panel_env import parse_config
@@ -37,7 +37,7 @@ from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..maneuvers import ScheduledPullUp
 from ..paths import scripted_randomized_file
 from ..splits import grid_seeds, split_of
-from ..validation import integer
+from ..validation import InputError, integer
 from .episodes import LEVEL_TIME, SMALL_LCO_THRESHOLD, EpisodeRecorder, chaotic_time_fraction, t_quantile
 from .fatigue import DEFAULT_SN, miner_damage, stress_per_unit_w
 from .labels import row_kind, task_observes
@@ -134,7 +134,7 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
     """Final class (index into :data:`CLASSES`, -1 for non-finite states) and amplitude of
     states ``x`` (B, 2N) flown back to level flight (module docstring)."""
     if level_time < 25.0:
-        raise ValueError(f"evaluate: level_time must be >= 25 tau for the final class, got {level_time!r}")
+        raise InputError(f"evaluate: level_time must be >= 25 tau for the final class, got {level_time!r}")
     b = x.shape[0]
     codes = np.full(b, -1, dtype=np.int64)
     amp = np.full(b, np.inf)
@@ -284,7 +284,7 @@ def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = No
     _, cfg = parse_randomized(dict(env_kwargs or {}))
     members = family_grid(family, cfg)
     if not members:
-        raise ValueError(f"grid_search_randomized: no member of the {family} grid meets the turn "
+        raise InputError(f"grid_search_randomized: no member of the {family} grid meets the turn "
                          f"(required_turn={cfg.required_turn:g} in a {cfg.maneuver_window:g}-tau window)")
     seeds = grid_seeds(RANDOMIZED_ENV_ID, n_seeds, seed, "grid_search_randomized")  # the train split only
     returns, met, _ = member_returns(members, seeds, env_kwargs, lanes_per_call)
@@ -368,8 +368,8 @@ def evaluate_randomized(episodes: int | None = None, seed: int | None = None,
                                          {"family": "phase_timed", **labels(ctrl.kind, ctrl.observes)}))
         eps[name] = ep
     if mpc:
-        for model, family in (("nominal", "mpc"), ("context", "mpc_oracle")):
-            planner = NominalMPC(cfg, model=model)
+        for planner_class, family in ((NominalMPC, "mpc"), (OracleMPC, "mpc_oracle")):
+            planner = planner_class(cfg)
             ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
             rows.append(summarize_randomized(planner.name, planner.kind, ep, level,
                                              {"family": family, **planner.describe(),
@@ -390,7 +390,7 @@ def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPol
     """The best member of every family from the randomized grid search (run ``run``)."""
     path = Path(path) if path is not None else scripted_randomized_file()
     if not path.is_file():
-        raise ValueError(f"evaluate: {str(path)!r} does not exist; run "
+        raise InputError(f"evaluate: {str(path)!r} does not exist; run "
                          "`python experiments/scripted_grid/grid_search_randomized.py`")
     data = json.loads(path.read_text())
     return [ScriptedPolicy.from_dict(data[f][run]["best"]) for f in FAMILIES if f in data and len(data[f]) > run]
