@@ -244,14 +244,15 @@ SECTIONS = {
     "env": "bench_env.py",
     "randomized": "bench_randomized.py",
     "landing": "bench_landing.py",
+    "planning": "bench_planning.py",
     "render": "bench_render.py",
     "continuation": "bench_continuation.py",
     "subnormal": "bench_subnormal.py",
     "threads": "bench_threads_under_load.py",
 }
 #: Sections run only when named (``--only``): they time other things than the claims' kernels
-#: or load the machine on purpose.
-OPT_IN = ("continuation", "subnormal", "threads")
+#: or load the machine on purpose (planning: minutes of MPC episodes).
+OPT_IN = ("continuation", "subnormal", "threads", "planning")
 
 
 def main(argv: list[str] | None = None) -> int:
