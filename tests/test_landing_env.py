@@ -138,7 +138,7 @@ def test_a_landing_scores_clearly_better_than_the_same_maneuver_on_the_large_cyc
 
 @pytest.mark.slow
 def test_phase_timed_expert_lands_and_outscores_level_flight():
-    from flutter_gym.evaluation.expert import PhaseTimedPullUp
+    from flutter_gym.controllers.phase_timed import PhaseTimedPullUp
 
     cfg = EnvConfig(params=fg.PanelParams(lam=150.0, rx=-3 * np.pi**2), maneuver_window=40.0, observation="full")
     expert = PhaseTimedPullUp(cfg)

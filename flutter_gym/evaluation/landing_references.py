@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..controllers.landing_mpc import MPCSettings, adaptive_mpc, oracle_mpc, robust_mpc, sensor_mpc
-from ..evaluation.expert import PhaseTimedPullUp
+from ..controllers.phase_timed import PhaseTimedPullUp
 from ..envs.core import observation_map
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..kernels import layout as L
