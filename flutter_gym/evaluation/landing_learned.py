@@ -117,7 +117,8 @@ def landing_robustness(make: Callable[[Any], Any], name: str, seeds: list[int],
     from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 
     rows = []
-    points = [("delta", float(d), {"lam_range": (LAM_NOMINAL * (1 + d),) * 2}) for d in deltas]
+    points: list[tuple[str, float, dict[str, Any]]] = [
+        ("delta", float(d), {"lam_range": (LAM_NOMINAL * (1 + d),) * 2}) for d in deltas]
     points += [("noise", float(s), {"sensor_noise": float(s)}) for s in noises]
     for param, scale, extra in points:
         kw = {**dict(env_kwargs or {}), **extra}

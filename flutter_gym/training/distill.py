@@ -50,7 +50,8 @@ from ..envs.registration import LANDING_ENV_ID
 from ..paths import EVAL_SEED_BASE
 from ..validation import integer, positive
 
-__all__ = ["TEACHERS", "DistillConfig", "FrameStack", "distill", "label_commands", "main", "mixed_rollout"]
+__all__ = ["TEACHERS", "DistillConfig", "FrameStack", "distill", "label_commands", "main", "mixed_rollout",
+           "normalizer"]
 
 #: Teachers the pipeline can ask: factory names of :mod:`flutter_gym.controllers.landing_mpc`.
 TEACHERS = ("oracle_mpc", "robust_mpc")
@@ -217,10 +218,25 @@ def set_statistics(vn: Any, obs: np.ndarray, var_floor: float) -> None:
     vn.obs_rms.count = float(len(obs))
 
 
+def normalizer(vn: Any) -> Any:
+    """``obs -> scaled obs`` with ``vn``'s statistics in float32, the arithmetic of
+    :class:`~flutter_gym.evaluation.learned.PolicyActions`."""
+    mean = np.asarray(vn.obs_rms.mean, dtype=np.float32)
+    var = np.asarray(vn.obs_rms.var, dtype=np.float32)
+    clip, eps = float(vn.clip_obs), float(vn.epsilon)
+
+    def scale(obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float32)
+        return np.clip((o - mean) / np.sqrt(var + eps), -clip, clip).astype(np.float32)
+    return scale
+
+
 def student_fn(model: Any, vn: Any) -> Any:
     """``stack -> Box actions`` of the student (deterministic, as the evaluation flies it)."""
+    scale = normalizer(vn)
+
     def act(stack: np.ndarray) -> np.ndarray:
-        a, _ = model.predict(vn.normalize_obs(stack).astype(np.float32), deterministic=True)
+        a, _ = model.predict(scale(stack), deterministic=True)
         return np.asarray(a, dtype=np.float64).reshape(-1)
     return act
 
@@ -232,7 +248,7 @@ def fit(model: Any, vn: Any, obs: np.ndarray, act: np.ndarray, epochs: int, lr: 
 
     torch.manual_seed(seed)
     policy = model.policy
-    x = torch.as_tensor(np.asarray(vn.normalize_obs(obs), dtype=np.float32))
+    x = torch.as_tensor(normalizer(vn)(obs))
     y = torch.as_tensor(act)
     params = [p for name, p in policy.named_parameters() if "value" not in name and "log_std" not in name]
     opt = torch.optim.Adam(params, lr=lr)
@@ -324,7 +340,7 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
             set_statistics(vn, roll["obs"], conf.var_floor)
             data = {"obs": roll["obs"], "act": roll["act"]}
         else:
-            data = {"obs": np.concatenate([data["obs"], roll["obs"]]), "act": np.concatenate([data["act"], roll["act"]])}
+            data = {key: np.concatenate([data[key], roll[key]]) for key in ("obs", "act")}
         epochs = conf.epochs if r == 0 else conf.later_epochs
         lr = conf.lr if r == 0 else conf.lr * 0.5
         loss = fit(model, vn, data["obs"], data["act"], epochs, lr, conf.batch_size, conf.seed + r)
@@ -334,7 +350,7 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
                "samples": int(len(data["obs"])), "loss": loss, "flown_landing_fraction": float(roll["landed"].mean()),
                "flown_turn_met_fraction": float(roll["turn_met"].mean()), "validation": val,
                "rollout_seconds": t_roll, "seconds": wall}
-        np.savez(out / "data.tmp.npz", **data)
+        np.savez(out / "data.tmp.npz", obs=data["obs"], act=data["act"])
         os.replace(out / "data.tmp.npz", out / "data.npz")
         _save(model, vn, out, "final")
         best = state["best"]

@@ -1,0 +1,153 @@
+"""The learned landing policies against the scripted rows (and optionally the MPC references)
+on the same held-out test episodes of ``PanelFlutterPullUpLanding-v0``, with the targets of
+issue 20 item 3 checked.
+
+Test episodes: seeds ``TEST_SEED_BASE + i`` (3 000 000 .., the landing task's test split of
+the protocol; disjoint from the distillation's training seeds 10 000 .. and its validation
+seeds 50 000 ..). The scripted rows: constant pull-ups (the grid of ``references.py``; the
+best member is chosen on 64 training episodes from ``GRID_SEED_BASE``) and the phase-timed
+rule. Rows are cached in ``results/learned_test.json`` (a rerun skips them) and every paired
+difference of landing fraction has its 95 % bootstrap CI.
+
+    NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger
+    NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger --mpc oracle_mpc
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flutter_gym.controllers import landing_mpc
+from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
+from flutter_gym.evaluation.landing_learned import LearnedLandingController, bin_fractions, paired_difference
+from flutter_gym.evaluation.landing_references import ConstantController, PhaseTimedController, fly_landing
+from flutter_gym.evaluation.learned import LearnedPolicy, load_learned
+from flutter_gym.paths import GRID_SEED_BASE
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results" / "learned_test.json"
+#: First seed of the landing task's test split (flutter_gym/splits.py of the protocol branch).
+TEST_SEED_BASE = 3_000_000
+CONSTANTS = (1.3, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
+TARGETS = {"landing_fraction": 0.8, "bin_landing_fraction": 0.6, "turn_met_fraction": 0.97, "beats_by": 0.4}
+
+
+def load_run(path: Path, name: str | None = None) -> LearnedPolicy:
+    """The best model of a distillation run directory (or a zip with its pickle beside it)."""
+    if path.is_dir():
+        run = json.loads((path / "run.json").read_text())
+        entry = {"frame_stack": run["frame_stack"], "action_repeat": run["action_repeat"], "seed": run["seed"],
+                 "algo": run["algo"]}
+        return load_learned(path / "best_model.zip", path / "best_vecnormalize.pkl", name=name or path.name,
+                            algo=run["algo"], env_kwargs=run["env_kwargs"], entry=entry)
+    raise ValueError(f"learned.py: {str(path)!r} is not a run directory")
+
+
+def load(path: Path) -> dict[str, Any]:
+    if path.exists():
+        return json.loads(path.read_text())
+    return {"task": "PanelFlutterPullUpLanding-v0", "cpu": platform.processor() or platform.machine(), "rows": {}}
+
+
+def save(path: Path, data: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
+def fly(data: dict[str, Any], key: str, ctrl: Any, seeds: list[int], venv: Any, out: Path) -> dict[str, Any]:
+    row = data["rows"].get(key)
+    if row is None or row["seeds"] != seeds:
+        row = fly_landing(ctrl, seeds, venv=venv).as_dict()
+        data["rows"][key] = row
+        save(out, data)
+        print(f"{key:34s} landed {row['landing_fraction']:.3f} turn {row['turn_met_fraction']:.3f} "
+              f"({row['seconds']:.0f} s)", flush=True)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", type=Path, nargs="*", default=[], help="distillation run directories")
+    ap.add_argument("--episodes", type=int, default=256)
+    ap.add_argument("--grid-episodes", type=int, default=64)
+    ap.add_argument("--mpc", nargs="*", default=[], choices=["robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc"])
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args()
+    data = load(args.out)
+    seeds = list(range(TEST_SEED_BASE, TEST_SEED_BASE + args.episodes))
+    grid = list(range(GRID_SEED_BASE, GRID_SEED_BASE + args.grid_episodes))
+    data["test_seeds"] = [seeds[0], seeds[-1]]
+    data["grid_seeds"] = [grid[0], grid[-1]]
+    # the scripted constant chosen on training episodes
+    gvenv = PanelFlutterPullUpLandingVectorEnv(len(grid))
+    gridrows = {n: fly(data, f"grid:constant(n {n:g})", ConstantController(gvenv.cfg, n), grid, gvenv, args.out)
+                for n in CONSTANTS}
+    best_n = max(CONSTANTS, key=lambda n: (gridrows[n]["landing_fraction"], np.mean(gridrows[n]["returns"])))
+    data["grid_best_constant"] = best_n
+    venv = PanelFlutterPullUpLandingVectorEnv(len(seeds))
+    rows: dict[str, dict[str, Any]] = {}
+    for n in CONSTANTS:
+        rows[f"constant(n {n:g})"] = fly(data, f"test:constant(n {n:g})", ConstantController(venv.cfg, n), seeds,
+                                         venv, args.out)
+    rows["phase_timed(n_peak 2)"] = fly(data, "test:phase_timed", PhaseTimedController(venv.cfg), seeds, venv,
+                                        args.out)
+    for name in args.mpc:
+        rows[name] = fly(data, f"test:{name}", getattr(landing_mpc, name)(venv.cfg), seeds, venv, args.out)
+    learned = []
+    for p in args.policy:
+        pol = load_run(p)
+        key = f"test:learned:{pol.name}"
+        data["rows"].pop(key, None)  # the run may have improved since
+        rows[pol.name] = fly(data, key, LearnedLandingController(pol), seeds, venv, args.out)
+        learned.append(pol.name)
+    scripted = [k for k, r in rows.items() if r["kind"] == "scripted"]
+    best_test = max(scripted, key=lambda k: rows[k]["landing_fraction"])
+    summary = {}
+    for name in learned:
+        r = rows[name]
+        landed = np.asarray(r["landed"], dtype=float)
+        bins = bin_fractions(np.asarray(r["lam"]), landed)
+        paired = {k: paired_difference(landed, np.asarray(o["landed"], dtype=float)) for k, o in rows.items()
+                  if k != name}
+        grid_row = f"constant(n {best_n:g})"
+        worst_bin = min(b["landing_fraction"] for b in bins if b["landing_fraction"] is not None)
+        checks = {
+            "landing_fraction >= 0.8": r["landing_fraction"] >= TARGETS["landing_fraction"],
+            "every 0.5 % bin >= 0.6": worst_bin >= TARGETS["bin_landing_fraction"],
+            "turn met >= 0.97": r["turn_met_fraction"] >= TARGETS["turn_met_fraction"],
+            "beats the grid-searched scripted row by >= 40 points, CI > 0":
+                paired[grid_row]["mean"] >= TARGETS["beats_by"] and paired[grid_row]["low"] > 0,
+            "beats the best scripted row on test by >= 40 points, CI > 0":
+                paired[best_test]["mean"] >= TARGETS["beats_by"] and paired[best_test]["low"] > 0,
+        }
+        summary[name] = {"landing_fraction": r["landing_fraction"], "turn_met_fraction": r["turn_met_fraction"],
+                         "mean_return": float(np.mean(r["returns"])), "bins": bins, "worst_bin": worst_bin,
+                         "paired_landing_difference": paired, "grid_scripted_row": grid_row,
+                         "best_scripted_row_on_test": best_test, "checks": checks}
+        print(f"\n{name}: landed {r['landing_fraction']:.3f}, turn {r['turn_met_fraction']:.3f}, worst bin "
+              f"{worst_bin:.3f}")
+        for b in bins:
+            print(f"  delta [{100 * b['lo']:+.1f}, {100 * b['hi']:+.1f}) %: {b['landing_fraction']}  ({b['episodes']})")
+        for k, d in paired.items():
+            print(f"  vs {k:28s} {d['mean']:+.3f}  [{d['low']:+.3f}, {d['high']:+.3f}]")
+        for c, ok in checks.items():
+            print(f"  {'PASS' if ok else 'FAIL'}  {c}")
+    data["summary"] = summary
+    data["table"] = [{"name": k, "kind": r["kind"], "observes": r["observes"],
+                      "landing_fraction": r["landing_fraction"],
+                      "turn_met_fraction": r["turn_met_fraction"], "mean_return": float(np.mean(r["returns"]))}
+                     for k, r in rows.items()]
+    save(args.out, data)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""Robustness of the learned landing policies beyond training: landing fraction against
+``delta = lam / 150 - 1`` out to +-4 % (every episode's lam fixed at ``150 (1 + delta)``;
+training saw +-2 %) and against the sensor noise 0 .. 0.1 (training saw 0.01).
+
+Every point flies the same episodes (seeds ``TEST_SEED_BASE + i``, the landing task's test
+split). Rows ``{policy, param, scale, landing_fraction, turn_met_fraction, mean_return}``
+(``param`` "delta" or "noise") go to ``results/robustness.json`` after every point; a rerun
+skips the points already there.
+
+    NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --policy runs/landing_dagger --episodes 64
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from learned import TEST_SEED_BASE, load_run
+
+from flutter_gym.controllers import landing_mpc
+from flutter_gym.evaluation.landing_learned import DELTAS, NOISES, LearnedLandingController, landing_robustness
+
+RESULTS = Path(__file__).resolve().parent / "results" / "robustness.json"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", type=Path, nargs="*", default=[], help="distillation run directories")
+    ap.add_argument("--mpc", nargs="*", default=[], choices=["robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc"])
+    ap.add_argument("--episodes", type=int, default=64)
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args()
+    seeds = list(range(TEST_SEED_BASE, TEST_SEED_BASE + args.episodes))
+    data: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {"rows": []}
+    data["seeds"] = [seeds[0], seeds[-1]]
+
+    def save(row: dict[str, Any]) -> None:
+        data["rows"].append(row)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = args.out.with_suffix(".tmp")
+        tmp.write_text(json.dumps(data, indent=1))
+        os.replace(tmp, args.out)
+        print(f"{row['policy']:24s} {row['param']:5s} {row['scale']:+.3f}  landed {row['landing_fraction']:.3f}  "
+              f"turn {row['turn_met_fraction']:.3f}  return {row['mean_return']:.1f}", flush=True)
+
+    makers: list[tuple[str, Any]] = []
+    for p in args.policy:
+        pol = load_run(p)
+        makers.append((pol.name, lambda cfg, pol=pol: LearnedLandingController(pol)))
+    for name in args.mpc:
+        makers.append((name, lambda cfg, name=name: getattr(landing_mpc, name)(cfg)))
+    for name, make in makers:
+        have = {(r["param"], r["scale"]) for r in data["rows"] if r["policy"] == name and r["episodes"] == len(seeds)}
+        deltas = [d for d in DELTAS if ("delta", float(d)) not in have]
+        noises = [s for s in NOISES if ("noise", float(s)) not in have]
+        landing_robustness(make, name, seeds, deltas=deltas, noises=noises, done=save)
+
+
+if __name__ == "__main__":
+    main()
