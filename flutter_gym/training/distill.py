@@ -65,6 +65,7 @@ class DistillConfig:
 
     teacher: str = "oracle_mpc"
     teacher_plans: int = 128
+    teacher_replan: float = 1.0
     frames: int = 30
     first_episodes: int = 128
     episodes: int = 96
@@ -96,7 +97,7 @@ class DistillConfig:
             integer(f"DistillConfig: {name}", getattr(self, name), minimum=0)
         if not 0.0 <= self.beta0 <= 1.0:
             raise ValueError(f"DistillConfig: beta0 must be in [0, 1], got {self.beta0!r}")
-        for name in ("label_margin", "lr", "var_floor"):
+        for name in ("label_margin", "lr", "var_floor", "teacher_replan"):
             positive(f"DistillConfig: {name}", getattr(self, name))
         if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
             raise ValueError(f"DistillConfig: net_arch must be a non-empty tuple of widths >= 1, got {self.net_arch!r}")
@@ -144,7 +145,7 @@ def label_commands(cmd: np.ndarray, n: np.ndarray, cfg: Any, margin: float) -> n
 
 
 def _teacher(cfg: Any, conf: DistillConfig) -> Any:
-    settings = dataclasses.replace(landing_mpc.MPCSettings(), plans=conf.teacher_plans)
+    settings = dataclasses.replace(landing_mpc.MPCSettings(), plans=conf.teacher_plans, replan=conf.teacher_replan)
     return getattr(landing_mpc, conf.teacher)(cfg, settings)
 
 
