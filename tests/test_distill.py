@@ -129,3 +129,27 @@ def test_distill_saves_every_round_resumes_and_keeps_the_best(tmp_path):
     assert run["frame_stack"] == 3 and "DAgger with MPC labels" in run["method"]
     with pytest.raises(ValueError, match="other settings"):
         distill(DistillConfig(rounds=1, **{**kw, "frames": 4}), tmp_path)
+
+
+def test_finetune_scales_observations_with_the_frozen_statistics_and_freezes_the_actor():
+    from types import SimpleNamespace
+
+    from stable_baselines3.common.vec_env import VecFrameStack
+
+    from flutter_gym.envs import make_sb3_vec_env
+    from flutter_gym.training.finetune import FrozenObsNormalize, _freeze_actor
+
+    frames = 2
+    raw = VecFrameStack(make_sb3_vec_env(2, seed=10_000, env_id="PanelFlutterPullUpLanding-v0"), frames)
+    d = raw.observation_space.shape[0]
+    rms = SimpleNamespace(mean=np.full(d, 0.5), var=np.full(d, 4.0))
+    env = FrozenObsNormalize(raw, rms, clip_obs=0.2, epsilon=0.0)
+    o = env.reset()
+    ref = VecFrameStack(make_sb3_vec_env(2, seed=10_000, env_id="PanelFlutterPullUpLanding-v0"), frames).reset()
+    np.testing.assert_allclose(o, np.clip((ref - 0.5) / 2.0, -0.2, 0.2), atol=1e-7)
+    model, _ = new_student(DistillConfig(frames=frames, net_arch=(8,)))
+    _freeze_actor(model.policy, True)
+    train = {n for n, p in model.policy.named_parameters() if p.requires_grad}
+    assert train and all("value" in n for n in train)
+    _freeze_actor(model.policy, False)
+    assert all(p.requires_grad for p in model.policy.parameters())

@@ -36,6 +36,7 @@ RESULTS = HERE / "results" / "learned_test.json"
 #: First seed of the landing task's test split (flutter_gym/splits.py of the protocol branch).
 TEST_SEED_BASE = 3_000_000
 CONSTANTS = (1.3, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
+MPCS = ("robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc")
 TARGETS = {"landing_fraction": 0.8, "bin_landing_fraction": 0.6, "turn_met_fraction": 0.97, "beats_by": 0.4}
 
 
@@ -79,10 +80,15 @@ def main() -> None:
     ap.add_argument("--policy", type=Path, nargs="*", default=[], help="distillation run directories")
     ap.add_argument("--episodes", type=int, default=256)
     ap.add_argument("--grid-episodes", type=int, default=64)
-    ap.add_argument("--mpc", nargs="*", default=[], choices=["robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc"])
+    ap.add_argument("--mpc", nargs="*", default=[], choices=MPCS)
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--rows-from", type=Path, nargs="*", default=[],
+                    help="other results files of this script whose rows (same seeds) join the table")
     args = ap.parse_args()
     data = load(args.out)
+    for other in args.rows_from:
+        for key, row in load(other)["rows"].items():
+            data["rows"].setdefault(key, row)
     seeds = list(range(TEST_SEED_BASE, TEST_SEED_BASE + args.episodes))
     grid = list(range(GRID_SEED_BASE, GRID_SEED_BASE + args.grid_episodes))
     data["test_seeds"] = [seeds[0], seeds[-1]]
@@ -100,7 +106,9 @@ def main() -> None:
                                          venv, args.out)
     rows["phase_timed(n_peak 2)"] = fly(data, "test:phase_timed", PhaseTimedController(venv.cfg), seeds, venv,
                                         args.out)
-    for name in args.mpc:
+    mpcs = sorted(set(args.mpc) | {k.split(":", 1)[1] for k in data["rows"] if k.split(":", 1)[1] in MPCS
+                                   and k.startswith("test:")})
+    for name in mpcs:
         rows[name] = fly(data, f"test:{name}", getattr(landing_mpc, name)(venv.cfg), seeds, venv, args.out)
     learned = []
     for p in args.policy:

@@ -298,6 +298,18 @@ def _save(model: Any, vn: Any, out: Path, stem: str) -> None:
     os.replace(out / (name + ".tmp"), out / name)
 
 
+def _write_run(out: Path, conf: DistillConfig, state: dict[str, Any], command: str) -> None:
+    """``run.json``: what the evaluation loader and the manifest need, and the rounds so far."""
+    episodes = conf.first_episodes + conf.episodes * (len(state["rounds"]) - 1) if state["rounds"] else 0
+    run = {"algo": "PPO", "env_id": LANDING_ENV_ID, "env_kwargs": conf.kwargs(), "frame_stack": conf.frames,
+           "action_repeat": 1, "seed": conf.seed, "command": state.get("command") or command, "normalize": True,
+           "method": f"DAgger with MPC labels (teacher {conf.teacher}, privileged: true state"
+                     f"{' and lam' if conf.teacher == 'oracle_mpc' else ''})",
+           "episodes": episodes, "timesteps": episodes * 500, "rounds": state["rounds"],
+           "best_round": state["best"]["round"] if state["best"] else None, "wall_seconds": state["wall_seconds"]}
+    _atomic_json(out / "run.json", run)
+
+
 def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = print) -> dict[str, Any]:
     """Run (or resume) the DAgger loop of the module docstring into ``out``."""
     import torch
@@ -314,7 +326,9 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
     if state_path.is_file():
         old = json.loads(state_path.read_text())
         same = {k: v for k, v in json.loads(json.dumps(conf_dict)).items() if k != "rounds"}
-        if {k: v for k, v in old["config"].items() if k != "rounds"} != same:
+        defaults = json.loads(json.dumps(dataclasses.asdict(DistillConfig()), default=list))
+        was = {**defaults, **old["config"]}  # a setting added since that run: its default
+        if {k: v for k, v in was.items() if k != "rounds"} != same:
             raise ValueError(f"distill: {str(out)!r} holds a run with other settings (only --rounds may change on "
                              "resume); use a new --out")
         state = old
@@ -360,18 +374,13 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
             state["best"] = row
         state["rounds"].append(row)
         state["wall_seconds"] += wall
-        state["command"] = command
+        state.setdefault("command", command)
         _atomic_json(state_path, state)
+        _write_run(out, conf, state, command)
         log(f"distill: round {r} beta {conf.beta(r):.3f}: {row['samples']} samples, loss {loss:.5f}, flown landed "
             f"{row['flown_landing_fraction']:.3f}, validation landed {val['landing_fraction']:.3f} turn "
             f"{val['turn_met_fraction']:.3f} ({wall:.0f} s, rollout {t_roll:.0f} s)")
-    run = {"algo": "PPO", "env_id": LANDING_ENV_ID, "env_kwargs": conf.kwargs(), "frame_stack": conf.frames,
-           "action_repeat": 1, "seed": conf.seed, "command": command, "normalize": True,
-           "method": f"DAgger with MPC labels (teacher {conf.teacher}, privileged: true state"
-                     f"{' and lam' if conf.teacher == 'oracle_mpc' else ''})",
-           "rounds": state["rounds"], "best_round": state["best"]["round"] if state["best"] else None,
-           "wall_seconds": state["wall_seconds"]}
-    _atomic_json(out / "run.json", run)
+    _write_run(out, conf, state, command)
     return state
 
 
@@ -385,10 +394,13 @@ def main(argv: list[str] | None = None) -> None:
         ap.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(d, f.name)), default=getattr(d, f.name))
     ap.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch))
     ap.add_argument("--window", type=float, default=None, help="the task's maneuver window (default: the env's)")
+    ap.add_argument("--env-kwargs", type=json.loads, default={},
+                    help='more task kwargs as JSON, e.g. \'{"observation": "full"}\' (a diagnostic)')
     args = ap.parse_args(argv)
     kw = {f.name: getattr(args, f.name) for f in dataclasses.fields(DistillConfig) if f.name != "env_kwargs"}
     kw["net_arch"] = tuple(args.net_arch)
-    kw["env_kwargs"] = (("window", args.window),) if args.window is not None else ()
+    env_kwargs = dict(args.env_kwargs) | ({"window": args.window} if args.window is not None else {})
+    kw["env_kwargs"] = tuple(sorted(env_kwargs.items()))
     conf = DistillConfig(**kw)
     cmd = " ".join(shlex.quote(a) for a in ["python", "-m", "flutter_gym.training.distill", *(argv or sys.argv[1:])])
     distill(conf, args.out, command=cmd)

@@ -1,0 +1,50 @@
+"""Ship a learned landing policy (a ``distill`` or ``finetune`` run directory) with a manifest
+entry: into ``flutter_gym/data/policies/`` when it met the targets of issue 20 item 3 on the
+test split (``results/learned_test.json``), else into ``experiments/landing/policies/`` (not
+shipped with the package), with the same manifest format so ``flutter-gym evaluate
+--policy-dir`` can fly it.
+
+    python experiments/landing/ship_learned.py runs/landing_dagger dagger_landing
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from flutter_gym.paths import default_ship_dir
+from flutter_gym.training.train import ship_policy
+
+HERE = Path(__file__).resolve().parent
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run", type=Path)
+    ap.add_argument("name")
+    ap.add_argument("--results", type=Path, default=HERE / "results" / "learned_test.json")
+    args = ap.parse_args()
+    run = json.loads((args.run / "run.json").read_text())
+    summary = json.loads(args.results.read_text())["summary"].get(args.run.name)
+    if summary is None:
+        raise SystemExit(f"ship_learned: {args.run.name!r} has no test row in {args.results}; run learned.py first")
+    met = all(summary["checks"].values())
+    dest = default_ship_dir() if met else HERE / "policies"
+    record = {"algo": run["algo"], "env_id": run["env_id"], "env_kwargs": run["env_kwargs"],
+              "train_command": run["command"], "seed": run["seed"], "timesteps": run["timesteps"],
+              "wall_seconds": run["wall_seconds"], "frame_stack": run["frame_stack"],
+              "action_repeat": run["action_repeat"]}
+    path = ship_policy(args.run, args.name, record, dest)
+    manifest = json.loads((dest / "manifest.json").read_text())
+    for e in manifest:
+        if e["file"] == f"{args.name}.zip":
+            e["method"] = run["method"]
+            e["test"] = {k: summary[k] for k in ("landing_fraction", "turn_met_fraction", "worst_bin")} | {
+                "checks": summary["checks"]}
+    (dest / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    print(f"shipped {path} ({'targets met' if met else 'targets NOT met: experiments only'})")
+
+
+if __name__ == "__main__":
+    main()
