@@ -45,7 +45,7 @@ def load_run(path: Path, name: str | None = None) -> LearnedPolicy:
     if path.is_dir():
         run = json.loads((path / "run.json").read_text())
         entry = {"frame_stack": run["frame_stack"], "action_repeat": run["action_repeat"], "seed": run["seed"],
-                 "algo": run["algo"]}
+                 "algo": run["algo"], "action_values": run.get("action_values")}
         return load_learned(path / "best_model.zip", path / "best_vecnormalize.pkl", name=name or path.name,
                             algo=run["algo"], env_kwargs=run["env_kwargs"], entry=entry)
     raise ValueError(f"learned.py: {str(path)!r} is not a run directory")

@@ -34,7 +34,7 @@ def main() -> None:
     record = {"algo": run["algo"], "env_id": run["env_id"], "env_kwargs": run["env_kwargs"],
               "train_command": run["command"], "seed": run["seed"], "timesteps": run["timesteps"],
               "wall_seconds": run["wall_seconds"], "frame_stack": run["frame_stack"],
-              "action_repeat": run["action_repeat"]}
+              "action_repeat": run["action_repeat"], "action_values": run.get("action_values")}
     path = ship_policy(args.run, args.name, record, dest)
     manifest = json.loads((dest / "manifest.json").read_text())
     for e in manifest:

@@ -84,6 +84,9 @@ class DistillConfig:
     validation_seed: int = EVAL_SEED_BASE
     seed: int = 0
     env_kwargs: tuple[tuple[str, Any], ...] = ()
+    #: load factors of a categorical student (empty: a Gaussian one); the teacher's plans
+    #: then command only these values
+    command_grid: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.teacher not in TEACHERS:
@@ -106,6 +109,17 @@ class DistillConfig:
         if train.start < val.stop and val.start < train.stop:
             raise ValueError(f"DistillConfig: training seeds {train.start}..{train.stop - 1} overlap the validation "
                              f"seeds {val.start}..{val.stop - 1}")
+
+    def action_values(self) -> np.ndarray | None:
+        """Box actions of the categorical student's classes (None for a Gaussian student)."""
+        if not self.command_grid:
+            return None
+        cfg = PanelFlutterPullUpLandingVectorEnv(1, **self.kwargs()).cfg
+        n = np.asarray(sorted(set(float(v) for v in self.command_grid)))
+        if n[0] != cfg.n_min or n[-1] > cfg.n_max:
+            raise ValueError(f"DistillConfig: command_grid must start at n_min={cfg.n_min} (level flight) and stay "
+                             f"within n_max={cfg.n_max}, got {self.command_grid!r}")
+        return 2.0 * (n - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
 
     def round_seeds(self, r: int) -> list[int]:
         """The training episodes of round ``r`` (disjoint across rounds)."""
@@ -146,15 +160,33 @@ def label_commands(cmd: np.ndarray, n: np.ndarray, cfg: Any, margin: float) -> n
 
 def _teacher(cfg: Any, conf: DistillConfig) -> Any:
     settings = dataclasses.replace(landing_mpc.MPCSettings(), plans=conf.teacher_plans, replan=conf.teacher_replan)
-    return getattr(landing_mpc, conf.teacher)(cfg, settings)
+    teacher = getattr(landing_mpc, conf.teacher)(cfg, settings)
+    if conf.command_grid:
+        snap_plans(teacher, np.asarray(sorted(set(float(v) for v in conf.command_grid))))
+    return teacher
+
+
+def snap_plans(teacher: Any, grid: np.ndarray) -> None:
+    """Make a :class:`~flutter_gym.controllers.landing_mpc.LandingMPC` sample only plans whose
+    two commands are values of ``grid`` (nearest; its level flight is ``grid[0] = n_min``)."""
+    sample = teacher._sample
+
+    def snapped(active: np.ndarray, k: int, n: np.ndarray, j_now: np.ndarray) -> np.ndarray:
+        plans = sample(active, k, n, j_now)
+        for i in (1, 3):
+            plans[..., i] = grid[np.abs(plans[..., i][..., None] - grid).argmin(-1)]
+        return plans
+    teacher._sample = snapped
 
 
 def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, beta: float, margin: float,
                   rng: np.random.Generator, env_kwargs: dict[str, Any] | None = None,
-                  venv: Any = None) -> dict[str, Any]:
+                  venv: Any = None, values: np.ndarray | None = None) -> dict[str, Any]:
     """Fly ``seeds``: each step the teacher's action with probability ``beta`` (``student``
     None: always), else ``student(stack) -> actions``. Returns the stacked observations and
-    labels of the maneuver window's steps and the episodes' landed and turn-met flags."""
+    labels of the maneuver window's steps (with ``values``, the Box actions of a categorical
+    student: the index of the teacher's action among them) and the episodes' landed and
+    turn-met flags."""
     b = len(seeds)
     if venv is None:
         venv = PanelFlutterPullUpLandingVectorEnv(b, **dict(env_kwargs or {}))
@@ -170,7 +202,13 @@ def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, bet
         a_t = np.asarray(teacher.act(obs, k, k * cfg.control_interval), dtype=np.float32)
         if k < cfg.maneuver_steps:
             xs.append(s[alive].copy())
-            ys.append(label_commands(np.asarray(teacher.cmd, dtype=float), core.nload.copy(), cfg, margin)[alive])
+            if values is None:
+                ys.append(label_commands(np.asarray(teacher.cmd, dtype=float), core.nload.copy(), cfg, margin)[alive])
+            else:
+                idx = np.abs(a_t[:, None] - values[None, :]).argmin(1)
+                if not np.allclose(values[idx], a_t, atol=1e-6):
+                    raise ValueError(f"mixed_rollout: the teacher's actions {a_t} are not among values {values}")
+                ys.append(idx[alive].astype(np.float32))
         if student is None or beta >= 1.0:
             act = a_t
         else:
@@ -192,12 +230,15 @@ def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, bet
 
 # ---- the student (SB3) -------------------------------------------------------------------
 
-def _sb3_env(frames: int, env_kwargs: dict[str, Any]) -> Any:
+def _sb3_env(frames: int, env_kwargs: dict[str, Any], values: np.ndarray | None = None) -> Any:
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
     from ..envs import make_sb3_vec_env
+    from .wrappers import DiscreteActionsVecEnv
 
     venv = make_sb3_vec_env(1, seed=0, env_id=LANDING_ENV_ID, **env_kwargs)
+    if values is not None:
+        venv = DiscreteActionsVecEnv(venv, values)
     return VecNormalize(VecFrameStack(venv, frames), norm_obs=True, norm_reward=False, training=False)
 
 
@@ -205,10 +246,14 @@ def new_student(conf: DistillConfig) -> tuple[Any, Any]:
     """A PPO ``MlpPolicy`` on the frame-stacked task and its (frozen) ``VecNormalize``."""
     from stable_baselines3 import PPO
 
-    vn = _sb3_env(conf.frames, conf.kwargs())
+    values = conf.action_values()
+    vn = _sb3_env(conf.frames, conf.kwargs(), values)
     arch = [int(h) for h in conf.net_arch]
-    model = PPO("MlpPolicy", vn, seed=conf.seed, device="cpu", verbose=0,
-                policy_kwargs={"net_arch": {"pi": arch, "vf": arch}, "log_std_init": conf.log_std_init})
+    kw: dict[str, Any] = {"net_arch": {"pi": arch, "vf": arch}}
+    if values is None:
+        kw["log_std_init"] = conf.log_std_init
+    model = PPO("MlpPolicy", vn, seed=conf.seed, device="cpu", verbose=0, policy_kwargs=kw)
+    model.action_values = values
     return model, vn
 
 
@@ -236,8 +281,12 @@ def student_fn(model: Any, vn: Any) -> Any:
     """``stack -> Box actions`` of the student (deterministic, as the evaluation flies it)."""
     scale = normalizer(vn)
 
+    values = getattr(model, "action_values", None)
+
     def act(stack: np.ndarray) -> np.ndarray:
         a, _ = model.predict(scale(stack), deterministic=True)
+        if values is not None:
+            return values[np.asarray(a, dtype=np.int64).reshape(-1)]
         return np.asarray(a, dtype=np.float64).reshape(-1)
     return act
 
@@ -250,7 +299,8 @@ def fit(model: Any, vn: Any, obs: np.ndarray, act: np.ndarray, epochs: int, lr: 
     torch.manual_seed(seed)
     policy = model.policy
     x = torch.as_tensor(normalizer(vn)(obs))
-    y = torch.as_tensor(act)
+    discrete = getattr(model, "action_values", None) is not None
+    y = torch.as_tensor(act[:, 0].astype(np.int64)) if discrete else torch.as_tensor(act)
     params = [p for name, p in policy.named_parameters() if "value" not in name and "log_std" not in name]
     opt = torch.optim.Adam(params, lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(epochs, 1))
@@ -261,8 +311,11 @@ def fit(model: Any, vn: Any, obs: np.ndarray, act: np.ndarray, epochs: int, lr: 
         total = 0.0
         for i in range(0, n, batch_size):
             idx = perm[i:i + batch_size]
-            mean = policy.get_distribution(x[idx]).distribution.mean
-            loss = torch.mean((mean - y[idx]) ** 2)
+            dist = policy.get_distribution(x[idx]).distribution
+            if discrete:
+                loss = torch.nn.functional.cross_entropy(dist.logits, y[idx])
+            else:
+                loss = torch.mean((dist.mean - y[idx]) ** 2)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -307,6 +360,9 @@ def _write_run(out: Path, conf: DistillConfig, state: dict[str, Any], command: s
                      f"{' and lam' if conf.teacher == 'oracle_mpc' else ''})",
            "episodes": episodes, "timesteps": episodes * 500, "rounds": state["rounds"],
            "best_round": state["best"]["round"] if state["best"] else None, "wall_seconds": state["wall_seconds"]}
+    values = conf.action_values()
+    if values is not None:
+        run["action_values"] = values.tolist()
     _atomic_json(out / "run.json", run)
 
 
@@ -335,6 +391,7 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         state["config"] = conf_dict
         if state["rounds"]:
             model = PPO.load(str(out / "model.zip"), env=vn, device="cpu")
+            model.action_values = conf.action_values()
             with np.load(out / "data.npz") as z:
                 data = {"obs": z["obs"], "act": z["act"]}
             import pickle
@@ -349,7 +406,7 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         teacher = _teacher(venv.cfg, conf)
         student = None if r == 0 else student_fn(model, vn)
         roll = mixed_rollout(teacher, student, conf.round_seeds(r), conf.frames, conf.beta(r), conf.label_margin,
-                             rng, venv=venv)
+                             rng, venv=venv, values=conf.action_values())
         t_roll = time.perf_counter() - t0
         if r == 0:
             set_statistics(vn, roll["obs"], conf.var_floor)
@@ -389,16 +446,19 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--out", required=True)
     d = DistillConfig()
     for f in dataclasses.fields(DistillConfig):
-        if f.name in ("env_kwargs", "net_arch"):
+        if f.name in ("env_kwargs", "net_arch", "command_grid"):
             continue
         ap.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(d, f.name)), default=getattr(d, f.name))
     ap.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch))
+    ap.add_argument("--command-grid", type=float, nargs="*", default=[],
+                    help="load factors of a categorical student (its teacher commands only these)")
     ap.add_argument("--window", type=float, default=None, help="the task's maneuver window (default: the env's)")
     ap.add_argument("--env-kwargs", type=json.loads, default={},
                     help='more task kwargs as JSON, e.g. \'{"observation": "full"}\' (a diagnostic)')
     args = ap.parse_args(argv)
     kw = {f.name: getattr(args, f.name) for f in dataclasses.fields(DistillConfig) if f.name != "env_kwargs"}
     kw["net_arch"] = tuple(args.net_arch)
+    kw["command_grid"] = tuple(args.command_grid)
     env_kwargs = dict(args.env_kwargs) | ({"window": args.window} if args.window is not None else {})
     kw["env_kwargs"] = tuple(sorted(env_kwargs.items()))
     conf = DistillConfig(**kw)
