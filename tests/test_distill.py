@@ -153,3 +153,19 @@ def test_finetune_scales_observations_with_the_frozen_statistics_and_freezes_the
     assert train and all("value" in n for n in train)
     _freeze_actor(model.policy, False)
     assert all(p.requires_grad for p in model.policy.parameters())
+
+
+def test_a_grid_teacher_commands_only_grid_values_and_labels_their_indices(venv):
+    from flutter_gym.training.distill import _teacher
+
+    grid = (1.0, 1.2, 1.4, 2.0, 3.0)
+    conf = DistillConfig(teacher_plans=8, command_grid=grid)
+    values = conf.action_values()
+    np.testing.assert_allclose(values, [-1.0, -0.92, -0.84, -0.6, -0.2])  # 2 (n - 1) / 5 - 1
+    roll = mixed_rollout(_teacher(venv.cfg, conf), None, SEEDS, 2, 1.0, 0.3, np.random.default_rng(0), venv=venv,
+                         values=values)
+    idx = roll["act"][:, 0]
+    assert np.all(idx == np.round(idx)) and idx.min() == 0 and idx.max() <= len(grid) - 1
+    assert len(np.unique(idx)) >= 2  # level flight and at least one pull-up value
+    with pytest.raises(ValueError, match="must start at n_min"):
+        DistillConfig(command_grid=(1.5, 2.0)).action_values()
