@@ -1,0 +1,45 @@
+"""Figure of ``results/robustness.json``: landing fraction against delta and against the
+sensor noise, one line per policy. Writes ``figures/robustness.png``.
+
+    python experiments/landing/plot_robustness.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+
+
+def main() -> None:
+    rows = json.loads((HERE / "results" / "robustness.json").read_text())["rows"]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    panels = ((axes[0], "delta", "delta = lam / 150 - 1 (%)"), (axes[1], "noise", "sensor noise (obs. units)"))
+    for ax, param, label in panels:
+        for name in dict.fromkeys(r["policy"] for r in rows):
+            pts = sorted((r["scale"], r["landing_fraction"]) for r in rows
+                         if r["policy"] == name and r["param"] == param)
+            if pts:
+                x, y = zip(*pts, strict=True)
+                ax.plot([100 * v for v in x] if param == "delta" else x, y, "o-", label=name)
+        if param == "delta":
+            ax.axvspan(-2, 2, color="0.9", zorder=0, label="training range")
+        ax.set_xlabel(label)
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("landing fraction")
+    axes[0].legend(fontsize=8)
+    out = HERE / "figures" / "robustness.png"
+    out.parent.mkdir(exist_ok=True)
+    fig.savefig(out, dpi=120)
+    print(out)
+
+
+if __name__ == "__main__":
+    main()
