@@ -23,13 +23,12 @@ from gymnasium.vector.utils import batch_space
 from .. import kernels
 from ..maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, encode_maneuvers
 from ..params import coefficients
-from ..validation import positive
+from ..validation import InputError, positive
 from .config import EnvConfig
 from .context import CONTEXT_FEATURES, params_of
 from .core import BatchCore, attractor_samples
 from .panel_env import PanelFlutterPullUpEnv
 from .randomized import (
-    NOISE_TRUNCATION,
     TASK_KEYS,
     ContextLanes,
     PanelFlutterPullUpRandomizedEnv,
@@ -37,7 +36,7 @@ from .randomized import (
     RandomizedTask,
     parse_randomized,
 )
-from .registration import LANDING_ENV_ID, requested_time_limit
+from .registration import LANDING_ENV_ID
 from .vector_env import PanelFlutterPullUpVectorEnv
 
 __all__ = [
@@ -65,10 +64,10 @@ WINDOW = 40.0
 TRANSIENT = 20.0
 #: Default weight of the limit-cycle character term (reward of a landed episode's end).
 W_LIMIT_CYCLE = 50.0
-#: The judge of a landing, the evaluation harness's "small LCO" test
-#: (``flutter_gym.evaluation.episodes``, which the envs do not import; a test checks they
-#: agree): level flight after the episode (tau), its records' spacing (tau), the tail
-#: judged (tau) and the largest ``|w/h|`` over that tail of a landed panel.
+#: The judge of a landing, also the evaluation harness's "small LCO" test
+#: (``flutter_gym.evaluation.episodes`` imports it): level flight after the episode (tau),
+#: its records' spacing (tau), the tail judged (tau) and the largest ``|w/h|`` over that
+#: tail of a landed panel.
 LEVEL_TIME = 30.0
 JUDGE_RECORD_DT = 0.01
 JUDGE_WINDOW = 5.0
@@ -107,7 +106,7 @@ def parse_landing(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandin
     task = LandingTask(w_limit_cycle=positive(f"{owner}: w_limit_cycle", kw.pop("w_limit_cycle", W_LIMIT_CYCLE),
                                               allow_zero=True))
     if "window" in kw and "maneuver_window" in kw and kw["window"] != kw["maneuver_window"]:
-        raise ValueError(f"{owner}: window={kw['window']!r} and maneuver_window={kw['maneuver_window']!r} (the same "
+        raise InputError(f"{owner}: window={kw['window']!r} and maneuver_window={kw['maneuver_window']!r} (the same "
                          "thing, PanelFlutterPullUp-v0's name) disagree; give one")
     window = kw.pop("maneuver_window", WINDOW)
     window = kw.pop("window", window)
@@ -120,10 +119,10 @@ def parse_landing(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandin
     try:
         randomized, cfg = parse_randomized(kw, owner)
     except ValueError as exc:  # name the landing keyword, not the base env's field
-        raise ValueError(str(exc).replace("maneuver_window", "window")) from None
+        raise InputError(str(exc).replace("maneuver_window", "window")) from None
     ratio = JUDGE_RECORD_DT / cfg.dt
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ValueError(f"{owner}: dt={cfg.dt!r} must divide {JUDGE_RECORD_DT} (the spacing of the landing "
+        raise InputError(f"{owner}: dt={cfg.dt!r} must divide {JUDGE_RECORD_DT} (the spacing of the landing "
                          "judge's records)")
     return randomized, task, cfg
 
@@ -196,32 +195,9 @@ class LandingLanes(ContextLanes):
         nominal = np.array([f.default for f in CONTEXT_FEATURES])
         self.seed_cycle = attractor_samples(params_of(cfg.params, nominal), cfg.dt, "large_lco")
 
-    def reset(self, idx: np.ndarray, rngs: list[np.random.Generator],
-              forced: np.ndarray | None = None) -> None:
-        """Start episodes on lanes ``idx`` (rngs[i] draws lane i's context, phase and noise;
-        ``forced`` (len(idx), 3) replaces the drawn contexts, the draws still being made)."""
-        idx = np.asarray(idx, dtype=np.int64)
-        if idx.size == 0:
-            return
-        core, task, cfg = self.core, self.task, self.cfg
-        ks = core.k_state
-        x0s = np.empty((idx.size, core.nx))
-        seed = self.seed_cycle
-        for j, i in enumerate(idx):
-            rng = rngs[i]
-            ctx = task.box.draw(rng)
-            self.contexts[i] = ctx if forced is None else forced[j]
-            core.set_lane_coefficients(int(i), kernels.pack(coefficients(self.params(int(i)))))
-            x0s[j] = seed[int(rng.integers(seed.shape[0]))]
-            z = rng.standard_normal((cfg.episode_steps + 1, ks))
-            np.clip(z, -NOISE_TRUNCATION, NOISE_TRUNCATION, out=z)
-            self.noise[i, :, :ks] = z * task.sensor_noise
-        if self._nsteps:
-            x0s = self._transient(idx, x0s)
-        for j, i in enumerate(idx):
-            core.reset_lane(int(i), x0s[j])
-        if task.context_in_obs:
-            self._ctx_obs[idx] = task.box.normalized(self.contexts[idx]).astype(np.float32)
+    def _start(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniformly drawn sample of the base case's large cycle."""
+        return self.seed_cycle[int(rng.integers(self.seed_cycle.shape[0]))]
 
 
 class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
@@ -263,31 +239,39 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
 
     ## Episode End
     Terminated at the structural limit or on divergence (not landed); truncated after
-    ``window + coast_window`` (500 steps by default). The last step's info holds
+    ``window + coast_window`` (500 steps by default) or the env's own ``max_episode_steps``
+    (at most that; the landing is judged there too). The last step's info holds
     ``"landed"`` and ``"landing_amplitude"``; every step's ``"panel_state"`` and ``"context"``.
+    ``gym.make(..., max_episode_steps=k)``'s ``TimeLimit`` ends an episode unjudged.
 
     ## Arguments
     Those of ``PanelFlutterPullUp-v0`` but ``start`` and ``preset`` (``required_turn``,
     ``coast_window``, ...), plus ``window`` (40 tau; alias ``maneuver_window``),
     ``lam_range`` ([147, 153]), ``rx_over_pi2_range`` ([-3, -3]), ``pressure_range`` ([0, 0])
     (equal ends fix a feature), ``sensor_noise`` (0.01), ``context_in_obs`` (False),
-    ``transient`` (20 tau), ``w_limit_cycle`` (50), ``lam_scale`` (1) and ``params`` (the
-    panel). Bad values raise ``ValueError``, unknown names :class:`UnknownKeywordError` (a
-    ``ValueError`` and a ``TypeError``), each naming the argument.
+    ``transient`` (20 tau), ``w_limit_cycle`` (50), ``lam_scale`` (1: the flown ``lam`` is the
+    drawn one times this, for model-error studies) and ``params`` (the panel, a
+    ``PanelParams`` whose ``lam``, ``rx`` and ``pressure`` are drawn). Bad values raise
+    ``ValueError``, unknown names :class:`UnknownKeywordError` (a ``ValueError`` and a
+    ``TypeError``), each naming the argument.
 
     ## Vectorized environment
     ``gym.make_vec(..., num_envs=K)``: K lanes in one kernel call, judged at their ends in one
     batched call; lane i equals a scalar env reset with ``seed + i``, bit for bit.
+    ``info["landed"]`` and ``info["landing_amplitude"]`` are masked (``"_landed"``) to the
+    lanes that ended in the step.
     ``make_sb3_vec_env(K, env_id="PanelFlutterPullUpLanding-v0")`` wraps it for SB3.
 
     ## Version History
     * v0: initial version.
     """
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
         randomized, task, cfg = parse_landing(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
-        PanelFlutterPullUpEnv.__init__(self, render_mode=render_mode, **base_kwargs)
+        PanelFlutterPullUpEnv.__init__(self, render_mode=render_mode, max_episode_steps=max_episode_steps,
+                                       **base_kwargs)
         self.task = randomized
         self.landing = task
         self._lanes = LandingLanes(randomized, self.cfg, self._core)
@@ -297,9 +281,6 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
         self._context = self._lanes.context(0)
         self._judge = LandingJudge(self.cfg)
         self._lane0 = np.zeros(1, dtype=np.int64)
-        # a TimeLimit of gym.make(..., max_episode_steps=k) ends the episode after step k: judge there
-        self._limit = requested_time_limit(PanelFlutterPullUpEnv) or self.cfg.episode_steps
-        self._early = self._limit < self.cfg.episode_steps
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         obs, info = super().reset(seed=seed, options=options)
@@ -309,7 +290,7 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = PanelFlutterPullUpEnv.step(self, action)
         terms = info["reward_terms"]
-        if not (terminated or truncated or (self._early and self._book_row[0] >= self._limit)):
+        if not (terminated or truncated):
             terms["limit_cycle"] = 0.0
             return obs, reward, terminated, truncated, info
         amp = math.inf if terminated else float(self._judge.amplitude(self._core, self._lane0)[0])

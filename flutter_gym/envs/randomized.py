@@ -1,4 +1,4 @@
-"""``PanelFlutterPullUpRandomized-v0``: the pull-up task over randomized flight conditions.
+"""``PanelFlutterPullUpRandomized-v1``: the pull-up task over randomized flight conditions.
 
 Every episode draws a hidden context (``lam``, ``rx_over_pi2``, ``pressure``; see
 :mod:`flutter_gym.envs.context`) from the env's ``np_random``, starts the panel from a
@@ -13,6 +13,9 @@ The draws of one episode, in order, all from the env's generator: the context (t
 uniforms), the random initial state, the noise table of the episode. The transient runs
 through the batched RK4 kernel (bit-identical for one lane or many), so lane i of the
 vector env equals a scalar env reset with ``seed + i``, context included.
+
+The versions of the task (``-v1``, ``-v0``: their context boxes) are in the Version History
+of :class:`PanelFlutterPullUpRandomizedEnv`.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from gymnasium.vector.utils import batch_space
 from .. import kernels
 from ..maneuvers import ConstantPullUp, encode_maneuvers
 from ..params import PanelParams, coefficients
-from ..validation import flag, positive
+from ..validation import InputError, flag, positive
 from .config import EnvConfig
 from .context import NAMES, ContextBox, context_dict, params_of
 from .core import BatchCore, observation_bounds, start_state
@@ -74,7 +77,7 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
     (``observation="sensors"`` by default; ``start`` is the transient's and cannot be set)."""
     kw = dict(kwargs)
     if "start" in kw:
-        raise ValueError(f"{owner}: start cannot be set: every episode starts from a random state after "
+        raise InputError(f"{owner}: start cannot be set: every episode starts from a random state after "
                          f"a level-flight transient (set transient=...)")
     context_in_obs = flag(f"{owner}: context_in_obs", kw.pop("context_in_obs", False))
     box = ContextBox.from_ranges(owner, kw.pop("lam_range", None), kw.pop("rx_over_pi2_range", None),
@@ -89,14 +92,14 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
     kw.setdefault("observation", "sensors")
     base = kw.pop("params", PanelParams())
     if not isinstance(base, PanelParams):
-        raise ValueError(f"{owner}: params (the panel; its lam, rx and pressure are drawn) must be a "
+        raise InputError(f"{owner}: params (the panel; its lam, rx and pressure are drawn) must be a "
                          f"PanelParams, got {base!r}")
     # validate dt etc. at the stiffest corner of the box, then use the nominal context
     parse_config({**kw, "params": params_of(base, box.high, task.lam_scale)})
     cfg = parse_config({**kw, "params": params_of(base, box.nominal), "start": "random"})
     steps = task.transient / cfg.dt
     if task.transient > 0.0 and abs(steps - round(steps)) > 1e-9 * steps:
-        raise ValueError(f"{owner}: transient={task.transient!r} must be a whole multiple of dt={cfg.dt!r}")
+        raise InputError(f"{owner}: transient={task.transient!r} must be a whole multiple of dt={cfg.dt!r}")
     return task, cfg
 
 
@@ -152,7 +155,7 @@ class ContextLanes:
             ctx = task.box.draw(rng)
             self.contexts[i] = ctx if forced is None else forced[j]
             core.set_lane_coefficients(int(i), kernels.pack(coefficients(self.params(int(i)))))
-            x0s[j] = start_state(cfg, rng, "random")
+            x0s[j] = self._start(rng)
             z = rng.standard_normal((cfg.episode_steps + 1, ks))
             np.clip(z, -NOISE_TRUNCATION, NOISE_TRUNCATION, out=z)
             self.noise[i, :, :ks] = z * task.sensor_noise
@@ -162,6 +165,10 @@ class ContextLanes:
             core.reset_lane(int(i), x0s[j])
         if task.context_in_obs:
             self._ctx_obs[idx] = task.box.normalized(self.contexts[idx]).astype(np.float32)
+
+    def _start(self, rng: np.random.Generator) -> np.ndarray:
+        """A lane's state before the transient, drawn from its generator."""
+        return start_state(self.cfg, rng, "random")
 
     def _transient(self, idx: np.ndarray, x0s: np.ndarray) -> np.ndarray:
         mod = self.core.mod
@@ -229,7 +236,7 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
 
     ## Episode End
     As ``PanelFlutterPullUp-v0``: terminated at the structural limit or on divergence,
-    truncated after the maneuver and coast windows (300 steps).
+    truncated after the maneuver and coast windows (300 steps) or ``max_episode_steps``.
 
     ## Arguments
     Those of ``PanelFlutterPullUp-v0`` (``observation`` defaults to ``"sensors"``; ``start``
@@ -246,15 +253,20 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
     included. ``flutter_gym.envs.make_sb3_vec_env(K, randomized=True)`` wraps it for SB3.
 
     ## Version History
-    * v0: initial version.
+    * v1 (``PanelFlutterPullUpRandomized-v1``, flutter_gym 0.2.0): the box above, lam 150-230,
+      Rx/pi^2 -4.2..-1.5, P 0-25 (pressure-loaded; each response class at least 10 % of the
+      draws).
+    * v0 (``PanelFlutterPullUpRandomized-v0``, flutter_gym 0.1.0): lam 140-230, Rx/pi^2
+      -4.5..-1.5, P 0-10; still registered, with that box as its registered keyword arguments.
     """
 
     _per_lane = True
 
-    def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
         task, cfg = parse_randomized(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
-        super().__init__(render_mode=render_mode, **base_kwargs)
+        super().__init__(render_mode=render_mode, max_episode_steps=max_episode_steps, **base_kwargs)
         self.task = task
         self._lanes = ContextLanes(task, self.cfg, self._core)
         self.observation_space = spaces.Box(*self._lanes.observation_space_bounds(), dtype=np.float32)
@@ -268,7 +280,7 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
         if options:
             bad = sorted(set(options) - {"context"})
             if bad:
-                raise ValueError(f"{type(self).__name__}.reset: unknown option(s) {bad}; allowed: ['context']")
+                raise InputError(f"{type(self).__name__}.reset: unknown option(s) {bad}; allowed: ['context']")
             forced = _forced_context(options["context"], type(self).__name__)
         self._lanes.reset(np.zeros(1, dtype=np.int64), [self.np_random], forced)
         self.params = self._lanes.params(0)
@@ -313,9 +325,9 @@ def _restore_lane(lanes: ContextLanes, i: int, state: Any) -> None:
     """Put lane i in the context of ``state`` (coefficients rebuilt as ``ContextLanes.reset`` does)."""
     extra = state.extra
     if not {"context", "noise", "context_obs"} <= set(extra):
-        raise ValueError(f"{RANDOMIZED_ENV_ID}.set_state: the snapshot has no context (taken from another env?)")
+        raise InputError(f"{RANDOMIZED_ENV_ID}.set_state: the snapshot has no context (taken from another env?)")
     if np.shape(extra["noise"]) != lanes.noise.shape[1:]:
-        raise ValueError(f"{RANDOMIZED_ENV_ID}.set_state: snapshot noise has shape {np.shape(extra['noise'])}, "
+        raise InputError(f"{RANDOMIZED_ENV_ID}.set_state: snapshot noise has shape {np.shape(extra['noise'])}, "
                          f"this env needs {lanes.noise.shape[1:]}")
     lanes.contexts[i] = extra["context"]
     lanes.core.set_lane_coefficients(int(i), kernels.pack(coefficients(lanes.params(int(i)))))
@@ -327,15 +339,15 @@ def _forced_context(value: Any, owner: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64).reshape(-1, len(NAMES))
     except (TypeError, ValueError):
-        raise ValueError(f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got "
+        raise InputError(f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got "
                          f"{value!r}") from None
     if not np.all(np.isfinite(arr)) or np.any(arr[:, 0] < 0.0):
-        raise ValueError(f"{owner}.reset: options['context'] must be finite with lam >= 0, got {value!r}")
+        raise InputError(f"{owner}.reset: options['context'] must be finite with lam >= 0, got {value!r}")
     return arr
 
 
 class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
-    """The native vector twin of ``PanelFlutterPullUpRandomized-v0``: K lanes, each with its
+    """The native vector twin of ``PanelFlutterPullUpRandomized-v1`` (and ``-v0``): K lanes, each with its
     own context, stepped by one call of ``env_step_lanes``. Lane i equals a scalar env reset
     with ``seed + i``, bit for bit, context included. ``reset(options={"context": (K, 3)})``
     forces the lanes' contexts (with ``reset_mask``: one row per masked lane)."""
@@ -360,7 +372,7 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
         if "context" in options:
             self._forced = _forced_context(options.pop("context"), type(self).__name__)
         if "start" in options:
-            raise ValueError(f"{type(self).__name__}.reset: unknown option(s) ['start']; allowed: "
+            raise InputError(f"{type(self).__name__}.reset: unknown option(s) ['start']; allowed: "
                              "['context', 'reset_mask']")
         obs, info = super().reset(seed=seed, options=options or None)
         self._forced = None
@@ -371,7 +383,7 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
     def _reset_lanes(self, idx: np.ndarray, start: str | None = None) -> None:
         forced = self._forced
         if forced is not None and forced.shape[0] != len(idx):
-            raise ValueError(f"{type(self).__name__}.reset: options['context'] needs {len(idx)} rows "
+            raise InputError(f"{type(self).__name__}.reset: options['context'] needs {len(idx)} rows "
                              f"(one per lane reset), got {forced.shape[0]}")
         self.lanes.reset(np.asarray(idx), self._rngs, forced)
 

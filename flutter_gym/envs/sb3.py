@@ -19,8 +19,8 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from ..kernels import layout as L
-from ..validation import flag, integer
+from ..kernels.layout import ST_PROGRESS, ST_REASON, ST_REWARD, ST_TERMINATED, ST_TERMS, ST_TRUNCATED
+from ..validation import InputError, flag, integer
 from .core import RECORD_SPACING, check_parallel
 from .landing import PanelFlutterPullUpLandingVectorEnv
 from .randomized import PanelFlutterPullUpRandomizedVectorEnv
@@ -39,7 +39,7 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
                      randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
                      reseed: bool = False, env_id: str | None = None, **env_kwargs: Any):
     """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
-    as ``PanelFlutterPullUpRandomized-v0`` with ``randomized=True``, or as the task
+    as ``PanelFlutterPullUpRandomized-v1`` with ``randomized=True``, or as the task
     registered as ``env_id``, e.g. ``"PanelFlutterPullUpLanding-v0"``: its native vector env's
     lanes, its registered kwargs under ``env_kwargs``); lane i is seeded ``seed + i`` at the
     first reset.
@@ -54,7 +54,7 @@ def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: 
     flag("make_sb3_vec_env: randomized", randomized)
     flag("make_sb3_vec_env: reseed", reseed)
     if reseed and seed is None:
-        raise ValueError("make_sb3_vec_env: reseed=True needs a seed")
+        raise InputError("make_sb3_vec_env: reseed=True needs a seed")
     lanes_cls, env_kwargs = _task_lanes(env_id, randomized, env_kwargs)
     env = _adapter_class()(num_envs, seed, max_episode_steps, lanes_cls, parallel, render_mode, env_kwargs)
     env._reseed = reseed
@@ -68,14 +68,14 @@ def _task_lanes(env_id: Any, randomized: bool, env_kwargs: dict[str, Any]) -> tu
     ours = sorted(k for k, s in gymnasium.registry.items()
                   if str(s.entry_point).startswith("flutter_gym.") and s.vector_entry_point)
     if not isinstance(env_id, str) or env_id not in ours:
-        raise ValueError(f"make_sb3_vec_env: env_id must be one of {ours}, got {env_id!r}")
+        raise InputError(f"make_sb3_vec_env: env_id must be one of {ours}, got {env_id!r}")
     spec = gymnasium.spec(env_id)
     entry = spec.vector_entry_point
     lanes_cls = gymnasium.envs.registration.load_env_creator(entry) if isinstance(entry, str) else entry
     if not (isinstance(lanes_cls, type) and issubclass(lanes_cls, PanelFlutterPullUpVectorEnv)):
-        raise ValueError(f"make_sb3_vec_env: {env_id!r} has no native vector env of flutter_gym's lanes")
+        raise InputError(f"make_sb3_vec_env: {env_id!r} has no native vector env of flutter_gym's lanes")
     if randomized and not issubclass(lanes_cls, PanelFlutterPullUpRandomizedVectorEnv):
-        raise ValueError(f"make_sb3_vec_env: randomized=True contradicts env_id={env_id!r}; give one of them")
+        raise InputError(f"make_sb3_vec_env: randomized=True contradicts env_id={env_id!r}; give one of them")
     return lanes_cls, {**spec.kwargs, **env_kwargs}
 
 
@@ -108,7 +108,7 @@ def _adapter_class() -> type:
                 seed = integer("make_sb3_vec_env: seed", seed, allowed="an int or None")
             check_parallel(parallel, "make_sb3_vec_env")
             if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-                raise ValueError(
+                raise InputError(
                     f"make_sb3_vec_env: render_mode must be None or one of {self.metadata['render_modes']} "
                     f"(lane 0 is drawn), got {render_mode!r}"
                 )
@@ -153,9 +153,9 @@ def _adapter_class() -> type:
             core.step(self._actions)
             st = core.stats
             obs = self.lanes._observations()
-            rewards = st[:, L.ST_REWARD].astype(np.float32)
-            term = st[:, L.ST_TERMINATED] > 0.5
-            trunc = st[:, L.ST_TRUNCATED] > 0.5
+            rewards = st[:, ST_REWARD].astype(np.float32)
+            term = st[:, ST_TERMINATED] > 0.5
+            trunc = st[:, ST_TRUNCATED] > 0.5
             dones = term | trunc
             landing = isinstance(self.lanes, PanelFlutterPullUpLandingVectorEnv)
             lc = landed = amp = None
@@ -163,12 +163,12 @@ def _adapter_class() -> type:
                 lc = np.zeros(self.num_envs)
                 if dones.any():
                     lc, landed, amp = self.lanes.landing_outcome(term, trunc)
-                    rewards = (st[:, L.ST_REWARD] + lc).astype(np.float32)
+                    rewards = (st[:, ST_REWARD] + lc).astype(np.float32)
             x = core.x.copy()
             load = core.nload.tolist()
-            prog = st[:, L.ST_PROGRESS].tolist()
-            terms = st[:, L.ST_TERMS].tolist()
-            reasons = REASON_NAMES[st[:, L.ST_REASON].astype(np.int64)]
+            prog = st[:, ST_PROGRESS].tolist()
+            terms = st[:, ST_TERMS].tolist()
+            reasons = REASON_NAMES[st[:, ST_REASON].astype(np.int64)]
             infos: list[dict[str, Any]] = [
                 {
                     "panel_state": x[i],
@@ -206,7 +206,7 @@ def _adapter_class() -> type:
         def render(self, mode: str | None = None) -> np.ndarray | None:
             """Lane 0's ``rgb_array`` frame (None without a render_mode)."""
             if mode is not None and mode != self.render_mode:
-                raise ValueError(f"PanelFlutterSB3VecEnv.render: mode must be {self.render_mode!r}, got {mode!r}")
+                raise InputError(f"PanelFlutterSB3VecEnv.render: mode must be {self.render_mode!r}, got {mode!r}")
             if self._video is None:
                 return None
             core = self.core

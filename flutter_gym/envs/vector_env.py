@@ -10,11 +10,25 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba import njit
 
-from ..kernels import layout as L
+from ..kernels.arrays import in_unit_box
+from ..kernels.layout import (
+    BOOK_CHAOS,
+    BOOK_IMPULSE,
+    BOOK_K,
+    ST_LYAPUNOV_STEP,
+    ST_PROGRESS,
+    ST_REASON,
+    ST_REWARD,
+    ST_TERMINATED,
+    ST_TERMS,
+    ST_TRUNCATED,
+    ST_W2_MEAN,
+    ST_W_MAX,
+    ST_W_MIN,
+)
 from ..params import coefficients
-from ..validation import integer
+from ..validation import InputError, integer
 from .core import RECORD_SPACING, BatchCore, check_parallel, episode_limit, observation_bounds, start_state
 from .panel_env import parse_config
 from .rendering import LaneVideo
@@ -31,15 +45,6 @@ REASON_NAMES = np.array(["", "diverged", "structural_limit", "time_limit"], dtyp
 _NATIVE_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 
 
-@njit(cache=True)
-def _in_box(a: np.ndarray) -> bool:
-    """Whether every entry lies in [-1, 1] (NaN does not): one pass, no temporaries."""
-    for v in a:
-        if not (-1.0 <= v <= 1.0):
-            return False
-    return True
-
-
 def check_actions(actions: Any, num: int) -> np.ndarray:
     """Actions (num,) in [-1, 1] (clipped) from shape (num, 1) (or (num,)); NaN/inf or
     another shape raise ``ValueError``. A native float32/float64 array is used as it is (no
@@ -50,15 +55,15 @@ def check_actions(actions: Any, num: int) -> np.ndarray:
         try:
             a = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got "
+            raise InputError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got "
                              f"{actions!r}") from None
     if a.shape == (num, 1):
         a = a[:, 0]
     elif a.shape != (num,):
-        raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
-    if not _in_box(a):
+        raise InputError(f"PanelFlutterPullUpVectorEnv: actions must have shape ({num}, 1), got shape {a.shape}")
+    if not in_unit_box(a):
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
+            raise InputError(f"PanelFlutterPullUpVectorEnv: actions must be finite, got {a[~np.isfinite(a)]!r}")
         a = np.clip(a, -1.0, 1.0)
     return a
 
@@ -71,7 +76,7 @@ def lane_seeds(seed: int | list[int | None] | None, num: int) -> list[int | None
         return [int(seed) + i for i in range(num)]
     seeds = list(seed)
     if len(seeds) != num:
-        raise ValueError(f"PanelFlutterPullUpVectorEnv: need {num} seeds, got {len(seeds)}")
+        raise InputError(f"PanelFlutterPullUpVectorEnv: need {num} seeds, got {len(seeds)}")
     return seeds
 
 
@@ -96,7 +101,7 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
                  parallel: bool | str = "auto", **kwargs: Any) -> None:
         num_envs = integer("PanelFlutterPullUpVectorEnv: num_envs", num_envs, minimum=1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
+            raise InputError(
                 f"PanelFlutterPullUpVectorEnv: render_mode must be None or one of {self.metadata['render_modes']} "
                 f"(lane 0 is drawn), got {render_mode!r}"
             )
@@ -127,18 +132,18 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if options:
             bad = sorted(set(options) - {"start", "reset_mask"})
             if bad:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', "
+                raise InputError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', "
                                  "'start']")
             start = options.get("start")
             if "reset_mask" in options:
                 mask = np.asarray(options["reset_mask"])
                 if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
-                    raise ValueError(
+                    raise InputError(
                         f"PanelFlutterPullUpVectorEnv.reset: reset_mask must be a bool array of shape "
                         f"({self.num_envs},), got dtype {mask.dtype} and shape {mask.shape}"
                     )
                 if not self._rngs and not mask.all():
-                    raise ValueError("PanelFlutterPullUpVectorEnv.reset: the first reset must reset every lane "
+                    raise InputError("PanelFlutterPullUpVectorEnv.reset: the first reset must reset every lane "
                                      "(reset_mask all True)")
         if not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
@@ -190,22 +195,22 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         # one fresh copy of the kernel's outputs; reward and info are its (contiguous) rows
         st = core.stats.T.copy()
         book = core.book.T.copy()
-        reward = st[L.ST_REWARD]
-        terminated = st[L.ST_TERMINATED] > 0.5
-        truncated = st[L.ST_TRUNCATED] > 0.5
+        reward = st[ST_REWARD]
+        terminated = st[ST_TERMINATED] > 0.5
+        truncated = st[ST_TRUNCATED] > 0.5
         info: dict[str, Any] = {
             "panel_state": core.x.copy(),
             "load_factor": core.nload.copy(),
-            "turn_progress": st[L.ST_PROGRESS],
-            "turn_impulse": book[L.BOOK_IMPULSE],
-            "reward_terms": dict(zip(TERM_NAMES, st[L.ST_TERMS], strict=True)),
-            "w_min": st[L.ST_W_MIN],
-            "w_max": st[L.ST_W_MAX],
-            "w_mean_square": st[L.ST_W2_MEAN],
-            "chaos": book[L.BOOK_CHAOS],
-            "lyapunov_step": st[L.ST_LYAPUNOV_STEP],
-            "time": book[L.BOOK_K] * self.cfg.control_interval,
-            "reason": REASON_NAMES[st[L.ST_REASON].astype(np.int64)],
+            "turn_progress": st[ST_PROGRESS],
+            "turn_impulse": book[BOOK_IMPULSE],
+            "reward_terms": dict(zip(TERM_NAMES, st[ST_TERMS], strict=True)),
+            "w_min": st[ST_W_MIN],
+            "w_max": st[ST_W_MAX],
+            "w_mean_square": st[ST_W2_MEAN],
+            "chaos": book[BOOK_CHAOS],
+            "lyapunov_step": st[ST_LYAPUNOV_STEP],
+            "time": book[BOOK_K] * self.cfg.control_interval,
+            "reason": REASON_NAMES[st[ST_REASON].astype(np.int64)],
         }
         redo = self._autoreset
         if np.count_nonzero(redo):
@@ -272,14 +277,14 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if index is None:
             states = list(state)  # type: ignore[arg-type]
             if len(states) != self.num_envs:
-                raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got "
+                raise InputError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got "
                                  f"{len(states)}")
             for i, s in enumerate(states):
                 self.set_state(i, s)
             return
         i = self._lane(index)
         if not isinstance(state, EnvSnapshot):
-            raise ValueError(f"PanelFlutterPullUpVectorEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
+            raise InputError(f"PanelFlutterPullUpVectorEnv.set_state: need an EnvSnapshot, got {type(state).__name__}")
         self.core.set_lane_state(i, state.x, state.y, state.nload, state.book, state.obs)
         if not self._rngs:
             self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
