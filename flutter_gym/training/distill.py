@@ -253,7 +253,7 @@ def new_student(conf: DistillConfig) -> tuple[Any, Any]:
     if values is None:
         kw["log_std_init"] = conf.log_std_init
     model = PPO("MlpPolicy", vn, seed=conf.seed, device="cpu", verbose=0, policy_kwargs=kw)
-    model.action_values = values
+    setattr(model, "action_values", values)  # noqa: B010 - not an attribute SB3 declares
     return model, vn
 
 
@@ -391,7 +391,7 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         state["config"] = conf_dict
         if state["rounds"]:
             model = PPO.load(str(out / "model.zip"), env=vn, device="cpu")
-            model.action_values = conf.action_values()
+            setattr(model, "action_values", conf.action_values())  # noqa: B010
             with np.load(out / "data.npz") as z:
                 data = {"obs": z["obs"], "act": z["act"]}
             import pickle

@@ -49,7 +49,7 @@ def FrozenObsNormalize(venv: Any, obs_rms: Any, clip_obs: float, epsilon: float)
     std = np.sqrt(np.asarray(obs_rms.var, dtype=np.float32) + epsilon)
 
     class _Frozen(VecEnvWrapper):
-        def _scale(self, o: np.ndarray) -> np.ndarray:
+        def _scale(self, o: Any) -> np.ndarray:
             return np.clip((np.asarray(o, dtype=np.float32) - mean) / std, -clip_obs, clip_obs).astype(np.float32)
 
         def reset(self):
