@@ -26,7 +26,7 @@ from .. import kernels
 from ..envs.core import POS_SCALE, RATE_SCALE, attractor_samples, observation_map
 from ..kernels.planning import rollout_buffers
 from ..params import coefficients
-from ..validation import integer, positive
+from ..validation import InputError, integer, positive
 
 __all__ = ["ModalWindowEstimator"]
 
@@ -49,7 +49,7 @@ class ModalWindowEstimator:
     def __init__(self, cfg: Any, window: int = 10, iterations: int = 3, first_iterations: int = 8,
                  noise: float = 0.01, prior: float = 0.3, lam_factor: float = 1.0, restart: float = 3.0) -> None:
         if cfg.observation != "sensors":
-            raise ValueError(f"ModalWindowEstimator: needs observation='sensors', got {cfg.observation!r}")
+            raise InputError(f"ModalWindowEstimator: needs observation='sensors', got {cfg.observation!r}")
         self.cfg = cfg
         self.window = integer("ModalWindowEstimator: window", window, minimum=1)
         self.iterations = integer("ModalWindowEstimator: iterations", iterations, minimum=1)

@@ -46,10 +46,10 @@ import numba
 import numpy as np
 
 from .. import kernels
-from ..kernels import layout as L
+from ..kernels.layout import BOOK_IMPULSE
 from ..kernels.planning import rollout_buffers
 from ..params import PanelParams, coefficients
-from ..validation import integer, positive
+from ..validation import InputError, integer, positive
 from .estimation import ModalWindowEstimator
 
 __all__ = ["LandingMPC", "MPCSettings", "adaptive_mpc", "oracle_mpc", "robust_mpc", "sensor_mpc"]
@@ -79,7 +79,7 @@ class MPCSettings:
     def __post_init__(self) -> None:
         integer("MPCSettings: plans", self.plans, minimum=4)
         if not self.ensemble or any(not 0.5 < float(f) < 1.5 for f in self.ensemble):
-            raise ValueError(f"MPCSettings: ensemble must be a non-empty tuple of lam factors in (0.5, 1.5), "
+            raise InputError(f"MPCSettings: ensemble must be a non-empty tuple of lam factors in (0.5, 1.5), "
                              f"got {self.ensemble!r}")
         for name in ("replan", "horizon", "settle", "neighbourhood", "plan_dt"):
             positive(f"MPCSettings: {name}", getattr(self, name))
@@ -87,7 +87,7 @@ class MPCSettings:
         for name in ("lead_weight", "turn_weight", "turn_margin"):
             positive(f"MPCSettings: {name}", getattr(self, name), allow_zero=True)
         if not 0.0 <= self.perturbed < 1.0:
-            raise ValueError(f"MPCSettings: perturbed must be in [0, 1), got {self.perturbed!r}")
+            raise InputError(f"MPCSettings: perturbed must be in [0, 1), got {self.perturbed!r}")
         integer("MPCSettings: seed", self.seed, minimum=0)
 
 
@@ -122,16 +122,16 @@ class LandingMPC:
                  estimator: ModalWindowEstimator | None = None, name: str | None = None,
                  identify: float = 0.0) -> None:
         if model not in MODELS:
-            raise ValueError(f"LandingMPC: model must be one of {MODELS}, got {model!r}")
+            raise InputError(f"LandingMPC: model must be one of {MODELS}, got {model!r}")
         if state not in STATES:
-            raise ValueError(f"LandingMPC: state must be one of {STATES}, got {state!r}")
+            raise InputError(f"LandingMPC: state must be one of {STATES}, got {state!r}")
         if state == "sensors" and model == "context":
-            raise ValueError("LandingMPC: state='sensors' plans on the nominal model (model='nominal')")
+            raise InputError("LandingMPC: state='sensors' plans on the nominal model (model='nominal')")
         self.cfg = cfg
         self.s = settings or MPCSettings()
         ratio = cfg.control_interval / self.s.plan_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ValueError(f"LandingMPC: plan_dt={self.s.plan_dt!r} must divide control_interval="
+            raise InputError(f"LandingMPC: plan_dt={self.s.plan_dt!r} must divide control_interval="
                              f"{cfg.control_interval!r}")
         self.plan_sub = int(round(ratio))
         self.model, self.state = model, state
@@ -150,7 +150,7 @@ class LandingMPC:
         self.factors = np.asarray(self.s.ensemble, dtype=float) if model == "nominal" else np.ones(1)
         identify = positive("LandingMPC: identify", identify, allow_zero=True)
         if identify and state != "sensors":
-            raise ValueError("LandingMPC: identify (estimating lam) needs state='sensors'")
+            raise InputError("LandingMPC: identify (estimating lam) needs state='sensors'")
         self.identify_steps = int(round(identify / ci))
         what = {"nominal": f"nominal model x{len(self.factors)}", "context": "true lam (oracle)"}[model]
         self.name = name or f"landing_mpc({what}, {'sensors' if state == 'sensors' else 'true state'})"
@@ -243,7 +243,7 @@ class LandingMPC:
         cfg = self.cfg
         if self.state == "true":
             core = self.venv.core
-            return core.x.copy(), core.nload.copy(), core.book[:, L.BOOK_IMPULSE].copy()
+            return core.x.copy(), core.nload.copy(), core.book[:, BOOK_IMPULSE].copy()
         assert self.estimator is not None
         ks = self.estimator.k_state
         n = cfg.n_min + (obs[:, ks].astype(float) + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)

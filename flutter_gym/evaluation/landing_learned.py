@@ -17,11 +17,14 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
+from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
+from ..validation import InputError, integer
 from .landing_references import LandingEpisodes, fly_landing
 from .learned import LearnedPolicy
 
-__all__ = ["DELTAS", "DELTA_BINS", "LAM_NOMINAL", "NOISES", "LearnedLandingController", "StackController",
+__all__ = ["DELTAS", "DELTA_BINS", "LAM_NOMINAL", "NOISES", "FrameStack", "LearnedLandingController", "StackController",
            "bin_fractions", "fly_student", "landing_robustness", "paired_difference"]
 
 #: The nominal lam of the landing task (the centre of its default box).
@@ -31,6 +34,21 @@ DELTA_BINS = tuple(np.round(np.arange(-0.02, 0.02 + 1e-9, 0.005), 4))
 #: Robustness grid: delta out to +-4 % (beyond the default box) and sensor noise 0 .. 0.1.
 DELTAS = (-0.04, -0.03, -0.02, -0.01, 0.0, 0.01, 0.02, 0.03, 0.04)
 NOISES = (0.0, 0.01, 0.02, 0.05, 0.1)
+
+
+class FrameStack:
+    """The last ``frames`` observations side by side, newest last, zeros before the first (as
+    SB3's ``VecFrameStack`` and :class:`~flutter_gym.evaluation.learned.PolicyActions`)."""
+
+    def __init__(self, num: int, dim: int, frames: int) -> None:
+        self.frames, self.dim = integer("FrameStack: frames", frames, minimum=1), dim
+        self.buf = np.zeros((num, dim * frames), dtype=np.float32)
+
+    def push(self, obs: np.ndarray) -> np.ndarray:
+        d = self.dim
+        self.buf[:, :-d] = self.buf[:, d:]
+        self.buf[:, -d:] = obs
+        return self.buf
 
 
 class LearnedLandingController:
@@ -60,7 +78,6 @@ class StackController:
     observes = "sensors"
 
     def __init__(self, fn: Callable[[np.ndarray], np.ndarray], frames: int, name: str = "student") -> None:
-        from ..training.distill import FrameStack
 
         self.fn, self.frames, self.name = fn, frames, name
         self._stack_cls = FrameStack
@@ -94,11 +111,10 @@ def bin_fractions(lam: np.ndarray, landed: np.ndarray, edges: Sequence[float] = 
 def paired_difference(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: int = 0) -> dict[str, float]:
     """Mean of ``a - b`` over paired episodes with its 95 % bootstrap CI (BCa over episodes,
     :func:`scipy.stats.bootstrap`; a constant difference has a zero-width CI)."""
-    from scipy import stats
 
     d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
     if d.ndim != 1 or d.size < 2:
-        raise ValueError(f"paired_difference: needs two equal-length 1-D arrays of >= 2 episodes, got {d.shape}")
+        raise InputError(f"paired_difference: needs two equal-length 1-D arrays of >= 2 episodes, got {d.shape}")
     mean = float(d.mean())
     if np.all(d == d[0]):
         return {"mean": mean, "low": mean, "high": mean, "episodes": int(d.size)}
@@ -114,7 +130,6 @@ def landing_robustness(make: Callable[[Any], Any], name: str, seeds: list[int],
                        done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
     """Rows of controller ``make(cfg)`` against delta and sensor noise on episodes ``seeds``
     (each point the same seeds); ``done(row)`` is called after every point (to save as it goes)."""
-    from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 
     rows = []
     points: list[tuple[str, float, dict[str, Any]]] = [

@@ -28,7 +28,8 @@ from ..controllers.landing_mpc import MPCSettings, adaptive_mpc, oracle_mpc, rob
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..envs.core import observation_map
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
-from ..kernels import layout as L
+from ..kernels.layout import ST_PROGRESS
+from ..validation import InputError
 from .episodes import t_quantile
 
 __all__ = ["ConstantController", "LandingEpisodes", "PhaseTimedController", "fly_controllers", "fly_landing",
@@ -104,7 +105,7 @@ class ConstantController:
 
     def __init__(self, cfg: Any, n: float) -> None:
         if not cfg.n_min <= n <= cfg.n_max:
-            raise ValueError(f"ConstantController: n must lie in [{cfg.n_min}, {cfg.n_max}], got {n!r}")
+            raise InputError(f"ConstantController: n must lie in [{cfg.n_min}, {cfg.n_max}], got {n!r}")
         self.cfg, self.n = cfg, float(n)
         self.name = f"constant(n {n:g})"
         self.b = 0
@@ -131,7 +132,7 @@ def fly_landing(controller: Any, seeds: list[int], env_kwargs: dict[str, Any] | 
     if venv is None:
         venv = PanelFlutterPullUpLandingVectorEnv(b, **dict(env_kwargs or {}))
     elif venv.num_envs != b:
-        raise ValueError(f"fly_landing: venv has {venv.num_envs} lanes for {b} seeds")
+        raise InputError(f"fly_landing: venv has {venv.num_envs} lanes for {b} seeds")
     t0 = time.perf_counter()
     cfg, core = venv.cfg, venv.core
     obs, info = venv.reset(seed=seeds)
@@ -148,7 +149,7 @@ def fly_landing(controller: Any, seeds: list[int], env_kwargs: dict[str, Any] | 
         obs, reward, term, trunc, info = venv.step(act)
         ret += np.where(alive, reward, 0.0)
         if k < cfg.maneuver_steps:
-            progress = np.where(alive, core.stats[:, L.ST_PROGRESS], progress)
+            progress = np.where(alive, core.stats[:, ST_PROGRESS], progress)
         if "landed" in info:
             ended = alive & np.asarray(info["_landed"], dtype=bool)
             landed[ended] = np.asarray(info["landed"], dtype=bool)[ended]

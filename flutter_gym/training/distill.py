@@ -35,6 +35,7 @@ import argparse
 import dataclasses
 import json
 import os
+import pickle
 import shlex
 import sys
 import time
@@ -45,10 +46,14 @@ from typing import Any
 import numpy as np
 
 from ..controllers import landing_mpc
+from ..envs import make_sb3_vec_env
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..envs.registration import LANDING_ENV_ID
+from ..evaluation.landing_learned import FrameStack, fly_student
+from ..kernels.layout import ST_PROGRESS
 from ..paths import EVAL_SEED_BASE
-from ..validation import integer, positive
+from ..validation import InputError, integer, positive
+from .wrappers import DiscreteActionsVecEnv
 
 __all__ = ["TEACHERS", "DistillConfig", "FrameStack", "distill", "label_commands", "main", "mixed_rollout",
            "normalizer"]
@@ -90,7 +95,7 @@ class DistillConfig:
 
     def __post_init__(self) -> None:
         if self.teacher not in TEACHERS:
-            raise ValueError(f"DistillConfig: teacher must be one of {TEACHERS}, got {self.teacher!r}")
+            raise InputError(f"DistillConfig: teacher must be one of {TEACHERS}, got {self.teacher!r}")
         for name in ("teacher_plans", "frames", "first_episodes", "episodes", "epochs", "batch_size",
                      "validation_episodes"):
             integer(f"DistillConfig: {name}", getattr(self, name), minimum=1)
@@ -99,15 +104,15 @@ class DistillConfig:
         for name in ("train_seed", "validation_seed", "seed"):
             integer(f"DistillConfig: {name}", getattr(self, name), minimum=0)
         if not 0.0 <= self.beta0 <= 1.0:
-            raise ValueError(f"DistillConfig: beta0 must be in [0, 1], got {self.beta0!r}")
+            raise InputError(f"DistillConfig: beta0 must be in [0, 1], got {self.beta0!r}")
         for name in ("label_margin", "lr", "var_floor", "teacher_replan"):
             positive(f"DistillConfig: {name}", getattr(self, name))
         if not self.net_arch or any(int(h) < 1 for h in self.net_arch):
-            raise ValueError(f"DistillConfig: net_arch must be a non-empty tuple of widths >= 1, got {self.net_arch!r}")
+            raise InputError(f"DistillConfig: net_arch must be a non-empty tuple of widths >= 1, got {self.net_arch!r}")
         train = range(self.train_seed, self.train_seed + self.first_episodes + self.rounds * self.episodes)
         val = range(self.validation_seed, self.validation_seed + self.validation_episodes)
         if train.start < val.stop and val.start < train.stop:
-            raise ValueError(f"DistillConfig: training seeds {train.start}..{train.stop - 1} overlap the validation "
+            raise InputError(f"DistillConfig: training seeds {train.start}..{train.stop - 1} overlap the validation "
                              f"seeds {val.start}..{val.stop - 1}")
 
     def action_values(self) -> np.ndarray | None:
@@ -117,7 +122,7 @@ class DistillConfig:
         cfg = PanelFlutterPullUpLandingVectorEnv(1, **self.kwargs()).cfg
         n = np.asarray(sorted(set(float(v) for v in self.command_grid)))
         if n[0] != cfg.n_min or n[-1] > cfg.n_max:
-            raise ValueError(f"DistillConfig: command_grid must start at n_min={cfg.n_min} (level flight) and stay "
+            raise InputError(f"DistillConfig: command_grid must start at n_min={cfg.n_min} (level flight) and stay "
                              f"within n_max={cfg.n_max}, got {self.command_grid!r}")
         return 2.0 * (n - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
 
@@ -134,21 +139,6 @@ class DistillConfig:
 
     def kwargs(self) -> dict[str, Any]:
         return dict(self.env_kwargs)
-
-
-class FrameStack:
-    """The last ``frames`` observations side by side, newest last, zeros before the first (as
-    SB3's ``VecFrameStack`` and :class:`~flutter_gym.evaluation.learned.PolicyActions`)."""
-
-    def __init__(self, num: int, dim: int, frames: int) -> None:
-        self.frames, self.dim = integer("FrameStack: frames", frames, minimum=1), dim
-        self.buf = np.zeros((num, dim * frames), dtype=np.float32)
-
-    def push(self, obs: np.ndarray) -> np.ndarray:
-        d = self.dim
-        self.buf[:, :-d] = self.buf[:, d:]
-        self.buf[:, -d:] = obs
-        return self.buf
 
 
 def label_commands(cmd: np.ndarray, n: np.ndarray, cfg: Any, margin: float) -> np.ndarray:
@@ -207,7 +197,7 @@ def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, bet
             else:
                 idx = np.abs(a_t[:, None] - values[None, :]).argmin(1)
                 if not np.allclose(values[idx], a_t, atol=1e-6):
-                    raise ValueError(f"mixed_rollout: the teacher's actions {a_t} are not among values {values}")
+                    raise InputError(f"mixed_rollout: the teacher's actions {a_t} are not among values {values}")
                 ys.append(idx[alive].astype(np.float32))
         if student is None or beta >= 1.0:
             act = a_t
@@ -222,9 +212,7 @@ def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, bet
         alive &= ~(np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool))
         if not alive.any():
             break
-    from ..kernels import layout as L
-
-    turn = core.stats[:, L.ST_PROGRESS] >= 1.0
+    turn = core.stats[:, ST_PROGRESS] >= 1.0
     return {"obs": np.concatenate(xs), "act": np.concatenate(ys)[:, None], "landed": landed, "turn_met": turn}
 
 
@@ -233,8 +221,6 @@ def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, bet
 def _sb3_env(frames: int, env_kwargs: dict[str, Any], values: np.ndarray | None = None) -> Any:
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
-    from ..envs import make_sb3_vec_env
-    from .wrappers import DiscreteActionsVecEnv
 
     venv = make_sb3_vec_env(1, seed=0, env_id=LANDING_ENV_ID, **env_kwargs)
     if values is not None:
@@ -327,7 +313,6 @@ def fit(model: Any, vn: Any, obs: np.ndarray, act: np.ndarray, epochs: int, lr: 
 
 def validate(model: Any, vn: Any, conf: DistillConfig) -> dict[str, float]:
     """The student alone on the validation episodes: landing and turn-met fractions."""
-    from ..evaluation.landing_learned import fly_student
 
     seeds = list(range(conf.validation_seed, conf.validation_seed + conf.validation_episodes))
     res = fly_student(student_fn(model, vn), conf.frames, seeds, conf.kwargs())
@@ -385,7 +370,7 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         defaults = json.loads(json.dumps(dataclasses.asdict(DistillConfig()), default=list))
         was = {**defaults, **old["config"]}  # a setting added since that run: its default
         if {k: v for k, v in was.items() if k != "rounds"} != same:
-            raise ValueError(f"distill: {str(out)!r} holds a run with other settings (only --rounds may change on "
+            raise InputError(f"distill: {str(out)!r} holds a run with other settings (only --rounds may change on "
                              "resume); use a new --out")
         state = old
         state["config"] = conf_dict
@@ -394,7 +379,6 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
             setattr(model, "action_values", conf.action_values())  # noqa: B010
             with np.load(out / "data.npz") as z:
                 data = {"obs": z["obs"], "act": z["act"]}
-            import pickle
 
             with open(out / "vecnormalize.pkl", "rb") as fh:
                 vn.obs_rms = pickle.load(fh).obs_rms

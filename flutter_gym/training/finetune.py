@@ -29,7 +29,9 @@ from typing import Any
 
 import numpy as np
 
+from ..envs import make_sb3_vec_env
 from ..envs.registration import LANDING_ENV_ID
+from ..evaluation.landing_learned import fly_student
 from ..paths import EVAL_SEED_BASE
 from ..validation import integer, positive
 from .distill import student_fn
@@ -66,7 +68,6 @@ def FrozenObsNormalize(venv: Any, obs_rms: Any, clip_obs: float, epsilon: float)
 
 
 def _validate(model: Any, vn: Any, frames: int, episodes: int) -> dict[str, float]:
-    from ..evaluation.landing_learned import fly_student
 
     res = fly_student(student_fn(model, vn), frames, list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)))
     return {"landing_fraction": float(np.mean(res.landed)), "turn_met_fraction": float(np.mean(res.turn_met)),
@@ -87,7 +88,6 @@ def finetune(student: str | Path, out: str | Path, timesteps: int = 2_000_000, n
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
-    from ..envs import make_sb3_vec_env
 
     torch.set_num_threads(1)
     integer("finetune: timesteps", timesteps, minimum=1)
