@@ -130,7 +130,8 @@ class ScheduledPullUp(Maneuver):
             n = np.asarray(self.load_factors, dtype=float).ravel()
         except (TypeError, ValueError) as exc:
             raise InputTypeError(
-                f"ScheduledPullUp: times and load_factors must be sequences of numbers ({exc})") from None
+                f"ScheduledPullUp: times and load_factors must be sequences of numbers ({exc})"
+            ) from None
         if t.size == 0:
             raise InputError("ScheduledPullUp needs at least one (time, load_factor) point, got none")
         if t.shape != n.shape:

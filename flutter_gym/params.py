@@ -98,9 +98,7 @@ class PanelParams:
             if not ok:
                 raise InputError(f"PanelParams.{name} must be {allowed}, got {getattr(self, name)!r}")
         if not isinstance(self.damping, str) or self.damping not in DAMPING_CONVENTIONS:
-            raise InputError(
-                f"PanelParams.damping must be one of {DAMPING_CONVENTIONS}, got {self.damping!r}"
-            )
+            raise InputError(f"PanelParams.damping must be one of {DAMPING_CONVENTIONS}, got {self.damping!r}")
 
     @property
     def beta(self) -> float:
@@ -135,17 +133,17 @@ class Coefficients:
     ``w/h = sensor @ a``.
     """
 
-    G: np.ndarray       # (N, N) aerodynamic + bending + in-plane stiffness = lam A + diag
-    delta: float        # aerodynamic damping
-    gamma: float        # coefficient of Omega^2 a
-    p: np.ndarray       # (N,) static pressure load
-    d: np.ndarray       # (N,) coefficient of Omega'
-    v: np.ndarray       # (N,) coefficient of Omega
-    cubic: np.ndarray   # (N,) 3 r^2 pi^4 alpha (1 - nu^2)
-    s2: np.ndarray      # (N,) s^2
+    G: np.ndarray  # (N, N) aerodynamic + bending + in-plane stiffness = lam A + diag
+    delta: float  # aerodynamic damping
+    gamma: float  # coefficient of Omega^2 a
+    p: np.ndarray  # (N,) static pressure load
+    d: np.ndarray  # (N,) coefficient of Omega'
+    v: np.ndarray  # (N,) coefficient of Omega
+    cubic: np.ndarray  # (N,) 3 r^2 pi^4 alpha (1 - nu^2)
+    s2: np.ndarray  # (N,) s^2
     sensor: np.ndarray  # (N,) sin(r pi z_sensor)
-    lam: float          # lambda, the factor of the aerodynamic pattern A in G
-    kappa: float        # 3 pi^4 alpha (1 - nu^2), so cubic = kappa r^2
+    lam: float  # lambda, the factor of the aerodynamic pattern A in G
+    kappa: float  # 3 pi^4 alpha (1 - nu^2), so cubic = kappa r^2
 
     @property
     def n_modes(self) -> int:
@@ -175,7 +173,7 @@ def aero_pattern(n_modes: int) -> np.ndarray:
     """
     r = np.arange(1, n_modes + 1, dtype=float)
     rr, ss = np.meshgrid(r, r, indexing="ij")
-    odd = 1.0 - (-1.0) ** (rr + ss)               # 2 where r + s is odd, else 0
+    odd = 1.0 - (-1.0) ** (rr + ss)  # 2 where r + s is odd, else 0
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(rr != ss, 2.0 * rr * ss / (rr**2 - ss**2) * odd, 0.0)
 
@@ -203,7 +201,7 @@ def _coefficients_cached(params: PanelParams) -> Coefficients:
     kappa = 3.0 * np.pi**4 * params.alpha * (1.0 - params.nu**2)
 
     beta, mu, a_over_h = params.beta, params.mu, 1.0 / params.h_over_a
-    odd_r = 1.0 - (-1.0) ** r                     # 2 for odd r, 0 for even
+    odd_r = 1.0 - (-1.0) ** r  # 2 for odd r, 0 for even
     coef = Coefficients(
         G=g,
         delta=params.damping_factor * math.sqrt(params.lam * params.mu_over_mach),

@@ -123,8 +123,10 @@ def default_ship_dir() -> Path:
     """Where ``flutter-gym train --ship`` copies a policy when no directory is named: the
     package's own policies directory, only in a writable source checkout."""
     if source_checkout() is None or not os.access(policies_dir(), os.W_OK):
-        raise InputError("train: --ship needs --ship-dir DIR here: the installed package's data is not "
-                         "written to (only a source checkout's flutter_gym/data/policies is the default)")
+        raise InputError(
+            "train: --ship needs --ship-dir DIR here: the installed package's data is not "
+            "written to (only a source checkout's flutter_gym/data/policies is the default)"
+        )
     return policies_dir()
 
 
@@ -132,6 +134,8 @@ def paper_report_dir() -> Path:
     """The committed paper report (``docs/paper/`` of a source checkout)."""
     root = source_checkout()
     if root is None:
-        raise InputError("reproduce: --update-report rewrites docs/paper/ of a source checkout; "
-                         "this flutter_gym is installed (use --out DIR)")
+        raise InputError(
+            "reproduce: --update-report rewrites docs/paper/ of a source checkout; "
+            "this flutter_gym is installed (use --out DIR)"
+        )
     return root / "docs" / "paper"

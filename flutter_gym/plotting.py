@@ -25,8 +25,7 @@ if TYPE_CHECKING:
     from .simulate import Trajectory
 
 
-def _figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 5.0),
-            sharex: bool = False):
+def _figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float] = (7.0, 5.0), sharex: bool = False):
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize, layout="constrained")
@@ -67,8 +66,13 @@ def plot_response(traj: Trajectory, *, title: str | None = None, tail: float = 0
 # --- equilibria and flutter -----------------------------------------------------------
 
 
-def plot_equilibria(lam_values: Sequence[float], equilibria: Sequence[Sequence[Equilibrium]], *,
-                    lam_c: float | None = None, title: str | None = None) -> Figure:
+def plot_equilibria(
+    lam_values: Sequence[float],
+    equilibria: Sequence[Sequence[Equilibrium]],
+    *,
+    lam_c: float | None = None,
+    title: str | None = None,
+) -> Figure:
     """Static equilibria vs ``lam``: sensor deflection ``w/h`` (top) and the largest real
     part of the eigenvalues (bottom); stable filled, unstable open.
 
@@ -79,12 +83,15 @@ def plot_equilibria(lam_values: Sequence[float], equilibria: Sequence[Sequence[E
         title: figure title.
     """
     if len(lam_values) != len(equilibria):
-        raise InputError(f"lam_values and equilibria must have the same length, got "
-                         f"{len(lam_values)} and {len(equilibria)}")
+        raise InputError(
+            f"lam_values and equilibria must have the same length, got {len(lam_values)} and {len(equilibria)}"
+        )
     fig, axes = _figure(2, 1, figsize=(7.0, 6.0), sharex=True)
     ax_w, ax_m = axes[0, 0], axes[1, 0]
-    for stable, style in ((True, dict(color="C0", marker="o", s=14, label="stable")),
-                          (False, dict(facecolors="none", edgecolors="C3", marker="o", s=14, label="unstable"))):
+    for stable, style in (
+        (True, dict(color="C0", marker="o", s=14, label="stable")),
+        (False, dict(facecolors="none", edgecolors="C3", marker="o", s=14, label="unstable")),
+    ):
         lam = [x for x, eqs in zip(lam_values, equilibria) for e in eqs if e.stable == stable]
         w = [e.w for eqs in equilibria for e in eqs if e.stable == stable]
         m = [e.max_real for eqs in equilibria for e in eqs if e.stable == stable]
@@ -105,8 +112,9 @@ def plot_equilibria(lam_values: Sequence[float], equilibria: Sequence[Sequence[E
     return fig
 
 
-def plot_flutter_eigenvalues(lam_values: Sequence[float], eigenvalues: np.ndarray, *,
-                             lam_c: float | None = None, title: str | None = None) -> Figure:
+def plot_flutter_eigenvalues(
+    lam_values: Sequence[float], eigenvalues: np.ndarray, *, lam_c: float | None = None, title: str | None = None
+) -> Figure:
     """Frequency coalescence: ``Im(s) > 0`` (top) and ``Re(s)`` (bottom) of the linearised
     system vs ``lam`` (rows of :func:`flutter_gym.analysis.linear_eigenvalues`)."""
     eig = np.asarray(eigenvalues)
@@ -134,9 +142,12 @@ def plot_flutter_eigenvalues(lam_values: Sequence[float], eigenvalues: np.ndarra
     return fig
 
 
-def plot_flutter_boundary(curves: Mapping[str, tuple[Sequence[float], Sequence[float]]], *,
-                          reference: Mapping[str, tuple[Sequence[float], Sequence[float]]] | None = None,
-                          title: str | None = None) -> Figure:
+def plot_flutter_boundary(
+    curves: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    *,
+    reference: Mapping[str, tuple[Sequence[float], Sequence[float]]] | None = None,
+    title: str | None = None,
+) -> Figure:
     """Flutter boundary ``lam_c`` vs load factor ``n``: one line per label in ``curves``
     (``(load_factors, lam_c)``), with optional published points in ``reference`` drawn as
     markers in the same colour (same labels)."""
@@ -159,10 +170,18 @@ def plot_flutter_boundary(curves: Mapping[str, tuple[Sequence[float], Sequence[f
 # --- dynamics diagnostics and sweeps (flutter_gym.analysis) ---------------------------
 
 
-def plot_phase_plane(traj: Trajectory, x: str = "a1", y: str = "adot1", *, t_min: float | None = None,
-                     section: PoincareSection | None = None, title: str | None = None) -> Figure:
+def plot_phase_plane(
+    traj: Trajectory,
+    x: str = "a1",
+    y: str = "adot1",
+    *,
+    t_min: float | None = None,
+    section: PoincareSection | None = None,
+    title: str | None = None,
+) -> Figure:
     """Phase plane of two state coordinates ("a1".."aN", "adot1".."adotN", or "w") after
     ``t_min``, with the points of a Poincare ``section`` overlaid."""
+
     def coord(tr_x: np.ndarray, w: np.ndarray, name: str) -> np.ndarray:
         return w if name == "w" else tr_x[..., _coordinate_index(name, tr_x.shape[-1] // 2)]
 
@@ -173,8 +192,15 @@ def plot_phase_plane(traj: Trajectory, x: str = "a1", y: str = "adot1", *, t_min
     ax = axes[0, 0]
     ax.plot(coord(traj.x[keep], traj.w[keep], x), coord(traj.x[keep], traj.w[keep], y), lw=0.5, color="C0")
     if section is not None and len(section):
-        ax.plot(coord(section.x, section.w, x), coord(section.x, section.w, y), ls="none", marker="o",
-                ms=4, color="C3", label=f"Poincare points ({len(section)})")
+        ax.plot(
+            coord(section.x, section.w, x),
+            coord(section.x, section.w, y),
+            ls="none",
+            marker="o",
+            ms=4,
+            color="C3",
+            label=f"Poincare points ({len(section)})",
+        )
         ax.legend(fontsize=8)
     ax.set_xlabel(x)
     ax.set_ylabel(y)
@@ -203,10 +229,12 @@ def plot_power_spectrum(spectrum: PowerSpectrum, *, title: str | None = None, f_
     return fig
 
 
-def plot_poincare(section: PoincareSection, *, peaks: PeakMap | None = None, x: str = "a1",
-                  y: str = "a2", title: str | None = None) -> Figure:
+def plot_poincare(
+    section: PoincareSection, *, peaks: PeakMap | None = None, x: str = "a1", y: str = "a2", title: str | None = None
+) -> Figure:
     """Poincare points in the (x, y) plane of modal amplitudes (or "w"), and, when
     ``peaks`` is given, the return map of successive maxima of ``w``."""
+
     def coord(name: str) -> np.ndarray:
         return section.w if name == "w" else section.x[:, _coordinate_index(name, section.x.shape[1] // 2)]
 
@@ -218,8 +246,9 @@ def plot_poincare(section: PoincareSection, *, peaks: PeakMap | None = None, x: 
     ax.set_ylabel(y)
     nm = section.x.shape[1] // 2
     cname = f"a{section.coordinate + 1}" if section.coordinate < nm else f"a{section.coordinate - nm + 1}'"
-    ax.set_title(f"Poincare section {cname} = {section.level:g} ({section.direction}), "
-                 f"{len(section)} points", fontsize=9)
+    ax.set_title(
+        f"Poincare section {cname} = {section.level:g} ({section.direction}), {len(section)} points", fontsize=9
+    )
     if peaks is not None:
         ax2 = axes[0, 1]
         xs, ys = peaks.return_map
@@ -242,8 +271,7 @@ def plot_bifurcation(result: BifurcationResult, *, title: str | None = None, sho
     ax = axes[0, 0]
     if show_peaks:
         lam = np.repeat(result.lam[:, None], result.peaks.shape[1], axis=1)
-        ax.plot(lam.ravel(), result.peaks.ravel(), ls="none", marker=".", ms=1.5, color="0.55",
-                label="local maxima")
+        ax.plot(lam.ravel(), result.peaks.ravel(), ls="none", marker=".", ms=1.5, color="0.55", label="local maxima")
     ax.plot(result.lam, result.w_max, color="C0", lw=1.2, label="max w/h")
     ax.plot(result.lam, result.w_min, color="C3", lw=1.2, label="min w/h")
     ax.set_xlabel(r"dynamic pressure $\lambda$")
@@ -251,8 +279,9 @@ def plot_bifurcation(result: BifurcationResult, *, title: str | None = None, sho
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     p = result.params
-    ax.set_title(title or f"n = {result.load_factor:g}, Rx = {p.rx / np.pi**2:.3g} pi^2, P = {p.pressure:g}",
-                 fontsize=10)
+    ax.set_title(
+        title or f"n = {result.load_factor:g}, Rx = {p.rx / np.pi**2:.3g} pi^2, P = {p.pressure:g}", fontsize=10
+    )
     return fig
 
 
@@ -273,8 +302,13 @@ def plot_lyapunov_map(lmap: LyapunovMap, *, title: str | None = None, vmax: floa
     lle = np.asarray(lmap.lle, dtype=float)
     top = vmax if vmax is not None else max(float(np.nanmax(np.abs(lle))), 1e-3)
     low = min(float(np.nanmin(lle)), -1e-3)
-    mesh = ax.pcolormesh(_grid_edges(lmap.lam), _grid_edges(lmap.load_factor), lle, cmap="RdBu_r",
-                         norm=TwoSlopeNorm(0.0, vmin=max(low, -top), vmax=top))
+    mesh = ax.pcolormesh(
+        _grid_edges(lmap.lam),
+        _grid_edges(lmap.load_factor),
+        lle,
+        cmap="RdBu_r",
+        norm=TwoSlopeNorm(0.0, vmin=max(low, -top), vmax=top),
+    )
     fig.colorbar(mesh, ax=ax, label=r"largest Lyapunov exponent (per unit $\tau$)")
     ax.set_xlabel(r"dynamic pressure $\lambda$")
     ax.set_ylabel("load factor n")
@@ -291,17 +325,25 @@ def plot_class_map(cmap_: ClassMap, *, title: str | None = None, annotate_orbits
     labels = ["diverged", *cmap_.kinds]
     fig, axes = _figure(figsize=(8.0, 5.0))
     ax = axes[0, 0]
-    ax.pcolormesh(_grid_edges(cmap_.lam), _grid_edges(cmap_.load_factor), cmap_.kind,
-                  cmap=ListedColormap(colours), norm=BoundaryNorm(np.arange(-1.5, 4.5), 5))
+    ax.pcolormesh(
+        _grid_edges(cmap_.lam),
+        _grid_edges(cmap_.load_factor),
+        cmap_.kind,
+        cmap=ListedColormap(colours),
+        norm=BoundaryNorm(np.arange(-1.5, 4.5), 5),
+    )
     if annotate_orbits and cmap_.kind.size <= 900:
         for i, n in enumerate(cmap_.load_factor):
             for j, lam in enumerate(cmap_.lam):
                 if cmap_.kind[i, j] == 1:
-                    ax.text(lam, n, str(int(cmap_.n_orbits[i, j])), ha="center", va="center", fontsize=6,
-                            color="white")
+                    ax.text(lam, n, str(int(cmap_.n_orbits[i, j])), ha="center", va="center", fontsize=6, color="white")
     present = sorted(set(int(k) for k in np.unique(cmap_.kind)))
-    ax.legend(handles=[Patch(color=colours[k + 1], label=labels[k + 1]) for k in present], fontsize=8,
-              loc="upper right", framealpha=0.8)
+    ax.legend(
+        handles=[Patch(color=colours[k + 1], label=labels[k + 1]) for k in present],
+        fontsize=8,
+        loc="upper right",
+        framealpha=0.8,
+    )
     ax.set_xlabel(r"dynamic pressure $\lambda$")
     ax.set_ylabel("load factor n")
     ax.set_title(title or "response class (numbers: orbits of periodic responses)", fontsize=10)
@@ -321,11 +363,18 @@ def plot_basin_map(bmap: BasinMap, *, title: str | None = None, max_attractors: 
     colours = ["black"] + [f"C{i}" for i in range(k)] + ["0.6"]
     fig, axes = _figure(figsize=(7.0, 5.5))
     ax = axes[0, 0]
-    ax.pcolormesh(_grid_edges(bmap.x_values), _grid_edges(bmap.y_values), lab,
-                  cmap=ListedColormap(colours), norm=BoundaryNorm(np.arange(-1.5, k + 1.5), k + 2))
+    ax.pcolormesh(
+        _grid_edges(bmap.x_values),
+        _grid_edges(bmap.y_values),
+        lab,
+        cmap=ListedColormap(colours),
+        norm=BoundaryNorm(np.arange(-1.5, k + 1.5), k + 2),
+    )
     total = max(int(bmap.counts.sum()), 1)
-    handles = [Patch(color=f"C{i}", label=f"max w/h = {bmap.attractors[i, 1]:.3f} ({bmap.counts[i] / total:.0%})")
-               for i in range(k)]
+    handles = [
+        Patch(color=f"C{i}", label=f"max w/h = {bmap.attractors[i, 1]:.3f} ({bmap.counts[i] / total:.0%})")
+        for i in range(k)
+    ]
     ax.legend(handles=handles, fontsize=8, loc="upper right", framealpha=0.85)
     ax.set_xlabel(f"initial {names[bmap.x_coord]}")
     ax.set_ylabel(f"initial {names[bmap.y_coord]}")

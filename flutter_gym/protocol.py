@@ -86,9 +86,24 @@ def _atomic_json(path: Path, data: Any) -> None:
 
 
 def _train_command(job: dict[str, Any]) -> str:
-    parts = ["flutter-gym", "train", "--algo", job["algo"], "--seed", str(job["seed"]), "--out", job["run_dir"],
-             "--resume", "--eval-freq", str(job["eval_freq"]), "--eval-episodes", str(job["eval_episodes"]),
-             "--checkpoint-freq", str(job["checkpoint_freq"]), "--no-progress-bar"]
+    parts = [
+        "flutter-gym",
+        "train",
+        "--algo",
+        job["algo"],
+        "--seed",
+        str(job["seed"]),
+        "--out",
+        job["run_dir"],
+        "--resume",
+        "--eval-freq",
+        str(job["eval_freq"]),
+        "--eval-episodes",
+        str(job["eval_episodes"]),
+        "--checkpoint-freq",
+        str(job["checkpoint_freq"]),
+        "--no-progress-bar",
+    ]
     if job["hyperparams"]:
         parts += ["--hyperparams", str(job["hyperparams"])]
     if job["timesteps"]:
@@ -104,10 +119,20 @@ def _trained(job: dict[str, Any]) -> dict[str, Any]:
         rec = json.loads(rec_path.read_text())
         if not rec.get("interrupted") and int(rec.get("timesteps", 0)) >= int(job["target_timesteps"]):
             return {**rec, "reused": True}
-    return train(job["algo"], seed=job["seed"], hyperparams=job["hyperparams"], out=run_dir,
-                 timesteps=job["timesteps"], resume=True, eval_freq=job["eval_freq"],
-                 eval_episodes=job["eval_episodes"], checkpoint_freq=job["checkpoint_freq"], progress_bar=False,
-                 threads=1, command=_train_command(job))
+    return train(
+        job["algo"],
+        seed=job["seed"],
+        hyperparams=job["hyperparams"],
+        out=run_dir,
+        timesteps=job["timesteps"],
+        resume=True,
+        eval_freq=job["eval_freq"],
+        eval_episodes=job["eval_episodes"],
+        checkpoint_freq=job["checkpoint_freq"],
+        progress_bar=False,
+        threads=1,
+        command=_train_command(job),
+    )
 
 
 def _seeds(span: list[int]) -> list[int]:
@@ -135,8 +160,13 @@ def run_seed(job: dict[str, Any]) -> dict[str, Any]:
         if (run_dir / model).is_file():
             pol = load_run_model(run_dir, run_dir / model, run_dir / vn if (run_dir / vn).is_file() else None)
             r = fly_learned(pol, task, val, classify=False)
-            candidates.append({"model": model, "vecnormalize": vn if (run_dir / vn).is_file() else None,
-                               "validation_mean_return": float(np.mean(r["returns"]))})
+            candidates.append(
+                {
+                    "model": model,
+                    "vecnormalize": vn if (run_dir / vn).is_file() else None,
+                    "validation_mean_return": float(np.mean(r["returns"])),
+                }
+            )
     if not candidates:
         raise RuntimeError(f"benchmark: run {run_dir} has no model.zip after training")
     pick = max(candidates, key=lambda c: c["validation_mean_return"])  # the first on a tie
@@ -146,11 +176,19 @@ def run_seed(job: dict[str, Any]) -> dict[str, Any]:
     row = fly_learned(pol, task, _seeds(job["test_seeds"]), name=name, seed=job["seed"])
     hp = Path(str(job["hyperparams"])).stem if job["hyperparams"] else job["algo"]
     row["group"] = f"{row['algo']} ({hp})"  # the runs of one algorithm, pooled by the statistics
-    row["selection"] = {"split": "validation", "validation_seeds": job["validation_seeds"],
-                        "candidates": candidates, "picked": pick["model"]}
-    row["train"] = {"timesteps": rec.get("timesteps"), "wall_seconds": rec.get("wall_seconds"),
-                    "train_command": rec.get("train_command"), "run_dir": str(run_dir),
-                    "best_mean_return_eval_callback": rec.get("best_mean_return")}
+    row["selection"] = {
+        "split": "validation",
+        "validation_seeds": job["validation_seeds"],
+        "candidates": candidates,
+        "picked": pick["model"],
+    }
+    row["train"] = {
+        "timesteps": rec.get("timesteps"),
+        "wall_seconds": rec.get("wall_seconds"),
+        "train_command": rec.get("train_command"),
+        "run_dir": str(run_dir),
+        "best_mean_return_eval_callback": rec.get("best_mean_return"),
+    }
     result = {"job": job, "row": row, "seconds": round(time.perf_counter() - t0, 1)}
     _atomic_json(res_path, result)
     return result
@@ -190,12 +228,19 @@ def _execute(jobs: list[dict[str, Any]], cfg: BenchmarkConfig, say: Callable[[st
             if cfg.scheduler:
                 client = Client(cfg.scheduler)
             else:
-                client = Client(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                             dashboard_address=None))
-            say(f"dask: {client.scheduler_info().get('address', cfg.scheduler)} "
-                f"({len(client.scheduler_info().get('workers', {}))} workers)")
-            futures = [client.submit(run_seed, j, pure=False, key=f"flutter-gym-benchmark-{Path(j['run_dir']).name}-"
-                                     f"{time.time_ns()}") for j in jobs]
+                client = Client(
+                    LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+                )
+            say(
+                f"dask: {client.scheduler_info().get('address', cfg.scheduler)} "
+                f"({len(client.scheduler_info().get('workers', {}))} workers)"
+            )
+            futures = [
+                client.submit(
+                    run_seed, j, pure=False, key=f"flutter-gym-benchmark-{Path(j['run_dir']).name}-{time.time_ns()}"
+                )
+                for j in jobs
+            ]
         else:
             pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
             futures = [pool.submit(run_seed, j) for j in jobs]
@@ -230,8 +275,10 @@ def _collect(jobs: list[dict[str, Any]], futures: list[Any], say: Callable[[str]
                     say(f"[{name}] interrupted ({res['interrupted']}); rerun the same command to resume")
                 else:
                     row = res["row"]
-                    say(f"[{name}] {'reused' if res.get('reused') else 'done'}: picked {row['selection']['picked']} "
-                        f"on validation, test mean return {np.mean(row['returns']):.2f}")
+                    say(
+                        f"[{name}] {'reused' if res.get('reused') else 'done'}: picked {row['selection']['picked']} "
+                        f"on validation, test mean return {np.mean(row['returns']):.2f}"
+                    )
         if time.monotonic() - last >= POLL_SECONDS:
             last = time.monotonic()
             for i, j in enumerate(jobs):
@@ -244,28 +291,39 @@ def _collect(jobs: list[dict[str, Any]], futures: list[Any], say: Callable[[str]
 
 
 def _versions() -> dict[str, Any]:
-    out: dict[str, Any] = {"flutter_gym": __version__, "python": platform.python_version(),
-                           "platform": platform.platform()}
+    out: dict[str, Any] = {
+        "flutter_gym": __version__,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
     for pkg in ("numpy", "numba", "gymnasium", "stable_baselines3", "sb3_contrib", "torch", "rliable"):
         try:
             out[pkg] = md.version(pkg.replace("_", "-"))
         except md.PackageNotFoundError:
             out[pkg] = None
     try:
-        cpu = [ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-               if ln.startswith("model name")]
+        cpu = [
+            ln.split(":", 1)[1].strip()
+            for ln in Path("/proc/cpuinfo").read_text().splitlines()
+            if ln.startswith("model name")
+        ]
         out["cpu"] = f"{len(cpu)} x {cpu[0]}" if cpu else platform.processor()
     except OSError:
         out["cpu"] = platform.processor()
     return out
 
 
-def _baselines(task: Task, test: list[int], out: Path, references: bool, say: Callable[[str], None]
-               ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def _baselines(
+    task: Task, test: list[int], out: Path, references: bool, say: Callable[[str], None]
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The scripted and reference rows on the test seeds (kept in ``baselines.json``)."""
     path = out / "baselines.json"
-    key = {"env_id": task.env_id, "test_seeds": [test[0], len(test)], "references": references,
-           "flutter_gym_version": __version__}
+    key = {
+        "env_id": task.env_id,
+        "test_seeds": [test[0], len(test)],
+        "references": references,
+        "flutter_gym_version": __version__,
+    }
     if path.is_file():
         old = json.loads(path.read_text())
         if old.get("key") == key:
@@ -282,20 +340,39 @@ def _jobs(cfg: BenchmarkConfig, task: Task, val: list[int], test: list[int], out
         return []
     env_id = hyperparams_env_id(cfg.hyperparams, cfg.algo)
     if env_id != task.env_id:
-        raise InputError(f"benchmark: --hyperparams {cfg.hyperparams or cfg.algo!r} trains on {env_id}, not on "
-                         f"--task {cfg.task} ({task.env_id}); name a hyperparameter file of that task")
+        raise InputError(
+            f"benchmark: --hyperparams {cfg.hyperparams or cfg.algo!r} trains on {env_id}, not on "
+            f"--task {cfg.task} ({task.env_id}); name a hyperparameter file of that task"
+        )
     _, run_cfg = split_hyperparams(load_hyperparams(cfg.algo, cfg.hyperparams, env_id))
     target = int(cfg.timesteps if cfg.timesteps is not None else float(run_cfg["n_timesteps"]))
     eval_freq = cfg.eval_freq or max(1, target // 20)
-    return [{"algo": cfg.algo, "hyperparams": cfg.hyperparams, "seed": s, "timesteps": cfg.timesteps,
-             "target_timesteps": target, "run_dir": str((out / "runs" / f"{cfg.algo}_s{s}").resolve()),
-             "env_id": task.env_id, "validation_seeds": [val[0], len(val)], "test_seeds": [test[0], len(test)],
-             "eval_freq": eval_freq, "eval_episodes": min(32, len(val)),
-             "checkpoint_freq": max(1, target // 10), "flutter_gym_version": __version__} for s in range(cfg.seeds)]
+    return [
+        {
+            "algo": cfg.algo,
+            "hyperparams": cfg.hyperparams,
+            "seed": s,
+            "timesteps": cfg.timesteps,
+            "target_timesteps": target,
+            "run_dir": str((out / "runs" / f"{cfg.algo}_s{s}").resolve()),
+            "env_id": task.env_id,
+            "validation_seeds": [val[0], len(val)],
+            "test_seeds": [test[0], len(test)],
+            "eval_freq": eval_freq,
+            "eval_episodes": min(32, len(val)),
+            "checkpoint_freq": max(1, target // 10),
+            "flutter_gym_version": __version__,
+        }
+        for s in range(cfg.seeds)
+    ]
 
 
-def run_benchmark(cfg: BenchmarkConfig, shipped: list[LearnedPolicy] | None = None, command: str | None = None,
-                  log: Callable[[str], None] | None = None) -> dict[str, Any]:
+def run_benchmark(
+    cfg: BenchmarkConfig,
+    shipped: list[LearnedPolicy] | None = None,
+    command: str | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
     """Run the protocol (module docstring); ``shipped`` policies join as learned rows (flown as
     they are, no training). Returns the ``benchmark.json`` document."""
     say = log or (lambda m: logger.info(f"benchmark: {m}"))
@@ -312,8 +389,10 @@ def run_benchmark(cfg: BenchmarkConfig, shipped: list[LearnedPolicy] | None = No
     out = cfg.out_dir()
     out.mkdir(parents=True, exist_ok=True)
     jobs = _jobs(cfg, task, val, test, out)
-    say(f"{task.env_id}: {len(jobs)} training run(s), validation seeds {val[0]}..{val[-1]}, "
-        f"test seeds {test[0]}..{test[-1]}; writing {out}")
+    say(
+        f"{task.env_id}: {len(jobs)} training run(s), validation seeds {val[0]}..{val[-1]}, "
+        f"test seeds {test[0]}..{test[-1]}; writing {out}"
+    )
     results = _execute(jobs, cfg, say)
     interrupted = [r for r in results if r.get("interrupted")]
     rows = [r["row"] for r in results if not r.get("interrupted")]
@@ -329,14 +408,20 @@ def run_benchmark(cfg: BenchmarkConfig, shipped: list[LearnedPolicy] | None = No
         ctx = r.get("metrics", {}).pop("context", None)
         contexts = contexts or ctx
     doc: dict[str, Any] = {
-        "task": cfg.task, "env_id": task.env_id, "flutter_gym_version": __version__,
-        "test_seeds": test, "validation_seeds": val, "splits": task.splits.to_dict(),
+        "task": cfg.task,
+        "env_id": task.env_id,
+        "flutter_gym_version": __version__,
+        "test_seeds": test,
+        "validation_seeds": val,
+        "splits": task.splits.to_dict(),
         "test_contexts": {"names": ["lam", "rx_over_pi2", "pressure"], "values": contexts} if contexts else None,
         "rows": base + rows,
         "scripted_source": source,
         "config": asdict(cfg),
-        "commands": {"benchmark": command or "flutter-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
-                     "train": [r["train"]["train_command"] for r in rows if "train" in r]},
+        "commands": {
+            "benchmark": command or "flutter-gym " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+            "train": [r["train"]["train_command"] for r in rows if "train" in r],
+        },
         "training_seeds": [j["seed"] for j in jobs],
         "versions": _versions(),
         "complete": not interrupted,

@@ -158,14 +158,16 @@ def simulate(
     mlist = mlist or [maneuver if maneuver is not None else ConstantPullUp(1.0)] * b
     n = plist[0].n_modes
     if any(p.n_modes != n for p in plist):
-        raise InputError("simulate: all params of a batch need the same n_modes, got "
-                         f"{sorted({p.n_modes for p in plist})}")
+        raise InputError(
+            f"simulate: all params of a batch need the same n_modes, got {sorted({p.n_modes for p in plist})}"
+        )
     if x0_arr is None:
         x0_arr = np.tile(default_initial_state(n), (b, 1))
     else:
         if x0_arr.ndim not in (1, 2) or x0_arr.shape[-1] != 2 * n:
-            raise InputError(f"simulate: x0 must have shape ({2 * n},) or (B, {2 * n}) for n_modes={n}, got "
-                             f"{x0_arr.shape}")
+            raise InputError(
+                f"simulate: x0 must have shape ({2 * n},) or (B, {2 * n}) for n_modes={n}, got {x0_arr.shape}"
+            )
         if not np.all(np.isfinite(x0_arr)):
             raise InputError("simulate: x0 must be finite")
         x0_arr = np.ascontiguousarray(np.broadcast_to(x0_arr, (b, 2 * n)), dtype=float)

@@ -54,8 +54,9 @@ class SeedRange:
         """The first ``n`` seeds of the range (all of them by default); ValueError beyond its size."""
         n = self.size if n is None else integer(f"{owner}: episodes", n, minimum=1)
         if n > self.size:
-            raise InputError(f"{owner}: {n} episodes exceed the split's {self.size} (seeds {self.start}.."
-                             f"{self.stop - 1})")
+            raise InputError(
+                f"{owner}: {n} episodes exceed the split's {self.size} (seeds {self.start}..{self.stop - 1})"
+            )
         return list(range(self.start, self.start + n))
 
     def overlaps(self, start: int, n: int) -> bool:
@@ -78,8 +79,10 @@ class Splits:
     grid: SeedRange
 
     def to_dict(self) -> dict[str, Any]:
-        return {"env_id": self.env_id, **{k: [getattr(self, k).start, getattr(self, k).stop - 1]
-                                          for k in ("train", "validation", "test", "grid")}}
+        return {
+            "env_id": self.env_id,
+            **{k: [getattr(self, k).start, getattr(self, k).stop - 1] for k in ("train", "validation", "test", "grid")},
+        }
 
 
 _TRAIN = SeedRange(0, EVAL_SEED_BASE)
@@ -89,17 +92,25 @@ RANDOMIZED_TEST_BASE = 3_000_000
 
 
 def _splits(env_id: str, validation: int, test_start: int, test: int) -> Splits:
-    return Splits(env_id, _TRAIN, SeedRange(EVAL_SEED_BASE, EVAL_SEED_BASE + validation),
-                  SeedRange(test_start, test_start + test), _GRID)
+    return Splits(
+        env_id,
+        _TRAIN,
+        SeedRange(EVAL_SEED_BASE, EVAL_SEED_BASE + validation),
+        SeedRange(test_start, test_start + test),
+        _GRID,
+    )
 
 
 #: The splits of every task, by env id.
-SPLITS: dict[str, Splits] = {s.env_id: s for s in (
-    _splits("PanelFlutterPullUp-v0", 32, HELDOUT_SEED_BASE, 30),
-    _splits("PanelFlutterPullUpRandomized-v0", 256, RANDOMIZED_TEST_BASE, 1024),
-    _splits("PanelFlutterPullUpRandomized-v1", 256, RANDOMIZED_TEST_BASE, 1024),
-    _splits("PanelFlutterPullUpLanding-v0", 256, RANDOMIZED_TEST_BASE, 256),
-)}
+SPLITS: dict[str, Splits] = {
+    s.env_id: s
+    for s in (
+        _splits("PanelFlutterPullUp-v0", 32, HELDOUT_SEED_BASE, 30),
+        _splits("PanelFlutterPullUpRandomized-v0", 256, RANDOMIZED_TEST_BASE, 1024),
+        _splits("PanelFlutterPullUpRandomized-v1", 256, RANDOMIZED_TEST_BASE, 1024),
+        _splits("PanelFlutterPullUpLanding-v0", 256, RANDOMIZED_TEST_BASE, 256),
+    )
+}
 
 
 def split_of(env_id: str) -> Splits:
@@ -117,8 +128,10 @@ def grid_seeds(env_id: str, n: int, start: int | None = None, owner: str = "grid
     n = integer(f"{owner}: n_seeds", n, minimum=1)
     first = sp.grid.start if start is None else integer(f"{owner}: seed", start, minimum=0)
     if not (first in sp.train and first + n - 1 in sp.train):
-        raise InputError(f"{owner}: seeds {first}..{first + n - 1} leave the train split of {env_id} ({sp.train}); "
-                         f"a grid search selects on training episodes only")
+        raise InputError(
+            f"{owner}: seeds {first}..{first + n - 1} leave the train split of {env_id} ({sp.train}); "
+            f"a grid search selects on training episodes only"
+        )
     return list(range(first, first + n))
 
 
@@ -130,8 +143,12 @@ def check_training_seeds(env_id: str, seed: int, n_lanes: int, owner: str = "tra
         rng: SeedRange = getattr(sp, name)
         if rng.overlaps(seed, n_lanes):
             bad = max(seed, rng.start)
-            raise InputError(f"{owner}: seed {bad} lies in the {name} split of {env_id} (seeds {rng}); training "
-                             f"lanes seed .. seed + n_envs - 1 must lie in the train split ({sp.train})")
+            raise InputError(
+                f"{owner}: seed {bad} lies in the {name} split of {env_id} (seeds {rng}); training "
+                f"lanes seed .. seed + n_envs - 1 must lie in the train split ({sp.train})"
+            )
     if seed + n_lanes > sp.grid.start:
-        raise InputError(f"{owner}: seed + n_envs = {seed + n_lanes} must stay at most {sp.grid.start}: the training "
-                         f"lanes use seeds below the grid search's ({sp.grid}), inside the train split ({sp.train})")
+        raise InputError(
+            f"{owner}: seed + n_envs = {seed + n_lanes} must stay at most {sp.grid.start}: the training "
+            f"lanes use seeds below the grid search's ({sp.grid}), inside the train split ({sp.train})"
+        )

@@ -61,8 +61,14 @@ def positive(what: str, value: object, allow_zero: bool = False, allowed: str | 
     return out
 
 
-def integer(what: str, value: object, minimum: int | None = None, maximum: int | None = None,
-            allowed: str | None = None, type_error: bool = False) -> int:
+def integer(
+    what: str,
+    value: object,
+    minimum: int | None = None,
+    maximum: int | None = None,
+    allowed: str | None = None,
+    type_error: bool = False,
+) -> int:
     """``value`` as an int (numpy integers too, bools refused) in ``minimum..maximum`` (either
     bound optional), else ValueError ("must be an int >= 1", "an int in 0..5"); with
     ``type_error`` a value that is no int at all is a TypeError (as :func:`real` does).

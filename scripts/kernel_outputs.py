@@ -26,8 +26,15 @@ def outputs() -> dict[str, np.ndarray]:
         rows = [obs.astype(float)]
         for k in range(60):
             obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, (1,)).astype(np.float32))
-            rows.append(np.concatenate([obs.astype(float), [r, term, trunc, info["w_min"], info["w_max"],
-                                        info["chaos"], info["turn_progress"]], list(info["reward_terms"].values())]))
+            rows.append(
+                np.concatenate(
+                    [
+                        obs.astype(float),
+                        [r, term, trunc, info["w_min"], info["w_max"], info["chaos"], info["turn_progress"]],
+                        list(info["reward_terms"].values()),
+                    ]
+                )
+            )
             if term or trunc:
                 env.reset(seed=k)
         out[tag] = np.concatenate(rows)
@@ -53,8 +60,9 @@ def outputs() -> dict[str, np.ndarray]:
         tr = fg.simulate([q, fg.PanelParams(n_modes=n, lam=200.0)], fg.ConstantPullUp(2.0), 3.0, dt=1e-3)
         out[f"simulate_batch_n{n}"] = np.concatenate((tr.a, tr.adot), axis=-1)
     out["lyapunov"] = np.array([lyapunov_exponent(fg.PanelParams(lam=150.0, rx=-3.0 * np.pi**2))])
-    out["flutter_boundary"] = np.array([flutter_boundary(fg.PanelParams(rx=rx), n)
-                                        for rx in (-3.0 * np.pi**2, -1.5 * np.pi**2) for n in (1.0, 3.0)])
+    out["flutter_boundary"] = np.array(
+        [flutter_boundary(fg.PanelParams(rx=rx), n) for rx in (-3.0 * np.pi**2, -1.5 * np.pi**2) for n in (1.0, 3.0)]
+    )
     return out
 
 

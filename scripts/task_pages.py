@@ -21,14 +21,26 @@ import flutter_gym  # noqa: F401  (registers the tasks)
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = ROOT / "docs" / "tasks"
 #: The sections every task docstring carries, in this order (Gymnasium's, plus the vector env).
-SECTIONS = ("Description", "Action Space", "Observation Space", "Rewards", "Starting State", "Episode End",
-            "Arguments", "Vectorized environment", "Version History")
+SECTIONS = (
+    "Description",
+    "Action Space",
+    "Observation Space",
+    "Rewards",
+    "Starting State",
+    "Episode End",
+    "Arguments",
+    "Vectorized environment",
+    "Version History",
+)
 
 
 def task_ids() -> list[str]:
     """Every registered env id whose entry point lies in flutter_gym."""
-    return sorted(i for i, spec in gym.registry.items()
-                  if isinstance(spec.entry_point, str) and spec.entry_point.startswith("flutter_gym."))
+    return sorted(
+        i
+        for i, spec in gym.registry.items()
+        if isinstance(spec.entry_point, str) and spec.entry_point.startswith("flutter_gym.")
+    )
 
 
 def env_class(env_id: str) -> type:
@@ -49,11 +61,17 @@ def render(env_id: str) -> str:
     summary, _, body = doc.partition("\n")
     source = f"{cls.__module__}.{cls.__qualname__}"
     kwargs = gym.registry[env_id].kwargs
-    registered = (f"\nRegistered with `{', '.join(f'{k}={v!r}' for k, v in sorted(kwargs.items()))}`, which the "
-                  "defaults below give way to.\n" if kwargs else "")
-    return (f"# `{env_id}`\n\n{summary}\n{registered}\n"
-            f"<!-- generated from the docstring of {source} by `python scripts/task_pages.py`; edit the docstring -->\n"
-            f"{body.rstrip()}\n")
+    registered = (
+        f"\nRegistered with `{', '.join(f'{k}={v!r}' for k, v in sorted(kwargs.items()))}`, which the "
+        "defaults below give way to.\n"
+        if kwargs
+        else ""
+    )
+    return (
+        f"# `{env_id}`\n\n{summary}\n{registered}\n"
+        f"<!-- generated from the docstring of {source} by `python scripts/task_pages.py`; edit the docstring -->\n"
+        f"{body.rstrip()}\n"
+    )
 
 
 def main() -> int:

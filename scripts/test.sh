@@ -8,6 +8,7 @@ source "$root/scripts/setup_env.sh"
 cd "$root"
 export MPLBACKEND=Agg
 "$venv/bin/python" -m ruff check .
+"$venv/bin/python" -m ruff format --check .
 "$venv/bin/python" -m mypy
 "$venv/bin/python" -m pytest -n 2 -q "$@"
 if [ "${FLUTTER_GYM_SKIP_WHEEL:-0}" != 1 ]; then

@@ -26,9 +26,20 @@ TINY = """PanelFlutterPullUp-v0:
 def _config(tmp_path, executor):
     hp = tmp_path / "tiny.yml"
     hp.write_text(TINY)
-    return BenchmarkConfig(task="nominal", algo="ppo", hyperparams=str(hp), seeds=2, timesteps=1024,
-                           out=str(tmp_path / executor), executor=executor, validation_episodes=4, test_episodes=6,
-                           eval_freq=512, references=False, reps=100)
+    return BenchmarkConfig(
+        task="nominal",
+        algo="ppo",
+        hyperparams=str(hp),
+        seeds=2,
+        timesteps=1024,
+        out=str(tmp_path / executor),
+        executor=executor,
+        validation_episodes=4,
+        test_episodes=6,
+        eval_freq=512,
+        references=False,
+        reps=100,
+    )
 
 
 @pytest.mark.slow
@@ -84,8 +95,9 @@ def test_bad_arguments_name_the_value(tmp_path):
 def test_the_command_reports_bad_input(tmp_path, capsys):
     from flutter_gym.cli import main
 
-    assert main(["benchmark", "--task", "nominal", "--algo", "ppo", "--test-episodes", "31",
-                 "--out", str(tmp_path)]) == 2
+    assert (
+        main(["benchmark", "--task", "nominal", "--algo", "ppo", "--test-episodes", "31", "--out", str(tmp_path)]) == 2
+    )
     assert "31 episodes exceed the split's 30" in capsys.readouterr().err
     assert main(["benchmark", "--task", "randomized", "--shipped", "nope", "--out", str(tmp_path)]) == 2
     assert "no such policy" in capsys.readouterr().err

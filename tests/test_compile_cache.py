@@ -35,7 +35,8 @@ def test_numba_caching_internals_are_where_we_use_them():
     assert numba_internals.PROBLEM is None, (
         f"numba {numba.__version__} moved the caching internals flutter_gym relies on "
         f"({numba_internals.PROBLEM}): compare flutter_gym/kernels/numba_internals.py with numba/core/caching.py, "
-        "fix it and widen the numba pin in pyproject.toml (the package falls back to numba's cache=True meanwhile)")
+        "fix it and widen the numba pin in pyproject.toml (the package falls back to numba's cache=True meanwhile)"
+    )
     lo, hi = "0.59", "0.69"
     version = tuple(int(p) for p in numba.__version__.split(".")[:2])
     assert (0, 59) <= version < (0, 69), f"numba {numba.__version__} is outside the pinned, checked range [{lo}, {hi})"
@@ -50,7 +51,8 @@ def test_problem_names_what_moved(monkeypatch):
 
     monkeypatch.setattr(caching, "IndexDataCacheFile", Index)
     assert "IndexDataCacheFile(path, base, stamp) instead of (cache_path, filename_base, source_stamp)" in (
-        numba_internals.problem() or "")
+        numba_internals.problem() or ""
+    )
     monkeypatch.delattr(caching, "_CacheLocator")
     assert numba_internals.problem() == "missing numba.core.caching._CacheLocator"
 
@@ -65,8 +67,11 @@ def test_cached_njit_saves_to_the_policy_folder_and_loads(tmp_path, monkeypatch)
         warnings.simplefilter("error", kernels.CacheWarning)
         assert cache.cached_njit(_double)(1.5) == 3.0
         files = sorted(p.name for p in (tmp_path / "__pycache__").iterdir())
-        assert files == [f"test_compile_cache._double-{_double.__code__.co_firstlineno}.py"
-                         f"{sys.version_info[0]}{sys.version_info[1]}{ext}" for ext in (".1.nbc", ".nbi")]
+        assert files == [
+            f"test_compile_cache._double-{_double.__code__.co_firstlineno}.py"
+            f"{sys.version_info[0]}{sys.version_info[1]}{ext}"
+            for ext in (".1.nbc", ".nbi")
+        ]
         again = cache.cached_njit(_double)
         assert again(1.5) == 3.0
         assert sum(again.stats.cache_hits.values()) == 1
@@ -112,8 +117,12 @@ def _compile_calls(tree: ast.AST) -> list[str]:
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "numba":
             found += [a.name for a in node.names if a.name in JIT_DECORATORS]
-        elif isinstance(node, ast.Attribute) and node.attr in JIT_DECORATORS and isinstance(node.value, ast.Name) \
-                and node.value.id == "numba":
+        elif (
+            isinstance(node, ast.Attribute)
+            and node.attr in JIT_DECORATORS
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "numba"
+        ):
             found.append(f"numba.{node.attr}")
     return found
 
@@ -124,13 +133,24 @@ def test_only_kernels_compile_and_only_numba_internals_touch_numba_caching():
         rel = path.relative_to(PACKAGE).as_posix()
         tree = ast.parse(path.read_text(), filename=str(path))
         if rel != "kernels/cache.py":  # its fallback points numba's cache=True at the policy's folder
-            beside += [f"{rel}:{n.lineno}" for n in ast.walk(tree) if isinstance(n, ast.keyword) and n.arg == "cache"
-                       and isinstance(n.value, ast.Constant) and n.value.value is True]
+            beside += [
+                f"{rel}:{n.lineno}"
+                for n in ast.walk(tree)
+                if isinstance(n, ast.keyword)
+                and n.arg == "cache"
+                and isinstance(n.value, ast.Constant)
+                and n.value.value is True
+            ]
         if not rel.startswith("kernels/") and _compile_calls(tree):
             outside[rel] = _compile_calls(tree)
         if rel != "kernels/numba_internals.py":
-            uses = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module
-                    and n.module.startswith(("numba.core.caching", "numba.core.dispatcher"))]
+            uses = [
+                n.module
+                for n in ast.walk(tree)
+                if isinstance(n, ast.ImportFrom)
+                and n.module
+                and n.module.startswith(("numba.core.caching", "numba.core.dispatcher"))
+            ]
             uses += [f".{n.attr}" for n in ast.walk(tree) if isinstance(n, ast.Attribute) and n.attr == "_cache"]
             if uses:
                 private[rel] = uses
@@ -140,8 +160,9 @@ def test_only_kernels_compile_and_only_numba_internals_touch_numba_caching():
 
 
 def _tree_state(root: Path) -> dict[str, tuple[int, int]]:
-    return {p.relative_to(root).as_posix(): (p.stat().st_size, p.stat().st_mtime_ns)
-            for p in root.rglob("*") if p.is_file()}
+    return {
+        p.relative_to(root).as_posix(): (p.stat().st_size, p.stat().st_mtime_ns) for p in root.rglob("*") if p.is_file()
+    }
 
 
 def test_compiling_writes_nothing_under_the_package(tmp_path):
@@ -165,6 +186,10 @@ def test_compiling_writes_nothing_under_the_package(tmp_path):
     changed = sorted(k for k in after if before.get(k) != after[k])
     assert not changed, f"compiling wrote under the package directory: {changed}"
     saved = {p.name.split("-")[0] for p in (tmp_path / "__pycache__").glob("*.nbi")}
-    assert saved >= {"flutter_gym.kernels.arrays.in_unit_box", "flutter_gym.kernels.arrays.rgb_channels",
-                     "flutter_gym.kernels.baselines.plain_numba_rk4", "flutter_gym.kernels.flutter._max_real",
-                     f"{kernels.kernels_for(2).__name__}.rhs"}, saved
+    assert saved >= {
+        "flutter_gym.kernels.arrays.in_unit_box",
+        "flutter_gym.kernels.arrays.rgb_channels",
+        "flutter_gym.kernels.baselines.plain_numba_rk4",
+        "flutter_gym.kernels.flutter._max_real",
+        f"{kernels.kernels_for(2).__name__}.rhs",
+    }, saved

@@ -75,7 +75,7 @@ def test_teacher_only_rollout_is_the_teachers_own_flight(venv):
     assert roll["obs"].shape == (len(SEEDS) * cfg.maneuver_steps, 4 * 10)
     assert roll["act"].shape == (len(SEEDS) * cfg.maneuver_steps, 1)
     # step 0: only the newest frame is filled; at step 3 the stack holds steps 0..3
-    first = roll["obs"][:len(SEEDS)]
+    first = roll["obs"][: len(SEEDS)]
     assert np.all(first[:, :30] == 0.0) and np.any(first[:, 30:] != 0.0)
     # the turn is commanded: some label above level, and level labels below the box
     assert roll["act"].max() > -0.9 and roll["act"].min() < -1.0
@@ -115,8 +115,16 @@ def test_bins_and_paired_differences():
 
 @pytest.mark.slow
 def test_distill_saves_every_round_resumes_and_keeps_the_best(tmp_path):
-    kw = {"teacher_plans": 8, "frames": 3, "first_episodes": 2, "episodes": 2, "validation_episodes": 2, "epochs": 1,
-          "later_epochs": 1, "net_arch": (8,)}
+    kw = {
+        "teacher_plans": 8,
+        "frames": 3,
+        "first_episodes": 2,
+        "episodes": 2,
+        "validation_episodes": 2,
+        "epochs": 1,
+        "later_epochs": 1,
+        "net_arch": (8,),
+    }
     logs: list[str] = []
     distill(DistillConfig(rounds=0, **kw), tmp_path, log=logs.append)
     state = distill(DistillConfig(rounds=1, **kw), tmp_path, log=logs.append)
@@ -162,8 +170,9 @@ def test_a_grid_teacher_commands_only_grid_values_and_labels_their_indices(venv)
     conf = DistillConfig(teacher_plans=8, command_grid=grid)
     values = conf.action_values()
     np.testing.assert_allclose(values, [-1.0, -0.92, -0.84, -0.6, -0.2])  # 2 (n - 1) / 5 - 1
-    roll = mixed_rollout(_teacher(venv.cfg, conf), None, SEEDS, 2, 1.0, 0.3, np.random.default_rng(0), venv=venv,
-                         values=values)
+    roll = mixed_rollout(
+        _teacher(venv.cfg, conf), None, SEEDS, 2, 1.0, 0.3, np.random.default_rng(0), venv=venv, values=values
+    )
     idx = roll["act"][:, 0]
     assert np.all(idx == np.round(idx)) and idx.min() == 0 and idx.max() <= len(grid) - 1
     assert len(np.unique(idx)) >= 2  # level flight and at least one pull-up value

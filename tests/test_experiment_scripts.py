@@ -39,13 +39,15 @@ def test_the_studies_have_scripts_and_every_other_module_is_imported_by_one():
             continue
         siblings = [p.read_text() for p in SCRIPTS if p.parent == path.parent]
         assert any(f"from {path.stem} import" in s or f"import {path.stem}" in s for s in siblings), (
-            f"{path.relative_to(ROOT)} is neither a script nor imported by a script of its study")
+            f"{path.relative_to(ROOT)} is neither a script nor imported by a script of its study"
+        )
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=[str(p.relative_to(ROOT)) for p in SCRIPTS])
 def test_help_exits_0_with_usage(script, tmp_path):
-    run = subprocess.run([sys.executable, str(script), "--help"], cwd=tmp_path, env=_env(), capture_output=True,
-                         text=True, timeout=300)
+    run = subprocess.run(
+        [sys.executable, str(script), "--help"], cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     assert run.stdout.startswith("usage:") and script.name in run.stdout.splitlines()[0]
     assert list(tmp_path.iterdir()) == []  # --help writes nothing

@@ -13,10 +13,23 @@ from tests.helpers import PACKAGE
 #: Top-level packages that may be imported inside a function: optional extras (train, dask,
 #: fatigue, video) and matplotlib, whose import costs about a second and which the physics,
 #: the envs and the CLI's parser never need.
-LAZY_ALLOWED = frozenset({
-    "torch", "stable_baselines3", "sb3_contrib", "rl_zoo3", "optuna", "rliable", "yaml", "tensorboard",
-    "dask", "distributed", "rainflow", "moviepy", "matplotlib",
-})
+LAZY_ALLOWED = frozenset(
+    {
+        "torch",
+        "stable_baselines3",
+        "sb3_contrib",
+        "rl_zoo3",
+        "optuna",
+        "rliable",
+        "yaml",
+        "tensorboard",
+        "dask",
+        "distributed",
+        "rainflow",
+        "moviepy",
+        "matplotlib",
+    }
+)
 #: Files not yet held to the lazy-import rule.
 LAZY_EXEMPT: frozenset[str] = frozenset()
 
@@ -81,7 +94,7 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
                 state[path.pop()] = 2
                 stack.pop()
             elif state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             elif nxt not in state:
                 state[nxt] = 1
                 path.append(nxt)

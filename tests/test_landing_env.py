@@ -225,9 +225,12 @@ def test_sb3_adapter_flies_the_landing_lanes():
         make_sb3_vec_env(2, randomized=True, env_id="PanelFlutterPullUp-v0")
     by_id = make_sb3_vec_env(2, seed=1, env_id="PanelFlutterPullUp-v0").reset()  # the default task, by its id
     assert np.array_equal(by_id, make_sb3_vec_env(2, seed=1).reset())
-    gym.register("FlutterGymShortLanding-v0", entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingEnv",
-                 vector_entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingVectorEnv",
-                 kwargs={"window": 5.0, "coast_window": 1.0})
+    gym.register(
+        "FlutterGymShortLanding-v0",
+        entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingEnv",
+        vector_entry_point="flutter_gym.envs.landing:PanelFlutterPullUpLandingVectorEnv",
+        kwargs={"window": 5.0, "coast_window": 1.0},
+    )
     try:  # the registered kwargs of a version, under the caller's
         sb = make_sb3_vec_env(2, env_id="FlutterGymShortLanding-v0", coast_window=2.0)
         assert (sb.cfg.maneuver_window, sb.cfg.coast_window) == (5.0, 2.0)
@@ -266,23 +269,26 @@ def test_snapshot_and_pickle_continue_bit_for_bit():
         assert np.array_equal(o, obs) and r == rew and m == amp
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"window": 0.0}, "window"),
-    ({"window": "long"}, "window"),
-    ({"window": 40.05}, "window"),
-    ({"w_limit_cycle": -1.0}, "w_limit_cycle"),
-    ({"lam_range": [153, 147]}, "lam_range"),
-    ({"rx_over_pi2_range": [-3]}, "rx_over_pi2_range"),
-    ({"pressure_range": [0, float("inf")]}, "pressure_range"),
-    ({"sensor_noise": -0.01}, "sensor_noise"),
-    ({"context_in_obs": "yes"}, "context_in_obs"),
-    ({"transient": -1.0}, "transient"),
-    ({"required_turn": 0.0}, "required_turn"),
-    ({"dt": 3e-4}, "dt"),
-    ({"start": "small_lco"}, "start"),
-    ({"window": 20.0, "maneuver_window": 40.0}, "maneuver_window"),
-    ({"windw": 40.0}, "windw"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"window": 0.0}, "window"),
+        ({"window": "long"}, "window"),
+        ({"window": 40.05}, "window"),
+        ({"w_limit_cycle": -1.0}, "w_limit_cycle"),
+        ({"lam_range": [153, 147]}, "lam_range"),
+        ({"rx_over_pi2_range": [-3]}, "rx_over_pi2_range"),
+        ({"pressure_range": [0, float("inf")]}, "pressure_range"),
+        ({"sensor_noise": -0.01}, "sensor_noise"),
+        ({"context_in_obs": "yes"}, "context_in_obs"),
+        ({"transient": -1.0}, "transient"),
+        ({"required_turn": 0.0}, "required_turn"),
+        ({"dt": 3e-4}, "dt"),
+        ({"start": "small_lco"}, "start"),
+        ({"window": 20.0, "maneuver_window": 40.0}, "maneuver_window"),
+        ({"windw": 40.0}, "windw"),
+    ],
+)
 def test_bad_kwargs_raise_value_error_naming_them(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make(LID, **kwargs)

@@ -77,7 +77,7 @@ def test_rollout_lanes_share_command_rows_and_own_coefficients():
     wmax, *_ = _rollout(coefs, cfg, x, np.ones(6), cmds, per=3, loads=False)
     for lane in (2, 4):
         xs = x0[:1].copy()
-        w1, *_ = _rollout(coefs[lane:lane + 1], cfg, xs, np.ones(1), cmds[lane // 3:lane // 3 + 1], loads=False)
+        w1, *_ = _rollout(coefs[lane : lane + 1], cfg, xs, np.ones(1), cmds[lane // 3 : lane // 3 + 1], loads=False)
         assert np.array_equal(xs[0], x[lane]) and np.array_equal(w1[0], wmax[lane])
     assert not np.array_equal(x[0], x[2])  # lam matters
 
@@ -165,8 +165,11 @@ def test_oracle_lands_and_controllers_are_labelled():
     assert row["landing_fraction"] == oracle.landed.mean() and row["returns"] == oracle.returns.tolist()
     assert (row["kind"], row["observes"], row["episodes"]) == ("reference", "full_state+context", 4)
     labels = {c.name: (c.kind, c.observes, c.deployable) for c in (robust_mpc(cfg), sensor_mpc(cfg), adaptive_mpc(cfg))}
-    assert labels == {"robust_mpc": ("reference", "full_state", False), "sensor_mpc": ("reference", "sensors", True),
-                      "adaptive_mpc": ("reference", "sensors", True)}
+    assert labels == {
+        "robust_mpc": ("reference", "full_state", False),
+        "sensor_mpc": ("reference", "sensors", True),
+        "adaptive_mpc": ("reference", "sensors", True),
+    }
 
 
 @pytest.mark.slow

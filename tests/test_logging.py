@@ -27,6 +27,9 @@ def test_no_print_in_library_modules():
         rel = path.relative_to(PACKAGE).as_posix()
         if rel.startswith(PRINTING):
             continue
-        found += [f"{rel}:{i}" for i, line in enumerate(path.read_text().splitlines(), 1)
-                  if re.search(r"(?<![\w.])print\(", line)]
+        found += [
+            f"{rel}:{i}"
+            for i, line in enumerate(path.read_text().splitlines(), 1)
+            if re.search(r"(?<![\w.])print\(", line)
+        ]
     assert not found, "library modules log (logging.getLogger(__name__)), they do not print: " + ", ".join(found)

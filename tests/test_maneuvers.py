@@ -24,7 +24,7 @@ def test_constant():
 
 def test_sinusoidal_shape_and_analytic_rate():
     m = fg.SinusoidalPullUp(load_factor=2.0, t_start=1.0, t_end=11.0)
-    assert m.load_factor_at(6.0) == pytest.approx(2.0)          # peak at mid-window
+    assert m.load_factor_at(6.0) == pytest.approx(2.0)  # peak at mid-window
     assert m.load_factor_at(0.5) == 1.0 and m.load_factor_at(11.5) == 1.0
     assert m.load_factor_rate_at(0.5) == 0.0 and m.load_factor_rate_at(12.0) == 0.0
     t = np.linspace(1.1, 10.9, 50)
@@ -104,6 +104,12 @@ def test_kernel_one_sided_limits_at_breakpoints():
     # the stage evaluation inside a pulse (angle addition) equals direct evaluation
     kind, tab = sine.encode(SCALE)
     vals = mod.stage_maneuver(kind, tab, 1.7, 0.01)
-    direct = [sine.omega(1.7, SCALE), sine.omega_rate(1.7, SCALE), sine.omega(1.705, SCALE),
-              sine.omega_rate(1.705, SCALE), sine.omega(1.71, SCALE), sine.omega_rate(1.71, SCALE)]
+    direct = [
+        sine.omega(1.7, SCALE),
+        sine.omega_rate(1.7, SCALE),
+        sine.omega(1.705, SCALE),
+        sine.omega_rate(1.705, SCALE),
+        sine.omega(1.71, SCALE),
+        sine.omega_rate(1.71, SCALE),
+    ]
     assert np.allclose(vals, direct, rtol=1e-12, atol=1e-22)

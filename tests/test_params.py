@@ -72,11 +72,11 @@ def test_frozen_and_replace():
 def test_stiffness_matrix_entries():
     lam, rx = 200.0, -1.5 * PI**2
     G = fg.coefficients(fg.PanelParams(lam=lam, rx=rx)).G
-    assert G[0, 1] == pytest.approx(-8 * lam / 3)       # g_12 = 2 lam 2/(1-4) * 2
+    assert G[0, 1] == pytest.approx(-8 * lam / 3)  # g_12 = 2 lam 2/(1-4) * 2
     assert G[1, 0] == pytest.approx(+8 * lam / 3)
-    assert G[0, 3] == pytest.approx(-16 * lam / 15)     # g_14 = 2 lam 4/(1-16) * 2
+    assert G[0, 3] == pytest.approx(-16 * lam / 15)  # g_14 = 2 lam 4/(1-16) * 2
     assert G[2, 1] == pytest.approx(2 * lam * 6 / 5 * 2)  # g_32 = 2 lam 6/(9-4) * 2
-    assert G[0, 2] == 0.0 and G[1, 3] == 0.0            # r + s even: no aerodynamic coupling
+    assert G[0, 2] == 0.0 and G[1, 3] == 0.0  # r + s even: no aerodynamic coupling
     for r in range(1, 7):
         assert G[r - 1, r - 1] == pytest.approx((r * PI) ** 2 * rx + (r * PI) ** 4)
     assert np.allclose(G + G.T, 2 * np.diag(np.diag(G)))  # aerodynamic part antisymmetric
@@ -130,8 +130,9 @@ def test_rhs_all_terms_against_numpy():
     x = np.random.default_rng(3).normal(size=12)
     om, omd = 3e-4, -2e-3
     a, v = x[:6], x[6:]
-    expect = (c.p + omd * c.d + om * c.v - c.delta * v - c.G @ a
-              - c.cubic * a * np.sum(c.s2 * a * a) - c.gamma * om**2 * a)
+    expect = (
+        c.p + omd * c.d + om * c.v - c.delta * v - c.G @ a - c.cubic * a * np.sum(c.s2 * a * a) - c.gamma * om**2 * a
+    )
     out = np.empty(12)
     kernels.kernels_for(6).rhs(kernels.pack(c), om, omd, x, out)
     assert np.allclose(out[:6], v, rtol=0, atol=0)
@@ -172,8 +173,11 @@ def test_pack_checks_the_structure_the_kernels_are_generated_for():
     assert kernels.pack(c).shape == (kernels.coef_size(5),)
     G = c.G.copy()
     G[0, 2] = 1.0
-    for bad in (dataclasses.replace(c, G=G), dataclasses.replace(c, p=np.ones(5)),
-                dataclasses.replace(c, v=np.ones(5))):
+    for bad in (
+        dataclasses.replace(c, G=G),
+        dataclasses.replace(c, p=np.ones(5)),
+        dataclasses.replace(c, v=np.ones(5)),
+    ):
         with pytest.raises(ValueError, match="G = lam A \\+ diag and p_r = v_r = 0 for even r"):
             kernels.pack(bad)
 

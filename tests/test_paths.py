@@ -34,7 +34,7 @@ def test_package_data_globs_cover_every_data_file():
     if root is None:
         pytest.skip("not a source checkout")
     text = (root / "pyproject.toml").read_text()
-    globs = re.search(r'^flutter_gym = \[(.*)\]$', text, re.M).group(1)
+    globs = re.search(r"^flutter_gym = \[(.*)\]$", text, re.M).group(1)
     patterns = [g.strip().strip('"') for g in globs.split(",")]
     pkg = paths.package_dir()
     covered = {p for pat in patterns for p in pkg.glob(pat) if p.is_file()}
@@ -101,8 +101,15 @@ def test_ship_policy_writes_where_it_is_told(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
     (run / "model.zip").write_bytes(b"zip")
-    record = {"algo": "PPO", "env_id": "PanelFlutterPullUp-v0", "env_kwargs": {}, "train_command": "x",
-              "seed": 0, "timesteps": 1, "wall_seconds": 1.0}
+    record = {
+        "algo": "PPO",
+        "env_id": "PanelFlutterPullUp-v0",
+        "env_kwargs": {},
+        "train_command": "x",
+        "seed": 0,
+        "timesteps": 1,
+        "wall_seconds": 1.0,
+    }
     dest = tmp_path / "mine"
     assert ship_policy(run, "p", record, dest) == dest / "p.zip"
     assert json.loads((dest / "manifest.json").read_text())[0]["file"] == "p.zip"

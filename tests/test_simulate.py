@@ -26,8 +26,15 @@ def numpy_rhs(p: fg.PanelParams, man: fg.Maneuver):
     def f(t, x):
         a, v = x[:n], x[n:]
         om, omd = float(man.omega(t, p.ag_over_v0sq)), float(man.omega_rate(t, p.ag_over_v0sq))
-        acc = (c.p + omd * c.d + om * c.v - c.delta * v - c.G @ a
-               - c.cubic * a * np.sum(c.s2 * a * a) - c.gamma * om**2 * a)
+        acc = (
+            c.p
+            + omd * c.d
+            + om * c.v
+            - c.delta * v
+            - c.G @ a
+            - c.cubic * a * np.sum(c.s2 * a * a)
+            - c.gamma * om**2 * a
+        )
         return np.concatenate((v, acc))
 
     return f
@@ -56,8 +63,15 @@ def test_agrees_with_dop853():
     """Non-chaotic 5-tau case with a sinusoidal pull-up, against solve_ivp(DOP853, rtol=1e-11)."""
     p = fg.PanelParams(lam=200.0, rx=-1.0 * math.pi**2)
     man = fg.SinusoidalPullUp(3.0, t_start=1.0, t_end=4.0)
-    sol = solve_ivp(numpy_rhs(p, man), (0.0, 5.0), default_initial_state(6), method="DOP853",
-                    rtol=1e-11, atol=1e-12, t_eval=np.linspace(0, 5, 51))
+    sol = solve_ivp(
+        numpy_rhs(p, man),
+        (0.0, 5.0),
+        default_initial_state(6),
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-12,
+        t_eval=np.linspace(0, 5, 51),
+    )
     tr = fg.simulate(p, man, 5.0, dt=1.25e-4, record_dt=0.1)
     assert np.max(np.abs(tr.x - sol.y.T)) < 1e-7
     assert np.max(np.abs(tr.w - sol.y[:6].T @ fg.coefficients(p).sensor)) < 1e-8
@@ -89,10 +103,20 @@ def test_base_case_reaches_the_large_limit_cycle():
 
 
 def test_batch_equals_singles():
-    params = [BASE, fg.PanelParams(lam=300.0), fg.PanelParams(lam=120.0, rx=-4 * math.pi**2, pressure=5.0),
-              BASE, fg.PanelParams(lam=355.0, pressure=60.0)]
-    mans = [fg.ConstantPullUp(1.0), fg.ConstantPullUp(3.0), fg.SinusoidalPullUp(2.0, 0.3, 1.3),
-            fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0]), fg.ConstantPullUp(2.0)]
+    params = [
+        BASE,
+        fg.PanelParams(lam=300.0),
+        fg.PanelParams(lam=120.0, rx=-4 * math.pi**2, pressure=5.0),
+        BASE,
+        fg.PanelParams(lam=355.0, pressure=60.0),
+    ]
+    mans = [
+        fg.ConstantPullUp(1.0),
+        fg.ConstantPullUp(3.0),
+        fg.SinusoidalPullUp(2.0, 0.3, 1.3),
+        fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0]),
+        fg.ConstantPullUp(2.0),
+    ]
     x0 = np.random.default_rng(1).normal(scale=0.3, size=(5, 12))
     batch = fg.simulate(params, mans, 2.0, dt=1e-3, x0=x0, record_dt=0.01)
     assert batch.batched and batch.w.shape == (5, 201) and not batch.diverged.any()
@@ -108,8 +132,13 @@ def test_single_kernel_matches_the_batch_bit_for_bit(n_modes):
     give the batched kernel's bits, for constant, pulsed (the hoisted sin/cos of the half-step)
     and scheduled maneuvers, across the pulse's ends."""
     p = fg.PanelParams(n_modes=n_modes)
-    mans = [fg.ConstantPullUp(1.0), fg.ConstantPullUp(3.0), fg.SinusoidalPullUp(2.0, 0.3, 1.3),
-            fg.SinusoidalPullUp(3.0, 1.0, 2.5), fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0])]
+    mans = [
+        fg.ConstantPullUp(1.0),
+        fg.ConstantPullUp(3.0),
+        fg.SinusoidalPullUp(2.0, 0.3, 1.3),
+        fg.SinusoidalPullUp(3.0, 1.0, 2.5),
+        fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0]),
+    ]
     batch = fg.simulate(p, mans, 3.0, dt=1e-3, record_dt=0.01)
     for i, man in enumerate(mans):
         assert np.array_equal(fg.simulate(p, man, 3.0, dt=1e-3, record_dt=0.01).x, batch.x[i])
@@ -216,8 +245,18 @@ def _run(mod, x0: np.ndarray, nsteps: int, rec_every: int, batch: bool) -> np.nd
     if batch:
         out = np.empty((3, n_rec, x0.size))
         done = np.empty(3, dtype=np.int64)
-        mod.integrate_batch_serial(np.tile(coef, (3, 1)), np.repeat(kinds, 3), np.repeat(tabs, 3, axis=0),
-                                   np.tile(x0, (3, 1)), 0.0, DT, nsteps, rec_every, out, done)
+        mod.integrate_batch_serial(
+            np.tile(coef, (3, 1)),
+            np.repeat(kinds, 3),
+            np.repeat(tabs, 3, axis=0),
+            np.tile(x0, (3, 1)),
+            0.0,
+            DT,
+            nsteps,
+            rec_every,
+            out,
+            done,
+        )
         assert np.all(done == nsteps)
         return out[1]
     out = np.empty((n_rec, x0.size))

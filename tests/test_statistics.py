@@ -39,8 +39,8 @@ def test_paired_interval_is_narrower_than_unpaired_on_correlated_rows():
     unpaired = S.unpaired_difference(a, b, reps=1000)["mean"]
     assert paired.point == pytest.approx(np.mean(a) - np.mean(b))
     assert (paired.high - paired.low) < 0.3 * (unpaired.high - unpaired.low)
-    assert S.verdict(paired) == "beats"       # 0.5 with a paired sd of ~1.4 / sqrt(256)
-    assert S.verdict(unpaired) == "tie"       # lost in the episodes' common spread
+    assert S.verdict(paired) == "beats"  # 0.5 with a paired sd of ~1.4 / sqrt(256)
+    assert S.verdict(unpaired) == "tie"  # lost in the episodes' common spread
     assert paired.low <= 0.5 <= paired.high
 
 

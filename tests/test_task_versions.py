@@ -26,8 +26,11 @@ GOLDEN = Path(__file__).parent / "data" / "task_versions.json"
 
 def flutter_gym_tasks() -> list[str]:
     """Every registered env id whose entry point is flutter_gym's."""
-    return sorted(k for k, spec in gym.registry.items()
-                  if str(spec.entry_point or spec.vector_entry_point).startswith("flutter_gym."))
+    return sorted(
+        k
+        for k, spec in gym.registry.items()
+        if str(spec.entry_point or spec.vector_entry_point).startswith("flutter_gym.")
+    )
 
 
 def _plain(value: Any) -> Any:
@@ -63,10 +66,18 @@ def task_definition(env_id: str) -> dict[str, Any]:
         env = gym.make(env_id)
     try:
         u = env.unwrapped
-        held = {k: _plain(v) for k, v in sorted(vars(u).items())
-                if dataclasses.is_dataclass(v) and not isinstance(v, type) and not k.startswith("_") and k != "spec"}
-        return {"registered_kwargs": _plain(gym.spec(env_id).kwargs), "env_class": type(u).__qualname__,
-                **held, "observation_space": _space(env.observation_space), "action_space": _space(env.action_space)}
+        held = {
+            k: _plain(v)
+            for k, v in sorted(vars(u).items())
+            if dataclasses.is_dataclass(v) and not isinstance(v, type) and not k.startswith("_") and k != "spec"
+        }
+        return {
+            "registered_kwargs": _plain(gym.spec(env_id).kwargs),
+            "env_class": type(u).__qualname__,
+            **held,
+            "observation_space": _space(env.observation_space),
+            "action_space": _space(env.action_space),
+        }
     finally:
         env.close()
 
@@ -85,8 +96,9 @@ def test_every_task_is_in_the_golden_file():
     tasks = flutter_gym_tasks()
     assert "PanelFlutterPullUp-v0" in tasks and "PanelFlutterPullUpRandomized-v1" in tasks
     missing = sorted(set(tasks) - set(golden["tasks"]))
-    assert not missing, (f"tasks {missing} are not pinned: add them with `PYTHONPATH=. python "
-                         f"tests/test_task_versions.py --update`")
+    assert not missing, (
+        f"tasks {missing} are not pinned: add them with `PYTHONPATH=. python tests/test_task_versions.py --update`"
+    )
     gone = sorted(set(golden["tasks"]) - set(tasks))
     assert not gone, f"pinned tasks {gone} are no longer registered: keep them or refuse naming the successor"
 
@@ -97,8 +109,10 @@ def test_task_definition_is_unchanged(env_id):
     if env_id not in golden:
         pytest.fail(f"{env_id} is not pinned (test_every_task_is_in_the_golden_file)")
     changed = _diff(golden[env_id], json.loads(json.dumps(task_definition(env_id))))
-    assert not changed, (f"{env_id} changed without a version bump: {changed[:5]}; register a new version of "
-                         "the task (and a Version History line), then regenerate the golden file")
+    assert not changed, (
+        f"{env_id} changed without a version bump: {changed[:5]}; register a new version of "
+        "the task (and a Version History line), then regenerate the golden file"
+    )
 
 
 def test_versions_of_the_randomized_task_differ_in_their_box_only():
@@ -107,9 +121,14 @@ def test_versions_of_the_randomized_task_differ_in_their_box_only():
     assert v0["task"]["box"] == {"lam": [140.0, 230.0], "rx_over_pi2": [-4.5, -1.5], "pressure": [0.0, 10.0]}
     assert v1["task"]["box"] == {"lam": [150.0, 230.0], "rx_over_pi2": [-4.2, -1.5], "pressure": [0.0, 25.0]}
     changed = {line.split(":")[0] for line in _diff(v0, v1)}
-    assert changed == {"registered_kwargs.lam_range", "registered_kwargs.pressure_range",
-                       "registered_kwargs.rx_over_pi2_range", "task.box.lam", "task.box.pressure",
-                       "task.box.rx_over_pi2"}
+    assert changed == {
+        "registered_kwargs.lam_range",
+        "registered_kwargs.pressure_range",
+        "registered_kwargs.rx_over_pi2_range",
+        "task.box.lam",
+        "task.box.pressure",
+        "task.box.rx_over_pi2",
+    }
 
 
 def test_every_task_docstring_has_a_version_history():
@@ -125,8 +144,10 @@ def test_every_task_docstring_has_a_version_history():
 
 if __name__ == "__main__" and "--update" in sys.argv:
     GOLDEN.parent.mkdir(parents=True, exist_ok=True)
-    data = {"about": "task definitions pinned by tests/test_task_versions.py; regenerate only with a version bump",
-            "flutter_gym_version": flutter_gym.__version__,
-            "tasks": {t: task_definition(t) for t in flutter_gym_tasks()}}
+    data = {
+        "about": "task definitions pinned by tests/test_task_versions.py; regenerate only with a version bump",
+        "flutter_gym_version": flutter_gym.__version__,
+        "tasks": {t: task_definition(t) for t in flutter_gym_tasks()},
+    }
     GOLDEN.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
     print(f"wrote {GOLDEN} ({len(data['tasks'])} tasks)")

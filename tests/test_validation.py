@@ -22,15 +22,18 @@ def test_integer_accepts_ints_and_numpy_ints_in_range():
     assert type(integer("n", np.int64(4), minimum=0, maximum=4)) is int
 
 
-@pytest.mark.parametrize("value, kw, message", [
-    (0, {"minimum": 1}, "evaluate: episodes must be an int >= 1, got 0"),
-    (True, {"minimum": 1}, "evaluate: episodes must be an int >= 1, got True"),
-    (2.0, {"minimum": 1}, "evaluate: episodes must be an int >= 1, got 2.0"),
-    (6, {"minimum": 0, "maximum": 5}, "evaluate: episodes must be an int in 0..5, got 6"),
-    (9, {"maximum": 5}, "evaluate: episodes must be an int <= 5, got 9"),
-    ("3", {}, "evaluate: episodes must be an int, got '3'"),
-    (7, {"maximum": 3, "allowed": "an int in [0, 4)"}, r"evaluate: episodes must be an int in \[0, 4\), got 7"),
-])
+@pytest.mark.parametrize(
+    "value, kw, message",
+    [
+        (0, {"minimum": 1}, "evaluate: episodes must be an int >= 1, got 0"),
+        (True, {"minimum": 1}, "evaluate: episodes must be an int >= 1, got True"),
+        (2.0, {"minimum": 1}, "evaluate: episodes must be an int >= 1, got 2.0"),
+        (6, {"minimum": 0, "maximum": 5}, "evaluate: episodes must be an int in 0..5, got 6"),
+        (9, {"maximum": 5}, "evaluate: episodes must be an int <= 5, got 9"),
+        ("3", {}, "evaluate: episodes must be an int, got '3'"),
+        (7, {"maximum": 3, "allowed": "an int in [0, 4)"}, r"evaluate: episodes must be an int in \[0, 4\), got 7"),
+    ],
+)
 def test_integer_names_the_value_and_what_is_allowed(value, kw, message):
     with pytest.raises(ValueError, match=f"^{message}$"):
         integer("evaluate: episodes", value, **kw)

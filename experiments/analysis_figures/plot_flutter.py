@@ -35,22 +35,27 @@ def main(quick: bool = False) -> None:
         lam = np.arange(0.0, 450.0 + step, step)
         lam_c = fg.flutter_boundary(params)
         fig = plotting.plot_flutter_eigenvalues(
-            lam, linear_eigenvalues(params, lam), lam_c=lam_c,
-            title=f"Flat plate, {n_modes} modes, P = 0, Rx = 0, n = 1: eigenvalues vs $\\lambda$")
+            lam,
+            linear_eigenvalues(params, lam),
+            lam_c=lam_c,
+            title=f"Flat plate, {n_modes} modes, P = 0, Rx = 0, n = 1: eigenvalues vs $\\lambda$",
+        )
         path = OUT / f"flutter_eigenvalues_{n_modes}mode.png"
         fig.savefig(path, dpi=120)
         print(f"{path.name}: lam_c = {lam_c:.4f}")
 
-    for tag, rx, lam_stop, loads in (("rx1p5", -1.5 * PI**2, 300.0, (1.0, 2.0)),
-                                     ("rx3", -3.0 * PI**2, 220.0, (1.0, 3.0))):
+    for tag, rx, lam_stop, loads in (
+        ("rx1p5", -1.5 * PI**2, 300.0, (1.0, 2.0)),
+        ("rx3", -3.0 * PI**2, 220.0, (1.0, 3.0)),
+    ):
         lam = np.arange(2.0, lam_stop + 1e-9, 4.0 * step)
         for n in loads:
             params = fg.PanelParams(rx=rx)
             eqs = [equilibria(replace(params, lam=float(x)), n) for x in lam]
             lam_c = fg.flutter_boundary(params, n)
             fig = plotting.plot_equilibria(
-                lam, eqs, lam_c=lam_c,
-                title=f"Static equilibria, Rx = {rx / PI**2:.1f} $\\pi^2$, P = 0, n = {n:g}")
+                lam, eqs, lam_c=lam_c, title=f"Static equilibria, Rx = {rx / PI**2:.1f} $\\pi^2$, P = 0, n = {n:g}"
+            )
             path = OUT / f"flutter_equilibria_{tag}_n{n:g}.png"
             fig.savefig(path, dpi=120)
             print(f"{path.name}: lam_c = {lam_c:.4f}, up to {max(len(e) for e in eqs)} equilibria per lam")
@@ -69,8 +74,9 @@ def main(quick: bool = False) -> None:
         "P = 60": ([1.0, 2.0, 3.0], [361.0, 353.0, 341.7]),
         "Rx = -1.5 pi^2": ([1.0, 2.0, 3.0], [228.0, 230.0, 233.0]),
     }
-    fig = plotting.plot_flutter_boundary(curves, reference=reference,
-                                         title="Flutter boundary vs load factor (6 modes); x: paper")
+    fig = plotting.plot_flutter_boundary(
+        curves, reference=reference, title="Flutter boundary vs load factor (6 modes); x: paper"
+    )
     path = OUT / "flutter_boundary_vs_n.png"
     fig.savefig(path, dpi=120)
     for k, (n, lam) in curves.items():

@@ -33,8 +33,9 @@ from flutter_gym.envs.core import attractor_samples
 SMALL_THRESHOLD = 0.5  # max |w/h| over the final window below this: the small cycle
 
 
-def final_cycle_amplitude(params: fg.PanelParams, x: np.ndarray, n_end: np.ndarray, rate: float,
-                          t_level: float = 30.0) -> np.ndarray:
+def final_cycle_amplitude(
+    params: fg.PanelParams, x: np.ndarray, n_end: np.ndarray, rate: float, t_level: float = 30.0
+) -> np.ndarray:
     """max |w/h| over the last 3 tau after ramping n back to 1 at ``rate`` and flying level."""
     mans = []
     for n in n_end:
@@ -49,20 +50,28 @@ def section_scale(cfg: EnvConfig) -> None:
     p = cfg.params
     a = ALUMINIUM["a"]
     v0 = np.sqrt(a * G0 / p.ag_over_v0sq)
-    print(f"aluminium panel E = {ALUMINIUM['E']:.3g} Pa, rho_m = {ALUMINIUM['rho_m']:.0f} kg/m^3, a = {a} m, "
-          f"h = {a * p.h_over_a * 1e3:.2f} mm: tau = {panel_time_scale(p.h_over_a, p.nu):.4f} s")
-    print(f"a g/v0^2 = {p.ag_over_v0sq:g} with a = {a} m -> v0 = {v0:.0f} m/s (M = {p.mach} at a sound speed of "
-          f"{v0 / p.mach:.0f} m/s)")
-    print(f"g-onset limit {cfg.onset_rate_limit:g} g/s = {cfg.rate_per_tau:.4f} per tau; episode "
-          f"{cfg.maneuver_window:g} + {cfg.coast_window:g} tau = "
-          f"{(cfg.maneuver_window + cfg.coast_window) * cfg.tau_seconds:.3f} s")
+    print(
+        f"aluminium panel E = {ALUMINIUM['E']:.3g} Pa, rho_m = {ALUMINIUM['rho_m']:.0f} kg/m^3, a = {a} m, "
+        f"h = {a * p.h_over_a * 1e3:.2f} mm: tau = {panel_time_scale(p.h_over_a, p.nu):.4f} s"
+    )
+    print(
+        f"a g/v0^2 = {p.ag_over_v0sq:g} with a = {a} m -> v0 = {v0:.0f} m/s (M = {p.mach} at a sound speed of "
+        f"{v0 / p.mach:.0f} m/s)"
+    )
+    print(
+        f"g-onset limit {cfg.onset_rate_limit:g} g/s = {cfg.rate_per_tau:.4f} per tau; episode "
+        f"{cfg.maneuver_window:g} + {cfg.coast_window:g} tau = "
+        f"{(cfg.maneuver_window + cfg.coast_window) * cfg.tau_seconds:.3f} s"
+    )
     w = cfg.maneuver_window
     r = cfg.rate_per_tau
     t_up = (cfg.n_max - 1.0) / r
     j_max = 0.5 * r * w**2 if t_up >= w else 0.5 * r * t_up**2 + (cfg.n_max - 1.0) * (w - t_up)
-    print(f"largest turn impulse inside the window (full command from n = 1): J_max = {j_max:.1f}; required "
-          f"J_req = {cfg.required_turn:g} = {cfg.required_turn / j_max:.0%} of it; flight-path change "
-          f"(g/v0) J tau_s = {np.degrees(G0 / v0 * cfg.required_turn * cfg.tau_seconds):.3f} deg")
+    print(
+        f"largest turn impulse inside the window (full command from n = 1): J_max = {j_max:.1f}; required "
+        f"J_req = {cfg.required_turn:g} = {cfg.required_turn / j_max:.0%} of it; flight-path change "
+        f"(g/v0) J tau_s = {np.degrees(G0 / v0 * cfg.required_turn * cfg.tau_seconds):.3f} deg"
+    )
 
 
 def section_cycles(cfg: EnvConfig) -> None:
@@ -76,8 +85,10 @@ def section_cycles(cfg: EnvConfig) -> None:
         w = orb[:, :n] @ s
         obs_pos = np.abs(orb[:, :n] * r2 / 0.5).max()
         obs_rate = np.abs(orb[:, n:] * r2 / 10.0).max()
-        print(f"{name:10s} max|w/h| = {np.abs(w).max():.3f}  period = {orb.shape[0] * cfg.dt:.3f} tau  "
-              f"mean (w/h)^2 = {np.mean(w**2):.4f}  max |obs| positions {obs_pos:.2f}, rates {obs_rate:.2f}")
+        print(
+            f"{name:10s} max|w/h| = {np.abs(w).max():.3f}  period = {orb.shape[0] * cfg.dt:.3f} tau  "
+            f"mean (w/h)^2 = {np.mean(w**2):.4f}  max |obs| positions {obs_pos:.2f}, rates {obs_rate:.2f}"
+        )
 
 
 def section_pulses(cfg: EnvConfig, quick: bool) -> None:
@@ -159,12 +170,16 @@ def section_policies(cfg: EnvConfig, quick: bool) -> None:
         "constant n = 3": lambda t, c: to_action(3.0),
         "full command (n = 6)": lambda t, c: 1.0,
     }
-    print(f"{'policy':34s} {'return':>9s} {'turn met':>9s} {'J/J_req':>8s} {'small LCO':>10s} "
-          f"{'terminated':>10s} {'max|w/h|':>9s}")
+    print(
+        f"{'policy':34s} {'return':>9s} {'turn met':>9s} {'J/J_req':>8s} {'small LCO':>10s} "
+        f"{'terminated':>10s} {'max|w/h|':>9s}"
+    )
     for name, pol in policies.items():
         res = _policy_rollout({}, pol, seeds)
-        print(f"{name:34s} {res['return']:9.1f} {res['turn_met']:9.2f} {res['progress']:8.2f} {res['small']:10.2f} "
-              f"{res['terminated']:10.2f} {res['wmax']:9.3f}")
+        print(
+            f"{name:34s} {res['return']:9.1f} {res['turn_met']:9.2f} {res['progress']:8.2f} {res['small']:10.2f} "
+            f"{res['terminated']:10.2f} {res['wmax']:9.3f}"
+        )
     # Timing matters: n = 3, then level-flight command from t_d; 8 values of t_d one
     # control step apart (0.8 tau, more than the large cycle's period).
     delays = 14.0 + 0.1 * np.arange(8)
@@ -173,10 +188,14 @@ def section_policies(cfg: EnvConfig, quick: bool) -> None:
         res = _policy_rollout({}, lambda t, c, td=td: to_action(3.0) if t < td - 1e-9 else -1.0, seeds)
         hits.append(res["small_per_seed"])
     hits = np.array(hits)
-    print(f"n = 3 until t_d, then n = 1: small-cycle fraction per t_d in {delays[0]:g}..{delays[-1]:g} tau: "
-          + " ".join(f"{h:.2f}" for h in hits.mean(axis=1)))
-    print(f"  best single t_d {hits.mean(axis=1).max():.2f}; choosing t_d per episode (an oracle that knows the "
-          f"phase) {hits.any(axis=0).mean():.2f} of the seeds")
+    print(
+        f"n = 3 until t_d, then n = 1: small-cycle fraction per t_d in {delays[0]:g}..{delays[-1]:g} tau: "
+        + " ".join(f"{h:.2f}" for h in hits.mean(axis=1))
+    )
+    print(
+        f"  best single t_d {hits.mean(axis=1).max():.2f}; choosing t_d per episode (an oracle that knows the "
+        f"phase) {hits.any(axis=0).mean():.2f} of the seeds"
+    )
 
 
 def section_chaos(quick: bool) -> None:
@@ -207,8 +226,13 @@ def section_chaos(quick: bool) -> None:
             cols.append(f"   {v.mean():+7.3f} [{v.min():+6.3f}, {v.max():+6.3f}]     ")
             x_end = info["panel_state"]
         params = env.params
-        lle = fg.lyapunov_exponent(params, fg.ConstantPullUp(n), t_transient=20.0 if quick else 50.0,
-                                   t_measure=100.0 if quick else 300.0, x0=x_end)
+        lle = fg.lyapunov_exponent(
+            params,
+            fg.ConstantPullUp(n),
+            t_transient=20.0 if quick else 50.0,
+            t_measure=100.0 if quick else 300.0,
+            x0=x_end,
+        )
         print(f"{name:42s} {lle:+8.3f} " + "".join(cols))
 
 

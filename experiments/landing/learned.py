@@ -44,10 +44,21 @@ def load_run(path: Path, name: str | None = None) -> LearnedPolicy:
     """The best model of a distillation run directory (or a zip with its pickle beside it)."""
     if path.is_dir():
         run = json.loads((path / "run.json").read_text())
-        entry = {"frame_stack": run["frame_stack"], "action_repeat": run["action_repeat"], "seed": run["seed"],
-                 "algo": run["algo"], "action_values": run.get("action_values")}
-        return load_learned(path / "best_model.zip", path / "best_vecnormalize.pkl", name=name or path.name,
-                            algo=run["algo"], env_kwargs=run["env_kwargs"], entry=entry)
+        entry = {
+            "frame_stack": run["frame_stack"],
+            "action_repeat": run["action_repeat"],
+            "seed": run["seed"],
+            "algo": run["algo"],
+            "action_values": run.get("action_values"),
+        }
+        return load_learned(
+            path / "best_model.zip",
+            path / "best_vecnormalize.pkl",
+            name=name or path.name,
+            algo=run["algo"],
+            env_kwargs=run["env_kwargs"],
+            entry=entry,
+        )
     raise ValueError(f"learned.py: {str(path)!r} is not a run directory")
 
 
@@ -70,8 +81,11 @@ def fly(data: dict[str, Any], key: str, ctrl: Any, seeds: list[int], venv: Any, 
         row = fly_landing(ctrl, seeds, venv=venv).as_dict()
         data["rows"][key] = row
         save(out, data)
-        print(f"{key:34s} landed {row['landing_fraction']:.3f} turn {row['turn_met_fraction']:.3f} "
-              f"({row['seconds']:.0f} s)", flush=True)
+        print(
+            f"{key:34s} landed {row['landing_fraction']:.3f} turn {row['turn_met_fraction']:.3f} "
+            f"({row['seconds']:.0f} s)",
+            flush=True,
+        )
     return row
 
 
@@ -82,8 +96,13 @@ def main() -> None:
     ap.add_argument("--grid-episodes", type=int, default=64)
     ap.add_argument("--mpc", nargs="*", default=[], choices=MPCS)
     ap.add_argument("--out", type=Path, default=RESULTS)
-    ap.add_argument("--rows-from", type=Path, nargs="*", default=[],
-                    help="other results files of this script whose rows (same seeds) join the table")
+    ap.add_argument(
+        "--rows-from",
+        type=Path,
+        nargs="*",
+        default=[],
+        help="other results files of this script whose rows (same seeds) join the table",
+    )
     args = ap.parse_args()
     data = load(args.out)
     for other in args.rows_from:
@@ -95,19 +114,23 @@ def main() -> None:
     data["grid_seeds"] = [grid[0], grid[-1]]
     # the scripted constant chosen on training episodes
     gvenv = PanelFlutterPullUpLandingVectorEnv(len(grid))
-    gridrows = {n: fly(data, f"grid:constant(n {n:g})", ConstantController(gvenv.cfg, n), grid, gvenv, args.out)
-                for n in CONSTANTS}
+    gridrows = {
+        n: fly(data, f"grid:constant(n {n:g})", ConstantController(gvenv.cfg, n), grid, gvenv, args.out)
+        for n in CONSTANTS
+    }
     best_n = max(CONSTANTS, key=lambda n: (gridrows[n]["landing_fraction"], np.mean(gridrows[n]["returns"])))
     data["grid_best_constant"] = best_n
     venv = PanelFlutterPullUpLandingVectorEnv(len(seeds))
     rows: dict[str, dict[str, Any]] = {}
     for n in CONSTANTS:
-        rows[f"constant(n {n:g})"] = fly(data, f"test:constant(n {n:g})", ConstantController(venv.cfg, n), seeds,
-                                         venv, args.out)
-    rows["phase_timed(n_peak 2)"] = fly(data, "test:phase_timed", PhaseTimedController(venv.cfg), seeds, venv,
-                                        args.out)
-    mpcs = sorted(set(args.mpc) | {k.split(":", 1)[1] for k in data["rows"] if k.split(":", 1)[1] in MPCS
-                                   and k.startswith("test:")})
+        rows[f"constant(n {n:g})"] = fly(
+            data, f"test:constant(n {n:g})", ConstantController(venv.cfg, n), seeds, venv, args.out
+        )
+    rows["phase_timed(n_peak 2)"] = fly(data, "test:phase_timed", PhaseTimedController(venv.cfg), seeds, venv, args.out)
+    mpcs = sorted(
+        set(args.mpc)
+        | {k.split(":", 1)[1] for k in data["rows"] if k.split(":", 1)[1] in MPCS and k.startswith("test:")}
+    )
     for name in mpcs:
         rows[name] = fly(data, f"test:{name}", getattr(landing_mpc, name)(venv.cfg), seeds, venv, args.out)
     learned = []
@@ -124,25 +147,37 @@ def main() -> None:
         r = rows[name]
         landed = np.asarray(r["landed"], dtype=float)
         bins = bin_fractions(np.asarray(r["lam"]), landed)
-        paired = {k: paired_difference(landed, np.asarray(o["landed"], dtype=float)) for k, o in rows.items()
-                  if k != name}
+        paired = {
+            k: paired_difference(landed, np.asarray(o["landed"], dtype=float)) for k, o in rows.items() if k != name
+        }
         grid_row = f"constant(n {best_n:g})"
         worst_bin = min(b["landing_fraction"] for b in bins if b["landing_fraction"] is not None)
         checks = {
             "landing_fraction >= 0.8": r["landing_fraction"] >= TARGETS["landing_fraction"],
             "every 0.5 % bin >= 0.6": worst_bin >= TARGETS["bin_landing_fraction"],
             "turn met >= 0.97": r["turn_met_fraction"] >= TARGETS["turn_met_fraction"],
-            "beats the grid-searched scripted row by >= 40 points, CI > 0":
-                paired[grid_row]["mean"] >= TARGETS["beats_by"] and paired[grid_row]["low"] > 0,
-            "beats the best scripted row on test by >= 40 points, CI > 0":
-                paired[best_test]["mean"] >= TARGETS["beats_by"] and paired[best_test]["low"] > 0,
+            "beats the grid-searched scripted row by >= 40 points, CI > 0": paired[grid_row]["mean"]
+            >= TARGETS["beats_by"]
+            and paired[grid_row]["low"] > 0,
+            "beats the best scripted row on test by >= 40 points, CI > 0": paired[best_test]["mean"]
+            >= TARGETS["beats_by"]
+            and paired[best_test]["low"] > 0,
         }
-        summary[name] = {"landing_fraction": r["landing_fraction"], "turn_met_fraction": r["turn_met_fraction"],
-                         "mean_return": float(np.mean(r["returns"])), "bins": bins, "worst_bin": worst_bin,
-                         "paired_landing_difference": paired, "grid_scripted_row": grid_row,
-                         "best_scripted_row_on_test": best_test, "checks": checks}
-        print(f"\n{name}: landed {r['landing_fraction']:.3f}, turn {r['turn_met_fraction']:.3f}, worst bin "
-              f"{worst_bin:.3f}")
+        summary[name] = {
+            "landing_fraction": r["landing_fraction"],
+            "turn_met_fraction": r["turn_met_fraction"],
+            "mean_return": float(np.mean(r["returns"])),
+            "bins": bins,
+            "worst_bin": worst_bin,
+            "paired_landing_difference": paired,
+            "grid_scripted_row": grid_row,
+            "best_scripted_row_on_test": best_test,
+            "checks": checks,
+        }
+        print(
+            f"\n{name}: landed {r['landing_fraction']:.3f}, turn {r['turn_met_fraction']:.3f}, worst bin "
+            f"{worst_bin:.3f}"
+        )
         for b in bins:
             print(f"  delta [{100 * b['lo']:+.1f}, {100 * b['hi']:+.1f}) %: {b['landing_fraction']}  ({b['episodes']})")
         for k, d in paired.items():
@@ -150,10 +185,17 @@ def main() -> None:
         for c, ok in checks.items():
             print(f"  {'PASS' if ok else 'FAIL'}  {c}")
     data["summary"] = summary
-    data["table"] = [{"name": k, "kind": r["kind"], "observes": r["observes"],
-                      "landing_fraction": r["landing_fraction"],
-                      "turn_met_fraction": r["turn_met_fraction"], "mean_return": float(np.mean(r["returns"]))}
-                     for k, r in rows.items()]
+    data["table"] = [
+        {
+            "name": k,
+            "kind": r["kind"],
+            "observes": r["observes"],
+            "landing_fraction": r["landing_fraction"],
+            "turn_met_fraction": r["turn_met_fraction"],
+            "mean_return": float(np.mean(r["returns"])),
+        }
+        for k, r in rows.items()
+    ]
     save(args.out, data)
 
 

@@ -23,8 +23,9 @@ def main() -> None:
     panels = ((axes[0], "delta", "delta = lam / 150 - 1 (%)"), (axes[1], "noise", "sensor noise (obs. units)"))
     for ax, param, label in panels:
         for name in dict.fromkeys(r["policy"] for r in rows):
-            pts = sorted((r["scale"], r["landing_fraction"]) for r in rows
-                         if r["policy"] == name and r["param"] == param)
+            pts = sorted(
+                (r["scale"], r["landing_fraction"]) for r in rows if r["policy"] == name and r["param"] == param
+            )
             if pts:
                 x, y = zip(*pts, strict=True)
                 ax.plot([100 * v for v in x] if param == "delta" else x, y, "o-", label=name)

@@ -74,20 +74,25 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
     ap.add_argument("--controllers", nargs="+", default=["phase_timed", "constants", *MPCS])
     ap.add_argument("--out", type=Path, default=RESULTS)
-    ap.add_argument("--settings", type=json.loads, default=None,
-                    help='MPCSettings overrides of the MPCs, JSON (e.g. \'{"replan": 0.5}\'): a named variant')
+    ap.add_argument(
+        "--settings",
+        type=json.loads,
+        default=None,
+        help="MPCSettings overrides of the MPCs, JSON (e.g. '{\"replan\": 0.5}'): a named variant",
+    )
     args = ap.parse_args()
     data = load(args.out)
     seeds = list(range(args.seed, args.seed + args.episodes))
     for window in args.windows:
         venv = None
-        for ctrl in controllers(PanelFlutterPullUpLandingVectorEnv(1, window=window).cfg, args.controllers,
-                                args.settings):
+        for ctrl in controllers(
+            PanelFlutterPullUpLandingVectorEnv(1, window=window).cfg, args.controllers, args.settings
+        ):
             old = [r for r in data["runs"] if r["window"] == window and r["name"] == ctrl.name]
             have = old[0]["seeds"] if old else []
-            if have == seeds[:len(have)] and len(have) >= len(seeds):
+            if have == seeds[: len(have)] and len(have) >= len(seeds):
                 continue
-            todo = seeds[len(have):] if have == seeds[:len(have)] else seeds
+            todo = seeds[len(have) :] if have == seeds[: len(have)] else seeds
             if venv is None or venv.num_envs != len(todo):
                 venv = PanelFlutterPullUpLandingVectorEnv(len(todo), window=window)
             res = fly_landing(ctrl, todo, venv=venv)
@@ -96,9 +101,12 @@ def main() -> None:
                 row = _extend(old[0], row)
             data["runs"] = [r for r in data["runs"] if r not in old] + [row]
             save(args.out, data)
-            print(f"window {window:4g}  {ctrl.name:28s} landed {row['landing_fraction']:.3f}  turn met "
-                  f"{row['turn_met_fraction']:.3f}  {res.seconds / len(todo):.2f} s/episode "
-                  f"({len(todo)} episodes flown, {len(row['seeds'])} in all)", flush=True)
+            print(
+                f"window {window:4g}  {ctrl.name:28s} landed {row['landing_fraction']:.3f}  turn met "
+                f"{row['turn_met_fraction']:.3f}  {res.seconds / len(todo):.2f} s/episode "
+                f"({len(todo)} episodes flown, {len(row['seeds'])} in all)",
+                flush=True,
+            )
 
 
 def _extend(old: dict[str, Any], new: dict[str, Any]) -> dict[str, Any]:

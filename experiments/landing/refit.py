@@ -51,9 +51,14 @@ def main() -> None:
     run = json.loads((args.run / "run.json").read_text())
     wall = time.perf_counter() - t0
     cmd = " ".join(shlex.quote(a) for a in ["python", "experiments/landing/refit.py", *sys.argv[1:]])
-    run.update({"command": cmd, "method": run["method"] + f"; refit on its {len(obs)} labels, net {args.net_arch}",
-                "refit": {"samples": int(len(obs)), "epochs": args.epochs, "loss": loss, "validation": val},
-                "wall_seconds": run["wall_seconds"] + wall})
+    run.update(
+        {
+            "command": cmd,
+            "method": run["method"] + f"; refit on its {len(obs)} labels, net {args.net_arch}",
+            "refit": {"samples": int(len(obs)), "epochs": args.epochs, "loss": loss, "validation": val},
+            "wall_seconds": run["wall_seconds"] + wall,
+        }
+    )
     (args.out / "run.json").write_text(json.dumps(run, indent=1))
     shutil.copyfile(args.run / "distill_state.json", args.out / "distill_state.json")
     print(f"refit: {len(obs)} samples, loss {loss:.5f}, validation {val} ({wall:.0f} s)")

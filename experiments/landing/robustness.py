@@ -43,8 +43,11 @@ def main() -> None:
         tmp = args.out.with_suffix(".tmp")
         tmp.write_text(json.dumps(data, indent=1))
         os.replace(tmp, args.out)
-        print(f"{row['policy']:24s} {row['param']:5s} {row['scale']:+.3f}  landed {row['landing_fraction']:.3f}  "
-              f"turn {row['turn_met_fraction']:.3f}  return {row['mean_return']:.1f}", flush=True)
+        print(
+            f"{row['policy']:24s} {row['param']:5s} {row['scale']:+.3f}  landed {row['landing_fraction']:.3f}  "
+            f"turn {row['turn_met_fraction']:.3f}  return {row['mean_return']:.1f}",
+            flush=True,
+        )
 
     makers: list[tuple[str, Any]] = []
     for p in args.policy:

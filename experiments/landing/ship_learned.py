@@ -31,17 +31,26 @@ def main() -> None:
         raise SystemExit(f"ship_learned: {args.run.name!r} has no test row in {args.results}; run learned.py first")
     met = all(summary["checks"].values())
     dest = default_ship_dir() if met else HERE / "policies"
-    record = {"algo": run["algo"], "env_id": run["env_id"], "env_kwargs": run["env_kwargs"],
-              "train_command": run["command"], "seed": run["seed"], "timesteps": run["timesteps"],
-              "wall_seconds": run["wall_seconds"], "frame_stack": run["frame_stack"],
-              "action_repeat": run["action_repeat"], "action_values": run.get("action_values")}
+    record = {
+        "algo": run["algo"],
+        "env_id": run["env_id"],
+        "env_kwargs": run["env_kwargs"],
+        "train_command": run["command"],
+        "seed": run["seed"],
+        "timesteps": run["timesteps"],
+        "wall_seconds": run["wall_seconds"],
+        "frame_stack": run["frame_stack"],
+        "action_repeat": run["action_repeat"],
+        "action_values": run.get("action_values"),
+    }
     path = ship_policy(args.run, args.name, record, dest)
     manifest = json.loads((dest / "manifest.json").read_text())
     for e in manifest:
         if e["file"] == f"{args.name}.zip":
             e["method"] = run["method"]
             e["test"] = {k: summary[k] for k in ("landing_fraction", "turn_met_fraction", "worst_bin")} | {
-                "checks": summary["checks"]}
+                "checks": summary["checks"]
+            }
     (dest / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
     print(f"shipped {path} ({'targets met' if met else 'targets NOT met: experiments only'})")
 

@@ -23,8 +23,14 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results" / "references.json"
 BINS = np.round(np.arange(-0.02, 0.0201, 0.005), 4)
 ORDER = ("oracle_mpc", "robust_mpc", "adaptive_mpc", "sensor_mpc", "phase_timed(n_peak 2)", "best constant")
-PAIRS = (("adaptive_mpc", "robust_mpc"), ("adaptive_mpc", "sensor_mpc"), ("robust_mpc", "phase_timed(n_peak 2)"),
-         ("sensor_mpc", "phase_timed(n_peak 2)"), ("adaptive_mpc", "best constant"), ("sensor_mpc", "best constant"))
+PAIRS = (
+    ("adaptive_mpc", "robust_mpc"),
+    ("adaptive_mpc", "sensor_mpc"),
+    ("robust_mpc", "phase_timed(n_peak 2)"),
+    ("sensor_mpc", "phase_timed(n_peak 2)"),
+    ("adaptive_mpc", "best constant"),
+    ("sensor_mpc", "best constant"),
+)
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -42,8 +48,13 @@ def paired(a: np.ndarray, b: np.ndarray) -> dict[str, Any]:
     d = a.astype(float) - b.astype(float)
     n = d.size
     half = 1.96 * float(np.std(d, ddof=1)) / math.sqrt(n) if n > 1 else math.nan
-    return {"a_only": int(np.sum(a & ~b)), "b_only": int(np.sum(b & ~a)), "difference": float(d.mean()),
-            "ci95": [float(d.mean() - half), float(d.mean() + half)], "episodes": n}
+    return {
+        "a_only": int(np.sum(a & ~b)),
+        "b_only": int(np.sum(b & ~a)),
+        "difference": float(d.mean()),
+        "ci95": [float(d.mean() - half), float(d.mean() + half)],
+        "episodes": n,
+    }
 
 
 def rows_by_window(data: dict[str, Any]) -> dict[float, dict[str, dict[str, Any]]]:
@@ -99,29 +110,44 @@ def main() -> None:
             landed = np.array(r["landed"])
             lo, hi = wilson(int(landed.sum()), landed.size)
             label = f"{name} [{r['picked']}]" if "picked" in r else name
-            print(f"{label:32s} {landed.mean():7.3f} [{lo:5.3f}, {hi:5.3f}] {r['turn_met_fraction']:9.3f} "
-                  f"{landed.size:8d}")
+            print(
+                f"{label:32s} {landed.mean():7.3f} [{lo:5.3f}, {hi:5.3f}] {r['turn_met_fraction']:9.3f} "
+                f"{landed.size:8d}"
+            )
             delta = np.array(r["lam"]) / 150.0 - 1.0
             idx = np.clip(np.digitize(delta, BINS) - 1, 0, len(BINS) - 2)
             per_bin = [float(landed[idx == i].mean()) if np.any(idx == i) else None for i in range(len(BINS) - 1)]
             counts = [int(np.sum(idx == i)) for i in range(len(BINS) - 1)]
-            table[name] = {"picked": r.get("picked"), "landing_fraction": float(landed.mean()), "ci95": [lo, hi],
-                            "turn_met_fraction": r["turn_met_fraction"], "mean_return": float(np.mean(r["returns"])),
-                            "episodes": int(landed.size), "per_delta_bin": per_bin, "bin_counts": counts,
-                            "kind": r["kind"], "observes": r["observes"]}
-        print("landing by delta bin (%):", "  ".join(f"{100 * a:+.1f}..{100 * b:+.1f}" for a, b in
-                                                     zip(BINS[:-1], BINS[1:])))
+            table[name] = {
+                "picked": r.get("picked"),
+                "landing_fraction": float(landed.mean()),
+                "ci95": [lo, hi],
+                "turn_met_fraction": r["turn_met_fraction"],
+                "mean_return": float(np.mean(r["returns"])),
+                "episodes": int(landed.size),
+                "per_delta_bin": per_bin,
+                "bin_counts": counts,
+                "kind": r["kind"],
+                "observes": r["observes"],
+            }
+        print(
+            "landing by delta bin (%):",
+            "  ".join(f"{100 * a:+.1f}..{100 * b:+.1f}" for a, b in zip(BINS[:-1], BINS[1:])),
+        )
         for label, t in table.items():
-            cells = "  ".join("   -   " if v is None else f"{v:5.2f}({c:2d})" for v, c in
-                              zip(t["per_delta_bin"], t["bin_counts"]))
+            cells = "  ".join(
+                "   -   " if v is None else f"{v:5.2f}({c:2d})" for v, c in zip(t["per_delta_bin"], t["bin_counts"])
+            )
             print(f"  {label:28s} {cells}")
         pairs = {}
         for a, b in PAIRS:
             if a in rows and b in rows and rows[a]["seeds"] == rows[b]["seeds"]:
                 p = paired(np.array(rows[a]["landed"]), np.array(rows[b]["landed"]))
                 pairs[f"{a} - {b}"] = p
-                print(f"  paired {a} - {b}: {p['difference']:+.3f} [{p['ci95'][0]:+.3f}, {p['ci95'][1]:+.3f}], "
-                      f"{p['a_only']} vs {p['b_only']} episodes")
+                print(
+                    f"  paired {a} - {b}: {p['difference']:+.3f} [{p['ci95'][0]:+.3f}, {p['ci95'][1]:+.3f}], "
+                    f"{p['a_only']} vs {p['b_only']} episodes"
+                )
         summary["windows"][str(window)] = {"rows": table, "paired": pairs}
     (HERE / "results" / "summary.json").write_text(json.dumps(summary, indent=1))
     (HERE / "results" / "tables.md").write_text(_markdown(summary))
@@ -135,29 +161,38 @@ def _markdown(summary: dict[str, Any]) -> str:
     names: list[str] = []
     for w in ws:
         names += [n for n in summary["windows"][w]["rows"] if n not in names]
-    out = ["| controller | " + " | ".join(f"{float(w):g} tau" for w in ws) + " |",
-           "|---|" + "---|" * len(ws)]
+    out = ["| controller | " + " | ".join(f"{float(w):g} tau" for w in ws) + " |", "|---|" + "---|" * len(ws)]
     for n in names:
         cells = []
         for w in ws:
             r = summary["windows"][w]["rows"].get(n)
             pick = f", {r['picked']}" if r and r.get("picked") else ""
-            cells.append("-" if r is None else f"{r['landing_fraction']:.2f} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] "
-                         f"({r['episodes']}{pick})")
+            cells.append(
+                "-"
+                if r is None
+                else f"{r['landing_fraction']:.2f} [{r['ci95'][0]:.2f}, {r['ci95'][1]:.2f}] ({r['episodes']}{pick})"
+            )
         out.append(f"| {n} | " + " | ".join(cells) + " |")
     heads = [f"{100 * a:+.1f}..{100 * b:+.1f} %" for a, b in zip(BINS[:-1], BINS[1:])]
     for w in ws:
         rows = summary["windows"][w]["rows"]
-        out += ["", f"Window {float(w):g} tau (episodes per bin in parentheses):", "",
-                "| controller | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]
+        out += [
+            "",
+            f"Window {float(w):g} tau (episodes per bin in parentheses):",
+            "",
+            "| controller | " + " | ".join(heads) + " |",
+            "|---|" + "---|" * len(heads),
+        ]
         for n, r in rows.items():
             cells = ["-" if v is None else f"{v:.2f} ({c})" for v, c in zip(r["per_delta_bin"], r["bin_counts"])]
             out.append(f"| {n} | " + " | ".join(cells) + " |")
     out += ["", "| window | a - b | difference [95 % CI] | a only | b only |", "|---|---|---|---|---|"]
     for w in ws:
         for pair, p in summary["windows"][w]["paired"].items():
-            out.append(f"| {float(w):g} | {pair} | {p['difference']:+.3f} [{p['ci95'][0]:+.3f}, {p['ci95'][1]:+.3f}] "
-                       f"| {p['a_only']} | {p['b_only']} |")
+            out.append(
+                f"| {float(w):g} | {pair} | {p['difference']:+.3f} [{p['ci95'][0]:+.3f}, {p['ci95'][1]:+.3f}] "
+                f"| {p['a_only']} | {p['b_only']} |"
+            )
     return "\n".join(out) + "\n"
 
 
@@ -177,8 +212,7 @@ def _figures(by_w: dict[float, dict[str, dict[str, Any]]]) -> None:
             continue
         fr = [np.mean(by_w[w][name]["landed"]) for w in ws]
         ci = np.array([wilson(int(np.sum(by_w[w][name]["landed"])), len(by_w[w][name]["landed"])) for w in ws])
-        ax.errorbar(ws, fr, yerr=[np.array(fr) - ci[:, 0], ci[:, 1] - np.array(fr)], marker="o", capsize=3,
-                    label=name)
+        ax.errorbar(ws, fr, yerr=[np.array(fr) - ci[:, 0], ci[:, 1] - np.array(fr)], marker="o", capsize=3, label=name)
     ax.set_xscale("log", base=2)
     ax.set_xticks(windows, [f"{w:g}" for w in windows])
     ax.set_xlabel("maneuver window (tau)")

@@ -52,8 +52,14 @@ def main() -> None:
     for sigma in args.sigmas:
         teacher = oracle_mpc(venv.cfg, dataclasses.replace(MPCSettings(), plans=args.plans))
         ep = fly_landing(NoisyActions(teacher, sigma), seeds, venv=venv)
-        rows.append({"sigma": sigma, "landing_fraction": float(np.mean(ep.landed)),
-                     "turn_met_fraction": float(np.mean(ep.turn_met)), "episodes": len(seeds)})
+        rows.append(
+            {
+                "sigma": sigma,
+                "landing_fraction": float(np.mean(ep.landed)),
+                "turn_met_fraction": float(np.mean(ep.turn_met)),
+                "episodes": len(seeds),
+            }
+        )
         print(rows[-1], flush=True)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({"seeds": [seeds[0], seeds[-1]], "plans": args.plans, "rows": rows}, indent=1))

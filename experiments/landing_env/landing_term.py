@@ -45,11 +45,14 @@ def fly(policy: Callable[[np.ndarray], np.ndarray], k: int, seed: int, **kw: obj
         if (te | tr).any():
             landed, progress = info["landed"], info["turn_progress"]
         done |= te | tr
-    return {"landed_fraction": float(landed.mean()), "turn_met_fraction": float(np.mean(progress >= 1.0)),
-            "mean_return": float(ret.mean()),
-            "mean_return_landed": float(ret[landed].mean()) if landed.any() else None,
-            "mean_return_not_landed": float(ret[~landed].mean()) if (~landed).any() else None,
-            "mean_limit_cycle_term": float(term.mean())}
+    return {
+        "landed_fraction": float(landed.mean()),
+        "turn_met_fraction": float(np.mean(progress >= 1.0)),
+        "mean_return": float(ret.mean()),
+        "mean_return_landed": float(ret[landed].mean()) if landed.any() else None,
+        "mean_return_not_landed": float(ret[~landed].mean()) if (~landed).any() else None,
+        "mean_limit_cycle_term": float(term.mean()),
+    }
 
 
 def main() -> None:
@@ -65,17 +68,23 @@ def main() -> None:
         a = 2.0 * (n - 1.0) / 5.0 - 1.0
         return lambda obs: np.full(len(obs), a)
 
-    policies = {"level flight (n = 1)": constant(1.0), "constant n = 2": constant(2.0),
-                "constant n = 3": constant(3.0), "constant n = 4": constant(4.0),
-                "phase-timed (n_peak 2, J 1.05 J_req)": expert.act}
+    policies = {
+        "level flight (n = 1)": constant(1.0),
+        "constant n = 2": constant(2.0),
+        "constant n = 3": constant(3.0),
+        "constant n = 4": constant(4.0),
+        "phase-timed (n_peak 2, J 1.05 J_req)": expert.act,
+    }
     rows = []
     for name, pol in policies.items():
         t0 = time.perf_counter()
         row = {"policy": name, **fly(pol, k, seed), "seconds": round(time.perf_counter() - t0, 1)}
         rows.append(row)
-        print(f"{name:38s} landed {row['landed_fraction']:.2f} turn {row['turn_met_fraction']:.2f} "
-              f"return {row['mean_return']:8.2f} (landed {row['mean_return_landed']}, not "
-              f"{row['mean_return_not_landed']}), limit-cycle term {row['mean_limit_cycle_term']:.1f}")
+        print(
+            f"{name:38s} landed {row['landed_fraction']:.2f} turn {row['turn_met_fraction']:.2f} "
+            f"return {row['mean_return']:8.2f} (landed {row['mean_return_landed']}, not "
+            f"{row['mean_return_not_landed']}), limit-cycle term {row['mean_limit_cycle_term']:.1f}"
+        )
     sweep = []
     for n in (3.0, 4.0):
         fractions = [fly(constant(n), k, seed, lam_range=[lam, lam])["landed_fraction"] for lam in LAMS]
@@ -87,9 +96,20 @@ def main() -> None:
         classes.append({"load_factor": n, "kind": r.kind, "lle": r.lle, "w_min": r.w_min, "w_max": r.w_max})
         print(f"lam 150, constant n = {n:g}: {r.kind}, largest Lyapunov exponent {r.lle:+.3f} per tau")
     OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps({"command": "python experiments/landing_env/landing_term.py", "env_kwargs": KW,
-                               "episodes": k, "seed": seed, "rows": rows, "lam_sweep": sweep,
-                               "classes": classes}, indent=1))
+    OUT.write_text(
+        json.dumps(
+            {
+                "command": "python experiments/landing_env/landing_term.py",
+                "env_kwargs": KW,
+                "episodes": k,
+                "seed": seed,
+                "rows": rows,
+                "lam_sweep": sweep,
+                "classes": classes,
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,9 @@ OUT = Path(__file__).resolve().parent / "results" / "start_check.json"
 
 
 def check(lam_range: list[float], k: int, seed: int) -> dict:
-    venv = gym.make_vec("PanelFlutterPullUpLanding-v0", num_envs=k, lam_range=lam_range, sensor_noise=0.0,
-                        window=5.0, coast_window=0.0)
+    venv = gym.make_vec(
+        "PanelFlutterPullUpLanding-v0", num_envs=k, lam_range=lam_range, sensor_noise=0.0, window=5.0, coast_window=0.0
+    )
     _, info0 = venv.reset(seed=seed)
     lam, x0 = info0["context"]["lam"], info0["panel_state"]
     hi, lo = np.full(k, -np.inf), np.full(k, np.inf)
@@ -45,12 +46,19 @@ def check(lam_range: list[float], k: int, seed: int) -> dict:
     period = tr.t[600 + back.argmin(axis=1)]
     phase = np.array([tr.t[np.argmax(tr.w[i, tr.t < period[i]])] / period[i] for i in range(k)])
     below = amp < 0.5
-    return {"lam_range": lam_range, "episodes": k, "seed": seed, "amplitude_min": float(amp.min()),
-            "amplitude_max": float(amp.max()), "below_0.5": int(below.sum()),
-            "lam_of_those_below": [float(v) for v in lam[below]],
-            "first_return_distance_max": float(back.min(axis=1).max()),
-            "period_min": float(period.min()), "period_max": float(period.max()),
-            "phase_ks_pvalue": float(kstest(phase, "uniform").pvalue)}
+    return {
+        "lam_range": lam_range,
+        "episodes": k,
+        "seed": seed,
+        "amplitude_min": float(amp.min()),
+        "amplitude_max": float(amp.max()),
+        "below_0.5": int(below.sum()),
+        "lam_of_those_below": [float(v) for v in lam[below]],
+        "first_return_distance_max": float(back.min(axis=1).max()),
+        "period_min": float(period.min()),
+        "period_max": float(period.max()),
+        "phase_ks_pvalue": float(kstest(phase, "uniform").pvalue),
+    }
 
 
 def main() -> None:
@@ -64,9 +72,11 @@ def main() -> None:
         row = check(r, args.episodes, args.seed)
         row["seconds"] = round(time.perf_counter() - t0, 1)
         rows.append(row)
-        print(f"lam {r}: amplitude {row['amplitude_min']:.4f} .. {row['amplitude_max']:.4f}, below 0.5: "
-              f"{row['below_0.5']} / {args.episodes} {row['lam_of_those_below']}, period "
-              f"{row['period_min']:.3f} .. {row['period_max']:.3f}, phase KS p = {row['phase_ks_pvalue']:.2f}")
+        print(
+            f"lam {r}: amplitude {row['amplitude_min']:.4f} .. {row['amplitude_max']:.4f}, below 0.5: "
+            f"{row['below_0.5']} / {args.episodes} {row['lam_of_those_below']}, period "
+            f"{row['period_min']:.3f} .. {row['period_max']:.3f}, phase KS p = {row['phase_ks_pvalue']:.2f}"
+        )
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps({"command": "python experiments/landing_env/start_check.py", "rows": rows}, indent=1))
 

@@ -35,13 +35,17 @@ def _row(ctrl_fn, seeds=HELDOUT) -> dict:
 
 def demonstrator(ex: PhaseTimedPullUp) -> None:
     print("== 1. the phase-timed demonstrator ==")
-    print(f"landing arc {ex.arc_samples} samples of {len(ex.samples)} ({ex.arc_samples * ex.cfg.dt:.3f} tau), "
-          f"centre {ex.centre}, trigger half-width {ex.half_width}; stop at turn progress {ex.stop_progress:.4f}; "
-          f"latest start step {ex.latest_start}")
+    print(
+        f"landing arc {ex.arc_samples} samples of {len(ex.samples)} ({ex.arc_samples * ex.cfg.dt:.3f} tau), "
+        f"centre {ex.centre}, trigger half-width {ex.half_width}; stop at turn progress {ex.stop_progress:.4f}; "
+        f"latest start step {ex.latest_start}"
+    )
     for seeds in (HELDOUT, list(range(2_000_000, 2_000_100))):
         r = _row(ex.action_fn(), seeds)
-        print(f"  seeds {seeds[0]}.. ({len(seeds)}): return {r['mean_return']:.2f} +- {r['return_ci95']:.2f}, "
-              f"turn met {r['turn_met_fraction']:.2f}, small cycle {r['small_lco_fraction']:.2f}")
+        print(
+            f"  seeds {seeds[0]}.. ({len(seeds)}): return {r['mean_return']:.2f} +- {r['return_ci95']:.2f}, "
+            f"turn met {r['turn_met_fraction']:.2f}, small cycle {r['small_lco_fraction']:.2f}"
+        )
 
 
 def sensitivity(ex: PhaseTimedPullUp) -> None:
@@ -74,8 +78,14 @@ def release_from_fixed_point(cfg: EnvConfig) -> None:
             tu = (nh - 1.0) / rate
             td = th + tu
             mans += [fg.ScheduledPullUp(times=(0.0, tu, th, td), load_factors=(1.0, nh, nh, 1.0))] * 48
-        tr = fg.simulate(cfg.params, mans, t_end=th + (nhs.max() - 1.0) / rate + 30.0, dt=cfg.dt,
-                         x0=np.tile(x0s, (len(nhs), 1)), record_dt=0.01)
+        tr = fg.simulate(
+            cfg.params,
+            mans,
+            t_end=th + (nhs.max() - 1.0) / rate + 30.0,
+            dt=cfg.dt,
+            x0=np.tile(x0s, (len(nhs), 1)),
+            record_dt=0.01,
+        )
         frac = (np.abs(tr.w[:, -500:]).max(axis=1) < 0.5).reshape(len(nhs), 48).mean(axis=1)
         print(f"  t_hold {th:g}: " + " ".join(f"{n:.3f}:{f:.2f}" for n, f in zip(nhs, frac)))
         print(f"    range {frac.min():.2f} .. {frac.max():.2f}")
@@ -96,15 +106,23 @@ def regression_clone(ex: PhaseTimedPullUp, epochs: int = 30) -> None:
     torch.manual_seed(0)
     cfg, values = ex.cfg, np.array([ex.a_level, ex.a_peak])
     label = lambda o: (ex.act(o) > ex.a_level + 1e-9).astype(np.int64)  # noqa: E731
-    obs = np.concatenate([rollout_observations(cfg, list(range(0, 512)), label, values),
-                          rollout_observations(cfg, list(range(512, 768)), label, values, 0.02,
-                                               np.random.default_rng(0)),
-                          _waiting_states(ex, cfg, 16)])
+    obs = np.concatenate(
+        [
+            rollout_observations(cfg, list(range(0, 512)), label, values),
+            rollout_observations(cfg, list(range(512, 768)), label, values, 0.02, np.random.default_rng(0)),
+            _waiting_states(ex, cfg, 16),
+        ]
+    )
     target = np.where(ex.act(obs) <= ex.a_level + 1e-9, -1.5, ex.act(obs)).astype(np.float32)  # level: beyond the bound
     mean, var = obs.mean(0), obs.var(0)
     venv = VecNormalize(make_sb3_vec_env(4, seed=0))
-    model = PPO("MlpPolicy", venv, seed=0, device="cpu",
-                policy_kwargs=dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-3.0))
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        seed=0,
+        device="cpu",
+        policy_kwargs=dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), log_std_init=-3.0),
+    )
     pol = model.policy
     x = torch.as_tensor(np.clip((obs - mean) / np.sqrt(var + 1e-8), -10, 10).astype(np.float32))
     y = torch.as_tensor(target)[:, None]
@@ -112,7 +130,7 @@ def regression_clone(ex: PhaseTimedPullUp, epochs: int = 30) -> None:
     for ep in range(epochs):
         perm = torch.randperm(len(x))
         for i in range(0, len(x), 512):
-            idx = perm[i:i + 512]
+            idx = perm[i : i + 512]
             loss = ((pol.get_distribution(x[idx]).distribution.mean - y[idx]) ** 2).mean()
             opt.zero_grad()
             loss.backward()
@@ -124,8 +142,10 @@ def regression_clone(ex: PhaseTimedPullUp, epochs: int = 30) -> None:
         mse = float(((pol.get_distribution(x).distribution.mean - y) ** 2).mean())
     lp = LearnedPolicy("regression_clone", model, {}, obs_mean=mean.astype(np.float32), obs_var=var.astype(np.float32))
     r = _row(lp.action_fn())
-    print(f"  {len(x)} samples, train MSE {mse:.2e}; 30 held-out seeds: return {r['mean_return']:.2f}, "
-          f"turn met {r['turn_met_fraction']:.2f}, small cycle {r['small_lco_fraction']:.2f}")
+    print(
+        f"  {len(x)} samples, train MSE {mse:.2e}; 30 held-out seeds: return {r['mean_return']:.2f}, "
+        f"turn met {r['turn_met_fraction']:.2f}, small cycle {r['small_lco_fraction']:.2f}"
+    )
 
 
 def main() -> None:

@@ -41,18 +41,29 @@ class ClassMapResult:
 
     def fractions(self) -> dict[str, float]:
         return {name: float(np.mean(self.codes == c)) for c, name in enumerate(MAP_CLASSES)} | {
-            "diverged": float(np.mean(self.codes < 0))}
+            "diverged": float(np.mean(self.codes < 0))
+        }
 
 
-def response_class_map(low: np.ndarray, high: np.ndarray, draws: int = 512, seed: int = 0,
-                       load_factor: float = 1.0, base: PanelParams | None = None, t_transient: float = 200.0,
-                       t_measure: float = 100.0, dt: float = 1e-3) -> ClassMapResult:
+def response_class_map(
+    low: np.ndarray,
+    high: np.ndarray,
+    draws: int = 512,
+    seed: int = 0,
+    load_factor: float = 1.0,
+    base: PanelParams | None = None,
+    t_transient: float = 200.0,
+    t_measure: float = 100.0,
+    dt: float = 1e-3,
+) -> ClassMapResult:
     """Classes of ``draws`` contexts drawn uniformly from [low, high] (module docstring)."""
     draws = integer("response_class_map: draws", draws, minimum=1)
     low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     if low.shape != (3,) or high.shape != (3,) or np.any(low > high) or not np.all(np.isfinite(low + high)):
-        raise ValueError(f"response_class_map: low/high must be finite (lam, rx_over_pi2, pressure) with "
-                         f"low <= high, got {low!r}, {high!r}")
+        raise ValueError(
+            f"response_class_map: low/high must be finite (lam, rx_over_pi2, pressure) with "
+            f"low <= high, got {low!r}, {high!r}"
+        )
     base = base or PanelParams()
     rng = np.random.default_rng(seed)
     ctx = rng.uniform(low, high, size=(draws, 3))
@@ -60,8 +71,10 @@ def response_class_map(low: np.ndarray, high: np.ndarray, draws: int = 512, seed
     r2 = np.arange(1, n + 1.0) ** 2
     u = rng.uniform(-1.0, 1.0, size=(draws, 2 * n))
     x0 = np.concatenate((u[:, :n] * 0.5 / r2, u[:, n:] * 10.0 / r2), axis=1)  # the env's "random" start
-    params = [PanelParams(**{**base.__dict__, "lam": float(a), "rx": float(b) * math.pi**2, "pressure": float(c)})
-              for a, b, c in ctx]
+    params = [
+        PanelParams(**{**base.__dict__, "lam": float(a), "rx": float(b) * math.pi**2, "pressure": float(c)})
+        for a, b, c in ctx
+    ]
     man = ConstantPullUp(float(load_factor))
     inp = pack_inputs("response_class_map", params, [man] * draws, x0, dt, 0.0, t_transient + t_measure)
     every = int(round(0.1 / dt))

@@ -29,16 +29,30 @@ def main() -> None:
     ap.add_argument("--load-factor", type=float, default=1.0)
     ap.add_argument("--out", default=str(Path(__file__).resolve().parent / "figures" / "context_map.png"))
     for name in ("lam", "rx_over_pi2", "pressure"):
-        ap.add_argument(f"--{name.replace('_', '-')}-range", type=float, nargs=2, default=None,
-                        help=f"{name} bounds of the box (default the task's)")
+        ap.add_argument(
+            f"--{name.replace('_', '-')}-range",
+            type=float,
+            nargs=2,
+            default=None,
+            help=f"{name} bounds of the box (default the task's)",
+        )
     args = ap.parse_args()
     box = ContextBox.from_ranges("context_map", args.lam_range, args.rx_over_pi2_range, args.pressure_range)
     t0 = time.perf_counter()
     res = response_class_map(box.low, box.high, args.draws, args.seed, args.load_factor)
     frac = res.fractions()
-    print(json.dumps({"box": {"lam": box.lam, "rx_over_pi2": box.rx_over_pi2, "pressure": box.pressure},
-                      "draws": args.draws, "load_factor": args.load_factor, "fractions": frac,
-                      "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
+    print(
+        json.dumps(
+            {
+                "box": {"lam": box.lam, "rx_over_pi2": box.rx_over_pi2, "pressure": box.pressure},
+                "draws": args.draws,
+                "load_factor": args.load_factor,
+                "fractions": frac,
+                "seconds": round(time.perf_counter() - t0, 1),
+            },
+            indent=1,
+        )
+    )
     import matplotlib
 
     matplotlib.use("Agg")
@@ -57,8 +71,10 @@ def main() -> None:
     axes[0].set(xlabel="lambda", ylabel="Rx / pi^2")
     axes[1].set(xlabel="lambda", ylabel="P")
     axes[0].legend(fontsize=8, loc="lower right")
-    fig.suptitle(f"Response at n = {args.load_factor:g} from a random start, {args.draws} contexts drawn "
-                 "uniformly from the randomized task's box")
+    fig.suptitle(
+        f"Response at n = {args.load_factor:g} from a random start, {args.draws} contexts drawn "
+        "uniformly from the randomized task's box"
+    )
     fig.tight_layout()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=110)

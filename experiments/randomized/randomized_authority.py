@@ -37,7 +37,7 @@ from flutter_gym.paths import GRID_SEED_BASE, HELDOUT_SEED_BASE
 
 
 def _constant(name: str, action: float) -> FnController:
-    return FnController(name, "scripted", lambda: (lambda obs, k, tau: np.full(len(obs), action)))
+    return FnController(name, "scripted", lambda: lambda obs, k, tau: np.full(len(obs), action))
 
 
 def _level_classes(seeds: list[int], task: dict) -> np.ndarray:
@@ -70,11 +70,12 @@ def main() -> None:
     r_te, _, c_te = member_returns(members, test, task)
     k_tr, k_te = _level_classes(train, task), _level_classes(test, task)
     best = int(r_tr.mean(axis=1).argmax())
-    print(f"task {json.dumps(task)}; {args.train} training episodes (seeds {train[0]}..), "
-          f"{args.episodes} held-out (seeds {test[0]}..)")
+    print(
+        f"task {json.dumps(task)}; {args.train} training episodes (seeds {train[0]}..), "
+        f"{args.episodes} held-out (seeds {test[0]}..)"
+    )
 
-    print("1. mean return per context class (training episodes), constant n = "
-          + " ".join(f"{n:g}" for n in ns[::2]))
+    print("1. mean return per context class (training episodes), constant n = " + " ".join(f"{n:g}" for n in ns[::2]))
     switch = r_te[best].copy()
     for c, cname in enumerate(CLASSES):
         m_tr, m_te = k_tr == c, k_te == c
@@ -83,16 +84,20 @@ def main() -> None:
         per_n = r_tr[:, m_tr].mean(axis=1)
         b = int(per_n.argmax())
         switch[m_te] = r_te[b, m_te]
-        print(f"  {cname:<12s} {m_tr.mean():5.1%} of draws, best n {ns[b]:g} ({per_n[b]:.1f}, "
-              f"n = {ns[best]:g}: {per_n[best]:.1f}); " + " ".join(f"{v:.0f}" for v in per_n[::2]))
+        print(
+            f"  {cname:<12s} {m_tr.mean():5.1%} of draws, best n {ns[b]:g} ({per_n[b]:.1f}, "
+            f"n = {ns[best]:g}: {per_n[best]:.1f}); " + " ".join(f"{v:.0f}" for v in per_n[::2])
+        )
     print("held-out episodes:")
     _row(f"best single constant on the training episodes: n = {ns[best]:g}", r_te[best])
     _row("best constant per context class (class known)", switch)
     order = np.argsort(r_te[best], kind="stable")
     q = len(test) // 4
-    middle = np.bincount(k_te[order[q:len(test) - q]] + 1, minlength=len(CLASSES) + 1)
-    print("  the IQM's middle half (best single constant), episodes per context class: "
-          + ", ".join(f"{c} {m}" for c, m in zip(("terminated", *CLASSES), middle) if m))
+    middle = np.bincount(k_te[order[q : len(test) - q]] + 1, minlength=len(CLASSES) + 1)
+    print(
+        "  the IQM's middle half (best single constant), episodes per context class: "
+        + ", ".join(f"{c} {m}" for c, m in zip(("terminated", *CLASSES), middle) if m)
+    )
 
     print("2. constant chosen from the exact context (k nearest training contexts):")
     lo, hi = c_tr.min(axis=0), c_tr.max(axis=0)
@@ -104,8 +109,7 @@ def main() -> None:
         _row(f"k = {k} (mean chosen n {ns[pick].mean():.2f})", r_te[pick, np.arange(len(test))])
     _row("per-episode best constant (knows the episode's outcome)", r_te.max(axis=0))
 
-    print(f"3. authority: steady pull-ups, onset limit lifted, n_max {args.n_max:g} "
-          "(first 128 held-out episodes)")
+    print(f"3. authority: steady pull-ups, onset limit lifted, n_max {args.n_max:g} (first 128 held-out episodes)")
     sweep = {**task, "n_max": args.n_max, "onset_rate_limit": 1e3}
     seeds = test[:128]
     k_sw = k_te[:128]
@@ -117,15 +121,17 @@ def main() -> None:
         a = 2.0 * (n - cfg_sw.n_min) / (cfg_sw.n_max - cfg_sw.n_min) - 1.0
         ep = run_randomized(_constant(f"n={n:g}", a), seeds, sweep)
         nrec = ep.w.shape[1] // cfg_sw.episode_steps
-        w_held = ep.w[:, held.start * nrec:held.stop * nrec]
+        w_held = ep.w[:, held.start * nrec : held.stop * nrec]
         w2, peak = np.nanmean(w_held**2, axis=1), np.nanmax(np.abs(w_held), axis=1)
         parts = []
         for c, cname in enumerate(CLASSES):
             m = k_sw == c
             if m.any():
                 fin = np.bincount(ep.final_class[m] + 1, minlength=len(CLASSES) + 1)[1:]
-                parts.append(f"{cname} (w/h)^2 {w2[m].mean():.3f}, max |w/h| {np.median(peak[m]):.2f}, "
-                             f"final {'/'.join(map(str, fin))}")
+                parts.append(
+                    f"{cname} (w/h)^2 {w2[m].mean():.3f}, max |w/h| {np.median(peak[m]):.2f}, "
+                    f"final {'/'.join(map(str, fin))}"
+                )
         print(f"  n = {n:4.1f}: " + "; ".join(parts))
     print(f"({time.perf_counter() - t0:.0f} s)")
 

@@ -48,8 +48,10 @@ def _candidates(run_dir: Path) -> list[tuple[Path, Path | None]]:
     for zp in sorted((run_dir / "checkpoints").glob("model_*_steps.zip")):
         vn = zp.with_name(zp.name.replace("model_", "model_vecnormalize_").replace(".zip", ".pkl"))
         out.append((zp, vn if vn.is_file() else None))
-    for zp, vn in ((run_dir / "model.zip", run_dir / "vecnormalize.pkl"),
-                   (run_dir / "best_model.zip", run_dir / "best_vecnormalize.pkl")):
+    for zp, vn in (
+        (run_dir / "model.zip", run_dir / "vecnormalize.pkl"),
+        (run_dir / "best_model.zip", run_dir / "best_vecnormalize.pkl"),
+    ):
         if zp.is_file():
             out.append((zp, vn if vn.is_file() else None))
     return out
@@ -76,19 +78,32 @@ def _learned(run_dir: Path, validation: list[int] | None, task: dict):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", action="append", default=[], metavar="NAME=DIR[,DIR...]",
-                    help="an algorithm and its run directories (one per training seed); repeatable")
+    ap.add_argument(
+        "--runs",
+        action="append",
+        default=[],
+        metavar="NAME=DIR[,DIR...]",
+        help="an algorithm and its run directories (one per training seed); repeatable",
+    )
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
     ap.add_argument("--scripted", default=str(scripted_randomized_file()))
     ap.add_argument("--reps", type=int, default=5000, help="bootstrap replications")
     ap.add_argument("--out", default=None, help="JSON of every row and the interval estimates")
     ap.add_argument("--plot", default=None, help="performance-profile PNG (rliable)")
-    ap.add_argument("--validation-episodes", type=int, default=0,
-                    help="choose each run's model among its checkpoints by the mean task return on this many "
-                         "validation episodes (EvalCallback seeds 50000 + i; default: the EvalCallback's best)")
-    ap.add_argument("--task", type=json.loads, default={},
-                    help="env kwargs of a task variant, as JSON (with --scripted from its grid search)")
+    ap.add_argument(
+        "--validation-episodes",
+        type=int,
+        default=0,
+        help="choose each run's model among its checkpoints by the mean task return on this many "
+        "validation episodes (EvalCallback seeds 50000 + i; default: the EvalCallback's best)",
+    )
+    ap.add_argument(
+        "--task",
+        type=json.loads,
+        default={},
+        help="env kwargs of a task variant, as JSON (with --scripted from its grid search)",
+    )
     args = ap.parse_args()
     from rliable import library as rly
     from rliable import metrics
@@ -97,23 +112,26 @@ def main() -> None:
     _, cfg = parse_randomized(task)
     seeds = [args.seed + i for i in range(args.episodes)]
     t0 = time.perf_counter()
-    level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], args.episodes, cfg), seeds,
-                           task)
+    level = run_randomized(
+        ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], args.episodes, cfg), seeds, task
+    )
     scores: dict[str, np.ndarray] = {}
     rows: dict[str, list[dict]] = {}
     data = json.loads(Path(args.scripted).read_text())
     searched = data.get("task", [{}])[0]
     if not same_task(searched, task):
-        raise SystemExit(f"randomized_benchmark: {args.scripted} was searched on the task {searched}, "
-                         f"not on --task {task}")
+        raise SystemExit(
+            f"randomized_benchmark: {args.scripted} was searched on the task {searched}, not on --task {task}"
+        )
     for fam in FAMILIES:
         runs = []
         for res in data.get(fam, []):
             pol = ScriptedPolicy.from_dict(res["best"])
             ep = run_randomized(ScriptedController([pol], args.episodes, cfg), seeds, task)
             runs.append(ep.returns)
-            rows.setdefault(fam, []).append(summarize_randomized(pol.name, "scripted", ep, level,
-                                                                 {"training_seeds": res["seeds"]}))
+            rows.setdefault(fam, []).append(
+                summarize_randomized(pol.name, "scripted", ep, level, {"training_seeds": res["seeds"]})
+            )
         if runs:
             scores[fam] = np.stack(runs)
     for spec in args.runs:
@@ -126,25 +144,48 @@ def main() -> None:
                 raise SystemExit(f"randomized_benchmark: run {d} trained on {pol.env_kwargs}, not on --task {task}")
             ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol))
             runs.append(ep.returns)
-            rows.setdefault(name, []).append(summarize_randomized(pol.name, "learned", ep, level, {
-                "algo": rec["algo"], "seed": rec["seed"], "timesteps": rec["timesteps"],
-                "wall_seconds": rec["wall_seconds"], "train_command": rec["train_command"], "selection": chosen}))
+            rows.setdefault(name, []).append(
+                summarize_randomized(
+                    pol.name,
+                    "learned",
+                    ep,
+                    level,
+                    {
+                        "algo": rec["algo"],
+                        "seed": rec["seed"],
+                        "timesteps": rec["timesteps"],
+                        "wall_seconds": rec["wall_seconds"],
+                        "train_command": rec["train_command"],
+                        "selection": chosen,
+                    },
+                )
+            )
         scores[name] = np.stack(runs)
     agg, ci = rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=args.reps)
-    out = {"task": task, "episodes": args.episodes, "seeds": [seeds[0], seeds[-1]], "reps": args.reps,
-           "iqm": {k: float(agg[k][0]) for k in scores},
-           "iqm_ci95": {k: [float(ci[k][0, 0]), float(ci[k][1, 0])] for k in scores},
-           "runs": {k: int(v.shape[0]) for k, v in scores.items()}, "rows": rows,
-           "seconds": round(time.perf_counter() - t0, 1)}
-    print("| algorithm | runs | IQM return [95 % CI] | mean return | turn met | small LCO | chaotic time | "
-          "fatigue vs level |\n|---|---|---|---|---|---|---|---|")
+    out = {
+        "task": task,
+        "episodes": args.episodes,
+        "seeds": [seeds[0], seeds[-1]],
+        "reps": args.reps,
+        "iqm": {k: float(agg[k][0]) for k in scores},
+        "iqm_ci95": {k: [float(ci[k][0, 0]), float(ci[k][1, 0])] for k in scores},
+        "runs": {k: int(v.shape[0]) for k, v in scores.items()},
+        "rows": rows,
+        "seconds": round(time.perf_counter() - t0, 1),
+    }
+    print(
+        "| algorithm | runs | IQM return [95 % CI] | mean return | turn met | small LCO | chaotic time | "
+        "fatigue vs level |\n|---|---|---|---|---|---|---|---|"
+    )
     for k in scores:
         rs = rows[k]
-        print(f"| {k} | {scores[k].shape[0]} | {agg[k][0]:.1f} [{ci[k][0, 0]:.1f}, {ci[k][1, 0]:.1f}] | "
-              f"{np.mean([r['mean_return'] for r in rs]):.1f} | {np.mean([r['turn_met_fraction'] for r in rs]):.2f} | "
-              f"{np.mean([r['small_lco_fraction'] for r in rs]):.2f} | "
-              f"{np.mean([r['chaotic_time_fraction'] for r in rs]):.3f} | "
-              f"{np.nanmean([np.nan if r['fatigue_vs_level'] is None else r['fatigue_vs_level'] for r in rs]):.2f} |")
+        print(
+            f"| {k} | {scores[k].shape[0]} | {agg[k][0]:.1f} [{ci[k][0, 0]:.1f}, {ci[k][1, 0]:.1f}] | "
+            f"{np.mean([r['mean_return'] for r in rs]):.1f} | {np.mean([r['turn_met_fraction'] for r in rs]):.2f} | "
+            f"{np.mean([r['small_lco_fraction'] for r in rs]):.2f} | "
+            f"{np.mean([r['chaotic_time_fraction'] for r in rs]):.3f} | "
+            f"{np.nanmean([np.nan if r['fatigue_vs_level'] is None else r['fatigue_vs_level'] for r in rs]):.2f} |"
+        )
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
@@ -162,8 +203,11 @@ def main() -> None:
         for k in scores:
             ax.plot(taus, prof[k], label=k, ls="--" if k in FAMILIES else "-")
             ax.fill_between(taus, prof_ci[k][0], prof_ci[k][1], alpha=0.2)
-        ax.set(xlabel="task return threshold", ylabel="fraction of episodes > threshold",
-               title=f"Randomized task, {args.episodes} held-out contexts (95 % CIs over runs)")
+        ax.set(
+            xlabel="task return threshold",
+            ylabel="fraction of episodes > threshold",
+            title=f"Randomized task, {args.episodes} held-out contexts (95 % CIs over runs)",
+        )
         ax.legend(fontsize=8)
         fig.tight_layout()
         Path(args.plot).parent.mkdir(parents=True, exist_ok=True)

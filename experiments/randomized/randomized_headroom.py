@@ -84,28 +84,38 @@ def main() -> None:
         _row(ctrl.name, oracle)
     gain = oracle - r[best]
     low = r[best] < np.median(r[best])
-    print("  gain of the last oracle over the best constant, per episode: quartiles "
-          + " / ".join(f"{q:.1f}" for q in np.quantile(gain, [0.25, 0.5, 0.75]))
-          + f"; mean {gain[low].mean():.1f} in the half of the episodes with the lower returns, "
-          f"{gain[~low].mean():.1f} in the other half")
+    print(
+        "  gain of the last oracle over the best constant, per episode: quartiles "
+        + " / ".join(f"{q:.1f}" for q in np.quantile(gain, [0.25, 0.5, 0.75]))
+        + f"; mean {gain[low].mean():.1f} in the half of the episodes with the lower returns, "
+        f"{gain[~low].mean():.1f} in the other half"
+    )
     print("the oracle MPC (4 tau horizon) planning with the errors an estimator would leave:")
     for lam_error, state_noise in ((0.001, 0.0), (0.01, 0.0), (0.0, 0.02), (0.001, 0.02)):
         ctrl = OracleMPC(cfg, horizon=40, lam_error=lam_error, state_noise=state_noise)
         _row(ctrl.name, run_randomized(ctrl, seeds, full, classify=False).returns)
-    print(f"constant pull-ups with exploration noise on the command (held {args.hold} steps, "
-          f"{args.replicates} replicates):")
+    print(
+        f"constant pull-ups with exploration noise on the command (held {args.hold} steps, "
+        f"{args.replicates} replicates):"
+    )
     noisy: dict[tuple[float, float], np.ndarray] = {}
     for sigma in (0.08, 0.37):
         for n in (1.75, 2.0, 2.5, 3.0, 3.5):
-            reps = np.array([run_randomized(_noisy_constant(cfg, n, sigma, args.hold, s), seeds, task,
-                                            classify=False).returns for s in range(args.replicates)])
+            reps = np.array(
+                [
+                    run_randomized(_noisy_constant(cfg, n, sigma, args.hold, s), seeds, task, classify=False).returns
+                    for s in range(args.replicates)
+                ]
+            )
             noisy[(sigma, n)] = reps
             _row(f"constant(n={n:g}), noise sigma {sigma:g} (action units)", reps.ravel())
     c175 = r[[m.params["n"] for m in members].index(1.75)]
     c3 = r[[m.params["n"] for m in members].index(3.0)]
     sd = noisy[(0.37, 1.75)].std(axis=0)
-    print("per episode: |return(n=3) - return(n=1.75)| mean "
-          f"{np.abs(c3 - c175).mean():.1f}; return sd from noise 0.37 alone mean {sd.mean():.1f}")
+    print(
+        "per episode: |return(n=3) - return(n=1.75)| mean "
+        f"{np.abs(c3 - c175).mean():.1f}; return sd from noise 0.37 alone mean {sd.mean():.1f}"
+    )
     print(f"({time.perf_counter() - t0:.0f} s)")
 
 

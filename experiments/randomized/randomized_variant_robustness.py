@@ -40,8 +40,11 @@ from flutter_gym.paths import HELDOUT_SEED_BASE, scripted_randomized_file
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--task", type=json.loads, default={}, help="env kwargs of a variant, as JSON")
-    ap.add_argument("--scripted", default=str(scripted_randomized_file()),
-                    help="grid-search JSON of the task (default the packaged one) or of the variant")
+    ap.add_argument(
+        "--scripted",
+        default=str(scripted_randomized_file()),
+        help="grid-search JSON of the task (default the packaged one) or of the variant",
+    )
     ap.add_argument("--runs", required=True, help="comma-separated run directories")
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
@@ -61,23 +64,42 @@ def main() -> None:
     for param, scales in (("lam", LAM_SCALES), ("noise", NOISE_LEVELS)):
         for s in scales:
             kw = {**task, ("lam_scale" if param == "lam" else "sensor_noise"): float(s)}
-            for kind, controllers in (("learned", [(p.name, LearnedController(p), policy_task_kwargs(kw, p))
-                                                   for p in pols]),
-                                      ("scripted", [(c.name, ScriptedController([c], len(seeds), cfg), kw)
-                                                    for c in constants])):
+            for kind, controllers in (
+                ("learned", [(p.name, LearnedController(p), policy_task_kwargs(kw, p)) for p in pols]),
+                ("scripted", [(c.name, ScriptedController([c], len(seeds), cfg), kw) for c in constants]),
+            ):
                 eps = [run_randomized(ctrl, seeds, env, classify=False) for _, ctrl, env in controllers]
                 r = np.stack([e.returns for e in eps])
                 turn = np.mean([np.mean((e.turn_progress >= 1.0) & ~e.terminated) for e in eps])
-                row = {"kind": kind, "param": param, "scale": float(s), "runs": [n for n, _, _ in controllers],
-                       "iqm": float(np.mean([iqm(x) for x in r])), "mean_return": float(r.mean()),
-                       "turn_met_fraction": float(turn)}
+                row = {
+                    "kind": kind,
+                    "param": param,
+                    "scale": float(s),
+                    "runs": [n for n, _, _ in controllers],
+                    "iqm": float(np.mean([iqm(x) for x in r])),
+                    "mean_return": float(r.mean()),
+                    "turn_met_fraction": float(turn),
+                }
                 rows.append(row)
-                print(f"{param:5s} {s:6g}  {kind:8s} IQM {row['iqm']:6.1f}  mean {row['mean_return']:6.1f}  "
-                      f"turn met {row['turn_met_fraction']:.2f}", flush=True)
+                print(
+                    f"{param:5s} {s:6g}  {kind:8s} IQM {row['iqm']:6.1f}  mean {row['mean_return']:6.1f}  "
+                    f"turn met {row['turn_met_fraction']:.2f}",
+                    flush=True,
+                )
     if args.out:
-        Path(args.out).write_text(json.dumps({"task": task, "episodes": args.episodes, "seeds": [seeds[0], seeds[-1]],
-                                              "rows": rows, "seconds": round(time.perf_counter() - t0, 1)},
-                                             indent=1) + "\n")
+        Path(args.out).write_text(
+            json.dumps(
+                {
+                    "task": task,
+                    "episodes": args.episodes,
+                    "seeds": [seeds[0], seeds[-1]],
+                    "rows": rows,
+                    "seconds": round(time.perf_counter() - t0, 1),
+                },
+                indent=1,
+            )
+            + "\n"
+        )
         print(f"saved {args.out}")
     print(f"({time.perf_counter() - t0:.0f} s)")
 

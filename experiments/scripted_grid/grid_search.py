@@ -36,14 +36,18 @@ def main() -> None:
         b = res["best"]
         best[fam] = b
         top = sorted(res["grid"], key=lambda r: -r["mean_return"])[:5]
-        print(f"{fam}: {len(res['grid'])} members, {res['wall_seconds']} s; best {b['name']}: "
-              f"return {b['mean_return']:.2f}, small LCO {b['small_lco_fraction']:.2f}, turn "
-              f"{b['turn_met_fraction']:.2f}")
+        print(
+            f"{fam}: {len(res['grid'])} members, {res['wall_seconds']} s; best {b['name']}: "
+            f"return {b['mean_return']:.2f}, small LCO {b['small_lco_fraction']:.2f}, turn "
+            f"{b['turn_met_fraction']:.2f}"
+        )
         for r in top:
             print(f"    {r['name']:60s} {r['mean_return']:8.2f}  small {r['small_lco_fraction']:.2f}")
         best_small = max(res["grid"], key=lambda r: r["small_lco_fraction"])
-        print(f"    (highest small-LCO fraction: {best_small['name']} {best_small['small_lco_fraction']:.2f}, "
-              f"return {best_small['mean_return']:.2f})")
+        print(
+            f"    (highest small-LCO fraction: {best_small['name']} {best_small['small_lco_fraction']:.2f}, "
+            f"return {best_small['mean_return']:.2f})"
+        )
     (out / "best.json").write_text(json.dumps(best, indent=1) + "\n")
     print(f"saved {out / 'best.json'}")
 

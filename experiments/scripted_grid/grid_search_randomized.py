@@ -35,8 +35,11 @@ def main() -> None:
             t0 = time.perf_counter()
             res = grid_search_randomized(family, args.n_seeds, GRID_SEED_BASE + 1000 * j, env_kwargs=args.task)
             res["seconds"] = round(time.perf_counter() - t0, 1)
-            print(f"{family} run {j}: best {res['best']['name']} {res['best']['mean_return']:.2f} "
-                  f"({len(res['grid'])} members, {res['seconds']} s)", flush=True)
+            print(
+                f"{family} run {j}: best {res['best']['name']} {res['best']['mean_return']:.2f} "
+                f"({len(res['grid'])} members, {res['seconds']} s)",
+                flush=True,
+            )
             out[family].append(res)
             Path(args.out).write_text(json.dumps(out, indent=1) + "\n")  # saved as it goes
 

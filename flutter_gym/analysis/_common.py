@@ -145,13 +145,44 @@ def run_stats(
     peaks = np.full((b, m), np.nan)
     cross = np.full((b, m, 2 + nx), np.nan)
     done = np.empty(b, dtype=np.int64)
-    mod.batch_stats(inp.coefs, inp.kinds, inp.tabs, inp.x0s, float(t_start), float(dt), int(n_transient),
-                    int(n_measure), int(section), float(level), m, x_final, wmin, wmax, wmean, wms,
-                    npeaks, peaks, ncross, cross, done)
+    mod.batch_stats(
+        inp.coefs,
+        inp.kinds,
+        inp.tabs,
+        inp.x0s,
+        float(t_start),
+        float(dt),
+        int(n_transient),
+        int(n_measure),
+        int(section),
+        float(level),
+        m,
+        x_final,
+        wmin,
+        wmax,
+        wmean,
+        wms,
+        npeaks,
+        peaks,
+        ncross,
+        cross,
+        done,
+    )
     _chronological(peaks, npeaks)
     _chronological(cross, ncross)
-    return Stats(w_min=wmin, w_max=wmax, w_mean=wmean, w_rms=np.sqrt(wms), n_peaks=npeaks, peaks=peaks,
-                 n_cross=ncross, cross=cross, x_final=x_final, done=done, n_steps=n_transient + n_measure)
+    return Stats(
+        w_min=wmin,
+        w_max=wmax,
+        w_mean=wmean,
+        w_rms=np.sqrt(wms),
+        n_peaks=npeaks,
+        peaks=peaks,
+        n_cross=ncross,
+        cross=cross,
+        x_final=x_final,
+        done=done,
+        n_steps=n_transient + n_measure,
+    )
 
 
 def _chronological(ring: np.ndarray, count: np.ndarray) -> None:

@@ -24,8 +24,12 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["plot_branch", "plot_branches", "overlay_branches"]
 
 _MARKERS = {"fold": "o", "branch_point": "D", "period_doubling": "s", "torus": "^", "hopf": "*"}
-_LABELS = {"lam": r"dynamic pressure $\lambda$", "rx": r"in-plane load $R_x$", "pressure": "static pressure P",
-           "load_factor": "load factor n"}
+_LABELS = {
+    "lam": r"dynamic pressure $\lambda$",
+    "rx": r"in-plane load $R_x$",
+    "pressure": "static pressure P",
+    "load_factor": "load factor n",
+}
 
 
 def _split(branch: OrbitBranch, y: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, bool]]:
@@ -48,8 +52,16 @@ def _split(branch: OrbitBranch, y: np.ndarray) -> list[tuple[np.ndarray, np.ndar
     return pieces
 
 
-def plot_branch(ax: Axes, branch: OrbitBranch, *, quantity: str = "w_max", color: str = "k",
-                label: str | None = None, both: bool = True, lw: float = 1.4) -> None:
+def plot_branch(
+    ax: Axes,
+    branch: OrbitBranch,
+    *,
+    quantity: str = "w_max",
+    color: str = "k",
+    label: str | None = None,
+    both: bool = True,
+    lw: float = 1.4,
+) -> None:
     """Draw one branch on ``ax``: ``quantity`` (``"w_max"``, ``"amplitude"``, ``"period"``)
     against the parameter; with ``both`` and ``quantity="w_max"`` also ``w_min``."""
     if quantity not in ("w_max", "amplitude", "period"):
@@ -70,12 +82,20 @@ def plot_branch(ax: Axes, branch: OrbitBranch, *, quantity: str = "w_max", color
         elif quantity == "amplitude":
             yy = [info["amplitude"]]
         elif info["kind"] == "hopf":
-            yy = [float(sensor @ np.asarray(info["x0"])[:n])]       # the equilibrium's w
+            yy = [float(sensor @ np.asarray(info["x0"])[:n])]  # the equilibrium's w
         else:
             yy = _extremes_near(branch, info, both)
         for y in yy:
-            ax.plot([info["value"]], [y], ls="none", marker=_MARKERS.get(info["kind"], "x"), ms=6,
-                    mfc="none", mec=color, mew=1.3)
+            ax.plot(
+                [info["value"]],
+                [y],
+                ls="none",
+                marker=_MARKERS.get(info["kind"], "x"),
+                ms=6,
+                mfc="none",
+                mec=color,
+                mew=1.3,
+            )
     if branch.hopf is not None and quantity != "period":
         w_eq = 0.5 * (branch.w_max[0] + branch.w_min[0]) if quantity == "w_max" else 0.0
         ax.plot([branch.hopf[0]], [w_eq], ls="none", marker="*", ms=8, mfc="none", mec=color)
@@ -97,8 +117,14 @@ def _legend_kinds(ax: Axes, branches: Sequence[OrbitBranch]) -> None:
     ax.plot([], [], color="k", ls="--", label="unstable orbit")
 
 
-def plot_branches(branches: Sequence[OrbitBranch], *, quantity: str = "w_max", labels: Sequence[str] | None = None,
-                  title: str | None = None, ax: Axes | None = None) -> Figure:
+def plot_branches(
+    branches: Sequence[OrbitBranch],
+    *,
+    quantity: str = "w_max",
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+    ax: Axes | None = None,
+) -> Figure:
     """Several branches in one figure (colours C0, C1, ...)."""
     import matplotlib.pyplot as plt
 
@@ -123,9 +149,14 @@ def plot_branches(branches: Sequence[OrbitBranch], *, quantity: str = "w_max", l
     return fig
 
 
-def overlay_branches(result: BifurcationResult, branches: Sequence[OrbitBranch], *,
-                     labels: Sequence[str] | None = None, title: str | None = None,
-                     extra: Sequence[BifurcationResult] = ()) -> Figure:
+def overlay_branches(
+    result: BifurcationResult,
+    branches: Sequence[OrbitBranch],
+    *,
+    labels: Sequence[str] | None = None,
+    title: str | None = None,
+    extra: Sequence[BifurcationResult] = (),
+) -> Figure:
     """A brute-force bifurcation diagram (``flutter_gym.analysis.bifurcation``: local maxima
     of ``w`` as grey dots, max/min as thin lines) with ``lam`` branches drawn over it.
     ``extra`` diagrams (e.g. from other initial states) are drawn in lighter grey."""
@@ -135,12 +166,20 @@ def overlay_branches(result: BifurcationResult, branches: Sequence[OrbitBranch],
     for k, res in enumerate([result, *extra]):
         grey = "0.55" if k == 0 else "0.75"
         lam = np.repeat(res.lam[:, None], res.peaks.shape[1], axis=1)
-        ax.plot(lam.ravel(), res.peaks.ravel(), ls="none", marker=".", ms=1.5, color=grey,
-                label="simulation: local maxima of w" if k == 0 else None)
+        ax.plot(
+            lam.ravel(),
+            res.peaks.ravel(),
+            ls="none",
+            marker=".",
+            ms=1.5,
+            color=grey,
+            label="simulation: local maxima of w" if k == 0 else None,
+        )
         ax.plot(res.lam, res.w_max, color=grey, lw=0.6)
         ax.plot(res.lam, res.w_min, color=grey, lw=0.6)
     plot_branches(branches, labels=labels, ax=ax)
     p = result.params
-    ax.set_title(title or f"n = {result.load_factor:g}, Rx = {p.rx / np.pi**2:.3g} pi^2, P = {p.pressure:g}",
-                 fontsize=10)
+    ax.set_title(
+        title or f"n = {result.load_factor:g}, Rx = {p.rx / np.pi**2:.3g} pi^2, P = {p.pressure:g}", fontsize=10
+    )
     return fig

@@ -128,9 +128,9 @@ class OrbitBranch:
 
 @dataclass
 class _Point:
-    y: np.ndarray          # (x0, T, theta)
-    m: int                 # RK4 steps per period
-    jac: np.ndarray        # (nx + 1, nx + 2) at y
+    y: np.ndarray  # (x0, T, theta)
+    m: int  # RK4 steps per period
+    jac: np.ndarray  # (nx + 1, nx + 2) at y
     mono: np.ndarray
     traj: np.ndarray
     iterations: int
@@ -194,8 +194,9 @@ class _Problem:
         scale = max(1.0, float(np.linalg.norm(y[: self.nx])))
         return float(np.linalg.norm(f[: self.nx])) <= RESIDUAL_TOL * scale and abs(f[self.nx]) <= 1e-12 * scale
 
-    def correct(self, y_pred: np.ndarray, t: np.ndarray, m: int, max_iter: int = 10,
-                jac: np.ndarray | None = None) -> _Point | None:
+    def correct(
+        self, y_pred: np.ndarray, t: np.ndarray, m: int, max_iter: int = 10, jac: np.ndarray | None = None
+    ) -> _Point | None:
         """Solve ``F(y) = 0, t . (y - y_pred) = 0``; None when it does not converge.
 
         With ``jac`` (the Jacobian at a nearby point) chord iterations come first (one
@@ -211,8 +212,9 @@ class _Problem:
                 return _Point(y, m, jac_y, mono, traj, k)
         return self._newton(y_pred, t, m, max_iter)
 
-    def _chord(self, y_pred: np.ndarray, t: np.ndarray, m: int, jac: np.ndarray, max_iter: int = 12
-               ) -> tuple[np.ndarray | None, int]:
+    def _chord(
+        self, y_pred: np.ndarray, t: np.ndarray, m: int, jac: np.ndarray, max_iter: int = 12
+    ) -> tuple[np.ndarray | None, int]:
         try:
             lu = scipy.linalg.lu_factor(np.vstack((jac, t[None, :])))
         except (ValueError, np.linalg.LinAlgError):
@@ -330,28 +332,32 @@ def hopf_point(params: PanelParams, load_factor: float = 1.0) -> tuple[float, np
     i = int(np.argmax(eig.real - 1e3 * (eig.imag <= 0.0)))
     lam_i = eig[i]
     if lam_i.imag <= 0.0 or abs(lam_i.real) > 1e-6 * abs(lam_i):
-        raise InputError(f"hopf_point: the stability loss at lam_c = {lam_c:.6g} is not a Hopf point "
-                         f"(critical eigenvalue {lam_i:.4g}): a fold of the equilibrium branch")
+        raise InputError(
+            f"hopf_point: the stability loss at lam_c = {lam_c:.6g} is not a Hopf point "
+            f"(critical eigenvalue {lam_i:.4g}): a fold of the equilibrium branch"
+        )
     return float(lam_c), x_eq, float(lam_i.imag), vec[:, i]
 
 
 def _hopf_start(problem: _Problem, amplitude: float) -> tuple[_Point, np.ndarray, tuple[float, float]]:
     if problem.parameter != "lam":
-        raise InputError(f"continue_orbits: from_hopf=True needs parameter='lam' (the flutter boundary), "
-                         f"got {problem.parameter!r}")
+        raise InputError(
+            f"continue_orbits: from_hopf=True needs parameter='lam' (the flutter boundary), got {problem.parameter!r}"
+        )
     lam_c, x_eq, omega, v = hopf_point(problem.params, problem.load_factor)
     n = problem.nx // 2
     sensor = coefficients(problem.params).sensor
     sv = sensor @ v[:n]
-    u = np.real(v / sv)                      # w(0) = 1 per unit amplitude, w'(0) = 0
+    u = np.real(v / sv)  # w(0) = 1 per unit amplitude, w'(0) = 0
     period = 2.0 * math.pi / omega
     y_pred = np.concatenate((x_eq + amplitude * u, [period, lam_c / problem.scale]))
     c = np.concatenate((u / np.linalg.norm(u), [0.0, 0.0]))
     m = _steps(period, problem.dt)
     pt = problem.correct(y_pred, c, m, max_iter=20)
     if pt is None:
-        raise OrbitNotConverged(f"continue_orbits: no small orbit of amplitude {amplitude:g} found at the Hopf "
-                                f"point lam_c = {lam_c:.6g}")
+        raise OrbitNotConverged(
+            f"continue_orbits: no small orbit of amplitude {amplitude:g} found at the Hopf point lam_c = {lam_c:.6g}"
+        )
     return pt, c, (lam_c, omega)
 
 
@@ -445,12 +451,23 @@ def continue_orbits(
         if t[-1] * want < 0:
             t = -t
     pt.tangent = t
-    return _run_branch(problem, pt, stop, ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points,
-                       locate=locate, hopf=hopf)
+    return _run_branch(
+        problem, pt, stop, ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points, locate=locate, hopf=hopf
+    )
 
 
-def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float, ds_max: float, ds_min: float,
-                max_points: int, locate: bool, hopf: tuple[float, float] | None) -> OrbitBranch:
+def _run_branch(
+    problem: _Problem,
+    pt: _Point,
+    stop: float | None,
+    *,
+    ds: float,
+    ds_max: float,
+    ds_min: float,
+    max_points: int,
+    locate: bool,
+    hopf: tuple[float, float] | None,
+) -> OrbitBranch:
     """The continuation loop from the corrected point ``pt`` along ``pt.tangent``."""
     nx, dt = problem.nx, problem.dt
     params, load_factor, parameter = problem.params, problem.load_factor, problem.parameter
@@ -497,8 +514,17 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
             # through zero amplitude: the orbit shrank onto an equilibrium (a Hopf point)
             a0, a1 = (orbits[-1].w_max - orbits[-1].w_min) ** 2, (orb.w_max - orb.w_min) ** 2
             bifs.append(("hopf", float((value_prev * a1 - value_new * a0) / (a1 - a0))))
-            info.append({"kind": "hopf", "value": bifs[-1][1], "index": len(points) - 1, "period": float(new.y[nx]),
-                         "amplitude": 0.0, "x0": new.traj[:-1].mean(axis=0), "multipliers": []})
+            info.append(
+                {
+                    "kind": "hopf",
+                    "value": bifs[-1][1],
+                    "index": len(points) - 1,
+                    "period": float(new.y[nx]),
+                    "amplitude": 0.0,
+                    "x0": new.traj[:-1].mean(axis=0),
+                    "multipliers": [],
+                }
+            )
             reason = "hopf"
             break
         tv = _test_values(new, orb.floquet)
@@ -507,23 +533,33 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
             for kind, pt_b, mult in found:
                 val = problem.value(pt_b.y)
                 bifs.append((kind, val))
-                info.append({"kind": kind, "value": val, "index": len(points) - 1, "period": float(pt_b.y[nx]),
-                             "amplitude": problem.orbit(pt_b).amplitude, "x0": pt_b.y[:nx].copy(),
-                             "multipliers": _critical(kind, mult)})
+                info.append(
+                    {
+                        "kind": kind,
+                        "value": val,
+                        "index": len(points) - 1,
+                        "period": float(pt_b.y[nx]),
+                        "amplitude": problem.orbit(pt_b).amplitude,
+                        "x0": pt_b.y[:nx].copy(),
+                        "multipliers": _critical(kind, mult),
+                    }
+                )
         points.append(new)
         orbits.append(orb)
         tests.append(tv)
         if reason == "stop":
             break
         if len(points) > 10 and np.linalg.norm(new.y - points[0].y) < h and t_new @ t_first > 0:
-            reason = "closed loop"        # back at the start: the branch is a closed curve
+            reason = "closed loop"  # back at the start: the branch is a closed curve
             break
         if orb.period > 50.0 * period0:
             reason = "period diverged"
             break
         h = min(h * 1.5, ds_max) if new.iterations <= 4 else (max(h * 0.7, ds_min) if new.iterations >= 8 else h)
     return OrbitBranch(
-        parameter=parameter, params=params, load_factor=load_factor,
+        parameter=parameter,
+        params=params,
+        load_factor=load_factor,
         values=np.array([problem.value(p.y) for p in points]),
         x0=np.array([p.y[:nx] for p in points]),
         period=np.array([o.period for o in orbits]),
@@ -532,12 +568,16 @@ def _run_branch(problem: _Problem, pt: _Point, stop: float | None, *, ds: float,
         w_max=np.array([o.w_max for o in orbits]),
         stable=np.array([o.stable for o in orbits]),
         floquet=np.array([o.floquet for o in orbits]),
-        bifurcations=bifs, bifurcation_points=info, hopf=hopf, stop_reason=reason,
+        bifurcations=bifs,
+        bifurcation_points=info,
+        hopf=hopf,
+        stop_reason=reason,
     )
 
 
-def _locate(problem: _Problem, prev: _Point, tv0: dict[str, float], tv1: dict[str, float], h: float
-            ) -> list[tuple[str, _Point, np.ndarray]]:
+def _locate(
+    problem: _Problem, prev: _Point, tv0: dict[str, float], tv1: dict[str, float], h: float
+) -> list[tuple[str, _Point, np.ndarray]]:
     """Bifurcations between ``prev`` and the next point (test functions ``tv0``, ``tv1``),
     each located by bracketing on the arclength from ``prev`` along its tangent."""
     kinds = [k for k in BIFURCATION_KINDS if tv0[k] * tv1[k] < 0.0]
@@ -590,8 +630,9 @@ def continue_many(tasks: Sequence[dict], executor: cf.Executor | None = None) ->
     ``concurrent.futures.Executor``: threads, processes, Dask's ``client.get_executor()``);
     None runs them here in turn. Results in the order of ``tasks``."""
     if executor is not None and not isinstance(executor, cf.Executor):
-        raise TypeError(f"continue_many: executor must be a concurrent.futures.Executor or None, "
-                        f"got {type(executor).__name__}")
+        raise TypeError(
+            f"continue_many: executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}"
+        )
     tasks = [dict(t) for t in tasks]
     if executor is None:
         return [_continue_task(t) for t in tasks]
@@ -599,9 +640,19 @@ def continue_many(tasks: Sequence[dict], executor: cf.Executor | None = None) ->
     return [f.result() for f in futures]
 
 
-def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: float | None = None,
-                  ds: float = 0.02, ds_max: float = 0.2, max_points: int = 200, dt: float = 1e-3,
-                  locate: bool = True, step: float = 0.02) -> OrbitBranch:
+def switch_branch(
+    branch: OrbitBranch,
+    which: int = 0,
+    *,
+    side: int = 1,
+    stop: float | None = None,
+    ds: float = 0.02,
+    ds_max: float = 0.2,
+    max_points: int = 200,
+    dt: float = 1e-3,
+    locate: bool = True,
+    step: float = 0.02,
+) -> OrbitBranch:
     """Continue the other branch through a branch point of ``branch``.
 
     Args:
@@ -616,8 +667,13 @@ def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: f
     """
     owner = "switch_branch"
     bps = [b for b in branch.bifurcation_points if b["kind"] == "branch_point"]
-    which = integer(f"{owner}: which", which, minimum=0, maximum=len(bps) - 1,
-                    allowed=f"the index of one of the {len(bps)} branch points")
+    which = integer(
+        f"{owner}: which",
+        which,
+        minimum=0,
+        maximum=len(bps) - 1,
+        allowed=f"the index of one of the {len(bps)} branch points",
+    )
     if side not in (1, -1):
         raise InputError(f"{owner}: side must be +1 or -1, got {side!r}")
     bp = bps[which]
@@ -628,15 +684,21 @@ def switch_branch(branch: OrbitBranch, which: int = 0, *, side: int = 1, stop: f
     null = np.linalg.svd(jac)[2][-2:]
     i = int(bp["index"])
     j = min(i + 1, len(branch) - 1)
-    tb = np.concatenate((branch.x0[j] - branch.x0[i], [branch.period[j] - branch.period[i],
-                                                        (branch.values[j] - branch.values[i]) / problem.scale]))
+    tb = np.concatenate(
+        (
+            branch.x0[j] - branch.x0[i],
+            [branch.period[j] - branch.period[i], (branch.values[j] - branch.values[i]) / problem.scale],
+        )
+    )
     c = null @ (tb / np.linalg.norm(tb))
     other = null.T @ np.array([-c[1], c[0]])
     other *= side / np.linalg.norm(other)
     pt = problem.correct(y + step * other, other, m, max_iter=20)
     if pt is None:
-        raise OrbitNotConverged(f"{owner}: no orbit found {step:g} along the crossing branch at "
-                                f"{branch.parameter} = {bp['value']:.8g}")
+        raise OrbitNotConverged(
+            f"{owner}: no orbit found {step:g} along the crossing branch at {branch.parameter} = {bp['value']:.8g}"
+        )
     pt.tangent = problem.tangent(pt, other)
-    return _run_branch(problem, pt, stop, ds=ds, ds_max=max(ds_max, ds), ds_min=1e-6, max_points=max_points,
-                       locate=locate, hopf=None)
+    return _run_branch(
+        problem, pt, stop, ds=ds, ds_max=max(ds_max, ds), ds_min=1e-6, max_points=max_points, locate=locate, hopf=None
+    )

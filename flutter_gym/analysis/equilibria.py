@@ -180,7 +180,7 @@ def _deflated(problem: _Static, roots: list[np.ndarray]):
         for r in roots:
             d = a - r
             n2 = max(float(d @ d), 1e-30)
-            m *= 1.0 + 1.0 / n2                         # d log(1 + 1/n2)/da = -2d/(n2 (1 + n2))
+            m *= 1.0 + 1.0 / n2  # d log(1 + 1/n2)/da = -2d/(n2 (1 + n2))
             grad_log -= 2.0 * d / (n2 * (1.0 + n2))
         mf = m * f
         return mf, m * j + np.multiply.outer(mf, grad_log)
@@ -192,8 +192,9 @@ def _polish(problem: _Static, a0: np.ndarray) -> np.ndarray | None:
     """Undeflated hybrid-Newton solve from ``a0``; the root if it meets the residual test."""
     if not np.all(np.isfinite(a0)):
         return None
-    sol = scipy.optimize.root(lambda a: (problem.f(a), problem.jac(a)), a0, jac=True, method="hybr",
-                              options={"xtol": 1e-14})
+    sol = scipy.optimize.root(
+        lambda a: (problem.f(a), problem.jac(a)), a0, jac=True, method="hybr", options={"xtol": 1e-14}
+    )
     a = sol.x
     if not np.all(np.isfinite(a)):
         return None
@@ -222,7 +223,7 @@ def _starts(problem: _Static, n_random: int, seed: int) -> list[np.ndarray]:
     amp_ref = 0.5
     buckled: list[np.ndarray] = []
     for s, v in zip(sig, vec.T):
-        if not s.real > 0.0:            # a stiff direction: no buckled state along it
+        if not s.real > 0.0:  # a stiff direction: no buckled state along it
             continue
         for part in (v.real, v.imag):
             norm = float(problem.s2 @ (part * part))
@@ -255,8 +256,13 @@ def _find_roots(problem: _Static, n_random: int, seed: int, max_per_start: int =
     roots: list[np.ndarray] = []
     for x0 in _starts(problem, n_random, seed):
         for _ in range(max_per_start):
-            sol = scipy.optimize.root(_deflated(problem, roots), x0, jac=True, method="hybr",
-                                      options={"xtol": 1e-12, "maxfev": _MAXFEV_DEFLATED})
+            sol = scipy.optimize.root(
+                _deflated(problem, roots),
+                x0,
+                jac=True,
+                method="hybr",
+                options={"xtol": 1e-12, "maxfev": _MAXFEV_DEFLATED},
+            )
             a = _polish(problem, sol.x)
             if a is None or not _is_new(a, roots):
                 break
@@ -270,12 +276,10 @@ def _make_equilibrium(a: np.ndarray, jac: np.ndarray, delta: float, sensor: np.n
     a = a.copy()
     a.flags.writeable = False
     eig.flags.writeable = False
-    return Equilibrium(a=a, w=float(sensor @ a), eigenvalues=eig, stable=max_real < -STABILITY_TOL,
-                       max_real=max_real)
+    return Equilibrium(a=a, w=float(sensor @ a), eigenvalues=eig, stable=max_real < -STABILITY_TOL, max_real=max_real)
 
 
-def equilibria(params: PanelParams, load_factor: float = 1.0, *, n_random: int = 4,
-               seed: int = 0) -> list[Equilibrium]:
+def equilibria(params: PanelParams, load_factor: float = 1.0, *, n_random: int = 4, seed: int = 0) -> list[Equilibrium]:
     """Every static equilibrium of a steady pull-up at load factor ``load_factor``.
 
     Starts (each solved with deflation by the roots already found, up to two roots per

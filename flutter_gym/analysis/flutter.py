@@ -86,17 +86,34 @@ class _LamModel:
     def build(cls, params: PanelParams, load_factor: float) -> _LamModel:
         c0 = coefficients(replace(params, lam=0.0))
         c1 = coefficients(replace(params, lam=1.0))
-        return cls(g0=c0.G, g1=c1.G - c0.G, p=c0.p, v1=c1.v, cubic=c0.cubic, s2=c0.s2,
-                   sensor=c0.sensor, gamma1=c1.gamma, delta1=c1.delta,
-                   omega=float(params.omega(load_factor)))
+        return cls(
+            g0=c0.G,
+            g1=c1.G - c0.G,
+            p=c0.p,
+            v1=c1.v,
+            cubic=c0.cubic,
+            s2=c0.s2,
+            sensor=c0.sensor,
+            gamma1=c1.gamma,
+            delta1=c1.delta,
+            omega=float(params.omega(load_factor)),
+        )
 
     @functools.cached_property
     def arrays(self) -> tuple:
         """``(g0, g1, gamma1, omega, p, v1, cubic, s2, delta1)`` as the compiled tracking takes them."""
         c = np.ascontiguousarray
-        return (c(self.g0, dtype=float), c(self.g1, dtype=float), float(self.gamma1), self.omega,
-                c(self.p, dtype=float), c(self.v1, dtype=float), c(self.cubic, dtype=float),
-                c(self.s2, dtype=float), float(self.delta1))
+        return (
+            c(self.g0, dtype=float),
+            c(self.g1, dtype=float),
+            float(self.gamma1),
+            self.omega,
+            c(self.p, dtype=float),
+            c(self.v1, dtype=float),
+            c(self.cubic, dtype=float),
+            c(self.s2, dtype=float),
+            float(self.delta1),
+        )
 
     def k(self, lam: float) -> np.ndarray:
         kk = self.g0 + lam * self.g1
@@ -116,7 +133,6 @@ class _LamModel:
         return _jacobian(a, self.k(lam), self.cubic, self.s2)
 
 
-
 # --------------------------------------------------------------------------------------
 # Pseudo-arclength continuation in y = (a, lam / _LAM_SCALE) (compiled: kernels.flutter)
 # --------------------------------------------------------------------------------------
@@ -124,21 +140,43 @@ class _LamModel:
 
 @dataclass(frozen=True)
 class _TrackResult:
-    lam_loss: float | None     # lam where the branch lost stability (None: it did not)
-    lam_max_stable: float      # largest lam visited while stable
+    lam_loss: float | None  # lam where the branch lost stability (None: it did not)
+    lam_max_stable: float  # largest lam visited while stable
 
 
-def _track_branch(model: _LamModel, a0: np.ndarray, lam0: float, lam_stop: float, *,
-                  h0: float = 0.05, h_max: float = 0.1, h_min: float = 1e-7,
-                  max_steps: int = 2000, xtol: float = 1e-12) -> _TrackResult:
+def _track_branch(
+    model: _LamModel,
+    a0: np.ndarray,
+    lam0: float,
+    lam_stop: float,
+    *,
+    h0: float = 0.05,
+    h_max: float = 0.1,
+    h_min: float = 1e-7,
+    max_steps: int = 2000,
+    xtol: float = 1e-12,
+) -> _TrackResult:
     """Follow the stable branch through ``(a0, lam0)`` towards larger ``lam`` until it loses
     stability (located by Brent's method), leaves ``[lam0 / 2, lam_stop]``, or stops converging."""
     status, lam_loss, lam_best = _nb.track_branch(
-        *model.arrays, _LAM_SCALE, _CORRECT_ITERS, np.ascontiguousarray(a0, dtype=float), float(lam0),
-        float(lam_stop), h0, h_max, h_min, max_steps, xtol, 4 * np.finfo(float).eps)
+        *model.arrays,
+        _LAM_SCALE,
+        _CORRECT_ITERS,
+        np.ascontiguousarray(a0, dtype=float),
+        float(lam0),
+        float(lam_stop),
+        h0,
+        h_max,
+        h_min,
+        max_steps,
+        xtol,
+        4 * np.finfo(float).eps,
+    )
     if status == _nb.TRACK_BRENT_FAILED:
-        raise RuntimeError(f"flutter_boundary: the loss of stability on the branch from lam = {lam0!r} "
-                           "was not located (Brent's method did not converge)")
+        raise RuntimeError(
+            f"flutter_boundary: the loss of stability on the branch from lam = {lam0!r} "
+            "was not located (Brent's method did not converge)"
+        )
     return _TrackResult(float(lam_loss) if status == _nb.TRACK_LOSS else None, float(lam_best))
 
 
@@ -166,8 +204,9 @@ def _flat_grid(lam_max: float) -> np.ndarray:
 def _flat_plate_lam(model: _LamModel, lam_max: float) -> float | None:
     """:func:`flat_plate_flutter_lam` from a model (its load terms are not used)."""
     g0, g1 = model.arrays[:2]
-    lam, converged = _nb.flat_plate_lam(g0, g1, float(model.delta1), _flat_grid(float(lam_max)), 1e-12,
-                                        4 * np.finfo(float).eps)
+    lam, converged = _nb.flat_plate_lam(
+        g0, g1, float(model.delta1), _flat_grid(float(lam_max)), 1e-12, 4 * np.finfo(float).eps
+    )
     if not converged:
         raise RuntimeError("flat_plate_flutter_lam: Brent's method did not converge")
     return None if math.isnan(lam) else float(lam)
@@ -203,15 +242,31 @@ def _stable_many(model: _LamModel, lams: list[float], first: bool = False) -> li
     n = model.p.size
     rz, ru, rzmax = _random_starts(n, 4 + _EXTRA_STARTS, 0)
     lam = np.asarray(lams, dtype=float)
-    ks = model.g0[None] + lam[:, None, None] * model.g1[None]         # as model.k, for all lam
+    ks = model.g0[None] + lam[:, None, None] * model.g1[None]  # as model.k, for all lam
     ks[:, np.arange(n), np.arange(n)] += (lam * model.gamma1 * model.omega**2)[:, None]
     bs = model.p[None] + (lam * model.omega)[:, None] * model.v1[None]
     deltas = model.delta1 * np.sqrt(np.maximum(lam, 0.0))
     out = np.empty((len(lams), 6 + 4 * n + ru.size, n))
     counts = np.zeros(len(lams), dtype=np.int64)
     arr = model.arrays
-    _nb.stable_equilibria(ks, bs, deltas, arr[6], arr[7], rz, ru, rzmax, _BATCH_ITERS, 1e-3 * RESIDUAL_TOL,
-                          RESIDUAL_TOL, DEDUP_TOL, STABILITY_TOL, first, out, counts)
+    _nb.stable_equilibria(
+        ks,
+        bs,
+        deltas,
+        arr[6],
+        arr[7],
+        rz,
+        ru,
+        rzmax,
+        _BATCH_ITERS,
+        1e-3 * RESIDUAL_TOL,
+        RESIDUAL_TOL,
+        DEDUP_TOL,
+        STABILITY_TOL,
+        first,
+        out,
+        counts,
+    )
     return [[out[i, j].copy() for j in range(counts[i])] for i in range(len(lams))]
 
 
@@ -246,7 +301,7 @@ def flutter_boundary(params: PanelParams, load_factor: float = 1.0, *, lam_max: 
             if 0.5 <= x <= lam_max:
                 candidates.append(x)
     lam_lo, stable = None, []
-    chunks = [candidates[:1]] + [candidates[i:i + 8] for i in range(1, len(candidates), 8)]
+    chunks = [candidates[:1]] + [candidates[i : i + 8] for i in range(1, len(candidates), 8)]
     for chunk in chunks:
         for x, st in zip(chunk, _stable_many(model, chunk, first=True)):
             if st:
@@ -305,8 +360,13 @@ def linear_eigenvalues(params: PanelParams, lam_values: np.ndarray, load_factor:
         else:
             sol = None
             if a is not None:
-                sol = scipy.optimize.root(lambda x, lam=lam: (model.f(x, lam), model.jac(x, lam)), a, jac=True,
-                                          method="hybr", options={"xtol": 1e-13})
+                sol = scipy.optimize.root(
+                    lambda x, lam=lam: (model.f(x, lam), model.jac(x, lam)),
+                    a,
+                    jac=True,
+                    method="hybr",
+                    options={"xtol": 1e-13},
+                )
             if sol is None or not sol.success:
                 eqs = equilibria(replace(params, lam=lam), load_factor)
                 ref = a if a is not None else np.zeros(params.n_modes)

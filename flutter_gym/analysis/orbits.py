@@ -122,8 +122,9 @@ class _System:
         """RK4's stability limit for the stiffest mode (flat-plate linearisation)."""
         return max_stable_dt(self.params, abs(self.omega))
 
-    def shoot(self, x0: np.ndarray, period: float, m: int, tangents: bool = True
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def shoot(
+        self, x0: np.ndarray, period: float, m: int, tangents: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(phi_T(x0), M, trajectory (m + 1, 2N))`` (M empty, (2N, 0), without
         ``tangents``); raises if non-finite."""
         h = period / m
@@ -131,8 +132,9 @@ class _System:
             raise OrbitNotConverged(f"the step T/m = {h:.4g} left RK4's stable range (0, {self.dt_limit:.4g}]")
         y = np.eye(self.nx) if tangents else np.zeros((self.nx, 0))
         traj = np.empty((m + 1, self.nx))
-        done = self.mod.monodromy(self.coef, self.kind, self.tab, np.array(x0, dtype=float),
-                                  0.0, float(h), int(m), y, traj)
+        done = self.mod.monodromy(
+            self.coef, self.kind, self.tab, np.array(x0, dtype=float), 0.0, float(h), int(m), y, traj
+        )
         if done < m:
             raise OrbitNotConverged(f"the trajectory turned non-finite after {done} of {m} steps")
         return traj[-1].copy(), y, traj
@@ -140,8 +142,9 @@ class _System:
     def run(self, x0: np.ndarray, n_steps: int, h: float, rec_every: int = 1) -> np.ndarray:
         """States every ``rec_every`` steps of the fast single-trajectory kernel (no tangents)."""
         out = np.empty((n_steps // rec_every + 1, self.nx))
-        done = self.mod.integrate_single(self.coef, self.kind, self.tab, np.array(x0, dtype=float),
-                                         0.0, float(h), int(n_steps), int(rec_every), out)
+        done = self.mod.integrate_single(
+            self.coef, self.kind, self.tab, np.array(x0, dtype=float), 0.0, float(h), int(n_steps), int(rec_every), out
+        )
         if done < n_steps:
             raise OrbitNotConverged(f"the simulation for the guess turned non-finite after {done} steps")
         return out
@@ -174,8 +177,16 @@ def _residual_norm(x: np.ndarray, xt: np.ndarray) -> float:
     return float(np.linalg.norm(xt - x) / max(1.0, float(np.linalg.norm(x))))
 
 
-def _make_orbit(system: _System, x0: np.ndarray, period: float, m: int, mono: np.ndarray,
-                traj: np.ndarray, iterations: int, residual: float) -> Orbit:
+def _make_orbit(
+    system: _System,
+    x0: np.ndarray,
+    period: float,
+    m: int,
+    mono: np.ndarray,
+    traj: np.ndarray,
+    iterations: int,
+    residual: float,
+) -> Orbit:
     mult = np.linalg.eigvals(mono)
     mult = mult[np.argsort(-np.abs(mult), kind="stable")]
     triv = int(np.argmin(np.abs(mult - 1.0)))
@@ -185,18 +196,31 @@ def _make_orbit(system: _System, x0: np.ndarray, period: float, m: int, mono: np
     x0 = np.array(x0, dtype=float)
     for arr in (x0, mult, mono):
         arr.flags.writeable = False
-    return Orbit(params=system.params, load_factor=system.load_factor, period=float(period), x0=x0,
-                 floquet=mult, stable=stable, amplitude=max(abs(w_min), abs(w_max)), w_min=w_min,
-                 w_max=w_max, iterations=iterations, residual=residual, n_steps=m, monodromy=mono)
+    return Orbit(
+        params=system.params,
+        load_factor=system.load_factor,
+        period=float(period),
+        x0=x0,
+        floquet=mult,
+        stable=stable,
+        amplitude=max(abs(w_min), abs(w_max)),
+        w_min=w_min,
+        w_max=w_max,
+        iterations=iterations,
+        residual=residual,
+        n_steps=m,
+        monodromy=mono,
+    )
 
 
-def _newton(system: _System, x0: np.ndarray, period: float, dt: float, max_iter: int,
-            tol: float = RESIDUAL_TOL) -> Orbit:
+def _newton(
+    system: _System, x0: np.ndarray, period: float, dt: float, max_iter: int, tol: float = RESIDUAL_TOL
+) -> Orbit:
     """Newton shooting on the section from ``(x0, period)``."""
     nx = system.nx
     s = system.section
     x = np.array(x0, dtype=float)
-    x -= (s @ x) / (s @ s) * s            # onto the section
+    x -= (s @ x) / (s @ s) * s  # onto the section
     t = float(period)
     m = _steps(t, dt)
     res = math.inf
@@ -208,8 +232,10 @@ def _newton(system: _System, x0: np.ndarray, period: float, dt: float, max_iter:
         if res <= tol:
             extent = float(np.abs(traj - x).max())
             if extent <= MIN_EXTENT * max(1.0, float(np.abs(x).max())):
-                raise OrbitNotConverged(f"Newton collapsed onto an equilibrium (the orbit spans {extent:.3g} in "
-                                        "state): there is no periodic orbit here (a fixed point?)")
+                raise OrbitNotConverged(
+                    f"Newton collapsed onto an equilibrium (the orbit spans {extent:.3g} in "
+                    "state): there is no periodic orbit here (a fixed point?)"
+                )
             return _make_orbit(system, x, t, m, mono, traj, it, res)
         if it == max_iter:
             break
@@ -221,8 +247,10 @@ def _newton(system: _System, x0: np.ndarray, period: float, dt: float, max_iter:
         try:
             d = np.linalg.solve(jac, rhs)
         except np.linalg.LinAlgError:
-            raise OrbitNotConverged(f"the shooting Jacobian is singular at iteration {it} "
-                                    f"(residual {res:.3g}): the orbit is degenerate or the guess is poor") from None
+            raise OrbitNotConverged(
+                f"the shooting Jacobian is singular at iteration {it} "
+                f"(residual {res:.3g}): the orbit is degenerate or the guess is poor"
+            ) from None
         scale = 0.25 * max(1.0, float(np.linalg.norm(x)))
         step = float(np.linalg.norm(d[:nx]))
         if step > scale or abs(d[nx]) > 0.25 * t:
@@ -231,8 +259,10 @@ def _newton(system: _System, x0: np.ndarray, period: float, dt: float, max_iter:
         t = t + d[nx]
         if not (t > 0.0 and np.all(np.isfinite(x))):
             raise OrbitNotConverged(f"Newton left the admissible region at iteration {it} (period {t:.4g})")
-    raise OrbitNotConverged(f"no convergence in {max_iter} Newton iterations: residual {res:.3g} > {tol:g} "
-                            "(try another x0 / period guess, or a longer t_transient)")
+    raise OrbitNotConverged(
+        f"no convergence in {max_iter} Newton iterations: residual {res:.3g} > {tol:g} "
+        "(try another x0 / period guess, or a longer t_transient)"
+    )
 
 
 # --------------------------------------------------------------------------------------
@@ -249,8 +279,9 @@ def _section_hits(system: _System, traj: np.ndarray, h: float) -> tuple[np.ndarr
     return (idx + frac) * h, states
 
 
-def _guess(system: _System, x_start: np.ndarray, t_transient: float, period: float | None,
-           dt: float, window: float) -> tuple[np.ndarray, float]:
+def _guess(
+    system: _System, x_start: np.ndarray, t_transient: float, period: float | None, dt: float, window: float
+) -> tuple[np.ndarray, float]:
     """``(x0, T)`` from a simulation: the first section hit after the transient and the
     earliest later hit that returns closest to it (or the one nearest ``period``)."""
     x = np.asarray(x_start, dtype=float)
@@ -261,8 +292,10 @@ def _guess(system: _System, x_start: np.ndarray, t_transient: float, period: flo
     traj = system.run(x, n_w, dt)
     times, states = _section_hits(system, traj, dt)
     if times.size < 2:
-        raise OrbitNotConverged(f"the simulation crossed the section w' = 0 fewer than twice in {window:g} tau "
-                                "after the transient: no oscillation to start from (a fixed point?)")
+        raise OrbitNotConverged(
+            f"the simulation crossed the section w' = 0 fewer than twice in {window:g} tau "
+            "after the transient: no oscillation to start from (a fixed point?)"
+        )
     scale = max(1.0, float(np.abs(states).max()))
     if period is not None:
         k = 1 + int(np.argmin(np.abs(times[1:] - times[0] - period)))
@@ -339,14 +372,14 @@ def periodic_orbit(
     return _newton(system, xg, tg, dt, int(max_iter))
 
 
-def orbit_at(params: PanelParams, load_factor: float, x0: np.ndarray, period: float, *,
-             dt: float = 1e-3, max_iter: int = 30) -> Orbit:
+def orbit_at(
+    params: PanelParams, load_factor: float, x0: np.ndarray, period: float, *, dt: float = 1e-3, max_iter: int = 30
+) -> Orbit:
     """Newton shooting directly from ``(x0, period)`` (no simulation), for continuation."""
     return _newton(_System(params, load_factor), np.asarray(x0, dtype=float), float(period), dt, max_iter)
 
 
-def with_parameter(params: PanelParams, load_factor: float, parameter: str, value: float
-                   ) -> tuple[PanelParams, float]:
+def with_parameter(params: PanelParams, load_factor: float, parameter: str, value: float) -> tuple[PanelParams, float]:
     """``(params, load_factor)`` with ``parameter`` (``lam``, ``rx``, ``pressure`` or
     ``load_factor``) set to ``value``."""
     if parameter == "load_factor":

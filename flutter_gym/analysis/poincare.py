@@ -69,14 +69,20 @@ def _coordinate_index(coordinate: int | str, n: int) -> int:
     if isinstance(coordinate, str):
         name = coordinate.strip().lower()
         for prefix, off in (("adot", n), ("a", 0)):
-            if name.startswith(prefix) and name[len(prefix):].isdigit():
-                r = int(name[len(prefix):])
+            if name.startswith(prefix) and name[len(prefix) :].isdigit():
+                r = int(name[len(prefix) :])
                 if 1 <= r <= n:
                     return off + r - 1
-        raise InputError(f"coordinate must be 'a1'..'a{n}', 'adot1'..'adot{n}' or an int in 0..{2 * n - 1}, got "
-                         f"{coordinate!r}")
-    return integer("coordinate", coordinate, minimum=0, maximum=2 * n - 1,
-                   allowed=f"an int in 0..{2 * n - 1} or a name like 'adot1'")
+        raise InputError(
+            f"coordinate must be 'a1'..'a{n}', 'adot1'..'adot{n}' or an int in 0..{2 * n - 1}, got {coordinate!r}"
+        )
+    return integer(
+        "coordinate",
+        coordinate,
+        minimum=0,
+        maximum=2 * n - 1,
+        allowed=f"an int in 0..{2 * n - 1} or a name like 'adot1'",
+    )
 
 
 def _single(traj: Trajectory, owner: str) -> None:

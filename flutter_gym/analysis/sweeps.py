@@ -67,7 +67,7 @@ SMALL_WORK = 4e8
 
 @dataclass(frozen=True)
 class _Settings:
-    mode: str            # "stats" | "tangent" | "class"
+    mode: str  # "stats" | "tangent" | "class"
     t_start: float
     dt: float
     n_transient: int
@@ -80,8 +80,15 @@ class _Settings:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
 
-def _task(s: _Settings, coefs: np.ndarray, kinds: np.ndarray, tabs: np.ndarray, x0s: np.ndarray,
-          n_modes: int, threads: int | None) -> dict[str, np.ndarray]:
+def _task(
+    s: _Settings,
+    coefs: np.ndarray,
+    kinds: np.ndarray,
+    tabs: np.ndarray,
+    x0s: np.ndarray,
+    n_modes: int,
+    threads: int | None,
+) -> dict[str, np.ndarray]:
     """One chunk (top-level, picklable): the kernel outputs of its lanes."""
     if threads is not None:
         max_threads = numba.config.NUMBA_NUM_THREADS  # type: ignore[attr-defined]  # numba sets it at import
@@ -90,9 +97,18 @@ def _task(s: _Settings, coefs: np.ndarray, kinds: np.ndarray, tabs: np.ndarray, 
     out: dict[str, np.ndarray] = {}
     if s.mode in ("stats", "class"):
         st = run_stats(inp, s.t_start, s.dt, s.n_transient, s.n_measure, s.section, 0.0, s.max_points)
-        out.update(w_min=st.w_min, w_max=st.w_max, w_mean=st.w_mean, w_rms=st.w_rms, n_peaks=st.n_peaks,
-                   peaks=st.peaks, n_cross=st.n_cross, cross_w=st.cross[:, :, 1].copy(),
-                   x_final=st.x_final, done=st.done)
+        out.update(
+            w_min=st.w_min,
+            w_max=st.w_max,
+            w_mean=st.w_mean,
+            w_rms=st.w_rms,
+            n_peaks=st.n_peaks,
+            peaks=st.peaks,
+            n_cross=st.n_cross,
+            cross_w=st.cross[:, :, 1].copy(),
+            x_final=st.x_final,
+            done=st.done,
+        )
     if s.mode in ("tangent", "class"):
         lle, xf, done = run_tangent(inp, 1, s.t_start, s.dt, s.n_transient, s.n_measure, s.renorm_every)
         out["lle"] = lle[:, 0].copy()
@@ -138,8 +154,12 @@ class _Checkpoint:
                 if not isinstance(old, dict):
                     raise InputError(f"a JSON {type(old).__name__}, not an object")
             except (OSError, ValueError) as exc:
-                warnings.warn(f"{what}: {manifest} is unreadable ({exc}); rewriting it (every chunk is checked "
-                              "against its own inputs and hash)", RuntimeWarning, stacklevel=3)
+                warnings.warn(
+                    f"{what}: {manifest} is unreadable ({exc}); rewriting it (every chunk is checked "
+                    "against its own inputs and hash)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
                 old = None
         if old is not None and old.get("digest") != digest:
             raise InputError(
@@ -191,8 +211,14 @@ class _Checkpoint:
     def save(self, i: int, inp: KernelInputs, s: _Settings, out: dict[str, np.ndarray]) -> None:
         p = self.path(i)
         tmp = p.with_name(f".{p.name}.tmp")  # not matched by chunk_*.npz while it is written
-        payload: dict[str, Any] = dict(out, in_coefs=inp.coefs, in_kinds=inp.kinds, in_tabs=inp.tabs, in_x0s=inp.x0s,
-                       in_settings=np.array(json.dumps(s.as_dict())))
+        payload: dict[str, Any] = dict(
+            out,
+            in_coefs=inp.coefs,
+            in_kinds=inp.kinds,
+            in_tabs=inp.tabs,
+            in_x0s=inp.x0s,
+            in_settings=np.array(json.dumps(s.as_dict())),
+        )
         payload["hash"] = np.array(_chunk_hash(payload))
         with open(tmp, "wb") as fh:
             np.savez(fh, **payload)
@@ -244,8 +270,9 @@ def _run(
     """Cut into chunks, run them (executor / in-process), checkpoint, and concatenate."""
     chunk_size = integer(f"{what}: chunk_size", chunk_size, minimum=1)
     if executor is not None and not isinstance(executor, cf.Executor):
-        raise TypeError(f"{what}: executor must be a concurrent.futures.Executor or None, got "
-                        f"{type(executor).__name__}")
+        raise TypeError(
+            f"{what}: executor must be a concurrent.futures.Executor or None, got {type(executor).__name__}"
+        )
     b = len(inp)
     bounds = [(lo, min(lo + chunk_size, b)) for lo in range(0, b, chunk_size)]
     ck = None
@@ -327,8 +354,17 @@ def _run(
     return merged, RunInfo(len(bounds), tuple(todo), tuple(loaded))
 
 
-def _settings(owner: str, mode: str, dt: float, t_transient: float, t_measure: float, section: int,
-              max_points: int, renorm_dt: float, t_start: float = 0.0) -> _Settings:
+def _settings(
+    owner: str,
+    mode: str,
+    dt: float,
+    t_transient: float,
+    t_measure: float,
+    section: int,
+    max_points: int,
+    renorm_dt: float,
+    t_start: float = 0.0,
+) -> _Settings:
     dt = check_positive(owner, "dt", dt)
     every = steps_of(owner, "renorm_dt", renorm_dt, dt)
     mult = every if mode != "stats" else 1
@@ -348,6 +384,7 @@ def _values(owner: str, name: str, values: object) -> np.ndarray:
 # ----------------------------------------------------------------------------------------
 # Bifurcation diagram
 # ----------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class BifurcationResult:
@@ -402,14 +439,27 @@ def bifurcation(
     t_end = s.t_start + (s.n_transient + s.n_measure) * s.dt
     inp = pack_inputs(owner, plist, [man] * len(plist), x0, s.dt, s.t_start, t_end)
     out, info = _run(owner, inp, s, executor, chunk_size, checkpoint_dir, progress)
-    return BifurcationResult(lam_v, out["w_max"], out["w_min"], out["w_mean"], out["peaks"], out["cross_w"],
-                             out["x_final"], out["done"] < s.n_transient + s.n_measure, params,
-                             float(load_factor), s.n_transient * s.dt, s.n_measure * s.dt, info)
+    return BifurcationResult(
+        lam_v,
+        out["w_max"],
+        out["w_min"],
+        out["w_mean"],
+        out["peaks"],
+        out["cross_w"],
+        out["x_final"],
+        out["done"] < s.n_transient + s.n_measure,
+        params,
+        float(load_factor),
+        s.n_transient * s.dt,
+        s.n_measure * s.dt,
+        info,
+    )
 
 
 # ----------------------------------------------------------------------------------------
 # (lam, n) maps
 # ----------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class LyapunovMap:
@@ -444,8 +494,9 @@ class ClassMap:
     kinds: tuple[str, ...] = KINDS
 
 
-def _grid(owner: str, params: PanelParams, lam: object, load_factor: object, x0: np.ndarray | None,
-          s: _Settings) -> tuple[np.ndarray, np.ndarray, KernelInputs]:
+def _grid(
+    owner: str, params: PanelParams, lam: object, load_factor: object, x0: np.ndarray | None, s: _Settings
+) -> tuple[np.ndarray, np.ndarray, KernelInputs]:
     lam_v = _values(owner, "lam", lam)
     n_v = _values(owner, "load_factor", load_factor)
     plist, mlist = [], []
@@ -476,8 +527,9 @@ def lle_map(
     s = _settings(owner, "tangent", dt, t_transient, t_measure, params.n_modes, 1, renorm_dt)
     lam_v, n_v, inp = _grid(owner, params, lam, load_factor, x0, s)
     out, info = _run(owner, inp, s, executor, chunk_size, checkpoint_dir, progress)
-    return LyapunovMap(lam_v, n_v, out["lle"].reshape(n_v.size, lam_v.size), params,
-                       s.n_transient * s.dt, s.n_measure * s.dt, info)
+    return LyapunovMap(
+        lam_v, n_v, out["lle"].reshape(n_v.size, lam_v.size), params, s.n_transient * s.dt, s.n_measure * s.dt, info
+    )
 
 
 def class_map(
@@ -501,15 +553,26 @@ def class_map(
     lam_v, n_v, inp = _grid(owner, params, lam, load_factor, x0, s)
     out, info = _run(owner, inp, s, executor, chunk_size, checkpoint_dir, progress)
     shape = (n_v.size, lam_v.size)
-    return ClassMap(lam_v, n_v, out["kind"].reshape(shape), out["lle"].reshape(shape),
-                    out["n_orbits"].reshape(shape), out["period"].reshape(shape),
-                    out["w_max"].reshape(shape), out["w_min"].reshape(shape), params,
-                    s.n_transient * s.dt, s.n_measure * s.dt, info)
+    return ClassMap(
+        lam_v,
+        n_v,
+        out["kind"].reshape(shape),
+        out["lle"].reshape(shape),
+        out["n_orbits"].reshape(shape),
+        out["period"].reshape(shape),
+        out["w_max"].reshape(shape),
+        out["w_min"].reshape(shape),
+        params,
+        s.n_transient * s.dt,
+        s.n_measure * s.dt,
+        info,
+    )
 
 
 # ----------------------------------------------------------------------------------------
 # Basins of attraction
 # ----------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class BasinMap:
@@ -609,13 +672,28 @@ def basin_map(
     x0s[:, iy] = gy.ravel()
     t_end = s.t_start + (s.n_transient + s.n_measure) * s.dt
     inp = pack_inputs(owner, [params], [maneuver], None, s.dt, s.t_start, t_end)
-    inp = KernelInputs(np.repeat(inp.coefs, gx.size, 0), np.repeat(inp.kinds, gx.size, 0),
-                       np.repeat(inp.tabs, gx.size, 0), x0s, n)
+    inp = KernelInputs(
+        np.repeat(inp.coefs, gx.size, 0), np.repeat(inp.kinds, gx.size, 0), np.repeat(inp.tabs, gx.size, 0), x0s, n
+    )
     out, info = _run(owner, inp, s, executor, chunk_size, checkpoint_dir, progress)
     sig = np.stack([out["w_min"], out["w_max"], out["w_mean"]], axis=1)
     sig[out["done"] < s.n_transient + s.n_measure] = np.nan
     labels, centres, counts = label_attractors(sig, tol)
     shape = gx.shape
-    return BasinMap(xv, yv, ix, iy, base, labels.reshape(shape), centres, counts,
-                    out["w_min"].reshape(shape), out["w_max"].reshape(shape), out["w_mean"].reshape(shape),
-                    params, s.n_transient * s.dt, s.n_measure * s.dt, info)
+    return BasinMap(
+        xv,
+        yv,
+        ix,
+        iy,
+        base,
+        labels.reshape(shape),
+        centres,
+        counts,
+        out["w_min"].reshape(shape),
+        out["w_max"].reshape(shape),
+        out["w_mean"].reshape(shape),
+        params,
+        s.n_transient * s.dt,
+        s.n_measure * s.dt,
+        info,
+    )

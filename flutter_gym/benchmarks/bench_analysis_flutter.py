@@ -36,8 +36,9 @@ def _has_stable(params: fg.PanelParams, lam: float, load_factor: float) -> bool:
     return any(e.stable for e in equilibria(replace(params, lam=lam), load_factor))
 
 
-def scan_and_bisect(params: fg.PanelParams, load_factor: float, step: float = 0.5,
-                    lam_max: float = 5000.0, xtol: float = 1e-6) -> float:
+def scan_and_bisect(
+    params: fg.PanelParams, load_factor: float, step: float = 0.5, lam_max: float = 5000.0, xtol: float = 1e-6
+) -> float:
     """The baseline: scan on a ``step`` grid up to the first unstable point, then bisect."""
     lam, seen_stable = step, False
     while lam <= lam_max:
@@ -49,14 +50,17 @@ def scan_and_bisect(params: fg.PanelParams, load_factor: float, step: float = 0.
         lam += step
     else:
         return math.inf
-    return float(scipy.optimize.bisect(
-        lambda x: 1.0 if _has_stable(params, x, load_factor) else -1.0, lam - step, lam, xtol=xtol))
+    return float(
+        scipy.optimize.bisect(
+            lambda x: 1.0 if _has_stable(params, x, load_factor) else -1.0, lam - step, lam, xtol=xtol
+        )
+    )
 
 
 def run(quick: bool = False) -> None:
     """Print one line per case: both times, the ratio, and the two boundaries."""
     cases = CASES[:1] if quick else CASES
-    equilibria(fg.PanelParams(), 1.0)        # warm-up (imports, caches)
+    equilibria(fg.PanelParams(), 1.0)  # warm-up (imports, caches)
     fg.flutter_boundary(fg.PanelParams(), 1.0)
     for name, params, n in cases:
         t_track = math.inf
@@ -67,9 +71,12 @@ def run(quick: bool = False) -> None:
         t0 = time.perf_counter()
         lam_scan = scan_and_bisect(params, n)
         t_scan = time.perf_counter() - t0
-        print(f"flutter boundary [{name}]: tracking {t_track * 1e3:.1f} ms, "
-              f"scan+bisect {t_scan * 1e3:.0f} ms, ratio {t_scan / t_track:.0f}x "
-              f"(lam_c {lam_track:.6f} vs {lam_scan:.6f})", flush=True)
+        print(
+            f"flutter boundary [{name}]: tracking {t_track * 1e3:.1f} ms, "
+            f"scan+bisect {t_scan * 1e3:.0f} ms, ratio {t_scan / t_track:.0f}x "
+            f"(lam_c {lam_track:.6f} vs {lam_scan:.6f})",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

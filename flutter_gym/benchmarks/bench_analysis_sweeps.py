@@ -52,14 +52,17 @@ def run(quick: bool = False) -> None:
     xs = np.linspace(-1.5, 1.5, side)
     ys = np.linspace(-3.0, 3.0, side)
     npts = side * side
-    print(f"[sweeps] basin map {side}x{side} over (a1, a1'), lam=150, Rx=-3pi^2, n=1, "
-          f"tau={T_TRANSIENT + T_MEASURE:g} per point (dt={DT:g}), {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f} at start")
+    print(
+        f"[sweeps] basin map {side}x{side} over (a1, a1'), lam=150, Rx=-3pi^2, n=1, "
+        f"tau={T_TRANSIENT + T_MEASURE:g} per point (dt={DT:g}), {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.2f} at start"
+    )
     basin_map(CASE, None, "a1", "adot1", xs[:2], ys[:2], t_transient=1.0, t_measure=1.0, progress=False)  # warm
     tracemalloc.start()
     t0 = time.perf_counter()
-    bm = basin_map(CASE, None, "a1", "adot1", xs, ys, t_transient=T_TRANSIENT, t_measure=T_MEASURE, dt=DT,
-                   progress=False)
+    bm = basin_map(
+        CASE, None, "a1", "adot1", xs, ys, t_transient=T_TRANSIENT, t_measure=T_MEASURE, dt=DT, progress=False
+    )
     wall = time.perf_counter() - t0
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
@@ -73,13 +76,16 @@ def run(quick: bool = False) -> None:
     x0s[:, CASE.n_modes] = gy.ravel()[pick]
     t_sub = _one_by_one(x0s)
     t_single = t_sub / n_subset * npts
-    print(f"  batched basin_map     : {wall:9.1f} s   {npts / wall:10.1f} points/s   "
-          f"({bm.run.n_chunks} chunks)")
-    print(f"  one by one (single)   : {t_single:9.1f} s   {npts / t_single:10.1f} points/s   "
-          f"(extrapolated from {n_subset} timed points, {t_sub:.2f} s)")
+    print(f"  batched basin_map     : {wall:9.1f} s   {npts / wall:10.1f} points/s   ({bm.run.n_chunks} chunks)")
+    print(
+        f"  one by one (single)   : {t_single:9.1f} s   {npts / t_single:10.1f} points/s   "
+        f"(extrapolated from {n_subset} timed points, {t_sub:.2f} s)"
+    )
     print(f"  speed-up              : {t_single / wall:9.1f}x")
-    print(f"  peak memory           : tracemalloc {peak / 2**20:.1f} MiB; maxrss main {rss_self:.0f} MiB, "
-          f"largest worker {rss_kids:.0f} MiB")
+    print(
+        f"  peak memory           : tracemalloc {peak / 2**20:.1f} MiB; maxrss main {rss_self:.0f} MiB, "
+        f"largest worker {rss_kids:.0f} MiB"
+    )
     share = ", ".join(f"{c / npts:.1%} |w|max={a[1]:.3f}" for a, c in zip(bm.attractors[:4], bm.counts[:4]))
     print(f"  load average at end   : {os.getloadavg()[0]:.2f} (other jobs share the cores)")
     print(f"  attractors            : {bm.attractors.shape[0]} ({share})")

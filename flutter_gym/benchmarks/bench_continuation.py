@@ -63,8 +63,12 @@ def baseline_module(commit: str = BASELINE_COMMIT):
     if root is None:
         return None
     try:
-        src = subprocess.run(["git", "-C", str(root), "show", f"{commit}:flutter_gym/analysis/flutter.py"],
-                             check=True, capture_output=True, text=True).stdout
+        src = subprocess.run(
+            ["git", "-C", str(root), "show", f"{commit}:flutter_gym/analysis/flutter.py"],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
     path = Path(os.environ.get("TMPDIR", "/tmp")) / f"flutter_gym_flutter_{commit}.py"
@@ -89,6 +93,7 @@ def original_work(mod, params: fg.PanelParams, n: float) -> tuple[int, int, int,
         def wrapped(*a, **k):
             counts[i] += 1
             return fn(*a, **k)
+
         return wrapped
 
     saved = (mod.equilibria, scipy.optimize.root, eq_mod._residual, mod._track_branch)
@@ -116,10 +121,12 @@ def cpu_model() -> str:
 
 def orbits(quick: bool, rep: int) -> None:
     """The periodic-orbit timings."""
-    large = periodic_orbit(BASE)                 # compiles
+    large = periodic_orbit(BASE)  # compiles
     t, orb = best(lambda: periodic_orbit(BASE), rep)
-    print(f"periodic_orbit(base case) from the default state: {1e3 * t:.1f} ms "
-          f"(period {orb.period:.4f}, amplitude {orb.amplitude:.4f}, {orb.iterations} Newton iterations)")
+    print(
+        f"periodic_orbit(base case) from the default state: {1e3 * t:.1f} ms "
+        f"(period {orb.period:.4f}, amplitude {orb.amplitude:.4f}, {orb.iterations} Newton iterations)"
+    )
     rng = np.random.default_rng(0)
     x_pert = large.x0 + 1e-3 * rng.standard_normal(large.x0.size)
     t, orb = best(lambda: orbit_at(BASE, 1.0, x_pert, large.period * 1.001), rep)
@@ -127,8 +134,10 @@ def orbits(quick: bool, rep: int) -> None:
 
     npts = 50 if quick else 200
     t, br = best(lambda: continue_orbits(BASE, large, "lam", None, max_points=npts, ds_max=0.05), 1)
-    print(f"continue_orbits, {len(br)} points (large cycle in lam, bifurcations located): {t:.2f} s "
-          f"({1e3 * t / len(br):.1f} ms per point; {len(br.bifurcations)} bifurcations)")
+    print(
+        f"continue_orbits, {len(br)} points (large cycle in lam, bifurcations located): {t:.2f} s "
+        f"({1e3 * t / len(br):.1f} ms per point; {len(br.bifurcations)} bifurcations)"
+    )
 
 
 def main() -> int:
@@ -147,8 +156,14 @@ def run(quick: bool = False, boundary_only: bool = False) -> int:
     if not boundary_only:
         orbits(quick, rep)
 
-    cases = [(fg.PanelParams(), 1.0), (fg.PanelParams(), 3.0), (fg.PanelParams(pressure=60.0), 2.0),
-             (fg.PanelParams(rx=-1.5 * math.pi**2), 2.0), (BASE, 1.0), (BASE, 1.28)]
+    cases = [
+        (fg.PanelParams(), 1.0),
+        (fg.PanelParams(), 3.0),
+        (fg.PanelParams(pressure=60.0), 2.0),
+        (fg.PanelParams(rx=-1.5 * math.pi**2), 2.0),
+        (BASE, 1.0),
+        (BASE, 1.28),
+    ]
     impls = {"ours": flutter_boundary}
     original = None
     for label, commit in (("before", PREVIOUS_COMMIT), ("original", BASELINE_COMMIT)):
@@ -158,13 +173,15 @@ def run(quick: bool = False, boundary_only: bool = False) -> int:
         else:
             impls[label] = mod.flutter_boundary
             original = mod if label == "original" else original
-    print(f"flutter_boundary, fastest of {rep} warm calls each (before = {PREVIOUS_COMMIT}, "
-          f"original = {BASELINE_COMMIT}):")
+    print(
+        f"flutter_boundary, fastest of {rep} warm calls each (before = {PREVIOUS_COMMIT}, "
+        f"original = {BASELINE_COMMIT}):"
+    )
     worst_t, worst_rel, speedups = 0.0, {k: 0.0 for k in impls}, {k: [] for k in impls}
     for p, n in cases:
-        values = {k: f(p, n) for k, f in impls.items()}            # warm-up (compiles ours)
+        values = {k: f(p, n) for k, f in impls.items()}  # warm-up (compiles ours)
         times = {k: math.inf for k in impls}
-        for _ in range(rep):                                       # in turn: same load for all
+        for _ in range(rep):  # in turn: same load for all
             for k, f in impls.items():
                 t = time.perf_counter()
                 f(p, n)
@@ -182,20 +199,26 @@ def run(quick: bool = False, boundary_only: bool = False) -> int:
     print(f"  slowest case {1e3 * worst_t:.1f} ms (target <= 20 ms)")
     for k in impls:
         if k != "ours":
-            print(f"  vs {k}: {min(speedups[k]):.1f}x .. {max(speedups[k]):.1f}x faster; "
-                  f"largest relative difference {worst_rel[k]:.1e} (target <= 1e-6)")
+            print(
+                f"  vs {k}: {min(speedups[k]):.1f}x .. {max(speedups[k]):.1f}x faster; "
+                f"largest relative difference {worst_rel[k]:.1e} (target <= 1e-6)"
+            )
     if original is not None:
         for p, n in (cases[0], cases[4]):
             ne, nr, nf, nt = original_work(original, p, n)
-            print(f"  original's work, Rx={p.rx / math.pi**2:+.1f} pi^2 n={n:g}: {ne} equilibria() calls, "
-                  f"{nr} scipy.optimize.root calls, {nf} residual evaluations in equilibria(), "
-                  f"{nt} branches tracked")
+            print(
+                f"  original's work, Rx={p.rx / math.pi**2:+.1f} pi^2 n={n:g}: {ne} equilibria() calls, "
+                f"{nr} scipy.optimize.root calls, {nf} residual evaluations in equilibria(), "
+                f"{nt} branches tracked"
+            )
     c = fg.coefficients(BASE)
     f = numpy_rhs(c, fg.ConstantPullUp(1.0), BASE.ag_over_v0sq)
     x0 = default_initial_state(BASE.n_modes)
     t_np, _ = best(lambda: numpy_rk4(f, x0, 0.0, 1e-3, 500), 3)
-    print(f"calibration: plain-numpy RK4 step {1e6 * t_np / 500:.1f} us (the README's bench run, the "
-          f"machine of the issue's 95-137 ms: {README_NUMPY_STEP_US} us)")
+    print(
+        f"calibration: plain-numpy RK4 step {1e6 * t_np / 500:.1f} us (the README's bench run, the "
+        f"machine of the issue's 95-137 ms: {README_NUMPY_STEP_US} us)"
+    )
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
     return 0
 

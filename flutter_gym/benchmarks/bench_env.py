@@ -84,9 +84,11 @@ def run(quick: bool = False) -> None:
     wrapped = gym.make("PanelFlutterPullUp-v0", maneuver_window=1.0e5)
     wrapped.reset(seed=0)
     t_wrapped = _best(lambda: wrapped.step(act), n, reps)
-    print(f"scalar env.step      {t_step * 1e6:8.1f} us   integration {t_kern * 1e6:6.1f} us   "
-          f"overhead {over * 1e6:5.1f} us = {100 * over / t_step:4.1f} % of the step (target <= 20 %); "
-          f"median over {reps} runs {100 * np.median(fracs):4.1f} %")
+    print(
+        f"scalar env.step      {t_step * 1e6:8.1f} us   integration {t_kern * 1e6:6.1f} us   "
+        f"overhead {over * 1e6:5.1f} us = {100 * over / t_step:4.1f} % of the step (target <= 20 %); "
+        f"median over {reps} runs {100 * np.median(fracs):4.1f} %"
+    )
     print(f"gym.make(...).step   {t_wrapped * 1e6:8.1f} us   (with Gymnasium's wrappers)")
 
     # ---- native vector env vs SyncVectorEnv ---------------------------------------------
@@ -98,10 +100,14 @@ def run(quick: bool = False) -> None:
         sync = gym.vector.SyncVectorEnv([lambda: gym.make("PanelFlutterPullUp-v0", **kw) for _ in range(k)])
     sync.reset(seed=0)
     variants = {}
-    for label, par in (("default (parallel='auto')", "auto"), ("parallel=False (serial kernel)", False),
-                       ("parallel=True (numba threads)", True)):
-        venv = gym.make_vec("PanelFlutterPullUp-v0", num_envs=k, vectorization_mode="vector_entry_point",
-                            parallel=par, **kw)
+    for label, par in (
+        ("default (parallel='auto')", "auto"),
+        ("parallel=False (serial kernel)", False),
+        ("parallel=True (numba threads)", True),
+    ):
+        venv = gym.make_vec(
+            "PanelFlutterPullUp-v0", num_envs=k, vectorization_mode="vector_entry_point", parallel=par, **kw
+        )
         venv.reset(seed=0)
         for _ in range(8):  # compile / warm up (and let 'auto' time both kernels)
             venv.step(acts)
@@ -129,20 +135,28 @@ def run(quick: bool = False) -> None:
         sb3.step_wait()
 
     t_sb3 = _best(sb3_step, nv, reps)
-    print(f"K = {k} envs, env-steps/s (best of {reps}; ratio to SyncVectorEnv of {k} gym.make envs, "
-          f"best times and median of back-to-back pairs; target >= 10x)")
+    print(
+        f"K = {k} envs, env-steps/s (best of {reps}; ratio to SyncVectorEnv of {k} gym.make envs, "
+        f"best times and median of back-to-back pairs; target >= 10x)"
+    )
     print(f"  {'SyncVectorEnv':<34}{k / t_sync:10.0f}")
     for label in variants:
-        print(f"  {'native vector, ' + label:<50}{k / best[label]:10.0f}{t_sync / best[label]:8.1f}x"
-              f"{np.median(ratios[label]):8.1f}x")
+        print(
+            f"  {'native vector, ' + label:<50}{k / best[label]:10.0f}{t_sync / best[label]:8.1f}x"
+            f"{np.median(ratios[label]):8.1f}x"
+        )
     print(f"  {'SB3 adapter (parallel=auto)':<50}{k / t_sb3:10.0f}{t_sync / t_sb3:8.1f}x")
     print(f"  {'scalar env':<50}{1.0 / t_step:10.0f}")
     if hasattr(auto, "cost"):
-        print(f"  'auto' chose the {('serial', 'threaded')[auto.choice]} kernel "
-              f"(timed {auto.cost[0] * 1e6:.0f} us serial, {auto.cost[1] * 1e6:.0f} us threaded per call)")
-    print(f"  kernel alone: serial {t_vkern * 1e6:.1f} us = {t_vkern / k * 1e6:.2f} us per panel "
-          f"(scalar env's batch of one: {t_kern * 1e6:.2f} us); threaded {t_vkern_par * 1e6:.1f} us "
-          f"({numba_threads()} threads, {k // 16} blocks of 16)")
+        print(
+            f"  'auto' chose the {('serial', 'threaded')[auto.choice]} kernel "
+            f"(timed {auto.cost[0] * 1e6:.0f} us serial, {auto.cost[1] * 1e6:.0f} us threaded per call)"
+        )
+    print(
+        f"  kernel alone: serial {t_vkern * 1e6:.1f} us = {t_vkern / k * 1e6:.2f} us per panel "
+        f"(scalar env's batch of one: {t_kern * 1e6:.2f} us); threaded {t_vkern_par * 1e6:.1f} us "
+        f"({numba_threads()} threads, {k // 16} blocks of 16)"
+    )
     for venv in variants.values():
         venv.close()
     sync.close()

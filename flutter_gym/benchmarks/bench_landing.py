@@ -42,8 +42,10 @@ def run(quick: bool = False) -> None:
     print("== PanelFlutterPullUpLanding-v0 (N = 6, 0.1 tau control steps, 40 + 10 tau episodes) ==")
     for eid in IDS:
         t, k = _scalar(eid, reps, n)
-        print(f"{eid:34s} env.step {t * 1e6:7.1f} us, kernel {k * 1e6:6.1f} us, overhead "
-              f"{100 * (t - k) / t:4.1f} % (target <= 20 %)")
+        print(
+            f"{eid:34s} env.step {t * 1e6:7.1f} us, kernel {k * 1e6:6.1f} us, overhead "
+            f"{100 * (t - k) / t:4.1f} % (target <= 20 %)"
+        )
     for eid in IDS:
         env = gym.make(eid).unwrapped
         env.reset(seed=0)
@@ -57,8 +59,10 @@ def run(quick: bool = False) -> None:
     print(f"{LID:34s} judge    {t_judge * 1e3:7.2f} ms (30 tau level flight from the final state, one lane)")
     seeds = iter(range(10**6))
     t_ep = _best(lambda: _episode(env, next(seeds)), 1, max(3, reps // 3))
-    print(f"{LID:34s} episode  {t_ep * 1e3:7.2f} ms (reset, {env.cfg.episode_steps} steps, judge): "
-          f"the judge is {100 * t_judge / t_ep:.0f} % of it")
+    print(
+        f"{LID:34s} episode  {t_ep * 1e3:7.2f} ms (reset, {env.cfg.episode_steps} steps, judge): "
+        f"the judge is {100 * t_judge / t_ep:.0f} % of it"
+    )
     k = 64
     steps = env.cfg.episode_steps * (1 if quick else 2)
     acts = np.full((k, 1), 0.2, dtype=np.float32)
@@ -76,9 +80,11 @@ def run(quick: bool = False) -> None:
         tn = _best(lambda: native.step(acts), steps, 1)
         best_s, best_n = min(best_s, ts), min(best_n, tn)
         ratios.append(ts / tn)
-    print(f"K = {k}: SyncVectorEnv {k / best_s:9.0f} env-steps/s, native vector env {k / best_n:9.0f} env-steps/s: "
-          f"{best_s / best_n:.1f}x (median of back-to-back pairs {np.median(ratios):.1f}x; target >= 10x), over "
-          f"{steps} steps = {steps // env.cfg.episode_steps} episode(s) per lane")
+    print(
+        f"K = {k}: SyncVectorEnv {k / best_s:9.0f} env-steps/s, native vector env {k / best_n:9.0f} env-steps/s: "
+        f"{best_s / best_n:.1f}x (median of back-to-back pairs {np.median(ratios):.1f}x; target >= 10x), over "
+        f"{steps} steps = {steps // env.cfg.episode_steps} episode(s) per lane"
+    )
 
 
 def main() -> None:

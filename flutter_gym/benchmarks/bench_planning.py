@@ -60,15 +60,22 @@ def _unbatched(make, seeds: list[int], repeats: int) -> tuple[float, float, floa
     return float(np.mean(wall)), float(np.mean(cpu)), float(np.mean(landed))
 
 
-def run(quick: bool = False, episodes: int = 64, unbatched: int | None = None, repeats: int | None = None,
-        planners: tuple[str, ...] = ("robust_mpc",)) -> None:
+def run(
+    quick: bool = False,
+    episodes: int = 64,
+    unbatched: int | None = None,
+    repeats: int | None = None,
+    planners: tuple[str, ...] = ("robust_mpc",),
+) -> None:
     episodes = 16 if quick else episodes
     unbatched = episodes if unbatched is None else min(unbatched, episodes)
     repeats = 1 if repeats is None else repeats
     seeds = list(range(HELDOUT_SEED_BASE, HELDOUT_SEED_BASE + episodes))
     venv = PanelFlutterPullUpLandingVectorEnv(1)
-    print(f"== landing MPC planning (PanelFlutterPullUpLanding-v0, window {venv.cfg.maneuver_window:g} tau, "
-          f"numba threads {numba.get_num_threads()}) ==")
+    print(
+        f"== landing MPC planning (PanelFlutterPullUpLanding-v0, window {venv.cfg.maneuver_window:g} tau, "
+        f"numba threads {numba.get_num_threads()}) =="
+    )
     make = PLANNERS[planners[0]]
     make(venv.cfg)  # compile the kernels outside the timings
     fly_landing(make(venv.cfg), seeds[:1], venv=venv)
@@ -77,11 +84,14 @@ def run(quick: bool = False, episodes: int = 64, unbatched: int | None = None, r
         tb, cb, fb = _batched(make, seeds, repeats)
         tu, cu, fu = _unbatched(make, seeds[:unbatched], repeats)
         same = "the same episodes" if unbatched == episodes else f"the first {unbatched} of them"
-        print(f"{name:13s} ({same}) batched, {episodes} episodes per call: {tb:6.2f} s/episode wall, {cb:6.2f} s CPU "
-              f"(landed {fb:.2f}) | unbatched, 1 at a time ({unbatched} episodes): {tu:6.2f} s/episode wall, "
-              f"{cu:6.2f} s CPU (landed {fu:.2f}) | {tu / tb:4.1f}x wall, {cu / cb:4.1f}x CPU; target batched "
-              f"<= 2 s/episode wall: {'met' if tb <= 2.0 else 'NOT met'} (load average "
-              f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)", flush=True)
+        print(
+            f"{name:13s} ({same}) batched, {episodes} episodes per call: {tb:6.2f} s/episode wall, {cb:6.2f} s CPU "
+            f"(landed {fb:.2f}) | unbatched, 1 at a time ({unbatched} episodes): {tu:6.2f} s/episode wall, "
+            f"{cu:6.2f} s CPU (landed {fu:.2f}) | {tu / tb:4.1f}x wall, {cu / cb:4.1f}x CPU; target batched "
+            f"<= 2 s/episode wall: {'met' if tb <= 2.0 else 'NOT met'} (load average "
+            f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)",
+            flush=True,
+        )
 
 
 def main() -> None:

@@ -59,8 +59,10 @@ def run(quick: bool = False) -> None:
     print("== PanelFlutterPullUpRandomized-v1 (N = 6, 0.1 tau control steps, 30 tau transient per reset) ==")
     for eid in ("PanelFlutterPullUp-v0", RID):
         t, k = _scalar(eid, reps, n)
-        print(f"{eid:34s} env.step {t * 1e6:7.1f} us, kernel {k * 1e6:6.1f} us, overhead "
-              f"{100 * (t - k) / t:4.1f} % (target <= 20 %)")
+        print(
+            f"{eid:34s} env.step {t * 1e6:7.1f} us, kernel {k * 1e6:6.1f} us, overhead "
+            f"{100 * (t - k) / t:4.1f} % (target <= 20 %)"
+        )
     for eid in ("PanelFlutterPullUp-v0", RID):
         env = gym.make(eid).unwrapped
         env.reset(seed=0)
@@ -84,9 +86,11 @@ def run(quick: bool = False) -> None:
         tn = _best(lambda: native.step(acts), steps, 1)
         best_s, best_n = min(best_s, ts), min(best_n, tn)
         ratios.append(ts / tn)
-    print(f"K = {k}: SyncVectorEnv {k / best_s:9.0f} env-steps/s, native vector env {k / best_n:9.0f} env-steps/s: "
-          f"{best_s / best_n:.1f}x (median of back-to-back pairs {np.median(ratios):.1f}x; target >= 10x), over "
-          f"{steps} steps = {steps // 300} episode(s) per lane")
+    print(
+        f"K = {k}: SyncVectorEnv {k / best_s:9.0f} env-steps/s, native vector env {k / best_n:9.0f} env-steps/s: "
+        f"{best_s / best_n:.1f}x (median of back-to-back pairs {np.median(ratios):.1f}x; target >= 10x), over "
+        f"{steps} steps = {steps // 300} episode(s) per lane"
+    )
 
 
 def main() -> None:

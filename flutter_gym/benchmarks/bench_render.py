@@ -54,9 +54,11 @@ def run(quick: bool = False) -> None:
     t_first = time.perf_counter() - t0
     cpu: list[float] = []
     t = _frame_times(lambda i: env.step(acts[i]), env.render, n - 1, cpu)
-    print(f"scalar env render()     median {np.median(t) * 1e3:6.2f} ms   best {t.min() * 1e3:6.2f} ms   "
-          f"90th pct {np.percentile(t, 90) * 1e3:6.2f} ms wall, {cpu[0] * 1e3:6.2f} ms CPU per frame over "
-          f"{t.size} frames (target <= 10 ms)")
+    print(
+        f"scalar env render()     median {np.median(t) * 1e3:6.2f} ms   best {t.min() * 1e3:6.2f} ms   "
+        f"90th pct {np.percentile(t, 90) * 1e3:6.2f} ms wall, {cpu[0] * 1e3:6.2f} ms CPU per frame over "
+        f"{t.size} frames (target <= 10 ms)"
+    )
     print(f"  first frame (figure, background, glyphs) {t_first * 1e3:.0f} ms; frame {frame.shape} {frame.dtype}")
 
     k = 4
@@ -65,23 +67,31 @@ def run(quick: bool = False) -> None:
     venv.render()
     cpu_v: list[float] = []
     tv = _frame_times(lambda i: venv.step(np.repeat(acts[i][None], k, axis=0)), venv.render, n // 4, cpu_v)
-    print(f"vector env render()     median {np.median(tv) / k * 1e3:6.2f} ms wall, {cpu_v[0] / k * 1e3:6.2f} ms CPU "
-          f"per lane frame ({k} lanes per call)")
+    print(
+        f"vector env render()     median {np.median(tv) / k * 1e3:6.2f} ms wall, {cpu_v[0] / k * 1e3:6.2f} ms CPU "
+        f"per lane frame ({k} lanes per call)"
+    )
 
     sb = make_sb3_vec_env(k, seed=0, render_mode="rgb_array")
     sb.reset()
     sb.render()
     cpu_s: list[float] = []
     ts = _frame_times(lambda i: sb.step(np.repeat(acts[i][None], k, axis=0)), sb.render, n // 4, cpu_s)
-    print(f"SB3 adapter render()    median {np.median(ts) * 1e3:6.2f} ms wall, {cpu_s[0] * 1e3:6.2f} ms CPU "
-          f"per frame (lane 0)")
+    print(
+        f"SB3 adapter render()    median {np.median(ts) * 1e3:6.2f} ms wall, {cpu_s[0] * 1e3:6.2f} ms CPU "
+        f"per frame (lane 0)"
+    )
 
     if quick:
         return
     with tempfile.TemporaryDirectory() as folder:
         t0 = time.perf_counter()
-        rec = gym.wrappers.RecordVideo(gym.make("PanelFlutterPullUp-v0", render_mode="rgb_array"), f"{folder}/videos",
-                                       episode_trigger=lambda ep: ep == 0, disable_logger=True)
+        rec = gym.wrappers.RecordVideo(
+            gym.make("PanelFlutterPullUp-v0", render_mode="rgb_array"),
+            f"{folder}/videos",
+            episode_trigger=lambda ep: ep == 0,
+            disable_logger=True,
+        )
         rec.reset(seed=0)
         steps, done = 0, False
         while not done:

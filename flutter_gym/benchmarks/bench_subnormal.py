@@ -75,11 +75,15 @@ def run(quick: bool = False) -> dict[str, float]:
     """The section ``flutter-gym bench --only subnormal``: measure and print."""
     res = measure(quick)
     for name in ("single", "batch16"):
-        print(f"{name:8s} early {res[f'{name}_early_ns']:7.1f} ns/step  late (t = {T_LATE:g}) "
-              f"{res[f'{name}_late_ns']:7.1f} ns/step  ratio {res[f'{name}_ratio']:.2f}  "
-              f"max|x| at t = {T_LATE:g}: {res[f'{name}_max_abs_state_late']:.3g}")
-    print(f"lyapunov_exponent(lam=300, damping='high_mach') = {res['lyapunov_high_mach']:+.4f} "
-          f"in {res['lyapunov_high_mach_s']:.2f} s")
+        print(
+            f"{name:8s} early {res[f'{name}_early_ns']:7.1f} ns/step  late (t = {T_LATE:g}) "
+            f"{res[f'{name}_late_ns']:7.1f} ns/step  ratio {res[f'{name}_ratio']:.2f}  "
+            f"max|x| at t = {T_LATE:g}: {res[f'{name}_max_abs_state_late']:.3g}"
+        )
+    print(
+        f"lyapunov_exponent(lam=300, damping='high_mach') = {res['lyapunov_high_mach']:+.4f} "
+        f"in {res['lyapunov_high_mach_s']:.2f} s"
+    )
     return res
 
 

@@ -61,8 +61,10 @@ def run(quick: bool = False, busy: int = 1) -> None:
             for p in procs:
                 p.terminate()
                 p.join()
-        print(f"{spinning} busy process(es), {numba.get_num_threads()} numba threads ({numba.threading_layer()}): "
-              f"serial {s:9.0f} env-steps/s, threaded {t:9.0f}: threaded / serial = {t / s:4.2f}")
+        print(
+            f"{spinning} busy process(es), {numba.get_num_threads()} numba threads ({numba.threading_layer()}): "
+            f"serial {s:9.0f} env-steps/s, threaded {t:9.0f}: threaded / serial = {t / s:4.2f}"
+        )
 
 
 if __name__ == "__main__":

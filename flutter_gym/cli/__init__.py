@@ -84,6 +84,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except Exception as err:
         traceback.print_exc()
-        _fail(args, f"internal error ({type(err).__name__}: {err}); this is a bug in flutter_gym {__version__}: "
-                    "please report it to the maintainers with the traceback above and the command line")
+        _fail(
+            args,
+            f"internal error ({type(err).__name__}: {err}); this is a bug in flutter_gym {__version__}: "
+            "please report it to the maintainers with the traceback above and the command line",
+        )
         return 1

@@ -39,8 +39,18 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with contextlib.redirect_stdout(tee):
         rc = int(bench.main(argv) or 0)
-    print(json.dumps({"returncode": rc, "quick": bool(args.quick), "sections": args.only or "all",
-                      "seconds": time.perf_counter() - t0, "output": "".join(tee.parts).splitlines()}, indent=2))
+    print(
+        json.dumps(
+            {
+                "returncode": rc,
+                "quick": bool(args.quick),
+                "sections": args.only or "all",
+                "seconds": time.perf_counter() - t0,
+                "output": "".join(tee.parts).splitlines(),
+            },
+            indent=2,
+        )
+    )
     return rc
 
 
@@ -48,9 +58,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``flutter-gym bench``."""
     bench = subparsers.add_parser("bench", help="every speed claim as ratios side by side (flutter_gym/benchmarks)")
     bench.add_argument("--quick", action="store_true")
-    bench.add_argument("--only", action="append",
-                       help="a section: core, flutter, sweeps, env, randomized, render; and, only when named, "
-                            "continuation, subnormal, threads")
-    bench.add_argument("--json", action="store_true",
-                       help="print one JSON document holding the printed tables (shown on stderr as they run)")
+    bench.add_argument(
+        "--only",
+        action="append",
+        help="a section: core, flutter, sweeps, env, randomized, render; and, only when named, "
+        "continuation, subnormal, threads",
+    )
+    bench.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON document holding the printed tables (shown on stderr as they run)",
+    )
     bench.set_defaults(func=run)

@@ -13,8 +13,14 @@ from ..maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, SinusoidalPul
 from ..params import DAMPING_CONVENTIONS, PanelParams
 from ..validation import InputError
 
-__all__ = ["add_maneuver_arguments", "add_params_arguments", "json_safe", "maneuver_from_args", "params_from_args",
-           "save_figure"]
+__all__ = [
+    "add_maneuver_arguments",
+    "add_params_arguments",
+    "json_safe",
+    "maneuver_from_args",
+    "params_from_args",
+    "save_figure",
+]
 
 
 def add_params_arguments(ap: argparse.ArgumentParser) -> None:
@@ -41,9 +47,18 @@ def params_from_args(args: argparse.Namespace) -> PanelParams:
     """The :class:`PanelParams` of the flags of :func:`add_params_arguments`."""
     rx = args.rx if args.rx is not None else (args.rx_over_pi2 or 0.0) * math.pi**2
     return PanelParams(
-        n_modes=args.n_modes, lam=args.lam, rx=rx, pressure=args.pressure, mach=args.mach,
-        mu_over_mach=args.mu_over_mach, alpha=args.alpha, nu=args.nu, h_over_a=args.h_over_a,
-        ag_over_v0sq=args.ag_over_v0sq, sensor_z=args.sensor_z, damping=args.damping,
+        n_modes=args.n_modes,
+        lam=args.lam,
+        rx=rx,
+        pressure=args.pressure,
+        mach=args.mach,
+        mu_over_mach=args.mu_over_mach,
+        alpha=args.alpha,
+        nu=args.nu,
+        h_over_a=args.h_over_a,
+        ag_over_v0sq=args.ag_over_v0sq,
+        sensor_z=args.sensor_z,
+        damping=args.damping,
     )
 
 
@@ -51,12 +66,20 @@ def add_maneuver_arguments(ap: argparse.ArgumentParser) -> None:
     """Flags of a load-factor history: constant, the paper's half-sine, or scheduled knots."""
     g = ap.add_argument_group("maneuver")
     g.add_argument("--maneuver", choices=("constant", "sinusoidal", "scheduled"), default="constant")
-    g.add_argument("--load-factor", type=float, default=1.0,
-                   help="constant: n; sinusoidal: amplitude n of the half-sine (default %(default)s)")
+    g.add_argument(
+        "--load-factor",
+        type=float,
+        default=1.0,
+        help="constant: n; sinusoidal: amplitude n of the half-sine (default %(default)s)",
+    )
     g.add_argument("--pull-start", type=float, default=0.0, help="sinusoidal: start time t1")
     g.add_argument("--pull-end", type=float, default=10.0, help="sinusoidal: end time t2")
-    g.add_argument("--schedule", type=str, default=None,
-                   help="scheduled: 't:n,t:n,...' knots of a piecewise-linear n(tau), e.g. '0:1,2:3,5:1'")
+    g.add_argument(
+        "--schedule",
+        type=str,
+        default=None,
+        help="scheduled: 't:n,t:n,...' knots of a piecewise-linear n(tau), e.g. '0:1,2:3,5:1'",
+    )
 
 
 def maneuver_from_args(args: argparse.Namespace) -> Maneuver:
@@ -71,11 +94,10 @@ def maneuver_from_args(args: argparse.Namespace) -> Maneuver:
         knots = [tuple(float(v) for v in item.split(":")) for item in args.schedule.split(",")]
         times, loads = zip(*knots)
     except ValueError:
-        raise InputError("--schedule must look like '0:1,2:3,5:1' (time:load_factor pairs), got "
-                         f"{args.schedule!r}") from None
+        raise InputError(
+            f"--schedule must look like '0:1,2:3,5:1' (time:load_factor pairs), got {args.schedule!r}"
+        ) from None
     return ScheduledPullUp(times, loads)
-
-
 
 
 def json_safe(obj: Any) -> Any:

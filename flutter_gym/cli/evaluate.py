@@ -32,36 +32,78 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``flutter-gym evaluate``."""
     p = subparsers.add_parser(
-        "evaluate", help="scripted pull-ups vs shipped learned policies on held-out seeds (table, plots, --json)")
-    p.add_argument("--episodes", type=int, default=None,
-                   help="episodes (seeds) per policy (default: the task's test split, 30 nominal, 1024 randomized)")
-    p.add_argument("--seed", type=int, default=None,
-                   help="first held-out seed; episode i uses seed + i (default: the task's test split, "
-                        "flutter_gym/splits.py)")
-    p.add_argument("--scripted", type=str, default=None,
-                   help="best-member file of the grid search (default: the shipped data/scripted/best.json)")
+        "evaluate", help="scripted pull-ups vs shipped learned policies on held-out seeds (table, plots, --json)"
+    )
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="episodes (seeds) per policy (default: the task's test split, 30 nominal, 1024 randomized)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="first held-out seed; episode i uses seed + i (default: the task's test split, flutter_gym/splits.py)",
+    )
+    p.add_argument(
+        "--scripted",
+        type=str,
+        default=None,
+        help="best-member file of the grid search (default: the shipped data/scripted/best.json)",
+    )
     p.add_argument("--no-scripted", action="store_true", help="skip the scripted families")
-    p.add_argument("--policy-dir", type=str, default=None,
-                   help="also evaluate the policies of this directory's manifest.json (you trust)")
-    p.add_argument("--policy", action="append", default=[], metavar="ZIP[:VECNORMALIZE]",
-                   help="an extra SB3 zip you trust (and its VecNormalize pickle); repeatable")
+    p.add_argument(
+        "--policy-dir",
+        type=str,
+        default=None,
+        help="also evaluate the policies of this directory's manifest.json (you trust)",
+    )
+    p.add_argument(
+        "--policy",
+        action="append",
+        default=[],
+        metavar="ZIP[:VECNORMALIZE]",
+        help="an extra SB3 zip you trust (and its VecNormalize pickle); repeatable",
+    )
     p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
-    p.add_argument("--expert", action="store_true",
-                   help="also fly the hand-designed closed-loop demonstrator that ppo_phase_timed was "
-                        "cloned from (flutter_gym/controllers/phase_timed.py, family 'phase_timed'; kind 'scripted' "
-                        "on the nominal task, 'reference' on the randomized one, where it reads the true state)")
-    p.add_argument("--level-time", type=float, default=LEVEL_TIME,
-                   help="tau of level flight after the episode to judge the final cycle (default %(default)s)")
-    p.add_argument("--plots", type=str, default=str(RUNS_DIR / "evaluate"),
-                   help="directory for the PNGs (default %(default)s); '' to skip")
+    p.add_argument(
+        "--expert",
+        action="store_true",
+        help="also fly the hand-designed closed-loop demonstrator that ppo_phase_timed was "
+        "cloned from (flutter_gym/controllers/phase_timed.py, family 'phase_timed'; kind 'scripted' "
+        "on the nominal task, 'reference' on the randomized one, where it reads the true state)",
+    )
+    p.add_argument(
+        "--level-time",
+        type=float,
+        default=LEVEL_TIME,
+        help="tau of level flight after the episode to judge the final cycle (default %(default)s)",
+    )
+    p.add_argument(
+        "--plots",
+        type=str,
+        default=str(RUNS_DIR / "evaluate"),
+        help="directory for the PNGs (default %(default)s); '' to skip",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON document ({'policies': [...]}) only")
-    p.add_argument("--task", choices=("nominal", "randomized", "both"), default="both",
-                   help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v1 or both (default), one table each")
-    p.add_argument("--mpc", action="store_true",
-                   help="also fly the sampled-shooting MPCs, NominalMPC and OracleMPC (references: they read "
-                        "the true state; randomized task)")
-    p.add_argument("--robustness", action="store_true",
-                   help="instead of the tables: every shipped policy against lam perturbations and sensor noise")
+    p.add_argument(
+        "--task",
+        choices=("nominal", "randomized", "both"),
+        default="both",
+        help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v1 or both (default), one table each",
+    )
+    p.add_argument(
+        "--mpc",
+        action="store_true",
+        help="also fly the sampled-shooting MPCs, NominalMPC and OracleMPC (references: they read "
+        "the true state; randomized task)",
+    )
+    p.add_argument(
+        "--robustness",
+        action="store_true",
+        help="instead of the tables: every shipped policy against lam perturbations and sensor noise",
+    )
     p.add_argument("--robustness-episodes", type=int, default=20)
     p.set_defaults(func=run)
 
@@ -75,12 +117,17 @@ def run(args: argparse.Namespace) -> int:
     args.randomized_seed = randomized_test.start if args.seed is None else args.seed
     args.episodes = nominal_test.size if args.episodes is None else args.episodes
     args.seed = nominal_test.start if args.seed is None else args.seed
-    for env_id, first, n in ((ENV_ID, args.seed, args.episodes),
-                             (RANDOMIZED_ENV_ID, args.randomized_seed, args.randomized_episodes)):
+    for env_id, first, n in (
+        (ENV_ID, args.seed, args.episodes),
+        (RANDOMIZED_ENV_ID, args.randomized_seed, args.randomized_episodes),
+    ):
         clash = overlapping_seed_ranges(first, n, env_id)
         if clash and args.task in ("both", "nominal" if env_id == ENV_ID else "randomized"):
-            print(f"flutter-gym evaluate: warning: {env_id} seeds {first}..{first + n - 1} overlap "
-                  f"{', '.join(clash)}; they are not held out", file=sys.stderr)
+            print(
+                f"flutter-gym evaluate: warning: {env_id} seeds {first}..{first + n - 1} overlap "
+                f"{', '.join(clash)}; they are not held out",
+                file=sys.stderr,
+            )
     scripted = [] if args.no_scripted else load_best(args.scripted)
     learned = [] if args.no_shipped else load_manifest()
     if args.policy_dir:
@@ -92,8 +139,7 @@ def run(args: argparse.Namespace) -> int:
     rows: list[dict[str, Any]] = []
     plots: list[str] = []
     if args.task in ("nominal", "both"):
-        rows, batches = evaluate(args.episodes, args.seed, None, scripted, nominal, args.level_time,
-                                 expert=args.expert)
+        rows, batches = evaluate(args.episodes, args.seed, None, scripted, nominal, args.level_time, expert=args.expert)
         for r in rows:
             r["task"] = "nominal"
         if args.plots:
@@ -101,8 +147,16 @@ def run(args: argparse.Namespace) -> int:
     rrows: list[dict[str, Any]] = []
     if args.task in ("randomized", "both"):
         rscripted = [] if args.no_scripted else load_randomized_scripted()
-        rrows, reps = evaluate_randomized(args.randomized_episodes, args.randomized_seed, rscripted, learned, None,
-                                          expert=args.expert, mpc=args.mpc, level_time=args.level_time)
+        rrows, reps = evaluate_randomized(
+            args.randomized_episodes,
+            args.randomized_seed,
+            rscripted,
+            learned,
+            None,
+            expert=args.expert,
+            mpc=args.mpc,
+            level_time=args.level_time,
+        )
         for r in rrows:
             if r.get("family") == "level_flight":
                 args.level_reference = r  # the reference of the fatigue ratio, not a row of the table
@@ -114,12 +168,16 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if rrows and not rows:
         return _print_randomized(args, rrows, plots)
-    print(f"flutter-gym evaluate: PanelFlutterPullUp-v0, {args.episodes} episodes per policy, "
-          f"seeds {args.seed}..{args.seed + args.episodes - 1}")
+    print(
+        f"flutter-gym evaluate: PanelFlutterPullUp-v0, {args.episodes} episodes per policy, "
+        f"seeds {args.seed}..{args.seed + args.episodes - 1}"
+    )
     print(format_table(rows))
-    print(f"small LCO: max |w/h| < {SMALL_LCO_THRESHOLD} over the last 5 of {args.level_time:g} tau of level flight; "
-          f"chaotic: Lyapunov EMA > {CHAOS_THRESHOLD}/tau; damage: rainflow + Miner, "
-          f"sigma = {stress_per_unit_w() / 1e6:.1f} MPa x w/h, {DEFAULT_SN.name}")
+    print(
+        f"small LCO: max |w/h| < {SMALL_LCO_THRESHOLD} over the last 5 of {args.level_time:g} tau of level flight; "
+        f"chaotic: Lyapunov EMA > {CHAOS_THRESHOLD}/tau; damage: rainflow + Miner, "
+        f"sigma = {stress_per_unit_w() / 1e6:.1f} MPa x w/h, {DEFAULT_SN.name}"
+    )
     if rrows:
         return _print_randomized(args, rrows, plots)
     for p in plots:
@@ -129,17 +187,23 @@ def run(args: argparse.Namespace) -> int:
 
 def _print_randomized(args: argparse.Namespace, rows: list[dict[str, Any]], plots: list[str]) -> int:
     n = args.randomized_episodes
-    print(f"\nflutter-gym evaluate: {RANDOMIZED_ENV_ID}, {n} held-out episodes (contexts) per "
-          f"policy, seeds {args.randomized_seed}..{args.randomized_seed + n - 1}")
+    print(
+        f"\nflutter-gym evaluate: {RANDOMIZED_ENV_ID}, {n} held-out episodes (contexts) per "
+        f"policy, seeds {args.randomized_seed}..{args.randomized_seed + n - 1}"
+    )
     print(format_randomized_table(rows))
     print("\nmean return per context class (the attractor level flight keeps in that context):")
     print(format_class_breakdown(rows))
     ref = getattr(args, "level_reference", None)
     if ref is not None:
-        print(f"level flight (n = 1) on the same episodes: return {ref['mean_return']:.1f} "
-              f"(IQM {ref['iqm_return']:.1f}); final classes {ref['final_class_fractions']}")
-    print("final class after the episode and 30 tau of level flight; fatigue vs level: median over episodes of "
-          "the damage relative to level flight in the same episode")
+        print(
+            f"level flight (n = 1) on the same episodes: return {ref['mean_return']:.1f} "
+            f"(IQM {ref['iqm_return']:.1f}); final classes {ref['final_class_fractions']}"
+        )
+    print(
+        "final class after the episode and 30 tau of level flight; fatigue vs level: median over episodes of "
+        "the damage relative to level flight in the same episode"
+    )
     for p in plots:
         print(f"  saved {p}")
     return 0
@@ -150,8 +214,12 @@ def _robustness(args: argparse.Namespace) -> int:
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
         learned.append(load_learned(zp, vn or None))
-    rows = robustness_rows(learned, args.robustness_episodes, HELDOUT_SEED_BASE if args.seed is None else args.seed,
-                           log=lambda m: print(m, file=sys.stderr, flush=True))
+    rows = robustness_rows(
+        learned,
+        args.robustness_episodes,
+        HELDOUT_SEED_BASE if args.seed is None else args.seed,
+        log=lambda m: print(m, file=sys.stderr, flush=True),
+    )
     if args.plots:
         path = save_robustness_plot(rows, str(Path(args.plots) / "robustness.png"))
         print(f"saved {path}", file=sys.stderr)
@@ -161,6 +229,8 @@ def _robustness(args: argparse.Namespace) -> int:
     head = "| policy | task | param | scale | return | small LCO | turn met |"
     print(head + "\n|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['policy']} | {r['task']} | {r['param']} | {r['scale']:g} | {r['mean_return']:.1f} | "
-              f"{r['small_lco_fraction']:.2f} | {r['turn_met_fraction']:.2f} |")
+        print(
+            f"| {r['policy']} | {r['task']} | {r['param']} | {r['scale']:g} | {r['mean_return']:.1f} | "
+            f"{r['small_lco_fraction']:.2f} | {r['turn_met_fraction']:.2f} |"
+        )
     return 0

@@ -40,14 +40,25 @@ def run(args: argparse.Namespace) -> int:
     started = time.time()
     rc = subprocess.call(reproduce_command(args), stdout=sys.stderr if args.json else None)
     if args.json:
+
         def written(p: Path) -> str | None:
             return str(p) if p.is_file() and p.stat().st_mtime >= started - 1.0 else None
 
         results = out / "results.json"
         timings = json.loads(results.read_text()).get("timings_s", {}) if written(results) else {}
-        print(json.dumps({"returncode": rc, "out": str(out), "figures": list(args.figure or FIGURES),
-                          "results": written(results), "report": written(out / "REPORT.md"),
-                          "timings_s": timings}, indent=2))
+        print(
+            json.dumps(
+                {
+                    "returncode": rc,
+                    "out": str(out),
+                    "figures": list(args.figure or FIGURES),
+                    "results": written(results),
+                    "report": written(out / "REPORT.md"),
+                    "timings_s": timings,
+                },
+                indent=2,
+            )
+        )
     return rc
 
 

@@ -68,12 +68,24 @@ def run(args: argparse.Namespace) -> int:
         traj = err.trajectory
         print(f"flutter-gym simulate: {err}", file=sys.stderr)
     elapsed = time.perf_counter() - t0
-    summary = {"params": asdict(params), "maneuver": repr(man), "dt": args.dt,
-               "elapsed_s": elapsed, **summarize(traj, args.tail)}
+    summary = {
+        "params": asdict(params),
+        "maneuver": repr(man),
+        "dt": args.dt,
+        "elapsed_s": elapsed,
+        **summarize(traj, args.tail),
+    }
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        np.savez(args.out, t=traj.t, a=traj.a, adot=traj.adot, w=traj.w, load_factor=traj.load_factor,
-                 summary=json.dumps(json_safe(summary), allow_nan=False))
+        np.savez(
+            args.out,
+            t=traj.t,
+            a=traj.a,
+            adot=traj.adot,
+            w=traj.w,
+            load_factor=traj.load_factor,
+            summary=json.dumps(json_safe(summary), allow_nan=False),
+        )
         summary["out"] = str(args.out)
     if args.plot:
         fig = plot_response(traj, title=f"{_short(params)}, {man!r}", tail=args.tail)
@@ -83,8 +95,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{_short(params)} | {man!r}")
         print(f"  tau 0..{summary['t_end']:g} with dt={args.dt:g} in {elapsed:.3f} s")
-        print(f"  w/h at z/a={params.sensor_z:g} over tau >= {summary['tail_from']:.4g}: "
-              f"min {summary['w_min']:+.4f}, max {summary['w_max']:+.4f}, rms {summary['w_rms']:.4f}")
+        print(
+            f"  w/h at z/a={params.sensor_z:g} over tau >= {summary['tail_from']:.4g}: "
+            f"min {summary['w_min']:+.4f}, max {summary['w_max']:+.4f}, rms {summary['w_rms']:.4f}"
+        )
         for key in ("out", "plot"):
             if key in summary:
                 print(f"  saved {summary[key]}")

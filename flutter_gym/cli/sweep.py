@@ -55,10 +55,18 @@ def _common(p: argparse.ArgumentParser) -> None:
     g.add_argument("--t-measure", type=float, default=None, help="measured window (default per sweep)")
     g.add_argument("--dt", type=float, default=1e-3, help="RK4 step (default %(default)s)")
     g.add_argument("--chunk-size", type=int, default=None, help="points per task (default per sweep)")
-    g.add_argument("--checkpoint-dir", type=str, default=None,
-                   help="save each finished chunk here; rerun with the same inputs to resume")
-    g.add_argument("--dask-scheduler", type=str, default=None,
-                   help="run the chunks on this Dask scheduler (address), via client.get_executor()")
+    g.add_argument(
+        "--checkpoint-dir",
+        type=str,
+        default=None,
+        help="save each finished chunk here; rerun with the same inputs to resume",
+    )
+    g.add_argument(
+        "--dask-scheduler",
+        type=str,
+        default=None,
+        help="run the chunks on this Dask scheduler (address), via client.get_executor()",
+    )
     g.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
     g.add_argument("--json", action="store_true", help="print a machine-readable summary")
     g.add_argument("--out", type=str, default=None, help="save the result arrays to this .npz")
@@ -87,8 +95,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     _common(b)
     _lam_range(b)
     b.add_argument("--load-factor", type=float, default=1.0)
-    for name, hlp in (("lle-map", "largest Lyapunov exponent over (lam, n)"),
-                      ("class-map", "response class over (lam, n)")):
+    for name, hlp in (
+        ("lle-map", "largest Lyapunov exponent over (lam, n)"),
+        ("class-map", "response class over (lam, n)"),
+    ):
         m = kinds.add_parser(name, help=hlp)
         _common(m)
         _lam_range(m)
@@ -128,45 +138,93 @@ class _Result:
 
 
 def _bifurcation(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
-    res = bifurcation(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
-                      load_factor=args.load_factor, **kw)
+    res = bifurcation(
+        params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"), load_factor=args.load_factor, **kw
+    )
     summary = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, load_factor=res.load_factor)
-    arrays = dict(lam=res.lam, w_max=res.w_max, w_min=res.w_min, w_mean=res.w_mean, peaks=res.peaks,
-                  section_w=res.section_w, x_final=res.x_final, diverged=res.diverged)
+    arrays = dict(
+        lam=res.lam,
+        w_max=res.w_max,
+        w_min=res.w_min,
+        w_mean=res.w_mean,
+        peaks=res.peaks,
+        section_w=res.section_w,
+        x_final=res.x_final,
+        diverged=res.diverged,
+    )
     return _Result(res, summary, arrays, lambda: plotting.plot_bifurcation(res))
 
 
 def _lle_map(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
-    res = lle_map(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
-                  load_factor=_grid(args.n_min, args.n_max, args.n_num, "n"), **kw)
+    res = lle_map(
+        params,
+        lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
+        load_factor=_grid(args.n_min, args.n_max, args.n_num, "n"),
+        **kw,
+    )
     summary = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle, lle_max=float(np.nanmax(res.lle)))
     arrays = dict(lam=res.lam, load_factor=res.load_factor, lle=res.lle)
     return _Result(res, summary, arrays, lambda: plotting.plot_lyapunov_map(res))
 
 
 def _class_map(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
-    res = class_map(params, lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
-                    load_factor=_grid(args.n_min, args.n_max, args.n_num, "n"), **kw)
+    res = class_map(
+        params,
+        lam=_grid(args.lam_min, args.lam_max, args.lam_num, "lam"),
+        load_factor=_grid(args.n_min, args.n_max, args.n_num, "n"),
+        **kw,
+    )
     names = np.array(["diverged", *res.kinds])[res.kind + 1]
-    summary = dict(lam=res.lam, load_factor=res.load_factor, kind=names, n_orbits=res.n_orbits,
-                   lle=res.lle, counts={k: int(np.sum(names == k)) for k in ("diverged", *res.kinds)})
-    arrays = dict(lam=res.lam, load_factor=res.load_factor, kind=res.kind, lle=res.lle,
-                  n_orbits=res.n_orbits, period=res.period, w_max=res.w_max, w_min=res.w_min)
+    summary = dict(
+        lam=res.lam,
+        load_factor=res.load_factor,
+        kind=names,
+        n_orbits=res.n_orbits,
+        lle=res.lle,
+        counts={k: int(np.sum(names == k)) for k in ("diverged", *res.kinds)},
+    )
+    arrays = dict(
+        lam=res.lam,
+        load_factor=res.load_factor,
+        kind=res.kind,
+        lle=res.lle,
+        n_orbits=res.n_orbits,
+        period=res.period,
+        w_max=res.w_max,
+        w_min=res.w_min,
+    )
     return _Result(res, summary, arrays, lambda: plotting.plot_class_map(res))
 
 
 def _basin(params: PanelParams, args: argparse.Namespace, kw: dict[str, Any]) -> _Result:
-    res = basin_map(params, ConstantPullUp(args.load_factor), args.x_coord, args.y_coord,
-                    _grid(args.x_min, args.x_max, args.x_num, "x"),
-                    _grid(args.y_min, args.y_max, args.y_num, "y"),
-                    attractor_tol=args.attractor_tol, **kw)
+    res = basin_map(
+        params,
+        ConstantPullUp(args.load_factor),
+        args.x_coord,
+        args.y_coord,
+        _grid(args.x_min, args.x_max, args.x_num, "x"),
+        _grid(args.y_min, args.y_max, args.y_num, "y"),
+        attractor_tol=args.attractor_tol,
+        **kw,
+    )
     total = max(int(res.counts.sum()), 1)
-    summary = dict(points=int(res.label.size), attractors=[
-        dict(w_min=a[0], w_max=a[1], w_mean=a[2], fraction=c / total)
-        for a, c in zip(res.attractors, res.counts)
-    ], diverged=int(np.sum(res.label < 0)))
-    arrays = dict(x_values=res.x_values, y_values=res.y_values, label=res.label, attractors=res.attractors,
-                  counts=res.counts, w_min=res.w_min, w_max=res.w_max, w_mean=res.w_mean)
+    summary = dict(
+        points=int(res.label.size),
+        attractors=[
+            dict(w_min=a[0], w_max=a[1], w_mean=a[2], fraction=c / total) for a, c in zip(res.attractors, res.counts)
+        ],
+        diverged=int(np.sum(res.label < 0)),
+    )
+    arrays = dict(
+        x_values=res.x_values,
+        y_values=res.y_values,
+        label=res.label,
+        attractors=res.attractors,
+        counts=res.counts,
+        w_min=res.w_min,
+        w_max=res.w_max,
+        w_mean=res.w_mean,
+    )
     return _Result(res, summary, arrays, lambda: plotting.plot_basin_map(res))
 
 
@@ -176,8 +234,9 @@ _SWEEPS = {"bifurcation": _bifurcation, "lle-map": _lle_map, "class-map": _class
 def run_sweep(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym sweep ...``."""
     params = params_from_args(args)
-    kw: dict[str, Any] = dict(dt=args.dt, checkpoint_dir=args.checkpoint_dir,
-                              progress=False if args.no_progress else None)
+    kw: dict[str, Any] = dict(
+        dt=args.dt, checkpoint_dir=args.checkpoint_dir, progress=False if args.no_progress else None
+    )
     for name in ("t_transient", "t_measure", "chunk_size"):
         if getattr(args, name) is not None:
             kw[name] = getattr(args, name)
@@ -195,14 +254,24 @@ def run_sweep(args: argparse.Namespace) -> int:
         if client is not None:
             client.close()
     res, arrays = result.res, result.arrays
-    summary = dict(sweep=args.sweep, params=asdict(params), t_transient=res.t_transient, t_measure=res.t_measure,
-                   chunks=dict(total=res.run.n_chunks, computed=len(res.run.computed), loaded=len(res.run.loaded)),
-                   **result.summary)
+    summary = dict(
+        sweep=args.sweep,
+        params=asdict(params),
+        t_transient=res.t_transient,
+        t_measure=res.t_measure,
+        chunks=dict(total=res.run.n_chunks, computed=len(res.run.computed), loaded=len(res.run.loaded)),
+        **result.summary,
+    )
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        np.savez(args.out, **arrays, params=np.array(json.dumps(asdict(params))),
-                 settings=np.array(json.dumps(json_safe({k: v for k, v in summary.items() if k in
-                                                         ("sweep", "t_transient", "t_measure")}))))
+        np.savez(
+            args.out,
+            **arrays,
+            params=np.array(json.dumps(asdict(params))),
+            settings=np.array(
+                json.dumps(json_safe({k: v for k, v in summary.items() if k in ("sweep", "t_transient", "t_measure")}))
+            ),
+        )
         summary["out"] = args.out
     if args.plot:
         summary["plot"] = save_figure(result.plot(), args.plot)
@@ -210,8 +279,10 @@ def run_sweep(args: argparse.Namespace) -> int:
         json.dump(json_safe(summary), sys.stdout)
         print()
     else:
-        print(f"sweep {args.sweep}: {res.run.n_chunks} chunks ({len(res.run.computed)} computed, "
-              f"{len(res.run.loaded)} loaded from the checkpoint)")
+        print(
+            f"sweep {args.sweep}: {res.run.n_chunks} chunks ({len(res.run.computed)} computed, "
+            f"{len(res.run.loaded)} loaded from the checkpoint)"
+        )
         for k, v in summary.items():
             if k in ("sweep", "params", "chunks"):
                 continue
@@ -226,26 +297,43 @@ def run_sweep(args: argparse.Namespace) -> int:
 
 
 def _add_continuation_parser(kinds: argparse._SubParsersAction) -> None:
-    c = kinds.add_parser("continuation", help="a branch of periodic orbits (Floquet stability, folds, "
-                                              "period doublings, torus bifurcations)")
+    c = kinds.add_parser(
+        "continuation",
+        help="a branch of periodic orbits (Floquet stability, folds, period doublings, torus bifurcations)",
+    )
     add_params_arguments(c)
     g = c.add_argument_group("continuation")
-    g.add_argument("--parameter", choices=("lam", "rx", "pressure", "load_factor"), default="lam",
-                   help="continuation parameter (default %(default)s); the start value is the params' own")
+    g.add_argument(
+        "--parameter",
+        choices=("lam", "rx", "pressure", "load_factor"),
+        default="lam",
+        help="continuation parameter (default %(default)s); the start value is the params' own",
+    )
     g.add_argument("--stop", type=float, default=None, help="parameter value where the branch ends")
     g.add_argument("--load-factor", type=float, default=1.0, help="steady load factor n (default %(default)s)")
-    g.add_argument("--from-hopf", action="store_true",
-                   help="start at the Hopf point of the equilibrium branch (the flutter boundary; lam only)")
-    g.add_argument("--adot1", type=float, default=1.0,
-                   help="a_1' of the initial state simulated for the first orbit (default %(default)s: the paper's)")
+    g.add_argument(
+        "--from-hopf",
+        action="store_true",
+        help="start at the Hopf point of the equilibrium branch (the flutter boundary; lam only)",
+    )
+    g.add_argument(
+        "--adot1",
+        type=float,
+        default=1.0,
+        help="a_1' of the initial state simulated for the first orbit (default %(default)s: the paper's)",
+    )
     g.add_argument("--period", type=float, default=None, help="period guess of the first orbit")
     g.add_argument("--t-transient", type=float, default=200.0, help="simulated before the first orbit's guess")
     g.add_argument("--ds", type=float, default=0.02, help="initial arclength step (default %(default)s)")
     g.add_argument("--ds-max", type=float, default=0.2, help="largest arclength step (default %(default)s)")
     g.add_argument("--max-points", type=int, default=200, help="points on the branch (default %(default)s)")
     g.add_argument("--dt", type=float, default=1e-3, help="target RK4 step (default %(default)s)")
-    g.add_argument("--overlay-num", type=int, default=41,
-                   help="--plot with --parameter lam: brute-force diagram points under the branch (0: none)")
+    g.add_argument(
+        "--overlay-num",
+        type=int,
+        default=41,
+        help="--plot with --parameter lam: brute-force diagram points under the branch (0: none)",
+    )
     g.add_argument("--json", action="store_true", help="print a machine-readable summary")
     g.add_argument("--out", type=str, default=None, help="save the branch arrays to this .npz")
     g.add_argument("--plot", type=str, default=None, help="save the figure to this .png")
@@ -260,22 +348,47 @@ def run_continuation(args: argparse.Namespace) -> int:
     else:
         x0 = np.zeros(2 * params.n_modes)
         x0[params.n_modes] = args.adot1
-        orbit = periodic_orbit(params, args.load_factor, x0=x0, period=args.period, t_transient=args.t_transient,
-                               dt=args.dt)
-    branch = continue_orbits(params, orbit, args.parameter, args.stop, load_factor=args.load_factor, ds=args.ds,
-                             ds_max=args.ds_max, max_points=args.max_points, from_hopf=args.from_hopf, dt=args.dt)
+        orbit = periodic_orbit(
+            params, args.load_factor, x0=x0, period=args.period, t_transient=args.t_transient, dt=args.dt
+        )
+    branch = continue_orbits(
+        params,
+        orbit,
+        args.parameter,
+        args.stop,
+        load_factor=args.load_factor,
+        ds=args.ds,
+        ds_max=args.ds_max,
+        max_points=args.max_points,
+        from_hopf=args.from_hopf,
+        dt=args.dt,
+    )
     summary = dict(sweep="continuation", params=asdict(params), load_factor=args.load_factor, **branch.to_dict())
     if args.out:
-        np.savez(args.out, values=branch.values, x0=branch.x0, period=branch.period, amplitude=branch.amplitude,
-                 w_min=branch.w_min, w_max=branch.w_max, stable=branch.stable, floquet=branch.floquet,
-                 params=np.array(json.dumps(asdict(params))),
-                 bifurcations=np.array(json.dumps(json_safe([list(b) for b in branch.bifurcations]))))
+        np.savez(
+            args.out,
+            values=branch.values,
+            x0=branch.x0,
+            period=branch.period,
+            amplitude=branch.amplitude,
+            w_min=branch.w_min,
+            w_max=branch.w_max,
+            stable=branch.stable,
+            floquet=branch.floquet,
+            params=np.array(json.dumps(asdict(params))),
+            bifurcations=np.array(json.dumps(json_safe([list(b) for b in branch.bifurcations]))),
+        )
         summary["out"] = args.out
     if args.plot:
         if args.parameter == "lam" and args.overlay_num > 0:
             lo, hi = float(branch.values.min()), float(branch.values.max())
-            res = bifurcation(params, lam=np.linspace(lo, hi, args.overlay_num), load_factor=args.load_factor,
-                              x0=None if orbit is None else orbit.x0, progress=False)
+            res = bifurcation(
+                params,
+                lam=np.linspace(lo, hi, args.overlay_num),
+                load_factor=args.load_factor,
+                x0=None if orbit is None else orbit.x0,
+                progress=False,
+            )
             fig = overlay_branches(res, [branch])
         else:
             fig = plot_branches([branch])
@@ -284,8 +397,10 @@ def run_continuation(args: argparse.Namespace) -> int:
         json.dump(json_safe(summary), sys.stdout)
         print()
     else:
-        print(f"sweep continuation in {args.parameter}: {len(branch)} points, "
-              f"{branch.values.min():.6g} .. {branch.values.max():.6g}, stopped: {branch.stop_reason}")
+        print(
+            f"sweep continuation in {args.parameter}: {len(branch)} points, "
+            f"{branch.values.min():.6g} .. {branch.values.max():.6g}, stopped: {branch.stop_reason}"
+        )
         for kind, value in branch.bifurcations:
             print(f"  {kind}: {args.parameter} = {value:.8g}")
     return 0

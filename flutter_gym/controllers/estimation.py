@@ -46,8 +46,17 @@ class ModalWindowEstimator:
             of the cycles and from perturbed priors (the best fit is kept).
     """
 
-    def __init__(self, cfg: Any, window: int = 10, iterations: int = 3, first_iterations: int = 8,
-                 noise: float = 0.01, prior: float = 0.3, lam_factor: float = 1.0, restart: float = 3.0) -> None:
+    def __init__(
+        self,
+        cfg: Any,
+        window: int = 10,
+        iterations: int = 3,
+        first_iterations: int = 8,
+        noise: float = 0.01,
+        prior: float = 0.3,
+        lam_factor: float = 1.0,
+        restart: float = 3.0,
+    ) -> None:
         if cfg.observation != "sensors":
             raise InputError(f"ModalWindowEstimator: needs observation='sensors', got {cfg.observation!r}")
         self.cfg = cfg
@@ -119,26 +128,42 @@ class ModalWindowEstimator:
         """Record the load factors commanded at the current step."""
         self.c[:, self.k] = cmd
 
-    def _roll(self, x0: np.ndarray, k0: int, steps: int, lanes: np.ndarray, coefs: np.ndarray | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
+    def _roll(
+        self, x0: np.ndarray, k0: int, steps: int, lanes: np.ndarray, coefs: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Observations (L, steps + 1, K) and states (L, steps + 1, NX) flown from x0 (L, NX)
         at step k0 with lane ``lanes``' recorded commands (and models, unless ``coefs``)."""
         m = x0.shape[0]
         maug = np.ascontiguousarray(np.vstack((self.M, np.eye(self.nx))))
         x = np.ascontiguousarray(x0, dtype=float).copy()
         n = self.n[lanes, k0].copy()
-        cmds = np.ascontiguousarray(self.c[lanes, k0:k0 + steps])
+        cmds = np.ascontiguousarray(self.c[lanes, k0 : k0 + steps])
         wmax, nend, imp, out = rollout_buffers(m, steps, maug.shape[0], loads=False)
         fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
-        fn(np.ascontiguousarray(self.coefs[lanes] if coefs is None else coefs), self.dt, self.sub,
-           self.cfg.rate_per_tau, self.cfg.params.ag_over_v0sq, x, n, cmds, 1, wmax, nend, imp, out, maug)
+        fn(
+            np.ascontiguousarray(self.coefs[lanes] if coefs is None else coefs),
+            self.dt,
+            self.sub,
+            self.cfg.rate_per_tau,
+            self.cfg.params.ag_over_v0sq,
+            x,
+            n,
+            cmds,
+            1,
+            wmax,
+            nend,
+            imp,
+            out,
+            maug,
+        )
         k = self.k_state
         obs = np.concatenate(((x0 @ self.M.T)[:, None], out[:, :, :k]), axis=1)
         states = np.concatenate((x0[:, None], out[:, :, k:]), axis=1)
         return obs, states
 
-    def _fit(self, x0: np.ndarray, prior: np.ndarray, yk: np.ndarray, k0: int, w: int, lanes: np.ndarray,
-             iters: int) -> tuple[np.ndarray, np.ndarray]:
+    def _fit(
+        self, x0: np.ndarray, prior: np.ndarray, yk: np.ndarray, k0: int, w: int, lanes: np.ndarray, iters: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Levenberg-Marquardt from window start states x0 (L, NX) of lanes ``lanes``: the
         fitted states and their costs."""
         m, nx = x0.shape
@@ -178,7 +203,7 @@ class ModalWindowEstimator:
         if self._id is None:
             self._id = (self.xhat[:, 0].copy(), self.lam_factor.copy())
         x0, f = self._id
-        yk = self.y[:, :k + 1].reshape(b, -1)
+        yk = self.y[:, : k + 1].reshape(b, -1)
         eps = np.concatenate((1e-6 * self.scale, [1e-6]))
         mu = np.full(b, 1e-3)
 
@@ -215,7 +240,7 @@ class ModalWindowEstimator:
         self._id = (x0, f)
         self.set_lam_factors(f)
         _, st = self._roll(x0, 0, k, lanes)
-        self.xhat[:, :k + 1] = st
+        self.xhat[:, : k + 1] = st
         self.fitted = k
         self.cost = cost / yk.shape[1]
         return f.copy()
@@ -229,8 +254,9 @@ class ModalWindowEstimator:
         pert = prior[:, None] + rng.standard_normal((prior.shape[0], 4, self.nx)) * self.scale * 0.3
         return np.concatenate((near, pert), axis=1)
 
-    def _cost(self, x0: np.ndarray, prior: np.ndarray, yk: np.ndarray, k0: int, w: int, lanes: np.ndarray,
-              wp: np.ndarray) -> np.ndarray:
+    def _cost(
+        self, x0: np.ndarray, prior: np.ndarray, yk: np.ndarray, k0: int, w: int, lanes: np.ndarray, wp: np.ndarray
+    ) -> np.ndarray:
         """Weighted least-squares cost of window start states x0 (B, NX)."""
         obs, _ = self._roll(x0, k0, w, lanes)
         r = (yk - obs.reshape(yk.shape)) / self.noise
@@ -248,19 +274,25 @@ class ModalWindowEstimator:
         lanes = np.arange(b)
         if self.fitted < k0:  # carry the last fit forward to the window's start
             _, st = self._roll(self.xhat[:, self.fitted], self.fitted, k0 - self.fitted, lanes)
-            self.xhat[:, self.fitted:k0 + 1] = st
+            self.xhat[:, self.fitted : k0 + 1] = st
         prior = self.xhat[:, k0].copy()
         x0 = prior.copy()
-        yk = self.y[:, k0:k + 1].reshape(b, -1)
+        yk = self.y[:, k0 : k + 1].reshape(b, -1)
         iters = self.first_iterations if self.fitted == 0 else self.iterations
         x0, cost = self._fit(x0, prior, yk, k0, w, lanes, iters)
         bad = np.flatnonzero(cost > self.restart * yk.shape[1])
         if bad.size:  # a poor fit: restart from nearby cycle states and perturbed priors
-            starts = self._starts(prior[bad], yk[bad, :self.k_state])  # (nb, S, NX)
+            starts = self._starts(prior[bad], yk[bad, : self.k_state])  # (nb, S, NX)
             ns = starts.shape[1]
-            xs, cs = self._fit(starts.reshape(-1, nx), starts.reshape(-1, nx),
-                               np.repeat(yk[bad], ns, axis=0), k0, w, np.repeat(lanes[bad], ns),
-                               self.first_iterations)
+            xs, cs = self._fit(
+                starts.reshape(-1, nx),
+                starts.reshape(-1, nx),
+                np.repeat(yk[bad], ns, axis=0),
+                k0,
+                w,
+                np.repeat(lanes[bad], ns),
+                self.first_iterations,
+            )
             cs = cs.reshape(bad.size, ns)
             pick = cs.argmin(axis=1)
             better = cs[np.arange(bad.size), pick] < cost[bad]
@@ -268,6 +300,6 @@ class ModalWindowEstimator:
             cost[bad[better]] = cs[np.arange(bad.size), pick][better]
         self.cost = cost / yk.shape[1]
         _, st = self._roll(x0, k0, w, lanes)
-        self.xhat[:, k0:k + 1] = st
+        self.xhat[:, k0 : k + 1] = st
         self.fitted = k
         return self.xhat[:, k].copy()

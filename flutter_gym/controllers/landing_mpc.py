@@ -79,8 +79,9 @@ class MPCSettings:
     def __post_init__(self) -> None:
         integer("MPCSettings: plans", self.plans, minimum=4)
         if not self.ensemble or any(not 0.5 < float(f) < 1.5 for f in self.ensemble):
-            raise InputError(f"MPCSettings: ensemble must be a non-empty tuple of lam factors in (0.5, 1.5), "
-                             f"got {self.ensemble!r}")
+            raise InputError(
+                f"MPCSettings: ensemble must be a non-empty tuple of lam factors in (0.5, 1.5), got {self.ensemble!r}"
+            )
         for name in ("replan", "horizon", "settle", "neighbourhood", "plan_dt"):
             positive(f"MPCSettings: {name}", getattr(self, name))
         positive("MPCSettings: tail", self.tail, allow_zero=True)
@@ -118,9 +119,16 @@ class LandingMPC:
 
     kind = "reference"
 
-    def __init__(self, cfg: Any, settings: MPCSettings | None = None, model: str = "nominal", state: str = "true",
-                 estimator: ModalWindowEstimator | None = None, name: str | None = None,
-                 identify: float = 0.0) -> None:
+    def __init__(
+        self,
+        cfg: Any,
+        settings: MPCSettings | None = None,
+        model: str = "nominal",
+        state: str = "true",
+        estimator: ModalWindowEstimator | None = None,
+        name: str | None = None,
+        identify: float = 0.0,
+    ) -> None:
         if model not in MODELS:
             raise InputError(f"LandingMPC: model must be one of {MODELS}, got {model!r}")
         if state not in STATES:
@@ -131,12 +139,14 @@ class LandingMPC:
         self.s = settings or MPCSettings()
         ratio = cfg.control_interval / self.s.plan_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise InputError(f"LandingMPC: plan_dt={self.s.plan_dt!r} must divide control_interval="
-                             f"{cfg.control_interval!r}")
+            raise InputError(
+                f"LandingMPC: plan_dt={self.s.plan_dt!r} must divide control_interval={cfg.control_interval!r}"
+            )
         self.plan_sub = int(round(ratio))
         self.model, self.state = model, state
-        self.observes = {"context": "full_state+context", "nominal": "full_state"}[model] if state == "true" \
-            else "sensors"
+        self.observes = (
+            {"context": "full_state+context", "nominal": "full_state"}[model] if state == "true" else "sensors"
+        )
         self.deployable = state == "sensors"
         self._own_estimator = state == "sensors" and estimator is None
         if self._own_estimator:
@@ -223,8 +233,14 @@ class LandingMPC:
         self.lam_hat = f * self.cfg.params.lam
         if k + self.estimator.window > self.identify_steps:
             base = self.cfg.params
-            self.coefs = np.stack([np.stack([kernels.pack(coefficients(dataclasses.replace(base, lam=lh * float(g))))
-                                             for g in self.factors]) for lh in self.lam_hat])
+            self.coefs = np.stack(
+                [
+                    np.stack(
+                        [kernels.pack(coefficients(dataclasses.replace(base, lam=lh * float(g)))) for g in self.factors]
+                    )
+                    for lh in self.lam_hat
+                ]
+            )
 
     def _commands_at(self, k: int) -> np.ndarray:
         j = (k - self.best_k)[:, None].astype(float)
@@ -261,8 +277,9 @@ class LandingMPC:
         c2 = rng.uniform(1.5, 4.0, (a, p))
         c3 = rng.uniform(1.0, 1.45, (a, p))
         t3 = rng.uniform(0.0, 4.0, (a, p))
-        need = np.maximum(cfg.required_turn * (1.0 + rng.uniform(0.0, 2.0 * s.turn_margin, (a, p)))
-                          - j_now[active, None], 0.0)
+        need = np.maximum(
+            cfg.required_turn * (1.0 + rng.uniform(0.0, 2.0 * s.turn_margin, (a, p))) - j_now[active, None], 0.0
+        )
         nc = n[active, None]
         up = 0.5 * ((nc - 1.0) + (c2 - 1.0)) * np.abs(c2 - nc) / rate
         down = 0.5 * ((c2 - 1.0) + (c3 - 1.0)) * np.abs(c2 - c3) / rate
@@ -283,7 +300,7 @@ class LandingMPC:
             pert[..., 4] = np.maximum(pert[..., 4], 0.0)
             pert[..., 1] = np.clip(pert[..., 1], cfg.n_min, cfg.n_max)
             pert[..., 3] = np.clip(pert[..., 3], cfg.n_min, cfg.n_max)
-            plans[had, 1:1 + m] = pert[had]
+            plans[had, 1 : 1 + m] = pert[had]
         return plans
 
     def _shifted(self, active: np.ndarray, k: int) -> np.ndarray:
@@ -315,15 +332,30 @@ class LandingMPC:
         j_add, npath = _ramp_path(np.repeat(n[active], p), cmds, cfg.rate_per_tau, ci, steps_left)
         deficit = np.maximum(1.0 - (np.repeat(j_now[active], p) + j_add) / cfg.required_turn, 0.0)
         # one rollout: lanes (active episode, plan, member); the members of a plan share its commands
-        coefs = np.ascontiguousarray(np.broadcast_to(self.coefs[active][:, None], (a, p, e, self.coefs.shape[2]))
-                                     .reshape(a * p * e, -1))
+        coefs = np.ascontiguousarray(
+            np.broadcast_to(self.coefs[active][:, None], (a, p, e, self.coefs.shape[2])).reshape(a * p * e, -1)
+        )
         xr = np.repeat(x[active], p * e, axis=0)
         nr = np.repeat(n[active], p * e)
         cm = np.ascontiguousarray(cmds[:, :h])
         wmax, nend, imp, ob = rollout_buffers(a * p * e, h, 0, loads=False)
         fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
-        fn(coefs, s.plan_dt, self.plan_sub, cfg.rate_per_tau, cfg.params.ag_over_v0sq, xr, nr, cm, e, wmax, nend, imp,
-           ob, np.zeros((0, xr.shape[1])))
+        fn(
+            coefs,
+            s.plan_dt,
+            self.plan_sub,
+            cfg.rate_per_tau,
+            cfg.params.ag_over_v0sq,
+            xr,
+            nr,
+            cm,
+            e,
+            wmax,
+            nend,
+            imp,
+            ob,
+            np.zeros((0, xr.shape[1])),
+        )
         self.replans += 1
         wmax = wmax.reshape(a, p, e, h)
         inside = wmax < s.neighbourhood
@@ -331,9 +363,9 @@ class LandingMPC:
         trail = np.argmax(~inside[..., ::-1], axis=-1)
         trail = np.where(inside.all(axis=-1), h, trail)
         settle = min(self.settle_steps + self.tail_steps, h)
-        level = np.all(npath[:, h - settle:h] <= 1.0 + 1e-12, axis=-1).reshape(a, p, 1)
+        level = np.all(npath[:, h - settle : h] <= 1.0 + 1e-12, axis=-1).reshape(a, p, 1)
         landed = level & (trail >= settle)
-        excess = np.maximum(wmax[..., h - settle:].max(axis=-1) - s.neighbourhood, 0.0)
+        excess = np.maximum(wmax[..., h - settle :].max(axis=-1) - s.neighbourhood, 0.0)
         score_m = landed * (1.0 + s.lead_weight * trail * ci) - 10.0 * excess - 0.5 * (~level)
         score = score_m.mean(axis=-1) - s.turn_weight * deficit.reshape(a, p)
         best = np.argmax(score, axis=1)
@@ -367,7 +399,8 @@ def oracle_mpc(cfg: Any, settings: MPCSettings | None = None) -> LandingMPC:
     return LandingMPC(cfg, s, model="context", state="true", name="oracle_mpc")
 
 
-def sensor_mpc(cfg: Any, settings: MPCSettings | None = None,
-               estimator: ModalWindowEstimator | None = None) -> LandingMPC:
+def sensor_mpc(
+    cfg: Any, settings: MPCSettings | None = None, estimator: ModalWindowEstimator | None = None
+) -> LandingMPC:
     """Nominal model with the ensemble, the state estimated from the noisy sensors: deployable."""
     return LandingMPC(cfg, settings, model="nominal", state="sensors", estimator=estimator, name="sensor_mpc")

@@ -48,8 +48,15 @@ class NominalMPC:
     #: Relative error of the planning model's ``lam`` (:class:`OracleMPC` only).
     lam_error = 0.0
 
-    def __init__(self, cfg: Any, candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
-                 horizon: int = 40, replan: int = 10, state_noise: float = 0.0, seed: int = 0) -> None:
+    def __init__(
+        self,
+        cfg: Any,
+        candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
+        horizon: int = 40,
+        replan: int = 10,
+        state_noise: float = 0.0,
+        seed: int = 0,
+    ) -> None:
         who = type(self).__name__
         self.state_noise = positive(f"{who}: state_noise", state_noise, allow_zero=True)
         self.seed = integer(f"{who}: seed", seed, minimum=0)
@@ -65,18 +72,28 @@ class NominalMPC:
         ci = cfg.control_interval
         what = "nominal model" if self.model == "nominal" else "true context: oracle"
         errors = (f", lam error {self.lam_error:.2%}" if self.lam_error else "") + (
-            f", state noise {self.state_noise:g}" if self.state_noise else "")
+            f", state noise {self.state_noise:g}" if self.state_noise else ""
+        )
         self.name = f"mpc({what}{errors}, H = {horizon * ci:g} tau, every {replan * ci:g} tau)"
         self.venv: Any = None
         self.plan: BatchCore | None = None
         self.cmd = np.zeros(0)
 
     def describe(self) -> dict[str, Any]:
-        model = ("nominal (lam 150, rx -3 pi^2, P 0)" if self.model == "nominal"
-                 else "each episode's true flight condition (oracle)")
+        model = (
+            "nominal (lam 150, rx -3 pi^2, P 0)"
+            if self.model == "nominal"
+            else "each episode's true flight condition (oracle)"
+        )
         state = f"panel state with noise {self.state_noise:g}" if self.state_noise else "true panel state"
-        return {"candidates": self.candidates.tolist(), "horizon_steps": self.horizon, "replan_steps": self.replan,
-                "model": f"{model}, {state}", "lam_error": self.lam_error, "state_noise": self.state_noise}
+        return {
+            "candidates": self.candidates.tolist(),
+            "horizon_steps": self.horizon,
+            "replan_steps": self.replan,
+            "model": f"{model}, {state}",
+            "lam_error": self.lam_error,
+            "state_noise": self.state_noise,
+        }
 
     def reset(self, venv: Any) -> None:
         self.venv = venv
@@ -88,9 +105,12 @@ class NominalMPC:
             coefs = venv.core.coefs
             if self.lam_error:
                 signs = self._rng.choice((-1.0, 1.0), size=b)
-                coefs = np.stack([kernels.pack(coefficients(dataclasses.replace(
-                    p, lam=p.lam * (1.0 + s * self.lam_error)))) for p, s in
-                    zip((venv.lanes.params(i) for i in range(b)), signs)])
+                coefs = np.stack(
+                    [
+                        kernels.pack(coefficients(dataclasses.replace(p, lam=p.lam * (1.0 + s * self.lam_error))))
+                        for p, s in zip((venv.lanes.params(i) for i in range(b)), signs)
+                    ]
+                )
             np.copyto(self.plan.coefs, np.repeat(coefs, m, axis=0))
         self.cmd = np.full(b, -1.0)
 
@@ -135,9 +155,16 @@ class OracleMPC(NominalMPC):
     observes = "full_state+context"
     model = "context"
 
-    def __init__(self, cfg: Any, candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
-                 horizon: int = 40, replan: int = 10, lam_error: float = 0.0, state_noise: float = 0.0,
-                 seed: int = 0) -> None:
+    def __init__(
+        self,
+        cfg: Any,
+        candidates: tuple[float, ...] = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
+        horizon: int = 40,
+        replan: int = 10,
+        lam_error: float = 0.0,
+        state_noise: float = 0.0,
+        seed: int = 0,
+    ) -> None:
         lam_error = positive("OracleMPC: lam_error", lam_error, allow_zero=True)
         if not lam_error < 1.0:
             raise InputError(f"OracleMPC: lam_error must be in [0, 1), got {lam_error!r}")

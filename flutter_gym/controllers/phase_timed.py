@@ -93,8 +93,9 @@ class PhaseTimedPullUp:
         self.centre, self.arc_samples = _longest_arc(lands)
         self.half_width = max(self.arc_samples // 2 - self.margin, 0)
         if self.arc_samples == 0:
-            raise InputError("PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak "
-                             f"{self.n_peak}")
+            raise InputError(
+                f"PhaseTimedPullUp: no phase of the large cycle lands on the small one for n_peak {self.n_peak}"
+            )
 
     def phase_index(self, obs: np.ndarray) -> np.ndarray:
         """Index of the nearest large-cycle sample to each observation's state part."""
@@ -124,8 +125,9 @@ def landing_by_phase(ctrl: PhaseTimedPullUp) -> np.ndarray:
     """Whether the trapezoid started at each sample of the large cycle (at once, through the
     env kernel) ends on the small cycle (the harness's criterion)."""
     x0 = ctrl.samples
-    batch = run_episodes(lambda obs, k, tau: ctrl.act(obs, force_start=True), [0] * len(x0),
-                         _task_kwargs(ctrl.cfg), x0=x0)
+    batch = run_episodes(
+        lambda obs, k, tau: ctrl.act(obs, force_start=True), [0] * len(x0), _task_kwargs(ctrl.cfg), x0=x0
+    )
     return batch.small_amplitude < SMALL_LCO_THRESHOLD
 
 

@@ -48,8 +48,11 @@ class ScriptedPolicy:
     def __post_init__(self) -> None:
         if self.family not in FAMILIES:
             raise InputError(f"ScriptedPolicy: family must be one of {FAMILIES}, got {self.family!r}")
-        need = {"constant": ("n",), "sinusoidal": ("n_amp", "t_start", "duration"),
-                "trapezoid": ("n_hold", "t_start", "t_hold", "rate")}[self.family]
+        need = {
+            "constant": ("n",),
+            "sinusoidal": ("n_amp", "t_start", "duration"),
+            "trapezoid": ("n_hold", "t_start", "t_hold", "rate"),
+        }[self.family]
         missing = [k for k in need if k not in self.params]
         if missing:
             raise InputError(f"ScriptedPolicy({self.family}): missing parameter(s) {missing}; needs {list(need)}")
@@ -138,24 +141,27 @@ def family_grid(family: str, cfg: Any, margin: float = 1.02) -> list[ScriptedPol
         cands = [ScriptedPolicy("constant", {"n": n}) for n in np.round(np.arange(1.5, 6.01, 0.25), 3)]
     elif family == "sinusoidal":
         cands = []
-        for n_amp, dur, t1 in itertools.product((1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
-                                                 (2.0, 5.0, 8.0, 10.0, 12.0, 15.0, 20.0),
-                                                 (0.0, 2.5, 5.0, 7.5, 10.0, 12.5, 15.0)):
+        for n_amp, dur, t1 in itertools.product(
+            (1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0),
+            (2.0, 5.0, 8.0, 10.0, 12.0, 15.0, 20.0),
+            (0.0, 2.5, 5.0, 7.5, 10.0, 12.5, 15.0),
+        ):
             if t1 + dur <= win + 1e-9:
                 cands.append(ScriptedPolicy("sinusoidal", {"n_amp": n_amp, "t_start": t1, "duration": dur}))
     elif family == "trapezoid":
         cands = []
-        for n_hold, frac, t1, extra in itertools.product((1.75, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0),
-                                                         (0.25, 0.5, 1.0), (0.0, 2.0, 4.0, 6.0, 8.0),
-                                                         (1.05, 1.3, 1.6)):
+        for n_hold, frac, t1, extra in itertools.product(
+            (1.75, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0), (0.25, 0.5, 1.0), (0.0, 2.0, 4.0, 6.0, 8.0), (1.05, 1.3, 1.6)
+        ):
             r = frac * rate
             t_up = (n_hold - 1.0) / r
             # impulse of the trapezoid: (n_hold - 1) (t_hold + t_up) = extra * J_req
             t_hold = extra * jreq / (n_hold - 1.0) - t_up
             if t_hold < 0.0 or t1 + 2.0 * t_up + t_hold > win + 1e-9:
                 continue
-            cands.append(ScriptedPolicy("trapezoid", {"n_hold": n_hold, "t_start": t1,
-                                                      "t_hold": round(t_hold, 4), "rate": r}))
+            cands.append(
+                ScriptedPolicy("trapezoid", {"n_hold": n_hold, "t_start": t1, "t_hold": round(t_hold, 4), "rate": r})
+            )
     else:
         raise InputError(f"family_grid: family must be one of {FAMILIES}, got {family!r}")
     for c in cands:

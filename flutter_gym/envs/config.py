@@ -72,9 +72,7 @@ def params_from(value: object) -> PanelParams:
         if bad:
             raise InputError(f"PanelFlutterPullUpEnv: params has unknown field(s) {bad}; allowed: {allowed}")
         return replace(default_params(), **dict(value))
-    raise InputTypeError(
-        f"PanelFlutterPullUpEnv: params must be a PanelParams or a dict of its fields, got {value!r}"
-    )
+    raise InputTypeError(f"PanelFlutterPullUpEnv: params must be a PanelParams or a dict of its fields, got {value!r}")
 
 
 def apply_preset(kwargs: Mapping[str, Any]) -> dict[str, Any]:
@@ -148,8 +146,15 @@ class EnvConfig:
             )
         object.__setattr__(self, "sensor_points", pts)
         positive = (
-            "maneuver_window", "control_interval", "dt", "onset_rate_limit", "tau_seconds",
-            "required_turn", "chaos_window", "structural_limit", "history",
+            "maneuver_window",
+            "control_interval",
+            "dt",
+            "onset_rate_limit",
+            "tau_seconds",
+            "required_turn",
+            "chaos_window",
+            "structural_limit",
+            "history",
         )
         for name in positive:
             if not getattr(self, name) > 0.0:
@@ -160,9 +165,7 @@ class EnvConfig:
         if not self.n_min >= 0.0:
             raise InputError(f"PanelFlutterPullUpEnv: n_min must be >= 0, got {self.n_min!r}")
         if not self.n_max > self.n_min:
-            raise InputError(
-                f"PanelFlutterPullUpEnv: n_max must be > n_min={self.n_min!r}, got {self.n_max!r}"
-            )
+            raise InputError(f"PanelFlutterPullUpEnv: n_max must be > n_min={self.n_min!r}, got {self.n_max!r}")
         if not self.n_min <= 1.0 <= self.n_max:
             raise InputError(
                 f"PanelFlutterPullUpEnv: [n_min, n_max] must contain level flight n = 1, got "

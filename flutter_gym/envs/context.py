@@ -64,8 +64,9 @@ class ContextBox:
     pressure: tuple[float, float] = (CONTEXT_FEATURES[2].low, CONTEXT_FEATURES[2].high)
 
     @classmethod
-    def from_ranges(cls, owner: str, lam_range: Any = None, rx_over_pi2_range: Any = None,
-                    pressure_range: Any = None) -> ContextBox:
+    def from_ranges(
+        cls, owner: str, lam_range: Any = None, rx_over_pi2_range: Any = None, pressure_range: Any = None
+    ) -> ContextBox:
         """A box from ``[low, high]`` pairs (None: the default bounds); ValueError on bad pairs."""
         box = cls(
             lam=_bounds(owner, "lam_range", lam_range, cls.lam),

@@ -105,11 +105,11 @@ def attractor_samples(params: PanelParams, dt: float, start: str, t_transient: f
         scale = np.max(np.abs(x), axis=0) + 1e-12
         for j in range(1, up.size):
             if np.max(np.abs(x[up[j]] - x[up[0]]) / scale) < 1e-6:
-                return x[up[0]:up[j]].copy()  # a copy: a view would keep the transient alive
+                return x[up[0] : up[j]].copy()  # a copy: a view would keep the transient alive
             # tolerance for a period not on the sampling grid: within one step's motion
             step = np.max(np.abs(x[up[0] + 1] - x[up[0]]) / scale)
             if np.max(np.abs(x[up[j]] - x[up[0]]) / scale) < 1.5 * step:
-                return x[up[0]:up[j]].copy()  # a copy: a view would keep the transient alive
+                return x[up[0] : up[j]].copy()  # a copy: a view would keep the transient alive
     return x.copy()
 
 
@@ -139,13 +139,27 @@ def config_vector(cfg: EnvConfig, limit_steps: int) -> np.ndarray:
     sub = cfg.substeps
     rec_every = max(1, int(round(RECORD_SPACING / cfg.dt)))
     values = {
-        "dt": cfg.dt, "substeps": sub, "eps": EPS_SHADOW, "clip": OBS_CLIP, "rec_every": rec_every,
-        "n_min": cfg.n_min, "n_max": cfg.n_max, "rate": cfg.rate_per_tau, "ag": cfg.params.ag_over_v0sq,
-        "control_interval": cfg.control_interval, "chaos_alpha": cfg.chaos_alpha,
-        "required_turn": cfg.required_turn, "w_deflection": cfg.w_deflection, "w_chaos": cfg.w_chaos,
-        "w_effort": cfg.w_effort, "w_turn": cfg.w_turn, "w_termination": cfg.w_termination,
-        "structural_limit": cfg.structural_limit, "maneuver_steps": cfg.maneuver_steps,
-        "episode_steps": cfg.episode_steps, "limit_steps": limit_steps,
+        "dt": cfg.dt,
+        "substeps": sub,
+        "eps": EPS_SHADOW,
+        "clip": OBS_CLIP,
+        "rec_every": rec_every,
+        "n_min": cfg.n_min,
+        "n_max": cfg.n_max,
+        "rate": cfg.rate_per_tau,
+        "ag": cfg.params.ag_over_v0sq,
+        "control_interval": cfg.control_interval,
+        "chaos_alpha": cfg.chaos_alpha,
+        "required_turn": cfg.required_turn,
+        "w_deflection": cfg.w_deflection,
+        "w_chaos": cfg.w_chaos,
+        "w_effort": cfg.w_effort,
+        "w_turn": cfg.w_turn,
+        "w_termination": cfg.w_termination,
+        "structural_limit": cfg.structural_limit,
+        "maneuver_steps": cfg.maneuver_steps,
+        "episode_steps": cfg.episode_steps,
+        "limit_steps": limit_steps,
     }
     return np.array([float(values[name]) for name in ENV_CFG])
 
@@ -154,7 +168,7 @@ def lane_shared_mask(n: int) -> np.ndarray:
     """Entries of the packed coefficients that every lane of ``env_step_lanes`` shares
     (``kappa``, ``cubic``, ``s2``, the sensor): all but G, p, d, v, delta, gamma, lam."""
     mask = np.zeros(kernels.coef_size(n), dtype=bool)
-    mask[n * n + CUBIC_OFF * n:n * n + (SENSOR_OFF + 1) * n] = True  # cubic, s2, sensor
+    mask[n * n + CUBIC_OFF * n : n * n + (SENSOR_OFF + 1) * n] = True  # cubic, s2, sensor
     mask[-1] = True  # kappa
     return mask
 
@@ -196,8 +210,14 @@ class BatchCore:
     ``stats`` (B, 18) (columns ``ENV_STATS``: reductions, reward and its terms, flags).
     """
 
-    def __init__(self, cfg: EnvConfig, num: int, max_episode_steps: int | None = None,
-                 parallel: bool | str = "auto", per_lane: bool = False) -> None:
+    def __init__(
+        self,
+        cfg: EnvConfig,
+        num: int,
+        max_episode_steps: int | None = None,
+        parallel: bool | str = "auto",
+        per_lane: bool = False,
+    ) -> None:
         check_parallel(parallel, "BatchCore")
         self.parallel = parallel
         self.cfg = cfg
@@ -245,20 +265,35 @@ class BatchCore:
                 self.fn = FastestKernelChooser(serial, threaded)
             elif self.parallel:
                 self.fn = threaded
-        self.args = (coef, self.cfgv, self.x, self.y, self.nload, self.act, self.book, self.M,
-                     self.obs, self.stats, self.wrec)
+        self.args = (
+            coef,
+            self.cfgv,
+            self.x,
+            self.y,
+            self.nload,
+            self.act,
+            self.book,
+            self.M,
+            self.obs,
+            self.stats,
+            self.wrec,
+        )
 
     def set_lane_coefficients(self, i: int, packed: np.ndarray) -> None:
         """Give lane i its own packed coefficients (a ``per_lane`` core only); lanes may
         differ in the flight condition, not in the panel (ValueError otherwise)."""
         if not self.per_lane:
-            raise InputError("BatchCore.set_lane_coefficients: this core shares one set of coefficients "
-                             "(construct it with per_lane=True)")
+            raise InputError(
+                "BatchCore.set_lane_coefficients: this core shares one set of coefficients "
+                "(construct it with per_lane=True)"
+            )
         m = self._shared_mask
         if packed.shape != self.coef.shape or not np.array_equal(packed[m], self.coef[m]):
-            raise InputError("BatchCore.set_lane_coefficients: a lane's coefficients must have the core's "
-                             f"shape {self.coef.shape} and its kappa, sensor (alpha, nu, n_modes, sensor_z); "
-                             "flight-condition entries (lam, rx, pressure, mach, mu_over_mach) may differ")
+            raise InputError(
+                "BatchCore.set_lane_coefficients: a lane's coefficients must have the core's "
+                f"shape {self.coef.shape} and its kappa, sensor (alpha, nu, n_modes, sensor_z); "
+                "flight-condition entries (lam, rx, pressure, mach, mu_over_mach) may differ"
+            )
         self.coefs[i] = packed
 
     def __getstate__(self) -> dict[str, Any]:
@@ -273,14 +308,24 @@ class BatchCore:
 
     def lane_state(self, i: int) -> dict[str, Any]:
         """Copies of lane i's panel state, shadow direction, n, bookkeeping and observation."""
-        return {"x": self.x[i].copy(), "y": self.y[i].copy(), "nload": float(self.nload[i]),
-                "book": self.book[i].copy(), "obs": self.obs[i].copy()}
+        return {
+            "x": self.x[i].copy(),
+            "y": self.y[i].copy(),
+            "nload": float(self.nload[i]),
+            "book": self.book[i].copy(),
+            "obs": self.obs[i].copy(),
+        }
 
-    def set_lane_state(self, i: int, x: np.ndarray, y: np.ndarray, nload: float, book: np.ndarray,
-                       obs: np.ndarray) -> None:
+    def set_lane_state(
+        self, i: int, x: np.ndarray, y: np.ndarray, nload: float, book: np.ndarray, obs: np.ndarray
+    ) -> None:
         """Put lane i in a state taken by :meth:`lane_state` (shapes checked)."""
-        shapes = {"x": (np.shape(x), (self.nx,)), "y": (np.shape(y), (self.nx,)),
-                  "book": (np.shape(book), self.book.shape[1:]), "obs": (np.shape(obs), (self.obs_dim,))}
+        shapes = {
+            "x": (np.shape(x), (self.nx,)),
+            "y": (np.shape(y), (self.nx,)),
+            "book": (np.shape(book), self.book.shape[1:]),
+            "obs": (np.shape(obs), (self.obs_dim,)),
+        }
         for name, (got, want) in shapes.items():
             if got != want:
                 raise InputError(f"set_state: snapshot {name} has shape {got}, this env needs {want}")

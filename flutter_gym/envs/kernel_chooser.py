@@ -33,14 +33,25 @@ class FastestKernelChooser:
     a burst of the other one re-times it (cost: the fastest timed call of the burst).
     """
 
-    def __init__(self, first: Callable[..., Any], second: Callable[..., Any], probe_every: int = 64,
-                 alpha: float = 0.1, burst: int = 3,
-                 clock: Callable[[], float] = time.perf_counter) -> None:
+    def __init__(
+        self,
+        first: Callable[..., Any],
+        second: Callable[..., Any],
+        probe_every: int = 64,
+        alpha: float = 0.1,
+        burst: int = 3,
+        clock: Callable[[], float] = time.perf_counter,
+    ) -> None:
         probe_every = integer("FastestKernelChooser: probe_every", probe_every, minimum=2)
         if not 0.0 < alpha <= 1.0:
             raise InputError(f"FastestKernelChooser: alpha must be in (0, 1], got {alpha!r}")
-        burst = integer("FastestKernelChooser: burst", burst, minimum=2, maximum=probe_every - 1,
-                        allowed="an int in [2, probe_every)")
+        burst = integer(
+            "FastestKernelChooser: burst",
+            burst,
+            minimum=2,
+            maximum=probe_every - 1,
+            allowed="an int in [2, probe_every)",
+        )
         self.fns = (first, second)
         self.probe_every = probe_every
         self.alpha = alpha
@@ -49,11 +60,11 @@ class FastestKernelChooser:
         self.cost = [float("nan"), float("nan")]  # seconds per call, nan until timed
         self.choice = 0
         self.calls = [0, 0]
-        self._n = 0            # calls so far
-        self._left = burst     # calls left in the current burst (0: not in a burst)
-        self._which = 0        # kernel of the current burst
+        self._n = 0  # calls so far
+        self._left = burst  # calls left in the current burst (0: not in a burst)
+        self._which = 0  # kernel of the current burst
         self._best = float("inf")
-        self._fresh = True     # the next call of the chosen kernel is not timed
+        self._fresh = True  # the next call of the chosen kernel is not timed
 
     def _pick(self) -> tuple[int, bool]:
         """(kernel, timed) of the next call."""
@@ -72,13 +83,13 @@ class FastestKernelChooser:
         el = self.clock() - t0
         self._n += 1
         self.calls[i] += 1
-        if self._left > 0:                      # in a burst
+        if self._left > 0:  # in a burst
             if timed:
                 self._best = min(self._best, el)
             self._left -= 1
             if self._left == 0:
                 self.cost[i] = self._best
-                if self._n == self.burst:       # start-up: now a burst of the second kernel
+                if self._n == self.burst:  # start-up: now a burst of the second kernel
                     self._which, self._left, self._best = 1, self.burst, float("inf")
                 else:
                     self.choice = 0 if self.cost[0] <= self.cost[1] else 1

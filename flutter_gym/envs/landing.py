@@ -91,23 +91,29 @@ class LandingTask:
     w_limit_cycle: float = W_LIMIT_CYCLE
 
 
-def parse_landing(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandingEnv"
-                  ) -> tuple[RandomizedTask, LandingTask, EnvConfig]:
+def parse_landing(
+    kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandingEnv"
+) -> tuple[RandomizedTask, LandingTask, EnvConfig]:
     """Split ``gym.make`` keywords into the randomized task (its box, noise, transient), the
     landing task and the base :class:`EnvConfig` (``maneuver_window`` is ``window``)."""
     kw = dict(kwargs)
     allowed = (set(EnvConfig.__dataclass_fields__) - set(FIXED_KEYS)) | set(TASK_KEYS) | set(LANDING_KEYS)
     unknown = sorted(set(kw) - allowed)
     if unknown:
-        hint = {"start": " (every episode starts on the large cycle of the drawn condition)",
-                "preset": " (presets are for PanelFlutterPullUp-v0)"}
+        hint = {
+            "start": " (every episode starts on the large cycle of the drawn condition)",
+            "preset": " (presets are for PanelFlutterPullUp-v0)",
+        }
         notes = "".join(hint.get(name, "") for name in unknown)
         raise UnknownKeywordError(f"{owner}: unknown keyword argument(s) {unknown}{notes}; allowed: {sorted(allowed)}")
-    task = LandingTask(w_limit_cycle=positive(f"{owner}: w_limit_cycle", kw.pop("w_limit_cycle", W_LIMIT_CYCLE),
-                                              allow_zero=True))
+    task = LandingTask(
+        w_limit_cycle=positive(f"{owner}: w_limit_cycle", kw.pop("w_limit_cycle", W_LIMIT_CYCLE), allow_zero=True)
+    )
     if "window" in kw and "maneuver_window" in kw and kw["window"] != kw["maneuver_window"]:
-        raise InputError(f"{owner}: window={kw['window']!r} and maneuver_window={kw['maneuver_window']!r} (the same "
-                         "thing, PanelFlutterPullUp-v0's name) disagree; give one")
+        raise InputError(
+            f"{owner}: window={kw['window']!r} and maneuver_window={kw['maneuver_window']!r} (the same "
+            "thing, PanelFlutterPullUp-v0's name) disagree; give one"
+        )
     window = kw.pop("maneuver_window", WINDOW)
     window = kw.pop("window", window)
     kw["maneuver_window"] = positive(f"{owner}: window", window, allowed="a finite number > 0 (tau)")
@@ -122,8 +128,9 @@ def parse_landing(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpLandin
         raise InputError(str(exc).replace("maneuver_window", "window")) from None
     ratio = JUDGE_RECORD_DT / cfg.dt
     if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise InputError(f"{owner}: dt={cfg.dt!r} must divide {JUDGE_RECORD_DT} (the spacing of the landing "
-                         "judge's records)")
+        raise InputError(
+            f"{owner}: dt={cfg.dt!r} must divide {JUDGE_RECORD_DT} (the spacing of the landing judge's records)"
+        )
     return randomized, task, cfg
 
 
@@ -172,8 +179,9 @@ class LandingJudge:
         mod = core.mod
         x0 = np.ascontiguousarray(x[ok])
         if b == 1:  # the single-trajectory kernel: the batch's arithmetic, bit for bit
-            done[0] = mod.integrate_single(coefs[0], kinds[0], tabs[0], x0[0], 0.0, self.cfg.dt, self.nsteps,
-                                           self.rec_every, rec[0])
+            done[0] = mod.integrate_single(
+                coefs[0], kinds[0], tabs[0], x0[0], 0.0, self.cfg.dt, self.nsteps, self.rec_every, rec[0]
+            )
         else:
             batch = mod.integrate_batch if b > kernels.BLOCK else mod.integrate_batch_serial
             batch(coefs, kinds, tabs, x0, 0.0, self.cfg.dt, self.nsteps, self.rec_every, rec, done)
@@ -266,12 +274,12 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     * v0: initial version.
     """
 
-    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs: Any) -> None:
         randomized, task, cfg = parse_landing(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
-        PanelFlutterPullUpEnv.__init__(self, render_mode=render_mode, max_episode_steps=max_episode_steps,
-                                       **base_kwargs)
+        PanelFlutterPullUpEnv.__init__(
+            self, render_mode=render_mode, max_episode_steps=max_episode_steps, **base_kwargs
+        )
         self.task = randomized
         self.landing = task
         self._lanes = LandingLanes(randomized, self.cfg, self._core)
@@ -307,8 +315,14 @@ class PanelFlutterPullUpLandingVectorEnv(PanelFlutterPullUpRandomizedVectorEnv):
     :class:`PanelFlutterPullUpLandingEnv`): lane i equals a scalar env reset with ``seed + i``,
     bit for bit; lanes that end in a step are judged in one batched kernel call."""
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
-                 parallel: bool | str = "auto", **kwargs: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        parallel: bool | str = "auto",
+        **kwargs: Any,
+    ) -> None:
         randomized, task, cfg = parse_landing(kwargs, "PanelFlutterPullUpLandingVectorEnv")
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
         PanelFlutterPullUpVectorEnv.__init__(self, num_envs, max_episode_steps, render_mode, parallel, **base_kwargs)
@@ -328,8 +342,9 @@ class PanelFlutterPullUpLandingVectorEnv(PanelFlutterPullUpRandomizedVectorEnv):
         terms["_limit_cycle"] = info["_reward_terms"]
         return obs, info
 
-    def landing_outcome(self, terminated: np.ndarray, truncated: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def landing_outcome(
+        self, terminated: np.ndarray, truncated: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(limit_cycle term, landed, amplitude)`` of every lane (K,) after a step, judged
         for the lanes that were truncated (a terminated lane has not landed, amplitude inf;
         a lane still flying gets term 0)."""
@@ -358,4 +373,3 @@ class PanelFlutterPullUpLandingVectorEnv(PanelFlutterPullUpRandomizedVectorEnv):
         terms["limit_cycle"] = term
         terms["_limit_cycle"] = info["_reward_terms"]
         return obs, reward, terminated, truncated, info
-

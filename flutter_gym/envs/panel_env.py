@@ -155,8 +155,7 @@ class PanelFlutterPullUpEnv(gym.Env):
     #: The flight condition flown, copied into every step's ``info["context"]`` when set.
     _context: dict[str, float] | None = None
 
-    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InputError(
                 f"PanelFlutterPullUpEnv: render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -196,10 +195,16 @@ class PanelFlutterPullUpEnv(gym.Env):
         """A snapshot of everything that defines the future (see :class:`EnvSnapshot`):
         ``set_state`` of it, here or in another env of the same configuration, continues
         bit for bit, the next ``reset`` included."""
-        hist = self._hist[self._hist.shape[0] - self._hist_len:].copy() if self.render_mode is not None else None
+        hist = self._hist[self._hist.shape[0] - self._hist_len :].copy() if self.render_mode is not None else None
         context, extra = self._snapshot_extra()
-        return EnvSnapshot(**self._core.lane_state(0), rng=rng_state(self.np_random), started=self._started,
-                           history=hist, context=context, extra=extra)
+        return EnvSnapshot(
+            **self._core.lane_state(0),
+            rng=rng_state(self.np_random),
+            started=self._started,
+            history=hist,
+            context=context,
+            extra=extra,
+        )
 
     def set_state(self, state: EnvSnapshot) -> None:
         """Restore a snapshot taken by :meth:`get_state`."""
@@ -210,8 +215,8 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._started = bool(state.started)
         self._hist_len = 0
         if state.history is not None and self.render_mode is not None:
-            tail = np.asarray(state.history)[-self._hist.shape[0]:]
-            self._hist[self._hist.shape[0] - tail.shape[0]:] = tail
+            tail = np.asarray(state.history)[-self._hist.shape[0] :]
+            self._hist[self._hist.shape[0] - tail.shape[0] :] = tail
             self._hist_len = tail.shape[0]
         self._restore_extra(state)
 
@@ -296,8 +301,9 @@ class PanelFlutterPullUpEnv(gym.Env):
         v = action.item() if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f" else None
         self._act[0] = v if (v is not None and -1.0 <= v <= 1.0) else check_action(action)
         self._fn(*self._args)
-        (w2, wmin, wmax, lyap, _imp, _wend, _done, reward, r0, r1, r2, r3, r4,
-         term, trunc, code, progress, _ncmd) = self._stats_row.tolist()
+        (w2, wmin, wmax, lyap, _imp, _wend, _done, reward, r0, r1, r2, r3, r4, term, trunc, code, progress, _ncmd) = (
+            self._stats_row.tolist()
+        )
         terminated = term > 0.5
         truncated = trunc > 0.5
         k, impulse, chaos, _ = self._book_row.tolist()
@@ -331,7 +337,7 @@ class PanelFlutterPullUpEnv(gym.Env):
         h = self._hist
         m = rec.shape[0]
         if m >= h.shape[0]:
-            h[:] = rec[-h.shape[0]:]
+            h[:] = rec[-h.shape[0] :]
         else:
             h[:-m] = h[m:]
             h[-m:] = rec
@@ -345,7 +351,7 @@ class PanelFlutterPullUpEnv(gym.Env):
             self._renderer = FrameRenderer(self.params.n_modes, self.params.sensor_z, self.cfg.history)
         cfg = self.cfg
         title = frame_title(cfg.control_interval, cfg.required_turn, self._book_row, float(self._core.nload[0]))
-        hist = self._hist[self._hist.shape[0] - self._hist_len:]
+        hist = self._hist[self._hist.shape[0] - self._hist_len :]
         frame = self._renderer.frame(self._core.x[0], hist, self._core.rec_every * cfg.dt, title)
         if self.render_mode == "rgb_array":
             return frame

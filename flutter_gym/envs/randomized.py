@@ -56,8 +56,15 @@ NOISE_TRUNCATION = 5.0
 #: Default level-flight transient (tau) before the episode.
 TRANSIENT = 30.0
 #: Keyword arguments of the randomized task on top of ``PanelFlutterPullUp-v0``'s.
-TASK_KEYS = ("lam_range", "rx_over_pi2_range", "pressure_range", "sensor_noise", "context_in_obs",
-             "transient", "lam_scale")
+TASK_KEYS = (
+    "lam_range",
+    "rx_over_pi2_range",
+    "pressure_range",
+    "sensor_noise",
+    "context_in_obs",
+    "transient",
+    "lam_scale",
+)
 
 
 @dataclass(frozen=True)
@@ -71,17 +78,21 @@ class RandomizedTask:
     lam_scale: float = 1.0
 
 
-def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRandomizedEnv"
-                     ) -> tuple[RandomizedTask, EnvConfig]:
+def parse_randomized(
+    kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRandomizedEnv"
+) -> tuple[RandomizedTask, EnvConfig]:
     """Split ``gym.make`` keywords into the randomized task and the base :class:`EnvConfig`
     (``observation="sensors"`` by default; ``start`` is the transient's and cannot be set)."""
     kw = dict(kwargs)
     if "start" in kw:
-        raise InputError(f"{owner}: start cannot be set: every episode starts from a random state after "
-                         f"a level-flight transient (set transient=...)")
+        raise InputError(
+            f"{owner}: start cannot be set: every episode starts from a random state after "
+            f"a level-flight transient (set transient=...)"
+        )
     context_in_obs = flag(f"{owner}: context_in_obs", kw.pop("context_in_obs", False))
-    box = ContextBox.from_ranges(owner, kw.pop("lam_range", None), kw.pop("rx_over_pi2_range", None),
-                                 kw.pop("pressure_range", None))
+    box = ContextBox.from_ranges(
+        owner, kw.pop("lam_range", None), kw.pop("rx_over_pi2_range", None), kw.pop("pressure_range", None)
+    )
     task = RandomizedTask(
         box=box,
         sensor_noise=positive(f"{owner}: sensor_noise", kw.pop("sensor_noise", SENSOR_NOISE), allow_zero=True),
@@ -92,8 +103,9 @@ def parse_randomized(kwargs: dict[str, Any], owner: str = "PanelFlutterPullUpRan
     kw.setdefault("observation", "sensors")
     base = kw.pop("params", PanelParams())
     if not isinstance(base, PanelParams):
-        raise InputError(f"{owner}: params (the panel; its lam, rx and pressure are drawn) must be a "
-                         f"PanelParams, got {base!r}")
+        raise InputError(
+            f"{owner}: params (the panel; its lam, rx and pressure are drawn) must be a PanelParams, got {base!r}"
+        )
     # validate dt etc. at the stiffest corner of the box, then use the nominal context
     parse_config({**kw, "params": params_of(base, box.high, task.lam_scale)})
     cfg = parse_config({**kw, "params": params_of(base, box.nominal), "start": "random"})
@@ -140,8 +152,7 @@ class ContextLanes:
     def context(self, i: int) -> dict[str, float]:
         return context_dict(self.contexts[i], self.task.lam_scale)
 
-    def reset(self, idx: np.ndarray, rngs: list[np.random.Generator],
-              forced: np.ndarray | None = None) -> None:
+    def reset(self, idx: np.ndarray, rngs: list[np.random.Generator], forced: np.ndarray | None = None) -> None:
         """Start episodes on lanes ``idx`` (rngs[i] draws lane i's context, start and noise;
         ``forced`` (len(idx), 3) replaces the drawn contexts, the draws still being made)."""
         idx = np.asarray(idx, dtype=np.int64)
@@ -176,17 +187,38 @@ class ContextLanes:
         out = np.empty((b, 2, self.core.nx))
         done = np.empty(b, dtype=np.int64)
         if b == 1:  # the single-trajectory kernel: the batch's arithmetic, bit for bit
-            done[0] = mod.integrate_single(self.core.coefs[idx[0]], self._kinds[0], self._tabs[0], x0s[0], 0.0,
-                                           self.cfg.dt, self._nsteps, self._nsteps, out[0])
+            done[0] = mod.integrate_single(
+                self.core.coefs[idx[0]],
+                self._kinds[0],
+                self._tabs[0],
+                x0s[0],
+                0.0,
+                self.cfg.dt,
+                self._nsteps,
+                self._nsteps,
+                out[0],
+            )
         else:
             batch = mod.integrate_batch if b > kernels.BLOCK else mod.integrate_batch_serial
-            batch(self.core.coefs[idx], np.repeat(self._kinds, b), np.repeat(self._tabs, b, axis=0), x0s, 0.0,
-                  self.cfg.dt, self._nsteps, self._nsteps, out, done)
+            batch(
+                self.core.coefs[idx],
+                np.repeat(self._kinds, b),
+                np.repeat(self._tabs, b, axis=0),
+                x0s,
+                0.0,
+                self.cfg.dt,
+                self._nsteps,
+                self._nsteps,
+                out,
+                done,
+            )
         bad = done < self._nsteps
         if np.any(bad):
             j = int(np.flatnonzero(bad)[0])
-            raise RuntimeError(f"{RANDOMIZED_ENV_ID}: the level-flight transient diverged in context "
-                               f"{self.context(int(idx[j]))}; narrow the context box or reduce dt")
+            raise RuntimeError(
+                f"{RANDOMIZED_ENV_ID}: the level-flight transient diverged in context "
+                f"{self.context(int(idx[j]))}; narrow the context box or reduce dt"
+            )
         return out[:, 1].copy()
 
     def observe(self) -> np.ndarray:
@@ -262,8 +294,7 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
 
     _per_lane = True
 
-    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None,
-                 **kwargs: Any) -> None:
+    def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs: Any) -> None:
         task, cfg = parse_randomized(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
         super().__init__(render_mode=render_mode, max_episode_steps=max_episode_steps, **base_kwargs)
@@ -317,8 +348,11 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
 
 def _lane_snapshot(lanes: ContextLanes, i: int) -> dict[str, Any]:
     """What lane i's episode adds to a snapshot: its context, noise table and context row."""
-    return {"context": lanes.contexts[i].copy(), "noise": lanes.noise[i].copy(),
-            "context_obs": lanes._ctx_obs[i].copy()}
+    return {
+        "context": lanes.contexts[i].copy(),
+        "noise": lanes.noise[i].copy(),
+        "context_obs": lanes._ctx_obs[i].copy(),
+    }
 
 
 def _restore_lane(lanes: ContextLanes, i: int, state: Any) -> None:
@@ -327,8 +361,10 @@ def _restore_lane(lanes: ContextLanes, i: int, state: Any) -> None:
     if not {"context", "noise", "context_obs"} <= set(extra):
         raise InputError(f"{RANDOMIZED_ENV_ID}.set_state: the snapshot has no context (taken from another env?)")
     if np.shape(extra["noise"]) != lanes.noise.shape[1:]:
-        raise InputError(f"{RANDOMIZED_ENV_ID}.set_state: snapshot noise has shape {np.shape(extra['noise'])}, "
-                         f"this env needs {lanes.noise.shape[1:]}")
+        raise InputError(
+            f"{RANDOMIZED_ENV_ID}.set_state: snapshot noise has shape {np.shape(extra['noise'])}, "
+            f"this env needs {lanes.noise.shape[1:]}"
+        )
     lanes.contexts[i] = extra["context"]
     lanes.core.set_lane_coefficients(int(i), kernels.pack(coefficients(lanes.params(int(i)))))
     lanes.noise[i] = extra["noise"]
@@ -339,8 +375,9 @@ def _forced_context(value: Any, owner: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64).reshape(-1, len(NAMES))
     except (TypeError, ValueError):
-        raise InputError(f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got "
-                         f"{value!r}") from None
+        raise InputError(
+            f"{owner}.reset: options['context'] must be [lam, rx_over_pi2, pressure], got {value!r}"
+        ) from None
     if not np.all(np.isfinite(arr)) or np.any(arr[:, 0] < 0.0):
         raise InputError(f"{owner}.reset: options['context'] must be finite with lam >= 0, got {value!r}")
     return arr
@@ -354,8 +391,14 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
 
     _per_lane = True
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
-                 parallel: bool | str = "auto", **kwargs: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        parallel: bool | str = "auto",
+        **kwargs: Any,
+    ) -> None:
         task, cfg = parse_randomized(kwargs, "PanelFlutterPullUpRandomizedVectorEnv")
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
         super().__init__(num_envs, max_episode_steps, render_mode, parallel, **base_kwargs)
@@ -372,8 +415,9 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
         if "context" in options:
             self._forced = _forced_context(options.pop("context"), type(self).__name__)
         if "start" in options:
-            raise InputError(f"{type(self).__name__}.reset: unknown option(s) ['start']; allowed: "
-                             "['context', 'reset_mask']")
+            raise InputError(
+                f"{type(self).__name__}.reset: unknown option(s) ['start']; allowed: ['context', 'reset_mask']"
+            )
         obs, info = super().reset(seed=seed, options=options or None)
         self._forced = None
         info["context"] = self._context_info()
@@ -383,8 +427,10 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
     def _reset_lanes(self, idx: np.ndarray, start: str | None = None) -> None:
         forced = self._forced
         if forced is not None and forced.shape[0] != len(idx):
-            raise InputError(f"{type(self).__name__}.reset: options['context'] needs {len(idx)} rows "
-                             f"(one per lane reset), got {forced.shape[0]}")
+            raise InputError(
+                f"{type(self).__name__}.reset: options['context'] needs {len(idx)} rows "
+                f"(one per lane reset), got {forced.shape[0]}"
+            )
         self.lanes.reset(np.asarray(idx), self._rngs, forced)
 
     def _observations(self) -> np.ndarray:
@@ -392,8 +438,12 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
 
     def _context_info(self) -> dict[str, np.ndarray]:
         c = self.lanes.contexts
-        return {"lam": c[:, 0] * self.task.lam_scale, "rx": c[:, 1] * math.pi**2, "rx_over_pi2": c[:, 1].copy(),
-                "pressure": c[:, 2].copy()}
+        return {
+            "lam": c[:, 0] * self.task.lam_scale,
+            "rx": c[:, 1] * math.pi**2,
+            "rx_over_pi2": c[:, 1].copy(),
+            "pressure": c[:, 2].copy(),
+        }
 
     def step(self, actions: Any):
         obs, reward, terminated, truncated, info = super().step(actions)
@@ -406,4 +456,3 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
 
     def _restore_lane_extra(self, i: int, state: Any) -> None:
         _restore_lane(self.lanes, i, state)
-

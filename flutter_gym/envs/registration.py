@@ -65,4 +65,3 @@ def task_kwargs(env_id: str) -> dict[str, Any]:
         ours = sorted(k for k, v in gymnasium.registry.items() if str(v.entry_point).startswith("flutter_gym"))
         raise InputError(f"task_kwargs: {env_id!r} is not registered; flutter_gym tasks: {ours}")
     return dict(gymnasium.registry[env_id].kwargs)
-

@@ -60,8 +60,12 @@ class _MonoText:
         pad = np.zeros((self.height, self.cell * (len(self._CHARS) + 1)), dtype=np.float32)
         pad[:, : strip.shape[1]] = strip
         #: (characters, height, cell) alpha of each glyph, in order of ``_CHARS``
-        self.table = np.stack([pad[:, int(round(i * self.advance)): int(round(i * self.advance)) + self.cell]
-                               for i in range(len(self._CHARS))])
+        self.table = np.stack(
+            [
+                pad[:, int(round(i * self.advance)) : int(round(i * self.advance)) + self.cell]
+                for i in range(len(self._CHARS))
+            ]
+        )
 
     def stamp(self, rgb: np.ndarray, text: str, top: int, center: int) -> None:
         """Draw ``text`` in black onto ``rgb`` (H, W, 3) uint8, centred at column ``center``."""
@@ -79,8 +83,8 @@ class _MonoText:
         lo, hi = max(0, left), min(rgb.shape[1], left + alpha.shape[1])
         if hi <= lo:
             return
-        region = rgb[top: top + self.height, lo:hi]
-        a = alpha[: region.shape[0], lo - left: hi - left, None]
+        region = rgb[top : top + self.height, lo:hi]
+        a = alpha[: region.shape[0], lo - left : hi - left, None]
         region[...] = (region * (1.0 - a)).astype(np.uint8)
 
 
@@ -113,8 +117,13 @@ class FrameRenderer:
         (self.phase_dot,) = ax3.plot([], [], "C3o", ms=4, animated=True)
         ax3.set(xlabel="w / h", ylabel="dw/dtau / h", title="phase plane")
         self.text = _MonoText(11.0, dpi)
-        self._moving = ((ax1, self.shape_line), (ax1, self.sensor_dot), (ax2, self.hist_line),
-                        (ax3, self.phase_line), (ax3, self.phase_dot))
+        self._moving = (
+            (ax1, self.shape_line),
+            (ax1, self.sensor_dot),
+            (ax2, self.hist_line),
+            (ax3, self.phase_line),
+            (ax3, self.phase_dot),
+        )
         self._limits: tuple[float, float] | None = None
         self._background: Any = None
 
@@ -181,7 +190,7 @@ class LaneVideo:
         rec = rec[: h.shape[0]]
         m = rec.shape[1]
         if m >= h.shape[1]:
-            h[:] = rec[:, -h.shape[1]:]
+            h[:] = rec[:, -h.shape[1] :]
         else:
             h[:, :-m] = h[:, m:]
             h[:, -m:] = rec
@@ -189,14 +198,14 @@ class LaneVideo:
 
     def tail(self, i: int = 0) -> np.ndarray:
         """Lane i's recorded history (T, 2), a copy."""
-        return self.hist[i, self.hist.shape[1] - self.length[i]:].copy()
+        return self.hist[i, self.hist.shape[1] - self.length[i] :].copy()
 
     def set_tail(self, i: int, tail: np.ndarray | None) -> None:
         """Replace lane i's history by ``tail`` (T, 2) (None: empty)."""
         self.length[i] = 0
         if tail is not None:
-            tail = np.asarray(tail)[-self.hist.shape[1]:]
-            self.hist[i, self.hist.shape[1] - tail.shape[0]:] = tail
+            tail = np.asarray(tail)[-self.hist.shape[1] :]
+            self.hist[i, self.hist.shape[1] - tail.shape[0] :] = tail
             self.length[i] = tail.shape[0]
 
     def frame(self, i: int, x: np.ndarray, nload: float, book: np.ndarray) -> np.ndarray:
@@ -205,7 +214,7 @@ class LaneVideo:
         if self.renderer is None:
             self.renderer = FrameRenderer(cfg.params.n_modes, cfg.params.sensor_z, cfg.history)
         title = frame_title(cfg.control_interval, cfg.required_turn, book, nload)
-        return self.renderer.frame(x, self.hist[i, self.hist.shape[1] - self.length[i]:], self.spacing, title)
+        return self.renderer.frame(x, self.hist[i, self.hist.shape[1] - self.length[i] :], self.spacing, title)
 
     def close(self) -> None:
         if self.renderer is not None:

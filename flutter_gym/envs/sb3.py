@@ -35,9 +35,17 @@ __all__ = ["make_sb3_vec_env"]
 _LANE_METHODS = ("get_state", "set_state", "render")
 
 
-def make_sb3_vec_env(num_envs: int, seed: int | None = None, max_episode_steps: int | None = None,
-                     randomized: bool = False, parallel: bool | str = "auto", render_mode: str | None = None,
-                     reseed: bool = False, env_id: str | None = None, **env_kwargs: Any):
+def make_sb3_vec_env(
+    num_envs: int,
+    seed: int | None = None,
+    max_episode_steps: int | None = None,
+    randomized: bool = False,
+    parallel: bool | str = "auto",
+    render_mode: str | None = None,
+    reseed: bool = False,
+    env_id: str | None = None,
+    **env_kwargs: Any,
+):
     """An SB3 ``VecEnv`` of ``num_envs`` panels (env kwargs as ``PanelFlutterPullUp-v0``, or
     as ``PanelFlutterPullUpRandomized-v1`` with ``randomized=True``, or as the task
     registered as ``env_id``, e.g. ``"PanelFlutterPullUpLanding-v0"``: its native vector env's
@@ -65,8 +73,11 @@ def _task_lanes(env_id: Any, randomized: bool, env_kwargs: dict[str, Any]) -> tu
     """The native vector env class of the task and the kwargs to build it with."""
     if env_id is None:
         return (PanelFlutterPullUpRandomizedVectorEnv if randomized else PanelFlutterPullUpVectorEnv), env_kwargs
-    ours = sorted(k for k, s in gymnasium.registry.items()
-                  if str(s.entry_point).startswith("flutter_gym.") and s.vector_entry_point)
+    ours = sorted(
+        k
+        for k, s in gymnasium.registry.items()
+        if str(s.entry_point).startswith("flutter_gym.") and s.vector_entry_point
+    )
     if not isinstance(env_id, str) or env_id not in ours:
         raise InputError(f"make_sb3_vec_env: env_id must be one of {ours}, got {env_id!r}")
     spec = gymnasium.spec(env_id)
@@ -101,8 +112,16 @@ def _adapter_class() -> type:
 
         metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}
 
-        def __init__(self, num_envs: int, seed: int | None, max_episode_steps: int | None, lanes_cls: type,
-                     parallel: bool | str, render_mode: str | None, env_kwargs: dict[str, Any]) -> None:
+        def __init__(
+            self,
+            num_envs: int,
+            seed: int | None,
+            max_episode_steps: int | None,
+            lanes_cls: type,
+            parallel: bool | str,
+            render_mode: str | None,
+            env_kwargs: dict[str, Any],
+        ) -> None:
             num_envs = integer("make_sb3_vec_env: num_envs", num_envs, minimum=1)
             if seed is not None:
                 seed = integer("make_sb3_vec_env: seed", seed, allowed="an int or None")
@@ -120,15 +139,17 @@ def _adapter_class() -> type:
             self.params = self.cfg.params
             self.render_mode = render_mode
             self.core = self.lanes.core
-            super().__init__(int(num_envs), self.lanes.single_observation_space,
-                             spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+            super().__init__(
+                int(num_envs), self.lanes.single_observation_space, spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+            )
             self.render_mode = render_mode  # VecEnv.__init__ reads it through get_attr
             self._seeds = lane_seeds(seed, self.num_envs)
             self._first_seeds = list(self._seeds)
             self._actions = np.zeros(self.num_envs)
             self._all = np.arange(self.num_envs)
-            self._video = (LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1)
-                           if render_mode is not None else None)
+            self._video = (
+                LaneVideo(self.cfg, RECORD_SPACING, self.core.rec_every, 1) if render_mode is not None else None
+            )
 
         def reset(self):
             lanes = self.lanes
@@ -251,8 +272,9 @@ def _adapter_class() -> type:
         def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
             setattr(self, attr_name, value)
 
-        def env_method(self, method_name: str, *method_args: Any, indices: Any = None,
-                       **method_kwargs: Any) -> list[Any]:
+        def env_method(
+            self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any
+        ) -> list[Any]:
             if method_name not in _LANE_METHODS:
                 raise NotImplementedError(
                     f"PanelFlutterSB3VecEnv has no per-env method {method_name!r}; it has {list(_LANE_METHODS)}"

@@ -82,8 +82,13 @@ class EnvSnapshot:
             return False
         if self.history is not None and other.history is not None and not np.array_equal(self.history, other.history):
             return False
-        return (self.nload == other.nload and self.rng == other.rng and self.started == other.started
-                and _same(self.context, other.context) and _same(self.extra, other.extra))
+        return (
+            self.nload == other.nload
+            and self.rng == other.rng
+            and self.started == other.started
+            and _same(self.context, other.context)
+            and _same(self.extra, other.extra)
+        )
 
     __hash__ = None  # type: ignore[assignment]
 

@@ -55,8 +55,9 @@ def check_actions(actions: Any, num: int) -> np.ndarray:
         try:
             a = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise InputError(f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got "
-                             f"{actions!r}") from None
+            raise InputError(
+                f"PanelFlutterPullUpVectorEnv: actions must be a float array of shape ({num}, 1), got {actions!r}"
+            ) from None
     if a.shape == (num, 1):
         a = a[:, 0]
     elif a.shape != (num,):
@@ -97,8 +98,14 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
     #: One coefficient row per lane (subclasses whose episodes change the flight condition).
     _per_lane = False
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None,
-                 parallel: bool | str = "auto", **kwargs: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        parallel: bool | str = "auto",
+        **kwargs: Any,
+    ) -> None:
         num_envs = integer("PanelFlutterPullUpVectorEnv: num_envs", num_envs, minimum=1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InputError(
@@ -132,8 +139,9 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if options:
             bad = sorted(set(options) - {"start", "reset_mask"})
             if bad:
-                raise InputError(f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', "
-                                 "'start']")
+                raise InputError(
+                    f"PanelFlutterPullUpVectorEnv.reset: unknown option(s) {bad}; allowed: ['reset_mask', 'start']"
+                )
             start = options.get("start")
             if "reset_mask" in options:
                 mask = np.asarray(options["reset_mask"])
@@ -143,8 +151,9 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
                         f"({self.num_envs},), got dtype {mask.dtype} and shape {mask.shape}"
                     )
                 if not self._rngs and not mask.all():
-                    raise InputError("PanelFlutterPullUpVectorEnv.reset: the first reset must reset every lane "
-                                     "(reset_mask all True)")
+                    raise InputError(
+                        "PanelFlutterPullUpVectorEnv.reset: the first reset must reset every lane (reset_mask all True)"
+                    )
         if not self._rngs:
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         idx = np.flatnonzero(mask)
@@ -268,8 +277,14 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         hist = self._video.tail(i) if self._video is not None else None
         rng = rng_state(self._rngs[i]) if self._rngs else None
         context, extra = self._lane_extra(i)
-        return EnvSnapshot(**self.core.lane_state(i), rng=rng, started=not bool(self._autoreset[i]), history=hist,
-                           context=context, extra=extra)
+        return EnvSnapshot(
+            **self.core.lane_state(i),
+            rng=rng,
+            started=not bool(self._autoreset[i]),
+            history=hist,
+            context=context,
+            extra=extra,
+        )
 
     def set_state(self, index: int | None, state: EnvSnapshot | list[EnvSnapshot]) -> None:
         """Restore lane ``index`` from a snapshot (of this or any env of the same
@@ -277,8 +292,9 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         if index is None:
             states = list(state)  # type: ignore[arg-type]
             if len(states) != self.num_envs:
-                raise InputError(f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got "
-                                 f"{len(states)}")
+                raise InputError(
+                    f"PanelFlutterPullUpVectorEnv.set_state: need {self.num_envs} snapshots, got {len(states)}"
+                )
             for i, s in enumerate(states):
                 self.set_state(i, s)
             return
@@ -302,8 +318,13 @@ class PanelFlutterPullUpVectorEnv(VectorEnv):
         """Restore what :meth:`_lane_extra` saved into lane i (nothing here)."""
 
     def _lane(self, index: Any) -> int:
-        return integer("PanelFlutterPullUpVectorEnv: lane index", index, minimum=0, maximum=self.num_envs - 1,
-                       allowed=f"an int in [0, {self.num_envs})")
+        return integer(
+            "PanelFlutterPullUpVectorEnv: lane index",
+            index,
+            minimum=0,
+            maximum=self.num_envs - 1,
+            allowed=f"an int in [0, {self.num_envs})",
+        )
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._video is not None:

@@ -29,8 +29,18 @@ import numpy as np
 from ..validation import InputError
 from .statistics import DEFAULT_REPS, aggregate, row_statistics
 
-__all__ = ["BLOCK", "best_scripted", "claims", "load_benchmark", "markdown_table", "render_block", "save_profile",
-           "summarize_benchmark", "update_document", "write_benchmark"]
+__all__ = [
+    "BLOCK",
+    "best_scripted",
+    "claims",
+    "load_benchmark",
+    "markdown_table",
+    "render_block",
+    "save_profile",
+    "summarize_benchmark",
+    "update_document",
+    "write_benchmark",
+]
 
 #: A quoted benchmark in a Markdown document: the file, and the generated text.
 BLOCK = re.compile(r"(<!-- benchmark: (?P<path>\S+) -->\n)(?P<body>.*?)(<!-- /benchmark -->)", re.S)
@@ -60,8 +70,14 @@ def summarize_benchmark(doc: dict[str, Any], reps: int = DEFAULT_REPS, seed: int
     rows = doc["rows"]
     base = best_scripted(rows)
     b = None if base is None else np.asarray(base["returns"], dtype=float)
-    out: dict[str, Any] = {"baseline": None if base is None else base["name"], "reps": reps, "seed": seed,
-                           "confidence": 0.95, "rows": {}, "algorithms": {}}
+    out: dict[str, Any] = {
+        "baseline": None if base is None else base["name"],
+        "reps": reps,
+        "seed": seed,
+        "confidence": 0.95,
+        "rows": {},
+        "algorithms": {},
+    }
     for r in rows:
         out["rows"][r["name"]] = row_statistics(r["returns"], None if r is base else b, reps, seed)
     for algo, scores in aggregate(rows).items():
@@ -83,19 +99,42 @@ def markdown_table(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> 
     """The table of a benchmark: every row, then every algorithm over its runs."""
     stats = stats or doc.get("statistics") or summarize_benchmark(doc)
     randomized = any("final_class" in r.get("metrics", {}) for r in doc["rows"])
-    head = ["row", "kind", "observes", "runs", "mean [95 % CI]", "IQM [95 % CI]",
-            f"mean minus {stats['baseline']} [95 % CI]", "episodes won", "verdict (mean)", "turn met",
-            "ends on the small cycle"]
+    head = [
+        "row",
+        "kind",
+        "observes",
+        "runs",
+        "mean [95 % CI]",
+        "IQM [95 % CI]",
+        f"mean minus {stats['baseline']} [95 % CI]",
+        "episodes won",
+        "verdict (mean)",
+        "turn met",
+        "ends on the small cycle",
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
 
     def line(name: str, kind: str, observes: str, s: dict[str, Any], row: dict[str, Any] | None) -> str:
         p = s.get("paired")
-        small = "-" if row is None else (_share(row, "final_class", "small_lco") if randomized
-                                         else _share(row, "small_lco", 1))
+        small = (
+            "-"
+            if row is None
+            else (_share(row, "final_class", "small_lco") if randomized else _share(row, "small_lco", 1))
+        )
         turn = "-" if row is None else _share(row, "turn_met", 1)
-        cells = [name, kind, observes, str(s["runs"]), _fmt(s["mean"]), _fmt(s["iqm"]),
-                 "(baseline)" if p is None else _fmt(p["mean"]), "-" if p is None else f"{p['win_fraction']:.2f}",
-                 "-" if p is None else p["verdict"], turn, small]
+        cells = [
+            name,
+            kind,
+            observes,
+            str(s["runs"]),
+            _fmt(s["mean"]),
+            _fmt(s["iqm"]),
+            "(baseline)" if p is None else _fmt(p["mean"]),
+            "-" if p is None else f"{p['win_fraction']:.2f}",
+            "-" if p is None else p["verdict"],
+            turn,
+            small,
+        ]
         return "| " + " | ".join(cells) + " |"
 
     for r in doc["rows"]:
@@ -109,8 +148,11 @@ def markdown_table(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> 
 def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str]:
     """One sentence per learned row or algorithm against the baseline, worded by the verdict."""
     stats = stats or doc.get("statistics") or summarize_benchmark(doc)
-    words = {"beats": "ahead (the paired interval excludes zero)",
-             "behind": "behind (the paired interval excludes zero)", "tie": "a tie (the paired interval covers zero)"}
+    words = {
+        "beats": "ahead (the paired interval excludes zero)",
+        "behind": "behind (the paired interval excludes zero)",
+        "tie": "a tie (the paired interval covers zero)",
+    }
     out = []
     items = [(r["name"], stats["rows"][r["name"]]) for r in doc["rows"] if r["kind"] == "learned"]
     items += [(f"{a} over its {s['runs']} runs", s) for a, s in stats["algorithms"].items()]
@@ -118,9 +160,11 @@ def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str
         p = s.get("paired")
         if p is None:
             continue
-        out.append(f"{name} against {stats['baseline']}: on the mean {words[p['verdict']]}, {_fmt(p['mean'])}; "
-                   f"on the IQM {words[p['verdict_iqm']]}, {_fmt(p['iqm'])}; better on {p['win_fraction']:.0%} of "
-                   f"{s['runs'] * s['episodes']} episodes.")
+        out.append(
+            f"{name} against {stats['baseline']}: on the mean {words[p['verdict']]}, {_fmt(p['mean'])}; "
+            f"on the IQM {words[p['verdict_iqm']]}, {_fmt(p['iqm'])}; better on {p['win_fraction']:.0%} of "
+            f"{s['runs'] * s['episodes']} episodes."
+        )
     return out
 
 
@@ -160,9 +204,11 @@ def save_profile(doc: dict[str, Any], path: str | Path, reps: int = 200) -> str:
 def write_benchmark(doc: dict[str, Any], path: str | Path) -> None:
     """``benchmark.json`` with every list of numbers on one line (atomic)."""
     text = json.dumps(doc, indent=1)
-    text = re.sub(r"\[\s*([-0-9.eE+,\s\"a-z_nul]*?)\s*\]",
-                  lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]"
-                  if m.group(1).strip() else "[]", text)
+    text = re.sub(
+        r"\[\s*([-0-9.eE+,\s\"a-z_nul]*?)\s*\]",
+        lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]" if m.group(1).strip() else "[]",
+        text,
+    )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -177,10 +223,12 @@ def render_block(doc: dict[str, Any], path: str, link: str | None = None) -> str
     link = link or path
     n = len(doc["test_seeds"])
     stats = doc["statistics"]
-    head = (f"{doc['env_id']}, {n} test episodes (seeds {doc['test_seeds'][0]}..{doc['test_seeds'][-1]}), "
-            f"every row on the same episodes; 95 % intervals from {stats['reps']} bootstrap replicates over "
-            f"episodes (and runs); paired against {stats['baseline']}, the best scripted row. "
-            f"Data: [{path}]({link}) (`{doc['commands']['benchmark']}`, {doc['versions'].get('cpu', '?')}).")
+    head = (
+        f"{doc['env_id']}, {n} test episodes (seeds {doc['test_seeds'][0]}..{doc['test_seeds'][-1]}), "
+        f"every row on the same episodes; 95 % intervals from {stats['reps']} bootstrap replicates over "
+        f"episodes (and runs); paired against {stats['baseline']}, the best scripted row. "
+        f"Data: [{path}]({link}) (`{doc['commands']['benchmark']}`, {doc['versions'].get('cpu', '?')})."
+    )
     return head + "\n\n" + markdown_table(doc, stats) + "\n\n" + "\n".join(f"- {c}" for c in claims(doc, stats)) + "\n"
 
 

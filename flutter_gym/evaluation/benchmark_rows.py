@@ -80,8 +80,10 @@ def resolve_task(task: str) -> Task:
     kwargs = task_kwargs(env_id)
     randomized = str(gymnasium.spec(env_id).entry_point).startswith("flutter_gym.envs.randomized:")
     if not randomized and env_id != ENV_ID:
-        raise InputError(f"benchmark: --task {task!r}: benchmark rows exist for {sorted(TASK_ALIASES)} and the "
-                         f"versions of {RANDOMIZED_ENV_ID.rsplit('-', 1)[0]}, not for {env_id}")
+        raise InputError(
+            f"benchmark: --task {task!r}: benchmark rows exist for {sorted(TASK_ALIASES)} and the "
+            f"versions of {RANDOMIZED_ENV_ID.rsplit('-', 1)[0]}, not for {env_id}"
+        )
     return Task(env_id, kwargs, splits, randomized)
 
 
@@ -98,31 +100,58 @@ def _clean(x: Any) -> Any:
 
 def _metrics_randomized(ep: ContextEpisodes) -> dict[str, list[Any]]:
     names = np.array(list(CLASSES) + ["diverged_or_terminated"])
-    return {"turn_met": _clean(((ep.turn_progress >= 1.0) & ~ep.terminated).astype(int)),
-            "final_class": names[np.where(ep.final_class >= 0, ep.final_class, len(CLASSES))].tolist(),
-            "max_abs_w": _clean(np.nanmax(np.abs(ep.w), axis=1)),
-            "chaotic_time": _clean(chaotic_time_fraction(ep.chaos, ep.t_step)),
-            "fatigue_damage": _clean(ep.damage),
-            "context": [_clean(c) for c in ep.contexts]}
+    return {
+        "turn_met": _clean(((ep.turn_progress >= 1.0) & ~ep.terminated).astype(int)),
+        "final_class": names[np.where(ep.final_class >= 0, ep.final_class, len(CLASSES))].tolist(),
+        "max_abs_w": _clean(np.nanmax(np.abs(ep.w), axis=1)),
+        "chaotic_time": _clean(chaotic_time_fraction(ep.chaos, ep.t_step)),
+        "fatigue_damage": _clean(ep.damage),
+        "context": [_clean(c) for c in ep.contexts],
+    }
 
 
 def _metrics_nominal(b: EpisodeBatch) -> dict[str, list[Any]]:
-    return {"turn_met": _clean(((b.turn_progress >= 1.0) & ~b.terminated).astype(int)),
-            "small_lco": _clean((b.small_amplitude < SMALL_LCO_THRESHOLD).astype(int)),
-            "max_abs_w": _clean(np.nanmax(np.abs(b.w), axis=1)),
-            "chaotic_time": _clean(chaotic_time_fraction(b.chaos, b.t_step)),
-            "fatigue_damage": _clean(b.damage)}
+    return {
+        "turn_met": _clean(((b.turn_progress >= 1.0) & ~b.terminated).astype(int)),
+        "small_lco": _clean((b.small_amplitude < SMALL_LCO_THRESHOLD).astype(int)),
+        "max_abs_w": _clean(np.nanmax(np.abs(b.w), axis=1)),
+        "chaotic_time": _clean(chaotic_time_fraction(b.chaos, b.t_step)),
+        "fatigue_damage": _clean(b.damage),
+    }
 
 
-def _row(name: str, kind: str, observes: str, ep: Any, randomized: bool, algo: str | None = None,
-         seed: int | None = None, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def _row(
+    name: str,
+    kind: str,
+    observes: str,
+    ep: Any,
+    randomized: bool,
+    algo: str | None = None,
+    seed: int | None = None,
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     metrics = _metrics_randomized(ep) if randomized else _metrics_nominal(ep)
-    return {"name": name, "kind": kind, "observes": observes, "algo": algo, "seed": seed,
-            "returns": _clean(ep.returns), "metrics": metrics, **(extra or {})}
+    return {
+        "name": name,
+        "kind": kind,
+        "observes": observes,
+        "algo": algo,
+        "seed": seed,
+        "returns": _clean(ep.returns),
+        "metrics": metrics,
+        **(extra or {}),
+    }
 
 
-def fly_learned(pol: LearnedPolicy, task: Task, seeds: list[int], name: str | None = None, seed: int | None = None,
-                classify: bool = True, level_time: float = LEVEL_TIME) -> dict[str, Any]:
+def fly_learned(
+    pol: LearnedPolicy,
+    task: Task,
+    seeds: list[int],
+    name: str | None = None,
+    seed: int | None = None,
+    classify: bool = True,
+    level_time: float = LEVEL_TIME,
+) -> dict[str, Any]:
     """A learned policy's row on ``seeds`` (``classify=False``: returns only, for model selection)."""
     if task.randomized:
         kw = policy_task_kwargs(dict(task.kwargs), pol)
@@ -132,9 +161,16 @@ def fly_learned(pol: LearnedPolicy, task: Task, seeds: list[int], name: str | No
         ep = run_episodes(pol.action_fn(), seeds, kw, level_time)
     observes = pol.observes(kw, "sensors" if task.randomized else "full")
     algo = pol.entry.get("algo")
-    row = _row(name or pol.name, row_kind("learned", observes, task.observes), observes, ep, task.randomized,
-               algo=None if algo is None else str(algo), seed=pol.entry.get("seed") if seed is None else seed,
-               extra={"trained_on": pol.entry.get("env_id")})
+    row = _row(
+        name or pol.name,
+        row_kind("learned", observes, task.observes),
+        observes,
+        ep,
+        task.randomized,
+        algo=None if algo is None else str(algo),
+        seed=pol.entry.get("seed") if seed is None else seed,
+        extra={"trained_on": pol.entry.get("env_id")},
+    )
     if not classify:
         row.pop("metrics")
     return row
@@ -151,21 +187,31 @@ def scripted_members(task: Task, n_seeds: int = 64) -> tuple[list[ScriptedPolicy
     shipped_kwargs = (data.get("task") or [{}])[0]
     if data and same_task(shipped_kwargs, dict(task.kwargs)):
         members = [ScriptedPolicy.from_dict(data[f][0]["best"]) for f in FAMILIES if data.get(f)]
-        return members, {"source": "flutter_gym/data/scripted/randomized.json (run 0)",
-                         "grid_seeds": data[FAMILIES[0]][0]["seeds"]}
+        return members, {
+            "source": "flutter_gym/data/scripted/randomized.json (run 0)",
+            "grid_seeds": data[FAMILIES[0]][0]["seeds"],
+        }
     members, searched = [], {}
     for family in FAMILIES:
         res = grid_search_randomized(family, n_seeds, task.splits.grid.start, env_kwargs=dict(task.kwargs))
         members.append(ScriptedPolicy.from_dict(res["best"]))
         searched[family] = res["best"]
         logger.info(f"benchmark: grid search {family}: best {res['best']['name']} on seeds {res['seeds']}")
-    return members, {"source": "grid search on the train split", "grid_seeds": [task.splits.grid.start,
-                                                                                 task.splits.grid.start + n_seeds - 1],
-                     "best": searched}
+    return members, {
+        "source": "grid search on the train split",
+        "grid_seeds": [task.splits.grid.start, task.splits.grid.start + n_seeds - 1],
+        "best": searched,
+    }
 
 
-def baseline_rows(task: Task, seeds: list[int], members: list[ScriptedPolicy], references: bool = True,
-                  level_time: float = LEVEL_TIME, log: Any = None) -> list[dict[str, Any]]:
+def baseline_rows(
+    task: Task,
+    seeds: list[int],
+    members: list[ScriptedPolicy],
+    references: bool = True,
+    level_time: float = LEVEL_TIME,
+    log: Any = None,
+) -> list[dict[str, Any]]:
     """The scripted rows and (``references=True``) the reference rows on ``seeds``."""
     say = log or (lambda msg: None)
     cfg = task.cfg()
@@ -180,15 +226,31 @@ def baseline_rows(task: Task, seeds: list[int], members: list[ScriptedPolicy], r
             say(f"flying {name}")
             ctrl = ScriptedController([p], len(seeds), cfg, name=name)
             ep = run_randomized(ctrl, seeds, kw, level_time)
-            rows.append(_row(name, row_kind(ctrl.kind, ctrl.observes, tobs), ctrl.observes, ep, True,
-                             extra={"family": family, "params": dict(p.params)}))
+            rows.append(
+                _row(
+                    name,
+                    row_kind(ctrl.kind, ctrl.observes, tobs),
+                    ctrl.observes,
+                    ep,
+                    True,
+                    extra={"family": family, "params": dict(p.params)},
+                )
+            )
     else:
         for p in members:
             say(f"flying {p.name}")
             ctrl = ScriptedController([p], len(seeds), cfg)
             ep = run_episodes(ctrl.act, seeds, kw, level_time)
-            rows.append(_row(p.name, row_kind(ctrl.kind, ctrl.observes, tobs), ctrl.observes, ep, False,
-                             extra={"family": p.family, "params": dict(p.params)}))
+            rows.append(
+                _row(
+                    p.name,
+                    row_kind(ctrl.kind, ctrl.observes, tobs),
+                    ctrl.observes,
+                    ep,
+                    False,
+                    extra={"family": p.family, "params": dict(p.params)},
+                )
+            )
     if not references:
         return rows
     full = {**kw, "observation": "full"}
@@ -197,19 +259,35 @@ def baseline_rows(task: Task, seeds: list[int], members: list[ScriptedPolicy], r
     say(f"flying {name}")
     params = {"n_peak": demo.n_peak, "impulse_factor": demo.impulse_factor, "margin": demo.margin}
     if task.randomized:
-        ctrl_fn = FnController(name, demo.kind, lambda: PhaseTimedPullUp(parse_config({})).action_fn(),
-                               observes=demo.observes)
+        ctrl_fn = FnController(
+            name, demo.kind, lambda: PhaseTimedPullUp(parse_config({})).action_fn(), observes=demo.observes
+        )
         ep = run_randomized(ctrl_fn, seeds, full, level_time)
     else:
         ep = run_episodes(demo.action_fn(), seeds, full, level_time)
-    rows.append(_row(name, row_kind(demo.kind, demo.observes, tobs), demo.observes, ep, task.randomized,
-                     extra={"family": "phase_timed", "params": params}))
+    rows.append(
+        _row(
+            name,
+            row_kind(demo.kind, demo.observes, tobs),
+            demo.observes,
+            ep,
+            task.randomized,
+            extra={"family": "phase_timed", "params": params},
+        )
+    )
     if task.randomized:
         for planner_class in (NominalMPC, OracleMPC):
             planner = planner_class(cfg)
             say(f"flying {planner.name}")
             ep = run_randomized(planner, seeds, full, level_time)
-            rows.append(_row(planner.name, row_kind(planner.kind, planner.observes, tobs), planner.observes, ep,
-                             True, extra={"family": "mpc" if planner.model == "nominal" else "mpc_oracle",
-                                          **planner.describe()}))
+            rows.append(
+                _row(
+                    planner.name,
+                    row_kind(planner.kind, planner.observes, tobs),
+                    planner.observes,
+                    ep,
+                    True,
+                    extra={"family": "mpc" if planner.model == "nominal" else "mpc_oracle", **planner.describe()},
+                )
+            )
     return rows

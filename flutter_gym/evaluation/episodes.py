@@ -67,18 +67,18 @@ class EpisodeBatch:
     """Per-lane results of one policy on B episodes."""
 
     seeds: list[int]
-    returns: np.ndarray          # (B,)
-    turn_progress: np.ndarray    # (B,) J/J_req at the end of the maneuver window
-    terminated: np.ndarray       # (B,) bool
-    final_state: np.ndarray      # (B, 2N)
-    final_load: np.ndarray       # (B,)
-    load_factor: np.ndarray      # (B, steps) load factor at the end of each control step
-    w: np.ndarray                # (B, steps * records) sensor w/h, NaN after termination
-    chaos: np.ndarray            # (B, steps) online Lyapunov EMA
-    t_w: np.ndarray              # (steps * records,)
-    t_step: np.ndarray           # (steps,)
+    returns: np.ndarray  # (B,)
+    turn_progress: np.ndarray  # (B,) J/J_req at the end of the maneuver window
+    terminated: np.ndarray  # (B,) bool
+    final_state: np.ndarray  # (B, 2N)
+    final_load: np.ndarray  # (B,)
+    load_factor: np.ndarray  # (B, steps) load factor at the end of each control step
+    w: np.ndarray  # (B, steps * records) sensor w/h, NaN after termination
+    chaos: np.ndarray  # (B, steps) online Lyapunov EMA
+    t_w: np.ndarray  # (steps * records,)
+    t_step: np.ndarray  # (steps,)
     small_amplitude: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (B,)
-    damage: np.ndarray = field(default_factory=lambda: np.zeros(0))           # (B,)
+    damage: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (B,)
 
 
 def start_states(cfg: Any, seeds: list[int]) -> np.ndarray:
@@ -112,7 +112,7 @@ class EpisodeRecorder:
         self.ret += np.where(alive, st[:, ST_REWARD], 0.0)
         self.load[alive, k] = core.nload[alive]
         self.cmd[alive, k] = st[alive, ST_NCMD]
-        self.w[alive, k * nrec:(k + 1) * nrec] = core.wrec[alive, :, 0]
+        self.w[alive, k * nrec : (k + 1) * nrec] = core.wrec[alive, :, 0]
         self.chaos[alive, k] = core.book[alive, BOOK_CHAOS]
         self.final_x[alive] = core.x[alive]
         self.final_n[alive] = core.nload[alive]
@@ -133,8 +133,13 @@ def chaotic_time_fraction(chaos: np.ndarray, t_step: np.ndarray) -> np.ndarray:
     return np.nanmean(np.where(np.isnan(c), np.nan, c > CHAOS_THRESHOLD), axis=1)
 
 
-def run_episodes(action_fn: ActionFn, seeds: list[int], env_kwargs: dict[str, Any] | None = None,
-                 level_time: float = LEVEL_TIME, x0: np.ndarray | None = None) -> EpisodeBatch:
+def run_episodes(
+    action_fn: ActionFn,
+    seeds: list[int],
+    env_kwargs: dict[str, Any] | None = None,
+    level_time: float = LEVEL_TIME,
+    x0: np.ndarray | None = None,
+) -> EpisodeBatch:
     """Fly one episode per seed with ``action_fn(obs (B, d) float32, k, tau) -> actions (B,)``."""
     cfg = parse_config(dict(env_kwargs or {}))
     b = len(seeds)
@@ -153,9 +158,17 @@ def run_episodes(action_fn: ActionFn, seeds: list[int], env_kwargs: dict[str, An
     load, w, chaos = rec.load, rec.w, rec.chaos
     dt_rec = cfg.control_interval / nrec
     batch = EpisodeBatch(
-        seeds=list(seeds), returns=ret, turn_progress=prog, terminated=terminated, final_state=final_x,
-        final_load=final_n, load_factor=load, w=w, chaos=chaos,
-        t_w=(np.arange(steps * nrec) + 1) * dt_rec, t_step=(np.arange(steps) + 1) * cfg.control_interval,
+        seeds=list(seeds),
+        returns=ret,
+        turn_progress=prog,
+        terminated=terminated,
+        final_state=final_x,
+        final_load=final_n,
+        load_factor=load,
+        w=w,
+        chaos=chaos,
+        t_w=(np.arange(steps * nrec) + 1) * dt_rec,
+        t_step=(np.arange(steps) + 1) * cfg.control_interval,
     )
     batch.small_amplitude = small_lco_amplitude(cfg, final_x, final_n, level_time)
     batch.small_amplitude[terminated] = np.inf
@@ -164,8 +177,9 @@ def run_episodes(action_fn: ActionFn, seeds: list[int], env_kwargs: dict[str, An
     return batch
 
 
-def small_lco_amplitude(cfg: Any, x: np.ndarray, n_final: np.ndarray, level_time: float = LEVEL_TIME,
-                        window: float = 5.0) -> np.ndarray:
+def small_lco_amplitude(
+    cfg: Any, x: np.ndarray, n_final: np.ndarray, level_time: float = LEVEL_TIME, window: float = 5.0
+) -> np.ndarray:
     """max |w/h| over the last ``window`` tau of ``level_time`` tau flown from states ``x``
     (B, 2N): the load factor ramps from ``n_final`` back to 1 at the g-onset limit, then level."""
     if level_time <= window:
@@ -225,5 +239,3 @@ def summarize(name: str, kind: str, batch: EpisodeBatch, extra: dict[str, Any] |
     if extra:
         row.update(extra)
     return row
-
-

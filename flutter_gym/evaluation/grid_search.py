@@ -32,30 +32,51 @@ def scripted_action_fn(policies: list[ScriptedPolicy], per_policy: int, cfg: Any
     return fn
 
 
-def evaluate_scripted_batch(policies: list[ScriptedPolicy], seeds: list[int], env_kwargs: dict[str, Any],
-                            level_time: float = LEVEL_TIME) -> tuple[list[dict[str, Any]], list[EpisodeBatch]]:
+def evaluate_scripted_batch(
+    policies: list[ScriptedPolicy], seeds: list[int], env_kwargs: dict[str, Any], level_time: float = LEVEL_TIME
+) -> tuple[list[dict[str, Any]], list[EpisodeBatch]]:
     """Summary rows and episode batches of several scripted policies on the same seeds, all in
     one kernel batch."""
     cfg = parse_config(dict(env_kwargs))
     s = len(seeds)
     starts = start_states(cfg, seeds)
-    big = run_episodes(scripted_action_fn(policies, s, cfg), list(seeds) * len(policies), env_kwargs,
-                       level_time, x0=np.tile(starts, (len(policies), 1)))
+    big = run_episodes(
+        scripted_action_fn(policies, s, cfg),
+        list(seeds) * len(policies),
+        env_kwargs,
+        level_time,
+        x0=np.tile(starts, (len(policies), 1)),
+    )
     rows, batches = [], []
     for j, p in enumerate(policies):
         sl = slice(j * s, (j + 1) * s)
-        sub = EpisodeBatch(seeds=list(seeds), returns=big.returns[sl], turn_progress=big.turn_progress[sl],
-                           terminated=big.terminated[sl], final_state=big.final_state[sl],
-                           final_load=big.final_load[sl], load_factor=big.load_factor[sl], w=big.w[sl],
-                           chaos=big.chaos[sl], t_w=big.t_w, t_step=big.t_step,
-                           small_amplitude=big.small_amplitude[sl], damage=big.damage[sl])
+        sub = EpisodeBatch(
+            seeds=list(seeds),
+            returns=big.returns[sl],
+            turn_progress=big.turn_progress[sl],
+            terminated=big.terminated[sl],
+            final_state=big.final_state[sl],
+            final_load=big.final_load[sl],
+            load_factor=big.load_factor[sl],
+            w=big.w[sl],
+            chaos=big.chaos[sl],
+            t_w=big.t_w,
+            t_step=big.t_step,
+            small_amplitude=big.small_amplitude[sl],
+            damage=big.damage[sl],
+        )
         rows.append(summarize(p.name, "scripted", sub, {"family": p.family, "params": dict(p.params)}))
         batches.append(sub)
     return rows, batches
 
 
-def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: int = 32,
-                seed: int | None = None, grid: list[ScriptedPolicy] | None = None) -> dict[str, Any]:
+def grid_search(
+    family: str,
+    env_kwargs: dict[str, Any] | None = None,
+    n_seeds: int = 32,
+    seed: int | None = None,
+    grid: list[ScriptedPolicy] | None = None,
+) -> dict[str, Any]:
     """Run every grid member of ``family`` on ``n_seeds`` training seeds; the best member is
     the one with the highest mean return. Returns ``{"family", "best", "grid": [...]}``."""
     cfg = parse_config(dict(env_kwargs or {}))
@@ -65,11 +86,18 @@ def grid_search(family: str, env_kwargs: dict[str, Any] | None = None, n_seeds: 
     seeds = grid_seeds(ENV_ID, n_seeds, seed, "grid_search")  # the train split only
     rows, _ = evaluate_scripted_batch(members, seeds, env_kwargs or {})
     best = max(range(len(rows)), key=lambda i: rows[i]["mean_return"])
-    return {"family": family, "seeds": [seeds[0], seeds[-1]], "n_seeds": n_seeds,
-            "env_kwargs": _jsonable(env_kwargs or {}), "criterion": "max mean_return (all members meet the turn)",
-            "best": {**members[best].to_dict(), **{k: rows[best][k] for k in ("mean_return", "small_lco_fraction",
-                                                                                "turn_met_fraction")}},
-            "grid": [{**m.to_dict(), **r} for m, r in zip(members, rows)]}
+    return {
+        "family": family,
+        "seeds": [seeds[0], seeds[-1]],
+        "n_seeds": n_seeds,
+        "env_kwargs": _jsonable(env_kwargs or {}),
+        "criterion": "max mean_return (all members meet the turn)",
+        "best": {
+            **members[best].to_dict(),
+            **{k: rows[best][k] for k in ("mean_return", "small_lco_fraction", "turn_met_fraction")},
+        },
+        "grid": [{**m.to_dict(), **r} for m, r in zip(members, rows)],
+    }
 
 
 def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
@@ -88,7 +116,8 @@ def load_best(path: str | Path | None = None) -> list[ScriptedPolicy]:
     """The best member of every family from ``best.json`` (grid-search output; default the shipped one)."""
     path = Path(path) if path is not None else default_best_path()
     if not path.is_file():
-        raise InputError(f"scripted: {str(path)!r} does not exist; run "
-                         "`python experiments/scripted_grid/grid_search.py` first")
+        raise InputError(
+            f"scripted: {str(path)!r} does not exist; run `python experiments/scripted_grid/grid_search.py` first"
+        )
     data = json.loads(path.read_text())
     return [ScriptedPolicy.from_dict(data[f]) for f in FAMILIES if f in data]

@@ -51,10 +51,15 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 
-def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict[str, Any] | None = None,
-             scripted: list[ScriptedPolicy] | None = None, learned: list[LearnedPolicy] | None = None,
-             level_time: float = LEVEL_TIME, expert: bool = False
-             ) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
+def evaluate(
+    episodes: int = 30,
+    seed: int = HELDOUT_SEED_BASE,
+    env_kwargs: dict[str, Any] | None = None,
+    scripted: list[ScriptedPolicy] | None = None,
+    learned: list[LearnedPolicy] | None = None,
+    level_time: float = LEVEL_TIME,
+    expert: bool = False,
+) -> tuple[list[dict[str, Any]], dict[str, EpisodeBatch]]:
     """Rows of the table and the per-policy episode batches (scripted first, with
     ``expert=True`` the hand-designed closed-loop demonstrator of
     :mod:`~flutter_gym.controllers.phase_timed`, then learned)."""
@@ -80,20 +85,34 @@ def evaluate(episodes: int = 30, seed: int = HELDOUT_SEED_BASE, env_kwargs: dict
             logger.warning("evaluate: no phase-timed demonstrator for this task (%s)", exc)
         else:
             b = run_episodes(demo.action_fn(), seeds, task, level_time)
-            r = summarize(f"phase_timed(n={demo.n_peak:g}, J={demo.impulse_factor:g} J_req, "
-                          "closed-loop)", "scripted", b,
-                          {"family": "phase_timed",
-                           "params": {"n_peak": demo.n_peak, "impulse_factor": demo.impulse_factor,
-                                      "margin": demo.margin},
-                           "kind": row_kind(demo.kind, demo.observes, tobs), "observes": demo.observes})
+            r = summarize(
+                f"phase_timed(n={demo.n_peak:g}, J={demo.impulse_factor:g} J_req, closed-loop)",
+                "scripted",
+                b,
+                {
+                    "family": "phase_timed",
+                    "params": {"n_peak": demo.n_peak, "impulse_factor": demo.impulse_factor, "margin": demo.margin},
+                    "kind": row_kind(demo.kind, demo.observes, tobs),
+                    "observes": demo.observes,
+                },
+            )
             rows.append(r)
             batches[r["name"]] = b
     for pol in learned:
         kw = policy_env_kwargs(task, pol.env_kwargs)
         b = run_episodes(pol.action_fn(), seeds, kw, level_time)
         obs = pol.observes(kw, "full")
-        r = summarize(pol.name, "learned", b, {"algo": pol.entry.get("algo"), "file": pol.entry.get("file"),
-                                               "kind": row_kind("learned", obs, tobs), "observes": obs})
+        r = summarize(
+            pol.name,
+            "learned",
+            b,
+            {
+                "algo": pol.entry.get("algo"),
+                "file": pol.entry.get("file"),
+                "kind": row_kind("learned", obs, tobs),
+                "observes": obs,
+            },
+        )
         rows.append(r)
         batches[pol.name] = b
     return rows, batches
@@ -103,20 +122,42 @@ def overlapping_seed_ranges(seed: int, episodes: int, env_id: str = ENV_ID) -> l
     """Names of the splits other than the test split of ``env_id`` (:mod:`flutter_gym.splits`:
     training lanes, grid search, EvalCallback) that [seed, seed + episodes) touches."""
     sp = split_of(env_id)
-    ranges = {f"the train split ({sp.train}: training lanes, grid search)": sp.train,
-              f"the validation split ({sp.validation}: EvalCallback, model selection)": sp.validation}
+    ranges = {
+        f"the train split ({sp.train}: training lanes, grid search)": sp.train,
+        f"the validation split ({sp.validation}: EvalCallback, model selection)": sp.validation,
+    }
     return [k for k, r in ranges.items() if r.overlaps(seed, episodes)]
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    head = ("policy", "kind", "observes", "return (mean ± 95% CI)", "turn met", "small LCO", "chaotic time",
-            "max |w/h|", "damage/episode")
+    head = (
+        "policy",
+        "kind",
+        "observes",
+        "return (mean ± 95% CI)",
+        "turn met",
+        "small LCO",
+        "chaotic time",
+        "max |w/h|",
+        "damage/episode",
+    )
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        lines.append("| " + " | ".join((
-            r["name"], r["kind"], r.get("observes", "-"), f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
-            f"{r['turn_met_fraction']:.2f}", f"{r['small_lco_fraction']:.2f}", f"{r['chaotic_time_fraction']:.3f}",
-            f"{r['max_abs_w']:.3f}", f"{r['fatigue_damage']:.2e}")) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                (
+                    r["name"],
+                    r["kind"],
+                    r.get("observes", "-"),
+                    f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
+                    f"{r['turn_met_fraction']:.2f}",
+                    f"{r['small_lco_fraction']:.2f}",
+                    f"{r['chaotic_time_fraction']:.3f}",
+                    f"{r['max_abs_w']:.3f}",
+                    f"{r['fatigue_damage']:.2e}",
+                )
+            )
+            + " |"
+        )
     return "\n".join(lines)
-
-

@@ -24,8 +24,19 @@ from ..validation import InputError, integer
 from .landing_references import LandingEpisodes, fly_landing
 from .learned import LearnedPolicy
 
-__all__ = ["DELTAS", "DELTA_BINS", "LAM_NOMINAL", "NOISES", "FrameStack", "LearnedLandingController", "StackController",
-           "bin_fractions", "fly_student", "landing_robustness", "paired_difference"]
+__all__ = [
+    "DELTAS",
+    "DELTA_BINS",
+    "LAM_NOMINAL",
+    "NOISES",
+    "FrameStack",
+    "LearnedLandingController",
+    "StackController",
+    "bin_fractions",
+    "fly_student",
+    "landing_robustness",
+    "paired_difference",
+]
 
 #: The nominal lam of the landing task (the centre of its default box).
 LAM_NOMINAL = 150.0
@@ -90,8 +101,9 @@ class StackController:
         return self.fn(self._stack.push(obs))
 
 
-def fly_student(fn: Callable[[np.ndarray], np.ndarray], frames: int, seeds: list[int],
-                env_kwargs: dict[str, Any] | None = None) -> LandingEpisodes:
+def fly_student(
+    fn: Callable[[np.ndarray], np.ndarray], frames: int, seeds: list[int], env_kwargs: dict[str, Any] | None = None
+) -> LandingEpisodes:
     """A ``stack -> actions`` student on the landing episodes ``seeds``."""
     return fly_landing(StackController(fn, frames), seeds, env_kwargs)
 
@@ -103,8 +115,14 @@ def bin_fractions(lam: np.ndarray, landed: np.ndarray, edges: Sequence[float] = 
     for j, (lo, hi) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
         last = j == len(edges) - 2
         m = (delta >= lo - 1e-12) & ((delta <= hi + 1e-12) if last else (delta < hi - 1e-12))
-        out.append({"lo": float(lo), "hi": float(hi), "episodes": int(m.sum()),
-                    "landing_fraction": float(np.mean(landed[m])) if m.any() else None})
+        out.append(
+            {
+                "lo": float(lo),
+                "hi": float(hi),
+                "episodes": int(m.sum()),
+                "landing_fraction": float(np.mean(landed[m])) if m.any() else None,
+            }
+        )
     return out
 
 
@@ -118,30 +136,43 @@ def paired_difference(a: np.ndarray, b: np.ndarray, reps: int = 10_000, seed: in
     mean = float(d.mean())
     if np.all(d == d[0]):
         return {"mean": mean, "low": mean, "high": mean, "episodes": int(d.size)}
-    res = stats.bootstrap((d,), np.mean, n_resamples=reps, confidence_level=0.95, method="BCa",
-                          random_state=np.random.default_rng(seed))
+    res = stats.bootstrap(
+        (d,), np.mean, n_resamples=reps, confidence_level=0.95, method="BCa", random_state=np.random.default_rng(seed)
+    )
     ci = res.confidence_interval
     return {"mean": mean, "low": float(ci.low), "high": float(ci.high), "episodes": int(d.size)}
 
 
-def landing_robustness(make: Callable[[Any], Any], name: str, seeds: list[int],
-                       env_kwargs: dict[str, Any] | None = None, deltas: Sequence[float] = DELTAS,
-                       noises: Sequence[float] = NOISES,
-                       done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+def landing_robustness(
+    make: Callable[[Any], Any],
+    name: str,
+    seeds: list[int],
+    env_kwargs: dict[str, Any] | None = None,
+    deltas: Sequence[float] = DELTAS,
+    noises: Sequence[float] = NOISES,
+    done: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
     """Rows of controller ``make(cfg)`` against delta and sensor noise on episodes ``seeds``
     (each point the same seeds); ``done(row)`` is called after every point (to save as it goes)."""
 
     rows = []
     points: list[tuple[str, float, dict[str, Any]]] = [
-        ("delta", float(d), {"lam_range": (LAM_NOMINAL * (1 + d),) * 2}) for d in deltas]
+        ("delta", float(d), {"lam_range": (LAM_NOMINAL * (1 + d),) * 2}) for d in deltas
+    ]
     points += [("noise", float(s), {"sensor_noise": float(s)}) for s in noises]
     for param, scale, extra in points:
         kw = {**dict(env_kwargs or {}), **extra}
         venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **kw)
         ep = fly_landing(make(venv.cfg), seeds, venv=venv)
-        row = {"policy": name, "param": param, "scale": scale, "landing_fraction": float(np.mean(ep.landed)),
-               "turn_met_fraction": float(np.mean(ep.turn_met)), "mean_return": float(np.mean(ep.returns)),
-               "episodes": len(seeds)}
+        row = {
+            "policy": name,
+            "param": param,
+            "scale": scale,
+            "landing_fraction": float(np.mean(ep.landed)),
+            "turn_met_fraction": float(np.mean(ep.turn_met)),
+            "mean_return": float(np.mean(ep.returns)),
+            "episodes": len(seeds),
+        }
         rows.append(row)
         if done is not None:
             done(row)

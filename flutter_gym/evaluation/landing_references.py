@@ -32,8 +32,15 @@ from ..kernels.layout import ST_PROGRESS
 from ..validation import InputError
 from .episodes import t_quantile
 
-__all__ = ["ConstantController", "LandingEpisodes", "PhaseTimedController", "fly_controllers", "fly_landing",
-           "reference_controllers", "summary_row"]
+__all__ = [
+    "ConstantController",
+    "LandingEpisodes",
+    "PhaseTimedController",
+    "fly_controllers",
+    "fly_landing",
+    "reference_controllers",
+    "summary_row",
+]
 
 
 @dataclass
@@ -44,21 +51,29 @@ class LandingEpisodes:
     kind: str
     observes: str
     seeds: list[int]
-    returns: np.ndarray      # (B,) the task's return (landing term included)
-    landed: np.ndarray       # (B,) bool, the env's judgement at the episode's end
-    turn_met: np.ndarray     # (B,) bool, J >= J_req at the window's end and not terminated
-    lam: np.ndarray          # (B,) the episode's hidden lam
-    amplitude: np.ndarray    # (B,) the judge's max |w/h| over the last 5 tau of level flight
-    seconds: float           # wall time of the batch
+    returns: np.ndarray  # (B,) the task's return (landing term included)
+    landed: np.ndarray  # (B,) bool, the env's judgement at the episode's end
+    turn_met: np.ndarray  # (B,) bool, J >= J_req at the window's end and not terminated
+    lam: np.ndarray  # (B,) the episode's hidden lam
+    amplitude: np.ndarray  # (B,) the judge's max |w/h| over the last 5 tau of level flight
+    seconds: float  # wall time of the batch
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready per-episode lists."""
-        return {"name": self.name, "kind": self.kind, "observes": self.observes, "seeds": list(self.seeds),
-                "returns": self.returns.tolist(), "landed": self.landed.astype(bool).tolist(),
-                "turn_met": self.turn_met.astype(bool).tolist(), "lam": self.lam.tolist(),
-                "amplitude": [float(a) if np.isfinite(a) else None for a in self.amplitude],
-                "seconds": self.seconds, "landing_fraction": float(np.mean(self.landed)),
-                "turn_met_fraction": float(np.mean(self.turn_met))}
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "observes": self.observes,
+            "seeds": list(self.seeds),
+            "returns": self.returns.tolist(),
+            "landed": self.landed.astype(bool).tolist(),
+            "turn_met": self.turn_met.astype(bool).tolist(),
+            "lam": self.lam.tolist(),
+            "amplitude": [float(a) if np.isfinite(a) else None for a in self.amplitude],
+            "seconds": self.seconds,
+            "landing_fraction": float(np.mean(self.landed)),
+            "turn_met_fraction": float(np.mean(self.turn_met)),
+        }
 
 
 def summary_row(ep: LandingEpisodes) -> dict[str, Any]:
@@ -68,10 +83,19 @@ def summary_row(ep: LandingEpisodes) -> dict[str, Any]:
     returns in seed order."""
     k = len(ep.seeds)
     sd = float(np.std(ep.returns, ddof=1)) if k > 1 else float("nan")
-    return {"name": ep.name, "kind": ep.kind, "observes": ep.observes, "mean_return": float(np.mean(ep.returns)),
-            "landing_fraction": float(np.mean(ep.landed)), "small_lco_fraction": float(np.mean(ep.landed)),
-            "turn_met_fraction": float(np.mean(ep.turn_met)), "return_ci95": t_quantile(k) * sd / np.sqrt(k),
-            "episodes": k, "seeds": [ep.seeds[0], ep.seeds[-1]] if k else [], "returns": ep.returns.tolist()}
+    return {
+        "name": ep.name,
+        "kind": ep.kind,
+        "observes": ep.observes,
+        "mean_return": float(np.mean(ep.returns)),
+        "landing_fraction": float(np.mean(ep.landed)),
+        "small_lco_fraction": float(np.mean(ep.landed)),
+        "turn_met_fraction": float(np.mean(ep.turn_met)),
+        "return_ci95": t_quantile(k) * sd / np.sqrt(k),
+        "episodes": k,
+        "seeds": [ep.seeds[0], ep.seeds[-1]] if k else [],
+        "returns": ep.returns.tolist(),
+    }
 
 
 class PhaseTimedController:
@@ -93,7 +117,7 @@ class PhaseTimedController:
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
         core = self.venv.core
-        full = np.concatenate((core.x @ self.M.T, core.obs[:, core.k_state:]), axis=1).astype(np.float32)
+        full = np.concatenate((core.x @ self.M.T, core.obs[:, core.k_state :]), axis=1).astype(np.float32)
         return self.rule.act(full)
 
 
@@ -124,8 +148,9 @@ def reference_controllers(cfg: Any, settings: MPCSettings | None = None) -> list
     return [robust_mpc(cfg, settings), sensor_mpc(cfg, settings), adaptive_mpc(cfg), oracle_mpc(cfg, settings)]
 
 
-def fly_landing(controller: Any, seeds: list[int], env_kwargs: dict[str, Any] | None = None,
-                venv: Any = None) -> LandingEpisodes:
+def fly_landing(
+    controller: Any, seeds: list[int], env_kwargs: dict[str, Any] | None = None, venv: Any = None
+) -> LandingEpisodes:
     """Fly ``controller`` on the landing episodes ``seeds`` (module docstring)."""
     seeds = [int(s) for s in seeds]
     b = len(seeds)
@@ -156,13 +181,23 @@ def fly_landing(controller: Any, seeds: list[int], env_kwargs: dict[str, Any] | 
             amp[ended] = np.asarray(info["landing_amplitude"], dtype=float)[ended]
         terminated |= alive & np.asarray(term, dtype=bool)
         alive &= ~(np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool))
-    return LandingEpisodes(name=controller.name, kind=controller.kind, observes=controller.observes, seeds=seeds,
-                           returns=ret, landed=landed & ~terminated, turn_met=(progress >= 1.0) & ~terminated,
-                           lam=lam, amplitude=amp, seconds=time.perf_counter() - t0)
+    return LandingEpisodes(
+        name=controller.name,
+        kind=controller.kind,
+        observes=controller.observes,
+        seeds=seeds,
+        returns=ret,
+        landed=landed & ~terminated,
+        turn_met=(progress >= 1.0) & ~terminated,
+        lam=lam,
+        amplitude=amp,
+        seconds=time.perf_counter() - t0,
+    )
 
 
-def fly_controllers(controllers: list[Any], seeds: list[int], env_kwargs: dict[str, Any] | None = None
-                    ) -> list[LandingEpisodes]:
+def fly_controllers(
+    controllers: list[Any], seeds: list[int], env_kwargs: dict[str, Any] | None = None
+) -> list[LandingEpisodes]:
     """Every controller on the same episodes ``seeds`` (one vector env, reset per controller)."""
     venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **dict(env_kwargs or {}))
     return [fly_landing(c, seeds, venv=venv) for c in controllers]

@@ -23,14 +23,37 @@ from ..validation import InputError, check_action_values
 from .episodes import ActionFn
 from .labels import observes_of_kwargs
 
-__all__ = ["SB3_ALGOS", "SB3_CONTRIB_ALGOS", "LearnedPolicy", "PolicyActions", "load_learned", "load_manifest",
-           "load_run_model", "policy_env_kwargs"]
+__all__ = [
+    "SB3_ALGOS",
+    "SB3_CONTRIB_ALGOS",
+    "LearnedPolicy",
+    "PolicyActions",
+    "load_learned",
+    "load_manifest",
+    "load_run_model",
+    "policy_env_kwargs",
+]
 
 #: env kwargs that belong to the task (reward, windows) and are set by the evaluation, not
 #: by a learned policy's training kwargs.
-_TASK_KEYS = ("w_deflection", "w_chaos", "w_effort", "w_turn", "w_termination", "required_turn",
-              "structural_limit", "start", "params", "maneuver_window", "coast_window", "n_min", "n_max",
-              "onset_rate_limit", "tau_seconds", "dt")
+_TASK_KEYS = (
+    "w_deflection",
+    "w_chaos",
+    "w_effort",
+    "w_turn",
+    "w_termination",
+    "required_turn",
+    "structural_limit",
+    "start",
+    "params",
+    "maneuver_window",
+    "coast_window",
+    "n_min",
+    "n_max",
+    "onset_rate_limit",
+    "tau_seconds",
+    "dt",
+)
 
 
 @dataclass
@@ -101,8 +124,7 @@ class PolicyActions:
 
     def _decide(self, o: np.ndarray) -> np.ndarray:
         if self.recurrent:
-            a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start,
-                                                    deterministic=True)
+            a, self._state = self.pol.model.predict(o, state=self._state, episode_start=self._start, deterministic=True)
             self._start = np.zeros_like(self._start)
         else:
             a, _ = self.pol.model.predict(o, deterministic=True)
@@ -148,15 +170,20 @@ def _refuse_missing_vecnormalize(path: Path, run: dict[str, Any]) -> None:
     a pickle runs code, so the user names it."""
     trained_normalized = run.get("normalize", False) not in (False, None, "False")
     stem = path.stem
-    names = (f"{stem}_vecnormalize.pkl", f"{stem.replace('model', 'vecnormalize')}.pkl",  # ship / run dir
-             f"{stem.replace('model_', 'model_vecnormalize_', 1)}.pkl")                     # SB3 checkpoints
+    names = (
+        f"{stem}_vecnormalize.pkl",
+        f"{stem.replace('model', 'vecnormalize')}.pkl",  # ship / run dir
+        f"{stem.replace('model_', 'model_vecnormalize_', 1)}.pkl",
+    )  # SB3 checkpoints
     beside = [path.parent / n for n in dict.fromkeys(names) if n != f"{stem}.pkl"]
     found = [str(c) for c in beside if c.is_file()]
     if trained_normalized or found:
         hint = f" (e.g. --policy {path}:{found[0]})" if found else ""
-        raise InputError(f"evaluate: {str(path)!r} was trained with VecNormalize; name its pickle as "
-                         f"ZIP:VECNORMALIZE{hint}: without the observation statistics the policy acts "
-                         "on unscaled observations")
+        raise InputError(
+            f"evaluate: {str(path)!r} was trained with VecNormalize; name its pickle as "
+            f"ZIP:VECNORMALIZE{hint}: without the observation statistics the policy acts "
+            "on unscaled observations"
+        )
 
 
 #: Algorithm classes a manifest or ``--algo`` may name: Stable-Baselines3's, then sb3-contrib's.
@@ -191,9 +218,14 @@ def _inside(d: Path, name: Any, what: str) -> Path:
     return path
 
 
-def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name: str | None = None,
-                 algo: str | None = None, env_kwargs: dict[str, Any] | None = None,
-                 entry: dict[str, Any] | None = None) -> LearnedPolicy:
+def load_learned(
+    path: str | Path,
+    vecnormalize: str | Path | None = None,
+    name: str | None = None,
+    algo: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    entry: dict[str, Any] | None = None,
+) -> LearnedPolicy:
     """Load an SB3 zip (and its VecNormalize pickle) that the user named or the package ships.
 
     Warning: both files run code when unpickled; load them only from trusted sources."""
@@ -215,8 +247,10 @@ def load_learned(path: str | Path, vecnormalize: str | Path | None = None, name:
         if values is None:
             values = run.get("action_values")
         if values is None:
-            raise InputError(f"evaluate: {str(path)!r} has a discrete action space; its action_values "
-                             "(manifest entry or run.json beside it) are missing")
+            raise InputError(
+                f"evaluate: {str(path)!r} has a discrete action space; its action_values "
+                "(manifest entry or run.json beside it) are missing"
+            )
         pol.action_values = check_action_values(values)
         if len(pol.action_values) != model.action_space.n:
             raise InputError(f"evaluate: {str(path)!r} has {model.action_space.n} actions, action_values {values!r}")
@@ -244,11 +278,23 @@ def load_run_model(run_dir: str | Path, model: str | Path, vecnormalize: str | P
     zip), with the algorithm, env kwargs and decider settings of the run's ``run.json``."""
     run_dir = Path(run_dir)
     rec = json.loads((run_dir / "run.json").read_text())
-    entry = {"algo": rec["algo"], "env_id": rec["env_id"], "frame_stack": rec.get("frame_stack"),
-             "action_repeat": rec.get("action_repeat"), "action_values": rec.get("action_values"),
-             "file": str(model), "seed": rec["seed"]}
-    return load_learned(model, vecnormalize, name=run_dir.name, algo=rec["algo"],
-                        env_kwargs=dict(rec.get("env_kwargs") or {}), entry=entry)
+    entry = {
+        "algo": rec["algo"],
+        "env_id": rec["env_id"],
+        "frame_stack": rec.get("frame_stack"),
+        "action_repeat": rec.get("action_repeat"),
+        "action_values": rec.get("action_values"),
+        "file": str(model),
+        "seed": rec["seed"],
+    }
+    return load_learned(
+        model,
+        vecnormalize,
+        name=run_dir.name,
+        algo=rec["algo"],
+        env_kwargs=dict(rec.get("env_kwargs") or {}),
+        entry=entry,
+    )
 
 
 def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
@@ -275,8 +321,9 @@ def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
         f = _inside(d, e["file"], "file")
         vn = _inside(d, e["vecnormalize"], "vecnormalize") if e["vecnormalize"] else None
         _algo_class(e["algo"])  # whitelisted before anything is unpickled
-        out.append(load_learned(f, vn, name=f.stem, algo=e["algo"],
-                                env_kwargs=_decode_env_kwargs(e["env_kwargs"]), entry=e))
+        out.append(
+            load_learned(f, vn, name=f.stem, algo=e["algo"], env_kwargs=_decode_env_kwargs(e["env_kwargs"]), entry=e)
+        )
     return out
 
 
@@ -287,5 +334,3 @@ def policy_env_kwargs(task: dict[str, Any], policy_kwargs: dict[str, Any]) -> di
         if k not in _TASK_KEYS:
             kw[k] = v
     return kw
-
-

@@ -18,8 +18,9 @@ def typical_lane(batch: EpisodeBatch) -> int:
     return int(np.argmin(np.abs(r - np.median(r))))
 
 
-def save_evaluation_plots(rows: list[dict[str, Any]], batches: dict[str, EpisodeBatch],
-                          out_dir: str | Path) -> list[str]:
+def save_evaluation_plots(
+    rows: list[dict[str, Any]], batches: dict[str, EpisodeBatch], out_dir: str | Path
+) -> list[str]:
     """``profiles.png`` (load factor and w/h side by side, one row per policy, the typical
     seed of the first learned policy, else of the first policy) and ``returns.png``
     (return distributions and small-LCO fractions). Returns the paths."""
@@ -38,8 +39,9 @@ def save_evaluation_plots(rows: list[dict[str, Any]], batches: dict[str, Episode
     seed = batches[ref].seeds[lane]
     paths = []
 
-    fig, axes = plt.subplots(len(names), 2, figsize=(13, 2.3 * len(names) + 0.6), squeeze=False,
-                             gridspec_kw={"width_ratios": [1, 2.2]})
+    fig, axes = plt.subplots(
+        len(names), 2, figsize=(13, 2.3 * len(names) + 0.6), squeeze=False, gridspec_kw={"width_ratios": [1, 2.2]}
+    )
     for i, name in enumerate(names):
         b = batches[name]
         ax_n, ax_w = axes[i]
@@ -57,12 +59,14 @@ def save_evaluation_plots(rows: list[dict[str, Any]], batches: dict[str, Episode
         ax_w.set_ylabel("w/h at z/a = 0.75")
         amp = b.small_amplitude[lane]
         verdict = "small LCO" if amp < SMALL_LCO_THRESHOLD else "large LCO / other"
-        ax_w.set_title(f"return {b.returns[lane]:.1f}; after 30 tau level: amplitude {amp:.3f} ({verdict})",
-                       fontsize=9, loc="left")
+        ax_w.set_title(
+            f"return {b.returns[lane]:.1f}; after 30 tau level: amplitude {amp:.3f} ({verdict})", fontsize=9, loc="left"
+        )
     for ax in axes[-1]:
         ax.set_xlabel("tau (grey: coast window, n -> 1)")
-    fig.suptitle(f"Typical episode (seed {seed}); dashed: small-cycle amplitude 0.365, dotted: large 0.641",
-                 fontsize=10)
+    fig.suptitle(
+        f"Typical episode (seed {seed}); dashed: small-cycle amplitude 0.365, dotted: large 0.641", fontsize=10
+    )
     fig.tight_layout()
     p = out / "profiles.png"
     fig.savefig(p, dpi=110)
@@ -76,8 +80,14 @@ def save_evaluation_plots(rows: list[dict[str, Any]], batches: dict[str, Episode
         jitter = (np.random.default_rng(0).random(r.size) - 0.5) * 0.3
         small = batches[name].small_amplitude < SMALL_LCO_THRESHOLD
         ax1.scatter(r[small], y + jitter[small], s=12, color="C2", label="ended on small LCO" if y == ys[0] else None)
-        ax1.scatter(r[~small], y + jitter[~small], s=12, color="C3", marker="x",
-                    label="not on small LCO" if y == ys[0] else None)
+        ax1.scatter(
+            r[~small],
+            y + jitter[~small],
+            s=12,
+            color="C3",
+            marker="x",
+            label="not on small LCO" if y == ys[0] else None,
+        )
         try:
             ax1.boxplot([r], positions=[y], orientation="horizontal", widths=0.5, showfliers=False)
         except TypeError:  # matplotlib < 3.10

@@ -115,22 +115,23 @@ class ContextEpisodes:
     """Per-lane results of one controller on B randomized episodes."""
 
     seeds: list[int]
-    contexts: np.ndarray         # (B, 3) lam, rx_over_pi2, pressure (flown)
-    returns: np.ndarray          # (B,)
-    turn_progress: np.ndarray    # (B,)
-    terminated: np.ndarray       # (B,) bool
-    load_factor: np.ndarray      # (B, steps)
-    w: np.ndarray                # (B, steps * records) sensor w/h, NaN after termination
-    chaos: np.ndarray            # (B, steps)
-    t_step: np.ndarray           # (steps,)
-    final_class: np.ndarray      # (B,) index into CLASSES, -1 diverged/terminated
+    contexts: np.ndarray  # (B, 3) lam, rx_over_pi2, pressure (flown)
+    returns: np.ndarray  # (B,)
+    turn_progress: np.ndarray  # (B,)
+    terminated: np.ndarray  # (B,) bool
+    load_factor: np.ndarray  # (B, steps)
+    w: np.ndarray  # (B, steps * records) sensor w/h, NaN after termination
+    chaos: np.ndarray  # (B, steps)
+    t_step: np.ndarray  # (steps,)
+    final_class: np.ndarray  # (B,) index into CLASSES, -1 diverged/terminated
     final_amplitude: np.ndarray  # (B,) max |w/h| over the last 10 tau of level flight
-    damage: np.ndarray           # (B,) rainflow + Miner
+    damage: np.ndarray  # (B,) rainflow + Miner
     commands: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (B, steps) commanded n
 
 
-def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: float, dt: float,
-                  level_time: float = LEVEL_TIME) -> tuple[np.ndarray, np.ndarray]:
+def final_classes(
+    params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: float, dt: float, level_time: float = LEVEL_TIME
+) -> tuple[np.ndarray, np.ndarray]:
     """Final class (index into :data:`CLASSES`, -1 for non-finite states) and amplitude of
     states ``x`` (B, 2N) flown back to level flight (module docstring)."""
     if level_time < 25.0:
@@ -142,8 +143,9 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
     if not np.any(ok):
         return codes, amp
     idx = np.flatnonzero(ok)
-    mans = [ScheduledPullUp((0.0, max(abs(float(n_final[i]) - 1.0) / rate, 1e-3)), (float(n_final[i]), 1.0))
-            for i in idx]
+    mans = [
+        ScheduledPullUp((0.0, max(abs(float(n_final[i]) - 1.0) / rate, 1e-3)), (float(n_final[i]), 1.0)) for i in idx
+    ]
     inp = pack_inputs("evaluate", [params[i] for i in idx], mans, x[idx], dt, 0.0, level_time)
     n_all = int(round(level_time / dt))
     n_amp = int(round(10.0 / dt))
@@ -153,8 +155,11 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
     n_tr = (n_all - n_lle) // every * every
     lle, _, _ = run_tangent(inp, 1, 0.0, dt, n_tr, n_lle, every)
     a = np.maximum(np.abs(st.w_min), np.abs(st.w_max))
-    c = np.where(lle[:, 0] > FINAL_CHAOS_LLE, 3,
-                 np.where(st.w_max - st.w_min < FIXED_RANGE, 0, np.where(a < SMALL_LCO_THRESHOLD, 1, 2)))
+    c = np.where(
+        lle[:, 0] > FINAL_CHAOS_LLE,
+        3,
+        np.where(st.w_max - st.w_min < FIXED_RANGE, 0, np.where(a < SMALL_LCO_THRESHOLD, 1, 2)),
+    )
     bad = st.diverged | ~np.isfinite(lle[:, 0])
     c[bad] = -1
     a[bad] = np.inf
@@ -163,8 +168,14 @@ def final_classes(params: list[Any], x: np.ndarray, n_final: np.ndarray, rate: f
     return codes, amp
 
 
-def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[str, Any] | None = None,
-                   level_time: float = LEVEL_TIME, venv: Any = None, classify: bool = True) -> ContextEpisodes:
+def run_randomized(
+    controller: Controller,
+    seeds: list[int],
+    env_kwargs: dict[str, Any] | None = None,
+    level_time: float = LEVEL_TIME,
+    venv: Any = None,
+    classify: bool = True,
+) -> ContextEpisodes:
     """Fly one episode per seed with ``controller`` in a native randomized vector env
     (``classify=False`` skips the final classes and the fatigue damage: a grid search's
     criterion is the return)."""
@@ -189,10 +200,21 @@ def run_randomized(controller: Controller, seeds: list[int], env_kwargs: dict[st
     else:
         codes, amp, damage = np.full(b, -1), np.full(b, np.nan), np.full(b, np.nan)
     codes[terminated] = -1
-    return ContextEpisodes(seeds=list(seeds), contexts=ctx, returns=rec.ret, turn_progress=rec.prog,
-                           terminated=terminated, load_factor=rec.load, w=w, chaos=rec.chaos,
-                           t_step=(np.arange(cfg.episode_steps) + 1) * cfg.control_interval, final_class=codes,
-                           final_amplitude=amp, damage=damage, commands=rec.cmd)
+    return ContextEpisodes(
+        seeds=list(seeds),
+        contexts=ctx,
+        returns=rec.ret,
+        turn_progress=rec.prog,
+        terminated=terminated,
+        load_factor=rec.load,
+        w=w,
+        chaos=rec.chaos,
+        t_step=(np.arange(cfg.episode_steps) + 1) * cfg.control_interval,
+        final_class=codes,
+        final_amplitude=amp,
+        damage=damage,
+        commands=rec.cmd,
+    )
 
 
 def iqm(x: np.ndarray) -> float:
@@ -200,8 +222,9 @@ def iqm(x: np.ndarray) -> float:
     return float(trim_mean(np.asarray(x, dtype=float).ravel(), proportiontocut=0.25))
 
 
-def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: ContextEpisodes,
-                         extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def summarize_randomized(
+    name: str, kind: str, ep: ContextEpisodes, level: ContextEpisodes, extra: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """One row of the randomized table; ``level`` is level flight on the same episodes."""
     k = len(ep.seeds)
     r = ep.returns
@@ -216,9 +239,12 @@ def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: Conte
     for c, cname in enumerate(CLASSES):
         m = ctx_class == c
         if np.any(m):
-            per_class[cname] = {"episodes": int(m.sum()), "mean_return": float(np.mean(r[m])),
-                                "small_lco_fraction": float(np.mean(ep.final_class[m] == 1)),
-                                "turn_met_fraction": float(np.mean((ep.turn_progress[m] >= 1.0) & ~ep.terminated[m]))}
+            per_class[cname] = {
+                "episodes": int(m.sum()),
+                "mean_return": float(np.mean(r[m])),
+                "small_lco_fraction": float(np.mean(ep.final_class[m] == 1)),
+                "turn_met_fraction": float(np.mean((ep.turn_progress[m] >= 1.0) & ~ep.terminated[m])),
+            }
     row = {
         "name": name,
         "kind": kind,
@@ -249,8 +275,12 @@ def summarize_randomized(name: str, kind: str, ep: ContextEpisodes, level: Conte
 _OBS_KEYS = ("observation", "sensor_points", "context_in_obs")
 
 
-def member_returns(members: list[ScriptedPolicy], seeds: list[int], env_kwargs: dict[str, Any] | None = None,
-                   lanes_per_call: int = 1024) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def member_returns(
+    members: list[ScriptedPolicy],
+    seeds: list[int],
+    env_kwargs: dict[str, Any] | None = None,
+    lanes_per_call: int = 1024,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every scripted member flown on every episode ``seeds[i]``: the task returns and whether
     the turn was met, each ``(member, episode)``, and the episodes' contexts ``(episode, 3)``
     (at most ``lanes_per_call`` lanes per vector env)."""
@@ -259,7 +289,7 @@ def member_returns(members: list[ScriptedPolicy], seeds: list[int], env_kwargs: 
     per_call = max(1, lanes_per_call // n)
     returns, met, contexts = [], [], np.zeros((n, 3))
     for lo in range(0, len(members), per_call):
-        chunk = members[lo:lo + per_call]
+        chunk = members[lo : lo + per_call]
         ep = run_randomized(ScriptedController(chunk, n, cfg), list(seeds) * len(chunk), env_kwargs, classify=False)
         returns.append(ep.returns.reshape(len(chunk), n))
         met.append(((ep.turn_progress >= 1.0) & ~ep.terminated).reshape(len(chunk), n))
@@ -270,32 +300,44 @@ def member_returns(members: list[ScriptedPolicy], seeds: list[int], env_kwargs: 
 def same_task(a: dict[str, Any], b: dict[str, Any]) -> bool:
     """Whether two sets of randomized-env kwargs fly the same task: equal after parsing
     (defaults filled in), the observation keys aside."""
+
     def strip(kw: dict[str, Any]) -> dict[str, Any]:
         return {k: v for k, v in kw.items() if k not in _OBS_KEYS}
 
     return parse_randomized(strip(a)) == parse_randomized(strip(b))
 
 
-def grid_search_randomized(family: str, n_seeds: int = 64, seed: int | None = None,
-                           env_kwargs: dict[str, Any] | None = None, lanes_per_call: int = 1024) -> dict[str, Any]:
+def grid_search_randomized(
+    family: str,
+    n_seeds: int = 64,
+    seed: int | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    lanes_per_call: int = 1024,
+) -> dict[str, Any]:
     """Every member of a scripted family's grid on ``n_seeds`` training episodes (contexts of
     seeds ``seed + i``, default the grid range of the train split, :mod:`flutter_gym.splits`);
     the best member has the highest mean task return. Returns ``{"family", "seeds", "best", "grid"}``."""
     _, cfg = parse_randomized(dict(env_kwargs or {}))
     members = family_grid(family, cfg)
     if not members:
-        raise InputError(f"grid_search_randomized: no member of the {family} grid meets the turn "
-                         f"(required_turn={cfg.required_turn:g} in a {cfg.maneuver_window:g}-tau window)")
+        raise InputError(
+            f"grid_search_randomized: no member of the {family} grid meets the turn "
+            f"(required_turn={cfg.required_turn:g} in a {cfg.maneuver_window:g}-tau window)"
+        )
     seeds = grid_seeds(RANDOMIZED_ENV_ID, n_seeds, seed, "grid_search_randomized")  # the train split only
     returns, met, _ = member_returns(members, seeds, env_kwargs, lanes_per_call)
     means: list[float] = returns.mean(axis=1).tolist()
     turn: list[float] = met.mean(axis=1).tolist()
     best = int(np.argmax(means))
-    return {"family": family, "task": "randomized", "seeds": [seeds[0], seeds[-1]], "n_seeds": n_seeds,
-            "criterion": "max mean task return on the training contexts",
-            "best": {**members[best].to_dict(), "mean_return": means[best], "turn_met_fraction": turn[best]},
-            "grid": [{**m.to_dict(), "mean_return": mr, "turn_met_fraction": t}
-                     for m, mr, t in zip(members, means, turn)]}
+    return {
+        "family": family,
+        "task": "randomized",
+        "seeds": [seeds[0], seeds[-1]],
+        "n_seeds": n_seeds,
+        "criterion": "max mean task return on the training contexts",
+        "best": {**members[best].to_dict(), "mean_return": means[best], "turn_met_fraction": turn[best]},
+        "grid": [{**m.to_dict(), "mean_return": mr, "turn_met_fraction": t} for m, mr, t in zip(members, means, turn)],
+    }
 
 
 class FnController:
@@ -326,11 +368,16 @@ def policy_task_kwargs(task: dict[str, Any], pol: LearnedPolicy) -> dict[str, An
     return kw
 
 
-def evaluate_randomized(episodes: int | None = None, seed: int | None = None,
-                        scripted: list[ScriptedPolicy] | None = None, learned: list[LearnedPolicy] | None = None,
-                        env_kwargs: dict[str, Any] | None = None,
-                        expert: bool = True, mpc: bool = False, level_time: float = LEVEL_TIME
-                        ) -> tuple[list[dict[str, Any]], dict[str, ContextEpisodes]]:
+def evaluate_randomized(
+    episodes: int | None = None,
+    seed: int | None = None,
+    scripted: list[ScriptedPolicy] | None = None,
+    learned: list[LearnedPolicy] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    expert: bool = True,
+    mpc: bool = False,
+    level_time: float = LEVEL_TIME,
+) -> tuple[list[dict[str, Any]], dict[str, ContextEpisodes]]:
     """Rows of the randomized table (level flight first, then the scripted families' best
     members, the phase-timed demonstrator, with ``mpc=True`` the nominal-model MPC and the
     oracle MPC that knows the context, the learned policies)
@@ -348,40 +395,65 @@ def evaluate_randomized(episodes: int | None = None, seed: int | None = None,
         return {"kind": row_kind(kind, observes, tobs), "observes": observes}
 
     seeds = [seed + i for i in range(episodes)]
-    level = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], episodes, cfg), seeds,
-                           task, level_time)
+    level = run_randomized(
+        ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], episodes, cfg), seeds, task, level_time
+    )
     sc = labels(ScriptedController.kind, ScriptedController.observes)
     rows = [summarize_randomized("level flight (n = 1)", "scripted", level, level, {"family": "level_flight", **sc})]
     eps: dict[str, ContextEpisodes] = {rows[0]["name"]: level}
     for p in scripted or []:
         ep = run_randomized(ScriptedController([p], episodes, cfg), seeds, task, level_time)
-        rows.append(summarize_randomized(p.name, "scripted", ep, level,
-                                         {"family": p.family, "params": dict(p.params), **sc}))
+        rows.append(
+            summarize_randomized(p.name, "scripted", ep, level, {"family": p.family, "params": dict(p.params), **sc})
+        )
         eps[p.name] = ep
     if expert:
         demo_task = {**task, "observation": "full"}
         name = "phase_timed (nominal model)"
-        ctrl = FnController(name, PhaseTimedPullUp.kind, lambda: PhaseTimedPullUp(parse_config({})).action_fn(),
-                            observes=PhaseTimedPullUp.observes)
+        ctrl = FnController(
+            name,
+            PhaseTimedPullUp.kind,
+            lambda: PhaseTimedPullUp(parse_config({})).action_fn(),
+            observes=PhaseTimedPullUp.observes,
+        )
         ep = run_randomized(ctrl, seeds, demo_task, level_time)
-        rows.append(summarize_randomized(name, ctrl.kind, ep, level,
-                                         {"family": "phase_timed", **labels(ctrl.kind, ctrl.observes)}))
+        rows.append(
+            summarize_randomized(
+                name, ctrl.kind, ep, level, {"family": "phase_timed", **labels(ctrl.kind, ctrl.observes)}
+            )
+        )
         eps[name] = ep
     if mpc:
         for planner_class, family in ((NominalMPC, "mpc"), (OracleMPC, "mpc_oracle")):
             planner = planner_class(cfg)
             ep = run_randomized(planner, seeds, {**task, "observation": "full"}, level_time)
-            rows.append(summarize_randomized(planner.name, planner.kind, ep, level,
-                                             {"family": family, **planner.describe(),
-                                              **labels(planner.kind, planner.observes)}))
+            rows.append(
+                summarize_randomized(
+                    planner.name,
+                    planner.kind,
+                    ep,
+                    level,
+                    {"family": family, **planner.describe(), **labels(planner.kind, planner.observes)},
+                )
+            )
             eps[planner.name] = ep
     for pol in learned or []:
         kw = policy_task_kwargs(task, pol)
         ep = run_randomized(LearnedController(pol), seeds, kw, level_time)
-        rows.append(summarize_randomized(pol.name, "learned", ep, level,
-                                         {"algo": pol.entry.get("algo"), "file": pol.entry.get("file"),
-                                          "trained_on": pol.entry.get("env_id", ENV_ID),
-                                          **labels("learned", pol.observes(kw, "sensors"))}))
+        rows.append(
+            summarize_randomized(
+                pol.name,
+                "learned",
+                ep,
+                level,
+                {
+                    "algo": pol.entry.get("algo"),
+                    "file": pol.entry.get("file"),
+                    "trained_on": pol.entry.get("env_id", ENV_ID),
+                    **labels("learned", pol.observes(kw, "sensors")),
+                },
+            )
+        )
         eps[pol.name] = ep
     return rows, eps
 
@@ -390,25 +462,47 @@ def load_randomized_scripted(path: Any = None, run: int = 0) -> list[ScriptedPol
     """The best member of every family from the randomized grid search (run ``run``)."""
     path = Path(path) if path is not None else scripted_randomized_file()
     if not path.is_file():
-        raise InputError(f"evaluate: {str(path)!r} does not exist; run "
-                         "`python experiments/scripted_grid/grid_search_randomized.py`")
+        raise InputError(
+            f"evaluate: {str(path)!r} does not exist; run `python experiments/scripted_grid/grid_search_randomized.py`"
+        )
     data = json.loads(path.read_text())
     return [ScriptedPolicy.from_dict(data[f][run]["best"]) for f in FAMILIES if f in data and len(data[f]) > run]
 
 
 def format_randomized_table(rows: list[dict[str, Any]]) -> str:
-    head = ("policy", "kind", "observes", "return (mean ± 95% CI)", "IQM", "turn met",
-            "final: fixed / small / large / chaos", "chaotic time", "max |w/h|", "fatigue vs level")
+    head = (
+        "policy",
+        "kind",
+        "observes",
+        "return (mean ± 95% CI)",
+        "IQM",
+        "turn met",
+        "final: fixed / small / large / chaos",
+        "chaotic time",
+        "max |w/h|",
+        "fatigue vs level",
+    )
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         f = r["final_class_fractions"]
-        lines.append("| " + " | ".join((
-            r["name"], r["kind"], r.get("observes", "-"), f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
-            f"{r['iqm_return']:.1f}",
-            f"{r['turn_met_fraction']:.2f}",
-            f"{f['fixed_point']:.2f} / {f['small_lco']:.2f} / {f['large_lco']:.2f} / {f['chaotic']:.2f}",
-            f"{r['chaotic_time_fraction']:.3f}", f"{r['max_abs_w']:.3f}",
-            "-" if r['fatigue_vs_level'] is None else f"{r['fatigue_vs_level']:.2f}")) + " |")
+        lines.append(
+            "| "
+            + " | ".join(
+                (
+                    r["name"],
+                    r["kind"],
+                    r.get("observes", "-"),
+                    f"{r['mean_return']:.1f} ± {r['return_ci95']:.1f}",
+                    f"{r['iqm_return']:.1f}",
+                    f"{r['turn_met_fraction']:.2f}",
+                    f"{f['fixed_point']:.2f} / {f['small_lco']:.2f} / {f['large_lco']:.2f} / {f['chaotic']:.2f}",
+                    f"{r['chaotic_time_fraction']:.3f}",
+                    f"{r['max_abs_w']:.3f}",
+                    "-" if r["fatigue_vs_level"] is None else f"{r['fatigue_vs_level']:.2f}",
+                )
+            )
+            + " |"
+        )
     return "\n".join(lines)
 
 

@@ -20,8 +20,9 @@ def performance_profile(returns: np.ndarray, taus: np.ndarray) -> np.ndarray:
     return np.array([np.mean(r > t) for t in taus])
 
 
-def save_randomized_plots(rows: list[dict[str, Any]], eps: dict[str, ContextEpisodes],
-                          out_dir: str | Path) -> list[str]:
+def save_randomized_plots(
+    rows: list[dict[str, Any]], eps: dict[str, ContextEpisodes], out_dir: str | Path
+) -> list[str]:
     """``randomized_profiles.png`` (performance profiles of every row) and
     ``randomized_adaptation.png`` (mean commanded n over the maneuver window against lam,
     Rx/pi^2 and P, per episode, for the learned and MPC rows). Returns the paths."""
@@ -37,10 +38,17 @@ def save_randomized_plots(rows: list[dict[str, Any]], eps: dict[str, ContextEpis
     taus = np.linspace(np.percentile(allr, 1), np.percentile(allr, 99.5), 200)
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     for r in rows:
-        ax.plot(taus, performance_profile(eps[r["name"]].returns, taus), label=r["name"],
-                ls="--" if r["kind"] == "scripted" else "-")
-    ax.set(xlabel="task return threshold", ylabel="fraction of episodes with return > threshold",
-           title=f"Performance profiles, randomized task ({rows[0]['episodes']} held-out episodes)")
+        ax.plot(
+            taus,
+            performance_profile(eps[r["name"]].returns, taus),
+            label=r["name"],
+            ls="--" if r["kind"] == "scripted" else "-",
+        )
+    ax.set(
+        xlabel="task return threshold",
+        ylabel="fraction of episodes with return > threshold",
+        title=f"Performance profiles, randomized task ({rows[0]['episodes']} held-out episodes)",
+    )
     ax.legend(fontsize=7)
     fig.tight_layout()
     p = out / "randomized_profiles.png"

@@ -60,21 +60,31 @@ def _nominal_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[int])
         k_state = observation_map(parse_config(dict(kw))).shape[0]
         fn = _noisy(pol.action_fn(), k_state, scale, seeds)
     b = run_episodes(fn, seeds, kw)
-    return {"mean_return": float(np.mean(b.returns)),
-            "small_lco_fraction": float(np.mean(b.small_amplitude < SMALL_LCO_THRESHOLD)),
-            "turn_met_fraction": float(np.mean((b.turn_progress >= 1.0) & ~b.terminated))}
+    return {
+        "mean_return": float(np.mean(b.returns)),
+        "small_lco_fraction": float(np.mean(b.small_amplitude < SMALL_LCO_THRESHOLD)),
+        "turn_met_fraction": float(np.mean((b.turn_progress >= 1.0) & ~b.terminated)),
+    }
 
 
 def _randomized_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[int]) -> dict[str, Any]:
     task = {"lam_scale": scale} if param == "lam" else {"sensor_noise": scale}
     ep = run_randomized(LearnedController(pol), seeds, policy_task_kwargs(task, pol))
-    return {"mean_return": float(np.mean(ep.returns)), "small_lco_fraction": float(np.mean(ep.final_class == 1)),
-            "turn_met_fraction": float(np.mean((ep.turn_progress >= 1.0) & ~ep.terminated))}
+    return {
+        "mean_return": float(np.mean(ep.returns)),
+        "small_lco_fraction": float(np.mean(ep.final_class == 1)),
+        "turn_met_fraction": float(np.mean((ep.turn_progress >= 1.0) & ~ep.terminated)),
+    }
 
 
-def robustness_rows(policies: list[LearnedPolicy], episodes: int = 20, seed: int | None = None,
-                    lam_scales: tuple[float, ...] = LAM_SCALES, noise_levels: tuple[float, ...] = NOISE_LEVELS,
-                    log: Any = None) -> list[dict[str, Any]]:
+def robustness_rows(
+    policies: list[LearnedPolicy],
+    episodes: int = 20,
+    seed: int | None = None,
+    lam_scales: tuple[float, ...] = LAM_SCALES,
+    noise_levels: tuple[float, ...] = NOISE_LEVELS,
+    log: Any = None,
+) -> list[dict[str, Any]]:
     """Every policy at every ``lam`` scale and noise level on the same held-out episodes."""
     episodes = integer("robustness: episodes", episodes, minimum=1)
     seeds = [(HELDOUT_SEED_BASE if seed is None else seed) + i for i in range(episodes)]
@@ -85,11 +95,21 @@ def robustness_rows(policies: list[LearnedPolicy], episodes: int = 20, seed: int
         for param, scales in (("lam", lam_scales), ("noise", noise_levels)):
             for s in scales:
                 r = one(pol, param, float(s), seeds)
-                rows.append({"policy": pol.name, "task": "randomized" if randomized else "nominal",
-                             "param": param, "scale": float(s), **r, "episodes": episodes})
+                rows.append(
+                    {
+                        "policy": pol.name,
+                        "task": "randomized" if randomized else "nominal",
+                        "param": param,
+                        "scale": float(s),
+                        **r,
+                        "episodes": episodes,
+                    }
+                )
                 if log:
-                    log(f"robustness: {pol.name} {param} {s:g}: return {r['mean_return']:.1f}, "
-                        f"small {r['small_lco_fraction']:.2f}, turn {r['turn_met_fraction']:.2f}")
+                    log(
+                        f"robustness: {pol.name} {param} {s:g}: return {r['mean_return']:.1f}, "
+                        f"small {r['small_lco_fraction']:.2f}, turn {r['turn_met_fraction']:.2f}"
+                    )
     return rows
 
 

@@ -28,8 +28,18 @@ from scipy.stats import trim_mean
 
 from ..validation import InputError, integer
 
-__all__ = ["DEFAULT_REPS", "Interval", "aggregate", "as_scores", "interval_estimates", "paired_difference",
-           "row_statistics", "unpaired_difference", "verdict", "win_fraction"]
+__all__ = [
+    "DEFAULT_REPS",
+    "Interval",
+    "aggregate",
+    "as_scores",
+    "interval_estimates",
+    "paired_difference",
+    "row_statistics",
+    "unpaired_difference",
+    "verdict",
+    "win_fraction",
+]
 
 #: Bootstrap replicates of the intervals.
 DEFAULT_REPS = 2000
@@ -61,8 +71,10 @@ def as_scores(returns: Any, owner: str = "statistics") -> np.ndarray:
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or a.shape[0] < 1 or a.shape[1] < 2:
-        raise InputError(f"{owner}: returns must be (episodes,) or (runs, episodes) with at least 2 episodes, "
-                         f"got shape {np.shape(returns)}")
+        raise InputError(
+            f"{owner}: returns must be (episodes,) or (runs, episodes) with at least 2 episodes, "
+            f"got shape {np.shape(returns)}"
+        )
     if not np.all(np.isfinite(a)):
         raise InputError(f"{owner}: returns must be finite")
     return a
@@ -101,8 +113,9 @@ def _intervals(point: np.ndarray, dist: np.ndarray, confidence: float) -> dict[s
     return {s: Interval(float(point[i]), float(lo[i]), float(hi[i])) for i, s in enumerate(STATISTICS)}
 
 
-def interval_estimates(returns: Any, reps: int = DEFAULT_REPS, seed: int = 0,
-                       confidence: float = 0.95) -> dict[str, Interval]:
+def interval_estimates(
+    returns: Any, reps: int = DEFAULT_REPS, seed: int = 0, confidence: float = 0.95
+) -> dict[str, Interval]:
     """Mean and IQM of a row (or of several runs of one algorithm), each with its interval."""
     x = as_scores(returns)
     return _intervals(_stats(x), _bootstrap(_stats, (x,), reps, seed), confidence)
@@ -111,21 +124,23 @@ def interval_estimates(returns: Any, reps: int = DEFAULT_REPS, seed: int = 0,
 def _paired_arrays(a: Any, b: Any) -> tuple[np.ndarray, np.ndarray]:
     x, y = as_scores(a), as_scores(b)
     if x.shape[1] != y.shape[1]:
-        raise InputError(f"statistics: a paired comparison needs the same episodes, got {x.shape[1]} and "
-                         f"{y.shape[1]}")
+        raise InputError(f"statistics: a paired comparison needs the same episodes, got {x.shape[1]} and {y.shape[1]}")
     if x.shape[0] != y.shape[0]:  # a one-run row (scripted, reference) is the same in every run
         if y.shape[0] == 1:
             y = np.repeat(y, x.shape[0], axis=0)
         elif x.shape[0] == 1:
             x = np.repeat(x, y.shape[0], axis=0)
         else:
-            raise InputError(f"statistics: rows of {x.shape[0]} and {y.shape[0]} runs cannot be paired; "
-                             "pair a row with a one-run row or with one of as many runs")
+            raise InputError(
+                f"statistics: rows of {x.shape[0]} and {y.shape[0]} runs cannot be paired; "
+                "pair a row with a one-run row or with one of as many runs"
+            )
     return x, y
 
 
-def paired_difference(a: Any, b: Any, reps: int = DEFAULT_REPS, seed: int = 0,
-                      confidence: float = 0.95) -> dict[str, Interval]:
+def paired_difference(
+    a: Any, b: Any, reps: int = DEFAULT_REPS, seed: int = 0, confidence: float = 0.95
+) -> dict[str, Interval]:
     """Mean and IQM of row ``a`` minus those of row ``b``, both resampled on the same episodes."""
     x, y = _paired_arrays(a, b)
 
@@ -135,8 +150,9 @@ def paired_difference(a: Any, b: Any, reps: int = DEFAULT_REPS, seed: int = 0,
     return _intervals(diff(x, y), _bootstrap(diff, (x, y), reps, seed), confidence)
 
 
-def unpaired_difference(a: Any, b: Any, reps: int = DEFAULT_REPS, seed: int = 0,
-                        confidence: float = 0.95) -> dict[str, Interval]:
+def unpaired_difference(
+    a: Any, b: Any, reps: int = DEFAULT_REPS, seed: int = 0, confidence: float = 0.95
+) -> dict[str, Interval]:
     """As :func:`paired_difference`, but the rows resampled independently (episode sets drawn
     apart): the interval a comparison of two separately run tables would give."""
     x, y = as_scores(a), as_scores(b)
@@ -162,8 +178,9 @@ def verdict(diff: Interval) -> str:
     return "tie"
 
 
-def row_statistics(returns: Any, baseline: Any | None = None, reps: int = DEFAULT_REPS, seed: int = 0,
-                   confidence: float = 0.95) -> dict[str, Any]:
+def row_statistics(
+    returns: Any, baseline: Any | None = None, reps: int = DEFAULT_REPS, seed: int = 0, confidence: float = 0.95
+) -> dict[str, Any]:
     """A row's mean and IQM with intervals, and against ``baseline`` (same episodes) the paired
     differences, the fraction of episodes won and the verdict on the mean (JSON-ready)."""
     est = interval_estimates(returns, reps, seed, confidence)
@@ -171,8 +188,12 @@ def row_statistics(returns: Any, baseline: Any | None = None, reps: int = DEFAUL
     out["runs"], out["episodes"] = as_scores(returns).shape
     if baseline is not None:
         d = paired_difference(returns, baseline, reps, seed, confidence)
-        out["paired"] = {**{k: v.to_dict() for k, v in d.items()}, "win_fraction": win_fraction(returns, baseline),
-                         "verdict": verdict(d["mean"]), "verdict_iqm": verdict(d["iqm"])}
+        out["paired"] = {
+            **{k: v.to_dict() for k, v in d.items()},
+            "win_fraction": win_fraction(returns, baseline),
+            "verdict": verdict(d["mean"]),
+            "verdict_iqm": verdict(d["iqm"]),
+        }
     return out
 
 

@@ -37,8 +37,17 @@ from .layout import BLOCK, FLUSH_TINY, STATUS_DIVERGED, STATUS_OK, coef_size, pa
 from .maneuver import maneuver, maneuver_eps, pulse_stages, sincos_pulse, stage_maneuver
 from .planning import make_planning_kernels
 
-__all__ = ["BLOCK", "FLUSH_TINY", "STATUS_DIVERGED", "STATUS_OK", "CacheWarning", "coef_size", "kernels_for",
-           "pack", "rk4_stability_limit"]
+__all__ = [
+    "BLOCK",
+    "FLUSH_TINY",
+    "STATUS_DIVERGED",
+    "STATUS_OK",
+    "CacheWarning",
+    "coef_size",
+    "kernels_for",
+    "pack",
+    "rk4_stability_limit",
+]
 
 _cache_dir = cache_dir
 
@@ -70,7 +79,6 @@ def rk4_stability_limit(eigenvalues: np.ndarray) -> float:
     return lo
 
 
-
 def _source(n: int) -> str:
     """The generated source for ``n`` modes."""
     return step_source(n)
@@ -95,8 +103,13 @@ def _attach(module: ModuleType, folder: Path | None) -> ModuleType:
     for part in parts:
         for name, value in vars(part).items():
             setattr(module, name, value)
-    for name, fn in (("maneuver", maneuver), ("maneuver_eps", maneuver_eps), ("pulse_stages", pulse_stages),
-                     ("sincos_pulse", sincos_pulse), ("stage_maneuver", stage_maneuver)):
+    for name, fn in (
+        ("maneuver", maneuver),
+        ("maneuver_eps", maneuver_eps),
+        ("pulse_stages", pulse_stages),
+        ("sincos_pulse", sincos_pulse),
+        ("stage_maneuver", stage_maneuver),
+    ):
         setattr(module, name, fn)
     return module
 
@@ -113,8 +126,7 @@ def _load_module(n: int) -> ModuleType:
             module = exec_module(name, src, str(path))
             return _attach(module, folder)
         except (OSError, RuntimeError) as exc:  # full disk; numba: "cannot cache function"
-            cache._warn_once(f"flutter_gym: kernel cache {folder} unusable ({exc}); compiling in memory "
-                             "(not cached)")
+            cache._warn_once(f"flutter_gym: kernel cache {folder} unusable ({exc}); compiling in memory (not cached)")
     return _attach(exec_module(name, src, f"<flutter_gym kernels n={n}>"), None)
 
 

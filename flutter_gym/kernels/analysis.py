@@ -41,11 +41,15 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
     N = g.N
     NX = g.NX
     ROWS = integ.ROWS
-    O_P, O_D, O_V, O_CUBIC, O_S2, SENSOR = (N * N + k * N for k in (P_OFF, D_OFF, V_OFF, CUBIC_OFF, S2_OFF,
-                                                                  SENSOR_OFF))
+    O_P, O_D, O_V, O_CUBIC, O_S2, SENSOR = (N * N + k * N for k in (P_OFF, D_OFF, V_OFF, CUBIC_OFF, S2_OFF, SENSOR_OFF))
     O_DELTA, O_GAMMA = N * N + 6 * N + DELTA_OFF, N * N + 6 * N + GAMMA_OFF
-    load_wk, wk_maneuver, wk_step, wk_flush, wk_finite = (integ.load_wk, integ.wk_maneuver, integ.wk_step,
-                                                         integ.wk_flush, integ.wk_finite)
+    load_wk, wk_maneuver, wk_step, wk_flush, wk_finite = (
+        integ.load_wk,
+        integ.wk_maneuver,
+        integ.wk_step,
+        integ.wk_flush,
+        integ.wk_finite,
+    )
 
     def entry(fn: Callable[..., Any]) -> Any:
         return jit(fn)
@@ -64,8 +68,15 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
             g = 0.0
             for s in range(N):
                 g += c[r * N + s] * xs[s]
-            out[r] = (c[O_P + r] + omd * c[O_D + r] + om * c[O_V + r]
-                      - c[O_DELTA] * xs[N + r] - g - c[O_CUBIC + r] * xs[r] * S - W * xs[r])
+            out[r] = (
+                c[O_P + r]
+                + omd * c[O_D + r]
+                + om * c[O_V + r]
+                - c[O_DELTA] * xs[N + r]
+                - g
+                - c[O_CUBIC + r] * xs[r] * S
+                - W * xs[r]
+            )
 
     @njit(inline="always")
     def _jac_vec(c, om, xs, y, out):
@@ -82,7 +93,7 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
             for s in range(N):
                 g += c[r * N + s] * y[s]
             cr = c[O_CUBIC + r]
-            out[r] = (-c[O_DELTA] * y[N + r] - g - cr * (S * y[r] + 2.0 * xs[r] * Sy) - W * y[r])
+            out[r] = -c[O_DELTA] * y[N + r] - g - cr * (S * y[r] + 2.0 * xs[r] * Sy) - W * y[r]
 
     @entry
     def rhs(c, om, omd, x, out):
@@ -106,8 +117,31 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
                 XP[i, ln] = WK[i * BLOCK + ln]
 
     @njit
-    def _stats_update(coefs, step, n_transient, lo, w, t, h, section, level, max_points, WK, XP, WP, alive,
-                      wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross, done):
+    def _stats_update(
+        coefs,
+        step,
+        n_transient,
+        lo,
+        w,
+        t,
+        h,
+        section,
+        level,
+        max_points,
+        WK,
+        XP,
+        WP,
+        alive,
+        wmin,
+        wmax,
+        wmean,
+        wms,
+        npeaks,
+        peaks,
+        ncross,
+        cross,
+        done,
+    ):
         """Reductions of batch_stats after one step of a block (state in WK now, XP one step
         before); copies the state into XP at the end."""
         for ln in range(w):
@@ -154,9 +188,29 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
                 XP[i, ln] = WK[i * BLOCK + ln]
 
     @entry_parallel
-    def batch_stats(coefs, kinds, tabs, x0s, t0, h, n_transient, n_measure, section, level,
-                    max_points, x_final, wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross,
-                    done):
+    def batch_stats(
+        coefs,
+        kinds,
+        tabs,
+        x0s,
+        t0,
+        h,
+        n_transient,
+        n_measure,
+        section,
+        level,
+        max_points,
+        x_final,
+        wmin,
+        wmax,
+        wmean,
+        wms,
+        npeaks,
+        peaks,
+        ncross,
+        cross,
+        done,
+    ):
         """Integrate without storing trajectories; reduce over the last n_measure steps.
 
         The step is the core's wk_step (the very arithmetic of integrate_batch). Per lane b:
@@ -198,9 +252,31 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
                 if (step + 1) % 64 == 0:
                     wk_flush(WK, w)
                 if step >= n_transient:
-                    _stats_update(coefs, step, n_transient, lo, w, t, h, section, level, max_points, WK, XP,
-                                  WP, alive, wmin, wmax, wmean, wms, npeaks, peaks, ncross, cross,
-                                  done)
+                    _stats_update(
+                        coefs,
+                        step,
+                        n_transient,
+                        lo,
+                        w,
+                        t,
+                        h,
+                        section,
+                        level,
+                        max_points,
+                        WK,
+                        XP,
+                        WP,
+                        alive,
+                        wmin,
+                        wmax,
+                        wmean,
+                        wms,
+                        npeaks,
+                        peaks,
+                        ncross,
+                        cross,
+                        done,
+                    )
                 elif (step + 1) % 64 == 0 or step + 1 == n_transient:
                     for ln in range(w):
                         if alive[ln] and not wk_finite(WK, ln):
@@ -326,8 +402,7 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
                 Y[i, j] /= nrm
 
     @njit
-    def _benettin_lane(model, c, kind, tab, x, Y, t0, h, n_transient, n_measure, renorm_every,
-                       logs):
+    def _benettin_lane(model, c, kind, tab, x, Y, t0, h, n_transient, n_measure, renorm_every, logs):
         """Benettin / QR driver shared by every model: advance x and the tangent columns Y
         (nx, k) by RK4; re-orthonormalise (MGS) every renorm_every steps and at the end; sum
         the logs of the norms only after n_transient steps. model 0 = panel (c packed
@@ -379,8 +454,7 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
         return nsteps
 
     @entry_parallel
-    def tangent_batch(coefs, kinds, tabs, x0s, Y0s, t0, h, n_transient, n_measure, renorm_every,
-                      x_final, logs, done):
+    def tangent_batch(coefs, kinds, tabs, x0s, Y0s, t0, h, n_transient, n_measure, renorm_every, x_final, logs, done):
         """Benettin / QR Lyapunov integration of the panel per lane (lanes in parallel).
 
         Y0s (B, NX, k) initial tangent columns. logs (B, k) receives the sums of the logs of
@@ -391,22 +465,21 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
         for b in prange(nb):
             x = x0s[b].copy()
             Y = Y0s[b].copy()
-            done[b] = _benettin_lane(0, coefs[b], kinds[b], tabs[b], x, Y, t0, h, n_transient,
-                                     n_measure, renorm_every, logs[b])
+            done[b] = _benettin_lane(
+                0, coefs[b], kinds[b], tabs[b], x, Y, t0, h, n_transient, n_measure, renorm_every, logs[b]
+            )
             for i in range(NX):
                 x_final[b, i] = x[i]
 
     @entry_parallel
-    def lorenz_tangent_batch(cs, x0s, Y0s, h, n_transient, n_measure, renorm_every, x_final,
-                             logs, done):
+    def lorenz_tangent_batch(cs, x0s, Y0s, h, n_transient, n_measure, renorm_every, x_final, logs, done):
         """As tangent_batch for the Lorenz system (cs (B, 3) = sigma, rho, beta; x (B, 3))."""
         nb = x0s.shape[0]
         tab = np.zeros(1)
         for b in prange(nb):
             x = x0s[b].copy()
             Y = Y0s[b].copy()
-            done[b] = _benettin_lane(1, cs[b], 0, tab, x, Y, 0.0, h, n_transient, n_measure,
-                                     renorm_every, logs[b])
+            done[b] = _benettin_lane(1, cs[b], 0, tab, x, Y, 0.0, h, n_transient, n_measure, renorm_every, logs[b])
             for i in range(3):
                 x_final[b, i] = x[i]
 
@@ -456,6 +529,11 @@ def make_analysis(g: ModuleType, jit: Callable[..., Any], integ: SimpleNamespace
                 x_final[b, i] = traj[min(done[b], nsteps[b]), i]
 
     return SimpleNamespace(
-        rhs=rhs, batch_stats=batch_stats, jacobian=jacobian, tangent_batch=tangent_batch,
-        lorenz_tangent_batch=lorenz_tangent_batch, monodromy=monodromy, monodromy_batch=monodromy_batch,
+        rhs=rhs,
+        batch_stats=batch_stats,
+        jacobian=jacobian,
+        tangent_batch=tangent_batch,
+        lorenz_tangent_batch=lorenz_tangent_batch,
+        monodromy=monodromy,
+        monodromy_batch=monodromy_batch,
     )

@@ -85,8 +85,10 @@ def _private_dir(path: Path, allow_symlink: bool = True) -> Path:
         raise _Unwritable(f"cannot create {path}: {exc}") from None
     problem = _private_dir_problem(path, allow_symlink)
     if problem is not None:
-        raise PermissionError(f"flutter_gym kernel cache {path} {problem}: refusing to import code from it "
-                              "(it must be owned by you and not group/world-writable, e.g. mode 0700)")
+        raise PermissionError(
+            f"flutter_gym kernel cache {path} {problem}: refusing to import code from it "
+            "(it must be owned by you and not group/world-writable, e.g. mode 0700)"
+        )
     try:
         fd, probe = tempfile.mkstemp(dir=path, prefix=".write_test")
         os.close(fd)
@@ -129,13 +131,18 @@ def cache_dir() -> Path | None:
 
 
 def _on_damaged(files: list[Path], exc: BaseException) -> None:
-    warnings.warn(f"flutter_gym: damaged numba cache entry {', '.join(map(str, files)) or '?'} "
-                  f"({type(exc).__name__}: {exc}); removed it and recompiling", CacheWarning, stacklevel=4)
+    warnings.warn(
+        f"flutter_gym: damaged numba cache entry {', '.join(map(str, files)) or '?'} "
+        f"({type(exc).__name__}: {exc}); removed it and recompiling",
+        CacheWarning,
+        stacklevel=4,
+    )
 
 
 def _on_unsaved(path: str, exc: OSError) -> None:
-    _warn_once(f"flutter_gym: cannot save to the kernel cache {path} ({exc}); this run keeps the compiled "
-               "kernels in memory")
+    _warn_once(
+        f"flutter_gym: cannot save to the kernel cache {path} ({exc}); this run keeps the compiled kernels in memory"
+    )
 
 
 def _guard(inner: Any) -> numba_internals.GuardedCache:
@@ -149,9 +156,11 @@ def _internals_usable() -> bool:
     ``CacheWarning`` naming what moved and the fallback."""
     if numba_internals.PROBLEM is None:
         return True
-    _warn_once(f"flutter_gym: numba {numba.__version__}'s caching internals are not as expected "
-               f"({numba_internals.PROBLEM}); plain functions use numba's cache=True in the kernel cache "
-               "directory, the kernels built per number of modes compile in memory (not cached)")
+    _warn_once(
+        f"flutter_gym: numba {numba.__version__}'s caching internals are not as expected "
+        f"({numba_internals.PROBLEM}); plain functions use numba's cache=True in the kernel cache "
+        "directory, the kernels built per number of modes compile in memory (not cached)"
+    )
     return False
 
 
@@ -174,8 +183,11 @@ class _LazyCache:
             if folder is not None:
                 fn = self._fn
                 stamp = hashlib.sha256(Path(fn.__code__.co_filename).read_bytes()).hexdigest()
-                base = (f"{fn.__module__}.{fn.__qualname__}-{fn.__code__.co_firstlineno}."
-                        f"{numba_internals.python_tag()}").replace("<", "").replace(">", "")
+                base = (
+                    (f"{fn.__module__}.{fn.__qualname__}-{fn.__code__.co_firstlineno}.{numba_internals.python_tag()}")
+                    .replace("<", "")
+                    .replace(">", "")
+                )
                 self._inner = _guard(numba_internals.folder_cache(fn, folder / "__pycache__", base, stamp))
             self._resolved = True
         return self._inner
@@ -302,4 +314,3 @@ def write_source(folder: Path, name: str, src: str) -> Path:
                 os.unlink(tmp)
             raise
     return path
-

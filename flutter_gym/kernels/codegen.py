@@ -74,8 +74,9 @@ def _derived_coef_lines(n: int) -> list[str]:
     pattern = aero_pattern(n)
     lines = ["ndl = -dl"] + [f"kr{r} = -{float((r + 1) ** 2)!r} * ka" for r in range(n)]
     lines += [f"ngd{r} = -gd{r}" for r in range(n)]
-    lines += [f"L{r}_{s} = la * {float(pattern[r, s])!r}"
-              for r in range(n) for s in range(r + 1, n) if pattern[r, s] != 0.0]
+    lines += [
+        f"L{r}_{s} = la * {float(pattern[r, s])!r}" for r in range(n) for s in range(r + 1, n) if pattern[r, s] != 0.0
+    ]
     return lines
 
 
@@ -204,23 +205,29 @@ def _pair_step_lines(n: int, stage_times: tuple[int, int, int, int]) -> list[str
             else:
                 L.append(f"PAHV{q} = pfma(PH, {V[q]}, {A[q]})")
                 L.append(f"PS4_{q} = pfma(PHHH, PK2_{q}, PAHV{q})")
-        L += _pair_acc_lines(n, [f"PS{k}_{q}" for q in range(m2)], f"PB{j}", (f"P{c.upper()}", f"PK{prev}_"),
-                             f"PK{k}_")
+        L += _pair_acc_lines(n, [f"PS{k}_{q}" for q in range(m2)], f"PB{j}", (f"P{c.upper()}", f"PK{prev}_"), f"PK{k}_")
     for q in range(m2):
         L.append(f"PW23_{q} = padd(PK2_{q}, PK3_{q})")
         L.append(f"{A[q]} = pfma(PH26, padd(padd(PK1_{q}, PK2_{q}), PK3_{q}), PAHV{q})")
         L.append(f"{V[q]} = pfma(PH6, padd(padd(PK1_{q}, PK4_{q}), padd(PW23_{q}, PW23_{q})), {V[q]})")
     return L
 
-_STEP_CONSTS = ["hh = 0.5 * h", "h6 = h / 6.0", "hq = hh * hh", "hhh = h * hh", "h26 = h * h6",
-                "cdh = ndl * hh", "cd1 = ndl * h"]
+
+_STEP_CONSTS = [
+    "hh = 0.5 * h",
+    "h6 = h / 6.0",
+    "hq = hh * hh",
+    "hhh = h * hh",
+    "h26 = h * h6",
+    "cdh = ndl * hh",
+    "cd1 = ndl * h",
+]
 #: (stage, coefficient of the previous stage's acceleration in the stage velocity's damping
 #: term, that stage) for stages 2..4 of classical RK4.
 _STAGES = ((2, "cdh", 1), (3, "cdh", 2), (4, "cd1", 3))
 
 
-def _stage_position_lines(n: int, k: int, a: list[str], v: list[str], kv: str, sa: str, ahv: str
-                          ) -> list[str]:
+def _stage_position_lines(n: int, k: int, a: list[str], v: list[str], kv: str, sa: str, ahv: str) -> list[str]:
     """Stage k (2..4) positions of classical RK4 for x = (a, v), x' = (v, kv):
     ``s2a = a + h/2 v``, ``s3a = a + h/2 s2v = s2a + h^2/4 k1``,
     ``s4a = a + h s3v = (a + h v) + h^2/2 k2`` (the stage velocities themselves enter only
@@ -270,8 +277,8 @@ def _step_lines(n: int, indent: str, stage_times: tuple[int, int, int, int] = (0
     L += _final_lines(n, v, "k", "ahv", y[:n], y[n:])
     return [indent + line for line in L]
 
-def _tangent_lines(n: int, a: list[str], za: list[str], vk: tuple[str, str] | None, out: str
-                   ) -> list[str]:
+
+def _tangent_lines(n: int, a: list[str], za: list[str], vk: tuple[str, str] | None, out: str) -> list[str]:
     """Lines computing ``out{r}``: the derivative of a_r'' (as :func:`_acc_lines` computes it,
     whose ``nd{r}`` must be current) along the tangent at stage positions ``a``, the tangent's
     stage positions ``za``; ``tb{r} = -delta zv_r`` and ``vk`` as in :func:`_acc_lines`."""
@@ -311,7 +318,6 @@ def _tangent_step_lines(n: int, indent: str) -> list[str]:
     return [indent + line for line in L]
 
 
-
 def const_names(n: int) -> list[str]:
     """Names of the entries of the constants tuple ``C`` of ``consts`` (in order)."""
     names = [line.split(" = ")[0].strip() for line in _load_coef_lines(n, "coef", "")]
@@ -321,8 +327,11 @@ def const_names(n: int) -> list[str]:
 
 def forcing_names(n: int, js: tuple[int, ...] = (0, 1, 2)) -> list[str]:
     """Names of the entries of the forcing tuple ``F`` of stage-time sets ``js``."""
-    return [f"F{j}_{r}" for j in js for r in range(n)] + [f"W{j}" for j in js] + [f"ngw{j}_{r}" for j in js
-                                                                                  for r in range(n)]
+    return (
+        [f"F{j}_{r}" for j in js for r in range(n)]
+        + [f"W{j}" for j in js]
+        + [f"ngw{j}_{r}" for j in js for r in range(n)]
+    )
 
 
 def _pair_names(n: int, lines: list[str]) -> list[str]:
@@ -348,16 +357,24 @@ def _unpack(var: str, names: list[str]) -> list[str]:
 
 
 def _function(head: str, doc: str, body: list[str], ret: str) -> list[str]:
-    return ["", "", '@njit(inline="always")', f"def {head}:", f'    """{doc}"""'] + [
-        "    " + line for line in body] + [f"    return {ret}"]
+    return (
+        ["", "", '@njit(inline="always")', f"def {head}:", f'    """{doc}"""']
+        + ["    " + line for line in body]
+        + [f"    return {ret}"]
+    )
 
 
 def _loader(name: str, k: int) -> list[str]:
     get = [f"A[(row0 + {i}) * stride + l]" for i in range(k)]
-    load = _function(f"load_{name}(A, row0, stride, l)", f"Rows row0..row0+{k - 1} of lane l as a tuple.", [],
-                     _tuple(get))
-    store = _function(f"store_{name}(A, row0, stride, l, t)", f"The {k}-tuple t into rows row0.. of lane l.",
-                      [f"A[(row0 + {i}) * stride + l] = t[{i}]" for i in range(k)], "None")
+    load = _function(
+        f"load_{name}(A, row0, stride, l)", f"Rows row0..row0+{k - 1} of lane l as a tuple.", [], _tuple(get)
+    )
+    store = _function(
+        f"store_{name}(A, row0, stride, l, t)",
+        f"The {k}-tuple t into rows row0.. of lane l.",
+        [f"A[(row0 + {i}) * stride + l] = t[{i}]" for i in range(k)],
+        "None",
+    )
     return load + store
 
 
@@ -369,58 +386,103 @@ def step_source(n: int) -> str:
     xs = [f"x{i}" for i in range(nx)]
     ys = [f"y{i}" for i in range(nx)]
     zs = [f"z{i}" for i in range(nx)]
-    L = [f"# Generated by flutter_gym.kernels.codegen for N = {n}: the straight-line RK4 steps only.",
-         "from numba import njit", "",
-         "from flutter_gym.kernels.intrinsics import fma, padd, pfma, plo_hi, pmul, psub, pswap  # noqa: F401",
-         "", f"N = {n}", f"NX = {nx}", f"NCONST = {len(cn)}", f"NFORCING = {len(fn)}"]
-    consts_body = (_load_coef_lines(n, "coef", "") + _derived_coef_lines(n) + list(_STEP_CONSTS))
-    L += _function("consts(coef, h)", "The step's constants (CONST_NAMES) from the packed coefficients.",
-                   consts_body, _tuple(cn))
+    L = [
+        f"# Generated by flutter_gym.kernels.codegen for N = {n}: the straight-line RK4 steps only.",
+        "from numba import njit",
+        "",
+        "from flutter_gym.kernels.intrinsics import fma, padd, pfma, plo_hi, pmul, psub, pswap  # noqa: F401",
+        "",
+        f"N = {n}",
+        f"NX = {nx}",
+        f"NCONST = {len(cn)}",
+        f"NFORCING = {len(fn)}",
+    ]
+    consts_body = _load_coef_lines(n, "coef", "") + _derived_coef_lines(n) + list(_STEP_CONSTS)
+    L += _function(
+        "consts(coef, h)", "The step's constants (CONST_NAMES) from the packed coefficients.", consts_body, _tuple(cn)
+    )
     cf = ["p", "d", "v", "gm", "ngd"]
     need = [nm for nm in cn if nm == "gm" or (nm.rstrip("0123456789") in cf and nm[-1].isdigit())]
-    L += _function("forcing(C, om0, omd0, om1, omd1, om2, omd2)",
-                   "Forcing at the stage times t, t + h/2, t + h from Omega, Omega' there.",
-                   [f"{nm} = C[{cn.index(nm)}]" for nm in need] + _forcing_lines(n) + _diag_lines(n), _tuple(fn))
-    L += _function("forcing_const(C, om0, omd0)", "Forcing of a constant maneuver (one set for all stages).",
-                   [f"{nm} = C[{cn.index(nm)}]" for nm in need] + _forcing_lines(n, (0,)) + _diag_lines(n, (0,)),
-                   _tuple(f0))
-    L += _function("step(x, C, F)", "One classical RK4 step of the state x (stage forcing F).",
-                   _unpack("x", xs) + _unpack("C", cn) + _unpack("F", fn) + _step_lines(n, ""), _tuple(ys))
-    L += _function("step_const(x, C, F0)", "step with one forcing set for every stage (a constant maneuver).",
-                   _unpack("x", xs) + _unpack("C", cn) + _unpack("F0", f0) + _step_lines(n, "", (0, 0, 0, 0)),
-                   _tuple(ys))
-    L += _function("tangent_step(x, z, C, F)", "step of x and its exact linearisation along the tangent z.",
-                   _unpack("x", xs) + _unpack("z", zs) + _unpack("C", cn) + _unpack("F", fn)
-                   + _tangent_step_lines(n, ""), f"{_tuple(ys)}, {_tuple([f'yz{i}' for i in range(nx)])}")
+    L += _function(
+        "forcing(C, om0, omd0, om1, omd1, om2, omd2)",
+        "Forcing at the stage times t, t + h/2, t + h from Omega, Omega' there.",
+        [f"{nm} = C[{cn.index(nm)}]" for nm in need] + _forcing_lines(n) + _diag_lines(n),
+        _tuple(fn),
+    )
+    L += _function(
+        "forcing_const(C, om0, omd0)",
+        "Forcing of a constant maneuver (one set for all stages).",
+        [f"{nm} = C[{cn.index(nm)}]" for nm in need] + _forcing_lines(n, (0,)) + _diag_lines(n, (0,)),
+        _tuple(f0),
+    )
+    L += _function(
+        "step(x, C, F)",
+        "One classical RK4 step of the state x (stage forcing F).",
+        _unpack("x", xs) + _unpack("C", cn) + _unpack("F", fn) + _step_lines(n, ""),
+        _tuple(ys),
+    )
+    L += _function(
+        "step_const(x, C, F0)",
+        "step with one forcing set for every stage (a constant maneuver).",
+        _unpack("x", xs) + _unpack("C", cn) + _unpack("F0", f0) + _step_lines(n, "", (0, 0, 0, 0)),
+        _tuple(ys),
+    )
+    L += _function(
+        "tangent_step(x, z, C, F)",
+        "step of x and its exact linearisation along the tangent z.",
+        _unpack("x", xs) + _unpack("z", zs) + _unpack("C", cn) + _unpack("F", fn) + _tangent_step_lines(n, ""),
+        f"{_tuple(ys)}, {_tuple([f'yz{i}' for i in range(nx)])}",
+    )
     if n % 2 == 0:
         m2 = n // 2
         setup = _pair_setup_lines(n)
         pn = _pair_names(n, setup)
         pf_lines = _pair_forcing_lines(n, (0, 1, 2))
         pf0_lines = _pair_forcing_lines(n, (0,))
-        pfn = [f"PF{j}_{k}" for j in range(3) for k in range(m2)] + [f"PNGW{j}_{k}" for j in range(3)
-                                                                       for k in range(m2)]
+        pfn = [f"PF{j}_{k}" for j in range(3) for k in range(m2)] + [
+            f"PNGW{j}_{k}" for j in range(3) for k in range(m2)
+        ]
         pf0 = [f"PF0_{k}" for k in range(m2)] + [f"PNGW0_{k}" for k in range(m2)]
         sn = [f"PA{k}" for k in range(m2)] + [f"PX{k}" for k in range(m2)]
         L += _function("pair_consts(C)", "The step's constants as mode pairs.", _unpack("C", cn) + setup, _tuple(pn))
-        pneed = ([f"PV{k}" for k in range(m2)] + [f"PD{k}" for k in range(m2)] + [f"PP{k}" for k in range(m2)]
-                 + [f"PNGD{k}" for k in range(m2)])
+        pneed = (
+            [f"PV{k}" for k in range(m2)]
+            + [f"PD{k}" for k in range(m2)]
+            + [f"PP{k}" for k in range(m2)]
+            + [f"PNGD{k}" for k in range(m2)]
+        )
         gm = f"gm = C[{cn.index('gm')}]"
-        L += _function("pair_forcing(C, P, om0, omd0, om1, omd1, om2, omd2)", "forcing as mode pairs.",
-                       [gm] + [f"{nm} = P[{pn.index(nm)}]" for nm in pneed] + pf_lines, _tuple(pfn))
-        L += _function("pair_forcing_const(C, P, om0, omd0)", "forcing_const as mode pairs.",
-                       [gm] + [f"{nm} = P[{pn.index(nm)}]" for nm in pneed] + pf0_lines, _tuple(pf0))
-        L += _function("pair_step(s, P, PF)", "step on mode pairs s = (PA0.., PX0..): positions, velocities.",
-                       _unpack("s", sn) + _unpack("P", pn) + _unpack("PF", pfn) + _pair_step_lines(n, (0, 1, 1, 2)),
-                       _tuple(sn))
-        L += _function("pair_step_const(s, P, PF0)", "pair_step with one forcing set for every stage.",
-                       _unpack("s", sn) + _unpack("P", pn) + _unpack("PF0", pf0)
-                       + _pair_step_lines(n, (0, 0, 0, 0)), _tuple(sn))
-        to = [f"(x[{2 * k}], x[{2 * k + 1}])" for k in range(m2)] + [f"(x[{n + 2 * k}], x[{n + 2 * k + 1}])"
-                                                                    for k in range(m2)]
+        L += _function(
+            "pair_forcing(C, P, om0, omd0, om1, omd1, om2, omd2)",
+            "forcing as mode pairs.",
+            [gm] + [f"{nm} = P[{pn.index(nm)}]" for nm in pneed] + pf_lines,
+            _tuple(pfn),
+        )
+        L += _function(
+            "pair_forcing_const(C, P, om0, omd0)",
+            "forcing_const as mode pairs.",
+            [gm] + [f"{nm} = P[{pn.index(nm)}]" for nm in pneed] + pf0_lines,
+            _tuple(pf0),
+        )
+        L += _function(
+            "pair_step(s, P, PF)",
+            "step on mode pairs s = (PA0.., PX0..): positions, velocities.",
+            _unpack("s", sn) + _unpack("P", pn) + _unpack("PF", pfn) + _pair_step_lines(n, (0, 1, 1, 2)),
+            _tuple(sn),
+        )
+        L += _function(
+            "pair_step_const(s, P, PF0)",
+            "pair_step with one forcing set for every stage.",
+            _unpack("s", sn) + _unpack("P", pn) + _unpack("PF0", pf0) + _pair_step_lines(n, (0, 0, 0, 0)),
+            _tuple(sn),
+        )
+        to = [f"(x[{2 * k}], x[{2 * k + 1}])" for k in range(m2)] + [
+            f"(x[{n + 2 * k}], x[{n + 2 * k + 1}])" for k in range(m2)
+        ]
         L += _function("to_pairs(x)", "The state tuple as mode pairs.", [], _tuple(to))
-        back = [f"s[{k}][{i}]" for k in range(m2) for i in (0, 1)] + [f"s[{m2 + k}][{i}]" for k in range(m2)
-                                                                      for i in (0, 1)]
+        back = [f"s[{k}][{i}]" for k in range(m2) for i in (0, 1)] + [
+            f"s[{m2 + k}][{i}]" for k in range(m2) for i in (0, 1)
+        ]
         L += _function("from_pairs(s)", "Mode pairs back to the state tuple.", [], _tuple(back))
     L += _loader("x", nx) + _loader("c", len(cn)) + _loader("f", len(fn))
     return "\n".join(L) + "\n"

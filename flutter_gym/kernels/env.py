@@ -154,6 +154,7 @@ def _make_block(g: ModuleType, per_lane: bool) -> Any:
     load_c, store_c = g.load_c, g.store_c
 
     if per_lane:
+
         @njit(inline="always")
         def block_row(coef, lo0):
             return coef[lo0]
@@ -166,6 +167,7 @@ def _make_block(g: ModuleType, per_lane: bool) -> Any:
         def lane_consts(E, ln, C0):
             return load_c(E, R_C, ES, ln)
     else:
+
         @njit(inline="always")
         def block_row(coef, lo0):
             return coef
@@ -197,7 +199,7 @@ def _make_block(g: ModuleType, per_lane: bool) -> Any:
         T = nsteps * h
         kst = M.shape[0]
         row0 = block_row(coef, lo0)  # kappa and the sensor: shared by the block's lanes
-        sensor = row0[SENSOR:SENSOR + N]
+        sensor = row0[SENSOR : SENSOR + N]
         C0 = consts(row0, h)
         E = np.zeros(rows * ES)  # one flat array, constant row stride: LLVM vectorises
         P = np.empty((2, ENV_BLOCK))  # n0, ncmd per panel
@@ -263,12 +265,62 @@ def _make_block(g: ModuleType, per_lane: bool) -> Any:
                             wrec[lo + j, kr, 0] = E[R_W * ES + j]
                             wrec[lo + j, kr, 1] = wd
             for j in range(w):
-                _finish_panel(lo + j, j, w, E, P, xs, ys, nload, book, M, obs, stats, cfg, T, nsteps, rate, eps,
-                              n_min, span, man, ep, lim, kst, clip, sensor)
+                _finish_panel(
+                    lo + j,
+                    j,
+                    w,
+                    E,
+                    P,
+                    xs,
+                    ys,
+                    nload,
+                    book,
+                    M,
+                    obs,
+                    stats,
+                    cfg,
+                    T,
+                    nsteps,
+                    rate,
+                    eps,
+                    n_min,
+                    span,
+                    man,
+                    ep,
+                    lim,
+                    kst,
+                    clip,
+                    sensor,
+                )
 
     @njit(inline="always")
-    def _finish_panel(b, j, w, E, P, xs, ys, nload, book, M, obs, stats, cfg, T, nsteps, rate, eps, n_min, span,
-                      man, ep, lim, kst, clip, sensor):
+    def _finish_panel(
+        b,
+        j,
+        w,
+        E,
+        P,
+        xs,
+        ys,
+        nload,
+        book,
+        M,
+        obs,
+        stats,
+        cfg,
+        T,
+        nsteps,
+        rate,
+        eps,
+        n_min,
+        span,
+        man,
+        ep,
+        lim,
+        kst,
+        clip,
+        sensor,
+    ):
         """End of the interval for panel b (lane j of a block of w): shadow renormalisation,
         state store, reward, flags, observation."""
         n1 = P[1, j]
@@ -318,7 +370,8 @@ def _make_block(g: ModuleType, per_lane: bool) -> Any:
         diverged = E[R_DONE * ES + j] < nsteps or not math.isfinite(w2) or not xfin
         structural = (not diverged) and max(-wlo, whi) > cfg[CFG_STRUCTURAL_LIMIT]
         r_defl, r_chaos, r_effort, r_turn, r_term, chaos = reward_terms(
-            cfg, kk, diverged, structural, w2, lyap, book[b, BOOK_CHAOS], n1, book[b, BOOK_NCMD_PREV], progress)
+            cfg, kk, diverged, structural, w2, lyap, book[b, BOOK_CHAOS], n1, book[b, BOOK_NCMD_PREV], progress
+        )
         if diverged:
             # only finite numbers leave a diverged step: w_min / w_max / w_mean_square clipped
             # to the bound |w| <= 1e6, a non-finite Lyapunov growth reported as 0
@@ -349,8 +402,11 @@ def _make_block(g: ModuleType, per_lane: bool) -> Any:
         st[ST_R_TERMINATION] = r_term
         st[ST_TERMINATED] = 1.0 if term else 0.0
         st[ST_TRUNCATED] = 1.0 if trunc else 0.0
-        reason = REASON_DIVERGED if diverged else (
-            REASON_STRUCTURAL if structural else (REASON_TRUNCATED if trunc else REASON_NONE))
+        reason = (
+            REASON_DIVERGED
+            if diverged
+            else (REASON_STRUCTURAL if structural else (REASON_TRUNCATED if trunc else REASON_NONE))
+        )
         st[ST_REASON] = float(reason)
         st[ST_PROGRESS] = progress
         st[ST_NCMD] = n1

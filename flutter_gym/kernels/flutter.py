@@ -43,7 +43,7 @@ TRACK_LOST, TRACK_LOSS, TRACK_LEFT, TRACK_STEPS, TRACK_BRENT_FAILED = 0, 1, 2, 3
 def _eigvals(a, wr, wi):
     """Eigenvalues ``wr + i wi`` of the square ``a`` (not modified); False if LAPACK fails."""
     n = a.shape[0]
-    at = a.T.copy()                 # C order of a^T = Fortran order of a
+    at = a.T.copy()  # C order of a^T = Fortran order of a
     job = np.array([78], np.uint8)  # 'N'
     ni = np.array([n], np.int32)
     one = np.array([1], np.int32)
@@ -52,8 +52,22 @@ def _eigvals(a, wr, wi):
     dummy = np.empty(1)
     info = np.zeros(1, np.int32)
     # LAPACK through ctypes pointers: numba types this call, mypy cannot
-    _dgeev(job.ctypes, job.ctypes, ni.ctypes, at.ctypes, ni.ctypes, wr.ctypes, wi.ctypes,  # type: ignore[call-overload]
-           dummy.ctypes, one.ctypes, dummy.ctypes, one.ctypes, work.ctypes, lw.ctypes, info.ctypes)
+    _dgeev(
+        job.ctypes,
+        job.ctypes,
+        ni.ctypes,
+        at.ctypes,
+        ni.ctypes,
+        wr.ctypes,
+        wi.ctypes,  # type: ignore[call-overload]
+        dummy.ctypes,
+        one.ctypes,
+        dummy.ctypes,
+        one.ctypes,
+        work.ctypes,
+        lw.ctypes,
+        info.ctypes,
+    )
     return info[0] == 0
 
 
@@ -64,21 +78,37 @@ def _geneig(a, b, sr, si, v):
     n = a.shape[0]
     at = a.T.copy()
     bt = b.T.copy()
-    jn = np.array([78], np.uint8)   # 'N'
-    jv = np.array([86], np.uint8)   # 'V'
+    jn = np.array([78], np.uint8)  # 'N'
+    jv = np.array([86], np.uint8)  # 'V'
     ni = np.array([n], np.int32)
     one = np.array([1], np.int32)
     alphar = np.empty(n)
     alphai = np.empty(n)
     beta = np.empty(n)
     dummy = np.empty(1)
-    vr = np.empty((n, n))           # Fortran layout: vr[j, i] is component i of vector j
+    vr = np.empty((n, n))  # Fortran layout: vr[j, i] is component i of vector j
     lw = np.array([16 * n + 16], np.int32)
     work = np.empty(16 * n + 16)
     info = np.zeros(1, np.int32)
-    _dggev(jn.ctypes, jv.ctypes, ni.ctypes, at.ctypes, ni.ctypes, bt.ctypes, ni.ctypes, alphar.ctypes,  # type: ignore[call-overload]
-           alphai.ctypes, beta.ctypes, dummy.ctypes, one.ctypes, vr.ctypes, ni.ctypes, work.ctypes,
-           lw.ctypes, info.ctypes)
+    _dggev(
+        jn.ctypes,
+        jv.ctypes,
+        ni.ctypes,
+        at.ctypes,
+        ni.ctypes,
+        bt.ctypes,
+        ni.ctypes,
+        alphar.ctypes,  # type: ignore[call-overload]
+        alphai.ctypes,
+        beta.ctypes,
+        dummy.ctypes,
+        one.ctypes,
+        vr.ctypes,
+        ni.ctypes,
+        work.ctypes,
+        lw.ctypes,
+        info.ctypes,
+    )
     if info[0] != 0:
         return False
     only_real = True
@@ -332,8 +362,24 @@ def _starts(k, b, cubic, s2, rz, ru, rzmax, out):
 
 
 @cached_njit
-def stable_equilibria(ks, bs, deltas, cubic, s2, rz, ru, rzmax, max_iter, newton_rtol, residual_tol,
-                      dedup_tol, stability_tol, stop_at_first, out, counts):
+def stable_equilibria(
+    ks,
+    bs,
+    deltas,
+    cubic,
+    s2,
+    rz,
+    ru,
+    rzmax,
+    max_iter,
+    newton_rtol,
+    residual_tol,
+    dedup_tol,
+    stability_tol,
+    stop_at_first,
+    out,
+    counts,
+):
     """The stable equilibria at each ``lam`` (``ks (L, n, n)``, ``bs (L, n)``, ``deltas (L,)``):
     every start of :func:`_starts` solved by :func:`_newton`, kept when finite with
     ``|F|_inf <= residual_tol (1 + |K| |a| + |b|)``, deduplicated (a root is new unless within
@@ -559,13 +605,11 @@ def _tangent(g0, g1, gamma1, omega, v1, cubic, s2, scale, y, t_prev, t):
 
 
 @cached_njit
-def _brent_g(sigma, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cubic, s2, delta1,
-             scale, max_iter, yy):
+def _brent_g(sigma, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cubic, s2, delta1, scale, max_iter, yy):
     """The max real part at arclength ``sigma`` from ``y_base`` (``m_new`` if the corrector fails)."""
     if sigma == 0.0:
         return m0
-    if not _correct(g0, g1, gamma1, omega, p, v1, cubic, s2, scale, max_iter, y_base + sigma * t_base,
-                    t_base, yy):
+    if not _correct(g0, g1, gamma1, omega, p, v1, cubic, s2, scale, max_iter, y_base + sigma * t_base, t_base, yy):
         return m_new
     return _max_real_y(g0, g1, gamma1, omega, cubic, s2, delta1, scale, yy)
 
@@ -589,9 +633,9 @@ def _brent_next(st, xtol, rtol):
         return xcur, True
     if abs(spre) > delta and abs(fcur) < abs(fpre):
         if xpre == xblk:
-            stry = -fcur * (xcur - xpre) / (fcur - fpre)          # interpolate
+            stry = -fcur * (xcur - xpre) / (fcur - fpre)  # interpolate
         else:
-            dpre = (fpre - fcur) / (xpre - xcur)                  # extrapolate
+            dpre = (fpre - fcur) / (xpre - xcur)  # extrapolate
             dblk = (fblk - fcur) / (xblk - xcur)
             stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
         if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
@@ -621,8 +665,31 @@ def _brent_start(xa, xb, fa, fb):
 
 
 @cached_njit
-def _brent(xa, xb, fa, fb, xtol, rtol, maxiter, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p,
-           v1, cubic, s2, delta1, scale, max_iter, yy):
+def _brent(
+    xa,
+    xb,
+    fa,
+    fb,
+    xtol,
+    rtol,
+    maxiter,
+    m0,
+    m_new,
+    y_base,
+    t_base,
+    g0,
+    g1,
+    gamma1,
+    omega,
+    p,
+    v1,
+    cubic,
+    s2,
+    delta1,
+    scale,
+    max_iter,
+    yy,
+):
     """Brent's method on :func:`_brent_g` over ``[xa, xb]`` with ``fa = g(xa)``, ``fb = g(xb)``
     of opposite signs; ``(root, converged)``."""
     if fa == 0.0:
@@ -634,14 +701,35 @@ def _brent(xa, xb, fa, fb, xtol, rtol, maxiter, m0, m_new, y_base, t_base, g0, g
         x, done = _brent_next(st, xtol, rtol)
         if done:
             return x, True
-        st[4] = _brent_g(x, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cubic, s2, delta1,
-                         scale, max_iter, yy)
+        st[4] = _brent_g(
+            x, m0, m_new, y_base, t_base, g0, g1, gamma1, omega, p, v1, cubic, s2, delta1, scale, max_iter, yy
+        )
     return st[1], False
 
 
 @cached_njit
-def track_branch(g0, g1, gamma1, omega, p, v1, cubic, s2, delta1, scale, max_iter, a0, lam0, lam_stop,
-                 h0, h_max, h_min, max_steps, xtol, rtol):
+def track_branch(
+    g0,
+    g1,
+    gamma1,
+    omega,
+    p,
+    v1,
+    cubic,
+    s2,
+    delta1,
+    scale,
+    max_iter,
+    a0,
+    lam0,
+    lam_stop,
+    h0,
+    h_max,
+    h_min,
+    max_steps,
+    xtol,
+    rtol,
+):
     """Follow the branch through the stable ``(a0, lam0)`` towards larger ``lam`` until it
     loses stability (located by Brent on the arclength), leaves ``[lam0 / 2, lam_stop]``,
     stops converging or runs out of steps. Returns ``(status, lam_loss, lam_max_stable)``
@@ -685,8 +773,31 @@ def track_branch(g0, g1, gamma1, omega, p, v1, cubic, s2, delta1, scale, max_ite
             continue
         m_new = _max_real_y(g0, g1, gamma1, omega, cubic, s2, delta1, scale, y_new)
         if m < 0.0 <= m_new:
-            sigma, conv = _brent(0.0, h, m, m_new, xtol, rtol, 100, m, m_new, y, t, g0, g1, gamma1, omega, p,
-                                 v1, cubic, s2, delta1, scale, max_iter, yy)
+            sigma, conv = _brent(
+                0.0,
+                h,
+                m,
+                m_new,
+                xtol,
+                rtol,
+                100,
+                m,
+                m_new,
+                y,
+                t,
+                g0,
+                g1,
+                gamma1,
+                omega,
+                p,
+                v1,
+                cubic,
+                s2,
+                delta1,
+                scale,
+                max_iter,
+                yy,
+            )
             if not conv:
                 return TRACK_BRENT_FAILED, np.nan, lam_best
             if _correct(g0, g1, gamma1, omega, p, v1, cubic, s2, scale, max_iter, y + sigma * t, t, yy):

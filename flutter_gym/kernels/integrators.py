@@ -51,8 +51,15 @@ def _state_forms(g: ModuleType) -> tuple[Any, ...]:
     """(prepare, enter, leave, forcing_const, forcing, step_const, step) of the single
     trajectory: the mode-pair functions of ``g`` for even N, else the scalar ones."""
     if g.N % 2 == 0:
-        return (g.pair_consts, g.to_pairs, g.from_pairs, g.pair_forcing_const, g.pair_forcing,
-                g.pair_step_const, g.pair_step)
+        return (
+            g.pair_consts,
+            g.to_pairs,
+            g.from_pairs,
+            g.pair_forcing_const,
+            g.pair_forcing,
+            g.pair_step_const,
+            g.pair_step,
+        )
 
     @njit(inline="always")
     def same(c):
@@ -124,8 +131,9 @@ def make_integrators(g: ModuleType, jit: Callable[..., Any], tiny: float = FLUSH
             F0 = forcing_const(C, P, om0, omd0)
             for k in range(nsteps):
                 s = step_const(s, P, F0)
-                stop, s, row, until_rec, until_check = record_tail(s, zero, k, out, row, until_rec, until_check,
-                                                                   rec_every)
+                stop, s, row, until_rec, until_check = record_tail(
+                    s, zero, k, out, row, until_rec, until_check, rec_every
+                )
                 if stop:
                     return k + 1
             return nsteps
@@ -139,8 +147,7 @@ def make_integrators(g: ModuleType, jit: Callable[..., Any], tiny: float = FLUSH
             else:
                 om0, omd0, om1, omd1, om2, omd2 = stage_maneuver(kind, tab, t, h)
             s = step(s, P, forcing(C, P, om0, omd0, om1, omd1, om2, omd2))
-            stop, s, row, until_rec, until_check = record_tail(s, zero, k, out, row, until_rec, until_check,
-                                                               rec_every)
+            stop, s, row, until_rec, until_check = record_tail(s, zero, k, out, row, until_rec, until_check, rec_every)
             if stop:
                 return k + 1
         return nsteps
@@ -244,13 +251,16 @@ def make_integrators(g: ModuleType, jit: Callable[..., Any], tiny: float = FLUSH
         """One RK4 step of the block's lanes and of one tangent vector each (rows ROWS..ROWS+NX-1
         of WK): the state arithmetic is wk_step's, the tangent the exact linearisation."""
         for ln in range(w):
-            y, yz = lane_tangent_step(load_x(WK, 0, BLOCK, ln), load_x(WK, ROWS, BLOCK, ln),
-                                      load_c(WK, RC, BLOCK, ln), load_f(WK, RF, BLOCK, ln))
+            y, yz = lane_tangent_step(
+                load_x(WK, 0, BLOCK, ln),
+                load_x(WK, ROWS, BLOCK, ln),
+                load_c(WK, RC, BLOCK, ln),
+                load_f(WK, RF, BLOCK, ln),
+            )
             store_x(WK, 0, BLOCK, ln, y)
             store_x(WK, ROWS, BLOCK, ln, yz)
 
-    def tangent1_batch(coefs, kinds, tabs, x0s, y0s, t0, h, n_transient, n_measure, renorm_every,
-                       x_final, logs, done):
+    def tangent1_batch(coefs, kinds, tabs, x0s, y0s, t0, h, n_transient, n_measure, renorm_every, x_final, logs, done):
         """Largest-exponent Benettin integration, lanes vectorised in blocks (blocks in parallel).
 
         y0s (B, NX) initial tangent vectors, normalised every renorm_every steps and at the end;
@@ -304,9 +314,14 @@ def make_integrators(g: ModuleType, jit: Callable[..., Any], tiny: float = FLUSH
                     x_final[lo + ln, i] = WK[i * BLOCK + ln]
 
     return SimpleNamespace(
-        ROWS=ROWS, integrate_single=jit(integrate_single),
+        ROWS=ROWS,
+        integrate_single=jit(integrate_single),
         integrate_batch=jit(integrate_batch, parallel=True),
         integrate_batch_serial=jit(integrate_batch, name="integrate_batch_serial"),
         tangent1_batch=jit(tangent1_batch, parallel=True),
-        load_wk=load_wk, wk_maneuver=wk_maneuver, wk_step=wk_step, wk_flush=wk_flush, wk_finite=wk_finite,
+        load_wk=load_wk,
+        wk_maneuver=wk_maneuver,
+        wk_step=wk_step,
+        wk_flush=wk_flush,
+        wk_finite=wk_finite,
     )

@@ -107,6 +107,7 @@ def _compiled() -> dict[str, Callable[..., Any]]:
             return tup(context, builder, builder.shuffle_vector(a, b, m))
 
         if unary:
+
             @intrinsic
             def one(typingctx: Any, a: Any) -> Any:
                 return p2(p2), codegen
@@ -119,13 +120,27 @@ def _compiled() -> dict[str, Callable[..., Any]]:
 
         return two
 
-    return {"fma": fma, "pfma": pfma, "padd": binop("fadd"), "psub": binop("fsub"), "pmul": binop("fmul"),
-            "plo_hi": shuffle((0, 3), unary=False), "pswap": shuffle((1, 0), unary=True)}
+    return {
+        "fma": fma,
+        "pfma": pfma,
+        "padd": binop("fadd"),
+        "psub": binop("fsub"),
+        "pmul": binop("fmul"),
+        "plo_hi": shuffle((0, 3), unary=False),
+        "pswap": shuffle((1, 0), unary=True),
+    }
 
 
 if config.DISABLE_JIT:  # type: ignore[attr-defined]
-    fma, pfma, padd, psub, pmul, plo_hi, pswap = (_py_fma, _py_pfma, _py_padd, _py_psub, _py_pmul, _py_plo_hi,
-                                                  _py_pswap)
+    fma, pfma, padd, psub, pmul, plo_hi, pswap = (
+        _py_fma,
+        _py_pfma,
+        _py_padd,
+        _py_psub,
+        _py_pmul,
+        _py_plo_hi,
+        _py_pswap,
+    )
 else:
     _ops = _compiled()
     fma, pfma, padd, psub, pmul = _ops["fma"], _ops["pfma"], _ops["padd"], _ops["psub"], _ops["pmul"]

@@ -112,4 +112,3 @@ def stage_maneuver(kind, tab, t, h):
     om1, omd1 = maneuver_eps(kind, tab, t + 0.5 * h, 1, eps)
     om2, omd2 = maneuver_eps(kind, tab, t + h, -1, eps)
     return om0, omd0, om1, omd1, om2, omd2
-

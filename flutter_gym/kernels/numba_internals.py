@@ -31,16 +31,39 @@ try:
 except ImportError:  # pragma: no cover - numba moved the module
     _caching = None  # type: ignore[assignment]
 
-__all__ = ["PROBLEM", "USED", "GuardedCache", "entry_files", "folder_cache", "cache_of", "guard_existing", "install",
-           "problem", "python_tag"]
+__all__ = [
+    "PROBLEM",
+    "USED",
+    "GuardedCache",
+    "entry_files",
+    "folder_cache",
+    "cache_of",
+    "guard_existing",
+    "install",
+    "problem",
+    "python_tag",
+]
 
 #: What this module relies on: ``(object, attribute or parameters)``.
 USED: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("_CacheLocator", ("ensure_cache_path", "get_cache_path", "get_source_stamp", "get_disambiguator",
-                       "from_function")),
+    (
+        "_CacheLocator",
+        ("ensure_cache_path", "get_cache_path", "get_source_stamp", "get_disambiguator", "from_function"),
+    ),
     ("CompileResultCacheImpl", ("reduce", "rebuild", "check_cachable", "locator", "filename_base")),
-    ("FunctionCache", ("load_overload", "save_overload", "_load_overload", "_save_overload", "_index_key",
-                       "enable", "cache_path", "flush")),
+    (
+        "FunctionCache",
+        (
+            "load_overload",
+            "save_overload",
+            "_load_overload",
+            "_save_overload",
+            "_index_key",
+            "enable",
+            "cache_path",
+            "flush",
+        ),
+    ),
     ("IndexDataCacheFile.__init__", ("cache_path", "filename_base", "source_stamp")),
     ("IndexDataCacheFile()", ("_cache_path", "_index_name", "_data_name_pattern")),
     ("Dispatcher()", ("_cache",)),
@@ -121,8 +144,9 @@ if PROBLEM is None:
         target, hash of the bytecode and closure) or, given a ``tag``, ``(signature, target,
         tag)``."""
 
-        def __init__(self, py_func: Any, folder: str, filename_base: str, stamp: Any,
-                     tag: tuple[Any, ...] | None) -> None:
+        def __init__(
+            self, py_func: Any, folder: str, filename_base: str, stamp: Any, tag: tuple[Any, ...] | None
+        ) -> None:
             self._name = repr(py_func)
             self._py_func = py_func
             impl = _caching.CompileResultCacheImpl.__new__(_caching.CompileResultCacheImpl)
@@ -131,8 +155,9 @@ if PROBLEM is None:
             impl._filename_base = filename_base
             self._impl = impl
             self._cache_path = folder
-            self._cache_file = _caching.IndexDataCacheFile(cache_path=folder, filename_base=filename_base,
-                                                           source_stamp=stamp)
+            self._cache_file = _caching.IndexDataCacheFile(
+                cache_path=folder, filename_base=filename_base, source_stamp=stamp
+            )
             self._tag = tag
             self.enable()
 
@@ -142,8 +167,9 @@ if PROBLEM is None:
             return (sig, codegen.magic_tuple(), self._tag)
 
 
-def folder_cache(py_func: Callable[..., Any], folder: Path, filename_base: str, stamp: Any,
-                 tag: tuple[Any, ...] | None = None) -> Any:
+def folder_cache(
+    py_func: Callable[..., Any], folder: Path, filename_base: str, stamp: Any, tag: tuple[Any, ...] | None = None
+) -> Any:
     """A numba function cache for ``py_func`` in ``folder`` (see :class:`_FolderCache`);
     ``RuntimeError`` when :data:`PROBLEM` names one."""
     if PROBLEM is not None:
@@ -169,8 +195,12 @@ class GuardedCache:
     ``OSError`` (full disk, read-only), ``on_unsaved(cache_path, exc)`` is told and the
     compiled code stays in memory."""
 
-    def __init__(self, inner: Any, on_damaged: Callable[[list[Path], BaseException], None],
-                 on_unsaved: Callable[[str, OSError], None]) -> None:
+    def __init__(
+        self,
+        inner: Any,
+        on_damaged: Callable[[list[Path], BaseException], None],
+        on_unsaved: Callable[[str, OSError], None],
+    ) -> None:
         self._inner = inner
         self._on_damaged = on_damaged
         self._on_unsaved = on_unsaved
@@ -208,8 +238,9 @@ def cache_of(dispatcher: Any) -> Any:
     return getattr(dispatcher, "_cache", None)
 
 
-def guard_existing(dispatcher: Any, on_damaged: Callable[[list[Path], BaseException], None],
-                   on_unsaved: Callable[[str, OSError], None]) -> bool:
+def guard_existing(
+    dispatcher: Any, on_damaged: Callable[[list[Path], BaseException], None], on_unsaved: Callable[[str, OSError], None]
+) -> bool:
     """Guard the cache numba gave a ``cache=True`` dispatcher (the fallback); False when the
     dispatcher has no such cache."""
     cache = getattr(dispatcher, "_cache", None)

@@ -51,20 +51,19 @@ def make_planning_kernels(g: ModuleType, jit: Callable[..., Any]) -> SimpleNames
         nb = x.shape[0]
         for blk in range((nb + PLAN_BLOCK - 1) // PLAN_BLOCK):
             lo = blk * PLAN_BLOCK
-            block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo,
-                  min(PLAN_BLOCK, nb - lo))
+            block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo, min(PLAN_BLOCK, nb - lo))
 
     def plan_rollout_parallel(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M):
         """plan_rollout with the blocks in a prange (same results, bit for bit)."""
         nb = x.shape[0]
         for blk in prange((nb + PLAN_BLOCK - 1) // PLAN_BLOCK):
             lo = blk * PLAN_BLOCK
-            block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo,
-                  min(PLAN_BLOCK, nb - lo))
+            block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo, min(PLAN_BLOCK, nb - lo))
 
-    return SimpleNamespace(plan_rollout=jit(plan_rollout, name="plan_rollout"),
-                           plan_rollout_parallel=jit(plan_rollout_parallel, parallel=True,
-                                                     name="plan_rollout_parallel"))
+    return SimpleNamespace(
+        plan_rollout=jit(plan_rollout, name="plan_rollout"),
+        plan_rollout_parallel=jit(plan_rollout_parallel, parallel=True, name="plan_rollout_parallel"),
+    )
 
 
 def _make_block(g: ModuleType) -> Any:
@@ -75,8 +74,15 @@ def _make_block(g: ModuleType) -> Any:
     # rows of E: state, ramp (n0, ncmd, slope, end time), envelope, alive, then the lane's constants
     R_N0, R_NC, R_S, R_TR, R_MAX, R_OK, R_C = range(NX, NX + 7)
     rows = R_C + g.NCONST
-    consts, forcing, step, load_x, store_x, load_c, store_c = (g.consts, g.forcing, g.step, g.load_x, g.store_x,
-                                                              g.load_c, g.store_c)
+    consts, forcing, step, load_x, store_x, load_c, store_c = (
+        g.consts,
+        g.forcing,
+        g.step,
+        g.load_x,
+        g.store_x,
+        g.load_c,
+        g.store_c,
+    )
 
     @njit
     def plan_block(coefs, h, substeps, rate, ag, x, n, cmds, per, wmax, nend, imp, obs, M, lo, w):
@@ -85,7 +91,7 @@ def _make_block(g: ModuleType) -> Any:
         K = M.shape[0]
         keep_n = nend.shape[1] > 0
         T = substeps * h
-        sensor = coefs[lo, SENSOR:SENSOR + N]  # the panel (sensor point) is shared by all lanes
+        sensor = coefs[lo, SENSOR : SENSOR + N]  # the panel (sensor point) is shared by all lanes
         E = np.zeros(rows * ES)
         for j in range(w):
             b = lo + j

@@ -24,16 +24,26 @@ FIGURES = ("2", "3", "4", "5", "6", "7", "8", "9", "10", "beyond", "continuation
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     """The options of ``reproduce`` (shared by ``flutter-gym reproduce`` and
     ``python -m flutter_gym.paper.reproduce``)."""
-    ap.add_argument("--figure", action="append", choices=FIGURES,
-                    help="only this figure (repeatable; 'beyond': class map and basin maps; 'continuation': "
-                         "periodic-orbit branches); default all")
+    ap.add_argument(
+        "--figure",
+        action="append",
+        choices=FIGURES,
+        help="only this figure (repeatable; 'beyond': class map and basin maps; 'continuation': "
+        "periodic-orbit branches); default all",
+    )
     ap.add_argument("--no-report", action="store_true", help="do not render REPORT.md")
     where = ap.add_mutually_exclusive_group()
-    where.add_argument("--out", type=str, default=None,
-                       help=f"output directory (default ./{PAPER_OUT_DIR}); a partial run (--figure) merges "
-                            "into its results.json")
-    where.add_argument("--update-report", action="store_true",
-                       help="write into the committed docs/paper/ of the source checkout instead")
+    where.add_argument(
+        "--out",
+        type=str,
+        default=None,
+        help=f"output directory (default ./{PAPER_OUT_DIR}); a partial run (--figure) merges into its results.json",
+    )
+    where.add_argument(
+        "--update-report",
+        action="store_true",
+        help="write into the committed docs/paper/ of the source checkout instead",
+    )
 
 
 def output_dir(out: str | Path | None, update_report: bool) -> Path:

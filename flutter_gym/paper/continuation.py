@@ -29,14 +29,20 @@ from flutter_gym.analysis.orbits import orbit_at
 PI2 = math.pi**2
 BASE = fg.PanelParams(lam=150.0, rx=-3 * PI2)
 SMALL_X0 = np.r_[np.zeros(6), 0.05, np.zeros(5)]
-T_TR, T_ME = 400.0, 50.0          # brute-force windows (as the paper figures)
+T_TR, T_ME = 400.0, 50.0  # brute-force windows (as the paper figures)
 
 
 def _bifs(branch) -> list[dict]:
-    return [{"kind": b["kind"], "value": round(float(b["value"]), 6), "period": round(float(b["period"]), 6),
-             "amplitude": round(float(b["amplitude"]), 6),
-             "multipliers": [[round(m.real, 6), round(m.imag, 6)] for m in b["multipliers"]]} for b in
-            branch.bifurcation_points]
+    return [
+        {
+            "kind": b["kind"],
+            "value": round(float(b["value"]), 6),
+            "period": round(float(b["period"]), 6),
+            "amplitude": round(float(b["amplitude"]), 6),
+            "multipliers": [[round(m.real, 6), round(m.imag, 6)] for m in b["multipliers"]],
+        }
+        for b in branch.bifurcation_points
+    ]
 
 
 def _top(orb, k: int = 3) -> list[list[float]]:
@@ -62,9 +68,16 @@ def _orbits_at(branch, value: float) -> list:
 
 
 def _describe(orb) -> dict:
-    return {"period": round(orb.period, 5), "amplitude": round(orb.amplitude, 5), "w_min": round(orb.w_min, 5),
-            "w_max": round(orb.w_max, 5), "stable": orb.stable, "max_multiplier": round(orb.max_multiplier, 5),
-            "unstable_multipliers": int(np.sum(np.abs(orb.nontrivial) > 1.0)), "top": _top(orb)}
+    return {
+        "period": round(orb.period, 5),
+        "amplitude": round(orb.amplitude, 5),
+        "w_min": round(orb.w_min, 5),
+        "w_max": round(orb.w_max, 5),
+        "stable": orb.stable,
+        "max_multiplier": round(orb.max_multiplier, 5),
+        "unstable_multipliers": int(np.sum(np.abs(orb.nontrivial) > 1.0)),
+        "top": _top(orb),
+    }
 
 
 def _brute_in_n(params: fg.PanelParams, ns: np.ndarray, x0: np.ndarray | None) -> SimpleNamespace:
@@ -79,8 +92,14 @@ def _brute_in_n(params: fg.PanelParams, ns: np.ndarray, x0: np.ndarray | None) -
         w_max.append(w.max())
         w_min.append(w.min())
         peaks.append(np.pad(pk[-64:], (0, max(0, 64 - pk[-64:].size)), constant_values=np.nan))
-    return SimpleNamespace(lam=np.asarray(ns), w_max=np.array(w_max), w_min=np.array(w_min), peaks=np.array(peaks),
-                           params=params, load_factor=float("nan"))
+    return SimpleNamespace(
+        lam=np.asarray(ns),
+        w_max=np.array(w_max),
+        w_min=np.array(w_min),
+        peaks=np.array(peaks),
+        params=params,
+        load_factor=float("nan"),
+    )
 
 
 def flat_plate(res: dict, out: Path) -> None:
@@ -96,16 +115,33 @@ def flat_plate(res: dict, out: Path) -> None:
     for lam in (400.0, 500.0, 600.0):
         i = int(np.argmin(np.abs(bf.lam - lam)))
         orbs = _orbits_at(br, lam)
-        checks.append({"lam": lam, "branch_amplitude": round(orbs[0].amplitude, 5),
-                       "simulated_max_abs_w": round(float(max(bf.w_max[i], -bf.w_min[i])), 5),
-                       "stable": orbs[0].stable, "max_multiplier": round(orbs[0].max_multiplier, 5)})
-    fig = overlay_branches(bf, [br], labels=["periodic orbits from the Hopf point"],
-                           title="flat plate (P = 0, Rx = 0, n = 1): the branch from the Hopf point")
+        checks.append(
+            {
+                "lam": lam,
+                "branch_amplitude": round(orbs[0].amplitude, 5),
+                "simulated_max_abs_w": round(float(max(bf.w_max[i], -bf.w_min[i])), 5),
+                "stable": orbs[0].stable,
+                "max_multiplier": round(orbs[0].max_multiplier, 5),
+            }
+        )
+    fig = overlay_branches(
+        bf,
+        [br],
+        labels=["periodic orbits from the Hopf point"],
+        title="flat plate (P = 0, Rx = 0, n = 1): the branch from the Hopf point",
+    )
     fig.savefig(out / "cont_flat_plate.png", dpi=120)
-    res["flat_plate"] = {"lam_c": round(lam_c, 6), "omega": round(br.hopf[1], 5), "points": len(br),
-                         "seconds": round(t_branch, 2), "sqrt_coefficient": round(coef, 5),
-                         "all_stable": bool(br.stable.all()), "bifurcations": _bifs(br), "checks": checks,
-                         "stop_reason": br.stop_reason}
+    res["flat_plate"] = {
+        "lam_c": round(lam_c, 6),
+        "omega": round(br.hopf[1], 5),
+        "points": len(br),
+        "seconds": round(t_branch, 2),
+        "sqrt_coefficient": round(coef, 5),
+        "all_stable": bool(br.stable.all()),
+        "bifurcations": _bifs(br),
+        "checks": checks,
+        "stop_reason": br.stop_reason,
+    }
 
 
 def base_lam(res: dict, out: Path) -> None:
@@ -115,28 +151,51 @@ def base_lam(res: dict, out: Path) -> None:
     s_up = continue_orbits(BASE, small, "lam", 260.0, max_points=400, ds_max=0.05)
     s_dn = continue_orbits(BASE, small, "lam", 100.0, max_points=400, ds_max=0.05)
     loop = continue_orbits(BASE, large, "lam", 100.0, max_points=600, ds_max=0.05)
-    asym = switch_branch(loop, 0, max_points=400, ds_max=0.05)      # at the first branch point
+    asym = switch_branch(loop, 0, max_points=400, ds_max=0.05)  # at the first branch point
     secs = time.perf_counter() - t0
     lams = np.arange(110.0, 261.0, 1.0)
     bf1 = bifurcation(BASE, lams, t_transient=T_TR, t_measure=T_ME, progress=False)
     bf2 = bifurcation(BASE, lams, t_transient=T_TR, t_measure=T_ME, x0=SMALL_X0, progress=False)
-    fig = overlay_branches(bf1, [s_dn, s_up, loop, asym], extra=[bf2],
-                           labels=["small cycle (lam down)", "small cycle (lam up)", "symmetric cycles (closed loop)",
-                                   "asymmetric cycles (from the branch point)"],
-                           title="Rx = -3 pi^2, n = 1 (simulation: dark from a1' = 1, light from a1' = 0.05)")
+    fig = overlay_branches(
+        bf1,
+        [s_dn, s_up, loop, asym],
+        extra=[bf2],
+        labels=[
+            "small cycle (lam down)",
+            "small cycle (lam up)",
+            "symmetric cycles (closed loop)",
+            "asymmetric cycles (from the branch point)",
+        ],
+        title="Rx = -3 pi^2, n = 1 (simulation: dark from a1' = 1, light from a1' = 0.05)",
+    )
     fig.axes[0].set_xlim(110, 260)
     fig.savefig(out / "cont_base_lam.png", dpi=120)
     at150 = [_describe(o) for br in (s_up, loop) for o in _orbits_at(br, 150.0)]
-    res["base_lam"] = {"seconds": round(secs, 2),
-                       "small_down": {"points": len(s_dn), "stop_reason": s_dn.stop_reason, "bifurcations": _bifs(s_dn)},
-                       "small_up": {"points": len(s_up), "stop_reason": s_up.stop_reason, "bifurcations": _bifs(s_up),
-                                    "all_stable": bool(s_up.stable.all())},
-                       "loop": {"points": len(loop), "stop_reason": loop.stop_reason, "bifurcations": _bifs(loop),
-                                "lam_range": [round(float(loop.values.min()), 4), round(float(loop.values.max()), 4)]},
-                       "asym": {"points": len(asym), "stop_reason": asym.stop_reason, "bifurcations": _bifs(asym),
-                                "lam_range": [round(float(asym.values.min()), 4), round(float(asym.values.max()), 4)],
-                                "max_asymmetry": round(float(np.abs(asym.w_max + asym.w_min).max()), 4)},
-                       "orbits_at_150": at150, "lam_c": round(fg.flutter_boundary(BASE), 6)}
+    res["base_lam"] = {
+        "seconds": round(secs, 2),
+        "small_down": {"points": len(s_dn), "stop_reason": s_dn.stop_reason, "bifurcations": _bifs(s_dn)},
+        "small_up": {
+            "points": len(s_up),
+            "stop_reason": s_up.stop_reason,
+            "bifurcations": _bifs(s_up),
+            "all_stable": bool(s_up.stable.all()),
+        },
+        "loop": {
+            "points": len(loop),
+            "stop_reason": loop.stop_reason,
+            "bifurcations": _bifs(loop),
+            "lam_range": [round(float(loop.values.min()), 4), round(float(loop.values.max()), 4)],
+        },
+        "asym": {
+            "points": len(asym),
+            "stop_reason": asym.stop_reason,
+            "bifurcations": _bifs(asym),
+            "lam_range": [round(float(asym.values.min()), 4), round(float(asym.values.max()), 4)],
+            "max_asymmetry": round(float(np.abs(asym.w_max + asym.w_min).max()), 4),
+        },
+        "orbits_at_150": at150,
+        "lam_c": round(fg.flutter_boundary(BASE), 6),
+    }
 
 
 def base_n(res: dict, out: Path) -> None:
@@ -150,15 +209,21 @@ def base_n(res: dict, out: Path) -> None:
     ns = np.arange(-0.5, 3.01, 0.05)
     bf1 = _brute_in_n(BASE, ns, None)
     bf2 = _brute_in_n(BASE, ns, SMALL_X0)
-    fig = overlay_branches(bf1, [s_dn, s_up, loop], extra=[bf2],
-                           labels=["small cycle (n down)", "small cycle (n up)", "symmetric cycle (closed loop)"],
-                           title="lam = 150, Rx = -3 pi^2 (simulation: dark from a1' = 1, light from a1' = 0.05)")
+    fig = overlay_branches(
+        bf1,
+        [s_dn, s_up, loop],
+        extra=[bf2],
+        labels=["small cycle (n down)", "small cycle (n up)", "symmetric cycle (closed loop)"],
+        title="lam = 150, Rx = -3 pi^2 (simulation: dark from a1' = 1, light from a1' = 0.05)",
+    )
     fig.axes[0].set_xlim(-0.5, 3.0)
     fig.savefig(out / "cont_base_load_factor.png", dpi=120)
-    res["base_n"] = {"seconds": round(secs, 2),
-                     "small_down": {"points": len(s_dn), "stop_reason": s_dn.stop_reason, "bifurcations": _bifs(s_dn)},
-                     "small_up": {"points": len(s_up), "stop_reason": s_up.stop_reason, "bifurcations": _bifs(s_up)},
-                     "loop": {"points": len(loop), "stop_reason": loop.stop_reason, "bifurcations": _bifs(loop)}}
+    res["base_n"] = {
+        "seconds": round(secs, 2),
+        "small_down": {"points": len(s_dn), "stop_reason": s_dn.stop_reason, "bifurcations": _bifs(s_dn)},
+        "small_up": {"points": len(s_up), "stop_reason": s_up.stop_reason, "bifurcations": _bifs(s_up)},
+        "loop": {"points": len(loop), "stop_reason": loop.stop_reason, "bifurcations": _bifs(loop)},
+    }
 
 
 def n128(res: dict, out: Path) -> None:
@@ -185,24 +250,44 @@ def n128(res: dict, out: Path) -> None:
         if abs(dbl.period - 2.0 * pd["period"]) > 0.05 * pd["period"]:
             cascade[-1]["switch"] = "the simulation did not land on the doubled orbit"
             break
-        branches.append(continue_orbits(p_next, dbl, "lam", lam_end, load_factor=n, max_points=120 if level else 300,
-                                        ds=0.005, ds_max=0.01))
+        branches.append(
+            continue_orbits(
+                p_next, dbl, "lam", lam_end, load_factor=n, max_points=120 if level else 300, ds=0.005, ds_max=0.01
+            )
+        )
     lams = np.arange(147.6, 150.41, 0.02)
     bf = bifurcation(BASE, lams, load_factor=n, t_transient=T_TR, t_measure=T_ME, progress=False)
-    lle = {f"{lam:g}": round(lyapunov_exponent(replace(BASE, lam=lam), fg.ConstantPullUp(n), t_transient=300.0,
-                                                t_measure=500.0), 4) for lam in (150.0, 148.5, 148.0)}
-    fig = overlay_branches(bf, branches, labels=[f"period x{2**k}" for k in range(len(branches))],
-                           title="n = 1.28, Rx = -3 pi^2: the orbit at lam = 150 and its period doublings")
+    lle = {
+        f"{lam:g}": round(
+            lyapunov_exponent(replace(BASE, lam=lam), fg.ConstantPullUp(n), t_transient=300.0, t_measure=500.0), 4
+        )
+        for lam in (150.0, 148.5, 148.0)
+    }
+    fig = overlay_branches(
+        bf,
+        branches,
+        labels=[f"period x{2**k}" for k in range(len(branches))],
+        title="n = 1.28, Rx = -3 pi^2: the orbit at lam = 150 and its period doublings",
+    )
     fig.axes[0].set_xlim(147.6, 150.4)
     fig.savefig(out / "cont_n1p28.png", dpi=120)
-    fig = plot_branches(branches, quantity="period", labels=[f"period x{2**k}" for k in range(len(branches))],
-                        title="n = 1.28, Rx = -3 pi^2: periods along the cascade")
+    fig = plot_branches(
+        branches,
+        quantity="period",
+        labels=[f"period x{2**k}" for k in range(len(branches))],
+        title="n = 1.28, Rx = -3 pi^2: periods along the cascade",
+    )
     fig.axes[0].set_yscale("log")
     fig.axes[0].set_xlim(148.6, 150.0)
     fig.savefig(out / "cont_n1p28_period.png", dpi=120)
-    res["n1p28"] = {"orbit": _describe(orb), "n_maxima_per_period": int(_count_maxima(orb)),
-                    "section": _section_points(orb), "cascade": cascade, "lle": lle,
-                    "branch_stop": [b.stop_reason for b in branches]}
+    res["n1p28"] = {
+        "orbit": _describe(orb),
+        "n_maxima_per_period": int(_count_maxima(orb)),
+        "section": _section_points(orb),
+        "cascade": cascade,
+        "lle": lle,
+        "branch_stop": [b.stop_reason for b in branches],
+    }
 
 
 def _section_points(orb) -> dict:
@@ -215,8 +300,11 @@ def _section_points(orb) -> dict:
     frac = -g[idx] / (g[idx + 1] - g[idx])
     pts = traj[idx] + frac[:, None] * (traj[idx + 1] - traj[idx])
     dist = [float(np.abs(pts[i] - pts[j]).max()) for i in range(len(pts)) for j in range(i + 1, len(pts))]
-    return {"crossings_per_period": int(len(pts)), "closest_pair": round(min(dist), 5) if dist else None,
-            "mean_spacing": round(orb.period / max(len(pts), 1), 5)}
+    return {
+        "crossings_per_period": int(len(pts)),
+        "closest_pair": round(min(dist), 5) if dist else None,
+        "mean_spacing": round(orb.period / max(len(pts), 1), 5),
+    }
 
 
 def _count_maxima(orb) -> int:
@@ -236,13 +324,19 @@ def render_section(res: dict) -> str:
 
     rows = "\n".join(
         f"| {o['period']:.4f} | {o['w_min']:+.3f} .. {o['w_max']:+.3f} | {'stable' if o['stable'] else 'unstable'} | "
-        f"{o['unstable_multipliers']} | {o['max_multiplier']:.4g} |" for o in sorted(bl["orbits_at_150"],
-                                                                                     key=lambda o: o["amplitude"]))
-    checks = "; ".join(f"lam = {k['lam']:g}: {k['branch_amplitude']:.4f} vs {k['simulated_max_abs_w']:.4f}"
-                       for k in fp["checks"])
-    casc = "; ".join(f"lam = {k['lam']:.4f} (period {k['period_before']:.4f} -> "
-                     f"{k.get('period_after', float('nan')):.4f})"
-                     for k in c["cascade"]) or "none"
+        f"{o['unstable_multipliers']} | {o['max_multiplier']:.4g} |"
+        for o in sorted(bl["orbits_at_150"], key=lambda o: o["amplitude"])
+    )
+    checks = "; ".join(
+        f"lam = {k['lam']:g}: {k['branch_amplitude']:.4f} vs {k['simulated_max_abs_w']:.4f}" for k in fp["checks"]
+    )
+    casc = (
+        "; ".join(
+            f"lam = {k['lam']:.4f} (period {k['period_before']:.4f} -> {k.get('period_after', float('nan')):.4f})"
+            for k in c["cascade"]
+        )
+        or "none"
+    )
     pd = [k["lam"] for k in c["cascade"]]
     ratios = [(pd[i] - pd[i + 1]) / (pd[i + 1] - pd[i + 2]) for i in range(len(pd) - 2)]
     ratio_text = ", ".join(f"{r:.2f}" for r in ratios) if ratios else "n/a"
@@ -260,18 +354,18 @@ folds, diamonds branch points (symmetry-breaking pitchforks of cycles), squares 
 bifurcations, stars Hopf points. Grey dots: local maxima of `w` from simulation (transient {T_TR:g} + {T_ME:g}).
 
 **Flat plate from the Hopf point** ([figure](cont_flat_plate.png)). The branch starts at the flutter
-boundary lam_c = {fp['lam_c']:.4f} (critical frequency {fp['omega']:.3f}) with amplitude
-`{fp['sqrt_coefficient']:.4f} sqrt(lam - lam_c)` and stays stable up to lam = 600 ({'every point stable' if fp['all_stable'] else 'not every point stable'};
-bifurcations: {fmt(fp['bifurcations'])}): a supercritical Hopf bifurcation. Branch vs simulated max |w/h|: {checks}.
-{fp['points']} points in {fp['seconds']:.1f} s.
+boundary lam_c = {fp["lam_c"]:.4f} (critical frequency {fp["omega"]:.3f}) with amplitude
+`{fp["sqrt_coefficient"]:.4f} sqrt(lam - lam_c)` and stays stable up to lam = 600 ({"every point stable" if fp["all_stable"] else "not every point stable"};
+bifurcations: {fmt(fp["bifurcations"])}): a supercritical Hopf bifurcation. Branch vs simulated max |w/h|: {checks}.
+{fp["points"]} points in {fp["seconds"]:.1f} s.
 
 ![flat plate](cont_flat_plate.png)
 
 **Base case in lam** ([figure](cont_base_lam.png)). The small cycle is born at the Hopf point of the buckled
-equilibrium at lam_c = {bl['lam_c']:.4f} (the branch ends there: {fmt(bl['small_down']['bifurcations'])}) and
-stays stable up to lam = 260 ({fmt(bl['small_up']['bifurcations'])}). The large (snap-through,
-symmetric) cycle lies on a closed loop of symmetric orbits for lam in {bl['loop']['lam_range'][0]:.2f} ..
-{bl['loop']['lam_range'][1]:.2f} ({bl['loop']['stop_reason']}): {fmt(bl['loop']['bifurcations'])}. At lam = 150 the
+equilibrium at lam_c = {bl["lam_c"]:.4f} (the branch ends there: {fmt(bl["small_down"]["bifurcations"])}) and
+stays stable up to lam = 260 ({fmt(bl["small_up"]["bifurcations"])}). The large (snap-through,
+symmetric) cycle lies on a closed loop of symmetric orbits for lam in {bl["loop"]["lam_range"][0]:.2f} ..
+{bl["loop"]["lam_range"][1]:.2f} ({bl["loop"]["stop_reason"]}): {fmt(bl["loop"]["bifurcations"])}. At lam = 150 the
 branches carry these orbits:
 
 | period | w/h range | stability | multipliers outside the unit circle | largest non-trivial |mu| |
@@ -284,8 +378,8 @@ in folds (lam = 116.09 and 190.08) and carries, on its unstable side, a saddle c
 outside the unit circle) of amplitude 0.656 at lam = 150. The two branches do not meet in lam, and neither do
 they in n below. The loop's two branch points (a multiplier through +1 without a fold) are pitchforks of
 cycles: `switch_branch` follows the crossing branch, a closed curve of asymmetric cycles (|w_max + w_min| up
-to {bl['asym']['max_asymmetry']:.3f}) for lam in {bl['asym']['lam_range'][0]:.2f} .. {bl['asym']['lam_range'][1]:.2f} only
-({fmt(bl['asym']['bifurcations'])}; its fold at 121.35 is the second branch point, where the asymmetric
+to {bl["asym"]["max_asymmetry"]:.3f}) for lam in {bl["asym"]["lam_range"][0]:.2f} .. {bl["asym"]["lam_range"][1]:.2f} only
+({fmt(bl["asym"]["bifurcations"])}; its fold at 121.35 is the second branch point, where the asymmetric
 curve turns back through its mirror image). So at lam = 150 the branches found carry the three orbits of the table;
 the saddle cycle on the symmetric loop is the only unstable cycle among them, and whether its stable manifold
 is the basin boundary of the small cycle is not checked here.
@@ -293,26 +387,26 @@ is the basin boundary of the small cycle is not checked here.
 ![base case in lam](cont_base_lam.png)
 
 **Base case in the load factor** ([figure](cont_base_load_factor.png)). Small cycle, n up:
-{fmt(bn['small_up']['bifurcations'])}; n down: {fmt(bn['small_down']['bifurcations'])}. The symmetric cycle
-lies on a closed loop ({bn['loop']['stop_reason']}): {fmt(bn['loop']['bifurcations'])}. The values come in pairs
+{fmt(bn["small_up"]["bifurcations"])}; n down: {fmt(bn["small_down"]["bifurcations"])}. The symmetric cycle
+lies on a closed loop ({bn["loop"]["stop_reason"]}): {fmt(bn["loop"]["bifurcations"])}. The values come in pairs
 `n <-> 2 - n`: the model is symmetric under `(a, Omega) -> (-a, -Omega)`.
 
 ![base case in n](cont_base_load_factor.png)
 
 **The n = 1.28 "chaos" checked** ([figure](cont_n1p28.png)). Shooting from the simulated state finds a stable
-periodic orbit: period {o['period']:.4f} tau, {c['n_maxima_per_period']} maxima of `w` per period, w/h in
-[{o['w_min']:+.4f}, {o['w_max']:+.4f}], largest non-trivial multipliers {top} (|mu| = {o['max_multiplier']:.3f}).
+periodic orbit: period {o["period"]:.4f} tau, {c["n_maxima_per_period"]} maxima of `w` per period, w/h in
+[{o["w_min"]:+.4f}, {o["w_max"]:+.4f}], largest non-trivial multipliers {top} (|mu| = {o["max_multiplier"]:.3f}).
 It is the orbit the simulation from `a1' = 1` settles on (the same w_max as section 2). It crosses the
-classifier's section `a_1' = 0` (upward) {sec['crossings_per_period']} times per period (mean spacing
-{sec['mean_spacing']:.4f} tau; the closest two {sec['closest_pair']:.3g} apart in the state). The classifier
+classifier's section `a_1' = 0` (upward) {sec["crossings_per_period"]} times per period (mean spacing
+{sec["mean_spacing"]:.4f} tau; the closest two {sec["closest_pair"]:.3g} apart in the state). The classifier
 (section 2: "8 orbits, period 2.221") clusters the crossings on `(w, a)` with a tolerance relative to the range
 and multiplies the cluster count by the mean spacing, so its period is not the orbit's: the shooting period is
 the one after which the simulation returns (checked in tests/analysis/test_continuation.py).
 Going down in lam the orbit period-doubles again and again: {casc} (each doubled orbit found by simulating just
 past the doubling and shooting with twice the period, then continued). The ratios of successive intervals are
 {ratio_text}, approaching Feigenbaum's 4.669: a period-doubling cascade, which accumulates near lam = 148.74.
-Largest Lyapunov exponent (300 + 500 tau): {', '.join(f'lam = {k}: {v:+.4f}' for k, v in c['lle'].items())}: the
-chaos 2 units of lam lower is the far side of this cascade. (Branch ends: {', '.join(c['branch_stop'])}; the last
+Largest Lyapunov exponent (300 + 500 tau): {", ".join(f"lam = {k}: {v:+.4f}" for k, v in c["lle"].items())}: the
+chaos 2 units of lam lower is the far side of this cascade. (Branch ends: {", ".join(c["branch_stop"])}; the last
 switch lands past the next doubling, on an unstable orbit.)
 
 ![n = 1.28](cont_n1p28.png)

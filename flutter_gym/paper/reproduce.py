@@ -90,8 +90,9 @@ def pool() -> cf.ProcessPoolExecutor:
     """One process per core for the whole run (lanes of a sweep, single classify calls)."""
     global _POOL
     if _POOL is None:
-        _POOL = cf.ProcessPoolExecutor(max_workers=os.cpu_count() or 1, initializer=_init_worker,
-                                       mp_context=multiprocessing.get_context("spawn"))
+        _POOL = cf.ProcessPoolExecutor(
+            max_workers=os.cpu_count() or 1, initializer=_init_worker, mp_context=multiprocessing.get_context("spawn")
+        )
     return _POOL
 
 
@@ -124,9 +125,17 @@ def _case(p: fg.PanelParams, n: float) -> str:
 
 
 def _response_dict(r: fg.Response) -> dict:
-    return {"kind": r.kind, "lle": r.lle, "n_orbits": r.n_orbits, "period": r.period,
-            "w_min": r.w_min, "w_max": r.w_max, "w_mean": r.w_mean,
-            "t_transient": r.t_transient, "t_measure": r.t_measure}
+    return {
+        "kind": r.kind,
+        "lle": r.lle,
+        "n_orbits": r.n_orbits,
+        "period": r.period,
+        "w_min": r.w_min,
+        "w_max": r.w_max,
+        "w_mean": r.w_mean,
+        "t_transient": r.t_transient,
+        "t_measure": r.t_measure,
+    }
 
 
 def _classify(p: fg.PanelParams, man: fg.Maneuver | None, x0: np.ndarray | None = None) -> dict:
@@ -142,17 +151,33 @@ def _onset_fit(lam: np.ndarray, w_max: np.ndarray, w_min: np.ndarray, lam_c: flo
     amp = 0.5 * (w_max - w_min)
     sel = (lam >= lam_c + 4.0) & (lam <= lam_c + 30.0) & np.isfinite(amp)
     slope, icpt = np.polyfit(lam[sel], amp[sel] ** 2, 1)
-    return {"lam_onset": float(-icpt / slope), "points": int(sel.sum()),
-            "first_lam_above_0.01": float(lam[np.argmax((amp > 0.01) & (lam > lam_c - 20))])}
+    return {
+        "lam_onset": float(-icpt / slope),
+        "points": int(sel.sum()),
+        "first_lam_above_0.01": float(lam[np.argmax((amp > 0.01) & (lam > lam_c - 20))]),
+    }
 
 
 def _bif_pair(p: fg.PanelParams, lam: np.ndarray, n: float, x0: np.ndarray | None = None):
-    return bifurcation(p, lam=lam, load_factor=n, t_transient=BIF_TRANSIENT, t_measure=BIF_MEASURE,
-                       x0=x0, progress=False, executor=pool(), chunk_size=8)
+    return bifurcation(
+        p,
+        lam=lam,
+        load_factor=n,
+        t_transient=BIF_TRANSIENT,
+        t_measure=BIF_MEASURE,
+        x0=x0,
+        progress=False,
+        executor=pool(),
+        chunk_size=8,
+    )
 
 
-def _plot_bifs(curves: list[tuple[str, object]], marks: list[tuple[str, float, float | None]], title: str,
-               xlabel: str = r"dynamic pressure $\lambda$"):
+def _plot_bifs(
+    curves: list[tuple[str, object]],
+    marks: list[tuple[str, float, float | None]],
+    title: str,
+    xlabel: str = r"dynamic pressure $\lambda$",
+):
     """Several bifurcation diagrams (max and min of w/h) on one axis; marks: (label, ours, paper)."""
     fig, axes = _figure(figsize=(8.0, 5.0))
     ax = axes[0, 0]
@@ -181,6 +206,7 @@ def _plot_bifs(curves: list[tuple[str, object]], marks: list[tuple[str, float, f
 # Fig. 2: convergence in the number of modes
 # ------------------------------------------------------------------------------------------
 
+
 def fig2(res: dict) -> None:
     lam = np.arange(200.0, 602.0, 10.0)
     curves, out = [], {}
@@ -188,20 +214,27 @@ def fig2(res: dict) -> None:
         p = fg.PanelParams(n_modes=n_modes)
         b = _bif_pair(p, lam, 2.0)
         curves.append((f"{n_modes} modes, n = 2", b))
-        out[f"n2_m{n_modes}"] = {"lam_c": fg.flutter_boundary(p, 2.0), "w_max": b.w_max.tolist(),
-                                 "w_min": b.w_min.tolist()}
+        out[f"n2_m{n_modes}"] = {
+            "lam_c": fg.flutter_boundary(p, 2.0),
+            "w_max": b.w_max.tolist(),
+            "w_min": b.w_min.tolist(),
+        }
     for n_modes in (2, 4, 6):
         p = fg.PanelParams(n_modes=n_modes)
         b = _bif_pair(p, lam, 1.0)
         curves.append((f"{n_modes} modes, n = 1", b))
-        out[f"n1_m{n_modes}"] = {"lam_c": fg.flutter_boundary(p, 1.0), "w_max": b.w_max.tolist(),
-                                 "w_min": b.w_min.tolist()}
+        out[f"n1_m{n_modes}"] = {
+            "lam_c": fg.flutter_boundary(p, 1.0),
+            "w_max": b.w_max.tolist(),
+            "w_min": b.w_min.tolist(),
+        }
     fig, axes = _figure(figsize=(8.0, 5.0))
     ax = axes[0, 0]
     for i, (label, b) in enumerate(curves):
         ls = "-" if "n = 2" in label else "-."
-        ax.plot(b.lam, 0.5 * (b.w_max - b.w_min), color=f"C{i}", ls=ls, lw=1.3, label=label,
-                marker="." if i == 3 else None)
+        ax.plot(
+            b.lam, 0.5 * (b.w_max - b.w_min), color=f"C{i}", ls=ls, lw=1.3, label=label, marker="." if i == 3 else None
+        )
     ax.set_xlabel(r"dynamic pressure $\lambda$")
     ax.set_ylabel(r"limit-cycle amplitude $(w_{max} - w_{min})/2$ at $z/a = 0.75$")
     ax.grid(alpha=0.3)
@@ -234,10 +267,12 @@ def fig2(res: dict) -> None:
 # Fig. 3: phase planes and spectra at lam = 150, Rx = -3 pi^2
 # ------------------------------------------------------------------------------------------
 
-FIG3 = [("a", 1.0, "periodic, three orbits (vibration about up- and down-buckled states, snap-through)"),
-        ("b", 1.28, "chaotic (judged from phase plane and spectrum)"),
-        ("c", 3.0, "fixed point, all motion ceases"),
-        ("d", 1.67, "periodic; vibration about the up-buckled state suppressed")]
+FIG3 = [
+    ("a", 1.0, "periodic, three orbits (vibration about up- and down-buckled states, snap-through)"),
+    ("b", 1.28, "chaotic (judged from phase plane and spectrum)"),
+    ("c", 3.0, "fixed point, all motion ceases"),
+    ("d", 1.67, "periodic; vibration about the up-buckled state suppressed"),
+]
 
 
 def _response_figure(traj: fg.Trajectory, t_min: float, title: str, n_show: float = 30.0):
@@ -253,8 +288,9 @@ def _response_figure(traj: fg.Trajectory, t_min: float, title: str, n_show: floa
     wdot = np.gradient(traj.w, traj.t)
     ax_p.plot(traj.w[sel], wdot[sel], lw=0.3)
     sec = poincare_section(traj, "adot1", 0.0, "up", t_min=t_min)
-    ax_p.plot(sec.w, np.interp(sec.t, traj.t, wdot), "o", ms=3, color="C3",
-              label=f"Poincare points a1'=0 up ({len(sec)})")
+    ax_p.plot(
+        sec.w, np.interp(sec.t, traj.t, wdot), "o", ms=3, color="C3", label=f"Poincare points a1'=0 up ({len(sec)})"
+    )
     ax_p.legend(fontsize=7, loc="upper right")
     ax_p.set_xlabel(r"$w/h$")
     ax_p.set_ylabel(r"$d(w/h)/d\tau$")
@@ -278,27 +314,58 @@ def _response_figure(traj: fg.Trajectory, t_min: float, title: str, n_show: floa
 def fig3(res: dict) -> None:
     t_end, t_min = 400.0, 200.0
     trajs = fg.simulate([BASE] * 4, [fg.ConstantPullUp(n) for _, n, _ in FIG3], t_end=t_end, record_dt=0.005)
-    cm = class_map(BASE, lam=[150.0], load_factor=[n for _, n, _ in FIG3], t_transient=CLS_TRANSIENT,
-                   t_measure=CLS_MEASURE, progress=False, executor=pool(), chunk_size=1)
+    cm = class_map(
+        BASE,
+        lam=[150.0],
+        load_factor=[n for _, n, _ in FIG3],
+        t_transient=CLS_TRANSIENT,
+        t_measure=CLS_MEASURE,
+        progress=False,
+        executor=pool(),
+        chunk_size=1,
+    )
     out = {}
     for i, (tag, n, paper) in enumerate(FIG3):
         kind = "diverged" if cm.kind[i, 0] < 0 else KINDS[cm.kind[i, 0]]
-        r = {"n": n, "paper": paper, "kind": kind, "lle": float(cm.lle[i, 0]),
-             "n_orbits": int(cm.n_orbits[i, 0]), "period": float(cm.period[i, 0]),
-             "w_min": float(cm.w_min[i, 0]), "w_max": float(cm.w_max[i, 0])}
+        r = {
+            "n": n,
+            "paper": paper,
+            "kind": kind,
+            "lle": float(cm.lle[i, 0]),
+            "n_orbits": int(cm.n_orbits[i, 0]),
+            "period": float(cm.period[i, 0]),
+            "w_min": float(cm.w_min[i, 0]),
+            "w_max": float(cm.w_max[i, 0]),
+        }
         tr = fg.Trajectory(trajs.t, trajs.a[i], trajs.adot[i], trajs.w[i], trajs.load_factor[i], False, math.nan)
         orb = f", {r['n_orbits']} orbits, period {r['period']:.3f}" if kind == "periodic" else ""
-        fig = _response_figure(tr, t_min, f"Fig. 3{tag}: lam = 150, Rx = -3 pi^2, n = {n:g} from a1' = 1 -- "
-                                          f"ours: {kind}{orb}, LLE = {r['lle']:+.4f} (paper: {paper})")
+        fig = _response_figure(
+            tr,
+            t_min,
+            f"Fig. 3{tag}: lam = 150, Rx = -3 pi^2, n = {n:g} from a1' = 1 -- "
+            f"ours: {kind}{orb}, LLE = {r['lle']:+.4f} (paper: {paper})",
+        )
         _save(fig, f"fig03{tag}_n{str(n).replace('.', 'p')}.png")
         out[tag] = r
     # is n = 1.28 chaos or a long periodic orbit? LLE over the same window at neighbouring n
     near = np.round(np.arange(1.20, 1.361, 0.02), 4)
-    cm2 = class_map(BASE, lam=[150.0], load_factor=near, t_transient=NEAR_TRANSIENT, t_measure=NEAR_MEASURE,
-                    progress=False, executor=pool(), chunk_size=1)
-    out["near_1p28"] = {"n": near.tolist(), "windows": [NEAR_TRANSIENT, NEAR_MEASURE], "lle": cm2.lle[:, 0].tolist(),
-                        "kind": [KINDS[k] if k >= 0 else "diverged" for k in cm2.kind[:, 0]],
-                        "n_orbits": cm2.n_orbits[:, 0].tolist()}
+    cm2 = class_map(
+        BASE,
+        lam=[150.0],
+        load_factor=near,
+        t_transient=NEAR_TRANSIENT,
+        t_measure=NEAR_MEASURE,
+        progress=False,
+        executor=pool(),
+        chunk_size=1,
+    )
+    out["near_1p28"] = {
+        "n": near.tolist(),
+        "windows": [NEAR_TRANSIENT, NEAR_MEASURE],
+        "lle": cm2.lle[:, 0].tolist(),
+        "kind": [KINDS[k] if k >= 0 else "diverged" for k in cm2.kind[:, 0]],
+        "n_orbits": cm2.n_orbits[:, 0].tolist(),
+    }
     # n = 3: the fixed point exists and is stable; is it reached from the equilibrium's neighbourhood?
     eqs = equilibria(BASE, 3.0)
     stable = [e for e in eqs if e.stable]
@@ -315,12 +382,17 @@ def fig3(res: dict) -> None:
 # Fig. 4: the "new limit cycle" at Rx = -4 pi^2, lam 119.275 - 120.496
 # ------------------------------------------------------------------------------------------
 
+
 def fig4(res: dict) -> None:
     p = fg.PanelParams(lam=119.5, rx=-4.0 * PI**2)
     traj = fg.simulate(p, None, t_end=400.0, record_dt=0.005)
     r = _classify(p, None)
-    fig = _response_figure(traj, 200.0, f"Fig. 4: n = 1, lam = 119.5, Rx = -4 pi^2 from a1' = 1 -- ours: {r['kind']}, "
-                                        f"LLE = {r['lle']:+.3f} (paper: a new type of limit cycle)")
+    fig = _response_figure(
+        traj,
+        200.0,
+        f"Fig. 4: n = 1, lam = 119.5, Rx = -4 pi^2 from a1' = 1 -- ours: {r['kind']}, "
+        f"LLE = {r['lle']:+.3f} (paper: a new type of limit cycle)",
+    )
     _save(fig, "fig04_new_limit_cycle.png")
     lam_c = fg.flutter_boundary(p, 1.0)
     lam = np.round(np.arange(100.0, 140.01, 0.25), 3)
@@ -329,16 +401,36 @@ def fig4(res: dict) -> None:
     lam_fine = np.round(np.arange(np.floor(lam_c * 10) / 10 - 0.3, np.floor(lam_c * 10) / 10 + 1.21, 0.1), 3)
     lam_hi = np.round(np.arange(136.0, 140.01, 0.5), 3)
     lams = np.concatenate([window, lam_fine, lam_hi])
-    cm = class_map(p, lam=lams, load_factor=[1.0], t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False,
-                   executor=pool(), chunk_size=1)
+    cm = class_map(
+        p,
+        lam=lams,
+        load_factor=[1.0],
+        t_transient=MAP_TRANSIENT,
+        t_measure=MAP_MEASURE,
+        progress=False,
+        executor=pool(),
+        chunk_size=1,
+    )
     kinds = [KINDS[k] if k >= 0 else "diverged" for k in cm.kind[0]]
     # the same window from the small initial state a1' = 0.05
     x0s = np.zeros(2 * p.n_modes)
     x0s[p.n_modes] = 0.05
-    cm_s = class_map(p, lam=window, load_factor=[1.0], t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, x0=x0s,
-                     progress=False, executor=pool(), chunk_size=1)
-    fig = plotting.plot_bifurcation(b, title="Fig. 4 context: n = 1, Rx = -4 pi^2, from a1' = 1 "
-                                             f"(ours lam_c = {lam_c:.2f}; paper's window 119.275-120.496 shaded)")
+    cm_s = class_map(
+        p,
+        lam=window,
+        load_factor=[1.0],
+        t_transient=MAP_TRANSIENT,
+        t_measure=MAP_MEASURE,
+        x0=x0s,
+        progress=False,
+        executor=pool(),
+        chunk_size=1,
+    )
+    fig = plotting.plot_bifurcation(
+        b,
+        title="Fig. 4 context: n = 1, Rx = -4 pi^2, from a1' = 1 "
+        f"(ours lam_c = {lam_c:.2f}; paper's window 119.275-120.496 shaded)",
+    )
     ax = fig.axes[0]
     ax.axvspan(119.275, 120.496, color="C2", alpha=0.25)
     ax.axvline(lam_c, color="k", ls=":", lw=0.8)
@@ -346,18 +438,37 @@ def fig4(res: dict) -> None:
     nw = len(window)
     nf = nw + len(lam_fine)
     res["fig4"] = {
-        "response_119p5": r, "lam_c": lam_c,
-        "window": {"lam": window.tolist(), "kind": kinds[:nw], "lle": cm.lle[0, :nw].tolist(),
-                   "w_max": cm.w_max[0, :nw].tolist()},
-        "window_small_x0": {"kind": [KINDS[k] if k >= 0 else "diverged" for k in cm_s.kind[0]],
-                            "lle": cm_s.lle[0].tolist(), "n_orbits": cm_s.n_orbits[0].tolist(),
-                            "w_max": cm_s.w_max[0].tolist()},
-        "onset_scan": {"lam": lam_fine.tolist(), "kind": kinds[nw:nf], "lle": cm.lle[0, nw:nf].tolist(),
-                       "n_orbits": cm.n_orbits[0, nw:nf].tolist(), "w_max": cm.w_max[0, nw:nf].tolist(),
-                       "w_min": cm.w_min[0, nw:nf].tolist()},
-        "high_scan": {"lam": lam_hi.tolist(), "kind": kinds[nf:], "lle": cm.lle[0, nf:].tolist(),
-                      "n_orbits": cm.n_orbits[0, nf:].tolist(), "w_max": cm.w_max[0, nf:].tolist(),
-                      "w_min": cm.w_min[0, nf:].tolist()}}
+        "response_119p5": r,
+        "lam_c": lam_c,
+        "window": {
+            "lam": window.tolist(),
+            "kind": kinds[:nw],
+            "lle": cm.lle[0, :nw].tolist(),
+            "w_max": cm.w_max[0, :nw].tolist(),
+        },
+        "window_small_x0": {
+            "kind": [KINDS[k] if k >= 0 else "diverged" for k in cm_s.kind[0]],
+            "lle": cm_s.lle[0].tolist(),
+            "n_orbits": cm_s.n_orbits[0].tolist(),
+            "w_max": cm_s.w_max[0].tolist(),
+        },
+        "onset_scan": {
+            "lam": lam_fine.tolist(),
+            "kind": kinds[nw:nf],
+            "lle": cm.lle[0, nw:nf].tolist(),
+            "n_orbits": cm.n_orbits[0, nw:nf].tolist(),
+            "w_max": cm.w_max[0, nw:nf].tolist(),
+            "w_min": cm.w_min[0, nw:nf].tolist(),
+        },
+        "high_scan": {
+            "lam": lam_hi.tolist(),
+            "kind": kinds[nf:],
+            "lle": cm.lle[0, nf:].tolist(),
+            "n_orbits": cm.n_orbits[0, nf:].tolist(),
+            "w_max": cm.w_max[0, nf:].tolist(),
+            "w_min": cm.w_min[0, nf:].tolist(),
+        },
+    }
     # fraction of the scanned lam in (lam_c, 140] whose peaks fill a band (distinct maxima > 8)
     amp_band = [np.unique(np.round(pk[np.isfinite(pk)], 3)).size for pk in b.peaks]
     above = lam > lam_c
@@ -368,6 +479,7 @@ def fig4(res: dict) -> None:
 # Figs. 5, 6, 7, 9: max/min deflection vs lam, and the flutter boundaries
 # ------------------------------------------------------------------------------------------
 
+
 def _lam_c_row(res: dict, key: str) -> dict:
     """The row of ``key`` in res["lam_c"], with the paper's value and our eigenvalue boundary."""
     (case,) = [c for c in PAPER_LAM_C if c[0] == key]
@@ -377,8 +489,15 @@ def _lam_c_row(res: dict, key: str) -> dict:
     return row
 
 
-def _bif_figure(res: dict, figure: int, lam: np.ndarray, cases: list[tuple[str, fg.PanelParams, float]],
-                title: str, name: str, mirror: bool = False) -> None:
+def _bif_figure(
+    res: dict,
+    figure: int,
+    lam: np.ndarray,
+    cases: list[tuple[str, fg.PanelParams, float]],
+    title: str,
+    name: str,
+    mirror: bool = False,
+) -> None:
     curves, marks = [], []
     for key, p, n in cases:
         row = _lam_c_row(res, key)
@@ -405,16 +524,25 @@ def _bif_figure(res: dict, figure: int, lam: np.ndarray, cases: list[tuple[str, 
 
 
 def fig5(res: dict) -> None:
-    _bif_figure(res, 5, np.arange(300.0, 421.0, 2.0),
-                [("P0_n1", fg.PanelParams(), 1.0), ("P0_n3", fg.PanelParams(), 3.0)],
-                "Fig. 5: effect of the load factor (P = 0, Rx = 0)", "fig05_load_factor.png")
+    _bif_figure(
+        res,
+        5,
+        np.arange(300.0, 421.0, 2.0),
+        [("P0_n1", fg.PanelParams(), 1.0), ("P0_n3", fg.PanelParams(), 3.0)],
+        "Fig. 5: effect of the load factor (P = 0, Rx = 0)",
+        "fig05_load_factor.png",
+    )
 
 
 def fig6(res: dict) -> None:
-    cases = [("P0_n3", fg.PanelParams(), 3.0), ("P30_n3", fg.PanelParams(pressure=30.0), 3.0),
-             ("P60_n3", fg.PanelParams(pressure=60.0), 3.0)]
-    _bif_figure(res, 6, np.arange(300.0, 421.0, 2.0), cases,
-                "Fig. 6: static pressure at n = 3 (Rx = 0)", "fig06_pressure.png")
+    cases = [
+        ("P0_n3", fg.PanelParams(), 3.0),
+        ("P30_n3", fg.PanelParams(pressure=30.0), 3.0),
+        ("P60_n3", fg.PanelParams(pressure=60.0), 3.0),
+    ]
+    _bif_figure(
+        res, 6, np.arange(300.0, 421.0, 2.0), cases, "Fig. 6: static pressure at n = 3 (Rx = 0)", "fig06_pressure.png"
+    )
     # why lam_c(P) at n = 3 is not monotone: the pull-up enters the static problem only as an
     # extra pressure, so lam_c is (to 1e-5) a function of the net load |P - c (n - 1) lam|
     p = fg.PanelParams()
@@ -424,8 +552,17 @@ def fig6(res: dict) -> None:
         lam_c = fg.flutter_boundary(pp, n)
         p_net = pp.pressure - c * (n - 1.0) * lam_c
         lam_equiv = fg.flutter_boundary(replace(pp, pressure=abs(p_net)), 1.0)
-        eq.append({"key": key, "P": pp.pressure, "n": n, "paper": paper, "ours": lam_c, "p_net": p_net,
-                   "lam_c_level_flight_at_net": lam_equiv})
+        eq.append(
+            {
+                "key": key,
+                "P": pp.pressure,
+                "n": n,
+                "paper": paper,
+                "ours": lam_c,
+                "p_net": p_net,
+                "lam_c_level_flight_at_net": lam_equiv,
+            }
+        )
     res["equivalent_pressure"] = {"c_per_lam": c, "c_at_345": c * 345.0, "rows": eq}
 
 
@@ -436,21 +573,34 @@ def coefficients_ratio(p: fg.PanelParams) -> float:
 
 def fig7(res: dict) -> None:
     cases = [("P60_n1", fg.PanelParams(pressure=60.0), 1.0), ("P60_n2", fg.PanelParams(pressure=60.0), 2.0)]
-    _bif_figure(res, 7, np.arange(300.0, 421.0, 2.0), cases,
-                "Fig. 7: load factor at P = 60 (Rx = 0)", "fig07_pressure_maneuver.png")
+    _bif_figure(
+        res,
+        7,
+        np.arange(300.0, 421.0, 2.0),
+        cases,
+        "Fig. 7: load factor at P = 60 (Rx = 0)",
+        "fig07_pressure_maneuver.png",
+    )
 
 
 def fig9(res: dict) -> None:
     p = fg.PanelParams(rx=-1.5 * PI**2)
     cases = [("Rx1.5_n1", p, 1.0), ("Rx1.5_n2", p, 2.0), ("Rx1.5_n3", p, 3.0)]
-    _bif_figure(res, 9, np.arange(2.0, 302.0, 3.0), cases,
-                "Fig. 9: load factor at Rx = -1.5 pi^2 (P = 0); dotted: from a1' = -1",
-                "fig09_inplane.png", mirror=True)
+    _bif_figure(
+        res,
+        9,
+        np.arange(2.0, 302.0, 3.0),
+        cases,
+        "Fig. 9: load factor at Rx = -1.5 pi^2 (P = 0); dotted: from a1' = -1",
+        "fig09_inplane.png",
+        mirror=True,
+    )
 
 
 # ------------------------------------------------------------------------------------------
 # Fig. 8: time responses at lam = 355, P = 60
 # ------------------------------------------------------------------------------------------
+
 
 def fig8(res: dict) -> None:
     p = fg.PanelParams(lam=355.0, pressure=60.0)
@@ -463,8 +613,11 @@ def fig8(res: dict) -> None:
         ax = axes[i, 0]
         ax.plot(tr.t, tr.w[i], lw=0.6)
         ax.set_ylabel(r"$w/h$")
-        ax.set_title(f"n = {n:g}: ours {r['kind']} (LLE {r['lle']:+.3f}); paper: "
-                     f"{'fixed point' if n == 1 else 'simple periodic'}", fontsize=9)
+        ax.set_title(
+            f"n = {n:g}: ours {r['kind']} (LLE {r['lle']:+.3f}); paper: "
+            f"{'fixed point' if n == 1 else 'simple periodic'}",
+            fontsize=9,
+        )
         ax = axes[i, 1]
         keep = tr.t >= 290.0
         ax.plot(tr.t[keep], tr.w[i, keep], lw=0.9)
@@ -487,7 +640,7 @@ def fig8(res: dict) -> None:
 SMALL_X0 = 0.05
 PULSE_DURATIONS = (1.0, 2.0, 5.0, 10.0, 20.0)
 N_PHASES = 16
-LARGE_THRESHOLD = 0.5   # max |w/h| over the last 20 tau: the large cycle has 0.641, the small 0.365
+LARGE_THRESHOLD = 0.5  # max |w/h| over the last 20 tau: the large cycle has 0.641, the small 0.365
 
 
 def _small_cycle_states(k: int) -> tuple[np.ndarray, dict]:
@@ -509,20 +662,34 @@ def fig10(res: dict) -> None:
     out["a_small_x0"] = r_small
     out["b_n2"] = _classify(BASE, fg.ConstantPullUp(2.0))
     out["b_n2_from_small"] = _classify(BASE, fg.ConstantPullUp(2.0), x_small[0])
-    tr = fg.simulate([BASE, BASE], None, t_end=300.0, x0=np.stack([default_initial_state(6), x_small[0]]),
-                     record_dt=0.005)
+    tr = fg.simulate(
+        [BASE, BASE], None, t_end=300.0, x0=np.stack([default_initial_state(6), x_small[0]]), record_dt=0.005
+    )
     for _tag, i, r in (("a", 1, r_small), ("a_paper", 0, out["a_paper_x0"])):
         t1 = fg.Trajectory(tr.t, tr.a[i], tr.adot[i], tr.w[i], tr.load_factor[i], False, math.nan)
         lbl = "from a state on the small cycle (a1' = 0.05 settled)" if i else "from the paper's a1' = 1"
         orb = f"{r['n_orbits']} orbit(s), " if r["kind"] == "periodic" else ""
         name = "fig10a_level_flight.png" if i else "fig10a_level_flight_paper_x0.png"
-        _save(_response_figure(t1, 100.0, f"Fig. 10a: n = 1, lam = 150, Rx = -3 pi^2 {lbl} -- ours: {r['kind']}, {orb}"
-                                          f"max w/h {r['w_max']:.3f} (paper: simple harmonic)"), name)
+        _save(
+            _response_figure(
+                t1,
+                100.0,
+                f"Fig. 10a: n = 1, lam = 150, Rx = -3 pi^2 {lbl} -- ours: {r['kind']}, {orb}"
+                f"max w/h {r['w_max']:.3f} (paper: simple harmonic)",
+            ),
+            name,
+        )
     trb = fg.simulate(BASE, fg.ConstantPullUp(2.0), t_end=300.0, record_dt=0.005)
     rb = out["b_n2"]
-    _save(_response_figure(trb, 100.0, f"Fig. 10b: constant pull-up n = 2 from a1' = 1 -- ours: {rb['kind']}, "
-                                       f"{rb['n_orbits']} orbits (paper: limit cycle with two orbits)"),
-          "fig10b_constant_pullup.png")
+    _save(
+        _response_figure(
+            trb,
+            100.0,
+            f"Fig. 10b: constant pull-up n = 2 from a1' = 1 -- ours: {rb['kind']}, "
+            f"{rb['n_orbits']} orbits (paper: limit cycle with two orbits)",
+        ),
+        "fig10b_constant_pullup.png",
+    )
     # c: half-sine pull-ups of amplitude n = 2 started from 16 phases of the small cycle
     t_after = 200.0
     x0s, mans, tags = [], [], []
@@ -572,8 +739,11 @@ def fig10(res: dict) -> None:
         ax.set_xlabel(r"$w/h$")
         ax.set_ylabel(r"$d(w/h)/d\tau$")
         ax.legend(fontsize=8)
-        ax.set_title(f"phase plane: after the pull-up {out['c_after']['kind']}, {out['c_after']['n_orbits']} orbits, "
-                     f"max w/h {out['c_after']['w_max']:.3f}", fontsize=9)
+        ax.set_title(
+            f"phase plane: after the pull-up {out['c_after']['kind']}, {out['c_after']['n_orbits']} orbits, "
+            f"max w/h {out['c_after']['w_max']:.3f}",
+            fontsize=9,
+        )
         ax = axes[1, 0]
         for d in PULSE_DURATIONS:
             sel = [i for i, (dd, _) in enumerate(tags) if dd == d]
@@ -588,8 +758,11 @@ def fig10(res: dict) -> None:
         ax.set_xlabel("pull-up duration D (tau)")
         ax.set_ylabel("fraction ending on the large 3-orbit cycle")
         ax.set_ylim(0, 1)
-        fig.suptitle("Fig. 10c: time-dependent pull-up at lam = 150, Rx = -3 pi^2 (paper: the panel ends on a "
-                     "three-orbit cycle)", fontsize=10)
+        fig.suptitle(
+            "Fig. 10c: time-dependent pull-up at lam = 150, Rx = -3 pi^2 (paper: the panel ends on a "
+            "three-orbit cycle)",
+            fontsize=10,
+        )
         _save(fig, "fig10c_sinusoidal_pullup.png")
         res["_fig10_rep"] = {"x0": x_small[k_rep].tolist(), "end": trc.x[round(d_rep / 0.005)].tolist()}
     res["_fig10_ends"] = {"x": end_states.tolist(), "large": large.tolist(), "tags": tags}
@@ -599,6 +772,7 @@ def fig10(res: dict) -> None:
 # ------------------------------------------------------------------------------------------
 # Beyond the paper: class map over (lam, n), basin maps
 # ------------------------------------------------------------------------------------------
+
 
 def _mark_and_move_legend(fig, stars: tuple[float, ...] = (1.0, 1.28, 1.67)) -> None:
     ax = fig.axes[0]
@@ -631,35 +805,64 @@ def _nearest_chaos(cm, lam0: float, n0: float) -> float | None:
 def beyond(res: dict) -> None:
     lam = np.arange(130.0, 170.01, 4.0)
     nn = np.round(np.arange(1.0, 2.001, 0.1), 3)
-    cm = class_map(BASE, lam=lam, load_factor=nn, t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False,
-                   executor=pool(), chunk_size=1)
-    fig = plotting.plot_class_map(cm, title=f"Response class, Rx = -3 pi^2, P = 0, from a1' = 1 "
-                                            f"(transient {MAP_TRANSIENT:g}, measure {MAP_MEASURE:g} tau)")
+    cm = class_map(
+        BASE,
+        lam=lam,
+        load_factor=nn,
+        t_transient=MAP_TRANSIENT,
+        t_measure=MAP_MEASURE,
+        progress=False,
+        executor=pool(),
+        chunk_size=1,
+    )
+    fig = plotting.plot_class_map(
+        cm,
+        title=f"Response class, Rx = -3 pi^2, P = 0, from a1' = 1 "
+        f"(transient {MAP_TRANSIENT:g}, measure {MAP_MEASURE:g} tau)",
+    )
     _mark_and_move_legend(fig)
     _save(fig, "beyond_class_map.png")
     counts = {KINDS[k] if k >= 0 else "diverged": int(np.sum(cm.kind == k)) for k in range(-1, 4)}
-    res["class_map"] = {"lam": lam.tolist(), "n": nn.tolist(), "counts": counts, "total": int(cm.kind.size),
-                        "lle_max": float(np.nanmax(cm.lle)),
-                        "chaotic_cells": [[float(nn[i]), float(lam[j]), float(cm.lle[i, j])]
-                                          for i, j in zip(*np.nonzero(cm.kind == 3))]}
+    res["class_map"] = {
+        "lam": lam.tolist(),
+        "n": nn.tolist(),
+        "counts": counts,
+        "total": int(cm.kind.size),
+        "lle_max": float(np.nanmax(cm.lle)),
+        "chaotic_cells": [
+            [float(nn[i]), float(lam[j]), float(cm.lle[i, j])] for i, j in zip(*np.nonzero(cm.kind == 3))
+        ],
+    }
     # zoom around the paper's "chaotic" point (150, 1.28)
     lz = np.arange(145.0, 155.01, 1.0)
     nz = np.round(np.arange(1.22, 1.341, 0.02), 3)
-    cz = class_map(BASE, lam=lz, load_factor=nz, t_transient=MAP_TRANSIENT, t_measure=MAP_MEASURE, progress=False,
-                   executor=pool(), chunk_size=1)
+    cz = class_map(
+        BASE,
+        lam=lz,
+        load_factor=nz,
+        t_transient=MAP_TRANSIENT,
+        t_measure=MAP_MEASURE,
+        progress=False,
+        executor=pool(),
+        chunk_size=1,
+    )
     fig = plotting.plot_class_map(cz, title="Zoom around the paper's n = 1.28, lam = 150 (star)")
     _mark_and_move_legend(fig, stars=(1.28,))
     _save(fig, "beyond_class_map_zoom.png")
-    res["class_map_zoom"] = {"lam": lz.tolist(), "n": nz.tolist(), "total": int(cz.kind.size),
-                             "counts": {KINDS[k]: int(np.sum(cz.kind == k)) for k in range(4)},
-                             "chaotic_cells": [[float(nz[i]), float(lz[j]), float(cz.lle[i, j])]
-                                               for i, j in zip(*np.nonzero(cz.kind == 3))],
-                             "nearest_chaos_distance_lam": _nearest_chaos(cz, 150.0, 1.28)}
+    res["class_map_zoom"] = {
+        "lam": lz.tolist(),
+        "n": nz.tolist(),
+        "total": int(cz.kind.size),
+        "counts": {KINDS[k]: int(np.sum(cz.kind == k)) for k in range(4)},
+        "chaotic_cells": [[float(nz[i]), float(lz[j]), float(cz.lle[i, j])] for i, j in zip(*np.nonzero(cz.kind == 3))],
+        "nearest_chaos_distance_lam": _nearest_chaos(cz, 150.0, 1.28),
+    }
     # basin map over (a1, adot1), other components zero
     xs, ys = np.linspace(-1.5, 1.5, 61), np.linspace(-3.0, 3.0, 61)
     bm = basin_map(BASE, None, "a1", "adot1", xs, ys, progress=False, executor=pool(), chunk_size=64)
-    fig = plotting.plot_basin_map(bm, title="Basins, lam = 150, Rx = -3 pi^2, n = 1: initial (a1, a1'), "
-                                            "other components 0")
+    fig = plotting.plot_basin_map(
+        bm, title="Basins, lam = 150, Rx = -3 pi^2, n = 1: initial (a1, a1'), other components 0"
+    )
     ax = fig.axes[0]
     ax.plot([0.0], [1.0], "w*", ms=14, mec="k", label="paper's x0 (a1' = 1)")
     ax.plot([0.0], [SMALL_X0], "wo", ms=8, mec="k", label=f"a1' = {SMALL_X0}")
@@ -667,12 +870,27 @@ def beyond(res: dict) -> None:
     _save(fig, "beyond_basin_level_flight.png")
     att = bm.attractors
     lab_paper = int(bm.label[np.argmin(np.abs(ys - 1.0)), np.argmin(np.abs(xs))])
-    res["basin"] = {"grid": [int(xs.size), int(ys.size)], "attractor_w_max": att[:, 1].tolist(),
-                    "attractor_w_min": att[:, 0].tolist(), "fractions": (bm.counts / bm.counts.sum()).tolist(),
-                    "paper_x0_attractor_w_max": float(att[lab_paper, 1])}
+    res["basin"] = {
+        "grid": [int(xs.size), int(ys.size)],
+        "attractor_w_max": att[:, 1].tolist(),
+        "attractor_w_min": att[:, 0].tolist(),
+        "fractions": (bm.counts / bm.counts.sum()).tolist(),
+        "paper_x0_attractor_w_max": float(att[lab_paper, 1]),
+    }
     # check of the window: 300 + 100 tau at a coarse sub-grid gives the same labels
-    bm_chk = basin_map(BASE, None, "a1", "adot1", xs[::6], ys[::6], t_transient=300.0, t_measure=100.0,
-                       progress=False, executor=pool(), chunk_size=16)
+    bm_chk = basin_map(
+        BASE,
+        None,
+        "a1",
+        "adot1",
+        xs[::6],
+        ys[::6],
+        t_transient=300.0,
+        t_measure=100.0,
+        progress=False,
+        executor=pool(),
+        chunk_size=16,
+    )
     same = np.mean(np.isclose(bm_chk.w_max, bm.w_max[::6, ::6], atol=0.02))
     res["basin"]["window_check_agreement"] = float(same)
     res["basin"]["check_grid"] = [int(bm_chk.x_values.size), int(bm_chk.y_values.size)]
@@ -683,10 +901,12 @@ def beyond(res: dict) -> None:
         end = np.array(rep["end"])
         bx = np.linspace(end[0] - 1.0, end[0] + 1.0, 41)
         by = np.linspace(end[6] - 2.0, end[6] + 2.0, 41)
-        bm2 = basin_map(BASE, None, "a1", "adot1", bx, by, base_state=end, progress=False, executor=pool(),
-                        chunk_size=64)
-        fig = plotting.plot_basin_map(bm2, title="Basins (n = 1), (a1, a1') slice through the state "
-                                                 "at the end of the Fig. 10c pull-up")
+        bm2 = basin_map(
+            BASE, None, "a1", "adot1", bx, by, base_state=end, progress=False, executor=pool(), chunk_size=64
+        )
+        fig = plotting.plot_basin_map(
+            bm2, title="Basins (n = 1), (a1, a1') slice through the state at the end of the Fig. 10c pull-up"
+        )
         ax = fig.axes[0]
         ax.plot([end[0]], [end[6]], "w*", ms=14, mec="k", label="end of the pull-up (in this slice)")
         ax.set_xlim(bx[0], bx[-1])
@@ -694,14 +914,17 @@ def beyond(res: dict) -> None:
         _second_legend(ax, fontsize=7, loc="lower left", framealpha=0.85)
         _save(fig, "beyond_basin_after_pullup.png")
         lab_end = int(bm2.label[20, 20])
-        res["basin"]["after_pullup"] = {"attractor_w_max": bm2.attractors[:, 1].tolist(),
-                                        "fractions": (bm2.counts / bm2.counts.sum()).tolist(),
-                                        "end_state_attractor_w_max": float(bm2.attractors[lab_end, 1])}
+        res["basin"]["after_pullup"] = {
+            "attractor_w_max": bm2.attractors[:, 1].tolist(),
+            "fractions": (bm2.counts / bm2.counts.sum()).tolist(),
+            "end_state_attractor_w_max": float(bm2.attractors[lab_end, 1]),
+        }
     # end-of-pulse states of all Fig. 10c runs, projected on the level-flight slice
     ends = res.get("_fig10_ends")
     if ends is not None:
-        fig = plotting.plot_basin_map(bm, title=f"End-of-pull-up states ({len(ends['x'])} runs of Fig. 10c) "
-                                                "projected on the (a1, a1') slice")
+        fig = plotting.plot_basin_map(
+            bm, title=f"End-of-pull-up states ({len(ends['x'])} runs of Fig. 10c) projected on the (a1, a1') slice"
+        )
         ax = fig.axes[0]
         x = np.array(ends["x"])
         lg = np.array(ends["large"], bool)
@@ -717,20 +940,33 @@ def beyond(res: dict) -> None:
         inside = (np.abs(x[:, 0]) <= 1.5) & (np.abs(x[:, 6]) <= 3.0)
         big = int(np.argmax(att[:, 1]))
         pred = bm.label[iy, ix] == big
-        res["basin"]["projection_predicts_outcome"] = (float(np.mean(pred[inside] == lg[inside])) if inside.any()
-                                                       else None)
+        res["basin"]["projection_predicts_outcome"] = (
+            float(np.mean(pred[inside] == lg[inside])) if inside.any() else None
+        )
         res["basin"]["projection_inside"] = int(inside.sum())
 
 
 # ------------------------------------------------------------------------------------------
+
 
 def continuation_step(res: dict) -> None:
     """Periodic orbits and their continuation (:mod:`flutter_gym.paper.continuation`)."""
     continuation.run(res.setdefault("continuation", {}), OUT)
 
 
-STEPS = {"2": fig2, "3": fig3, "4": fig4, "5": fig5, "6": fig6, "7": fig7, "8": fig8, "9": fig9, "10": fig10,
-         "beyond": beyond, "continuation": continuation_step}
+STEPS = {
+    "2": fig2,
+    "3": fig3,
+    "4": fig4,
+    "5": fig5,
+    "6": fig6,
+    "7": fig7,
+    "8": fig8,
+    "9": fig9,
+    "10": fig10,
+    "beyond": beyond,
+    "continuation": continuation_step,
+}
 
 
 def _jsonable(x):
@@ -750,9 +986,11 @@ def _jsonable(x):
 def extra(res: dict) -> None:
     """Damping conventions at the base flutter case (why lam_c can differ from the paper's)."""
     p = fg.PanelParams()
-    res["damping"] = {"paper": fg.flutter_boundary(p),
-                      "high_mach": fg.flutter_boundary(replace(p, damping="high_mach")),
-                      "factor_printed": (p.mach**2 - 2.0) / (p.mach**2 - 1.0)}
+    res["damping"] = {
+        "paper": fg.flutter_boundary(p),
+        "high_mach": fg.flutter_boundary(replace(p, damping="high_mach")),
+        "factor_printed": (p.mach**2 - 2.0) / (p.mach**2 - 1.0),
+    }
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -793,10 +1031,19 @@ def main(argv: list[str] | None = None) -> int:
     res["timings_s"] = timings
     total = time.perf_counter() - t0
     if not args.figure:
-        res["full_run"] = {"total_s": total, "timings_s": dict(timings), "cpus": os.cpu_count(),
-                           "load_average_1min_end": os.getloadavg()[0]}
-    res["windows"] = {"bifurcation": [BIF_TRANSIENT, BIF_MEASURE], "classify": [CLS_TRANSIENT, CLS_MEASURE],
-                      "class_map": [MAP_TRANSIENT, MAP_MEASURE], "basin": [150.0, 50.0], "dt": 1e-3}
+        res["full_run"] = {
+            "total_s": total,
+            "timings_s": dict(timings),
+            "cpus": os.cpu_count(),
+            "load_average_1min_end": os.getloadavg()[0],
+        }
+    res["windows"] = {
+        "bifurcation": [BIF_TRANSIENT, BIF_MEASURE],
+        "classify": [CLS_TRANSIENT, CLS_MEASURE],
+        "class_map": [MAP_TRANSIENT, MAP_MEASURE],
+        "basin": [150.0, 50.0],
+        "dt": 1e-3,
+    }
     RESULTS.write_text(json.dumps(_jsonable(res), indent=1))
     print(f"  wrote {RESULTS.name}")
     missing = [k for k in STEPS if k not in timings]

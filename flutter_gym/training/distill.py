@@ -55,8 +55,16 @@ from ..paths import EVAL_SEED_BASE
 from ..validation import InputError, integer, positive
 from .wrappers import DiscreteActionsVecEnv
 
-__all__ = ["TEACHERS", "DistillConfig", "FrameStack", "distill", "label_commands", "main", "mixed_rollout",
-           "normalizer"]
+__all__ = [
+    "TEACHERS",
+    "DistillConfig",
+    "FrameStack",
+    "distill",
+    "label_commands",
+    "main",
+    "mixed_rollout",
+    "normalizer",
+]
 
 #: Teachers the pipeline can ask: factory names of :mod:`flutter_gym.controllers.landing_mpc`.
 TEACHERS = ("oracle_mpc", "robust_mpc")
@@ -96,8 +104,15 @@ class DistillConfig:
     def __post_init__(self) -> None:
         if self.teacher not in TEACHERS:
             raise InputError(f"DistillConfig: teacher must be one of {TEACHERS}, got {self.teacher!r}")
-        for name in ("teacher_plans", "frames", "first_episodes", "episodes", "epochs", "batch_size",
-                     "validation_episodes"):
+        for name in (
+            "teacher_plans",
+            "frames",
+            "first_episodes",
+            "episodes",
+            "epochs",
+            "batch_size",
+            "validation_episodes",
+        ):
             integer(f"DistillConfig: {name}", getattr(self, name), minimum=1)
         integer("DistillConfig: rounds", self.rounds, minimum=0)
         integer("DistillConfig: later_epochs", self.later_epochs, minimum=0)
@@ -112,8 +127,10 @@ class DistillConfig:
         train = range(self.train_seed, self.train_seed + self.first_episodes + self.rounds * self.episodes)
         val = range(self.validation_seed, self.validation_seed + self.validation_episodes)
         if train.start < val.stop and val.start < train.stop:
-            raise InputError(f"DistillConfig: training seeds {train.start}..{train.stop - 1} overlap the validation "
-                             f"seeds {val.start}..{val.stop - 1}")
+            raise InputError(
+                f"DistillConfig: training seeds {train.start}..{train.stop - 1} overlap the validation "
+                f"seeds {val.start}..{val.stop - 1}"
+            )
 
     def action_values(self) -> np.ndarray | None:
         """Box actions of the categorical student's classes (None for a Gaussian student)."""
@@ -122,8 +139,10 @@ class DistillConfig:
         cfg = PanelFlutterPullUpLandingVectorEnv(1, **self.kwargs()).cfg
         n = np.asarray(sorted(set(float(v) for v in self.command_grid)))
         if n[0] != cfg.n_min or n[-1] > cfg.n_max:
-            raise InputError(f"DistillConfig: command_grid must start at n_min={cfg.n_min} (level flight) and stay "
-                             f"within n_max={cfg.n_max}, got {self.command_grid!r}")
+            raise InputError(
+                f"DistillConfig: command_grid must start at n_min={cfg.n_min} (level flight) and stay "
+                f"within n_max={cfg.n_max}, got {self.command_grid!r}"
+            )
         return 2.0 * (n - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
 
     def round_seeds(self, r: int) -> list[int]:
@@ -135,7 +154,7 @@ class DistillConfig:
 
     def beta(self, r: int) -> float:
         """Probability that the teacher's action is flown at a step of round ``r``."""
-        return 1.0 if r == 0 else self.beta0 ** r
+        return 1.0 if r == 0 else self.beta0**r
 
     def kwargs(self) -> dict[str, Any]:
         return dict(self.env_kwargs)
@@ -166,12 +185,22 @@ def snap_plans(teacher: Any, grid: np.ndarray) -> None:
         for i in (1, 3):
             plans[..., i] = grid[np.abs(plans[..., i][..., None] - grid).argmin(-1)]
         return plans
+
     teacher._sample = snapped
 
 
-def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, beta: float, margin: float,
-                  rng: np.random.Generator, env_kwargs: dict[str, Any] | None = None,
-                  venv: Any = None, values: np.ndarray | None = None) -> dict[str, Any]:
+def mixed_rollout(
+    teacher: Any,
+    student: Any,
+    seeds: list[int],
+    frames: int,
+    beta: float,
+    margin: float,
+    rng: np.random.Generator,
+    env_kwargs: dict[str, Any] | None = None,
+    venv: Any = None,
+    values: np.ndarray | None = None,
+) -> dict[str, Any]:
     """Fly ``seeds``: each step the teacher's action with probability ``beta`` (``student``
     None: always), else ``student(stack) -> actions``. Returns the stacked observations and
     labels of the maneuver window's steps (with ``values``, the Box actions of a categorical
@@ -218,9 +247,9 @@ def mixed_rollout(teacher: Any, student: Any, seeds: list[int], frames: int, bet
 
 # ---- the student (SB3) -------------------------------------------------------------------
 
+
 def _sb3_env(frames: int, env_kwargs: dict[str, Any], values: np.ndarray | None = None) -> Any:
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
-
 
     venv = make_sb3_vec_env(1, seed=0, env_id=LANDING_ENV_ID, **env_kwargs)
     if values is not None:
@@ -260,6 +289,7 @@ def normalizer(vn: Any) -> Any:
     def scale(obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, dtype=np.float32)
         return np.clip((o - mean) / np.sqrt(var + eps), -clip, clip).astype(np.float32)
+
     return scale
 
 
@@ -274,11 +304,13 @@ def student_fn(model: Any, vn: Any) -> Any:
         if values is not None:
             return values[np.asarray(a, dtype=np.int64).reshape(-1)]
         return np.asarray(a, dtype=np.float64).reshape(-1)
+
     return act
 
 
-def fit(model: Any, vn: Any, obs: np.ndarray, act: np.ndarray, epochs: int, lr: float, batch_size: int,
-        seed: int) -> float:
+def fit(
+    model: Any, vn: Any, obs: np.ndarray, act: np.ndarray, epochs: int, lr: float, batch_size: int, seed: int
+) -> float:
     """Least squares of the policy's mean on ``act``; returns the last epoch's mean loss."""
     import torch
 
@@ -296,7 +328,7 @@ def fit(model: Any, vn: Any, obs: np.ndarray, act: np.ndarray, epochs: int, lr: 
         perm = torch.randperm(n)
         total = 0.0
         for i in range(0, n, batch_size):
-            idx = perm[i:i + batch_size]
+            idx = perm[i : i + batch_size]
             dist = policy.get_distribution(x[idx]).distribution
             if discrete:
                 loss = torch.nn.functional.cross_entropy(dist.logits, y[idx])
@@ -316,11 +348,15 @@ def validate(model: Any, vn: Any, conf: DistillConfig) -> dict[str, float]:
 
     seeds = list(range(conf.validation_seed, conf.validation_seed + conf.validation_episodes))
     res = fly_student(student_fn(model, vn), conf.frames, seeds, conf.kwargs())
-    return {"landing_fraction": float(np.mean(res.landed)), "turn_met_fraction": float(np.mean(res.turn_met)),
-            "mean_return": float(np.mean(res.returns))}
+    return {
+        "landing_fraction": float(np.mean(res.landed)),
+        "turn_met_fraction": float(np.mean(res.turn_met)),
+        "mean_return": float(np.mean(res.returns)),
+    }
 
 
 # ---- the loop: save as it goes, resume, keep the best -------------------------------------
+
 
 def _atomic_json(path: Path, data: Any) -> None:
     tmp = path.with_name(path.name + ".tmp")
@@ -339,12 +375,23 @@ def _save(model: Any, vn: Any, out: Path, stem: str) -> None:
 def _write_run(out: Path, conf: DistillConfig, state: dict[str, Any], command: str) -> None:
     """``run.json``: what the evaluation loader and the manifest need, and the rounds so far."""
     episodes = conf.first_episodes + conf.episodes * (len(state["rounds"]) - 1) if state["rounds"] else 0
-    run = {"algo": "PPO", "env_id": LANDING_ENV_ID, "env_kwargs": conf.kwargs(), "frame_stack": conf.frames,
-           "action_repeat": 1, "seed": conf.seed, "command": state.get("command") or command, "normalize": True,
-           "method": f"DAgger with MPC labels (teacher {conf.teacher}, privileged: true state"
-                     f"{' and lam' if conf.teacher == 'oracle_mpc' else ''})",
-           "episodes": episodes, "timesteps": episodes * 500, "rounds": state["rounds"],
-           "best_round": state["best"]["round"] if state["best"] else None, "wall_seconds": state["wall_seconds"]}
+    run = {
+        "algo": "PPO",
+        "env_id": LANDING_ENV_ID,
+        "env_kwargs": conf.kwargs(),
+        "frame_stack": conf.frames,
+        "action_repeat": 1,
+        "seed": conf.seed,
+        "command": state.get("command") or command,
+        "normalize": True,
+        "method": f"DAgger with MPC labels (teacher {conf.teacher}, privileged: true state"
+        f"{' and lam' if conf.teacher == 'oracle_mpc' else ''})",
+        "episodes": episodes,
+        "timesteps": episodes * 500,
+        "rounds": state["rounds"],
+        "best_round": state["best"]["round"] if state["best"] else None,
+        "wall_seconds": state["wall_seconds"],
+    }
     values = conf.action_values()
     if values is not None:
         run["action_values"] = values.tolist()
@@ -370,8 +417,10 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         defaults = json.loads(json.dumps(dataclasses.asdict(DistillConfig()), default=list))
         was = {**defaults, **old["config"]}  # a setting added since that run: its default
         if {k: v for k, v in was.items() if k != "rounds"} != same:
-            raise InputError(f"distill: {str(out)!r} holds a run with other settings (only --rounds may change on "
-                             "resume); use a new --out")
+            raise InputError(
+                f"distill: {str(out)!r} holds a run with other settings (only --rounds may change on "
+                "resume); use a new --out"
+            )
         state = old
         state["config"] = conf_dict
         if state["rounds"]:
@@ -389,8 +438,17 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         venv = PanelFlutterPullUpLandingVectorEnv(len(conf.round_seeds(r)), **conf.kwargs())
         teacher = _teacher(venv.cfg, conf)
         student = None if r == 0 else student_fn(model, vn)
-        roll = mixed_rollout(teacher, student, conf.round_seeds(r), conf.frames, conf.beta(r), conf.label_margin,
-                             rng, venv=venv, values=conf.action_values())
+        roll = mixed_rollout(
+            teacher,
+            student,
+            conf.round_seeds(r),
+            conf.frames,
+            conf.beta(r),
+            conf.label_margin,
+            rng,
+            venv=venv,
+            values=conf.action_values(),
+        )
         t_roll = time.perf_counter() - t0
         if r == 0:
             set_statistics(vn, roll["obs"], conf.var_floor)
@@ -402,10 +460,18 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         loss = fit(model, vn, data["obs"], data["act"], epochs, lr, conf.batch_size, conf.seed + r)
         val = validate(model, vn, conf)
         wall = time.perf_counter() - t0
-        row = {"round": r, "beta": conf.beta(r), "seeds": [conf.round_seeds(r)[0], conf.round_seeds(r)[-1]],
-               "samples": int(len(data["obs"])), "loss": loss, "flown_landing_fraction": float(roll["landed"].mean()),
-               "flown_turn_met_fraction": float(roll["turn_met"].mean()), "validation": val,
-               "rollout_seconds": t_roll, "seconds": wall}
+        row = {
+            "round": r,
+            "beta": conf.beta(r),
+            "seeds": [conf.round_seeds(r)[0], conf.round_seeds(r)[-1]],
+            "samples": int(len(data["obs"])),
+            "loss": loss,
+            "flown_landing_fraction": float(roll["landed"].mean()),
+            "flown_turn_met_fraction": float(roll["turn_met"].mean()),
+            "validation": val,
+            "rollout_seconds": t_roll,
+            "seconds": wall,
+        }
         np.savez(out / "data.tmp.npz", obs=data["obs"], act=data["act"])
         os.replace(out / "data.tmp.npz", out / "data.npz")
         _save(model, vn, out, "final")
@@ -418,9 +484,11 @@ def distill(conf: DistillConfig, out: str | Path, command: str = "", log: Any = 
         state.setdefault("command", command)
         _atomic_json(state_path, state)
         _write_run(out, conf, state, command)
-        log(f"distill: round {r} beta {conf.beta(r):.3f}: {row['samples']} samples, loss {loss:.5f}, flown landed "
+        log(
+            f"distill: round {r} beta {conf.beta(r):.3f}: {row['samples']} samples, loss {loss:.5f}, flown landed "
             f"{row['flown_landing_fraction']:.3f}, validation landed {val['landing_fraction']:.3f} turn "
-            f"{val['turn_met_fraction']:.3f} ({wall:.0f} s, rollout {t_roll:.0f} s)")
+            f"{val['turn_met_fraction']:.3f} ({wall:.0f} s, rollout {t_roll:.0f} s)"
+        )
     _write_run(out, conf, state, command)
     return state
 
@@ -434,11 +502,20 @@ def main(argv: list[str] | None = None) -> None:
             continue
         ap.add_argument("--" + f.name.replace("_", "-"), type=type(getattr(d, f.name)), default=getattr(d, f.name))
     ap.add_argument("--net-arch", type=int, nargs="+", default=list(d.net_arch))
-    ap.add_argument("--command-grid", type=float, nargs="*", default=[],
-                    help="load factors of a categorical student (its teacher commands only these)")
+    ap.add_argument(
+        "--command-grid",
+        type=float,
+        nargs="*",
+        default=[],
+        help="load factors of a categorical student (its teacher commands only these)",
+    )
     ap.add_argument("--window", type=float, default=None, help="the task's maneuver window (default: the env's)")
-    ap.add_argument("--env-kwargs", type=json.loads, default={},
-                    help='more task kwargs as JSON, e.g. \'{"observation": "full"}\' (a diagnostic)')
+    ap.add_argument(
+        "--env-kwargs",
+        type=json.loads,
+        default={},
+        help='more task kwargs as JSON, e.g. \'{"observation": "full"}\' (a diagnostic)',
+    )
     args = ap.parse_args(argv)
     kw = {f.name: getattr(args, f.name) for f in dataclasses.fields(DistillConfig) if f.name != "env_kwargs"}
     kw["net_arch"] = tuple(args.net_arch)

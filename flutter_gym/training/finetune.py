@@ -70,8 +70,11 @@ def FrozenObsNormalize(venv: Any, obs_rms: Any, clip_obs: float, epsilon: float)
 def _validate(model: Any, vn: Any, frames: int, episodes: int) -> dict[str, float]:
 
     res = fly_student(student_fn(model, vn), frames, list(range(EVAL_SEED_BASE, EVAL_SEED_BASE + episodes)))
-    return {"landing_fraction": float(np.mean(res.landed)), "turn_met_fraction": float(np.mean(res.turn_met)),
-            "mean_return": float(np.mean(res.returns))}
+    return {
+        "landing_fraction": float(np.mean(res.landed)),
+        "turn_met_fraction": float(np.mean(res.turn_met)),
+        "mean_return": float(np.mean(res.returns)),
+    }
 
 
 def _freeze_actor(policy: Any, frozen: bool) -> None:
@@ -80,14 +83,25 @@ def _freeze_actor(policy: Any, frozen: bool) -> None:
             p.requires_grad_(not frozen)
 
 
-def finetune(student: str | Path, out: str | Path, timesteps: int = 2_000_000, n_envs: int = 64, lr: float = 1e-4,
-             clip_range: float = 0.1, critic_updates: int = 5, eval_every: int = 5, eval_episodes: int = 64,
-             seed: int = 0, log_std: float = -3.0, command: str = "", log: Any = print) -> dict[str, Any]:
+def finetune(
+    student: str | Path,
+    out: str | Path,
+    timesteps: int = 2_000_000,
+    n_envs: int = 64,
+    lr: float = 1e-4,
+    clip_range: float = 0.1,
+    critic_updates: int = 5,
+    eval_every: int = 5,
+    eval_episodes: int = 64,
+    seed: int = 0,
+    log_std: float = -3.0,
+    command: str = "",
+    log: Any = print,
+) -> dict[str, Any]:
     """PPO from the best model of the distillation run ``student`` into ``out`` (module docstring)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
-
 
     torch.set_num_threads(1)
     integer("finetune: timesteps", timesteps, minimum=1)
@@ -103,18 +117,42 @@ def finetune(student: str | Path, out: str | Path, timesteps: int = 2_000_000, n
     shutil.copyfile(student / "best_vecnormalize.pkl", out / "vecnormalize.pkl")
     steps = 500  # one episode per lane per iteration
     venv = make_sb3_vec_env(n_envs, seed=FINETUNE_SEED_BASE + seed * 1000, env_id=LANDING_ENV_ID)
-    env = VecNormalize(FrozenObsNormalize(VecFrameStack(VecMonitor(venv), frames), obs_vn.obs_rms,
-                                          float(obs_vn.clip_obs), float(obs_vn.epsilon)),
-                       norm_obs=False, norm_reward=True, gamma=0.999)
+    env = VecNormalize(
+        FrozenObsNormalize(
+            VecFrameStack(VecMonitor(venv), frames), obs_vn.obs_rms, float(obs_vn.clip_obs), float(obs_vn.epsilon)
+        ),
+        norm_obs=False,
+        norm_reward=True,
+        gamma=0.999,
+    )
     state_path = out / "finetune_state.json"
-    state: dict[str, Any] = {"student": str(student), "timesteps": 0, "iterations": 0, "evals": [], "best": None,
-                             "wall_seconds": 0.0, "command": command}
+    state: dict[str, Any] = {
+        "student": str(student),
+        "timesteps": 0,
+        "iterations": 0,
+        "evals": [],
+        "best": None,
+        "wall_seconds": 0.0,
+        "command": command,
+    }
     src = out / "model.zip" if state_path.is_file() else student / "best_model.zip"
     if state_path.is_file():
         state = json.loads(state_path.read_text())
         log(f"finetune: resuming at {state['timesteps']} steps")
-    model = PPO.load(str(src), env=env, device="cpu", learning_rate=lr, clip_range=clip_range, n_steps=steps,
-                     batch_size=4000, n_epochs=5, gamma=0.999, gae_lambda=0.95, ent_coef=0.0, seed=seed)
+    model = PPO.load(
+        str(src),
+        env=env,
+        device="cpu",
+        learning_rate=lr,
+        clip_range=clip_range,
+        n_steps=steps,
+        batch_size=4000,
+        n_epochs=5,
+        gamma=0.999,
+        gae_lambda=0.95,
+        ent_coef=0.0,
+        seed=seed,
+    )
     if state["best"] is None:
         with torch.no_grad():
             model.policy.log_std.fill_(log_std)
@@ -142,13 +180,26 @@ def finetune(student: str | Path, out: str | Path, timesteps: int = 2_000_000, n
         tmp = state_path.with_name(state_path.name + ".tmp")
         tmp.write_text(json.dumps(state, indent=1))
         os.replace(tmp, state_path)
-        log(f"finetune: {state['timesteps']} steps, validation landed {val['landing_fraction']:.3f} turn "
-            f"{val['turn_met_fraction']:.3f} return {val['mean_return']:.1f} ({state['wall_seconds']:.0f} s)")
-    rec = {"algo": "PPO", "env_id": LANDING_ENV_ID, "env_kwargs": run["env_kwargs"], "frame_stack": frames,
-           "action_repeat": 1, "seed": seed, "command": command, "normalize": True,
-           "method": f"PPO from the DAgger student of {student}", "timesteps": state["timesteps"],
-           "best_timesteps": state["best"]["timesteps"], "wall_seconds": state["wall_seconds"],
-           "student_wall_seconds": run.get("wall_seconds"), "evals": state["evals"]}
+        log(
+            f"finetune: {state['timesteps']} steps, validation landed {val['landing_fraction']:.3f} turn "
+            f"{val['turn_met_fraction']:.3f} return {val['mean_return']:.1f} ({state['wall_seconds']:.0f} s)"
+        )
+    rec = {
+        "algo": "PPO",
+        "env_id": LANDING_ENV_ID,
+        "env_kwargs": run["env_kwargs"],
+        "frame_stack": frames,
+        "action_repeat": 1,
+        "seed": seed,
+        "command": command,
+        "normalize": True,
+        "method": f"PPO from the DAgger student of {student}",
+        "timesteps": state["timesteps"],
+        "best_timesteps": state["best"]["timesteps"],
+        "wall_seconds": state["wall_seconds"],
+        "student_wall_seconds": run.get("wall_seconds"),
+        "evals": state["evals"],
+    }
     (out / "run.json").write_text(json.dumps(rec, indent=1))
     return state
 
@@ -168,8 +219,20 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--log-std", type=float, default=-3.0, help="the exploration noise's initial log std")
     args = ap.parse_args(argv)
     cmd = " ".join(shlex.quote(a) for a in ["python", "-m", "flutter_gym.training.finetune", *(argv or sys.argv[1:])])
-    finetune(args.student, args.out, args.timesteps, args.n_envs, args.lr, args.clip_range, args.critic_updates,
-             args.eval_every, args.eval_episodes, args.seed, args.log_std, command=cmd)
+    finetune(
+        args.student,
+        args.out,
+        args.timesteps,
+        args.n_envs,
+        args.lr,
+        args.clip_range,
+        args.critic_updates,
+        args.eval_every,
+        args.eval_episodes,
+        args.seed,
+        args.log_std,
+        command=cmd,
+    )
 
 
 if __name__ == "__main__":

@@ -35,13 +35,20 @@ def expert_labels(expert: Any, obs: np.ndarray, values: np.ndarray) -> np.ndarra
     a = expert.act(obs)
     idx = np.abs(a[:, None] - values[None, :]).argmin(1)
     if not np.allclose(values[idx], a, atol=1e-9):
-        raise InputError(f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values "
-                         f"{values}")
+        raise InputError(
+            f"behaviour_clone: the demonstrator's actions {np.unique(a)} are not among action_values {values}"
+        )
     return idx
 
 
-def rollout_observations(cfg: Any, seeds: list[int], choose: Callable[[np.ndarray], np.ndarray], values: np.ndarray,
-                         flip: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
+def rollout_observations(
+    cfg: Any,
+    seeds: list[int],
+    choose: Callable[[np.ndarray], np.ndarray],
+    values: np.ndarray,
+    flip: float = 0.0,
+    rng: np.random.Generator | None = None,
+) -> np.ndarray:
     """Observations (episodes x steps, d) of episodes flown with ``choose(obs) -> indices``
     through the env's batch kernel; with ``flip`` > 0 that fraction of the flown actions is
     replaced by another index at random."""
@@ -76,9 +83,21 @@ def _waiting_states(expert: Any, cfg: Any, dim: int) -> np.ndarray:
     return np.concatenate(rows)
 
 
-def behaviour_clone(model: Any, expert: Any, cfg: Any, values: np.ndarray, seeds: list[int], *,
-                    episodes: int = 256, dagger_rounds: int = 2, epochs: int = 20, batch_size: int = 256,
-                    lr: float = 1e-3, seed: int = 0, log: Callable[[str], None] = print) -> dict[str, Any]:
+def behaviour_clone(
+    model: Any,
+    expert: Any,
+    cfg: Any,
+    values: np.ndarray,
+    seeds: list[int],
+    *,
+    episodes: int = 256,
+    dagger_rounds: int = 2,
+    epochs: int = 20,
+    batch_size: int = 256,
+    lr: float = 1e-3,
+    seed: int = 0,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
     """Fit ``model``'s policy (SB3, categorical head over ``values``) to ``expert``.
 
     ``seeds`` supplies the episodes: ``episodes`` demonstrations, as many with flipped
@@ -101,8 +120,11 @@ def behaviour_clone(model: Any, expert: Any, cfg: Any, values: np.ndarray, seeds
 
     demo = rollout_observations(cfg, list(seeds[:episodes]), label, values)
     dim = demo.shape[1]
-    data = [demo, rollout_observations(cfg, list(seeds[episodes:2 * episodes]), label, values, 0.02, rng),
-            _waiting_states(expert, cfg, dim)]
+    data = [
+        demo,
+        rollout_observations(cfg, list(seeds[episodes : 2 * episodes]), label, values, 0.02, rng),
+        _waiting_states(expert, cfg, dim),
+    ]
     obs = np.concatenate(data)
     # after the maneuver every state says "level": keep a tenth of those
     k = expert.k_state
@@ -132,7 +154,7 @@ def behaviour_clone(model: Any, expert: Any, cfg: Any, values: np.ndarray, seeds
         for _ in range(n_epochs):
             perm = torch.randperm(n)
             for i in range(0, n, batch_size):
-                idx = perm[i:i + batch_size]
+                idx = perm[i : i + batch_size]
                 loss = loss_fn(policy.get_distribution(x[idx]).distribution.logits, y[idx])
                 opt.zero_grad()
                 loss.backward()
@@ -146,7 +168,7 @@ def behaviour_clone(model: Any, expert: Any, cfg: Any, values: np.ndarray, seeds
     fit(obs, epochs, lr)
     for r in range(dagger_rounds):
         lo = (2 + r) * episodes
-        new = rollout_observations(cfg, list(seeds[lo:lo + episodes]), learner, values)
+        new = rollout_observations(cfg, list(seeds[lo : lo + episodes]), learner, values)
         obs = np.concatenate([obs, new])
         fit(obs, max(epochs // 2, 1), lr * 0.3)
     return {"rounds": rounds, "episodes": episodes, "dagger_rounds": dagger_rounds}

@@ -41,8 +41,10 @@ class HiddenContextExtractor(BaseFeaturesExtractor):
         total = int(observation_space.shape[0]) if len(observation_space.shape) == 1 else 0
         width = total // frames
         if total < 1 or total % frames or width <= n_hidden:
-            raise InputError(f"HiddenContextExtractor: needs a flat observation of {frames} equal frames, each longer "
-                             f"than n_hidden={n_hidden}, got shape {observation_space.shape}")
+            raise InputError(
+                f"HiddenContextExtractor: needs a flat observation of {frames} equal frames, each longer "
+                f"than n_hidden={n_hidden}, got shape {observation_space.shape}"
+            )
         super().__init__(observation_space, features_dim=frames * (width - n_hidden))
         self.frames, self.width, self.keep = frames, width, width - n_hidden
 

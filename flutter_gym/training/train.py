@@ -71,12 +71,26 @@ PACKAGE_POLICIES = {"HiddenContextMlpPolicy": ("sac", "flutter_gym.training.poli
 CONTRIB_ALGOS = ("RecurrentPPO",)
 
 ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID)
-_ZOO_ONLY = ("n_envs", "n_timesteps", "normalize", "env_wrapper", "vec_env_wrapper", "frame_stack",
-             "callback", "monitor_kwargs", "env_kwargs", "noise_type", "noise_std",
-             # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
-             # a demonstrator to clone before PPO trains on (training/imitation.py), and
-             # a decision every `action_repeat` control steps
-             "action_values", "expert", "behaviour_cloning", "action_repeat")
+_ZOO_ONLY = (
+    "n_envs",
+    "n_timesteps",
+    "normalize",
+    "env_wrapper",
+    "vec_env_wrapper",
+    "frame_stack",
+    "callback",
+    "monitor_kwargs",
+    "env_kwargs",
+    "noise_type",
+    "noise_std",
+    # flutter-gym train only (not RL Zoo): a categorical head over these Box actions,
+    # a demonstrator to clone before PPO trains on (training/imitation.py), and
+    # a decision every `action_repeat` control steps
+    "action_values",
+    "expert",
+    "behaviour_cloning",
+    "action_repeat",
+)
 #: Demonstrators that ``expert:`` in a hyperparameter file can name.
 EXPERTS = ("phase_timed",)
 
@@ -198,7 +212,7 @@ def _vec_wrappers(spec: Any) -> list[tuple[Any, dict[str, Any]]]:
     items = spec if isinstance(spec, list) else [spec]
     out = []
     for item in items:
-        name, kw = (next(iter(item.items())) if isinstance(item, dict) else (item, {}))
+        name, kw = next(iter(item.items())) if isinstance(item, dict) else (item, {})
         if name not in VEC_WRAPPERS:
             raise InputError(f"train: env_wrapper {name!r} has no batched form; allowed: {sorted(VEC_WRAPPERS)}")
         out.append((VEC_WRAPPERS[name], dict(kw or {})))
@@ -262,9 +276,11 @@ def _save_checkpoint(model: Any, ckpt_dir: Path) -> Path:
     if venv is not None:
         _atomic_write(ckpt_dir / f"model_vecnormalize_{steps}_steps.pkl", lambda t: venv.save(str(t)))
     if getattr(model, "replay_buffer", None) is not None and hasattr(model, "save_replay_buffer"):
+
         def save_rb(t: Path) -> None:
             with open(t, "wb") as fh:
                 model.save_replay_buffer(fh)
+
         _atomic_write(ckpt_dir / f"model_replay_buffer_{steps}_steps.pkl", save_rb)
     zip_path = ckpt_dir / f"model_{steps}_steps.zip"
     _atomic_write(zip_path, lambda t: _save_zip(model, t))
@@ -316,7 +332,7 @@ def _expert_spec(spec: Any, values: Any) -> dict[str, Any] | None:
     """``expert:`` of a hyperparameter file: a name of :data:`EXPERTS`, or {name: kwargs}."""
     if spec is None:
         return None
-    name, kw = (next(iter(spec.items())) if isinstance(spec, dict) else (spec, {}))
+    name, kw = next(iter(spec.items())) if isinstance(spec, dict) else (spec, {})
     if name not in EXPERTS:
         raise InputError(f"train: expert must be one of {list(EXPERTS)}, got {name!r}")
     if values is None:
@@ -324,9 +340,20 @@ def _expert_spec(spec: Any, values: Any) -> dict[str, Any] | None:
     return {"name": name, **dict(kw or {})}
 
 
-def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[str, Any], env_kwargs: dict[str, Any],
-                  values: Any, seed: int, n_envs: int, bc: dict[str, Any], eval_episodes: int,
-                  out: Path) -> dict[str, Any]:
+def _clone_expert(
+    model: Any,
+    env: Any,
+    eval_env: Any,
+    eval_cb: Any,
+    spec: dict[str, Any],
+    env_kwargs: dict[str, Any],
+    values: Any,
+    seed: int,
+    n_envs: int,
+    bc: dict[str, Any],
+    eval_episodes: int,
+    out: Path,
+) -> dict[str, Any]:
     """Behaviour cloning of the demonstrator into the fresh model, its evaluation as the first
     "best" of the EvalCallback, and frozen observation statistics for the PPO that follows."""
     from stable_baselines3.common.evaluation import evaluate_policy
@@ -339,12 +366,22 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     first = seed + n_envs + 1000  # training seeds, disjoint from the lanes' first episodes
     need = (2 + rounds) * episodes
     if first + need > GRID_SEED_BASE:
-        raise InputError(f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below "
-                         f"{GRID_SEED_BASE}")
+        raise InputError(
+            f"train: behaviour cloning needs seeds {first}..{first + need - 1}, which must stay below {GRID_SEED_BASE}"
+        )
     t0 = time.perf_counter()
-    rec = behaviour_clone(model, expert, cfg, values, list(range(first, first + need)), episodes=episodes,
-                          dagger_rounds=rounds, epochs=int(bc.get("epochs", 20)), seed=seed,
-                          log=lambda m: logger.info("train: %s", m))
+    rec = behaviour_clone(
+        model,
+        expert,
+        cfg,
+        values,
+        list(range(first, first + need)),
+        episodes=episodes,
+        dagger_rounds=rounds,
+        epochs=int(bc.get("epochs", 20)),
+        seed=seed,
+        log=lambda m: logger.info("train: %s", m),
+    )
     venv = model.get_vec_normalize_env()
     if venv is not None:
         venv.training = False  # PPO trains on with the statistics the clone was fitted with
@@ -355,10 +392,16 @@ def _clone_expert(model: Any, env: Any, eval_env: Any, eval_cb: Any, spec: dict[
     if venv is not None:
         venv.save(str(out / "best_vecnormalize.pkl"))
     eval_cb.best_mean_reward = float(mean)
-    rec.update(seconds=time.perf_counter() - t0, eval_mean_return=float(mean),
-               expert_arc_samples=int(expert.arc_samples), seeds=[first, first + need - 1])
-    logger.info(f"train: cloned {spec['name']} in {rec['seconds']:.0f} s; eval return {mean:.2f} "
-          f"(saved as the first best model)")
+    rec.update(
+        seconds=time.perf_counter() - t0,
+        eval_mean_return=float(mean),
+        expert_arc_samples=int(expert.arc_samples),
+        seeds=[first, first + need - 1],
+    )
+    logger.info(
+        f"train: cloned {spec['name']} in {rec['seconds']:.0f} s; eval return {mean:.2f} "
+        f"(saved as the first best model)"
+    )
     return rec
 
 
@@ -414,8 +457,10 @@ def train(
     validation = split_of(env_id).validation
     eval_episodes = integer("train: eval_episodes", eval_episodes, minimum=1)
     if eval_episodes > validation.size:
-        raise InputError(f"train: eval_episodes={eval_episodes} exceeds the {validation.size} episodes of the "
-                         f"validation split of {env_id} (seeds {validation})")
+        raise InputError(
+            f"train: eval_episodes={eval_episodes} exceeds the {validation.size} episodes of the "
+            f"validation split of {env_id} (seeds {validation})"
+        )
     run_dir = Path(out) if out is not None else RUNS_DIR / f"{algo}_s{seed}"
     run_dir.mkdir(parents=True, exist_ok=True)
     ckpt_dir = run_dir / "checkpoints"
@@ -437,12 +482,14 @@ def train(
     # depth (SB3's sync_envs_normalization walks both stacks together), no shaping
     eval_shaping: list[tuple[Any, dict[str, Any]]] = [(_pass_through, {}) for _ in shaping]
     # VecMonitor records the task's return: shaping (training only) goes on top of it
-    env = _wrap(VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)),
-                shaping)
+    env = _wrap(
+        VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)), shaping
+    )
     # the evaluation env has no shaping: "best" and every reported number are the task return;
     # it re-seeds at every reset, so each evaluation flies the same episodes
-    eval_lanes = make_sb3_vec_env(min(eval_episodes, 32), seed=validation.start, randomized=randomized, reseed=True,
-                                  **kwargs)
+    eval_lanes = make_sb3_vec_env(
+        min(eval_episodes, 32), seed=validation.start, randomized=randomized, reseed=True, **kwargs
+    )
     eval_env = _wrap(VecMonitor(_wrap(eval_lanes, wrappers)), eval_shaping)
     repeat = run_cfg.get("action_repeat")
     if repeat is not None:
@@ -463,8 +510,10 @@ def train(
             raise InputError(f"train: policy {policy!r} is for --algo {needs}, got --algo {algo}")
         stacked = (model_kwargs.get("policy_kwargs") or {}).get("frames", 1)
         if stacked != (frames or 1):
-            raise InputError(f"train: policy {policy!r} needs policy_kwargs frames equal to frame_stack "
-                             f"({frames or 1}), got frames={stacked!r}")
+            raise InputError(
+                f"train: policy {policy!r} needs policy_kwargs frames equal to frame_stack "
+                f"({frames or 1}), got frames={stacked!r}"
+            )
         importlib.import_module(module)
     if ALGOS[algo] in CONTRIB_ALGOS:
         import sb3_contrib
@@ -477,8 +526,13 @@ def train(
         logger.info(f"train: --resume: no checkpoint in {ckpt_dir}, starting fresh")
     base_env = env
     if norm is not False:
-        eval_env = VecNormalize(eval_env, training=False, norm_reward=False, gamma=gamma,
-                                **{k: v for k, v in norm.items() if k != "norm_reward"})
+        eval_env = VecNormalize(
+            eval_env,
+            training=False,
+            norm_reward=False,
+            gamma=gamma,
+            **{k: v for k, v in norm.items() if k != "norm_reward"},
+        )
     noise = _action_noise(run_cfg)
     if noise is not None:
         model_kwargs["action_noise"] = noise
@@ -489,8 +543,11 @@ def train(
             env = base_env
             vn = ckpt_dir / f"model_vecnormalize_{steps}_steps.pkl"
             if norm is not False:
-                env = (VecNormalize.load(str(vn), base_env) if vn.is_file()
-                       else VecNormalize(base_env, gamma=gamma, **norm))
+                env = (
+                    VecNormalize.load(str(vn), base_env)
+                    if vn.is_file()
+                    else VecNormalize(base_env, gamma=gamma, **norm)
+                )
             model = cls.load(str(ck), env=env, tensorboard_log=str(run_dir / "tb"), device="cpu")
             rb = ckpt_dir / f"model_replay_buffer_{steps}_steps.pkl"
             if rb.is_file() and hasattr(model, "load_replay_buffer"):
@@ -508,8 +565,9 @@ def train(
         if resume and candidates:
             logger.info("train: --resume: no loadable checkpoint, starting fresh")
         env = base_env if norm is False else VecNormalize(base_env, gamma=gamma, **norm)
-        model = cls(env=env, seed=seed, tensorboard_log=str(run_dir / "tb"), device="cpu", verbose=verbose,
-                    **model_kwargs)
+        model = cls(
+            env=env, seed=seed, tensorboard_log=str(run_dir / "tb"), device="cpu", verbose=verbose, **model_kwargs
+        )
     state = _load_state(run_dir) if latest is not None else {}
     wall_before = float(state.get("wall_seconds", 0.0))
 
@@ -517,8 +575,11 @@ def train(
     stop: list[int] = []  # the signal that asked to stop
 
     def save_state() -> None:
-        state.update(best_mean_reward=None if eval_cb.best_mean_reward == -float("inf") else eval_cb.best_mean_reward,
-                     wall_seconds=wall_before + time.perf_counter() - t0, timesteps=int(model.num_timesteps))
+        state.update(
+            best_mean_reward=None if eval_cb.best_mean_reward == -float("inf") else eval_cb.best_mean_reward,
+            wall_seconds=wall_before + time.perf_counter() - t0,
+            timesteps=int(model.num_timesteps),
+        )
         _save_state(run_dir, state)
 
     class SaveVecNormalizeOnBest(BaseCallback):
@@ -543,16 +604,35 @@ def train(
             return not stop
 
     n_eval = max(1, eval_freq // n_envs)
-    eval_cb = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=n_eval, deterministic=True,
-                           best_model_save_path=str(run_dir), log_path=str(run_dir / "eval"),
-                           callback_on_new_best=SaveVecNormalizeOnBest(), verbose=verbose)
+    eval_cb = EvalCallback(
+        eval_env,
+        n_eval_episodes=eval_episodes,
+        eval_freq=n_eval,
+        deterministic=True,
+        best_model_save_path=str(run_dir),
+        log_path=str(run_dir / "eval"),
+        callback_on_new_best=SaveVecNormalizeOnBest(),
+        verbose=verbose,
+    )
     if latest is not None:
         _restore_eval_history(eval_cb, run_dir, latest[1], state)
     callbacks = CallbackList([AtomicCheckpoint(max(1, checkpoint_freq // n_envs)), eval_cb])
     bc_record = None
     if expert_spec is not None and latest is None:
-        bc_record = _clone_expert(model, env, eval_env, eval_cb, expert_spec, kwargs, values, seed, n_envs,
-                                  run_cfg.get("behaviour_cloning") or {}, eval_episodes, run_dir)
+        bc_record = _clone_expert(
+            model,
+            env,
+            eval_env,
+            eval_cb,
+            expert_spec,
+            kwargs,
+            values,
+            seed,
+            n_envs,
+            run_cfg.get("behaviour_cloning") or {},
+            eval_episodes,
+            run_dir,
+        )
         save_state()
     elif expert_spec is not None and model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().training = False  # resumed: keep the cloned statistics
@@ -562,8 +642,13 @@ def train(
         for sig in (signal.SIGINT, signal.SIGTERM):
             handlers[sig] = signal.signal(sig, lambda signum, frame: stop.append(signum))
     try:
-        model.learn(remaining, callback=callbacks, progress_bar=progress_bar, reset_num_timesteps=latest is None,
-                    tb_log_name=f"{algo}")
+        model.learn(
+            remaining,
+            callback=callbacks,
+            progress_bar=progress_bar,
+            reset_num_timesteps=latest is None,
+            tb_log_name=f"{algo}",
+        )
     finally:
         for sig, old in handlers.items():
             signal.signal(sig, old)
@@ -600,18 +685,16 @@ def train(
         "behaviour_cloning": bc_record,
     }
     if eval_cb.evaluations_timesteps:  # the whole curve, across resumes
-
-        record["eval_curve"] = {"timesteps": [int(t) for t in eval_cb.evaluations_timesteps],
-                                "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64)))
-                                                for r in eval_cb.evaluations_results]}
+        record["eval_curve"] = {
+            "timesteps": [int(t) for t in eval_cb.evaluations_timesteps],
+            "mean_return": [float(np.mean(np.asarray(r, dtype=np.float64))) for r in eval_cb.evaluations_results],
+        }
         record["best_mean_return"] = float(eval_cb.best_mean_reward)
     _atomic_write(run_dir / "run.json", lambda t: t.write_text(json.dumps(record, indent=2, default=str)))
     if interrupted:
-        logger.info(f"train: stopped by {interrupted} after {model.num_timesteps} steps; "
-              "continue with --resume")
+        logger.info(f"train: stopped by {interrupted} after {model.num_timesteps} steps; continue with --resume")
         return record
-    logger.info(f"train: done, {model.num_timesteps} steps in {wall:.0f} s; saved "
-          f"{run_dir / 'model.zip'}")
+    logger.info(f"train: done, {model.num_timesteps} steps in {wall:.0f} s; saved {run_dir / 'model.zip'}")
     if ship:
         ship_policy(run_dir, ship, record, ship_to)
     return record
@@ -644,23 +727,25 @@ def ship_policy(run_dir: str | Path, name: str, record: dict[str, Any], policies
     manifest_path = dest / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else []
     manifest = [m for m in manifest if m.get("file") != f"{name}.zip"]
-    manifest.append({
-        "file": f"{name}.zip",
-        "algo": record["algo"],
-        "env_id": record["env_id"],
-        "env_kwargs": record["env_kwargs"],
-        "vecnormalize": vn_name,
-        "train_command": record["train_command"],
-        "seed": record["seed"],
-        "flutter_gym_version": __version__,
-        "train_env_wrapper": record.get("env_wrapper"),
-        "timesteps": record["timesteps"],
-        "wall_seconds": round(float(record["wall_seconds"]), 1),
-        **({"frame_stack": record["frame_stack"]} if record.get("frame_stack") else {}),
-        **({"action_repeat": record["action_repeat"]} if record.get("action_repeat") else {}),
-        **({"action_values": record["action_values"]} if record.get("action_values") else {}),
-        **({"expert": record["expert"]} if record.get("expert") else {}),
-    })
+    manifest.append(
+        {
+            "file": f"{name}.zip",
+            "algo": record["algo"],
+            "env_id": record["env_id"],
+            "env_kwargs": record["env_kwargs"],
+            "vecnormalize": vn_name,
+            "train_command": record["train_command"],
+            "seed": record["seed"],
+            "flutter_gym_version": __version__,
+            "train_env_wrapper": record.get("env_wrapper"),
+            "timesteps": record["timesteps"],
+            "wall_seconds": round(float(record["wall_seconds"]), 1),
+            **({"frame_stack": record["frame_stack"]} if record.get("frame_stack") else {}),
+            **({"action_repeat": record["action_repeat"]} if record.get("action_repeat") else {}),
+            **({"action_values": record["action_values"]} if record.get("action_values") else {}),
+            **({"expert": record["expert"]} if record.get("expert") else {}),
+        }
+    )
     manifest_path.write_text(json.dumps(manifest, indent=2) + "\n")
     logger.info(f"train: shipped {dest / (name + '.zip')} (manifest {manifest_path})")
     return dest / f"{name}.zip"

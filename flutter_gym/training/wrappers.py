@@ -31,8 +31,15 @@ from gymnasium import spaces
 from ..kernels.layout import ST_TERMINATED, ST_W_MAX, ST_W_MIN
 from ..validation import check_action_values, integer
 
-__all__ = ["VEC_WRAPPERS", "ActionRepeatVecEnv", "DiscreteActionsVecEnv", "SmallCycleBonusVecEnv",
-           "SmallCycleBonusWrapper", "check_action_repeat", "check_action_values"]
+__all__ = [
+    "VEC_WRAPPERS",
+    "ActionRepeatVecEnv",
+    "DiscreteActionsVecEnv",
+    "SmallCycleBonusVecEnv",
+    "SmallCycleBonusWrapper",
+    "check_action_repeat",
+    "check_action_values",
+]
 
 _LEVEL_TOL = 1e-9
 
@@ -40,8 +47,9 @@ _LEVEL_TOL = 1e-9
 class SmallCycleBonusWrapper(gym.Wrapper):
     """Gymnasium form (reads ``info["w_min"]``, ``info["w_max"]``, ``info["load_factor"]``)."""
 
-    def __init__(self, env: gym.Env, bonus: float = 30.0, per_step: float = 0.0, window: float = 1.0,
-                 threshold: float = 0.5) -> None:
+    def __init__(
+        self, env: gym.Env, bonus: float = 30.0, per_step: float = 0.0, window: float = 1.0, threshold: float = 0.5
+    ) -> None:
         super().__init__(env)
         self.bonus = float(bonus)
         self.per_step = float(per_step)
@@ -100,8 +108,9 @@ def DiscreteActionsVecEnv(venv: Any, values: Any):
     return _Lazy.discrete(venv, vals)
 
 
-def SmallCycleBonusVecEnv(venv: Any, bonus: float = 30.0, per_step: float = 0.0, window: float = 1.0,
-                          threshold: float = 0.5):
+def SmallCycleBonusVecEnv(
+    venv: Any, bonus: float = 30.0, per_step: float = 0.0, window: float = 1.0, threshold: float = 0.5
+):
     """SB3 form over :func:`~flutter_gym.envs.make_sb3_vec_env` (reads the per-step sensor
     min/max the batch kernel already reduces, and the load factor)."""
     if _Lazy.cls is None:

@@ -69,10 +69,19 @@ def test_rules_on_synthetic_sections():
     cross[1, :, 1:4] = pts[np.arange(k) % 3]
     cross[2, :, 1:4] = 0.0
     unused = np.full(3, np.nan)  # the reductions the rules do not read
-    stats = Stats(w_min=np.array([-1.0, -0.5, -0.5]), w_max=np.array([1.0, 0.5, 0.5]), w_mean=unused,
-                  w_rms=unused, n_peaks=np.zeros(3, dtype=int), peaks=np.full((3, 1), np.nan),
-                  n_cross=np.array([k, k, k]), cross=cross, x_final=np.zeros((3, 2 * n)), done=np.full(3, 10),
-                  n_steps=10)
+    stats = Stats(
+        w_min=np.array([-1.0, -0.5, -0.5]),
+        w_max=np.array([1.0, 0.5, 0.5]),
+        w_mean=unused,
+        w_rms=unused,
+        n_peaks=np.zeros(3, dtype=int),
+        peaks=np.full((3, 1), np.nan),
+        n_cross=np.array([k, k, k]),
+        cross=cross,
+        x_final=np.zeros((3, 2 * n)),
+        done=np.full(3, 10),
+        n_steps=10,
+    )
     codes, n_orb, period = classify_arrays(stats, np.array([0.0, 0.0, 0.3]), n)
     assert codes.tolist() == [2, 1, 3]
     assert n_orb[1] == 3 and period[1] == pytest.approx(3.0)

@@ -21,8 +21,13 @@ def flat_branch() -> OrbitBranch:
     return continue_orbits(fg.PanelParams(), None, "lam", 400.0, from_hopf=True, max_points=60, ds_max=0.05)
 
 
-def returning_period(params: fg.PanelParams, x0: np.ndarray, load_factor: float = 1.0,
-                     t_transient: float = 600.0, t_measure: float = 30.0) -> tuple[float, float]:
+def returning_period(
+    params: fg.PanelParams,
+    x0: np.ndarray,
+    load_factor: float = 1.0,
+    t_transient: float = 600.0,
+    t_measure: float = 30.0,
+) -> tuple[float, float]:
     """Brute force: (period, max |w|) after a long simulation -- the time to the first later
     maximum of w whose state is within 1e-3 of the first one's."""
     traj = fg.simulate(params, fg.ConstantPullUp(load_factor), t_end=t_transient + t_measure, dt=1e-3, x0=x0)
@@ -42,10 +47,10 @@ def test_hopf_branch_square_root_law(flat_branch):
     lam_c = fg.flutter_boundary(fg.PanelParams())
     assert flat_branch.hopf[0] == pytest.approx(lam_c, abs=1e-6)
     assert flat_branch.stop_reason == "stop" and flat_branch.values[-1] == pytest.approx(400.0)
-    near = (flat_branch.values - lam_c < 3.0)
+    near = flat_branch.values - lam_c < 3.0
     assert near.sum() >= 3
     ratio = flat_branch.amplitude[near] / np.sqrt(flat_branch.values[near] - lam_c)
-    assert np.ptp(ratio) < 0.03 * ratio.mean()                    # A = c sqrt(lam - lam_c)
+    assert np.ptp(ratio) < 0.03 * ratio.mean()  # A = c sqrt(lam - lam_c)
     # the linear fit of A^2 in lam extrapolates to A = 0 at lam_c
     slope, icpt = np.polyfit(flat_branch.values[near], flat_branch.amplitude[near] ** 2, 1)
     assert -icpt / slope == pytest.approx(lam_c, abs=0.05)
@@ -76,8 +81,8 @@ def test_fold_located_and_checked_by_simulation(large):
     assert folds and folds[0] == pytest.approx(190.0782, abs=2e-3)
     fold = folds[0]
     i = branch.bifurcation_points[0]["index"]
-    assert branch.values[i] < fold and branch.values[i + 1] < fold     # turned back
-    assert branch.stable[i] != branch.stable[i + 1]                    # stability changes at it
+    assert branch.values[i] < fold and branch.values[i + 1] < fold  # turned back
+    assert branch.stable[i] != branch.stable[i + 1]  # stability changes at it
     below = continue_orbits(BASE, large, "lam", fold - 0.2)
     assert below.stable[-1]
     state = below.x0[-1]
@@ -176,8 +181,27 @@ def test_cli_continuation(tmp_path, capsys):
     from flutter_gym.cli import main
 
     png, npz = tmp_path / "branch.png", tmp_path / "branch.npz"
-    rc = main(["sweep", "continuation", "--lam", "150", "--rx-over-pi2", "-3", "--stop", "195", "--max-points", "30",
-               "--overlay-num", "5", "--plot", str(png), "--out", str(npz), "--json"])
+    rc = main(
+        [
+            "sweep",
+            "continuation",
+            "--lam",
+            "150",
+            "--rx-over-pi2",
+            "-3",
+            "--stop",
+            "195",
+            "--max-points",
+            "30",
+            "--overlay-num",
+            "5",
+            "--plot",
+            str(png),
+            "--out",
+            str(npz),
+            "--json",
+        ]
+    )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["sweep"] == "continuation" and out["parameter"] == "lam"

@@ -67,20 +67,20 @@ def secular_count(params: fg.PanelParams, n: float, s_max: float = 100.0) -> int
     for i in np.nonzero(np.sign(vals[:-1]) != np.sign(vals[1:]))[0]:
         s = scipy.optimize.brentq(phi, grid[i], grid[i + 1], xtol=1e-14)
         a = a_of(s)
-        if np.abs(residual_from_coefficients(params, a, n)).max() < 1e-6:   # not a pole
+        if np.abs(residual_from_coefficients(params, a, n)).max() < 1e-6:  # not a pole
             count += 1
     return count
 
 
 CASES = [
-    (fg.PanelParams(lam=150.0), 1.0),                           # flat plate
-    (fg.PanelParams(lam=150.0, rx=-3 * PI**2), 3.0),            # paper Fig. 3c: fixed point
-    (fg.PanelParams(lam=20.0, rx=-3 * PI**2), 1.0),             # buckled up/down + flat
+    (fg.PanelParams(lam=150.0), 1.0),  # flat plate
+    (fg.PanelParams(lam=150.0, rx=-3 * PI**2), 3.0),  # paper Fig. 3c: fixed point
+    (fg.PanelParams(lam=20.0, rx=-3 * PI**2), 1.0),  # buckled up/down + flat
     (fg.PanelParams(lam=50.0, rx=-1.5 * PI**2), 1.0),
-    (fg.PanelParams(lam=100.0, rx=-4 * PI**2), 1.0),            # two buckled pairs
-    (fg.PanelParams(lam=5.0, rx=-10 * PI**2), 1.0),             # three buckled pairs
-    (fg.PanelParams(lam=30.0, rx=-3 * PI**2, pressure=20.0), 1.0),   # imperfect pitchfork
-    (fg.PanelParams(lam=60.0, rx=-3 * PI**2), 2.0),             # maneuver-deflected
+    (fg.PanelParams(lam=100.0, rx=-4 * PI**2), 1.0),  # two buckled pairs
+    (fg.PanelParams(lam=5.0, rx=-10 * PI**2), 1.0),  # three buckled pairs
+    (fg.PanelParams(lam=30.0, rx=-3 * PI**2, pressure=20.0), 1.0),  # imperfect pitchfork
+    (fg.PanelParams(lam=60.0, rx=-3 * PI**2), 2.0),  # maneuver-deflected
     (fg.PanelParams(lam=350.0, pressure=30.0), 3.0),
 ]
 
@@ -95,8 +95,7 @@ def test_residual_below_1e_10(found):
         assert eqs, (p, n)
         for e in eqs:
             assert np.abs(residual_from_coefficients(p, e.a, n)).max() < 1e-10
-            np.testing.assert_allclose(static_residual(p, e.a, n), residual_from_coefficients(p, e.a, n),
-                                       atol=1e-10)
+            np.testing.assert_allclose(static_residual(p, e.a, n), residual_from_coefficients(p, e.a, n), atol=1e-10)
 
 
 def test_all_equilibria_found_and_distinct(found):
@@ -104,7 +103,7 @@ def test_all_equilibria_found_and_distinct(found):
     for p, n, eqs in found:
         assert len(eqs) == secular_count(p, n), (p, n, [e.w for e in eqs])
         for i, e in enumerate(eqs):
-            for f in eqs[i + 1:]:
+            for f in eqs[i + 1 :]:
                 assert np.abs(e.a - f.a).max() > 1e-6
 
 
@@ -112,8 +111,11 @@ def test_complete_on_random_cases():
     """Seeded random (lam, Rx, P, n), buckled to -10 pi^2 and loaded: same count as the reduction."""
     rng = np.random.default_rng(0)
     for _ in range(10):
-        p = fg.PanelParams(lam=float(rng.uniform(0, 500)), rx=float(rng.uniform(-10, 1) * PI**2),
-                           pressure=float(rng.choice([0.0, rng.uniform(-80, 80)])))
+        p = fg.PanelParams(
+            lam=float(rng.uniform(0, 500)),
+            rx=float(rng.uniform(-10, 1) * PI**2),
+            pressure=float(rng.choice([0.0, rng.uniform(-80, 80)])),
+        )
         n = float(rng.choice([1.0, rng.uniform(0, 4)]))
         assert len(equilibria(p, n)) == secular_count(p, n), (p, n)
 
@@ -137,10 +139,9 @@ def test_jacobian_matches_finite_differences():
         a = 0.3 * rng.standard_normal(p.n_modes)
         jac = static_jacobian(p, a, n)
         h = 1e-6
-        fd = np.column_stack([
-            (static_residual(p, a + h * e, n) - static_residual(p, a - h * e, n)) / (2 * h)
-            for e in np.eye(p.n_modes)
-        ])
+        fd = np.column_stack(
+            [(static_residual(p, a + h * e, n) - static_residual(p, a - h * e, n)) / (2 * h) for e in np.eye(p.n_modes)]
+        )
         np.testing.assert_allclose(jac, fd, rtol=1e-7, atol=1e-6 * np.abs(jac).max())
 
 

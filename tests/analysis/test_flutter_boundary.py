@@ -76,32 +76,37 @@ def test_two_mode_value_and_damping_effect():
 
 def flat_plate_reference(params: fg.PanelParams) -> float:
     """brentq on max Re eig of the lead's flat-plate state matrix (independent path)."""
+
     def m(lam: float) -> float:
         return scipy.linalg.eigvals(fg.coefficients(replace(params, lam=lam)).linear_matrix()).real.max()
+
     return scipy.optimize.brentq(m, 300.0, 400.0, xtol=1e-10)
 
 
 def test_six_mode_flat_plate_within_one_percent_of_paper():
     params = fg.PanelParams()
     lam_c = lam_c_of(params)
-    assert lam_c == pytest.approx(342.2, rel=0.01)        # paper: 342.2
-    assert lam_c == pytest.approx(343.5902, abs=1e-3)     # ours, +0.41 %
+    assert lam_c == pytest.approx(342.2, rel=0.01)  # paper: 342.2
+    assert lam_c == pytest.approx(343.5902, abs=1e-3)  # ours, +0.41 %
     assert lam_c == pytest.approx(flat_plate_reference(params), abs=1e-6)
 
 
 def test_converged_in_modes():
     """Paper Sec. III.A / Fig. 2: six modes are converged, two are not."""
     lam = {n: lam_c_of(fg.PanelParams(n_modes=n)) for n in (2, 4, 6, 8)}
-    assert abs(lam[8] - lam[6]) < 1e-3 * lam[6]            # 343.824 vs 343.590
-    assert abs(lam[2] - lam[6]) > 0.15 * lam[6]            # 274.2: far off
+    assert abs(lam[8] - lam[6]) < 1e-3 * lam[6]  # 343.824 vs 343.590
+    assert abs(lam[2] - lam[6]) > 0.15 * lam[6]  # 274.2: far off
     assert lam[4] == pytest.approx(341.1154, abs=1e-3)
     assert lam[8] == pytest.approx(343.8242, abs=1e-3)
 
 
 def test_boundary_separates_stable_from_unstable():
     """Just below lam_c a stable equilibrium exists, just above none (tracking is exact)."""
-    for params, n in [(fg.PanelParams(), 3.0), (fg.PanelParams(rx=-1.5 * PI**2), 2.0),
-                      (fg.PanelParams(rx=-3 * PI**2), 3.0)]:
+    for params, n in [
+        (fg.PanelParams(), 3.0),
+        (fg.PanelParams(rx=-1.5 * PI**2), 2.0),
+        (fg.PanelParams(rx=-3 * PI**2), 3.0),
+    ]:
         lam_c = lam_c_of(params, n)
         assert any(e.stable for e in equilibria(replace(params, lam=lam_c - 0.01), n))
         assert not any(e.stable for e in equilibria(replace(params, lam=lam_c + 0.01), n))
@@ -113,8 +118,9 @@ def test_boundary_random_cases_against_grid():
     4-wide grid from lam_c + 0.01 to 1.25 lam_c (what a scan would see)."""
     rng = np.random.default_rng(1)
     for _ in range(3):
-        params = fg.PanelParams(rx=float(rng.uniform(-6, 2) * PI**2),
-                                pressure=float(rng.choice([0.0, rng.uniform(-80, 80)])))
+        params = fg.PanelParams(
+            rx=float(rng.uniform(-6, 2) * PI**2), pressure=float(rng.choice([0.0, rng.uniform(-80, 80)]))
+        )
         n = float(rng.choice([1.0, rng.uniform(0, 5)]))
         lam_c = flutter_boundary(params, n)
         assert any(e.stable for e in equilibria(replace(params, lam=lam_c - 0.01), n))
@@ -127,7 +133,7 @@ def test_load_factor_raises_boundary_at_zero_pressure():
     lam1 = lam_c_of(fg.PanelParams(), 1.0)
     lam3 = lam_c_of(fg.PanelParams(), 3.0)
     assert lam3 > lam1
-    assert lam3 == pytest.approx(348.9472, abs=1e-3)      # paper 359.5: ours 2.9 % lower
+    assert lam3 == pytest.approx(348.9472, abs=1e-3)  # paper 359.5: ours 2.9 % lower
 
 
 def test_pressure_at_n3():
@@ -141,15 +147,16 @@ def test_pressure_at_n3():
     below its own 342.2 for the unloaded plate and cannot hold in this model. We pin ours.
     """
     lam = {p: lam_c_of(fg.PanelParams(pressure=p), 3.0) for p in (0.0, 30.0, 60.0)}
-    assert lam[0.0] > lam[30.0]                            # paper's direction holds
-    assert lam[60.0] > lam[30.0]                           # paper's 346.0 -> 341.7 does not
+    assert lam[0.0] > lam[30.0]  # paper's direction holds
+    assert lam[60.0] > lam[30.0]  # paper's 346.0 -> 341.7 does not
     assert lam[30.0] == pytest.approx(343.6856, abs=1e-3)  # paper 346.0
     assert lam[60.0] == pytest.approx(346.3718, abs=1e-3)  # paper 341.7
 
 
 def test_pressure_sign_symmetry():
     assert flutter_boundary(fg.PanelParams(pressure=-60.0)) == pytest.approx(
-        lam_c_of(fg.PanelParams(pressure=60.0)), rel=1e-9)
+        lam_c_of(fg.PanelParams(pressure=60.0)), rel=1e-9
+    )
 
 
 def test_maneuver_lowers_boundary_at_p60():
@@ -158,8 +165,8 @@ def test_maneuver_lowers_boundary_at_p60():
     lam1 = lam_c_of(fg.PanelParams(pressure=60.0), 1.0)
     lam2 = lam_c_of(fg.PanelParams(pressure=60.0), 2.0)
     assert lam2 < 355.0 < lam1
-    assert lam1 == pytest.approx(358.3301, abs=1e-3)       # paper 361
-    assert lam2 == pytest.approx(351.2463, abs=1e-3)       # paper 353
+    assert lam1 == pytest.approx(358.3301, abs=1e-3)  # paper 361
+    assert lam2 == pytest.approx(351.2463, abs=1e-3)  # paper 353
 
 
 def test_load_factor_raises_boundary_with_compression():
@@ -167,7 +174,7 @@ def test_load_factor_raises_boundary_with_compression():
     params = fg.PanelParams(rx=-1.5 * PI**2)
     lam = [lam_c_of(params, n) for n in (1.0, 2.0, 3.0)]
     assert lam[0] < lam[1] < lam[2]
-    np.testing.assert_allclose(lam, [227.4961, 230.0376, 237.2812], atol=1e-3)   # paper 228, 230, 233
+    np.testing.assert_allclose(lam, [227.4961, 230.0376, 237.2812], atol=1e-3)  # paper 228, 230, 233
 
 
 def test_buckled_base_case_consistent_with_paper_responses():

@@ -61,7 +61,7 @@ def test_full_spectrum_sums_to_jacobian_trace():
     assert s.sum() == pytest.approx(trace, rel=1e-2)
     s_fine = lyapunov_spectrum(BASE, None, t_transient=20.0, t_measure=50.0, dt=5e-4)
     assert s_fine.sum() == pytest.approx(trace, rel=5e-4)
-    assert s[0] == pytest.approx(s[: 1].max())
+    assert s[0] == pytest.approx(s[:1].max())
 
 
 def test_spectrum_k_matches_exponent_and_validates():

@@ -41,7 +41,7 @@ def simulated_cycle(x0: np.ndarray | None, t_transient: float = 400.0, t_measure
 
 
 def test_large_cycle_period_and_amplitude(large):
-    assert large.period == pytest.approx(0.6914, abs=2e-4)      # issue: 0.692 tau
+    assert large.period == pytest.approx(0.6914, abs=2e-4)  # issue: 0.692 tau
     assert large.amplitude == pytest.approx(0.641, abs=1e-3)
     assert large.w_min == pytest.approx(-large.w_max, abs=1e-6)  # symmetric snap-through cycle
     period, amp = simulated_cycle(None)
@@ -51,7 +51,7 @@ def test_large_cycle_period_and_amplitude(large):
 
 
 def test_small_cycle_period_and_amplitude(small):
-    assert small.period == pytest.approx(0.4160, abs=2e-4)      # issue: 0.416 tau
+    assert small.period == pytest.approx(0.4160, abs=2e-4)  # issue: 0.416 tau
     assert small.amplitude == pytest.approx(0.365, abs=1e-3)
     period, amp = simulated_cycle(SMALL_X0)
     assert small.period == pytest.approx(period, abs=1e-4)
@@ -66,7 +66,7 @@ def test_returns_to_x0_and_lies_on_section(which, request):
     assert traj.t[-1] == pytest.approx(orb.period, rel=1e-12)
     np.testing.assert_allclose(traj.x[-1], orb.x0, atol=1e-8)
     sensor = fg.coefficients(BASE).sensor
-    assert abs(sensor @ orb.x0[6:]) < 1e-12                       # w' = 0: on the section
+    assert abs(sensor @ orb.x0[6:]) < 1e-12  # w' = 0: on the section
     # a quarter period later the state is far from x0 (not a fixed point)
     assert np.linalg.norm(traj.x[len(traj.t) // 4] - orb.x0) > 0.1
 
@@ -76,7 +76,7 @@ def test_trivial_multiplier(which, request):
     orb: Orbit = request.getfixturevalue(which)
     assert abs(orb.trivial_multiplier - 1.0) < 1e-6
     assert orb.floquet.shape == (12,) and np.iscomplexobj(orb.floquet)
-    assert np.all(np.diff(np.abs(orb.floquet)) <= 1e-12)          # by decreasing modulus
+    assert np.all(np.diff(np.abs(orb.floquet)) <= 1e-12)  # by decreasing modulus
     # Liouville: det M = exp(-N delta T) for the flow (the Jacobian's trace is -N delta); the
     # RK4 map damps the stiff modes a little more ((omega_6 h)^6 / 144 per step: ~2 %)
     delta = fg.coefficients(BASE).delta
@@ -97,8 +97,7 @@ def test_unstable_orbit_between_branch_points(large):
     vals, vecs = np.linalg.eig(orb.monodromy)
     v = np.real(vecs[:, np.argmax(np.abs(vals))])
     eps = 1e-7
-    traj = fg.simulate(p, t_end=2 * orb.period, dt=orb.period / orb.n_steps, x0=orb.x0 + eps * v,
-                       record_dt=orb.period)
+    traj = fg.simulate(p, t_end=2 * orb.period, dt=orb.period / orb.n_steps, x0=orb.x0 + eps * v, record_dt=orb.period)
     growth = np.linalg.norm(traj.x[-1] - orb.x0) / eps
     assert growth == pytest.approx(mu.real**2, rel=0.05)
 
@@ -118,14 +117,17 @@ def test_unconverged_is_an_error():
         periodic_orbit(BASE, x0=SMALL_X0, period=0.45, max_iter=1)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(period=-1.0), "period"),
-    (dict(dt=0.0), "dt"),
-    (dict(t_transient=-1.0), "t_transient"),
-    (dict(max_iter=0), "max_iter"),
-    (dict(x0=np.zeros(5)), "x0"),
-    (dict(dt=0.05), "stability"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(period=-1.0), "period"),
+        (dict(dt=0.0), "dt"),
+        (dict(t_transient=-1.0), "t_transient"),
+        (dict(max_iter=0), "max_iter"),
+        (dict(x0=np.zeros(5)), "x0"),
+        (dict(dt=0.05), "stability"),
+    ],
+)
 def test_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         periodic_orbit(BASE, **kwargs)

@@ -51,14 +51,17 @@ def _garbage(path) -> None:
     path.write_bytes(b"PK\x03\x04 not a zip")
 
 
-@pytest.mark.parametrize("damage,why", [
-    (_truncate, "is unreadable"),
-    (_garbage, "is unreadable"),
-    (lambda p: _rewrite(p, w_max=np.zeros(2)), "does not match its stored hash"),
-    (lambda p: _rewrite(p, w_max=np.zeros(3)), "does not match its stored hash"),
-    (lambda p: _rewrite(p, in_x0s=None), "does not match its stored hash"),
-    (lambda p: _rewrite(p, hash=None), "does not match its stored hash"),
-])
+@pytest.mark.parametrize(
+    "damage,why",
+    [
+        (_truncate, "is unreadable"),
+        (_garbage, "is unreadable"),
+        (lambda p: _rewrite(p, w_max=np.zeros(2)), "does not match its stored hash"),
+        (lambda p: _rewrite(p, w_max=np.zeros(3)), "does not match its stored hash"),
+        (lambda p: _rewrite(p, in_x0s=None), "does not match its stored hash"),
+        (lambda p: _rewrite(p, hash=None), "does not match its stored hash"),
+    ],
+)
 def test_damaged_chunks_are_recomputed_with_a_warning(swept, damage, why):
     ck, ref = swept
     damage(ck / "chunk_00001.npz")

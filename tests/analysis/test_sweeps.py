@@ -55,8 +55,10 @@ def test_same_numbers_whatever_the_executor():
 def test_dask_local_cluster_matches_local():
     distributed = pytest.importorskip("distributed")
     ref = bifurcation(FLAT, lam=LAMS, chunk_size=2, **QUICK)
-    with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         got = bifurcation(FLAT, lam=LAMS, chunk_size=2, executor=client.get_executor(), **QUICK)
     _same(ref, got)
 
@@ -114,8 +116,7 @@ def test_maps_agree_with_pointwise_functions():
 def test_basin_map_finds_the_two_coexisting_limit_cycles():
     # lam = 150, Rx = -3 pi^2, n = 1: the 3-orbit snap-through cycle (|w| = 0.641) and a
     # simple cycle (|w| = 0.365) coexist; which one is reached depends on x0.
-    b = basin_map(BASE, None, "a1", "adot1", np.linspace(-1.5, 1.5, 8), np.linspace(-3.0, 3.0, 8),
-                  progress=False)
+    b = basin_map(BASE, None, "a1", "adot1", np.linspace(-1.5, 1.5, 8), np.linspace(-3.0, 3.0, 8), progress=False)
     assert b.label.shape == (8, 8) and b.label.min() >= 0
     assert b.attractors.shape[0] == 2
     np.testing.assert_allclose(np.sort(b.attractors[:, 1]), [0.3647, 0.6410], atol=2e-3)
@@ -139,8 +140,26 @@ def test_cli_sweep_json_and_npz(tmp_path, capsys):
     from flutter_gym.cli import main
 
     out = tmp_path / "bif.npz"
-    rc = main(["sweep", "bifurcation", "--lam-min", "300", "--lam-max", "440", "--lam-num", "3",
-               "--t-transient", "60", "--t-measure", "20", "--no-progress", "--json", "--out", str(out)])
+    rc = main(
+        [
+            "sweep",
+            "bifurcation",
+            "--lam-min",
+            "300",
+            "--lam-max",
+            "440",
+            "--lam-num",
+            "3",
+            "--t-transient",
+            "60",
+            "--t-measure",
+            "20",
+            "--no-progress",
+            "--json",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     ref = bifurcation(FLAT, lam=np.linspace(300.0, 440.0, 3), **QUICK)
@@ -187,6 +206,25 @@ def test_checkpoint_survives_sigkill(tmp_path):
 def test_sweep_plot_into_a_missing_directory(tmp_path, capsys):
     plot = tmp_path / "new" / "deeper" / "bif.png"
     out = tmp_path / "other" / "bif.npz"
-    rc = main(["sweep", "bifurcation", "--lam-min", "300", "--lam-max", "310", "--lam-num", "2",
-               "--t-transient", "2", "--t-measure", "2", "--no-progress", "--plot", str(plot), "--out", str(out)])
+    rc = main(
+        [
+            "sweep",
+            "bifurcation",
+            "--lam-min",
+            "300",
+            "--lam-max",
+            "310",
+            "--lam-num",
+            "2",
+            "--t-transient",
+            "2",
+            "--t-measure",
+            "2",
+            "--no-progress",
+            "--plot",
+            str(plot),
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0 and plot.stat().st_size > 1000 and out.is_file()

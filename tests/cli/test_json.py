@@ -46,8 +46,26 @@ def test_json_error_is_still_one_document(capsys):
 
 
 def test_sweep_json_is_one_document(capsys):
-    assert main(["sweep", "bifurcation", "--lam-min", "300", "--lam-max", "310", "--lam-num", "2",
-                 "--t-transient", "1", "--t-measure", "1", "--json"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                "bifurcation",
+                "--lam-min",
+                "300",
+                "--lam-max",
+                "310",
+                "--lam-num",
+                "2",
+                "--t-transient",
+                "1",
+                "--t-measure",
+                "1",
+                "--json",
+            ]
+        )
+        == 0
+    )
     doc = _one_document(capsys.readouterr().out)
     assert isinstance(doc, dict) and doc
 
@@ -81,9 +99,27 @@ def test_bench_runs_without_a_checkout(monkeypatch, capsys):
 @pytest.mark.slow
 def test_train_json_is_one_document_with_the_progress_bar_on_stderr(tmp_path):
     pytest.importorskip("stable_baselines3")
-    cmd = [sys.executable, "-m", "flutter_gym.cli", "train", "--algo", "ppo", "--timesteps", "64", "--n-envs", "2",
-           "--eval-freq", "1000000", "--eval-episodes", "1", "--checkpoint-freq", "1000000",
-           "--out", str(tmp_path / "run"), "--json"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "flutter_gym.cli",
+        "train",
+        "--algo",
+        "ppo",
+        "--timesteps",
+        "64",
+        "--n-envs",
+        "2",
+        "--eval-freq",
+        "1000000",
+        "--eval-episodes",
+        "1",
+        "--checkpoint-freq",
+        "1000000",
+        "--out",
+        str(tmp_path / "run"),
+        "--json",
+    ]
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     doc = _one_document(run.stdout)

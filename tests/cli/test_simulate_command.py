@@ -16,15 +16,32 @@ def test_simulate_json_summary(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["params"]["rx"] == pytest.approx(-3 * math.pi**2)
     assert out["maneuver"] == "ConstantPullUp(load_factor=1.0)"
-    assert out["w_max"] == pytest.approx(0.641, abs=0.003)   # the large three-orbit cycle
+    assert out["w_max"] == pytest.approx(0.641, abs=0.003)  # the large three-orbit cycle
     assert out["w_min"] == pytest.approx(-0.641, abs=0.003)
     assert len(out["final_state"]) == 12 and out["diverged"] is False
 
 
 def test_simulate_plot_and_npz(tmp_path, capsys):
     png, npz = tmp_path / "r.png", tmp_path / "r.npz"
-    rc = main(["simulate", "--maneuver", "sinusoidal", "--load-factor", "2", "--pull-start", "1",
-               "--pull-end", "3", "--t-end", "4", "--plot", str(png), "--out", str(npz)])
+    rc = main(
+        [
+            "simulate",
+            "--maneuver",
+            "sinusoidal",
+            "--load-factor",
+            "2",
+            "--pull-start",
+            "1",
+            "--pull-end",
+            "3",
+            "--t-end",
+            "4",
+            "--plot",
+            str(png),
+            "--out",
+            str(npz),
+        ]
+    )
     assert rc == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     data = np.load(npz)
@@ -55,6 +72,7 @@ def test_simulate_bad_input_exits_2_with_message(argv, match, capsys):
 def _strict_json(text: str):
     def refuse(name):
         raise ValueError(f"invalid JSON constant {name}")
+
     return json.loads(text, parse_constant=refuse)
 
 

@@ -22,8 +22,9 @@ def test_mpc_meets_the_turn_and_beats_level_flight():
     _, cfg = parse_randomized(kw)
     seeds = [5, 6, 7, 8]
     mpc = run_randomized(NominalMPC(cfg, horizon=10, replan=10), seeds, kw, classify=False)
-    lvl = run_randomized(ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], 4, cfg), seeds, kw,
-                         classify=False)
+    lvl = run_randomized(
+        ScriptedController([ScriptedPolicy("constant", {"n": 1.0})], 4, cfg), seeds, kw, classify=False
+    )
     assert np.all(mpc.turn_progress >= 1.0)
     assert np.mean(mpc.returns) > np.mean(lvl.returns) + 10.0
 
@@ -31,8 +32,16 @@ def test_mpc_meets_the_turn_and_beats_level_flight():
 def test_oracle_mpc_at_the_nominal_context_is_the_nominal_mpc():
     """With the context fixed at the nominal flight condition the two planning models agree
     bit for bit; with another context the oracle plans on that context's coefficients."""
-    kw = dict(maneuver_window=3.0, coast_window=1.0, transient=2.0, observation="full", required_turn=1.0,
-              lam_range=[150.0, 150.0], rx_over_pi2_range=[-3.0, -3.0], pressure_range=[0.0, 0.0])
+    kw = dict(
+        maneuver_window=3.0,
+        coast_window=1.0,
+        transient=2.0,
+        observation="full",
+        required_turn=1.0,
+        lam_range=[150.0, 150.0],
+        rx_over_pi2_range=[-3.0, -3.0],
+        pressure_range=[0.0, 0.0],
+    )
     _, cfg = parse_randomized(kw)
     seeds = [11, 12]
     nom = run_randomized(NominalMPC(cfg, horizon=5, replan=5), seeds, kw, classify=False)
@@ -83,7 +92,7 @@ def test_oracle_mpc_with_a_lam_error_plans_on_the_wrong_lam():
     g.choice((-1.0, 1.0), size=3)  # the reset's lam-error signs come first
     want = g.standard_normal((3, 2 * nm)) * np.concatenate((scale, 10.0 * scale))
     np.testing.assert_allclose(err[::m], want, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(err[m - 1::m], want, rtol=0, atol=1e-12)  # shared by a lane's candidates
+    np.testing.assert_allclose(err[m - 1 :: m], want, rtol=0, atol=1e-12)  # shared by a lane's candidates
 
 
 def test_nominal_mpc_rejects_bad_settings():

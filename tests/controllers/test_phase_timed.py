@@ -16,11 +16,11 @@ def test_expert_times_the_phase_and_lands_on_the_small_cycle(expert):
     dn, rate = 1.0, cfg.rate_per_tau
     assert expert.stop_progress == pytest.approx((10.5 - 0.5 * dn * dn / rate - 0.05) / 10.0)
     assert expert.hold_until == pytest.approx(10.5)
-    assert 20 <= expert.arc_samples <= 40          # about 0.026 tau of the 0.692 tau cycle
+    assert 20 <= expert.arc_samples <= 40  # about 0.026 tau of the 0.692 tau cycle
     assert expert.half_width == expert.arc_samples // 2 - 3
     r = summarize("e", "expert", run_episodes(expert.action_fn(), list(range(1_000_000, 1_000_008))))
     assert r["small_lco_fraction"] == 1.0 and r["turn_met_fraction"] == 1.0
-    assert r["mean_return"] > -40.0                # the fixed-point optimum of PPO is -38.6
+    assert r["mean_return"] > -40.0  # the fixed-point optimum of PPO is -38.6
 
 
 def test_expert_refuses_what_it_cannot_fly():

@@ -30,8 +30,9 @@ def test_scripted_best_members_meet_the_turn_in_the_env():
     assert [p.family for p in best] == list(FAMILIES)
     seeds = [3, 4]
     for p in best:
-        b = run_episodes(lambda o, k, tau, p=p: np.full(2, p.action(tau, cfg.n_min, cfg.n_max)), seeds, {},
-                         level_time=6.0)
+        b = run_episodes(
+            lambda o, k, tau, p=p: np.full(2, p.action(tau, cfg.n_min, cfg.n_max)), seeds, {}, level_time=6.0
+        )
         assert np.all(b.turn_progress >= 1.0), p.name
         # the exact impulse of the flown (rate-limited) profile is the env's
         assert b.turn_progress[0] * cfg.required_turn == pytest.approx(flown_impulse(p, cfg), rel=1e-9)
@@ -51,7 +52,8 @@ def test_constant_turn_by_hand():
     n = 2.0
     r = cfg.rate_per_tau
     assert flown_impulse(ScriptedPolicy("constant", {"n": n}), cfg) == pytest.approx(
-        (n - 1) * (cfg.maneuver_window - (n - 1) / (2 * r)), rel=1e-6)  # float32 action
+        (n - 1) * (cfg.maneuver_window - (n - 1) / (2 * r)), rel=1e-6
+    )  # float32 action
     with pytest.raises(ValueError):
         ScriptedPolicy("constant", {})
     with pytest.raises(ValueError):

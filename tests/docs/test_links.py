@@ -63,18 +63,30 @@ def heading_anchors(text: str) -> set[str]:
 
 
 def test_link_parser():
-    text = ("see [the model](docs/model.md#damping) and ![fig](a/b.png \"t\"), [web](https://x.org), "
-            "[here](#top), `[not](code.md)`\n```\n[no](block.md)\n```\n[ref]: ../up.md\n")
+    text = (
+        'see [the model](docs/model.md#damping) and ![fig](a/b.png "t"), [web](https://x.org), '
+        "[here](#top), `[not](code.md)`\n```\n[no](block.md)\n```\n[ref]: ../up.md\n"
+    )
     assert relative_links(text) == ["docs/model.md", "a/b.png", "../up.md"]
-    assert relative_links(text, fragments=True) == [("docs/model.md", "damping"), ("a/b.png", ""),
-                                                    ("", "top"), ("../up.md", "")]
+    assert relative_links(text, fragments=True) == [
+        ("docs/model.md", "damping"),
+        ("a/b.png", ""),
+        ("", "top"),
+        ("../up.md", ""),
+    ]
 
 
 def test_heading_anchors_follow_github():
-    text = ("# Top\n## The environment: observation, action, reward\n## Speed (`bench --only env`)\n"
-            "## Top\n```\n# not a heading\n```\n")
-    assert heading_anchors(text) == {"top", "the-environment-observation-action-reward",
-                                     "speed-bench---only-env", "top-1"}
+    text = (
+        "# Top\n## The environment: observation, action, reward\n## Speed (`bench --only env`)\n"
+        "## Top\n```\n# not a heading\n```\n"
+    )
+    assert heading_anchors(text) == {
+        "top",
+        "the-environment-observation-action-reward",
+        "speed-bench---only-env",
+        "top-1",
+    }
 
 
 def test_every_relative_link_resolves_to_a_committed_file():
@@ -111,12 +123,18 @@ def test_every_link_fragment_names_a_heading():
 
 
 #: Phrases of a development diary: rounds of work, working periods, scratch experiments, past machines.
-_HISTORY = re.compile(r"scratch|previous (vm|machine|session)|\bround [0-9]|\bsession\b|not committed"
-                      r"|\bthe issue\b|\bissue [0-9]+|earlier versions?\b|of their day", re.I)
+_HISTORY = re.compile(
+    r"scratch|previous (vm|machine|session)|\bround [0-9]|\bsession\b|not committed"
+    r"|\bthe issue\b|\bissue [0-9]+|earlier versions?\b|of their day",
+    re.I,
+)
 #: Measured numbers that belong in docs/ next to their script, not in a docstring
 #: (targets, e.g. "target <= 10 ms", are allowed).
-_STUDY = re.compile(r"\b[0-9][0-9.]* ?(ns|us|ms)\b|measured on|\bmedian [0-9]|\(best [0-9]"
-                    r"|[0-9.]+ ?x (faster|slower)", re.I)
+_STUDY = re.compile(
+    r"\b[0-9][0-9.]* ?(ns|us|ms)\b|measured on|\bmedian [0-9]|\(best [0-9]"
+    r"|[0-9.]+ ?x (faster|slower)",
+    re.I,
+)
 
 
 def _docstrings(path: Path):
@@ -207,7 +225,8 @@ def test_readme_layout_matches_the_tree():
     pkg = ROOT / "flutter_gym"
     missing = [n for n in inner if not ((pkg / n[:-1]).is_dir() if n.endswith("/") else (pkg / f"{n}.py").is_file())]
     assert missing == []
-    packages = sorted(p.name for p in pkg.iterdir()
-                      if p.is_dir() and not p.name.startswith(("_", ".")) and p.name != "__pycache__")
+    packages = sorted(
+        p.name for p in pkg.iterdir() if p.is_dir() and not p.name.startswith(("_", ".")) and p.name != "__pycache__"
+    )
     listed = {n.rstrip("/") for n in inner}
     assert [p for p in packages if p not in listed] == []

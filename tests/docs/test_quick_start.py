@@ -72,8 +72,9 @@ def test_the_quick_start_has_a_python_block_and_commands():
 
 def test_python_block_runs(tmp_path):
     (code,) = blocks(quick_start(), "python")
-    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True,
-                         timeout=900)
+    run = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=900
+    )
     assert run.returncode == 0, run.stderr[-3000:]
 
 
@@ -86,8 +87,14 @@ def test_every_command_parses():
 
 @pytest.mark.parametrize("argv", [_param(i, a) for i, a in enumerate(COMMANDS)])
 def test_command_runs(argv, tmp_path):
-    run = subprocess.run([sys.executable, "-m", "flutter_gym.cli", *argv[1:]], cwd=tmp_path, env=_env(),
-                         capture_output=True, text=True, timeout=900)
+    run = subprocess.run(
+        [sys.executable, "-m", "flutter_gym.cli", *argv[1:]],
+        cwd=tmp_path,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     if "--json" in argv:
         assert isinstance(json.loads(run.stdout), dict)

@@ -73,8 +73,9 @@ def test_vector_and_sb3_max_episode_steps():
     with pytest.raises(ValueError, match="beyond the episode"):
         PanelFlutterPullUpVectorEnv(2, max_episode_steps=31, **SHORT)
     with pytest.raises(ValueError, match="beyond the episode"):
-        gym.make_vec("PanelFlutterPullUp-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                     max_episode_steps=400)
+        gym.make_vec(
+            "PanelFlutterPullUp-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=400
+        )
     with pytest.raises(ValueError, match="beyond the episode"):
         make_sb3_vec_env(2, max_episode_steps=31, **SHORT)
     with pytest.raises(ValueError, match="int >= 1"):
@@ -101,8 +102,10 @@ def test_presets_by_name_and_params_as_numbers():
     # an explicit keyword wins over the preset's
     assert gym.make("PanelFlutterPullUp-v0", preset="chaotic", start="random").unwrapped.cfg.start == "random"
     for name in PRESETS:
-        assert gym.make("PanelFlutterPullUp-v0", preset=name).unwrapped.cfg == gym.make(
-            "PanelFlutterPullUp-v0", **PRESETS[name]).unwrapped.cfg
+        assert (
+            gym.make("PanelFlutterPullUp-v0", preset=name).unwrapped.cfg
+            == gym.make("PanelFlutterPullUp-v0", **PRESETS[name]).unwrapped.cfg
+        )
     v = make_sb3_vec_env(2, preset="maneuver_induced_flutter", **SHORT)
     assert v.params.lam == 355.0 and v.params.pressure == 60.0
     with pytest.raises(ValueError, match="preset must be one of"):
@@ -114,8 +117,10 @@ def test_presets_by_name_and_params_as_numbers():
 
 
 def test_make_without_prior_import_registers():
-    code = ("import gymnasium as gym; e = gym.make('flutter_gym:PanelFlutterPullUp-v0'); e.reset(seed=0); "
-            "print(type(e.unwrapped).__name__)")
+    code = (
+        "import gymnasium as gym; e = gym.make('flutter_gym:PanelFlutterPullUp-v0'); e.reset(seed=0); "
+        "print(type(e.unwrapped).__name__)"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == "PanelFlutterPullUpEnv"
     spec = gym.spec("PanelFlutterPullUp-v0")
@@ -159,8 +164,16 @@ def test_spaces_and_info_contract():
 def test_bad_actions_raise_and_out_of_box_is_clipped():
     env = PanelFlutterPullUpEnv(**SHORT)
     env.reset(seed=0)
-    for bad in (np.array([np.nan]), np.array([np.inf]), np.array([0.1, 0.2]), np.zeros((1, 1)), 0.3, "x",
-                np.array(["x"]), np.array([None])):
+    for bad in (
+        np.array([np.nan]),
+        np.array([np.inf]),
+        np.array([0.1, 0.2]),
+        np.zeros((1, 1)),
+        0.3,
+        "x",
+        np.array(["x"]),
+        np.array([None]),
+    ):
         with pytest.raises(ValueError, match="action"):
             env.step(bad)
     e1, e2 = PanelFlutterPullUpEnv(**SHORT), PanelFlutterPullUpEnv(**SHORT)

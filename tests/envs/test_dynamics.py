@@ -74,6 +74,7 @@ def PanelParams_default() -> fg.PanelParams:
 def test_chaos_estimate_separates_periodic_from_chaotic():
     """Online FTLE (5 tau EMA) stays near 0 on the limit cycle, clearly > 0 in the chaotic
     preset (numbers of experiments/env_defaults/study_env_defaults.py)."""
+
     def run(kw, steps=300):
         env = PanelFlutterPullUpEnv(maneuver_window=100.0, coast_window=0.0, **kw)
         env.reset(seed=0)
@@ -228,9 +229,18 @@ def test_reward_terms_are_the_kernels_reward():
         core.step(rng.uniform(-1, 1, 3))
         st = core.stats
         for b in range(3):
-            terms = reward_terms.py_func(core.cfgv, core.book[b, layout.BOOK_K], False, False,
-                                         st[b, layout.ST_W2_MEAN], st[b, layout.ST_LYAPUNOV_STEP], chaos_prev[b],
-                                         st[b, layout.ST_NCMD], ncmd_prev[b], st[b, layout.ST_PROGRESS])
+            terms = reward_terms.py_func(
+                core.cfgv,
+                core.book[b, layout.BOOK_K],
+                False,
+                False,
+                st[b, layout.ST_W2_MEAN],
+                st[b, layout.ST_LYAPUNOV_STEP],
+                chaos_prev[b],
+                st[b, layout.ST_NCMD],
+                ncmd_prev[b],
+                st[b, layout.ST_PROGRESS],
+            )
             assert terms[:5] == tuple(st[b, layout.ST_TERMS])
             assert terms[5] == core.book[b, layout.BOOK_CHAOS]
             assert st[b, layout.ST_REWARD] == sum(terms[:5])

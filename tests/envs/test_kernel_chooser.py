@@ -21,12 +21,15 @@ class FakeClock:
 def _kernels(clock: FakeClock, costs: list[float], log: list[int], wake: float = 0.0):
     """Two fake kernels; kernel 1 (the threaded one) costs ``wake`` more on a call that
     follows a call of kernel 0 (its threads had gone to sleep)."""
+
     def make(i: int):
         def fn(x):
             clock.now += costs[i] + (wake if i == 1 and log and log[-1] == 0 else 0.0)
             log.append(i)
             return x + i
+
         return fn
+
     return make(0), make(1)
 
 
@@ -35,14 +38,14 @@ def test_uses_the_faster_and_follows_a_change_of_load():
     chooser = FastestKernelChooser(*_kernels(clock, costs, log), probe_every=20, alpha=0.5, clock=clock)
     for _ in range(100):
         chooser(0)
-    assert log[:6] == [0, 0, 0, 1, 1, 1]              # a start-up burst of each
+    assert log[:6] == [0, 0, 0, 1, 1, 1]  # a start-up burst of each
     assert log[6:].count(1) >= 80 and log[6:].count(0) == 12  # the faster, with 4 probe bursts
     assert chooser.choice == 1 and chooser.cost == [2.0, 1.0]
-    costs[1] = 3.0                                     # the machine got loaded: threads lose
+    costs[1] = 3.0  # the machine got loaded: threads lose
     log.clear()
     for _ in range(100):
         chooser(0)
-    assert log[-50:].count(0) >= 41                    # back to the serial kernel (probes: 3 per 20)
+    assert log[-50:].count(0) >= 41  # back to the serial kernel (probes: 3 per 20)
     assert chooser.choice == 0
 
 
@@ -54,7 +57,7 @@ def test_a_probe_is_not_judged_by_its_wake_up_call():
     for _ in range(200):
         chooser(0)
     assert chooser.choice == 1 and chooser.cost[1] == 1.0
-    assert log[6:].count(0) == 36                     # only the 12 probe bursts (n = 16, 32, ...)
+    assert log[6:].count(0) == 36  # only the 12 probe bursts (n = 16, 32, ...)
 
 
 def test_returns_the_kernels_result_and_checks_its_arguments():

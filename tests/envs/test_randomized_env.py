@@ -114,8 +114,12 @@ def test_lanes_kernel_equals_shared_kernel_for_each_context():
 def test_forced_context_and_lam_scale():
     env = gym.make(RID, lam_scale=1.01)
     _, info = env.reset(seed=0, options={"context": [180.0, -2.5, 4.0]})
-    assert info["context"] == {"lam": pytest.approx(181.8), "rx": pytest.approx(-2.5 * np.pi**2), "rx_over_pi2": -2.5,
-                               "pressure": 4.0}
+    assert info["context"] == {
+        "lam": pytest.approx(181.8),
+        "rx": pytest.approx(-2.5 * np.pi**2),
+        "rx_over_pi2": -2.5,
+        "pressure": 4.0,
+    }
 
 
 def test_checkers_pass():
@@ -125,21 +129,24 @@ def test_checkers_pass():
     assert [str(w.message) for w in caught] == []
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"lam_range": [200, 100]}, "lam_range"),
-    ({"lam_range": "wide"}, "lam_range"),
-    ({"rx_over_pi2_range": [0, float("nan")]}, "rx_over_pi2_range"),
-    ({"pressure_range": [1]}, "pressure_range"),
-    ({"sensor_noise": -0.1}, "sensor_noise"),
-    ({"sensor_noise": "high"}, "sensor_noise"),
-    ({"context_in_obs": 1}, "context_in_obs"),
-    ({"transient": -1.0}, "transient"),
-    ({"transient": 0.0005}, "transient"),
-    ({"lam_scale": 0.0}, "lam_scale"),
-    ({"start": "paper"}, "start"),
-    ({"params": {"lam": 150}}, "params"),
-    ({"dt": 0.01}, "dt"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"lam_range": [200, 100]}, "lam_range"),
+        ({"lam_range": "wide"}, "lam_range"),
+        ({"rx_over_pi2_range": [0, float("nan")]}, "rx_over_pi2_range"),
+        ({"pressure_range": [1]}, "pressure_range"),
+        ({"sensor_noise": -0.1}, "sensor_noise"),
+        ({"sensor_noise": "high"}, "sensor_noise"),
+        ({"context_in_obs": 1}, "context_in_obs"),
+        ({"transient": -1.0}, "transient"),
+        ({"transient": 0.0005}, "transient"),
+        ({"lam_scale": 0.0}, "lam_scale"),
+        ({"start": "paper"}, "start"),
+        ({"params": {"lam": 150}}, "params"),
+        ({"dt": 0.01}, "dt"),
+    ],
+)
 def test_bad_kwargs_name_the_value(kwargs, match):
     with pytest.raises(ValueError, match=match):
         gym.make(RID, **kwargs)
@@ -167,7 +174,7 @@ def test_sb3_adapter_runs_the_randomized_lanes():
     for _ in range(14):  # up to the last step of the first episode
         sb.step_async(a)
         o_sb, r_sb, d_sb, infos = sb.step_wait()
-        o_v, r_v, *_ , vinfo = venv.step(a)
+        o_v, r_v, *_, vinfo = venv.step(a)
         assert np.array_equal(o_sb, o_v) and np.array_equal(r_sb, r_v.astype(np.float32))
     assert infos[1]["context"]["lam"] == vinfo["context"]["lam"][1]
     sb.step_async(a)

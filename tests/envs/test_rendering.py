@@ -55,8 +55,12 @@ def _read(path) -> tuple[int, tuple[int, int], float]:
 
 
 def test_record_video_scalar(tmp_path):
-    env = gym.wrappers.RecordVideo(gym.make("PanelFlutterPullUp-v0", render_mode="rgb_array", **SHORT),
-                                   str(tmp_path / "videos"), episode_trigger=lambda ep: ep == 0, disable_logger=True)
+    env = gym.wrappers.RecordVideo(
+        gym.make("PanelFlutterPullUp-v0", render_mode="rgb_array", **SHORT),
+        str(tmp_path / "videos"),
+        episode_trigger=lambda ep: ep == 0,
+        disable_logger=True,
+    )
     env.reset(seed=0)
     done = False
     steps = 0
@@ -74,8 +78,12 @@ def test_record_video_scalar(tmp_path):
 def test_vec_video_recorder_sb3(tmp_path):
     from stable_baselines3.common.vec_env import VecVideoRecorder
 
-    venv = VecVideoRecorder(make_sb3_vec_env(2, seed=1, render_mode="rgb_array", **SHORT), str(tmp_path / "videos"),
-                            record_video_trigger=lambda step: step == 0, video_length=20)
+    venv = VecVideoRecorder(
+        make_sb3_vec_env(2, seed=1, render_mode="rgb_array", **SHORT),
+        str(tmp_path / "videos"),
+        record_video_trigger=lambda step: step == 0,
+        video_length=20,
+    )
     venv.reset()
     for a in ACTIONS[:25]:
         venv.step(np.repeat(a[None], 2, axis=0))
@@ -88,8 +96,13 @@ def test_vec_video_recorder_sb3(tmp_path):
 def test_record_video_native_vector(tmp_path):
     from gymnasium.wrappers.vector import RecordVideo
 
-    venv = RecordVideo(PanelFlutterPullUpVectorEnv(3, render_mode="rgb_array", **SHORT), str(tmp_path / "videos"),
-                       step_trigger=lambda step: step == 0, video_length=15, record_first_only=True)
+    venv = RecordVideo(
+        PanelFlutterPullUpVectorEnv(3, render_mode="rgb_array", **SHORT),
+        str(tmp_path / "videos"),
+        step_trigger=lambda step: step == 0,
+        video_length=15,
+        record_first_only=True,
+    )
     venv.reset(seed=2)
     for a in ACTIONS[:20]:
         venv.step(np.repeat(a[None], 3, axis=0))
@@ -124,7 +137,8 @@ def test_render_mode_checked():
     with pytest.raises(ValueError, match="render_mode"):
         make_sb3_vec_env(2, render_mode="human", **SHORT)
     assert PanelFlutterPullUpVectorEnv(2, **SHORT).render() is None
-    venv = gym.make_vec("PanelFlutterPullUp-v0", num_envs=2, vectorization_mode="vector_entry_point",
-                        render_mode="rgb_array", **SHORT)
+    venv = gym.make_vec(
+        "PanelFlutterPullUp-v0", num_envs=2, vectorization_mode="vector_entry_point", render_mode="rgb_array", **SHORT
+    )
     venv.reset(seed=0)
     assert venv.render_mode == "rgb_array" and [f.shape for f in venv.render()] == [(360, 960, 3)] * 2

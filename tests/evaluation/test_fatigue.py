@@ -37,8 +37,8 @@ def test_rainflow_pure_sine_counts_and_damage_by_hand():
     assert counts.sum() == pytest.approx(10.5)
     k = 24.0e6  # Pa per unit w/h (explicit, not the default)
     sn = SNCurve(sigma_f=900e6, b=-0.102)
-    n_full = 0.5 * (k * a / 900e6) ** (1 / -0.102)          # amplitude k A
-    n_half = 0.5 * (k * a / 2 / 900e6) ** (1 / -0.102)      # amplitude k A / 2
+    n_full = 0.5 * (k * a / 900e6) ** (1 / -0.102)  # amplitude k A
+    n_half = 0.5 * (k * a / 2 / 900e6) ** (1 / -0.102)  # amplitude k A / 2
     expected = 9.5 / n_full + 1.0 / n_half
     assert miner_damage(a * np.sin(2 * np.pi * t), sn, k) == pytest.approx(expected, rel=1e-9)
     # Basquin: doubling the amplitude multiplies the damage by 2^(1/0.102) ~ 890

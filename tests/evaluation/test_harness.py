@@ -42,8 +42,9 @@ def test_harness_returns_equal_the_scalar_env():
     kw = {"maneuver_window": 8.0, "coast_window": 2.0}
     cfg = parse_config(kw)
     seeds = [7, 8]
-    b = run_episodes(lambda o, k, tau: np.full(len(seeds), pol.action(tau, cfg.n_min, cfg.n_max)), seeds, kw,
-                     level_time=6.0)
+    b = run_episodes(
+        lambda o, k, tau: np.full(len(seeds), pol.action(tau, cfg.n_min, cfg.n_max)), seeds, kw, level_time=6.0
+    )
     env = gym.make("PanelFlutterPullUp-v0", max_episode_steps=cfg.episode_steps, **kw)
     for i, s in enumerate(seeds):
         env.reset(seed=s)
@@ -86,8 +87,18 @@ def test_evaluate_json_schema_two_seeds(tmp_path):
     assert {p.get("family") for p in pols if p["kind"] == "scripted"} == {"constant", "sinusoidal", "trapezoid"}
     assert any(p["kind"] == "learned" for p in pols), "the shipped policy must be evaluated"
     for p in pols:
-        for key in ("name", "kind", "observes", "mean_return", "small_lco_fraction", "turn_met_fraction",
-                    "return_ci95", "chaotic_time_fraction", "max_abs_w", "fatigue_damage"):
+        for key in (
+            "name",
+            "kind",
+            "observes",
+            "mean_return",
+            "small_lco_fraction",
+            "turn_met_fraction",
+            "return_ci95",
+            "chaotic_time_fraction",
+            "max_abs_w",
+            "fatigue_damage",
+        ):
             assert key in p, key
         assert isinstance(p["name"], str) and math.isfinite(p["mean_return"])
         for key in ("small_lco_fraction", "turn_met_fraction", "chaotic_time_fraction"):

@@ -60,16 +60,29 @@ def test_a_normalized_policy_without_its_vecnormalize_is_refused(tmp_path):
 
 # ---- manifest paths and algorithm names ----------------------------------------------------
 def _manifest(d: Path, **entry) -> None:
-    base = {"file": "p.zip", "algo": "PPO", "env_id": "PanelFlutterPullUp-v0", "env_kwargs": {},
-            "vecnormalize": None, "train_command": "", "seed": 0}
+    base = {
+        "file": "p.zip",
+        "algo": "PPO",
+        "env_id": "PanelFlutterPullUp-v0",
+        "env_kwargs": {},
+        "vecnormalize": None,
+        "train_command": "",
+        "seed": 0,
+    }
     base.update(entry)
     (d / "manifest.json").write_text(json.dumps([base]))
 
 
-@pytest.mark.parametrize("field,value", [
-    ("vecnormalize", "../outside.pkl"), ("vecnormalize", "/tmp/outside.pkl"), ("file", "../p.zip"),
-    ("file", "/etc/passwd"), ("vecnormalize", "link.pkl"),
-])
+@pytest.mark.parametrize(
+    "field,value",
+    [
+        ("vecnormalize", "../outside.pkl"),
+        ("vecnormalize", "/tmp/outside.pkl"),
+        ("file", "../p.zip"),
+        ("file", "/etc/passwd"),
+        ("vecnormalize", "link.pkl"),
+    ],
+)
 def test_manifest_paths_must_stay_inside_the_policy_dir(tmp_path, field, value):
     pytest.importorskip("stable_baselines3")
     from flutter_gym.evaluation.harness import load_manifest

@@ -70,8 +70,9 @@ def test_level_flight_reference_is_one_and_classes_cover_the_box():
 
 
 def test_grid_search_picks_the_best_mean_return():
-    res = grid_search_randomized("constant", n_seeds=4, seed=20_000,
-                                 env_kwargs={**SHORT, "maneuver_window": 6.0, "required_turn": 2.0})
+    res = grid_search_randomized(
+        "constant", n_seeds=4, seed=20_000, env_kwargs={**SHORT, "maneuver_window": 6.0, "required_turn": 2.0}
+    )
     means = [g["mean_return"] for g in res["grid"]]
     assert res["best"]["mean_return"] == max(means)
     assert len(set(np.round(means, 6))) > 3  # members really differ
@@ -112,8 +113,13 @@ def test_evaluate_randomized_json_rows_carry_the_task(tmp_path):
     assert {r["observes"] for r in rows if r["kind"] == "scripted"} == {"sensors"}
     for r in rows:
         assert r["episodes"] == 2 and 0.0 <= r["small_lco_fraction"] <= 1.0
-        assert set(r["final_class_fractions"]) == {"fixed_point", "small_lco", "large_lco", "chaotic",
-                                                   "diverged_or_terminated"}
+        assert set(r["final_class_fractions"]) == {
+            "fixed_point",
+            "small_lco",
+            "large_lco",
+            "chaotic",
+            "diverged_or_terminated",
+        }
     assert (tmp_path / "randomized" / "randomized_profiles.png").is_file()
 
 

@@ -202,9 +202,13 @@ def tiny_tmpfs(tmp_path):
     def make(size_kb: int) -> Path:
         d = tmp_path / f"tmpfs{len(mounted)}"
         d.mkdir()
-        if shutil.which("mount") is None or subprocess.run(
-                ["mount", "-t", "tmpfs", "-o", f"size={size_kb}k,mode=0700", "tmpfs", str(d)],
-                capture_output=True).returncode != 0:
+        if (
+            shutil.which("mount") is None
+            or subprocess.run(
+                ["mount", "-t", "tmpfs", "-o", f"size={size_kb}k,mode=0700", "tmpfs", str(d)], capture_output=True
+            ).returncode
+            != 0
+        ):
             pytest.skip("cannot mount a tmpfs here (the mocked ENOSPC tests cover the full disk)")
         mounted.append(d)
         return d

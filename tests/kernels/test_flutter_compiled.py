@@ -57,9 +57,15 @@ def test_buckled_base_case_is_the_first_loss_of_stability(n):
         assert not any(e.stable for e in equilibria(replace(BASE, lam=float(lam)), n))
 
 
-@pytest.mark.parametrize("params, n, lam", [(BASE, 1.0, 114.2), (BASE, 1.28, 131.3),
-                                             (fg.PanelParams(pressure=60.0), 2.0, 340.0),
-                                             (fg.PanelParams(n_modes=3, rx=-5 * PI**2), 1.0, 80.0)])
+@pytest.mark.parametrize(
+    "params, n, lam",
+    [
+        (BASE, 1.0, 114.2),
+        (BASE, 1.28, 131.3),
+        (fg.PanelParams(pressure=60.0), 2.0, 340.0),
+        (fg.PanelParams(n_modes=3, rx=-5 * PI**2), 1.0, 80.0),
+    ],
+)
 def test_starts_as_equilibria(params, n, lam):
     """The compiled starts are equilibria's starts (same order, to rounding)."""
     model = _LamModel.build(params, n)
@@ -78,8 +84,9 @@ def test_eigenvalues_as_lapack():
         a = rng.standard_normal((n, n))
         wr, wi = np.empty(n), np.empty(n)
         assert nb._eigvals(a, wr, wi)
-        np.testing.assert_allclose(np.sort_complex(wr + 1j * wi), np.sort_complex(np.linalg.eigvals(a)),
-                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            np.sort_complex(wr + 1j * wi), np.sort_complex(np.linalg.eigvals(a)), rtol=1e-12, atol=1e-12
+        )
         delta = 0.7
         m_ref = ((-delta + np.sqrt(delta**2 - 4 * np.linalg.eigvals(a).astype(complex)).real) / 2).max()
         assert nb._max_real(a, delta) == pytest.approx(m_ref, rel=1e-12, abs=1e-12)

@@ -43,8 +43,12 @@ def _long_strings() -> tuple[list[str], list[str]]:
                     if isinstance(node, ast.ClassDef) and _is_task_reference(node):
                         exempt.add(id(first.value))
         for node in ast.walk(tree):
-            if (isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value.count("\n") >= 60
-                    and id(node) not in exempt):
+            if (
+                isinstance(node, ast.Constant)
+                and isinstance(node.value, str)
+                and node.value.count("\n") >= 60
+                and id(node) not in exempt
+            ):
                 where = str(path.relative_to(PACKAGE))
                 (docs if id(node) in docstrings else code).append(where)
     return code, docs
@@ -69,8 +73,15 @@ def test_generated_source_is_straight_line_steps():
         expected = {"consts", "forcing", "forcing_const", "step", "step_const", "tangent_step"}
         expected |= {f"{op}_{what}" for op in ("load", "store") for what in ("x", "c", "f")}
         if n % 2 == 0:
-            expected |= {"pair_consts", "pair_forcing", "pair_forcing_const", "pair_step", "pair_step_const",
-                         "to_pairs", "from_pairs"}
+            expected |= {
+                "pair_consts",
+                "pair_forcing",
+                "pair_forcing_const",
+                "pair_step",
+                "pair_step_const",
+                "to_pairs",
+                "from_pairs",
+            }
         assert set(funcs) == expected
         for name, fn in funcs.items():
             for node in (sub for stmt in fn.body for sub in ast.walk(stmt)):

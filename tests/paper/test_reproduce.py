@@ -45,10 +45,24 @@ def test_report_is_rendered_from_results(res):
 
 
 def test_every_figure_png_exists(res):
-    names = ["fig02_convergence", "fig03a_n1p0", "fig03b_n1p28", "fig03c_n3p0", "fig03d_n1p67",
-             "fig04_new_limit_cycle", "fig05_load_factor", "fig06_pressure", "fig07_pressure_maneuver",
-             "fig08_time_response", "fig09_inplane", "fig10a_level_flight", "fig10b_constant_pullup",
-             "fig10c_sinusoidal_pullup", "beyond_class_map", "beyond_basin_level_flight"]
+    names = [
+        "fig02_convergence",
+        "fig03a_n1p0",
+        "fig03b_n1p28",
+        "fig03c_n3p0",
+        "fig03d_n1p67",
+        "fig04_new_limit_cycle",
+        "fig05_load_factor",
+        "fig06_pressure",
+        "fig07_pressure_maneuver",
+        "fig08_time_response",
+        "fig09_inplane",
+        "fig10a_level_flight",
+        "fig10b_constant_pullup",
+        "fig10c_sinusoidal_pullup",
+        "beyond_class_map",
+        "beyond_basin_level_flight",
+    ]
     for n in names:
         assert (PAPER / f"{n}.png").exists(), n
     text = (PAPER / "REPORT.md").read_text()
@@ -56,8 +70,9 @@ def test_every_figure_png_exists(res):
         assert f"({n}.png)" in text, n
 
 
-@pytest.mark.parametrize("key", ["P0_n1", "P0_n3", "P30_n3", "P60_n3", "P60_n1", "P60_n2",
-                                 "Rx1.5_n1", "Rx1.5_n2", "Rx1.5_n3"])
+@pytest.mark.parametrize(
+    "key", ["P0_n1", "P0_n3", "P30_n3", "P60_n3", "P60_n1", "P60_n2", "Rx1.5_n1", "Rx1.5_n2", "Rx1.5_n3"]
+)
 def test_flutter_boundaries_match_the_package(res, repro, key):
     row = res["lam_c"][key]
     (case,) = [c for c in repro.PAPER_LAM_C if c[0] == key]
@@ -74,9 +89,9 @@ def test_net_pressure_explains_the_maneuver(res, repro):
         assert r["lam_c_level_flight_at_net"] == pytest.approx(r["ours"], abs=0.05)
     ranked = sorted(eq["rows"], key=lambda r: abs(r["p_net"]))
     ours = [r["ours"] for r in ranked]
-    assert ours == sorted(ours)                   # ours: monotone in the net load
+    assert ours == sorted(ours)  # ours: monotone in the net load
     paper = [r["paper"] for r in ranked]
-    assert paper != sorted(paper)                 # the paper's: not
+    assert paper != sorted(paper)  # the paper's: not
 
 
 def test_damping_conventions(res):
@@ -95,7 +110,7 @@ def test_response_classes_at_the_base_case(res):
         assert r.kind == ref["kind"] == "periodic", tag
         assert abs(r.lle) < 0.01 and abs(ref["lle"]) < 0.01, tag
         assert r.w_max == pytest.approx(ref["w_max"], abs=2e-3), tag
-        if tag != "b":                            # the 8-orbit n = 1.28 cycle needs the long window
+        if tag != "b":  # the 8-orbit n = 1.28 cycle needs the long window
             assert r.n_orbits == ref["n_orbits"], tag
     assert res["fig3"]["a"]["n_orbits"] == 3 and res["fig3"]["c"]["n_orbits"] == 2
     assert res["fig3"]["n3_from_near_equilibrium"]["kind"] == "fixed_point"
@@ -115,14 +130,15 @@ def test_fig8_and_fig5_rerun(res, repro, tmp_path, monkeypatch):
             assert a[k] == pytest.approx(b[k], abs=1e-4), (n, k)
     for key in ("P0_n1", "P0_n3"):
         assert new["lam_c"][key]["sim_onset"]["lam_onset"] == pytest.approx(
-            res["lam_c"][key]["sim_onset"]["lam_onset"], abs=1e-3)
+            res["lam_c"][key]["sim_onset"]["lam_onset"], abs=1e-3
+        )
         assert new["lam_c"][key]["ours"] == pytest.approx(res["lam_c"][key]["ours"], abs=1e-6)
     assert (tmp_path / "fig08_time_response.png").exists() and (tmp_path / "fig05_load_factor.png").exists()
 
 
 def test_basin_and_fig10_numbers(res):
     b = res["basin"]
-    cycles = sorted(w for w in b["attractor_w_max"] if w > 0.01)   # (0, 0) itself: the unstable flat plate
+    cycles = sorted(w for w in b["attractor_w_max"] if w > 0.01)  # (0, 0) itself: the unstable flat plate
     np.testing.assert_allclose(cycles, [0.3647, 0.6410], atol=3e-3)
     assert b["paper_x0_attractor_w_max"] == pytest.approx(0.641, abs=3e-3)
     f10 = res["fig10"]
@@ -138,8 +154,14 @@ def test_cli_reproduce_is_registered():
 
     args = build_parser().parse_args(["reproduce", "--figure", "5", "--figure", "beyond"])
     assert args.func is reproduce_cli.run and args.figure == ["5", "beyond"]
-    assert reproduce_cli.reproduce_command(args)[1:] == ["-m", "flutter_gym.paper.reproduce", "--figure", "5",
-                                                         "--figure", "beyond"]
+    assert reproduce_cli.reproduce_command(args)[1:] == [
+        "-m",
+        "flutter_gym.paper.reproduce",
+        "--figure",
+        "5",
+        "--figure",
+        "beyond",
+    ]
     assert tuple(reproduce.STEPS) == FIGURES
     with pytest.raises(SystemExit):  # --out and --update-report exclude each other
         build_parser().parse_args(["reproduce", "--out", "x", "--update-report"])
@@ -162,8 +184,13 @@ def test_a_partial_run_writes_only_into_its_out_dir(tmp_path):
     no REPORT.md from partial results, the committed report untouched."""
     before = {p.name: p.stat().st_mtime_ns for p in PAPER.iterdir()}
     out = tmp_path / "paper"
-    run = subprocess.run([sys.executable, "-m", "flutter_gym.cli", "reproduce", "--figure", "7", "--out", str(out),
-                          "--json"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    run = subprocess.run(
+        [sys.executable, "-m", "flutter_gym.cli", "reproduce", "--figure", "7", "--out", str(out), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
     assert run.returncode == 0, run.stderr
     doc = json.loads(run.stdout)
     assert doc["returncode"] == 0 and doc["figures"] == ["7"] and doc["report"] is None

@@ -27,8 +27,17 @@ def test_behaviour_cloning_fits_the_demonstrator_and_loads_for_evaluation(expert
     values = np.array([expert.a_level, expert.a_peak])
     env = VecNormalize(DiscreteActionsVecEnv(make_sb3_vec_env(4, seed=0), values), norm_reward=False)
     model = PPO("MlpPolicy", env, n_steps=16, batch_size=64, seed=0, device="cpu")
-    rec = behaviour_clone(model, expert, expert.cfg, values, list(range(100, 148)), episodes=16,
-                          dagger_rounds=1, epochs=16, log=lambda m: None)
+    rec = behaviour_clone(
+        model,
+        expert,
+        expert.cfg,
+        values,
+        list(range(100, 148)),
+        episodes=16,
+        dagger_rounds=1,
+        epochs=16,
+        log=lambda m: None,
+    )
     assert [r["epochs"] for r in rec["rounds"]] == [16, 8]
     assert rec["rounds"][-1]["train_accuracy"] > 0.98
     assert rec["rounds"][1]["samples"] > rec["rounds"][0]["samples"]
@@ -54,9 +63,27 @@ def test_train_clones_the_demonstrator_then_trains_on(tmp_path):
     block["behaviour_cloning"] = {"episodes": 8, "dagger_rounds": 1, "epochs": 2}
     yml = tmp_path / "small.yml"
     yml.write_text(yaml.safe_dump(hp))
-    cmd = [sys.executable, "-m", "flutter_gym.cli", "train", "--algo", "ppo", "--hyperparams", str(yml),
-           "--timesteps", "512", "--n-envs", "4", "--eval-freq", "100000", "--eval-episodes", "2",
-           "--no-progress-bar", "--out", str(tmp_path / "run")]
+    cmd = [
+        sys.executable,
+        "-m",
+        "flutter_gym.cli",
+        "train",
+        "--algo",
+        "ppo",
+        "--hyperparams",
+        str(yml),
+        "--timesteps",
+        "512",
+        "--n-envs",
+        "4",
+        "--eval-freq",
+        "100000",
+        "--eval-episodes",
+        "2",
+        "--no-progress-bar",
+        "--out",
+        str(tmp_path / "run"),
+    ]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
     assert "behaviour cloning: round 1" in out.stderr and "saved as the first best model" in out.stderr
     run = json.loads((tmp_path / "run" / "run.json").read_text())
@@ -64,7 +91,7 @@ def test_train_clones_the_demonstrator_then_trains_on(tmp_path):
     assert [r["epochs"] for r in run["behaviour_cloning"]["rounds"]] == [2, 1]
     pol = load_learned(tmp_path / "run" / "best_model.zip", tmp_path / "run" / "best_vecnormalize.pkl")
     b = run_episodes(pol.action_fn(), [1_000_000], {}, level_time=6.0)
-    assert np.nanmax(b.load_factor[0]) <= 2.0 + 1e-9      # only the two commands: n never exceeds 2
+    assert np.nanmax(b.load_factor[0]) <= 2.0 + 1e-9  # only the two commands: n never exceeds 2
     with pytest.raises(ValueError, match="action_values .* need --algo ppo, got 'sac'"):
         from flutter_gym.training.train import train
 

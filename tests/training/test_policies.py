@@ -17,8 +17,7 @@ def _model():
     from flutter_gym.training.policies import POLICY_ALIAS
 
     env = make_sb3_vec_env(2, seed=0, randomized=True, context_in_obs=True)
-    return SAC(POLICY_ALIAS, env, seed=0, learning_starts=10, policy_kwargs={"net_arch": [16, 16]},
-               device="cpu"), env
+    return SAC(POLICY_ALIAS, env, seed=0, learning_starts=10, policy_kwargs={"net_arch": [16, 16]}, device="cpu"), env
 
 
 def test_the_actor_ignores_the_context_and_the_critic_reads_it(tmp_path):
@@ -63,8 +62,9 @@ def test_train_refuses_the_policy_for_another_algorithm(tmp_path):
     from flutter_gym.training.train import train
 
     hp = tmp_path / "hp.yml"
-    hp.write_text("PanelFlutterPullUpRandomized-v1:\n  n_envs: 2\n  n_timesteps: 64\n"
-                  "  policy: 'HiddenContextMlpPolicy'\n")
+    hp.write_text(
+        "PanelFlutterPullUpRandomized-v1:\n  n_envs: 2\n  n_timesteps: 64\n  policy: 'HiddenContextMlpPolicy'\n"
+    )
     with pytest.raises(ValueError, match="is for --algo sac, got --algo ppo"):
         train("ppo", seed=0, hyperparams=hp, out=tmp_path / "run")
 
@@ -76,8 +76,9 @@ def test_with_stacked_frames_the_actor_ignores_every_frames_context(tmp_path):
     from flutter_gym.training.policies import POLICY_ALIAS
 
     env = VecFrameStack(make_sb3_vec_env(2, seed=0, randomized=True, context_in_obs=True), 4)
-    model = SAC(POLICY_ALIAS, env, seed=0, learning_starts=10, device="cpu",
-                policy_kwargs={"net_arch": [16, 16], "frames": 4})
+    model = SAC(
+        POLICY_ALIAS, env, seed=0, learning_starts=10, device="cpu", policy_kwargs={"net_arch": [16, 16], "frames": 4}
+    )
     ex = model.actor.features_extractor
     assert (ex.frames, ex.width, ex.keep) == (4, ex.width, ex.width - 3) and ex.features_dim == 4 * ex.keep
     obs = env.reset()
@@ -112,8 +113,10 @@ def test_train_refuses_frames_that_differ_from_the_frame_stack(tmp_path):
     from flutter_gym.training.train import train
 
     hp = tmp_path / "hp.yml"
-    hp.write_text("PanelFlutterPullUpRandomized-v1:\n  n_envs: 2\n  n_timesteps: 64\n  frame_stack: 4\n"
-                  "  env_kwargs:\n    context_in_obs: true\n"
-                  "  policy: 'HiddenContextMlpPolicy'\n  policy_kwargs: \"dict(frames=2)\"\n")
+    hp.write_text(
+        "PanelFlutterPullUpRandomized-v1:\n  n_envs: 2\n  n_timesteps: 64\n  frame_stack: 4\n"
+        "  env_kwargs:\n    context_in_obs: true\n"
+        "  policy: 'HiddenContextMlpPolicy'\n  policy_kwargs: \"dict(frames=2)\"\n"
+    )
     with pytest.raises(ValueError, match=r"frames equal to frame_stack \(4\), got frames=2"):
         train("sac", seed=0, hyperparams=hp, out=tmp_path / "run")

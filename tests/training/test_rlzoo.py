@@ -46,22 +46,67 @@ def _env() -> dict[str, str]:
 def test_optimize_two_workers_one_sqlite_study_then_enjoy(tmp_path):
     optuna = pytest.importorskip("optuna")
     hp = tmp_path / "ppo.yml"
-    hp.write_text(yaml.safe_dump({"PanelFlutterPullUp-v0": {
-        "n_envs": 1, "n_timesteps": 128, "policy": "MlpPolicy", "n_epochs": 1,
-        "env_kwargs": {"preset": "chaotic", **SHORT},
-    }}))
+    hp.write_text(
+        yaml.safe_dump(
+            {
+                "PanelFlutterPullUp-v0": {
+                    "n_envs": 1,
+                    "n_timesteps": 128,
+                    "policy": "MlpPolicy",
+                    "n_epochs": 1,
+                    "env_kwargs": {"preset": "chaotic", **SHORT},
+                }
+            }
+        )
+    )
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     optuna.create_study(storage=storage, study_name="flutter", direction="maximize")  # once, before the workers
     eval_kwargs = ["--eval-env-kwargs", "preset:'chaotic'"] + [f"{k}:{v}" for k, v in SHORT.items()]
     workers = [
         subprocess.Popen(
-            [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "PanelFlutterPullUp-v0",
-             "--gym-packages", "flutter_gym", "--conf-file", str(hp), "--log-folder", str(tmp_path / f"logs{w}"),
-             "-optimize", "--n-trials", "1", "--n-jobs", "1", "--sampler", "random", "--pruner", "none",
-             "--n-evaluations", "1", "--eval-episodes", "2", "--storage", storage, "--study-name", "flutter",
-             "--optimization-log-path", str(tmp_path / "trials"), "--no-optim-plots", "--seed", str(w),
-             *eval_kwargs],
-            env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            [
+                sys.executable,
+                "-m",
+                "rl_zoo3.train",
+                "--algo",
+                "ppo",
+                "--env",
+                "PanelFlutterPullUp-v0",
+                "--gym-packages",
+                "flutter_gym",
+                "--conf-file",
+                str(hp),
+                "--log-folder",
+                str(tmp_path / f"logs{w}"),
+                "-optimize",
+                "--n-trials",
+                "1",
+                "--n-jobs",
+                "1",
+                "--sampler",
+                "random",
+                "--pruner",
+                "none",
+                "--n-evaluations",
+                "1",
+                "--eval-episodes",
+                "2",
+                "--storage",
+                storage,
+                "--study-name",
+                "flutter",
+                "--optimization-log-path",
+                str(tmp_path / "trials"),
+                "--no-optim-plots",
+                "--seed",
+                str(w),
+                *eval_kwargs,
+            ],
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         for w in (1, 2)
     ]
     outs = [p.communicate(timeout=900)[0] for p in workers]
@@ -76,10 +121,32 @@ def test_optimize_two_workers_one_sqlite_study_then_enjoy(tmp_path):
     (tmp_path / "best" / "ppo").mkdir(parents=True)
     shutil.copy(tmp_path / "trials" / f"trial_{best.number}" / "best_model.zip", tmp_path / "best" / "ppo")
     res = subprocess.run(
-        [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "PanelFlutterPullUp-v0",
-         "--gym-packages", "flutter_gym", "-f", str(tmp_path / "best"), "--exp-id", "-1", "--load-best",
-         "--no-render", "-n", "60", "--env-kwargs", *eval_kwargs[1:]],
-        env=_env(), capture_output=True, text=True, timeout=600)
+        [
+            sys.executable,
+            "-m",
+            "rl_zoo3.enjoy",
+            "--algo",
+            "ppo",
+            "--env",
+            "PanelFlutterPullUp-v0",
+            "--gym-packages",
+            "flutter_gym",
+            "-f",
+            str(tmp_path / "best"),
+            "--exp-id",
+            "-1",
+            "--load-best",
+            "--no-render",
+            "-n",
+            "60",
+            "--env-kwargs",
+            *eval_kwargs[1:],
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     lengths = [int(v) for v in re.findall(r"Episode Length (\d+)", res.stdout)]
     mean = float(re.search(r"Mean reward: (-?[\d.]+)", res.stdout).group(1))
@@ -91,9 +158,30 @@ def test_optimize_two_workers_one_sqlite_study_then_enjoy(tmp_path):
 
 @pytest.mark.slow
 def test_rl_zoo_reads_the_hyperparameter_file(tmp_path):
-    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "PanelFlutterPullUp-v0",
-           "--gym-packages", "flutter_gym", "--conf-file", str(hyperparams_file("ppo")),
-           "-n", "2000", "--log-folder", str(tmp_path), "--eval-freq", "-1", "--seed", "1",
-           "--hyperparams", "n_envs:2", "n_steps:500", "batch_size:250"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "PanelFlutterPullUp-v0",
+        "--gym-packages",
+        "flutter_gym",
+        "--conf-file",
+        str(hyperparams_file("ppo")),
+        "-n",
+        "2000",
+        "--log-folder",
+        str(tmp_path),
+        "--eval-freq",
+        "-1",
+        "--seed",
+        "1",
+        "--hyperparams",
+        "n_envs:2",
+        "n_steps:500",
+        "batch_size:250",
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=900)
     assert list(Path(tmp_path).rglob("PanelFlutterPullUp-v0.zip"))

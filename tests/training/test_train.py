@@ -37,16 +37,41 @@ def test_hyperparams_are_rl_zoo_blocks():
 
 @pytest.mark.slow
 def test_train_runs_and_resumes(tmp_path):
-    cmd = [sys.executable, "-m", "flutter_gym.cli", "train", "--algo", "ppo", "--timesteps", "2048",
-           "--n-envs", "8", "--eval-freq", "1024", "--eval-episodes", "4", "--checkpoint-freq", "1024",
-           "--no-progress-bar", "--out", str(tmp_path / "run"), "--seed", "3"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "flutter_gym.cli",
+        "train",
+        "--algo",
+        "ppo",
+        "--timesteps",
+        "2048",
+        "--n-envs",
+        "8",
+        "--eval-freq",
+        "1024",
+        "--eval-episodes",
+        "4",
+        "--checkpoint-freq",
+        "1024",
+        "--no-progress-bar",
+        "--out",
+        str(tmp_path / "run"),
+        "--seed",
+        "3",
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=600)
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     assert run["seed"] == 3 and run["timesteps"] >= 2048
     assert (tmp_path / "run" / "vecnormalize.pkl").is_file()
     assert list((tmp_path / "run" / "checkpoints").glob("model_*_steps.zip"))
-    out = subprocess.run(cmd[:cmd.index("2048")] + ["4096"] + cmd[cmd.index("2048") + 1:] + ["--resume"],
-                         check=True, capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        cmd[: cmd.index("2048")] + ["4096"] + cmd[cmd.index("2048") + 1 :] + ["--resume"],
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert "resumed from" in out.stderr
     assert json.loads((tmp_path / "run" / "run.json").read_text())["timesteps"] >= 4096
 
@@ -85,8 +110,15 @@ def test_interrupt_then_resume_keeps_everything(tmp_path):
     from flutter_gym.training.train import _checkpoints, train
 
     out = tmp_path / "run"
-    kw = dict(hyperparams=_small_yml(tmp_path), out=out, seed=1, eval_freq=128, eval_episodes=2,
-              checkpoint_freq=128, progress_bar=False)
+    kw = dict(
+        hyperparams=_small_yml(tmp_path),
+        out=out,
+        seed=1,
+        eval_freq=128,
+        eval_episodes=2,
+        checkpoint_freq=128,
+        progress_bar=False,
+    )
 
     def interrupt_after_two_checkpoints() -> None:
         deadline = time.time() + 300
@@ -161,19 +193,27 @@ def test_eval_curve_and_best_model_use_the_task_return(tmp_path):
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import VecMonitor
 
-
     hp = tmp_path / "shaped.yml"
     hp.write_text(YML)
-    rec = train("ppo", seed=0, hyperparams=hp, out=tmp_path / "run", eval_freq=32, eval_episodes=2,
-                checkpoint_freq=10**6, progress_bar=False)
+    rec = train(
+        "ppo",
+        seed=0,
+        hyperparams=hp,
+        out=tmp_path / "run",
+        eval_freq=32,
+        eval_episodes=2,
+        checkpoint_freq=10**6,
+        progress_bar=False,
+    )
     curve = np.array(rec["eval_curve"]["mean_return"])
     # on the small cycle in level flight the shaping would add >= 50 per step and 1000 at the
     # end: the task return of these 25-step episodes is a few units below zero
     assert curve.size >= 1 and np.all(curve < 0.0) and np.all(curve > -50.0)
     saved = json.loads((tmp_path / "run" / "run.json").read_text())["eval_curve"]["mean_return"]
     assert saved == rec["eval_curve"]["mean_return"]
-    env = VecMonitor(make_sb3_vec_env(2, seed=50_000, start="small_lco", maneuver_window=0.5, coast_window=2.0,
-                                      required_turn=0.01))
+    env = VecMonitor(
+        make_sb3_vec_env(2, seed=50_000, start="small_lco", maneuver_window=0.5, coast_window=2.0, required_turn=0.01)
+    )
     model = PPO.load(str(tmp_path / "run" / "best_model.zip"), device="cpu")
     task_return, _ = evaluate_policy(model, env, n_eval_episodes=2, deterministic=True)
     assert task_return < 0.0

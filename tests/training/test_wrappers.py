@@ -63,8 +63,17 @@ def test_train_records_the_decision_rate(tmp_path):
 
     from flutter_gym.training.train import train
 
-    block = {"env_kwargs": dict(KW), "n_envs": 2, "n_timesteps": 16, "action_repeat": 5, "policy": "MlpPolicy",
-             "normalize": False, "n_steps": 8, "batch_size": 8, "n_epochs": 1}
+    block = {
+        "env_kwargs": dict(KW),
+        "n_envs": 2,
+        "n_timesteps": 16,
+        "action_repeat": 5,
+        "policy": "MlpPolicy",
+        "normalize": False,
+        "n_steps": 8,
+        "batch_size": 8,
+        "n_epochs": 1,
+    }
     yml = tmp_path / "rep.yml"
     yml.write_text(yaml.safe_dump({"PanelFlutterPullUpRandomized-v1": block}))
     train("ppo", hyperparams=yml, out=tmp_path / "run", eval_freq=8, eval_episodes=2, progress_bar=False)
@@ -83,8 +92,12 @@ def test_small_cycle_bonus_gym_and_vec_forms_agree():
 
     kw = {"maneuver_window": 2.0, "coast_window": 4.0, "start": "small_lco"}
     cfg = parse_config(kw)
-    env = SmallCycleBonusWrapper(gym.make("PanelFlutterPullUp-v0", max_episode_steps=cfg.episode_steps, **kw),
-                                 bonus=7.0, per_step=0.25, window=1.0)
+    env = SmallCycleBonusWrapper(
+        gym.make("PanelFlutterPullUp-v0", max_episode_steps=cfg.episode_steps, **kw),
+        bonus=7.0,
+        per_step=0.25,
+        window=1.0,
+    )
     venv = SmallCycleBonusVecEnv(make_sb3_vec_env(1, seed=11, **kw), bonus=7.0, per_step=0.25, window=1.0)
     env.reset(seed=11)
     venv.reset()
