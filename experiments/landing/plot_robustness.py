@@ -6,6 +6,7 @@ sensor noise, one line per policy. Writes ``figures/robustness.png``.
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -18,6 +19,7 @@ HERE = Path(__file__).resolve().parent
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     rows = json.loads((HERE / "results" / "robustness.json").read_text())["rows"]
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
     panels = ((axes[0], "delta", "delta = lam / 150 - 1 (%)"), (axes[1], "noise", "sensor noise (obs. units)"))

@@ -12,6 +12,7 @@ and the paired difference with a 95 % interval). Writes ``results/summary.json``
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -95,6 +96,7 @@ def load_all() -> dict[str, Any]:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     data = load_all()
     by_w = rows_by_window(data)
     summary: dict[str, Any] = {"windows": {}, "cpu": data.get("cpu")}

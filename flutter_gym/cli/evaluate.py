@@ -8,11 +8,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
+from ..envs.registration import ENV_ID, LANDING_ENV_ID, RANDOMIZED_ENV_ID
 from ..evaluation.episodes import CHAOS_THRESHOLD, LEVEL_TIME, SMALL_LCO_THRESHOLD
 from ..evaluation.fatigue import DEFAULT_SN, stress_per_unit_w
 from ..evaluation.grid_search import load_best
 from ..evaluation.harness import evaluate, format_table, overlapping_seed_ranges
+from ..evaluation.landing import format_landing_table, landing_robustness_rows, landing_rows
 from ..evaluation.learned import load_learned, load_manifest
 from ..evaluation.plots import save_evaluation_plots
 from ..evaluation.randomized import (
@@ -89,15 +90,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON document ({'policies': [...]}) only")
     p.add_argument(
         "--task",
-        choices=("nominal", "randomized", "both"),
+        choices=("nominal", "randomized", "landing", "both"),
         default="both",
-        help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v1 or both (default), one table each",
+        help="PanelFlutterPullUp-v0, PanelFlutterPullUpRandomized-v1, PanelFlutterPullUpLanding-v0, or "
+        "both (default: nominal and randomized), one table each",
     )
     p.add_argument(
         "--mpc",
         action="store_true",
-        help="also fly the sampled-shooting MPCs, NominalMPC and OracleMPC (references: they read "
-        "the true state; randomized task)",
+        help="also fly the MPCs: on the randomized task NominalMPC and OracleMPC (references: they "
+        "read the true state), on the landing task the robust, sensor, adaptive and oracle MPCs",
     )
     p.add_argument(
         "--robustness",
@@ -112,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
     """Handler of ``flutter-gym evaluate``."""
     if args.robustness:
         return _robustness(args)
+    if args.task == "landing":
+        return _landing(args)
     nominal_test, randomized_test = split_of(ENV_ID).test, split_of(RANDOMIZED_ENV_ID).test
     args.randomized_episodes = randomized_test.size if args.episodes is None else args.episodes
     args.randomized_seed = randomized_test.start if args.seed is None else args.seed
@@ -209,11 +213,58 @@ def _print_randomized(args: argparse.Namespace, rows: list[dict[str, Any]], plot
     return 0
 
 
-def _robustness(args: argparse.Namespace) -> int:
+def _learned(args: argparse.Namespace) -> list[Any]:
     learned = [] if args.no_shipped else load_manifest()
+    if args.policy_dir:
+        learned += load_manifest(args.policy_dir)
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
         learned.append(load_learned(zp, vn or None))
+    return learned
+
+
+def _landing(args: argparse.Namespace) -> int:
+    test = split_of(LANDING_ENV_ID).test
+    n = test.size if args.episodes is None else args.episodes
+    first = test.start if args.seed is None else args.seed
+    clash = overlapping_seed_ranges(first, n, LANDING_ENV_ID)
+    if clash:
+        print(
+            f"flutter-gym evaluate: warning: {LANDING_ENV_ID} seeds {first}..{first + n - 1} overlap "
+            f"{', '.join(clash)}; they are not held out",
+            file=sys.stderr,
+        )
+    rows = landing_rows(n, first, _learned(args), mpc=args.mpc, log=lambda m: print(m, file=sys.stderr, flush=True))
+    if args.json:
+        print(json.dumps({"policies": rows}, indent=2))
+        return 0
+    print(f"flutter-gym evaluate: {LANDING_ENV_ID}, {n} test episodes per policy, seeds {first}..{first + n - 1}")
+    print(format_landing_table(rows))
+    print(
+        f"landed: max |w/h| < {SMALL_LCO_THRESHOLD} over the last 5 of 30 tau of level flight after the episode; "
+        f"paired differences to {rows[0]['best_scripted']} on the same episodes (bootstrap over episodes)"
+    )
+    return 0
+
+
+def _robustness(args: argparse.Namespace) -> int:
+    learned = _learned(args)
+    if args.task == "landing":
+        test = split_of(LANDING_ENV_ID).test
+        first = test.start if args.seed is None else args.seed
+        lrows = landing_robustness_rows(
+            learned, args.robustness_episodes, first, mpc=args.mpc, log=lambda m: print(m, file=sys.stderr, flush=True)
+        )
+        if args.json:
+            print(json.dumps({"robustness": lrows}, indent=2))
+            return 0
+        print("| policy | param | scale | landed | turn met | return |\n|---|---|---|---|---|---|")
+        for r in lrows:
+            print(
+                f"| {r['policy']} | {r['param']} | {r['scale']:g} | {r['landing_fraction']:.2f} | "
+                f"{r['turn_met_fraction']:.2f} | {r['mean_return']:.1f} |"
+            )
+        return 0
     rows = robustness_rows(
         learned,
         args.robustness_episodes,

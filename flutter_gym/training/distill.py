@@ -8,8 +8,8 @@ batched rollout. The student sees only what a policy of the task sees: a stack o
 newest last), scaled by frozen observation statistics (a ``VecNormalize`` pickle). It is the
 mean of an SB3 PPO ``MlpPolicy``, fitted by least squares to the teacher's labels:
 
-1. round 0: the teacher flies every lane (behaviour cloning data);
-2. rounds 1, 2, ...: each step the student's action is flown, or the teacher's with
+1. DAgger iteration 0: the teacher flies every lane (behaviour cloning data);
+2. iterations 1, 2, ...: each step the student's action is flown, or the teacher's with
    probability ``beta`` (``beta`` of round r is ``beta0 ** r``); the teacher labels every
    state visited (Ross, Gordon & Bagnell 2011). The data of all rounds is kept and the fit
    resumed.

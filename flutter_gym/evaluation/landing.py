@@ -1,0 +1,162 @@
+"""``flutter-gym evaluate --task landing``: every row of ``PanelFlutterPullUpLanding-v0`` on
+the same test episodes, with the landing fraction per 0.5 % bin of ``delta = lam/150 - 1``
+and each row's paired landing difference to the best scripted row.
+
+The rows: the constant pull-up grid-searched on training episodes (the best of
+:data:`CONSTANTS` by landing fraction, then mean return), the open-loop phase-timed rule,
+with ``mpc=True`` the MPC references of
+:func:`~flutter_gym.evaluation.landing_references.reference_controllers`, and every learned
+policy of the landing task. Every row carries ``kind`` and ``observes`` from its controller.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
+from ..envs.registration import LANDING_ENV_ID
+from ..splits import grid_seeds
+from .landing_learned import LearnedLandingController, bin_fractions, landing_robustness, paired_difference
+from .landing_references import (
+    ConstantController,
+    LandingEpisodes,
+    PhaseTimedController,
+    fly_controllers,
+    fly_landing,
+    reference_controllers,
+    summary_row,
+)
+from .learned import LearnedPolicy
+
+__all__ = ["CONSTANTS", "best_constant", "format_landing_table", "landing_robustness_rows", "landing_rows"]
+
+#: The constant pull-ups of the grid search (load factors over the window).
+CONSTANTS = (1.3, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+
+
+def _log(log: Callable[[str], None] | None, msg: str) -> None:
+    if log is not None:
+        log(msg)
+
+
+def best_constant(n_seeds: int = 64, env_kwargs: dict[str, Any] | None = None) -> tuple[ConstantController, dict]:
+    """The constant of :data:`CONSTANTS` that lands most often on ``n_seeds`` training
+    episodes (ties: the higher mean return), and the search's record."""
+    seeds = grid_seeds(LANDING_ENV_ID, n_seeds, owner="landing grid search")
+    venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **dict(env_kwargs or {}))
+    members = [ConstantController(venv.cfg, n) for n in CONSTANTS]
+    eps = [fly_landing(c, seeds, venv=venv) for c in members]
+    scores = [(float(np.mean(e.landed)), float(np.mean(e.returns))) for e in eps]
+    best = max(range(len(members)), key=lambda i: scores[i])
+    record = {
+        "seeds": [seeds[0], seeds[-1]],
+        "criterion": "max landing fraction, then mean return",
+        "grid": [{"n": n, "landing_fraction": s[0], "mean_return": s[1]} for n, s in zip(CONSTANTS, scores)],
+    }
+    return members[best], record
+
+
+def _row(ep: LandingEpisodes) -> dict[str, Any]:
+    row = summary_row(ep)
+    row["task"] = "landing"
+    if row["observes"] != "sensors":  # the task observes the sensors: the true state is privileged
+        row["kind"] = "reference"
+    row["landed"] = ep.landed.astype(bool).tolist()
+    row["delta_bins"] = bin_fractions(ep.lam, ep.landed)
+    return row
+
+
+def landing_rows(
+    episodes: int,
+    seed: int,
+    learned: list[LearnedPolicy],
+    mpc: bool = False,
+    grid_episodes: int = 64,
+    env_kwargs: dict[str, Any] | None = None,
+    log: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Every row on the episodes ``seed .. seed + episodes - 1`` (module docstring)."""
+    seeds = list(range(int(seed), int(seed) + int(episodes)))
+    constant, record = best_constant(grid_episodes, env_kwargs)
+    _log(log, f"landing: grid search on training episodes: {constant.name}")
+    cfg = constant.cfg
+    controllers: list[Any] = [constant, PhaseTimedController(cfg)]
+    if mpc:
+        controllers += reference_controllers(cfg)
+    controllers += [LearnedLandingController(p) for p in learned if p.entry.get("env_id") == LANDING_ENV_ID]
+    rows = []
+    for c, ep in zip(controllers, fly_controllers(controllers, seeds, env_kwargs)):
+        _log(log, f"landing: {c.name}: landed {np.mean(ep.landed):.2f} in {ep.seconds:.0f} s")
+        rows.append(_row(ep))
+    rows[0]["grid_search"] = record
+    scripted = [r for r in rows if r["kind"] == "scripted"]
+    base = max(scripted, key=lambda r: (r["landing_fraction"], r["mean_return"]))
+    for r in rows:
+        r["best_scripted"] = base["name"]
+        if r is not base:
+            r["landing_vs_best_scripted"] = paired_difference(
+                np.asarray(r["landed"], dtype=float), np.asarray(base["landed"], dtype=float)
+            )
+    return rows
+
+
+def format_landing_table(rows: list[dict[str, Any]]) -> str:
+    """A Markdown table of :func:`landing_rows`."""
+    out = [
+        "| policy | kind | observes | landed | worst 0.5 % bin | minus best scripted [95 % CI] | turn met | return |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        worst = min(b["landing_fraction"] for b in r["delta_bins"] if b["episodes"])
+        d = r.get("landing_vs_best_scripted")
+        diff = "(baseline)" if d is None else f"{d['mean']:+.2f} [{d['low']:+.2f}, {d['high']:+.2f}]"
+        out.append(
+            f"| {r['name']} | {r['kind']} | {r['observes']} | {r['landing_fraction']:.2f} | {worst:.2f} | {diff} | "
+            f"{r['turn_met_fraction']:.2f} | {r['mean_return']:.1f} ± {r['return_ci95']:.1f} |"
+        )
+    return "\n".join(out)
+
+
+#: The rows of :func:`~flutter_gym.evaluation.landing_references.reference_controllers`, in order.
+REFERENCE_NAMES = ("robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc")
+
+
+def _learned_maker(p: LearnedPolicy) -> Callable[[Any], Any]:
+    def make(cfg: Any) -> Any:
+        return LearnedLandingController(p)
+
+    return make
+
+
+def _reference_maker(i: int) -> Callable[[Any], Any]:
+    def make(cfg: Any) -> Any:
+        return reference_controllers(cfg)[i]
+
+    return make
+
+
+def landing_robustness_rows(
+    learned: list[LearnedPolicy],
+    episodes: int,
+    seed: int,
+    mpc: bool = False,
+    log: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Rows ``{policy, param, scale, landing_fraction, turn_met_fraction, mean_return}`` of the
+    landing task's learned policies (and, with ``mpc``, its MPC references) against delta
+    and sensor noise, on the same episodes at every point."""
+    seeds = list(range(int(seed), int(seed) + int(episodes)))
+    makers: list[tuple[str, Callable[[Any], Any]]] = [
+        (p.name, _learned_maker(p)) for p in learned if p.entry.get("env_id") == LANDING_ENV_ID
+    ]
+    if mpc:
+        makers += [(name, _reference_maker(i)) for i, name in enumerate(REFERENCE_NAMES)]
+    rows: list[dict[str, Any]] = []
+    for name, make in makers:
+        rows += landing_robustness(make, name, seeds, done=lambda r: _log(log, f"robustness: {r}"))
+    for r in rows:
+        r["task"] = "landing"
+    return rows
