@@ -1,7 +1,10 @@
-"""simulate(): RK4 order, agreement with scipy, the linear limit, batches, bad input."""
+"""simulate(): RK4 order, agreement with scipy, the linear limit, batches, bad input, and no
+subnormal slowdown: the integrators zero a state whose components are all below FLUSH_TINY
+every 64 steps, identically in every driver, and change nothing before that."""
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -9,9 +12,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import flutter_gym as fg
+from flutter_gym import kernels
+from flutter_gym.maneuvers import encode_maneuvers
+from flutter_gym.params import coefficients
 from flutter_gym.simulate import DivergenceWarning, SimulationDiverged, default_initial_state, max_stable_dt
-
-BASE = fg.PanelParams(lam=150.0, rx=-3.0 * math.pi**2)
+from tests.helpers import BASE, DECAY
 
 
 def numpy_rhs(p: fg.PanelParams, man: fg.Maneuver):
@@ -21,8 +26,15 @@ def numpy_rhs(p: fg.PanelParams, man: fg.Maneuver):
     def f(t, x):
         a, v = x[:n], x[n:]
         om, omd = float(man.omega(t, p.ag_over_v0sq)), float(man.omega_rate(t, p.ag_over_v0sq))
-        acc = (c.p + omd * c.d + om * c.v - c.delta * v - c.G @ a
-               - c.cubic * a * np.sum(c.s2 * a * a) - c.gamma * om**2 * a)
+        acc = (
+            c.p
+            + omd * c.d
+            + om * c.v
+            - c.delta * v
+            - c.G @ a
+            - c.cubic * a * np.sum(c.s2 * a * a)
+            - c.gamma * om**2 * a
+        )
         return np.concatenate((v, acc))
 
     return f
@@ -51,8 +63,15 @@ def test_agrees_with_dop853():
     """Non-chaotic 5-tau case with a sinusoidal pull-up, against solve_ivp(DOP853, rtol=1e-11)."""
     p = fg.PanelParams(lam=200.0, rx=-1.0 * math.pi**2)
     man = fg.SinusoidalPullUp(3.0, t_start=1.0, t_end=4.0)
-    sol = solve_ivp(numpy_rhs(p, man), (0.0, 5.0), default_initial_state(6), method="DOP853",
-                    rtol=1e-11, atol=1e-12, t_eval=np.linspace(0, 5, 51))
+    sol = solve_ivp(
+        numpy_rhs(p, man),
+        (0.0, 5.0),
+        default_initial_state(6),
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-12,
+        t_eval=np.linspace(0, 5, 51),
+    )
     tr = fg.simulate(p, man, 5.0, dt=1.25e-4, record_dt=0.1)
     assert np.max(np.abs(tr.x - sol.y.T)) < 1e-7
     assert np.max(np.abs(tr.w - sol.y[:6].T @ fg.coefficients(p).sensor)) < 1e-8
@@ -84,10 +103,20 @@ def test_base_case_reaches_the_large_limit_cycle():
 
 
 def test_batch_equals_singles():
-    params = [BASE, fg.PanelParams(lam=300.0), fg.PanelParams(lam=120.0, rx=-4 * math.pi**2, pressure=5.0),
-              BASE, fg.PanelParams(lam=355.0, pressure=60.0)]
-    mans = [fg.ConstantPullUp(1.0), fg.ConstantPullUp(3.0), fg.SinusoidalPullUp(2.0, 0.3, 1.3),
-            fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0]), fg.ConstantPullUp(2.0)]
+    params = [
+        BASE,
+        fg.PanelParams(lam=300.0),
+        fg.PanelParams(lam=120.0, rx=-4 * math.pi**2, pressure=5.0),
+        BASE,
+        fg.PanelParams(lam=355.0, pressure=60.0),
+    ]
+    mans = [
+        fg.ConstantPullUp(1.0),
+        fg.ConstantPullUp(3.0),
+        fg.SinusoidalPullUp(2.0, 0.3, 1.3),
+        fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0]),
+        fg.ConstantPullUp(2.0),
+    ]
     x0 = np.random.default_rng(1).normal(scale=0.3, size=(5, 12))
     batch = fg.simulate(params, mans, 2.0, dt=1e-3, x0=x0, record_dt=0.01)
     assert batch.batched and batch.w.shape == (5, 201) and not batch.diverged.any()
@@ -103,8 +132,13 @@ def test_single_kernel_matches_the_batch_bit_for_bit(n_modes):
     give the batched kernel's bits, for constant, pulsed (the hoisted sin/cos of the half-step)
     and scheduled maneuvers, across the pulse's ends."""
     p = fg.PanelParams(n_modes=n_modes)
-    mans = [fg.ConstantPullUp(1.0), fg.ConstantPullUp(3.0), fg.SinusoidalPullUp(2.0, 0.3, 1.3),
-            fg.SinusoidalPullUp(3.0, 1.0, 2.5), fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0])]
+    mans = [
+        fg.ConstantPullUp(1.0),
+        fg.ConstantPullUp(3.0),
+        fg.SinusoidalPullUp(2.0, 0.3, 1.3),
+        fg.SinusoidalPullUp(3.0, 1.0, 2.5),
+        fg.ScheduledPullUp([0.0, 0.5, 1.0], [1.0, 4.0, 2.0]),
+    ]
     batch = fg.simulate(p, mans, 3.0, dt=1e-3, record_dt=0.01)
     for i, man in enumerate(mans):
         assert np.array_equal(fg.simulate(p, man, 3.0, dt=1e-3, record_dt=0.01).x, batch.x[i])
@@ -199,3 +233,78 @@ def test_inline_pulse_sincos_matches_libm_to_rounding():
     got = np.array([sincos(x) for x in ph])
     assert np.max(np.abs(got[:, 0] - np.sin(ph))) < 5e-16
     assert np.max(np.abs(got[:, 1] - np.cos(ph))) < 5e-16
+
+
+DT = 1e-3
+
+
+def _run(mod, x0: np.ndarray, nsteps: int, rec_every: int, batch: bool) -> np.ndarray:
+    coef = kernels.pack(coefficients(DECAY))
+    kinds, tabs = encode_maneuvers([fg.ConstantPullUp(1.0)], [DECAY.ag_over_v0sq])
+    n_rec = nsteps // rec_every + 1
+    if batch:
+        out = np.empty((3, n_rec, x0.size))
+        done = np.empty(3, dtype=np.int64)
+        mod.integrate_batch_serial(
+            np.tile(coef, (3, 1)),
+            np.repeat(kinds, 3),
+            np.repeat(tabs, 3, axis=0),
+            np.tile(x0, (3, 1)),
+            0.0,
+            DT,
+            nsteps,
+            rec_every,
+            out,
+            done,
+        )
+        assert np.all(done == nsteps)
+        return out[1]
+    out = np.empty((n_rec, x0.size))
+    assert mod.integrate_single(coef, kinds[0], tabs[0], x0, 0.0, DT, nsteps, rec_every, out) == nsteps
+    return out
+
+
+def test_every_driver_flushes_at_the_same_threshold():
+    from flutter_gym.kernels import analysis, env, integrators
+
+    assert analysis.TINY == env.TINY == kernels.FLUSH_TINY
+    assert inspect.signature(integrators.make_integrators).parameters["tiny"].default == kernels.FLUSH_TINY
+    assert kernels.FLUSH_TINY > 1e-150  # squares of kept components stay normal numbers
+
+
+def test_decaying_run_has_no_subnormals_and_single_equals_batch():
+    mod = kernels.kernels_for(6)
+    x0 = default_initial_state(6)
+    nsteps, rec = 400_000, 1000  # 400 tau: without the flush the state ends near 1e-200
+    single = _run(mod, x0, nsteps, rec, batch=False)
+    batch = _run(mod, x0, nsteps, rec, batch=True)
+    assert np.array_equal(single, batch)
+    a = np.abs(single)
+    assert np.all((a == 0.0) | (a >= 1e-110)), "a subnormal-range state survived"
+    assert np.all(single[-1] == 0.0)
+    assert np.max(a[100]) > 1e-60  # still decaying normally at 100 tau
+
+
+def _unflushed_module():
+    """The same integrators with the flush threshold 0 (no flush), compiled in memory."""
+    from flutter_gym.kernels import cache, integrators
+
+    name = "flutter_gym_kernels_n6_noflush_test"
+    g = cache.exec_module(name, kernels._source(6), f"<{name}>")
+    return integrators.make_integrators(g, cache.make_jit(None, name), tiny=0.0)
+
+
+@pytest.mark.slow
+def test_flush_changes_nothing_before_the_flush_point():
+    ref_mod = _unflushed_module()
+    mod = kernels.kernels_for(6)
+    x0 = default_initial_state(6)
+    nsteps, rec = 64 * 4000, 64  # 256 tau, records at the flush steps
+    for batch in (False, True):
+        new = _run(mod, x0, nsteps, rec, batch)
+        old = _run(ref_mod, x0, nsteps, rec, batch)
+        tiny = np.all(np.abs(old) < kernels.FLUSH_TINY, axis=1)
+        first = int(np.argmax(tiny))
+        assert 0 < first < len(old) - 1  # the run crosses the threshold
+        np.testing.assert_array_equal(new[:first], old[:first])  # bit for bit before
+        assert np.max(np.abs(new - old)) < 10 * kernels.FLUSH_TINY  # and of the order of TINY after

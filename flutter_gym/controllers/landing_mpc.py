@@ -46,10 +46,10 @@ import numba
 import numpy as np
 
 from .. import kernels
-from ..kernels import layout as L
+from ..kernels.layout import BOOK_IMPULSE
 from ..kernels.planning import rollout_buffers
 from ..params import PanelParams, coefficients
-from ..validation import integer, positive
+from ..validation import InputError, integer, positive
 from .estimation import ModalWindowEstimator
 
 __all__ = ["LandingMPC", "MPCSettings", "adaptive_mpc", "oracle_mpc", "robust_mpc", "sensor_mpc"]
@@ -79,15 +79,16 @@ class MPCSettings:
     def __post_init__(self) -> None:
         integer("MPCSettings: plans", self.plans, minimum=4)
         if not self.ensemble or any(not 0.5 < float(f) < 1.5 for f in self.ensemble):
-            raise ValueError(f"MPCSettings: ensemble must be a non-empty tuple of lam factors in (0.5, 1.5), "
-                             f"got {self.ensemble!r}")
+            raise InputError(
+                f"MPCSettings: ensemble must be a non-empty tuple of lam factors in (0.5, 1.5), got {self.ensemble!r}"
+            )
         for name in ("replan", "horizon", "settle", "neighbourhood", "plan_dt"):
             positive(f"MPCSettings: {name}", getattr(self, name))
         positive("MPCSettings: tail", self.tail, allow_zero=True)
         for name in ("lead_weight", "turn_weight", "turn_margin"):
             positive(f"MPCSettings: {name}", getattr(self, name), allow_zero=True)
         if not 0.0 <= self.perturbed < 1.0:
-            raise ValueError(f"MPCSettings: perturbed must be in [0, 1), got {self.perturbed!r}")
+            raise InputError(f"MPCSettings: perturbed must be in [0, 1), got {self.perturbed!r}")
         integer("MPCSettings: seed", self.seed, minimum=0)
 
 
@@ -118,25 +119,34 @@ class LandingMPC:
 
     kind = "reference"
 
-    def __init__(self, cfg: Any, settings: MPCSettings | None = None, model: str = "nominal", state: str = "true",
-                 estimator: ModalWindowEstimator | None = None, name: str | None = None,
-                 identify: float = 0.0) -> None:
+    def __init__(
+        self,
+        cfg: Any,
+        settings: MPCSettings | None = None,
+        model: str = "nominal",
+        state: str = "true",
+        estimator: ModalWindowEstimator | None = None,
+        name: str | None = None,
+        identify: float = 0.0,
+    ) -> None:
         if model not in MODELS:
-            raise ValueError(f"LandingMPC: model must be one of {MODELS}, got {model!r}")
+            raise InputError(f"LandingMPC: model must be one of {MODELS}, got {model!r}")
         if state not in STATES:
-            raise ValueError(f"LandingMPC: state must be one of {STATES}, got {state!r}")
+            raise InputError(f"LandingMPC: state must be one of {STATES}, got {state!r}")
         if state == "sensors" and model == "context":
-            raise ValueError("LandingMPC: state='sensors' plans on the nominal model (model='nominal')")
+            raise InputError("LandingMPC: state='sensors' plans on the nominal model (model='nominal')")
         self.cfg = cfg
         self.s = settings or MPCSettings()
         ratio = cfg.control_interval / self.s.plan_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ValueError(f"LandingMPC: plan_dt={self.s.plan_dt!r} must divide control_interval="
-                             f"{cfg.control_interval!r}")
+            raise InputError(
+                f"LandingMPC: plan_dt={self.s.plan_dt!r} must divide control_interval={cfg.control_interval!r}"
+            )
         self.plan_sub = int(round(ratio))
         self.model, self.state = model, state
-        self.observes = {"context": "full_state+context", "nominal": "full_state"}[model] if state == "true" \
-            else "sensors"
+        self.observes = (
+            {"context": "full_state+context", "nominal": "full_state"}[model] if state == "true" else "sensors"
+        )
         self.deployable = state == "sensors"
         self._own_estimator = state == "sensors" and estimator is None
         if self._own_estimator:
@@ -150,7 +160,7 @@ class LandingMPC:
         self.factors = np.asarray(self.s.ensemble, dtype=float) if model == "nominal" else np.ones(1)
         identify = positive("LandingMPC: identify", identify, allow_zero=True)
         if identify and state != "sensors":
-            raise ValueError("LandingMPC: identify (estimating lam) needs state='sensors'")
+            raise InputError("LandingMPC: identify (estimating lam) needs state='sensors'")
         self.identify_steps = int(round(identify / ci))
         what = {"nominal": f"nominal model x{len(self.factors)}", "context": "true lam (oracle)"}[model]
         self.name = name or f"landing_mpc({what}, {'sensors' if state == 'sensors' else 'true state'})"
@@ -223,8 +233,14 @@ class LandingMPC:
         self.lam_hat = f * self.cfg.params.lam
         if k + self.estimator.window > self.identify_steps:
             base = self.cfg.params
-            self.coefs = np.stack([np.stack([kernels.pack(coefficients(dataclasses.replace(base, lam=lh * float(g))))
-                                             for g in self.factors]) for lh in self.lam_hat])
+            self.coefs = np.stack(
+                [
+                    np.stack(
+                        [kernels.pack(coefficients(dataclasses.replace(base, lam=lh * float(g)))) for g in self.factors]
+                    )
+                    for lh in self.lam_hat
+                ]
+            )
 
     def _commands_at(self, k: int) -> np.ndarray:
         j = (k - self.best_k)[:, None].astype(float)
@@ -243,7 +259,7 @@ class LandingMPC:
         cfg = self.cfg
         if self.state == "true":
             core = self.venv.core
-            return core.x.copy(), core.nload.copy(), core.book[:, L.BOOK_IMPULSE].copy()
+            return core.x.copy(), core.nload.copy(), core.book[:, BOOK_IMPULSE].copy()
         assert self.estimator is not None
         ks = self.estimator.k_state
         n = cfg.n_min + (obs[:, ks].astype(float) + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
@@ -261,8 +277,9 @@ class LandingMPC:
         c2 = rng.uniform(1.5, 4.0, (a, p))
         c3 = rng.uniform(1.0, 1.45, (a, p))
         t3 = rng.uniform(0.0, 4.0, (a, p))
-        need = np.maximum(cfg.required_turn * (1.0 + rng.uniform(0.0, 2.0 * s.turn_margin, (a, p)))
-                          - j_now[active, None], 0.0)
+        need = np.maximum(
+            cfg.required_turn * (1.0 + rng.uniform(0.0, 2.0 * s.turn_margin, (a, p))) - j_now[active, None], 0.0
+        )
         nc = n[active, None]
         up = 0.5 * ((nc - 1.0) + (c2 - 1.0)) * np.abs(c2 - nc) / rate
         down = 0.5 * ((c2 - 1.0) + (c3 - 1.0)) * np.abs(c2 - c3) / rate
@@ -283,7 +300,7 @@ class LandingMPC:
             pert[..., 4] = np.maximum(pert[..., 4], 0.0)
             pert[..., 1] = np.clip(pert[..., 1], cfg.n_min, cfg.n_max)
             pert[..., 3] = np.clip(pert[..., 3], cfg.n_min, cfg.n_max)
-            plans[had, 1:1 + m] = pert[had]
+            plans[had, 1 : 1 + m] = pert[had]
         return plans
 
     def _shifted(self, active: np.ndarray, k: int) -> np.ndarray:
@@ -315,15 +332,30 @@ class LandingMPC:
         j_add, npath = _ramp_path(np.repeat(n[active], p), cmds, cfg.rate_per_tau, ci, steps_left)
         deficit = np.maximum(1.0 - (np.repeat(j_now[active], p) + j_add) / cfg.required_turn, 0.0)
         # one rollout: lanes (active episode, plan, member); the members of a plan share its commands
-        coefs = np.ascontiguousarray(np.broadcast_to(self.coefs[active][:, None], (a, p, e, self.coefs.shape[2]))
-                                     .reshape(a * p * e, -1))
+        coefs = np.ascontiguousarray(
+            np.broadcast_to(self.coefs[active][:, None], (a, p, e, self.coefs.shape[2])).reshape(a * p * e, -1)
+        )
         xr = np.repeat(x[active], p * e, axis=0)
         nr = np.repeat(n[active], p * e)
         cm = np.ascontiguousarray(cmds[:, :h])
         wmax, nend, imp, ob = rollout_buffers(a * p * e, h, 0, loads=False)
         fn = self.mod.plan_rollout_parallel if numba.get_num_threads() > 1 else self.mod.plan_rollout
-        fn(coefs, s.plan_dt, self.plan_sub, cfg.rate_per_tau, cfg.params.ag_over_v0sq, xr, nr, cm, e, wmax, nend, imp,
-           ob, np.zeros((0, xr.shape[1])))
+        fn(
+            coefs,
+            s.plan_dt,
+            self.plan_sub,
+            cfg.rate_per_tau,
+            cfg.params.ag_over_v0sq,
+            xr,
+            nr,
+            cm,
+            e,
+            wmax,
+            nend,
+            imp,
+            ob,
+            np.zeros((0, xr.shape[1])),
+        )
         self.replans += 1
         wmax = wmax.reshape(a, p, e, h)
         inside = wmax < s.neighbourhood
@@ -331,9 +363,9 @@ class LandingMPC:
         trail = np.argmax(~inside[..., ::-1], axis=-1)
         trail = np.where(inside.all(axis=-1), h, trail)
         settle = min(self.settle_steps + self.tail_steps, h)
-        level = np.all(npath[:, h - settle:h] <= 1.0 + 1e-12, axis=-1).reshape(a, p, 1)
+        level = np.all(npath[:, h - settle : h] <= 1.0 + 1e-12, axis=-1).reshape(a, p, 1)
         landed = level & (trail >= settle)
-        excess = np.maximum(wmax[..., h - settle:].max(axis=-1) - s.neighbourhood, 0.0)
+        excess = np.maximum(wmax[..., h - settle :].max(axis=-1) - s.neighbourhood, 0.0)
         score_m = landed * (1.0 + s.lead_weight * trail * ci) - 10.0 * excess - 0.5 * (~level)
         score = score_m.mean(axis=-1) - s.turn_weight * deficit.reshape(a, p)
         best = np.argmax(score, axis=1)
@@ -367,7 +399,8 @@ def oracle_mpc(cfg: Any, settings: MPCSettings | None = None) -> LandingMPC:
     return LandingMPC(cfg, s, model="context", state="true", name="oracle_mpc")
 
 
-def sensor_mpc(cfg: Any, settings: MPCSettings | None = None,
-               estimator: ModalWindowEstimator | None = None) -> LandingMPC:
+def sensor_mpc(
+    cfg: Any, settings: MPCSettings | None = None, estimator: ModalWindowEstimator | None = None
+) -> LandingMPC:
     """Nominal model with the ensemble, the state estimated from the noisy sensors: deployable."""
     return LandingMPC(cfg, settings, model="nominal", state="sensors", estimator=estimator, name="sensor_mpc")
