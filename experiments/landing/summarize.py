@@ -12,6 +12,7 @@ and the paired difference with a 95 % interval). Writes ``results/summary.json``
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -95,6 +96,7 @@ def load_all() -> dict[str, Any]:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     data = load_all()
     by_w = rows_by_window(data)
     summary: dict[str, Any] = {"windows": {}, "cpu": data.get("cpu")}
@@ -212,7 +214,8 @@ def _figures(by_w: dict[float, dict[str, dict[str, Any]]]) -> None:
             continue
         fr = [np.mean(by_w[w][name]["landed"]) for w in ws]
         ci = np.array([wilson(int(np.sum(by_w[w][name]["landed"])), len(by_w[w][name]["landed"])) for w in ws])
-        ax.errorbar(ws, fr, yerr=[np.array(fr) - ci[:, 0], ci[:, 1] - np.array(fr)], marker="o", capsize=3, label=name)
+        err = [np.maximum(np.array(fr) - ci[:, 0], 0.0), np.maximum(ci[:, 1] - np.array(fr), 0.0)]
+        ax.errorbar(ws, fr, yerr=err, marker="o", capsize=3, label=name)
     ax.set_xscale("log", base=2)
     ax.set_xticks(windows, [f"{w:g}" for w in windows])
     ax.set_xlabel("maneuver window (tau)")
