@@ -99,7 +99,7 @@ def regression_clone(ex: PhaseTimedPullUp, epochs: int = 30) -> None:
 
     from flutter_gym.envs import make_sb3_vec_env
     from flutter_gym.evaluation.harness import LearnedPolicy
-    from flutter_gym.training.imitation import _waiting_states, rollout_observations
+    from flutter_gym.training.imitation import rollout_observations, waiting_states
 
     print(f"== 4. regression (Gaussian head) clone, MSE, {epochs} epochs ==")
     torch.set_num_threads(1)
@@ -110,7 +110,7 @@ def regression_clone(ex: PhaseTimedPullUp, epochs: int = 30) -> None:
         [
             rollout_observations(cfg, list(range(0, 512)), label, values),
             rollout_observations(cfg, list(range(512, 768)), label, values, 0.02, np.random.default_rng(0)),
-            _waiting_states(ex, cfg, 16),
+            waiting_states(ex, cfg, 16),
         ]
     )
     target = np.where(ex.act(obs) <= ex.a_level + 1e-9, -1.5, ex.act(obs)).astype(np.float32)  # level: beyond the bound

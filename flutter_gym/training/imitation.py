@@ -27,7 +27,7 @@ from gymnasium.utils import seeding
 from ..envs.core import BatchCore, start_state
 from ..validation import InputError
 
-__all__ = ["behaviour_clone", "expert_labels", "rollout_observations"]
+__all__ = ["behaviour_clone", "expert_labels", "rollout_observations", "waiting_states"]
 
 
 def expert_labels(expert: Any, obs: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -68,7 +68,7 @@ def rollout_observations(
     return np.concatenate(out)
 
 
-def _waiting_states(expert: Any, cfg: Any, dim: int) -> np.ndarray:
+def waiting_states(expert: Any, cfg: Any, dim: int) -> np.ndarray:
     """Observations of the large cycle at every sampled phase, in level flight before the
     maneuver, at every other control step up to the demonstrator's latest start."""
     k = expert.k_state
@@ -123,7 +123,7 @@ def behaviour_clone(
     data = [
         demo,
         rollout_observations(cfg, list(seeds[episodes : 2 * episodes]), label, values, 0.02, rng),
-        _waiting_states(expert, cfg, dim),
+        waiting_states(expert, cfg, dim),
     ]
     obs = np.concatenate(data)
     # after the maneuver every state says "level": keep a tenth of those
