@@ -16,16 +16,15 @@ Timings are the best of several repeats (the machine is shared).
 from __future__ import annotations
 
 import argparse
-import warnings
 
 import gymnasium as gym
 import numpy as np
 
 from flutter_gym.benchmarks.bench_env import _best
-from flutter_gym.benchmarks.bench_randomized import _scalar
+from flutter_gym.benchmarks.bench_randomized import RID, _scalar, print_resets, vector_against_sync
 
 LID = "PanelFlutterPullUpLanding-v0"
-IDS = ("PanelFlutterPullUp-v0", "PanelFlutterPullUpRandomized-v0", LID)
+IDS = ("PanelFlutterPullUp-v0", RID, LID)
 
 
 def _episode(env: gym.Env, seed: int) -> None:
@@ -46,12 +45,7 @@ def run(quick: bool = False) -> None:
             f"{eid:34s} env.step {t * 1e6:7.1f} us, kernel {k * 1e6:6.1f} us, overhead "
             f"{100 * (t - k) / t:4.1f} % (target <= 20 %)"
         )
-    for eid in IDS:
-        env = gym.make(eid).unwrapped
-        env.reset(seed=0)
-        s = iter(range(10**6))
-        t = _best(lambda e=env, s=s: e.reset(seed=next(s)), 10, max(3, reps // 3))
-        print(f"{eid:34s} reset    {t * 1e3:7.2f} ms")
+    print_resets(IDS, reps)
     env = gym.make(LID).unwrapped
     env.reset(seed=0)
     lane = np.zeros(1, dtype=np.int64)
@@ -63,28 +57,7 @@ def run(quick: bool = False) -> None:
         f"{LID:34s} episode  {t_ep * 1e3:7.2f} ms (reset, {env.cfg.episode_steps} steps, judge): "
         f"the judge is {100 * t_judge / t_ep:.0f} % of it"
     )
-    k = 64
-    steps = env.cfg.episode_steps * (1 if quick else 2)
-    acts = np.full((k, 1), 0.2, dtype=np.float32)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        sync = gym.vector.SyncVectorEnv([lambda: gym.make(LID) for _ in range(k)])
-    native = gym.make_vec(LID, num_envs=k, vectorization_mode="vector_entry_point")
-    for venv in (sync, native):
-        venv.reset(seed=0)
-        for _ in range(5):
-            venv.step(acts)
-    best_s, best_n, ratios = np.inf, np.inf, []
-    for _ in range(max(2, reps // 5)):
-        ts = _best(lambda: sync.step(acts), steps, 1)
-        tn = _best(lambda: native.step(acts), steps, 1)
-        best_s, best_n = min(best_s, ts), min(best_n, tn)
-        ratios.append(ts / tn)
-    print(
-        f"K = {k}: SyncVectorEnv {k / best_s:9.0f} env-steps/s, native vector env {k / best_n:9.0f} env-steps/s: "
-        f"{best_s / best_n:.1f}x (median of back-to-back pairs {np.median(ratios):.1f}x; target >= 10x), over "
-        f"{steps} steps = {steps // env.cfg.episode_steps} episode(s) per lane"
-    )
+    vector_against_sync(LID, env.cfg.episode_steps, quick, reps)
 
 
 def main() -> None:

@@ -63,19 +63,30 @@ def run(quick: bool = False) -> None:
             f"{eid:34s} env.step {t * 1e6:7.1f} us, kernel {k * 1e6:6.1f} us, overhead "
             f"{100 * (t - k) / t:4.1f} % (target <= 20 %)"
         )
-    for eid in ("PanelFlutterPullUp-v0", RID):
+    print_resets(("PanelFlutterPullUp-v0", RID), reps)
+    vector_against_sync(RID, 300, quick, reps)  # whole episodes: the resets and their transients count
+
+
+def print_resets(env_ids: tuple[str, ...], reps: int) -> None:
+    """The best time of a scalar ``reset`` of each task (a new seed each call)."""
+    for eid in env_ids:
         env = gym.make(eid).unwrapped
         env.reset(seed=0)
         s = iter(range(10**6))
         t = _best(lambda e=env, s=s: e.reset(seed=next(s)), 10, max(3, reps // 3))
         print(f"{eid:34s} reset    {t * 1e3:7.2f} ms")
+
+
+def vector_against_sync(env_id: str, episode_steps: int, quick: bool, reps: int) -> None:
+    """Env-steps/s of the native vector env of 64 lanes against ``SyncVectorEnv`` of 64
+    ``gym.make`` envs, over whole episodes (autoresets included), timed back to back."""
     k = 64
-    steps = 300 * (1 if quick else 2)  # whole episodes: the resets and their transients count
+    steps = episode_steps * (1 if quick else 2)
     acts = np.full((k, 1), 0.2, dtype=np.float32)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sync = gym.vector.SyncVectorEnv([lambda: gym.make(RID) for _ in range(k)])
-    native = gym.make_vec(RID, num_envs=k, vectorization_mode="vector_entry_point")
+        sync = gym.vector.SyncVectorEnv([lambda: gym.make(env_id) for _ in range(k)])
+    native = gym.make_vec(env_id, num_envs=k, vectorization_mode="vector_entry_point")
     for venv in (sync, native):
         venv.reset(seed=0)
         for _ in range(5):
@@ -89,7 +100,7 @@ def run(quick: bool = False) -> None:
     print(
         f"K = {k}: SyncVectorEnv {k / best_s:9.0f} env-steps/s, native vector env {k / best_n:9.0f} env-steps/s: "
         f"{best_s / best_n:.1f}x (median of back-to-back pairs {np.median(ratios):.1f}x; target >= 10x), over "
-        f"{steps} steps = {steps // 300} episode(s) per lane"
+        f"{steps} steps = {steps // episode_steps} episode(s) per lane"
     )
 
 

@@ -125,20 +125,10 @@ def run(args: argparse.Namespace) -> int:
         (ENV_ID, args.seed, args.episodes),
         (RANDOMIZED_ENV_ID, args.randomized_seed, args.randomized_episodes),
     ):
-        clash = overlapping_seed_ranges(first, n, env_id)
-        if clash and args.task in ("both", "nominal" if env_id == ENV_ID else "randomized"):
-            print(
-                f"flutter-gym evaluate: warning: {env_id} seeds {first}..{first + n - 1} overlap "
-                f"{', '.join(clash)}; they are not held out",
-                file=sys.stderr,
-            )
+        if args.task in ("both", "nominal" if env_id == ENV_ID else "randomized"):
+            _warn_overlap(env_id, first, n)
     scripted = [] if args.no_scripted else load_best(args.scripted)
-    learned = [] if args.no_shipped else load_manifest()
-    if args.policy_dir:
-        learned += load_manifest(args.policy_dir)
-    for spec in args.policy:
-        zp, _, vn = spec.partition(":")
-        learned.append(load_learned(zp, vn or None))
+    learned = _learned(args)
     nominal = [p for p in learned if p.entry.get("env_id", ENV_ID) == ENV_ID]
     rows: list[dict[str, Any]] = []
     plots: list[str] = []
@@ -213,6 +203,17 @@ def _print_randomized(args: argparse.Namespace, rows: list[dict[str, Any]], plot
     return 0
 
 
+def _warn_overlap(env_id: str, first: int, n: int) -> None:
+    """Warn on stderr when the episodes ``first .. first + n - 1`` are not held out."""
+    clash = overlapping_seed_ranges(first, n, env_id)
+    if clash:
+        print(
+            f"flutter-gym evaluate: warning: {env_id} seeds {first}..{first + n - 1} overlap "
+            f"{', '.join(clash)}; they are not held out",
+            file=sys.stderr,
+        )
+
+
 def _learned(args: argparse.Namespace) -> list[Any]:
     learned = [] if args.no_shipped else load_manifest()
     if args.policy_dir:
@@ -227,13 +228,7 @@ def _landing(args: argparse.Namespace) -> int:
     test = split_of(LANDING_ENV_ID).test
     n = test.size if args.episodes is None else args.episodes
     first = test.start if args.seed is None else args.seed
-    clash = overlapping_seed_ranges(first, n, LANDING_ENV_ID)
-    if clash:
-        print(
-            f"flutter-gym evaluate: warning: {LANDING_ENV_ID} seeds {first}..{first + n - 1} overlap "
-            f"{', '.join(clash)}; they are not held out",
-            file=sys.stderr,
-        )
+    _warn_overlap(LANDING_ENV_ID, first, n)
     rows = landing_rows(n, first, _learned(args), mpc=args.mpc, log=lambda m: print(m, file=sys.stderr, flush=True))
     if args.json:
         print(json.dumps({"policies": rows}, indent=2))

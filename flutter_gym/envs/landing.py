@@ -17,8 +17,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
-from gymnasium.vector.utils import batch_space
 
 from .. import kernels
 from ..maneuvers import ConstantPullUp, Maneuver, ScheduledPullUp, encode_maneuvers
@@ -37,7 +35,6 @@ from .randomized import (
     parse_randomized,
 )
 from .registration import LANDING_ENV_ID
-from .vector_env import PanelFlutterPullUpVectorEnv
 
 __all__ = [
     "JUDGE_RECORD_DT",
@@ -274,19 +271,14 @@ class PanelFlutterPullUpLandingEnv(PanelFlutterPullUpRandomizedEnv):
     * v0: initial version.
     """
 
+    _lanes_cls = LandingLanes
+
+    def _parse_task(self, kwargs: dict[str, Any]) -> tuple[RandomizedTask, EnvConfig]:
+        randomized, self.landing, cfg = parse_landing(kwargs, type(self).__name__)
+        return randomized, cfg
+
     def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs: Any) -> None:
-        randomized, task, cfg = parse_landing(kwargs)
-        base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
-        PanelFlutterPullUpEnv.__init__(
-            self, render_mode=render_mode, max_episode_steps=max_episode_steps, **base_kwargs
-        )
-        self.task = randomized
-        self.landing = task
-        self._lanes = LandingLanes(randomized, self.cfg, self._core)
-        self.observation_space = spaces.Box(*self._lanes.observation_space_bounds(), dtype=np.float32)
-        self._noise_row = self._lanes.noise[0]
-        self._ctx_row = self._lanes._ctx_obs[0]
-        self._context = self._lanes.context(0)
+        super().__init__(render_mode=render_mode, max_episode_steps=max_episode_steps, **kwargs)
         self._judge = LandingJudge(self.cfg)
         self._lane0 = np.zeros(1, dtype=np.int64)
 
@@ -315,6 +307,12 @@ class PanelFlutterPullUpLandingVectorEnv(PanelFlutterPullUpRandomizedVectorEnv):
     :class:`PanelFlutterPullUpLandingEnv`): lane i equals a scalar env reset with ``seed + i``,
     bit for bit; lanes that end in a step are judged in one batched kernel call."""
 
+    _lanes_cls = LandingLanes
+
+    def _parse_task(self, kwargs: dict[str, Any]) -> tuple[RandomizedTask, EnvConfig]:
+        randomized, self.landing, cfg = parse_landing(kwargs, type(self).__name__)
+        return randomized, cfg
+
     def __init__(
         self,
         num_envs: int = 1,
@@ -323,16 +321,7 @@ class PanelFlutterPullUpLandingVectorEnv(PanelFlutterPullUpRandomizedVectorEnv):
         parallel: bool | str = "auto",
         **kwargs: Any,
     ) -> None:
-        randomized, task, cfg = parse_landing(kwargs, "PanelFlutterPullUpLandingVectorEnv")
-        base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
-        PanelFlutterPullUpVectorEnv.__init__(self, num_envs, max_episode_steps, render_mode, parallel, **base_kwargs)
-        self.task = randomized
-        self.landing = task
-        self.lanes = LandingLanes(randomized, self.cfg, self.core)
-        low, high = self.lanes.observation_space_bounds()
-        self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
-        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self._forced: np.ndarray | None = None
+        super().__init__(num_envs, max_episode_steps, render_mode, parallel, **kwargs)
         self.judge = LandingJudge(self.cfg)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):

@@ -294,12 +294,19 @@ class PanelFlutterPullUpRandomizedEnv(PanelFlutterPullUpEnv):
 
     _per_lane = True
 
+    #: The lanes that draw each episode's context and start (a subclass's task may start otherwise).
+    _lanes_cls: type[ContextLanes] = ContextLanes
+
+    def _parse_task(self, kwargs: dict[str, Any]) -> tuple[RandomizedTask, EnvConfig]:
+        """The randomized task and the base config from the keywords (a subclass adds its own)."""
+        return parse_randomized(kwargs, type(self).__name__)
+
     def __init__(self, render_mode: str | None = None, max_episode_steps: int | None = None, **kwargs: Any) -> None:
-        task, cfg = parse_randomized(kwargs)
+        task, cfg = self._parse_task(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
         super().__init__(render_mode=render_mode, max_episode_steps=max_episode_steps, **base_kwargs)
         self.task = task
-        self._lanes = ContextLanes(task, self.cfg, self._core)
+        self._lanes = self._lanes_cls(task, self.cfg, self._core)
         self.observation_space = spaces.Box(*self._lanes.observation_space_bounds(), dtype=np.float32)
         self._noise_row = self._lanes.noise[0]
         self._ctx_row = self._lanes._ctx_obs[0]
@@ -390,6 +397,12 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
     forces the lanes' contexts (with ``reset_mask``: one row per masked lane)."""
 
     _per_lane = True
+    #: The lanes that draw each episode's context and start (a subclass's task may start otherwise).
+    _lanes_cls: type[ContextLanes] = ContextLanes
+
+    def _parse_task(self, kwargs: dict[str, Any]) -> tuple[RandomizedTask, EnvConfig]:
+        """The randomized task and the base config from the keywords (a subclass adds its own)."""
+        return parse_randomized(kwargs, type(self).__name__)
 
     def __init__(
         self,
@@ -399,11 +412,11 @@ class PanelFlutterPullUpRandomizedVectorEnv(PanelFlutterPullUpVectorEnv):
         parallel: bool | str = "auto",
         **kwargs: Any,
     ) -> None:
-        task, cfg = parse_randomized(kwargs, "PanelFlutterPullUpRandomizedVectorEnv")
+        task, cfg = self._parse_task(kwargs)
         base_kwargs = {k: getattr(cfg, k) for k in cfg.__dataclass_fields__}
         super().__init__(num_envs, max_episode_steps, render_mode, parallel, **base_kwargs)
         self.task = task
-        self.lanes = ContextLanes(task, self.cfg, self.core)
+        self.lanes = self._lanes_cls(task, self.cfg, self.core)
         low, high = self.lanes.observation_space_bounds()
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..controllers.landing_mpc import adaptive_mpc, oracle_mpc, robust_mpc, sensor_mpc
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..envs.registration import LANDING_ENV_ID
 from ..splits import grid_seeds
@@ -120,20 +121,9 @@ def format_landing_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
-#: The rows of :func:`~flutter_gym.evaluation.landing_references.reference_controllers`, in order.
-REFERENCE_NAMES = ("robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc")
-
-
 def _learned_maker(p: LearnedPolicy) -> Callable[[Any], Any]:
     def make(cfg: Any) -> Any:
         return LearnedLandingController(p)
-
-    return make
-
-
-def _reference_maker(i: int) -> Callable[[Any], Any]:
-    def make(cfg: Any) -> Any:
-        return reference_controllers(cfg)[i]
 
     return make
 
@@ -153,7 +143,7 @@ def landing_robustness_rows(
         (p.name, _learned_maker(p)) for p in learned if p.entry.get("env_id") == LANDING_ENV_ID
     ]
     if mpc:
-        makers += [(name, _reference_maker(i)) for i, name in enumerate(REFERENCE_NAMES)]
+        makers += [(f.__name__, f) for f in (robust_mpc, sensor_mpc, adaptive_mpc, oracle_mpc)]
     rows: list[dict[str, Any]] = []
     for name, make in makers:
         rows += landing_robustness(make, name, seeds, done=lambda r: _log(log, f"robustness: {r}"))
