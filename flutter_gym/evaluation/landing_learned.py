@@ -153,13 +153,17 @@ def landing_robustness(
     done: Callable[[dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Rows of controller ``make(cfg)`` against delta and sensor noise on episodes ``seeds``
-    (each point the same seeds); ``done(row)`` is called after every point (to save as it goes)."""
+    (each point the same seeds); ``done(row)`` is called after every point (to save as it goes).
+    A controller that does not read the sensors (``observes`` without "sensors") gets no noise
+    rows: the sensor noise does not reach it."""
 
     rows = []
     points: list[tuple[str, float, dict[str, Any]]] = [
         ("delta", float(d), {"lam_range": (LAM_NOMINAL * (1 + d),) * 2}) for d in deltas
     ]
-    points += [("noise", float(s), {"sensor_noise": float(s)}) for s in noises]
+    probe = make(PanelFlutterPullUpLandingVectorEnv(1, **dict(env_kwargs or {})).cfg)
+    if "sensors" in str(getattr(probe, "observes", "sensors")):
+        points += [("noise", float(s), {"sensor_noise": float(s)}) for s in noises]
     for param, scale, extra in points:
         kw = {**dict(env_kwargs or {}), **extra}
         venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **kw)
