@@ -1,6 +1,7 @@
-"""Robustness of the learned landing policies beyond training: landing fraction against
+"""Robustness of the landing policies and MPC references beyond training: landing fraction against
 ``delta = lam / 150 - 1`` out to +-4 % (every episode's lam fixed at ``150 (1 + delta)``;
-training saw +-2 %) and against the sensor noise 0 .. 0.1 (training saw 0.01).
+training saw +-2 %) and against the sensor noise 0 .. 0.1 (training saw 0.01; only for
+the rows that read the sensors).
 
 Every point flies the same episodes (seeds ``TEST_SEED_BASE + i``, the landing task's test
 split). Rows ``{policy, param, scale, landing_fraction, turn_met_fraction, mean_return}``
@@ -8,6 +9,8 @@ split). Rows ``{policy, param, scale, landing_fraction, turn_met_fraction, mean_
 skips the points already there.
 
     NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --policy runs/landing_dagger --episodes 64
+    NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --mpc oracle_mpc robust_mpc adaptive_mpc \
+        sensor_mpc --episodes 32
 """
 
 from __future__ import annotations
@@ -35,7 +38,8 @@ def main() -> None:
     args = ap.parse_args()
     seeds = list(range(TEST_SEED_BASE, TEST_SEED_BASE + args.episodes))
     data: dict[str, Any] = json.loads(args.out.read_text()) if args.out.exists() else {"rows": []}
-    data["seeds"] = [seeds[0], seeds[-1]]
+    data.pop("seeds", None)  # rows may differ in their episode count: each row names it
+    data["first_seed"] = TEST_SEED_BASE  # a row of k episodes flew TEST_SEED_BASE .. + k - 1
 
     def save(row: dict[str, Any]) -> None:
         data["rows"].append(row)

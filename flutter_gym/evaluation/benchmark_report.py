@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..validation import InputError
-from .statistics import DEFAULT_REPS, aggregate, row_statistics
+from .statistics import DEFAULT_REPS, aggregate, paired_difference, row_statistics, verdict
 
 __all__ = [
     "BLOCK",
@@ -36,6 +36,7 @@ __all__ = [
     "load_benchmark",
     "markdown_table",
     "render_block",
+    "reproductions",
     "save_profile",
     "summarize_benchmark",
     "update_document",
@@ -165,6 +166,62 @@ def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str
             f"on the IQM {words[p['verdict_iqm']]}, {_fmt(p['iqm'])}; better on {p['win_fraction']:.0%} of "
             f"{s['runs'] * s['episodes']} episodes."
         )
+    for rep in reproductions(doc, stats.get("reps")):
+        text = (
+            f"Reproduction: the shipped {rep['shipped']} (seed {rep['seed']}) scores {rep['shipped_mean']:.2f} on the "
+            f"mean; the {len(rep['runs'])} runs of its training command ({rep['group']}) score "
+            f"{min(rep['run_means']):.2f} .. {max(rep['run_means']):.2f} on the same episodes: "
+            f"{'inside' if rep['within_spread'] else 'outside'} their spread."
+        )
+        if "rerun" in rep:
+            d = rep["rerun_minus_shipped"]
+            text += (
+                f" The rerun of its seed ({rep['rerun']}) minus the shipped policy: {_fmt(d)} "
+                f"(the paired interval {'covers' if d['verdict'] == 'tie' else 'excludes'} zero)."
+            )
+        out.append(text)
+    return out
+
+
+def _hyperparams(command: str) -> str | None:
+    m = re.search(r"--hyperparams[= ](\S+)", command or "")
+    return m.group(1) if m else None
+
+
+def reproductions(doc: dict[str, Any], reps: int | None = None, seed: int = 0) -> list[dict[str, Any]]:
+    """For every shipped learned row (one without a ``group``) whose ``train_command`` this
+    benchmark reran: its mean test return against the spread of the reruns' per-run means on
+    the same episodes, and the paired difference of the rerun with its own seed, if any."""
+    reps = int(reps or doc.get("statistics", {}).get("reps") or DEFAULT_REPS)
+    out = []
+    for r in doc["rows"]:
+        if r["kind"] != "learned" or r.get("group") or not r.get("train_command"):
+            continue
+        hp = _hyperparams(r["train_command"])
+        runs = [
+            q
+            for q in doc["rows"]
+            if q.get("group") and q.get("algo") == r.get("algo") and (hp is None or f"({hp})" in str(q["group"]))
+        ]
+        if len(runs) < 2:
+            continue
+        means = [float(np.mean(q["returns"])) for q in runs]
+        mine = float(np.mean(r["returns"]))
+        item: dict[str, Any] = {
+            "shipped": r["name"],
+            "seed": r.get("seed"),
+            "group": runs[0]["group"],
+            "runs": [q["name"] for q in runs],
+            "run_means": means,
+            "shipped_mean": mine,
+            "within_spread": min(means) <= mine <= max(means),
+        }
+        twin = [q for q in runs if r.get("seed") is not None and q.get("seed") == r.get("seed")]
+        if twin:
+            d = paired_difference(twin[0]["returns"], r["returns"], reps, seed)["mean"]
+            item["rerun"] = twin[0]["name"]
+            item["rerun_minus_shipped"] = {**d.to_dict(), "verdict": verdict(d)}
+        out.append(item)
     return out
 
 
