@@ -313,16 +313,19 @@ class LandingMPC:
             el = el - used
         return p
 
-    def _replan(self, obs: np.ndarray, k: int) -> None:
+    def score(
+        self, plans: np.ndarray, active: np.ndarray, k: int, x: np.ndarray, n: np.ndarray, j_now: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Scores (A, P) of plans (A, P, 5) for the lanes ``active`` at step ``k`` from states
+        ``x``, load factors ``n`` and turn impulses ``j_now`` (all lanes), averaged over the
+        ensemble (module docstring); also whether each plan lands per member (A, P, E), the
+        trailing steps inside the neighbourhood (A, P, E) and the horizon in steps."""
         cfg, s = self.cfg, self.s
         ci = cfg.control_interval
-        active = np.flatnonzero(~self.landed)
-        x, n, j_now = self._current(obs)
         steps_left = cfg.maneuver_steps - k
         # the horizon: to the window's end (or ``horizon`` tau), then ``tail`` tau more; after
         # the window the env flies level whatever is commanded
         h = min(steps_left, self.horizon_steps) + self.tail_steps
-        plans = self._sample(active, k, n, j_now)  # (A, P, 5)
         a, p = plans.shape[:2]
         e = self.coefs.shape[1]
         flat = plans.reshape(a * p, 5)
@@ -356,7 +359,6 @@ class LandingMPC:
             ob,
             np.zeros((0, xr.shape[1])),
         )
-        self.replans += 1
         wmax = wmax.reshape(a, p, e, h)
         inside = wmax < s.neighbourhood
         # trailing steps inside the neighbourhood, per (lane, plan, member)
@@ -367,7 +369,17 @@ class LandingMPC:
         landed = level & (trail >= settle)
         excess = np.maximum(wmax[..., h - settle :].max(axis=-1) - s.neighbourhood, 0.0)
         score_m = landed * (1.0 + s.lead_weight * trail * ci) - 10.0 * excess - 0.5 * (~level)
-        score = score_m.mean(axis=-1) - s.turn_weight * deficit.reshape(a, p)
+        return score_m.mean(axis=-1) - s.turn_weight * deficit.reshape(a, p), landed, trail, h
+
+    def _replan(self, obs: np.ndarray, k: int) -> None:
+        cfg = self.cfg
+        active = np.flatnonzero(~self.landed)
+        x, n, j_now = self._current(obs)
+        plans = self._sample(active, k, n, j_now)  # (A, P, 5)
+        a = plans.shape[0]
+        score, landed, trail, h = self.score(plans, active, k, x, n, j_now)
+        self.replans += 1
+        settle = min(self.settle_steps + self.tail_steps, h)
         best = np.argmax(score, axis=1)
         self.log.append((k, active, score[np.arange(a), best], landed[np.arange(a), best].mean(axis=-1)))
         self.best[active] = plans[np.arange(a), best]

@@ -7,8 +7,9 @@ LearnedPolicy`, with its frame stack and observation statistics) in
 any ``stack -> actions`` function on a frame stack of the sensors (a student in training).
 :func:`paired_difference` is the bootstrap CI of a paired difference of per-episode outcomes;
 :func:`landing_robustness` gives the rows ``{policy, param, scale, landing_fraction,
-turn_met_fraction, mean_return}`` of a controller against ``delta`` (every episode's ``lam``
-fixed at ``LAM_NOMINAL (1 + delta)``) and against the sensor noise.
+turn_met_fraction, mean_return}`` of a controller against ``delta`` (every episode flies
+``lam = LAM_NOMINAL (1 + delta)`` while the env's nominal model, what a nominal-model planner
+plans on, stays at ``LAM_NOMINAL``) and against the sensor noise.
 """
 
 from __future__ import annotations
@@ -158,8 +159,10 @@ def landing_robustness(
     rows: the sensor noise does not reach it."""
 
     rows = []
+    # the planning models stay nominal: the env's ``cfg.params`` is the centre of its lam box,
+    # so a point keeps the box at the nominal lam and flies lam_scale = 1 + delta
     points: list[tuple[str, float, dict[str, Any]]] = [
-        ("delta", float(d), {"lam_range": (LAM_NOMINAL * (1 + d),) * 2}) for d in deltas
+        ("delta", float(d), {"lam_range": (LAM_NOMINAL, LAM_NOMINAL), "lam_scale": 1.0 + float(d)}) for d in deltas
     ]
     probe = make(PanelFlutterPullUpLandingVectorEnv(1, **dict(env_kwargs or {})).cfg)
     if "sensors" in str(getattr(probe, "observes", "sensors")):

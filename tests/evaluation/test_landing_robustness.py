@@ -39,3 +39,19 @@ def test_rows_per_point_and_noise_only_for_sensor_readers(cls, params):
     # an open-loop profile ignores the sensors: its noise rows equal each other
     if cls is ConstantController:
         assert rows[2]["mean_return"] == pytest.approx(rows[3]["mean_return"], rel=0, abs=1e-9)
+
+
+class Recorder(ConstantController):
+    """Records the nominal lam it is built with and the lam its episodes fly."""
+
+    seen: list[tuple[float, float]] = []
+
+    def reset(self, venv):
+        super().reset(venv)
+        Recorder.seen.append((self.cfg.params.lam, venv.lanes.params(0).lam))
+
+
+def test_a_delta_point_flies_the_perturbed_lam_with_the_nominal_model_kept():
+    Recorder.seen = []
+    landing_robustness(lambda cfg: Recorder(cfg, 2.5), "probe", SEEDS[:1], deltas=(-0.04, 0.02), noises=())
+    assert Recorder.seen == [(150.0, pytest.approx(144.0)), (150.0, pytest.approx(153.0))]
