@@ -1,5 +1,6 @@
 """Figure of ``results/robustness.json``: landing fraction against delta and against the
-sensor noise, one line per policy. Writes ``figures/robustness.png``.
+sensor noise, one line per policy (rows that read the true state have no noise line).
+Writes ``figures/robustness.png``.
 
     python experiments/landing/plot_robustness.py
 """
@@ -23,14 +24,22 @@ def main() -> None:
     rows = json.loads((HERE / "results" / "robustness.json").read_text())["rows"]
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
     panels = ((axes[0], "delta", "delta = lam / 150 - 1 (%)"), (axes[1], "noise", "sensor noise (obs. units)"))
+    names = list(dict.fromkeys(r["policy"] for r in rows))
+    colors = plt.get_cmap("tab10")
     for ax, param, label in panels:
-        for name in dict.fromkeys(r["policy"] for r in rows):
-            pts = sorted(
-                (r["scale"], r["landing_fraction"]) for r in rows if r["policy"] == name and r["param"] == param
+        for i, name in enumerate(names):
+            mine = [r for r in rows if r["policy"] == name and r["param"] == param]
+            if not mine:  # a row that reads the true state has no noise sweep
+                continue
+            x, y = zip(*sorted((r["scale"], r["landing_fraction"]) for r in mine), strict=True)
+            eps = sorted({r["episodes"] for r in mine})
+            ax.plot(
+                [100 * v for v in x] if param == "delta" else x,
+                y,
+                "o-",
+                color=colors(i % 10),
+                label=f"{name} ({'/'.join(map(str, eps))} episodes)",
             )
-            if pts:
-                x, y = zip(*pts, strict=True)
-                ax.plot([100 * v for v in x] if param == "delta" else x, y, "o-", label=name)
         if param == "delta":
             ax.axvspan(-2, 2, color="0.9", zorder=0, label="training range")
         ax.set_xlabel(label)
