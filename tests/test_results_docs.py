@@ -30,9 +30,9 @@ def _benchmarks() -> list[str]:
 
 
 def test_the_results_dataset_exists_and_is_quoted():
-    assert "docs/results/randomized/benchmark.json" in _benchmarks()
+    assert "docs/results/randomized_sac/benchmark.json" in _benchmarks()
     readme = (ROOT / "README.md").read_text()
-    assert "<!-- benchmark: docs/results/randomized/benchmark.json -->" in readme
+    assert "<!-- benchmark: docs/results/randomized_sac/benchmark.json -->" in readme
 
 
 @pytest.mark.parametrize("path", _benchmarks() if ROOT else [])

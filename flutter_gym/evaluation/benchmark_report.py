@@ -167,11 +167,16 @@ def claims(doc: dict[str, Any], stats: dict[str, Any] | None = None) -> list[str
             f"{s['runs'] * s['episodes']} episodes."
         )
     for rep in reproductions(doc, stats.get("reps")):
+        lo, hi, mine = min(rep["run_means"]), max(rep["run_means"]), rep["shipped_mean"]
+        where = (
+            "inside their spread"
+            if rep["within_spread"]
+            else (f"above their spread by {mine - hi:.3f}" if mine > hi else f"below their spread by {lo - mine:.3f}")
+        )
         text = (
-            f"Reproduction: the shipped {rep['shipped']} (seed {rep['seed']}) scores {rep['shipped_mean']:.2f} on the "
+            f"Reproduction: the shipped {rep['shipped']} (seed {rep['seed']}) scores {mine:.3f} on the "
             f"mean; the {len(rep['runs'])} runs of its training command ({rep['group']}) score "
-            f"{min(rep['run_means']):.2f} .. {max(rep['run_means']):.2f} on the same episodes: "
-            f"{'inside' if rep['within_spread'] else 'outside'} their spread."
+            f"{lo:.3f} .. {hi:.3f} on the same episodes: {where}."
         )
         if "rerun" in rep:
             d = rep["rerun_minus_shipped"]

@@ -57,7 +57,7 @@ def test_inside_the_spread_and_paired_with_its_own_seed():
 def test_outside_the_spread_is_said():
     (rep,) = reproductions(_doc(5.0))
     assert not rep["within_spread"]
-    assert "outside their spread" in claims(_doc(5.0))[-1]
+    assert "above their spread by 3.0" in claims(_doc(5.0))[-1]
 
 
 def test_no_reruns_no_check():
