@@ -22,7 +22,7 @@ HERE = Path(__file__).resolve().parent
 def main() -> None:
     argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     rows = json.loads((HERE / "results" / "robustness.json").read_text())["rows"]
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4.2), constrained_layout=True)
     panels = ((axes[0], "delta", "delta = lam / 150 - 1 (%)"), (axes[1], "noise", "sensor noise (obs. units)"))
     names = list(dict.fromkeys(r["policy"] for r in rows))
     colors = plt.get_cmap("tab10")
@@ -46,7 +46,8 @@ def main() -> None:
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("landing fraction")
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8)
     out = HERE / "figures" / "robustness.png"
     out.parent.mkdir(exist_ok=True)
     fig.savefig(out, dpi=120)
