@@ -38,6 +38,7 @@ import numpy as np
 from flutter_gym.controllers.landing_mpc import LandingMPC, MPCSettings, oracle_mpc
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_learned import FrameStack
+from flutter_gym.evaluation.landing_references import note_landings
 from flutter_gym.kernels.layout import ST_PROGRESS
 from flutter_gym.splits import split_of
 
@@ -163,10 +164,7 @@ def fly(
         since += 1.0
         act = (2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0).astype(np.float32)
         obs, _, term, trunc, info = venv.step(act.reshape(b, 1))
-        if "landed" in info:
-            ended = alive & np.asarray(info["_landed"], dtype=bool)
-            landed[ended] = np.asarray(info["landed"], dtype=bool)[ended]
-        alive &= ~(np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool))
+        alive &= ~note_landings(info, alive, term, trunc, landed)
         if not alive.any():
             break
     return {

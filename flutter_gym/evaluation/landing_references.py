@@ -38,6 +38,7 @@ __all__ = [
     "PhaseTimedController",
     "fly_controllers",
     "fly_landing",
+    "note_landings",
     "reference_controllers",
     "summary_row",
 ]
@@ -148,6 +149,24 @@ def reference_controllers(cfg: Any, settings: MPCSettings | None = None) -> list
     return [robust_mpc(cfg, settings), sensor_mpc(cfg, settings), adaptive_mpc(cfg), oracle_mpc(cfg, settings)]
 
 
+def note_landings(
+    info: dict[str, Any],
+    alive: np.ndarray,
+    term: Any,
+    trunc: Any,
+    landed: np.ndarray,
+    amplitude: np.ndarray | None = None,
+) -> np.ndarray:
+    """Write the judge's verdicts (and amplitudes) of the lanes that ended in this step of a
+    landing vector env into ``landed`` (``amplitude``); return which lanes ended."""
+    if "landed" in info:
+        ended = alive & np.asarray(info["_landed"], dtype=bool)
+        landed[ended] = np.asarray(info["landed"], dtype=bool)[ended]
+        if amplitude is not None:
+            amplitude[ended] = np.asarray(info["landing_amplitude"], dtype=float)[ended]
+    return np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool)
+
+
 def fly_landing(
     controller: Any, seeds: list[int], env_kwargs: dict[str, Any] | None = None, venv: Any = None
 ) -> LandingEpisodes:
@@ -175,12 +194,8 @@ def fly_landing(
         ret += np.where(alive, reward, 0.0)
         if k < cfg.maneuver_steps:
             progress = np.where(alive, core.stats[:, ST_PROGRESS], progress)
-        if "landed" in info:
-            ended = alive & np.asarray(info["_landed"], dtype=bool)
-            landed[ended] = np.asarray(info["landed"], dtype=bool)[ended]
-            amp[ended] = np.asarray(info["landing_amplitude"], dtype=float)[ended]
         terminated |= alive & np.asarray(term, dtype=bool)
-        alive &= ~(np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool))
+        alive &= ~note_landings(info, alive, term, trunc, landed, amp)
     return LandingEpisodes(
         name=controller.name,
         kind=controller.kind,

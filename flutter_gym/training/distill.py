@@ -50,6 +50,7 @@ from ..envs import make_sb3_vec_env
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..envs.registration import LANDING_ENV_ID
 from ..evaluation.landing_learned import FrameStack, fly_student
+from ..evaluation.landing_references import note_landings
 from ..kernels.layout import ST_PROGRESS
 from ..paths import EVAL_SEED_BASE
 from ..validation import InputError, integer, positive
@@ -235,10 +236,7 @@ def mixed_rollout(
             take = rng.random(b) < beta
             act = np.where(take, a_t, act)
         obs, _, term, trunc, info = venv.step(act.reshape(b, 1))
-        if "landed" in info:
-            ended = alive & np.asarray(info["_landed"], dtype=bool)
-            landed[ended] = np.asarray(info["landed"], dtype=bool)[ended]
-        alive &= ~(np.asarray(term, dtype=bool) | np.asarray(trunc, dtype=bool))
+        alive &= ~note_landings(info, alive, term, trunc, landed)
         if not alive.any():
             break
     turn = core.stats[:, ST_PROGRESS] >= 1.0
