@@ -109,8 +109,7 @@ def coached_labels(
         pert = mine[:, None, :] + rng.standard_normal((b, conf.student_perturbations, 5)) * 0.05 * (PLAN_HI - PLAN_LO)
         pert[:, 0] = mine
         cand = np.concatenate([pert, cand], axis=1)
-    cand[..., [0, 2, 4]] = np.maximum(cand[..., [0, 2, 4]], 0.0)
-    cand[..., [1, 3]] = np.clip(cand[..., [1, 3]], teacher.cfg.n_min, teacher.cfg.n_max)
+    teacher.clamp_plans(cand)
     score, _, _, _ = teacher.score(cand, active, k, x, n, j_now)
     if mine is None or not conf.coach:
         idx = score.argmax(axis=1)

@@ -295,12 +295,16 @@ class LandingMPC:
             noise = rng.standard_normal((a, m, 5)) * np.array((0.3, 0.25, 0.3, 0.05, 0.4))
             pert = prev[:, None, :] + noise
             pert[:, 0] = prev
-            pert[..., 0] = np.maximum(pert[..., 0], 0.0)
-            pert[..., 2] = np.maximum(pert[..., 2], 0.0)
-            pert[..., 4] = np.maximum(pert[..., 4], 0.0)
-            pert[..., 1] = np.clip(pert[..., 1], cfg.n_min, cfg.n_max)
-            pert[..., 3] = np.clip(pert[..., 3], cfg.n_min, cfg.n_max)
-            plans[had, 1 : 1 + m] = pert[had]
+            plans[had, 1 : 1 + m] = self.clamp_plans(pert)[had]
+        return plans
+
+    def clamp_plans(self, plans: np.ndarray) -> np.ndarray:
+        """``plans`` (..., 5) in place with durations >= 0 and commands in [n_min, n_max]."""
+        cfg = self.cfg
+        for i in (0, 2, 4):
+            plans[..., i] = np.maximum(plans[..., i], 0.0)
+        for i in (1, 3):
+            plans[..., i] = np.clip(plans[..., i], cfg.n_min, cfg.n_max)
         return plans
 
     def _shifted(self, active: np.ndarray, k: int) -> np.ndarray:

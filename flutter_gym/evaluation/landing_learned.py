@@ -164,9 +164,10 @@ def landing_robustness(
     points: list[tuple[str, float, dict[str, Any]]] = [
         ("delta", float(d), {"lam_range": (LAM_NOMINAL, LAM_NOMINAL), "lam_scale": 1.0 + float(d)}) for d in deltas
     ]
-    probe = make(PanelFlutterPullUpLandingVectorEnv(1, **dict(env_kwargs or {})).cfg)
-    if "sensors" in str(getattr(probe, "observes", "sensors")):
-        points += [("noise", float(s), {"sensor_noise": float(s)}) for s in noises]
+    if noises:
+        probe = make(PanelFlutterPullUpLandingVectorEnv(1, **dict(env_kwargs or {})).cfg)
+        if "sensors" in str(getattr(probe, "observes", "sensors")):
+            points += [("noise", float(s), {"sensor_noise": float(s)}) for s in noises]
     for param, scale, extra in points:
         kw = {**dict(env_kwargs or {}), **extra}
         venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **kw)
