@@ -85,6 +85,16 @@ def _atomic_json(path: Path, data: Any) -> None:
     tmp.replace(path)
 
 
+def _shown(path: str | Path) -> str:
+    """``path`` as a record shows it: relative to the working directory when inside it, so a
+    committed result names no machine's absolute paths."""
+    p = Path(path)
+    try:
+        return str(p.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(p)
+
+
 def _train_command(job: dict[str, Any]) -> str:
     parts = [
         "flutter-gym",
@@ -94,7 +104,7 @@ def _train_command(job: dict[str, Any]) -> str:
         "--seed",
         str(job["seed"]),
         "--out",
-        job["run_dir"],
+        _shown(job["run_dir"]),
         "--resume",
         "--eval-freq",
         str(job["eval_freq"]),
@@ -186,7 +196,7 @@ def run_seed(job: dict[str, Any]) -> dict[str, Any]:
         "timesteps": rec.get("timesteps"),
         "wall_seconds": rec.get("wall_seconds"),
         "train_command": rec.get("train_command"),
-        "run_dir": str(run_dir),
+        "run_dir": _shown(run_dir),
         "best_mean_return_eval_callback": rec.get("best_mean_return"),
     }
     result = {"job": job, "row": row, "seconds": round(time.perf_counter() - t0, 1)}

@@ -101,3 +101,13 @@ def test_the_command_reports_bad_input(tmp_path, capsys):
     assert "31 episodes exceed the split's 30" in capsys.readouterr().err
     assert main(["benchmark", "--task", "randomized", "--shipped", "nope", "--out", str(tmp_path)]) == 2
     assert "no such policy" in capsys.readouterr().err
+
+
+def test_records_name_run_directories_relative_to_the_working_directory(tmp_path, monkeypatch):
+    from flutter_gym.protocol import _shown
+
+    monkeypatch.chdir(tmp_path)
+    inside = tmp_path / "out" / "runs" / "ppo_s0"
+    assert _shown(inside) == "out/runs/ppo_s0"
+    outside = tmp_path.parent / "elsewhere"
+    assert _shown(outside) == str(outside)
