@@ -196,7 +196,9 @@ class ModalWindowEstimator:
     def identify(self) -> np.ndarray:
         """Fit each episode's ``lam`` factor with its state at step 0 to every observation so
         far (Levenberg-Marquardt over 2N + 1 unknowns); the models take the fitted factors.
-        Returns them (B,)."""
+        A fit whose cost per observation exceeds ``restart`` restarts from the cycle states
+        nearest the first observation with the nominal ``lam`` (the best fit is kept).
+        Returns the factors (B,)."""
         k = self.k
         b, nx = self.b, self.nx
         lanes = np.arange(b)
@@ -204,8 +206,43 @@ class ModalWindowEstimator:
             self._id = (self.xhat[:, 0].copy(), self.lam_factor.copy())
         x0, f = self._id
         yk = self.y[:, : k + 1].reshape(b, -1)
+        x0, f, cost = self._fit_lam(x0, f, yk, k, lanes)
+        bad = np.flatnonzero(cost > self.restart * yk.shape[1])
+        if bad.size:
+            d = ((self.y[bad, 0, None, :] - self.library_obs[None]) ** 2).sum(-1)
+            starts = self.library[np.argsort(d, axis=1)[:, :6]]  # (nb, S, NX)
+            ns = starts.shape[1]
+            xs, fs, cs = self._fit_lam(
+                starts.reshape(-1, nx),
+                np.full(bad.size * ns, self.lam_factor0),
+                np.repeat(yk[bad], ns, axis=0),
+                k,
+                np.repeat(lanes[bad], ns),
+            )
+            cs = cs.reshape(bad.size, ns)
+            pick = cs.argmin(axis=1)
+            best = cs[np.arange(bad.size), pick]
+            better = best < cost[bad]
+            x0[bad[better]] = xs.reshape(bad.size, ns, nx)[np.arange(bad.size), pick][better]
+            f[bad[better]] = fs.reshape(bad.size, ns)[np.arange(bad.size), pick][better]
+            cost[bad[better]] = best[better]
+        self._id = (x0, f)
+        self.set_lam_factors(f)
+        _, st = self._roll(x0, 0, k, lanes)
+        self.xhat[:, : k + 1] = st
+        self.fitted = k
+        self.cost = cost / yk.shape[1]
+        return f.copy()
+
+    def _fit_lam(
+        self, x0: np.ndarray, f: np.ndarray, yk: np.ndarray, k: int, lanes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Levenberg-Marquardt over the states at step 0 (L, NX) and lam factors (L,) of lanes
+        ``lanes`` against their observations ``yk`` of steps 0..k: states, factors, costs."""
+        m, nx = x0.shape
+        x0, f = x0.copy(), np.asarray(f, dtype=float).copy()
         eps = np.concatenate((1e-6 * self.scale, [1e-6]))
-        mu = np.full(b, 1e-3)
+        mu = np.full(m, 1e-3)
 
         def cost_of(x: np.ndarray, fac: np.ndarray) -> np.ndarray:
             obs, _ = self._roll(x, 0, k, lanes, np.stack([self._pack(float(v)) for v in fac]))
@@ -216,12 +253,12 @@ class ModalWindowEstimator:
         cost = cost_of(x0, f)
         for _ in range(self.first_iterations):
             th = np.concatenate((x0, f[:, None]), axis=1)
-            cube = np.repeat(th, nx + 2, axis=0).reshape(b, nx + 2, nx + 1)
+            cube = np.repeat(th, nx + 2, axis=0).reshape(m, nx + 2, nx + 1)
             cube[:, 1:] += np.diag(eps)[None]
             trial = cube.reshape(-1, nx + 1)
             coefs = np.stack([self._pack(float(v)) for v in trial[:, nx]])
             obs, _ = self._roll(trial[:, :nx], 0, k, np.repeat(lanes, nx + 2), coefs)
-            obs = obs.reshape(b, nx + 2, -1)
+            obs = obs.reshape(m, nx + 2, -1)
             base = obs[:, 0]
             jw = (obs[:, 1:] - base[:, None]) / (eps[None, :, None] * self.noise)
             res = (yk - base) / self.noise
@@ -237,13 +274,7 @@ class ModalWindowEstimator:
             f = np.where(better, fn, f)
             cost = np.where(better, new, cost)
             mu = np.where(better, mu * 0.1, mu * 10.0)
-        self._id = (x0, f)
-        self.set_lam_factors(f)
-        _, st = self._roll(x0, 0, k, lanes)
-        self.xhat[:, : k + 1] = st
-        self.fitted = k
-        self.cost = cost / yk.shape[1]
-        return f.copy()
+        return x0, f, cost
 
     def _starts(self, prior: np.ndarray, y0: np.ndarray) -> np.ndarray:
         """Restart states (L, S, NX): the nearest cycle samples to the window's first

@@ -132,22 +132,39 @@ def test_estimator_error_through_a_pull_up():
     assert np.median(est.cost) < 2.0  # chi^2 per observation near 1: the fit explains the data
 
 
-def test_estimator_lam_fit_from_level_flight():
-    """Three tau of level flight on the large cycle tell lam: rms error below 0.15 (0.1 %)
-    over 8 episodes of lam in [147, 153]."""
-    venv = PanelFlutterPullUpLandingVectorEnv(8)
+def _identify_level_flight(seeds: list[int], **env_kwargs):
+    """lam fitted after three tau of level flight, the drawn lam and the fit's cost per observation."""
+    b = len(seeds)
+    venv = PanelFlutterPullUpLandingVectorEnv(b, **env_kwargs)
     cfg = venv.cfg
-    obs, info = venv.reset(seed=list(range(8000, 8008)))
+    obs, info = venv.reset(seed=seeds)
     est = ModalWindowEstimator(cfg)
-    est.reset(8)
+    est.reset(b)
     for k in range(31):
         est.observe(obs, k)
         if k in (10, 20, 30):
             f = est.identify()
-        est.command(np.ones(8))
-        obs, *_ = venv.step(np.full((8, 1), -1.0, dtype=np.float32))
-    err = f * cfg.params.lam - info["context"]["lam"]
+        est.command(np.ones(b))
+        obs, *_ = venv.step(np.full((b, 1), -1.0, dtype=np.float32))
+    return f * cfg.params.lam, np.asarray(info["context"]["lam"]), est.cost
+
+
+def test_estimator_lam_fit_from_level_flight():
+    """Three tau of level flight on the large cycle tell lam: rms error below 0.15 (0.1 %)
+    over 8 episodes of lam in [147, 153]."""
+    lam_hat, lam, _ = _identify_level_flight(list(range(8000, 8008)))
+    err = lam_hat - lam
     assert float(np.sqrt(np.mean(err**2))) < 0.15, err
+
+
+def test_estimator_lam_fit_restarts_a_poor_start():
+    """With lam fixed at 153 the first guess of several of these episodes fits the first tau
+    poorly (cost per observation above 100) and the fit alone runs off to lam 122-140; the
+    restarts from the nearest cycle states bring every episode to lam 153 +- 0.3 at a cost
+    per observation near 1 (the sensor noise)."""
+    lam_hat, lam, cost = _identify_level_flight(list(range(50000, 50008)), lam_range=(153.0, 153.0))
+    assert np.all(np.abs(lam_hat - lam) < 0.3), lam_hat
+    assert np.all(cost < 2.0), cost
 
 
 def test_oracle_lands_and_controllers_are_labelled():
