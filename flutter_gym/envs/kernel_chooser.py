@@ -9,8 +9,8 @@ a cost of about ``burst / probe_every`` of the time difference.
 
 A probe is a burst of ``burst`` consecutive calls whose first one is not timed: after a run
 of serial calls the worker threads have gone to sleep and the idle core has clocked down,
-so the first threaded call pays for waking them (measured in ``docs/benchmarks.md``), which
-a one-call probe would take for the threaded kernel's cost.
+so the first threaded call pays for waking them, which a one-call probe would take for the
+threaded kernel's cost.
 """
 
 from __future__ import annotations
