@@ -70,3 +70,33 @@ def test_returns_the_kernels_result_and_checks_its_arguments():
         FastestKernelChooser(np.sin, np.cos, alpha=0.0)
     with pytest.raises(ValueError, match=r"burst must be an int in \[2, probe_every\), got 1"):
         FastestKernelChooser(np.sin, np.cos, burst=1)
+    with pytest.raises(ValueError, match="backoff must be a ratio > 1, got 1.0"):
+        FastestKernelChooser(np.sin, np.cos, backoff=1.0)
+    with pytest.raises(ValueError, match="max_probe_every must be an int >= probe_every, got 8"):
+        FastestKernelChooser(np.sin, np.cos, max_probe_every=8)
+
+
+def test_probes_of_a_kernel_that_loses_by_far_back_off_and_reset_when_it_wins():
+    """Kernel 1 ten times slower: the interval between probes doubles up to max_probe_every,
+    so 2000 calls hold 3 + 3 * 6 calls of it instead of 3 + 3 * 124; once it is faster
+    it is picked up within one interval and the interval is back to probe_every."""
+    clock, costs, log = FakeClock(), [1.0, 10.0], []
+    chooser = FastestKernelChooser(*_kernels(clock, costs, log), probe_every=16, clock=clock, max_probe_every=512)
+    for _ in range(2000):
+        chooser(0)
+    assert chooser.choice == 0 and chooser.interval == 512
+    assert log.count(1) == 3 + 3 * 6  # start-up, then probes at 32, 96, 224, 480, 992, 1504
+    costs[1] = 0.5
+    log.clear()
+    for _ in range(600):
+        chooser(0)
+    assert chooser.choice == 1 and chooser.interval == 16
+    assert log[-50:].count(1) >= 40  # kernel 0 probed 3 calls in 16 again
+
+
+def test_a_close_loser_keeps_the_probe_interval():
+    clock, log = FakeClock(), []
+    chooser = FastestKernelChooser(*_kernels(clock, [1.0, 3.0], log), probe_every=16, clock=clock)
+    for _ in range(500):
+        chooser(0)
+    assert chooser.interval == 16 and log.count(1) == 3 + 3 * 31
