@@ -18,9 +18,16 @@ Round 0 is behaviour cloning of the teacher's own plans; round r >= 1 flies the 
 teacher's plan with probability ``0.5 ** r``) and aggregates the coached labels. After each
 round the student flies the validation episodes alone. Every round is saved to ``--out``
 (data, weights, ``state.json``); a rerun resumes after the last finished round; the best
-round's weights are kept as ``best.pt``.
+round's weights are kept as ``best.pt``, and as ``best_proposal.pt`` (a
+:class:`guided.PlanProposal`, the proposal of the guided MPC).
+
+With ``--guided K`` the rounds r >= 1 and the validation are flown by the guided MPC
+(:class:`guided.GuidedLandingMPC`, ``K`` plans per replan) with
+the student as its proposal, so the student learns on the states where it is asked, and the
+best round is the best guided MPC.
 
     NUMBA_NUM_THREADS=1 python experiments/landing/coaching.py --out runs/landing_coaching
+    NUMBA_NUM_THREADS=1 python experiments/landing/coaching.py --out runs/landing_guided8 --guided 8
 """
 
 from __future__ import annotations
@@ -34,6 +41,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from guided import LEVEL, PlanProposal, guided_mpc, new_net, to_unit
+from guided import PLAN_HIGH as PLAN_HI
+from guided import PLAN_LOW as PLAN_LO
 
 from flutter_gym.controllers.landing_mpc import LandingMPC, MPCSettings, oracle_mpc
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
@@ -43,10 +53,6 @@ from flutter_gym.kernels.layout import ST_PROGRESS
 from flutter_gym.splits import split_of
 
 ENV_ID = "PanelFlutterPullUpLanding-v0"
-#: Ranges of the student's plan parameters (t1, c2, t2, c3, t3), its outputs scaled to [0, 1].
-PLAN_LO = np.array([0.0, 1.0, 0.0, 1.0, 0.0])
-PLAN_HI = np.array([3.0, 4.0, 10.0, 1.6, 4.0])
-LEVEL = np.array([0.0, 1.0, 0.0, 1.0, 0.0])
 #: First training seed (the landing task's train split; DAgger uses 10 000.., the grid 20 000..).
 TRAIN_SEED = 5_000
 
@@ -65,35 +71,11 @@ class Config:
     epochs0: int = 30
     epochs: int = 15
     hidden: int = 256
-
-
-def to_unit(plan: np.ndarray) -> np.ndarray:
-    return np.clip((plan - PLAN_LO) / (PLAN_HI - PLAN_LO), 0.0, 1.0)
-
-
-def from_unit(u: np.ndarray) -> np.ndarray:
-    return PLAN_LO + u * (PLAN_HI - PLAN_LO)
-
-
-def new_net(dim: int, hidden: int) -> Any:
-    import torch
-
-    return torch.nn.Sequential(
-        torch.nn.Linear(dim, hidden),
-        torch.nn.Tanh(),
-        torch.nn.Linear(hidden, hidden),
-        torch.nn.Tanh(),
-        torch.nn.Linear(hidden, 5),
-        torch.nn.Sigmoid(),
-    )
+    guided: int = 0
 
 
 def student_plans(net: Any, stack: np.ndarray, mu: np.ndarray, sd: np.ndarray) -> np.ndarray:
-    import torch
-
-    with torch.no_grad():
-        u = net(torch.as_tensor((stack - mu) / sd, dtype=torch.float32)).numpy().astype(float)
-    return from_unit(u)
+    return PlanProposal(net, mu, sd, Config.frames, Config.hidden)(stack)
 
 
 def coached_labels(
@@ -145,6 +127,10 @@ def fly(
     landed = np.zeros(b, dtype=bool)
     alive = np.ones(b, dtype=bool)
     start = conf.frames  # the student's memory is full
+    flyer = None
+    if conf.guided and net is not None:  # the guided MPC flies, its proposal the student
+        flyer = guided_mpc(cfg, PlanProposal(net, *norm, conf.frames, conf.hidden), conf.frames, conf.guided)  # type: ignore[misc]
+        flyer.reset(venv)
     for k in range(cfg.episode_steps):
         s = stack.push(obs)
         flying = start <= k < cfg.maneuver_steps
@@ -159,9 +145,11 @@ def fly(
             else:
                 plan = mine
             since[:] = 0.0
-        cmd = LandingMPC._segments(plan, since[:, None], cfg.control_interval)[:, 0] if flying else np.ones(b)
+        cmd = LandingMPC.segments(plan, since[:, None], cfg.control_interval)[:, 0] if flying else np.ones(b)
         since += 1.0
         act = (2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0).astype(np.float32)
+        if flyer is not None:
+            act = np.asarray(flyer.act(obs, k, k * cfg.control_interval), dtype=np.float32)
         obs, _, term, trunc, info = venv.step(act.reshape(b, 1))
         alive &= ~note_landings(info, alive, term, trunc, landed)
         if not alive.any():
@@ -201,12 +189,24 @@ def main() -> None:
     ap.add_argument("--eps", type=float, default=Config.eps, help="score tolerance of a good plan")
     ap.add_argument("--validation", type=int, default=Config.validation, help="validation episodes")
     ap.add_argument("--no-coach", action="store_true", help="label with the teacher's best plan (plain DAgger)")
+    ap.add_argument(
+        "--guided",
+        type=int,
+        default=0,
+        help="plans per replan of a guided MPC that flies the rounds >= 1 and the validation, its proposal "
+        "the student (0: the student flies alone)",
+    )
     args = ap.parse_args()
     import torch
 
     torch.set_num_threads(1)
     conf = Config(
-        episodes=args.episodes, rounds=args.rounds, eps=args.eps, coach=not args.no_coach, validation=args.validation
+        episodes=args.episodes,
+        rounds=args.rounds,
+        eps=args.eps,
+        coach=not args.no_coach,
+        validation=args.validation,
+        guided=args.guided,
     )
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -253,12 +253,17 @@ def main() -> None:
         best = state["best_round"]
         if best is None or rec["validation_landed"] > state["rounds"][best]["validation_landed"]:
             torch.save(net.state_dict(), out / "best.pt")
+            PlanProposal(net, *norm, conf.frames, conf.hidden).save(out / "best_proposal.pt")
             state["best_round"] = r
         state["rounds"].append(rec)
         tmp = state_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(state, indent=1))
         os.replace(tmp, state_path)
         print(json.dumps(rec), flush=True)
+    if not (out / "best_proposal.pt").exists():  # a run finished before proposals were saved
+        best_net = new_net(x.shape[1], conf.hidden)
+        best_net.load_state_dict(torch.load(out / "best.pt"))
+        PlanProposal(best_net, *norm, conf.frames, conf.hidden).save(out / "best_proposal.pt")
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ restarts existed.
 
 from __future__ import annotations
 
+import argparse
 from typing import Any
 
 import numpy as np
@@ -57,6 +58,7 @@ def restarted_lanes(seeds: list[int], **env_kwargs: Any) -> int:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     test = list(range(TEST_SEED_BASE, TEST_SEED_BASE + 256))
     sets = {
         "test (256)": (test, {}),

@@ -11,11 +11,19 @@ difference of landing fraction has its 95 % bootstrap CI.
 
     NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger
     NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger --mpc oracle_mpc
+    NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --guided runs/landing_coaching/best_proposal.pt
+
+``--guided`` flies a learned plan proposal (:class:`guided.PlanProposal`) two ways: alone, and
+as the proposal of the guided MPC (:class:`guided.GuidedLandingMPC`) at each of
+``--guided-plans`` plans per replan, each beside the adaptive MPC with the same number of plans
+sampled at random (the matched ablation). A guided row's checks add whether the proposal lands
+more than that ablation (paired CI above zero): the other targets the model check alone meets.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
@@ -23,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from guided import PlanProposal, ProposalController, guided_mpc
 
 from flutter_gym.controllers import landing_mpc
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
@@ -95,6 +104,8 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=256)
     ap.add_argument("--grid-episodes", type=int, default=64)
     ap.add_argument("--mpc", nargs="*", default=[], choices=MPCS)
+    ap.add_argument("--guided", type=Path, nargs="*", default=[], help="plan proposals (best_proposal.pt of a run)")
+    ap.add_argument("--guided-plans", type=int, nargs="*", default=[8, 16], help="plans per replan of the guided MPC")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument(
         "--rows-from",
@@ -140,6 +151,28 @@ def main() -> None:
         data["rows"].pop(key, None)  # the run may have improved since
         rows[pol.name] = fly(data, key, LearnedLandingController(pol), seeds, venv, args.out)
         learned.append(pol.name)
+    matched: dict[str, str] = {}
+    for path in args.guided:
+        prop = PlanProposal.load(path)
+        run = path.parent.name
+        alone = f"proposal_alone[{run}]"
+        rows[alone] = fly(data, f"test:learned:{alone}", ProposalController(prop, name=alone), seeds, venv, args.out)
+        learned.append(alone)
+        for plans in args.guided_plans:
+            ctrl = guided_mpc(venv.cfg, prop, prop.frames, plans)
+            ctrl.name = f"guided_mpc[{run},plans={plans}]"
+            rows[ctrl.name] = fly(data, f"test:learned:{ctrl.name}", ctrl, seeds, venv, args.out)
+            base = landing_mpc.adaptive_mpc(venv.cfg)
+            rand = landing_mpc.adaptive_mpc(venv.cfg, dataclasses.replace(base.s, plans=plans))
+            rand.name = f"adaptive_mpc[plans={plans}]"
+            rows[rand.name] = fly(data, f"test:{rand.name}", rand, seeds, venv, args.out)
+            learned.append(ctrl.name)
+            matched[ctrl.name] = rand.name
+    for key, row in data["rows"].items():  # learned rows of earlier calls, on the same seeds
+        name = key.split(":", 2)[-1]
+        if key.startswith("test:learned:") and name not in rows and row["seeds"] == seeds:
+            rows[name] = row
+            learned.append(name)
     scripted = [k for k, r in rows.items() if r["kind"] == "scripted"]
     best_test = max(scripted, key=lambda k: rows[k]["landing_fraction"])
     summary = {}
@@ -163,6 +196,8 @@ def main() -> None:
             >= TARGETS["beats_by"]
             and paired[best_test]["low"] > 0,
         }
+        if name in matched:  # what the learned proposal adds over random plans at the same cost
+            checks["lands more than its matched random-plan MPC, CI > 0"] = paired[matched[name]]["low"] > 0
         summary[name] = {
             "landing_fraction": r["landing_fraction"],
             "turn_met_fraction": r["turn_met_fraction"],
@@ -173,6 +208,7 @@ def main() -> None:
             "grid_scripted_row": grid_row,
             "best_scripted_row_on_test": best_test,
             "checks": checks,
+            "matched_random_row": matched.get(name),
         }
         print(
             f"\n{name}: landed {r['landing_fraction']:.3f}, turn {r['turn_met_fraction']:.3f}, worst bin "

@@ -244,10 +244,10 @@ class LandingMPC:
 
     def _commands_at(self, k: int) -> np.ndarray:
         j = (k - self.best_k)[:, None].astype(float)
-        return self._segments(self.best, j, self.cfg.control_interval)[:, 0]
+        return self.segments(self.best, j, self.cfg.control_interval)[:, 0]
 
     @staticmethod
-    def _segments(p: np.ndarray, j: np.ndarray, ci: float) -> np.ndarray:
+    def segments(p: np.ndarray, j: np.ndarray, ci: float) -> np.ndarray:
         """Commands at steps j (M, S) of plans p (M, 5)."""
         s1 = np.rint(p[:, 0] / ci)[:, None]
         s2 = s1 + np.rint(p[:, 2] / ci)[:, None]
@@ -334,7 +334,7 @@ class LandingMPC:
         e = self.coefs.shape[1]
         flat = plans.reshape(a * p, 5)
         steps = np.arange(max(steps_left, h), dtype=float)[None, :]
-        cmds = self._segments(flat, steps, ci)  # (A*P, S)
+        cmds = self.segments(flat, steps, ci)  # (A*P, S)
         cmds[:, steps_left:] = 1.0  # after the window the env flies level
         j_add, npath = _ramp_path(np.repeat(n[active], p), cmds, cfg.rate_per_tau, ci, steps_left)
         deficit = np.maximum(1.0 - (np.repeat(j_now[active], p) + j_add) / cfg.required_turn, 0.0)

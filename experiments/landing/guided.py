@@ -1,0 +1,203 @@
+"""A learned plan proposal and the landing MPC guided by it (the guided-MPC study).
+
+:class:`PlanProposal` is an MLP from a stack of sensor frames to a four-segment load-factor
+plan ``(t1, c2, t2, c3, t3)`` of :class:`~flutter_gym.controllers.landing_mpc.LandingMPC`'s
+family, saved as one torch file; ``coaching.py`` fits it by plan-level DAgger.
+:class:`ProposalController` flies it alone, plan by plan. :class:`GuidedLandingMPC` is the
+adaptive MPC (lam fitted from the sensors over the first ``identify`` tau, the state estimated
+from the sensors) whose samples centre on the proposal: at every replan the proposal's plan
+and ``share`` of the sample budget of perturbations of it (standard deviation ``spread`` per
+parameter) take the place of the fresh random plans; all are scored on the model and the best
+is flown. ``learned.py --guided`` flies it beside the adaptive MPC with the same number of
+plans sampled at random, which tells what the proposal adds at the same cost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flutter_gym.controllers.landing_mpc import LandingMPC, MPCSettings
+from flutter_gym.validation import InputError, integer
+
+#: Range of a proposal's plan parameters ``(t1, c2, t2, c3, t3)`` (tau, load factor).
+PLAN_LOW = np.array([0.0, 1.0, 0.0, 1.0, 0.0])
+PLAN_HIGH = np.array([3.0, 4.0, 10.0, 1.6, 4.0])
+#: Default standard deviation of the perturbations of a proposal: 5 % of each range.
+SPREAD = tuple(0.05 * (PLAN_HIGH - PLAN_LOW))
+
+Proposal = Callable[[np.ndarray], np.ndarray]
+
+
+class GuidedLandingMPC(LandingMPC):
+    """The adaptive landing MPC whose samples centre on a learned proposal (module docstring).
+
+    ``propose(stack)`` takes the frame stacks ``(A, frames * obs_dim)`` of the lanes still
+    flying (newest observation last, zeros before the first) and returns their plans ``(A, 5)``.
+    """
+
+    kind = "learned"
+
+    def __init__(
+        self,
+        cfg: Any,
+        propose: Proposal,
+        frames: int,
+        settings: MPCSettings | None = None,
+        share: float = 0.5,
+        spread: tuple[float, ...] = SPREAD,
+        identify: float = 3.0,
+        name: str | None = None,
+    ) -> None:
+        s = settings or dataclasses.replace(MPCSettings(), plans=16, ensemble=(1.0, 0.999, 1.001))
+        if not 0.0 < share < 1.0:
+            raise InputError(f"GuidedLandingMPC: share must be in (0, 1), got {share!r}")
+        if len(spread) != 5 or any(not float(v) >= 0.0 for v in spread):
+            raise InputError(f"GuidedLandingMPC: spread must be 5 standard deviations >= 0, got {spread!r}")
+        super().__init__(
+            cfg, s, model="nominal", state="sensors", identify=identify, name=name or f"guided_mpc[plans={s.plans}]"
+        )
+        self.propose = propose
+        self.frames = integer("GuidedLandingMPC: frames", frames, minimum=1)
+        self.share = float(share)
+        self.spread = np.asarray(spread, dtype=float)
+        self._stack = np.zeros((0, 0), dtype=np.float32)
+
+    def reset(self, venv: Any) -> None:
+        super().reset(venv)
+        dim = venv.single_observation_space.shape[0]
+        self._stack = np.zeros((venv.num_envs, dim * self.frames), dtype=np.float32)
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        d = obs.shape[1]
+        self._stack[:, :-d] = self._stack[:, d:]
+        self._stack[:, -d:] = obs
+        return super().act(obs, k, tau)
+
+    def _sample(self, active: np.ndarray, k: int, n: np.ndarray, j_now: np.ndarray) -> np.ndarray:
+        plans = super()._sample(active, k, n, j_now)
+        p = plans.shape[1]
+        m = max(1, int(round(self.share * p)))
+        mine = np.asarray(self.propose(self._stack[active]), dtype=float).reshape(active.size, 5)
+        around = mine[:, None, :] + self.rng.standard_normal((active.size, m, 5)) * self.spread
+        around[:, 0] = mine
+        plans[:, p - m :] = self.clamp_plans(around)  # in place of the last (fresh random) samples
+        return plans
+
+
+def guided_mpc(cfg: Any, propose: Proposal, frames: int, plans: int = 16) -> GuidedLandingMPC:
+    """The guided MPC with ``plans`` per replan, half of them around the proposal."""
+    s = dataclasses.replace(MPCSettings(), plans=plans, ensemble=(1.0, 0.999, 1.001))
+    return GuidedLandingMPC(cfg, propose, frames, s)
+
+
+#: Level flight from now, as a plan.
+LEVEL = np.array([0.0, 1.0, 0.0, 1.0, 0.0])
+
+
+def to_unit(plan: np.ndarray) -> np.ndarray:
+    """Plans (..., 5) scaled to [0, 1] (clipped)."""
+    return np.clip((plan - PLAN_LOW) / (PLAN_HIGH - PLAN_LOW), 0.0, 1.0)
+
+
+def from_unit(u: np.ndarray) -> np.ndarray:
+    """Plans (..., 5) from their [0, 1] scaling."""
+    return PLAN_LOW + u * (PLAN_HIGH - PLAN_LOW)
+
+
+def new_net(dim: int, hidden: int) -> Any:
+    """A two-hidden-layer tanh MLP, ``dim`` inputs, five sigmoid outputs."""
+    import torch
+
+    return torch.nn.Sequential(
+        torch.nn.Linear(dim, hidden),
+        torch.nn.Tanh(),
+        torch.nn.Linear(hidden, hidden),
+        torch.nn.Tanh(),
+        torch.nn.Linear(hidden, 5),
+        torch.nn.Sigmoid(),
+    )
+
+
+class PlanProposal:
+    """``stack (B, frames * obs_dim) -> plans (B, 5)`` with a fitted network."""
+
+    def __init__(self, net: Any, mu: np.ndarray, sd: np.ndarray, frames: int, hidden: int) -> None:
+        self.net, self.frames, self.hidden = net, int(frames), int(hidden)
+        self.mu, self.sd = np.asarray(mu, dtype=np.float32), np.asarray(sd, dtype=np.float32)
+        if self.mu.shape != self.sd.shape or self.mu.ndim != 1 or self.mu.size % self.frames:
+            raise InputError(
+                f"PlanProposal: mu and sd must be equal 1-D arrays of frames x obs_dim, got {self.mu.shape}, "
+                f"{self.sd.shape} for frames={frames}"
+            )
+
+    def __call__(self, stack: np.ndarray) -> np.ndarray:
+        import torch
+
+        x = (np.asarray(stack, dtype=np.float32) - self.mu) / self.sd
+        with torch.no_grad():
+            u = self.net(torch.as_tensor(x)).numpy().astype(float)
+        return from_unit(u)
+
+    def save(self, path: str | Path) -> None:
+        import torch
+
+        torch.save(
+            {
+                "state_dict": self.net.state_dict(),
+                "mu": torch.as_tensor(self.mu),
+                "sd": torch.as_tensor(self.sd),
+                "frames": self.frames,
+                "hidden": self.hidden,
+            },
+            Path(path),
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> PlanProposal:
+        import torch
+
+        p = Path(path)
+        if not p.is_file():
+            raise InputError(f"PlanProposal: {str(p)!r} does not exist")
+        blob = torch.load(p, weights_only=True)
+        mu, sd = blob["mu"].numpy(), blob["sd"].numpy()
+        net = new_net(mu.size, int(blob["hidden"]))
+        net.load_state_dict(blob["state_dict"])
+        net.eval()
+        return cls(net, mu, sd, int(blob["frames"]), int(blob["hidden"]))
+
+
+class ProposalController:
+    """A proposal flown alone, without the model check: from step ``frames`` (its memory full)
+    it issues a plan every ``replan`` steps and flies that plan's commands until the next."""
+
+    kind = "learned"
+    observes = "sensors"
+
+    def __init__(self, propose: PlanProposal, replan: int = 10, name: str = "proposal_alone") -> None:
+        self.propose, self.replan, self.name = propose, int(replan), name
+
+    def reset(self, venv: Any) -> None:
+        self.cfg = venv.cfg
+        dim = venv.single_observation_space.shape[0]
+        self._stack = np.zeros((venv.num_envs, dim * self.propose.frames), dtype=np.float32)
+        self._plan = np.tile(LEVEL, (venv.num_envs, 1))
+        self._since = np.zeros(venv.num_envs)
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        cfg, d = self.cfg, obs.shape[1]
+        self._stack[:, :-d] = self._stack[:, d:]
+        self._stack[:, -d:] = obs
+        start = self.propose.frames
+        flying = start <= k < cfg.maneuver_steps
+        if flying and (k - start) % self.replan == 0:
+            self._plan, self._since[:] = self.propose(self._stack), 0.0
+        cmd = LandingMPC.segments(self._plan, self._since[:, None], cfg.control_interval)[:, 0]
+        cmd = cmd if flying else np.ones_like(cmd)
+        self._since += 1.0
+        return 2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
