@@ -6,9 +6,10 @@ family, saved as one torch file; ``coaching.py`` fits it by plan-level DAgger.
 :class:`ProposalController` flies it alone, plan by plan. :class:`GuidedLandingMPC` is the
 adaptive MPC (lam fitted from the sensors over the first ``identify`` tau, the state estimated
 from the sensors) whose samples centre on the proposal: at every replan the proposal's plan
-and ``share`` of the sample budget of perturbations of it (standard deviation ``spread`` per
-parameter) take the place of the fresh random plans; all are scored on the model and the best
-is flown. ``learned.py --guided`` flies it beside the adaptive MPC with the same number of
+and perturbations of it (standard deviation ``spread`` per parameter) fill the last ``share``
+of the sample budget, where the MPC puts its fresh random plans (at 8 plans also the last of
+its perturbations of the plan being flown); all are scored on the model and the best is
+flown. ``learned.py --guided`` flies it beside the adaptive MPC with the same number of
 plans sampled at random, which tells what the proposal adds at the same cost.
 """
 
@@ -85,7 +86,7 @@ class GuidedLandingMPC(LandingMPC):
         mine = np.asarray(self.propose(self._stack[active]), dtype=float).reshape(active.size, 5)
         around = mine[:, None, :] + self.rng.standard_normal((active.size, m, 5)) * self.spread
         around[:, 0] = mine
-        plans[:, p - m :] = self.clamp_plans(around)  # in place of the last (fresh random) samples
+        plans[:, p - m :] = self.clamp_plans(around)  # the last share of the budget
         return plans
 
 
