@@ -317,6 +317,25 @@ class LandingMPC:
             el = el - used
         return p
 
+    def commands(
+        self, plans: np.ndarray, active: np.ndarray, k: int, n: np.ndarray, j_now: np.ndarray, h: int = 0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What plans (A, P, 5) of the lanes ``active`` at step ``k`` command, without the panel
+        model: the commands (A*P, S) and load factors (A*P, S) of the next ``S = max(steps left,
+        h)`` steps (level after the window), and each plan's turn deficit at the window's end
+        (A*P,), ``1 - J / J_required`` or 0 (the g-onset ramp, exact)."""
+        cfg = self.cfg
+        ci = cfg.control_interval
+        steps_left = cfg.maneuver_steps - k
+        a, p = plans.shape[:2]
+        flat = plans.reshape(a * p, 5)
+        steps = np.arange(max(steps_left, h), dtype=float)[None, :]
+        cmds = self.segments(flat, steps, ci)  # (A*P, S)
+        cmds[:, steps_left:] = 1.0  # after the window the env flies level
+        j_add, npath = _ramp_path(np.repeat(n[active], p), cmds, cfg.rate_per_tau, ci, steps_left)
+        deficit = np.maximum(1.0 - (np.repeat(j_now[active], p) + j_add) / cfg.required_turn, 0.0)
+        return cmds, npath, deficit
+
     def score(
         self, plans: np.ndarray, active: np.ndarray, k: int, x: np.ndarray, n: np.ndarray, j_now: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -332,12 +351,7 @@ class LandingMPC:
         h = min(steps_left, self.horizon_steps) + self.tail_steps
         a, p = plans.shape[:2]
         e = self.coefs.shape[1]
-        flat = plans.reshape(a * p, 5)
-        steps = np.arange(max(steps_left, h), dtype=float)[None, :]
-        cmds = self.segments(flat, steps, ci)  # (A*P, S)
-        cmds[:, steps_left:] = 1.0  # after the window the env flies level
-        j_add, npath = _ramp_path(np.repeat(n[active], p), cmds, cfg.rate_per_tau, ci, steps_left)
-        deficit = np.maximum(1.0 - (np.repeat(j_now[active], p) + j_add) / cfg.required_turn, 0.0)
+        cmds, npath, deficit = self.commands(plans, active, k, n, j_now, h)
         # one rollout: lanes (active episode, plan, member); the members of a plan share its commands
         coefs = np.ascontiguousarray(
             np.broadcast_to(self.coefs[active][:, None], (a, p, e, self.coefs.shape[2])).reshape(a * p * e, -1)
