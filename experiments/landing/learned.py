@@ -12,6 +12,7 @@ difference of landing fraction has its 95 % bootstrap CI.
     NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger
     NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger --mpc oracle_mpc
     NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --guided runs/landing_coaching/best_proposal.pt
+    NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --plan-value runs/landing_value/best_value.pt
 
 ``--guided`` flies a learned plan proposal (:class:`guided.PlanProposal`) two ways: alone, and
 as the proposal of the guided MPC (:class:`guided.GuidedLandingMPC`) at each of
@@ -32,6 +33,7 @@ from typing import Any
 
 import numpy as np
 from guided import PlanProposal, ProposalController, guided_mpc
+from plan_value import PlanValue, PlanValueController
 
 from flutter_gym.controllers import landing_mpc
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
@@ -105,6 +107,7 @@ def main() -> None:
     ap.add_argument("--grid-episodes", type=int, default=64)
     ap.add_argument("--mpc", nargs="*", default=[], choices=MPCS)
     ap.add_argument("--guided", type=Path, nargs="*", default=[], help="plan proposals (best_proposal.pt of a run)")
+    ap.add_argument("--plan-value", type=Path, nargs="*", default=[], help="plan values (best_value.pt of a run)")
     ap.add_argument("--guided-plans", type=int, nargs="*", default=[8, 16], help="plans per replan of the guided MPC")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument(
@@ -168,6 +171,12 @@ def main() -> None:
             rows[rand.name] = fly(data, f"test:{rand.name}", rand, seeds, venv, args.out)
             learned.append(ctrl.name)
             matched[ctrl.name] = rand.name
+    for path in args.plan_value:
+        ctrl = PlanValueController(PlanValue.load(path))
+        ctrl.name = f"plan_value[{path.parent.name}]"
+        data["rows"].pop(f"test:learned:{ctrl.name}", None)  # the run may have improved since
+        rows[ctrl.name] = fly(data, f"test:learned:{ctrl.name}", ctrl, seeds, venv, args.out)
+        learned.append(ctrl.name)
     for key, row in data["rows"].items():  # learned rows of earlier calls, on the same seeds
         name = key.split(":", 2)[-1]
         if key.startswith("test:learned:") and name not in rows and row["seeds"] == seeds:
