@@ -40,8 +40,9 @@ from flutter_gym.kernels.layout import ST_PROGRESS
 from flutter_gym.splits import split_of
 
 ENV_ID = "PanelFlutterPullUpLanding-v0"
-#: First training seed (the landing task's train split; DAgger uses 10 000.., coaching 5 000..).
-TRAIN_SEED = 70_000
+#: First training seed (in the landing task's train split, 0 .. 49 999; DAgger uses 10 000..,
+#: coaching 5 000.., the fine-tuning lanes 30 000.., the grid 20 000..).
+TRAIN_SEED = 45_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -306,7 +307,11 @@ def main() -> None:
         if state_path.exists()
         else {"config": dataclasses.asdict(conf), "rounds": [], "best_round": None}
     )
-    val = split_of(ENV_ID).validation.seeds(conf.validation)
+    splits = split_of(ENV_ID)
+    val = splits.validation.seeds(conf.validation)
+    last = TRAIN_SEED + (conf.rounds + 1) * conf.episodes - 1
+    if last >= splits.train.stop:
+        raise SystemExit(f"plan_value: training seeds {TRAIN_SEED}..{last} leave the train split {splits.train}")
     t0 = time.perf_counter()
     keys = ("stacks", "cands", "labels")
     if not state["rounds"]:
