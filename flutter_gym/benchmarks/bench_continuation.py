@@ -4,7 +4,11 @@
 
 Prints, each the best of several runs once compiled:
 - one periodic orbit of the base case (lam = 150, Rx = -3 pi^2), from the default state
-  (simulated guess + Newton) and Newton alone from a perturbed state;
+  (simulated guess + Newton) and Newton alone from a perturbed state, beside the same shooting
+  problem (the state on the same section, the period free) solved the plain scipy way from the
+  same perturbed state: ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12) of
+  Eq. 20 in numpy (``benchmarks.bench.numpy_rhs``) inside ``scipy.optimize.root`` (hybr, its
+  finite-difference Jacobian);
 - a 200-point branch (``--quick``: 50 points) of the large cycle in lam;
 - a calibration: one step of a plain-numpy RK4 of Eq. 20 (``benchmarks.bench.numpy_rk4``),
   to compare machines and load.
@@ -23,10 +27,12 @@ import sys
 import time
 
 import numpy as np
+import scipy.integrate
+import scipy.optimize
 
 import flutter_gym as fg
 from flutter_gym.analysis import continue_orbits, periodic_orbit
-from flutter_gym.analysis.orbits import orbit_at
+from flutter_gym.analysis.orbits import _System, orbit_at
 from flutter_gym.benchmarks.bench import numpy_rhs, numpy_rk4
 from flutter_gym.simulate import default_initial_state
 
@@ -53,6 +59,23 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def scipy_shooting(params: fg.PanelParams, x0: np.ndarray, period: float) -> tuple[np.ndarray, float, int]:
+    """The periodic orbit through the section ``w' = 0`` at the sensor point, the plain scipy
+    way (module docstring): its state, period and the function evaluations of the root finder."""
+    f = numpy_rhs(fg.coefficients(params), fg.ConstantPullUp(1.0), params.ag_over_v0sq)
+    section = _System(params, 1.0).section
+    nx = x0.size
+
+    def residual(z: np.ndarray) -> np.ndarray:
+        sol = scipy.integrate.solve_ivp(f, (0.0, z[nx]), z[:nx], method="DOP853", rtol=1e-10, atol=1e-12)
+        return np.append(sol.y[:, -1] - z[:nx], section @ z[:nx])
+
+    res = scipy.optimize.root(residual, np.append(x0, period), method="hybr", options={"xtol": 1e-10})
+    if not res.success:
+        raise RuntimeError(f"scipy shooting did not converge: {res.message}")
+    return res.x[:nx], float(res.x[nx]), int(res.nfev)
+
+
 def orbits(quick: bool, rep: int) -> None:
     """The periodic-orbit timings."""
     large = periodic_orbit(BASE)  # compiles
@@ -63,8 +86,16 @@ def orbits(quick: bool, rep: int) -> None:
     )
     rng = np.random.default_rng(0)
     x_pert = large.x0 + 1e-3 * rng.standard_normal(large.x0.size)
+    section = _System(BASE, 1.0).section
+    x_pert -= (section @ x_pert) / (section @ section) * section  # on the section: the same start for both
     t, orb = best(lambda: orbit_at(BASE, 1.0, x_pert, large.period * 1.001), rep)
     print(f"  Newton alone from a perturbed state (1e-3): {1e3 * t:.1f} ms ({orb.iterations} iterations)")
+    t_sp, (x_sp, period_sp, nfev) = best(lambda: scipy_shooting(BASE, x_pert, large.period * 1.001), 2 if quick else 3)
+    print(
+        f"  scipy (solve_ivp DOP853 in optimize.root) from the same state: {1e3 * t_sp:.0f} ms ({nfev} function "
+        f"evaluations): ours {t_sp / t:.0f}x faster; periods {orb.period:.10f} / {period_sp:.10f} "
+        f"(relative difference {abs(orb.period - period_sp) / period_sp:.1e})"
+    )
 
     npts = 50 if quick else 200
     t, br = best(lambda: continue_orbits(BASE, large, "lam", None, max_points=npts, ds_max=0.05), 1)
