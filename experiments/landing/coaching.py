@@ -34,13 +34,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import os
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from dagger_rounds import finish_round, open_run
 from guided import LEVEL, PlanProposal, guided_mpc, new_net, to_unit
 from guided import PLAN_HIGH as PLAN_HI
 from guided import PLAN_LOW as PLAN_LO
@@ -209,13 +208,7 @@ def main() -> None:
         guided=args.guided,
     )
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    state_path = out / "state.json"
-    state: dict[str, Any] = (
-        json.loads(state_path.read_text())
-        if state_path.exists()
-        else {"config": dataclasses.asdict(conf), "rounds": [], "best_round": None}
-    )
+    state = open_run(out, dataclasses.asdict(conf))
     val = split_of(ENV_ID).validation.seeds(conf.validation)
     rng = np.random.default_rng(len(state["rounds"]))
     t0 = time.perf_counter()
@@ -250,16 +243,12 @@ def main() -> None:
         }
         np.savez(out / "data.npz", x=x, y=y, mu=norm[0], sd=norm[1])
         torch.save(net.state_dict(), out / "last.pt")
-        best = state["best_round"]
-        if best is None or rec["validation_landed"] > state["rounds"][best]["validation_landed"]:
+
+        def save_best() -> None:
             torch.save(net.state_dict(), out / "best.pt")
             PlanProposal(net, *norm, conf.frames, conf.hidden).save(out / "best_proposal.pt")
-            state["best_round"] = r
-        state["rounds"].append(rec)
-        tmp = state_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(state, indent=1))
-        os.replace(tmp, state_path)
-        print(json.dumps(rec), flush=True)
+
+        finish_round(out, state, rec, save_best)
     if not (out / "best_proposal.pt").exists():  # a run finished before proposals were saved
         best_net = new_net(x.shape[1], conf.hidden)
         best_net.load_state_dict(torch.load(out / "best.pt"))

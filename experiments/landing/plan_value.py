@@ -24,12 +24,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from dagger_rounds import finish_round, open_run
 from guided import LEVEL, to_unit
 
 from flutter_gym.controllers.landing_mpc import LandingMPC, MPCSettings, oracle_mpc
@@ -300,13 +300,7 @@ def main() -> None:
     torch.manual_seed(0)
     conf = Config(episodes=args.episodes, rounds=args.rounds, validation=args.validation)
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
-    state_path = out / "state.json"
-    state: dict[str, Any] = (
-        json.loads(state_path.read_text())
-        if state_path.exists()
-        else {"config": dataclasses.asdict(conf), "rounds": [], "best_round": None}
-    )
+    state = open_run(out, dataclasses.asdict(conf))
     splits = split_of(ENV_ID)
     val = splits.validation.seeds(conf.validation)
     last = TRAIN_SEED + (conf.rounds + 1) * conf.episodes - 1
@@ -348,15 +342,11 @@ def main() -> None:
         }
         np.savez(out / "data.npz", **data, mu=norm[0], sd=norm[1])
         torch.save(net.state_dict(), out / "last.pt")
-        best = state["best_round"]
-        if best is None or rec["validation_landed"] > state["rounds"][best]["validation_landed"]:
+
+        def save_best() -> None:
             PlanValue(net, *norm, conf.frames, conf.hidden).save(out / "best_value.pt")
-            state["best_round"] = r
-        state["rounds"].append(rec)
-        tmp = state_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(state, indent=1))
-        os.replace(tmp, state_path)
-        print(json.dumps(rec), flush=True)
+
+        finish_round(out, state, rec, save_best)
 
 
 if __name__ == "__main__":
