@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from flutter_gym.controllers.landing_mpc import LandingMPC, MPCSettings
+from flutter_gym.evaluation.landing_learned import FrameStack
 from flutter_gym.validation import InputError, integer
 
 #: Range of a proposal's plan parameters ``(t1, c2, t2, c3, t3)`` (tau, load factor).
@@ -66,24 +67,21 @@ class GuidedLandingMPC(LandingMPC):
         self.frames = integer("GuidedLandingMPC: frames", frames, minimum=1)
         self.share = float(share)
         self.spread = np.asarray(spread, dtype=float)
-        self._stack = np.zeros((0, 0), dtype=np.float32)
+        self._stack = FrameStack(0, 1, self.frames)
 
     def reset(self, venv: Any) -> None:
         super().reset(venv)
-        dim = venv.single_observation_space.shape[0]
-        self._stack = np.zeros((venv.num_envs, dim * self.frames), dtype=np.float32)
+        self._stack = FrameStack(venv.num_envs, venv.single_observation_space.shape[0], self.frames)
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-        d = obs.shape[1]
-        self._stack[:, :-d] = self._stack[:, d:]
-        self._stack[:, -d:] = obs
+        self._stack.push(obs)
         return super().act(obs, k, tau)
 
     def _sample(self, active: np.ndarray, k: int, n: np.ndarray, j_now: np.ndarray) -> np.ndarray:
         plans = super()._sample(active, k, n, j_now)
         p = plans.shape[1]
         m = max(1, int(round(self.share * p)))
-        mine = np.asarray(self.propose(self._stack[active]), dtype=float).reshape(active.size, 5)
+        mine = np.asarray(self.propose(self._stack.buf[active]), dtype=float).reshape(active.size, 5)
         around = mine[:, None, :] + self.rng.standard_normal((active.size, m, 5)) * self.spread
         around[:, 0] = mine
         plans[:, p - m :] = self.clamp_plans(around)  # the last share of the budget
@@ -98,6 +96,11 @@ def guided_mpc(cfg: Any, propose: Proposal, frames: int, plans: int = 16) -> Gui
 
 #: Level flight from now, as a plan.
 LEVEL = np.array([0.0, 1.0, 0.0, 1.0, 0.0])
+
+
+def to_action(cfg: Any, cmd: np.ndarray) -> np.ndarray:
+    """The env's actions in [-1, 1] for load-factor commands ``cmd``."""
+    return 2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
 
 
 def to_unit(plan: np.ndarray) -> np.ndarray:
@@ -145,60 +148,80 @@ class PlanProposal:
         return from_unit(u)
 
     def save(self, path: str | Path) -> None:
-        import torch
-
-        torch.save(
-            {
-                "state_dict": self.net.state_dict(),
-                "mu": torch.as_tensor(self.mu),
-                "sd": torch.as_tensor(self.sd),
-                "frames": self.frames,
-                "hidden": self.hidden,
-            },
-            Path(path),
-        )
+        save_fitted(path, self.net, self.mu, self.sd, self.frames, self.hidden)
 
     @classmethod
     def load(cls, path: str | Path) -> PlanProposal:
-        import torch
-
-        p = Path(path)
-        if not p.is_file():
-            raise InputError(f"PlanProposal: {str(p)!r} does not exist")
-        blob = torch.load(p, weights_only=True)
-        mu, sd = blob["mu"].numpy(), blob["sd"].numpy()
-        net = new_net(mu.size, int(blob["hidden"]))
-        net.load_state_dict(blob["state_dict"])
-        net.eval()
-        return cls(net, mu, sd, int(blob["frames"]), int(blob["hidden"]))
+        return cls(*load_fitted(path, new_net, "PlanProposal"))
 
 
-class ProposalController:
-    """A proposal flown alone, without the model check: from step ``frames`` (its memory full)
-    it issues a plan every ``replan`` steps and flies that plan's commands until the next."""
+def save_fitted(path: str | Path, net: Any, mu: np.ndarray, sd: np.ndarray, frames: int, hidden: int) -> None:
+    """A fitted network with its input statistics, frame count and width, as one torch file."""
+    import torch
+
+    blob = {"state_dict": net.state_dict(), "mu": torch.as_tensor(mu), "sd": torch.as_tensor(sd)}
+    torch.save({**blob, "frames": int(frames), "hidden": int(hidden)}, Path(path))
+
+
+def load_fitted(
+    path: str | Path, make_net: Callable[[int, int], Any], owner: str
+) -> tuple[Any, np.ndarray, np.ndarray, int, int]:
+    """``(net, mu, sd, frames, hidden)`` of a file of :func:`save_fitted`, the network built by
+    ``make_net(inputs, hidden)``."""
+    import torch
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{owner}: {str(p)!r} does not exist")
+    blob = torch.load(p, weights_only=True)
+    mu, sd = blob["mu"].numpy(), blob["sd"].numpy()
+    net = make_net(mu.size, int(blob["hidden"]))
+    net.load_state_dict(blob["state_dict"])
+    net.eval()
+    return net, mu, sd, int(blob["frames"]), int(blob["hidden"])
+
+
+class PlanFlyer:
+    """Flies a plan chosen from the sensors: from step ``frames`` (a full frame stack) it
+    decides a plan every ``replan`` steps (:meth:`decide`) and flies that plan's commands
+    until the next; level flight outside the window and for the lanes marked ``done``."""
 
     kind = "learned"
     observes = "sensors"
 
-    def __init__(self, propose: PlanProposal, replan: int = 10, name: str = "proposal_alone") -> None:
-        self.propose, self.replan, self.name = propose, int(replan), name
+    def __init__(self, frames: int, replan: int, name: str) -> None:
+        self.frames, self.replan, self.name = int(frames), int(replan), name
 
     def reset(self, venv: Any) -> None:
         self.cfg = venv.cfg
-        dim = venv.single_observation_space.shape[0]
-        self._stack = np.zeros((venv.num_envs, dim * self.propose.frames), dtype=np.float32)
-        self._plan = np.tile(LEVEL, (venv.num_envs, 1))
-        self._since = np.zeros(venv.num_envs)
+        b = venv.num_envs
+        self.stack = FrameStack(b, venv.single_observation_space.shape[0], self.frames)
+        self.plan = np.tile(LEVEL, (b, 1))
+        self.since = np.zeros(b)
+        self.done = np.zeros(b, dtype=bool)
+
+    def decide(self, obs: np.ndarray, k: int) -> np.ndarray:
+        """Plans (B, 5) at replan step k (the stack holds obs already)."""
+        raise NotImplementedError
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-        cfg, d = self.cfg, obs.shape[1]
-        self._stack[:, :-d] = self._stack[:, d:]
-        self._stack[:, -d:] = obs
-        start = self.propose.frames
-        flying = start <= k < cfg.maneuver_steps
-        if flying and (k - start) % self.replan == 0:
-            self._plan, self._since[:] = self.propose(self._stack), 0.0
-        cmd = LandingMPC.segments(self._plan, self._since[:, None], cfg.control_interval)[:, 0]
-        cmd = cmd if flying else np.ones_like(cmd)
-        self._since += 1.0
-        return 2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+        cfg = self.cfg
+        self.stack.push(obs)
+        flying = self.frames <= k < cfg.maneuver_steps
+        if flying and (k - self.frames) % self.replan == 0:
+            self.plan, self.since[:] = self.decide(obs, k), 0.0
+        cmd = LandingMPC.segments(self.plan, self.since[:, None], cfg.control_interval)[:, 0]
+        cmd = np.where(flying & ~self.done, cmd, 1.0)
+        self.since += 1.0
+        return to_action(cfg, cmd)
+
+
+class ProposalController(PlanFlyer):
+    """A proposal flown alone, without the model check (:class:`PlanFlyer`)."""
+
+    def __init__(self, propose: PlanProposal, replan: int = 10, name: str = "proposal_alone") -> None:
+        super().__init__(propose.frames, replan, name)
+        self.propose = propose
+
+    def decide(self, obs: np.ndarray, k: int) -> np.ndarray:
+        return self.propose(self.stack.buf)

@@ -30,11 +30,12 @@ from typing import Any
 
 import numpy as np
 from dagger_rounds import finish_round, open_run
-from guided import LEVEL, to_unit
+from guided import LEVEL, PlanFlyer, load_fitted, save_fitted, to_action, to_unit
 
 from flutter_gym.controllers.landing_mpc import LandingMPC, MPCSettings, oracle_mpc
 from flutter_gym.envs.core import observation_map
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
+from flutter_gym.evaluation.landing_learned import FrameStack
 from flutter_gym.evaluation.landing_references import note_landings
 from flutter_gym.kernels.layout import ST_PROGRESS
 from flutter_gym.splits import split_of
@@ -91,82 +92,53 @@ class PlanValue:
         return 1.0 / (1.0 + np.exp(-logit.astype(float)))
 
     def save(self, path: Path) -> None:
-        import torch
-
-        blob = {"state_dict": self.net.state_dict(), "mu": torch.as_tensor(self.mu), "sd": torch.as_tensor(self.sd)}
-        torch.save({**blob, "frames": self.frames, "hidden": self.hidden}, path)
+        save_fitted(path, self.net, self.mu, self.sd, self.frames, self.hidden)
 
     @classmethod
     def load(cls, path: Path) -> PlanValue:
-        import torch
-
-        blob = torch.load(path, weights_only=True)
-        mu = blob["mu"].numpy()
-        net = new_net(mu.size, int(blob["hidden"]))
-        net.load_state_dict(blob["state_dict"])
-        net.eval()
-        return cls(net, mu, blob["sd"].numpy(), int(blob["frames"]), int(blob["hidden"]))
+        return cls(*load_fitted(path, new_net, "PlanValue"))
 
 
-class PlanValueController:
+class PlanValueController(PlanFlyer):
     """The value policy (module docstring) on a batch of episodes: sensors only."""
 
-    kind = "learned"
-    observes = "sensors"
-
     def __init__(self, value: PlanValue, candidates: int = 64, latch: float = 0.9, replan: int = 10) -> None:
-        self.value, self.candidates, self.latch, self.replan = value, candidates, latch, replan
-        self.name = "plan_value"
+        super().__init__(value.frames, replan, "plan_value")
+        self.value, self.candidates, self.latch = value, candidates, latch
 
     def reset(self, venv: Any) -> None:
-        cfg = venv.cfg
-        self.cfg = cfg
+        super().reset(venv)
         # the MPC's sampler and turn kinematics; its planning model is never flown
-        self.sampler = LandingMPC(cfg, dataclasses.replace(MPCSettings(), plans=self.candidates), name="sampler")
+        self.sampler = LandingMPC(self.cfg, dataclasses.replace(MPCSettings(), plans=self.candidates), name="sampler")
         self.sampler.reset(venv)
-        self.ks = observation_map(cfg).shape[0]  # the load factor and the turn progress follow the sensors
+        self.ks = observation_map(self.cfg).shape[0]  # the load factor and the turn progress follow the sensors
         self.last: np.ndarray | None = None  # the candidates of the last replan
-        dim = venv.single_observation_space.shape[0]
-        self.stack = np.zeros((venv.num_envs, dim * self.value.frames), dtype=np.float32)
-        self.plan = np.tile(LEVEL, (venv.num_envs, 1))
-        self.since = np.zeros(venv.num_envs)
-        self.landed = np.zeros(venv.num_envs, dtype=bool)
 
     def choose(self, obs: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Candidates (B, P, 5) at step k, their rated landing (B, P) and the chosen index (B,)."""
+        """Candidates (B, P, 5) at step k, their rated landing (B, P) and the chosen index (B,);
+        lanes whose turn is met and whose level flight is rated above ``latch`` are done."""
         cfg, s = self.cfg, self.sampler
         b = obs.shape[0]
         active = np.arange(b)
-        ks = self.ks
-        n = cfg.n_min + (obs[:, ks].astype(float) + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
-        j_now = obs[:, ks + 1].astype(float) * cfg.required_turn
+        n, j_now = LandingMPC.load_and_turn(cfg, obs, self.ks)
         cand = s.clamp_plans(s._sample(active, k, n, j_now))
         _, _, deficit = s.commands(cand, active, k, n, j_now)
-        rated = self.value(self.stack, cand)
+        rated = self.value(self.stack.buf, cand)
         pick = np.argmax(rated - s.s.turn_weight * deficit.reshape(b, -1), axis=1)
         met = j_now >= cfg.required_turn
-        self.landed |= met & (rated[:, 0] > self.latch) & (pick == 0)
+        self.done |= met & (rated[:, 0] > self.latch) & (pick == 0)
         return cand, rated, pick
 
+    def decide(self, obs: np.ndarray, k: int) -> np.ndarray:
+        cand, _, pick = self.choose(obs, k)
+        self.last = cand
+        plan = cand[np.arange(obs.shape[0]), pick]
+        self.sampler.best[:], self.sampler.best_k[:], self.sampler.have_best[:] = plan, k, True
+        return plan
+
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-        cfg = self.cfg
-        d = obs.shape[1]
-        self.stack[:, :-d] = self.stack[:, d:]
-        self.stack[:, -d:] = obs
-        start = self.value.frames
-        flying = start <= k < cfg.maneuver_steps
         self.last = None
-        if flying and (k - start) % self.replan == 0:
-            cand, _, pick = self.choose(obs, k)
-            self.last = cand
-            b = obs.shape[0]
-            self.plan = cand[np.arange(b), pick]
-            self.sampler.best[:], self.sampler.best_k[:], self.sampler.have_best[:] = self.plan, k, True
-            self.since[:] = 0.0
-        cmd = LandingMPC.segments(self.plan, self.since[:, None], cfg.control_interval)[:, 0]
-        cmd = np.where(flying & ~self.landed, cmd, 1.0)
-        self.since += 1.0
-        return 2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+        return super().act(obs, k, tau)
 
 
 def fly(seeds: list[int], conf: Config, value: PlanValue | None = None, label: bool = True) -> dict[str, Any]:
@@ -184,7 +156,7 @@ def fly(seeds: list[int], conf: Config, value: PlanValue | None = None, label: b
         policy = PlanValueController(value, conf.candidates, conf.latch, conf.replan_steps)
         policy.reset(venv)
     stacks, cands, labels = [], [], []
-    stack = np.zeros((b, obs.shape[1] * conf.frames), dtype=np.float32)
+    stack = FrameStack(b, obs.shape[1], conf.frames)
     landed = np.zeros(b, dtype=bool)
     alive = np.ones(b, dtype=bool)
     plan = np.tile(LEVEL, (b, 1))
@@ -192,9 +164,7 @@ def fly(seeds: list[int], conf: Config, value: PlanValue | None = None, label: b
     active = np.arange(b)
     start = conf.frames
     for k in range(cfg.episode_steps):
-        d = obs.shape[1]
-        stack[:, :-d] = stack[:, d:]
-        stack[:, -d:] = obs
+        stack.push(obs)
         flying = start <= k < cfg.maneuver_steps
         replan = flying and (k - start) % conf.replan_steps == 0
         if policy is not None:
@@ -211,13 +181,13 @@ def fly(seeds: list[int], conf: Config, value: PlanValue | None = None, label: b
                 plan = cand[np.arange(b), score.argmax(axis=1)]
                 oracle.best[:], oracle.best_k[:], oracle.have_best[:] = plan, k, True
                 since[:] = 0.0
-            stacks.append(stack[alive].copy())
+            stacks.append(stack.buf[alive].copy())
             cands.append(cand[alive].astype(np.float32))
             labels.append(lands[alive].mean(axis=-1).astype(np.float32))
         if policy is None:
             cmd = LandingMPC.segments(plan, since[:, None], cfg.control_interval)[:, 0] if flying else np.ones(b)
             since += 1.0
-            act = (2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0).astype(np.float32)
+            act = to_action(cfg, cmd).astype(np.float32)
         else:
             act = np.asarray(cmd_act, dtype=np.float32)
         obs, _, term, trunc, info = venv.step(act.reshape(b, 1))

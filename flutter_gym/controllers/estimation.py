@@ -209,8 +209,7 @@ class ModalWindowEstimator:
         x0, f, cost = self._fit_lam(x0, f, yk, k, lanes)
         bad = np.flatnonzero(cost > self.restart * yk.shape[1])
         if bad.size:
-            d = ((self.y[bad, 0, None, :] - self.library_obs[None]) ** 2).sum(-1)
-            starts = self.library[np.argsort(d, axis=1)[:, :6]]  # (nb, S, NX)
+            starts = self._nearest(self.y[bad, 0], 6)  # (nb, S, NX)
             ns = starts.shape[1]
             xs, fs, cs = self._fit_lam(
                 starts.reshape(-1, nx),
@@ -276,11 +275,16 @@ class ModalWindowEstimator:
             mu = np.where(better, mu * 0.1, mu * 10.0)
         return x0, f, cost
 
+    def _nearest(self, y0: np.ndarray, count: int) -> np.ndarray:
+        """The ``count`` cycle states (L, count, NX) nearest, in observation space, to each
+        observation of y0 (L, K)."""
+        d = ((y0[:, None, :] - self.library_obs[None]) ** 2).sum(-1)
+        return self.library[np.argsort(d, axis=1)[:, :count]]
+
     def _starts(self, prior: np.ndarray, y0: np.ndarray) -> np.ndarray:
         """Restart states (L, S, NX): the nearest cycle samples to the window's first
         observation y0 (L, K), and the prior perturbed."""
-        d = ((y0[:, None, :] - self.library_obs[None]) ** 2).sum(-1)
-        near = self.library[np.argsort(d, axis=1)[:, :4]]
+        near = self._nearest(y0, 4)
         rng = np.random.default_rng(0)
         pert = prior[:, None] + rng.standard_normal((prior.shape[0], 4, self.nx)) * self.scale * 0.3
         return np.concatenate((near, pert), axis=1)

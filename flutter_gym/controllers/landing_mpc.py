@@ -261,10 +261,15 @@ class LandingMPC:
             core = self.venv.core
             return core.x.copy(), core.nload.copy(), core.book[:, BOOK_IMPULSE].copy()
         assert self.estimator is not None
-        ks = self.estimator.k_state
-        n = cfg.n_min + (obs[:, ks].astype(float) + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
-        j = obs[:, ks + 1].astype(float) * cfg.required_turn
+        n, j = self.load_and_turn(cfg, obs, self.estimator.k_state)
         return self.estimator.estimate(), n, j
+
+    @staticmethod
+    def load_and_turn(cfg: Any, obs: np.ndarray, ks: int) -> tuple[np.ndarray, np.ndarray]:
+        """Load factors and turn impulses (B,) read off sensor observations (B, d) whose state
+        part has ``ks`` channels."""
+        n = cfg.n_min + (obs[:, ks].astype(float) + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
+        return n, obs[:, ks + 1].astype(float) * cfg.required_turn
 
     def _sample(self, active: np.ndarray, k: int, n: np.ndarray, j_now: np.ndarray) -> np.ndarray:
         """Plans (A, P, 5) for the active lanes."""

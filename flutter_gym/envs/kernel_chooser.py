@@ -88,8 +88,7 @@ class FastestKernelChooser:
         """(kernel, timed) of the next call."""
         if self._left == 0 and self._n >= 2 * self.burst and self._n >= self._next_probe:
             self._which, self._left, self._best = 1 - self.choice, self.burst, float("inf")
-            self._probe_start = self._n
-            self._next_probe = self._n + self.interval
+            self._probe_start = self._n  # the next probe is set when this one ends
         if self._left > 0:
             return self._which, self._left < self.burst
         timed = not self._fresh
