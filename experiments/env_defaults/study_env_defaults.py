@@ -155,10 +155,7 @@ def _policy_rollout(cfg_kw: dict, policy, seeds: int) -> dict[str, float]:
 def section_policies(cfg: EnvConfig, quick: bool) -> None:
     print("== 4. open-loop policies in the default env (64 seeds each) ==")
     seeds = 32 if quick else 64
-    span = cfg.n_max - cfg.n_min
-
-    def to_action(n: float) -> float:
-        return 2.0 * (n - cfg.n_min) / span - 1.0
+    to_action = cfg.action_of
 
     w = cfg.maneuver_window
     amp = cfg.required_turn * np.pi / (2.0 * w)  # half-sine over the window with J = J_req
@@ -215,7 +212,7 @@ def section_chaos(quick: bool) -> None:
         for cw in windows:
             env = PanelFlutterPullUpEnv(maneuver_window=steps * 0.1, coast_window=0.0, chaos_window=cw, **kw)
             env.reset(seed=0)
-            a = np.array([2.0 * (n - env.cfg.n_min) / (env.cfg.n_max - env.cfg.n_min) - 1.0], np.float32)
+            a = np.array([env.cfg.action_of(n)], np.float32)
             vals = []
             for _ in range(steps):
                 _, _, te, _, info = env.step(a)
@@ -249,7 +246,7 @@ def save_frames() -> None:
     for name, kw, n in (("default", {}, 3.0), ("chaotic", PRESETS["chaotic"], 1.0)):
         env = PanelFlutterPullUpEnv(render_mode="rgb_array", **kw)
         env.reset(seed=0)
-        a = np.array([2.0 * (n - env.cfg.n_min) / (env.cfg.n_max - env.cfg.n_min) - 1.0], np.float32)
+        a = np.array([env.cfg.action_of(n)], np.float32)
         for _ in range(30):
             env.step(a)
         frame = env.render()

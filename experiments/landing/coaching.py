@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 from dagger_rounds import finish_round, open_run
-from guided import LEVEL, PlanProposal, guided_mpc, new_net, to_action, to_unit
+from guided import LEVEL, PlanProposal, guided_mpc, new_net, to_unit
 from guided import PLAN_HIGH as PLAN_HI
 from guided import PLAN_LOW as PLAN_LO
 
@@ -146,7 +146,7 @@ def fly(
             since[:] = 0.0
         cmd = LandingMPC.segments(plan, since[:, None], cfg.control_interval)[:, 0] if flying else np.ones(b)
         since += 1.0
-        act = to_action(cfg, cmd).astype(np.float32)
+        act = cfg.action_of(cmd).astype(np.float32)
         if flyer is not None:
             act = np.asarray(flyer.act(obs, k, k * cfg.control_interval), dtype=np.float32)
         obs, _, term, trunc, info = venv.step(act.reshape(b, 1))

@@ -98,11 +98,6 @@ def guided_mpc(cfg: Any, propose: Proposal, frames: int, plans: int = 16) -> Gui
 LEVEL = np.array([0.0, 1.0, 0.0, 1.0, 0.0])
 
 
-def to_action(cfg: Any, cmd: np.ndarray) -> np.ndarray:
-    """The env's actions in [-1, 1] for load-factor commands ``cmd``."""
-    return 2.0 * (cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
-
-
 def to_unit(plan: np.ndarray) -> np.ndarray:
     """Plans (..., 5) scaled to [0, 1] (clipped)."""
     return np.clip((plan - PLAN_LOW) / (PLAN_HIGH - PLAN_LOW), 0.0, 1.0)
@@ -213,7 +208,7 @@ class PlanFlyer:
         cmd = LandingMPC.segments(self.plan, self.since[:, None], cfg.control_interval)[:, 0]
         cmd = np.where(flying & ~self.done, cmd, 1.0)
         self.since += 1.0
-        return to_action(cfg, cmd)
+        return cfg.action_of(cmd)
 
 
 class ProposalController(PlanFlyer):

@@ -43,7 +43,7 @@ def fly(seed: int) -> dict:
         obs, _, term, trunc, info = venv.step(a)
         states.append(np.asarray(info["panel_state"])[0].copy())
         loads.append(float(np.asarray(info["load_factor"])[0]))
-        cmds.append(cfg.n_min + (float(np.clip(a[0, 0], -1, 1)) + 1) / 2 * (cfg.n_max - cfg.n_min))
+        cmds.append(float(cfg.load_factor_of(float(np.clip(a[0, 0], -1, 1)))))
         if "landed" in info:
             landed = bool(np.asarray(info["landed"])[0])
         if term[0] or trunc[0]:

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 from dagger_rounds import finish_round, open_run
-from guided import LEVEL, PlanFlyer, load_fitted, save_fitted, to_action, to_unit
+from guided import LEVEL, PlanFlyer, load_fitted, save_fitted, to_unit
 
 from flutter_gym.controllers.landing_mpc import LandingMPC, MPCSettings, oracle_mpc
 from flutter_gym.envs.core import observation_map
@@ -187,7 +187,7 @@ def fly(seeds: list[int], conf: Config, value: PlanValue | None = None, label: b
         if policy is None:
             cmd = LandingMPC.segments(plan, since[:, None], cfg.control_interval)[:, 0] if flying else np.ones(b)
             since += 1.0
-            act = to_action(cfg, cmd).astype(np.float32)
+            act = cfg.action_of(cmd).astype(np.float32)
         else:
             act = np.asarray(cmd_act, dtype=np.float32)
         obs, _, term, trunc, info = venv.step(act.reshape(b, 1))

@@ -118,7 +118,7 @@ def main() -> None:
     for n in sorted({1.0, 2.0, 3.0, 4.0, 6.0, 8.0, args.n_max}):
         if n > args.n_max:
             continue
-        a = 2.0 * (n - cfg_sw.n_min) / (cfg_sw.n_max - cfg_sw.n_min) - 1.0
+        a = cfg_sw.action_of(n)
         ep = run_randomized(_constant(f"n={n:g}", a), seeds, sweep)
         nrec = ep.w.shape[1] // cfg_sw.episode_steps
         w_held = ep.w[:, held.start * nrec : held.stop * nrec]

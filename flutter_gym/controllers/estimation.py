@@ -117,7 +117,7 @@ class ModalWindowEstimator:
         ks = self.k_state
         o = np.asarray(obs, dtype=float)
         self.y[:, k] = o[:, :ks]
-        self.n[:, k] = cfg.n_min + (o[:, ks] + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
+        self.n[:, k] = cfg.load_factor_of(o[:, ks])
         self.k = k
         if k == 0:
             d = ((self.y[:, 0, None, :] - self.cycle_obs[None]) ** 2).sum(-1)

@@ -219,7 +219,7 @@ class LandingMPC:
             self.cmd = np.ones(self.b)
         if self.estimator is not None:
             self.estimator.command(self.cmd)
-        return 2.0 * (self.cmd - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+        return cfg.action_of(self.cmd)
 
     def estimator_window(self) -> int:
         assert self.estimator is not None
@@ -268,7 +268,7 @@ class LandingMPC:
     def load_and_turn(cfg: Any, obs: np.ndarray, ks: int) -> tuple[np.ndarray, np.ndarray]:
         """Load factors and turn impulses (B,) read off sensor observations (B, d) whose state
         part has ``ks`` channels."""
-        n = cfg.n_min + (obs[:, ks].astype(float) + 1.0) * 0.5 * (cfg.n_max - cfg.n_min)
+        n = cfg.load_factor_of(obs[:, ks].astype(float))
         return n, obs[:, ks + 1].astype(float) * cfg.required_turn
 
     def _sample(self, active: np.ndarray, k: int, n: np.ndarray, j_now: np.ndarray) -> np.ndarray:

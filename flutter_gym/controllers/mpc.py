@@ -67,7 +67,7 @@ class NominalMPC:
         replan = integer(f"{who}: replan", replan, minimum=1)
         self.cfg = cfg
         self.candidates = np.asarray(candidates, dtype=float)
-        self.actions = 2.0 * (self.candidates - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+        self.actions = cfg.action_of(self.candidates)
         self.horizon, self.replan = horizon, replan
         ci = cfg.control_interval
         what = "nominal model" if self.model == "nominal" else "true context: oracle"

@@ -80,8 +80,8 @@ class PhaseTimedPullUp:
         # lacks only that, deciding half a control step early (the observation is float32)
         self.hold_until = j_total / dn  # tau from the start of the ramp up to the ramp down
         self.stop_progress = (j_total - 0.5 * dn * dn / rate - 0.5 * dn * cfg.control_interval) / cfg.required_turn
-        self.a_peak = 2.0 * (self.n_peak - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
-        self.a_level = 2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+        self.a_peak = cfg.action_of(self.n_peak)
+        self.a_level = cfg.action_of(1.0)
         self.samples = attractor_samples(cfg.params, cfg.dt, "large_lco")
         self._map = observation_map(cfg)
         self.sample_obs = (self.samples @ self._map.T).astype(np.float32)

@@ -106,12 +106,10 @@ def flown_profile(policy: ScriptedPolicy, cfg: Any) -> tuple[np.ndarray, np.ndar
     n = 1.0
     ts, ns = [0.0], [1.0]
 
-    def act_to_n(a: float) -> float:
-        return cfg.n_min + (a + 1.0) / 2.0 * (cfg.n_max - cfg.n_min)
-
     for k in range(cfg.episode_steps):
         t = k * dtc
-        cmd = act_to_n(float(np.float32(policy.action(t, cfg.n_min, cfg.n_max)))) if k < cfg.maneuver_steps else 1.0
+        a = float(np.float32(policy.action(t, cfg.n_min, cfg.n_max)))
+        cmd = float(cfg.load_factor_of(a)) if k < cfg.maneuver_steps else 1.0
         d = cmd - n
         reach = abs(d) / rate
         if reach < dtc and d != 0.0:

@@ -218,6 +218,17 @@ class EnvConfig:
         """Smoothing factor of the exponential moving average of the Lyapunov estimate."""
         return min(1.0, self.control_interval / self.chaos_window)
 
+    # ---- the action's (and the observed load factor's) scaling to [-1, 1] ----------------
+    def action_of(self, n: Any) -> Any:
+        """The action (or the observation column) of load factor ``n``:
+        ``2 (n - n_min) / (n_max - n_min) - 1``; ``n_min`` -> -1, ``n_max`` -> 1."""
+        return 2.0 * (n - self.n_min) / (self.n_max - self.n_min) - 1.0
+
+    def load_factor_of(self, a: Any) -> Any:
+        """The load factor of action (or observation column) ``a``, the inverse of
+        :meth:`action_of`: ``n_min + (a + 1) / 2 (n_max - n_min)``."""
+        return self.n_min + (a + 1.0) / 2.0 * (self.n_max - self.n_min)
+
 
 #: Documented scenarios: ``gym.make("PanelFlutterPullUp-v0", **PRESETS[name])``, or by name,
 #: ``gym.make("PanelFlutterPullUp-v0", preset=name)`` (what an RL Zoo YAML can hold).

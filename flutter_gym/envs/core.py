@@ -236,7 +236,7 @@ class BatchCore:
         b = num
         self.x = np.zeros((b, self.nx))
         self._shadow = shadow_direction(n)
-        self._obs_tail = np.array((2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0, 0.0, 1.0, 1.0))
+        self._obs_tail = np.array((cfg.action_of(1.0), 0.0, 1.0, 1.0))
         self.y = np.tile(self._shadow, (b, 1))
         self.nload = np.ones(b)
         self.act = np.zeros(b)

@@ -168,7 +168,6 @@ class PanelFlutterPullUpEnv(gym.Env):
         self._core = core = BatchCore(cfg, 1, limit, per_lane=self._per_lane)
         self.observation_space = spaces.Box(*_bounds(core), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self._span = cfg.n_max - cfg.n_min
         self._sensor = np.asarray(coefficients(cfg.params).sensor)
         self._bind_views()
         self._interval = cfg.control_interval

@@ -140,7 +140,7 @@ class ConstantController:
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
         cfg = self.cfg
-        return np.full(self.b, 2.0 * (self.n - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0)
+        return np.full(self.b, cfg.action_of(self.n))
 
 
 def reference_controllers(cfg: Any, settings: MPCSettings | None = None) -> list[Any]:

@@ -144,7 +144,7 @@ class DistillConfig:
                 f"DistillConfig: command_grid must start at n_min={cfg.n_min} (level flight) and stay "
                 f"within n_max={cfg.n_max}, got {self.command_grid!r}"
             )
-        return 2.0 * (n - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+        return cfg.action_of(n)
 
     def round_seeds(self, r: int) -> list[int]:
         """The training episodes of round ``r`` (disjoint across rounds)."""
@@ -165,7 +165,7 @@ def label_commands(cmd: np.ndarray, n: np.ndarray, cfg: Any, margin: float) -> n
     """Box actions labelling teacher commands ``cmd`` at load factors ``n`` (module docstring)."""
     n_lab = n + np.clip(cmd - n, -margin, margin)
     n_lab = np.where(cmd <= cfg.n_min + 1e-12, n - margin, n_lab)
-    return (2.0 * (n_lab - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0).astype(np.float32)
+    return cfg.action_of(n_lab).astype(np.float32)
 
 
 def _teacher(cfg: Any, conf: DistillConfig) -> Any:

@@ -76,7 +76,7 @@ def waiting_states(expert: Any, cfg: Any, dim: int) -> np.ndarray:
     for step in range(0, expert.latest_start + 1, 2):
         o = np.zeros((len(expert.samples), dim), np.float32)
         o[:, :k] = expert.sample_obs
-        o[:, k] = 2.0 * (1.0 - cfg.n_min) / (cfg.n_max - cfg.n_min) - 1.0
+        o[:, k] = cfg.action_of(1.0)
         o[:, k + 2] = (cfg.maneuver_steps - step) / cfg.maneuver_steps
         o[:, k + 3] = (cfg.episode_steps - step) / cfg.episode_steps
         rows.append(o)

@@ -231,3 +231,13 @@ def test_sensor_observation_and_explicit_initial_state():
         env.reset(options={"x0": np.zeros(3)})
     with pytest.raises(ValueError, match="middle"):
         env.reset(options={"start": "middle"})
+
+
+def test_action_scaling_maps_the_load_factor_range_onto_the_box():
+    from flutter_gym.envs.config import EnvConfig
+
+    cfg = EnvConfig(n_min=1.0, n_max=6.0)
+    n = np.array([1.0, 1.25, 3.5, 6.0])
+    np.testing.assert_allclose(cfg.action_of(n), [-1.0, -0.9, 0.0, 1.0], atol=1e-15)
+    np.testing.assert_allclose(cfg.load_factor_of(cfg.action_of(n)), n, rtol=0, atol=1e-15)
+    assert cfg.load_factor_of(0.2) == 4.0
