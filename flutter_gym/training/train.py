@@ -45,7 +45,7 @@ from .. import __version__
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..envs import make_sb3_vec_env
 from ..envs.panel_env import parse_config
-from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID, task_kwargs
+from ..envs.registration import ENV_ID, LANDING_ENV_ID, RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID, task_kwargs
 from ..paths import GRID_SEED_BASE, RUNS_DIR, default_ship_dir, hyperparams_file
 from ..splits import check_training_seeds, split_of
 from ..validation import InputError, integer
@@ -70,7 +70,7 @@ PACKAGE_POLICIES = {"HiddenContextMlpPolicy": ("sac", "flutter_gym.training.poli
 #: Algorithms that live in sb3-contrib rather than SB3.
 CONTRIB_ALGOS = ("RecurrentPPO",)
 
-ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID)
+ENV_IDS = (ENV_ID, RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID, LANDING_ENV_ID)
 _ZOO_ONLY = (
     "n_envs",
     "n_timesteps",
@@ -425,8 +425,8 @@ def train(
     command: str | None = None,
     verbose: int = 0,
 ) -> dict[str, Any]:
-    """Train ``algo`` on the task of the hyperparameter file (``PanelFlutterPullUp-v0`` or
-    ``PanelFlutterPullUpRandomized-v1`` or ``-v0``); returns the run record (also ``run.json``). The
+    """Train ``algo`` on the task of the hyperparameter file (``PanelFlutterPullUp-v0``,
+    ``PanelFlutterPullUpRandomized-v1`` or ``-v0``, ``PanelFlutterPullUpLanding-v0``); returns the run record (also ``run.json``). The
     EvalCallback, the best model and the recorded curve use the unshaped task return."""
     try:
         import stable_baselines3 as sb3
@@ -478,17 +478,18 @@ def train(
         wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
     expert_spec = _expert_spec(run_cfg.get("expert"), values)
     randomized = env_id in (RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID)
+    # the landing task has lanes of its own; the others are named by ``randomized``
+    lanes_id = env_id if env_id == LANDING_ENV_ID else None
     # the eval env gets a pass-through in place of each shaping wrapper: the same wrapper
     # depth (SB3's sync_envs_normalization walks both stacks together), no shaping
     eval_shaping: list[tuple[Any, dict[str, Any]]] = [(_pass_through, {}) for _ in shaping]
     # VecMonitor records the task's return: shaping (training only) goes on top of it
-    env = _wrap(
-        VecMonitor(_wrap(make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, **kwargs), wrappers)), shaping
-    )
+    lanes = make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, env_id=lanes_id, **kwargs)
+    env = _wrap(VecMonitor(_wrap(lanes, wrappers)), shaping)
     # the evaluation env has no shaping: "best" and every reported number are the task return;
     # it re-seeds at every reset, so each evaluation flies the same episodes
     eval_lanes = make_sb3_vec_env(
-        min(eval_episodes, 32), seed=validation.start, randomized=randomized, reseed=True, **kwargs
+        min(eval_episodes, 32), seed=validation.start, randomized=randomized, reseed=True, env_id=lanes_id, **kwargs
     )
     eval_env = _wrap(VecMonitor(_wrap(eval_lanes, wrappers)), eval_shaping)
     repeat = run_cfg.get("action_repeat")

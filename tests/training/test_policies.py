@@ -120,3 +120,25 @@ def test_train_refuses_frames_that_differ_from_the_frame_stack(tmp_path):
     )
     with pytest.raises(ValueError, match=r"frames equal to frame_stack \(4\), got frames=2"):
         train("sac", seed=0, hyperparams=hp, out=tmp_path / "run")
+
+
+def test_train_flies_the_landing_task_on_its_own_lanes(tmp_path):
+    from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
+    from flutter_gym.training.train import hyperparams_env_id, train
+
+    hp = tmp_path / "hp.yml"
+    hp.write_text(
+        "PanelFlutterPullUpLanding-v0:\n  n_envs: 2\n  n_timesteps: 40\n  action_repeat: 5\n"
+        "  env_kwargs:\n    context_in_obs: true\n    window: 2.0\n    coast_window: 0.0\n"
+        "  policy: 'HiddenContextMlpPolicy'\n  learning_starts: 10\n  buffer_size: 1000\n"
+        "  policy_kwargs: \"dict(net_arch=[8, 8])\"\n"
+    )
+    assert hyperparams_env_id(hp, "sac") == "PanelFlutterPullUpLanding-v0"
+    # `window` is a keyword of the landing task only: v0's lanes would refuse it
+    run = train("sac", seed=0, hyperparams=hp, out=tmp_path / "run", eval_freq=20, eval_episodes=2, progress_bar=False)
+    assert run["env_id"] == "PanelFlutterPullUpLanding-v0" and run["timesteps"] >= 40
+    # a 2 tau window cannot deliver the turn J >= 10: every evaluated episode pays the missed
+    # turn (-50) and cannot be rescued by the landing term (+50 at most)
+    assert run["eval_curve"]["mean_return"] and max(run["eval_curve"]["mean_return"]) < 0.0
+    lanes = make_sb3_vec_env(2, seed=0, env_id="PanelFlutterPullUpLanding-v0", context_in_obs=True).lanes
+    assert isinstance(lanes, PanelFlutterPullUpLandingVectorEnv)
