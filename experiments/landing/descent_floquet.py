@@ -9,6 +9,14 @@ spends ``dn / (r T)`` periods in each piece ``dn`` of that range, so a deviation
 unstable direction grows, to first order, by ``exp(sum log|mu| dn / (r T))``: that factor is
 printed for the g-onset limit (the fastest the airplane can fly it) and for slower descents.
 
+Then, at ``lam = 150``, the authority a feedback would have to hold the cycle there: with ``u``
+the left eigenvector of the unstable multiplier ``mu`` (monodromy ``M``) and ``B`` the change
+of the state after one period per unit of load factor held over it (central differences), a
+load-factor pulse ``dn`` over a period moves the unstable coordinate by ``s dn``,
+``s = u.B / u.v`` (``v`` the unit right eigenvector). The g-onset limit allows a triangular
+pulse of mean height ``r T / 4`` within one period, so one period of control cancels a
+deviation of at most ``|s| r T / (4 |mu|)`` along ``v`` (first order).
+
     python experiments/landing/descent_floquet.py
 """
 
@@ -22,6 +30,8 @@ import numpy as np
 import flutter_gym as fg
 from flutter_gym.analysis import continue_orbits, periodic_orbit
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingEnv
+from flutter_gym.maneuvers import ConstantPullUp
+from flutter_gym.simulate import simulate
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "results" / "descent_floquet.json"
@@ -73,6 +83,36 @@ def amplification(row: dict[str, object], rate: float) -> float:
     return float(np.exp(np.sum(mid_log * dn / (rate * mid_t))))
 
 
+AUTHORITY_N = (1.3, 1.6, 2.0, 2.3)
+
+
+def authority(rate: float) -> list[dict[str, float]]:
+    """Sensitivity of the unstable coordinate to the load factor at ``AUTHORITY_N``, lam 150."""
+    p, small = small_cycle(150.0)
+    b = continue_orbits(p, small, "load_factor", 3.0, max_points=400, ds_max=0.05)
+    values = np.asarray(b.values, dtype=float)
+    out = []
+    for target in AUTHORITY_N:
+        i = int(np.argmin(np.abs(values - target)))
+        orbit, n = b.orbit(i), float(values[i])
+        w, right = np.linalg.eig(orbit.monodromy)
+        j = int(np.argmax(np.abs(w)))
+        mu = float(w[j].real)
+        wl, left = np.linalg.eig(orbit.monodromy.T)
+        u = left[:, int(np.argmin(np.abs(wl - mu)))].real
+        v = right[:, j].real / np.linalg.norm(right[:, j].real)
+
+        def after(load: float, x0: np.ndarray = orbit.x0, period: float = orbit.period) -> np.ndarray:
+            tr = simulate(p, ConstantPullUp(load), t_end=period, dt=1e-3, x0=x0)
+            return np.r_[tr.a[-1], tr.adot[-1]]
+
+        eps = 1e-4
+        sens = float(u @ ((after(n + eps) - after(n - eps)) / (2 * eps)) / (u @ v))
+        cancel = abs(sens) * rate * orbit.period / (4.0 * abs(mu))
+        out.append({"n": n, "period": orbit.period, "mu": mu, "sensitivity": sens, "cancel": cancel})
+    return out
+
+
 def main() -> None:
     rate = PanelFlutterPullUpLandingEnv().cfg.rate_per_tau
     rows = [branch_at(lam) for lam in LAMS]
@@ -96,7 +136,11 @@ def main() -> None:
             + " | ".join(f"{row['growth'][str(f)]:.1e}" for f in RATE_FRACTIONS)
             + " |"
         )
-    OUT.write_text(json.dumps({"rate_per_tau": rate, "branches": rows}, indent=1))
+    auth = authority(rate)
+    print("\nlam 150: | n | period | mu | s (per unit n over a period) | largest deviation one period cancels |")
+    for a in auth:
+        print(f"| {a['n']:.3f} | {a['period']:.3f} | {a['mu']:.2f} | {a['sensitivity']:+.2f} | {a['cancel']:.3f} |")
+    OUT.write_text(json.dumps({"rate_per_tau": rate, "branches": rows, "authority": auth}, indent=1))
     print(f"saved {OUT}")
 
 
