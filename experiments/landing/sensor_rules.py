@@ -13,6 +13,13 @@ landing task's test episodes beside the best constant and the DAgger student.
   0.7 tau (one period) is below ``threshold``; with ``retry`` go back to ``n_wait`` when the
   amplitude climbs above 0.55 again more than 3 tau after a drop. It asks whether the
   chaotic wandering at moderate n passes close enough to the small cycle for a drop to catch it.
+* ``delayed_feedback`` (sensor feedback, time-delayed feedback control after Pyragas 1992):
+  settle at ``n = 4``, fly down at the g-onset limit to 2.75, then descend at ``rate`` (load
+  factor per tau) while commanding ``gain (w(t) - w(t - T))`` on top, with ``w`` the mid-panel
+  deflection, ``T = 0.42`` the small cycle's period (0.41-0.43 over n and the box) and the
+  delayed value interpolated (cubic Hermite, with the sensed rate) between the samples. The
+  term vanishes on any orbit of period ``T``; it asks whether that feedback holds the small
+  cycle through the range where it is unstable.
 * ``hold_in_window`` (a reference: it reads the episode's true ``lam``): hold, for the whole
   window, the load factor a fraction ``frac`` of the way across the window in which the small
   cycle of *that* ``lam`` is stable (upper period doubling to Hopf point, interpolated from
@@ -120,6 +127,53 @@ class WaitAndDrop:
         return cfg.action_of(n)
 
 
+class DelayedFeedback:
+    """Sensor feedback: settle at n = 4, descend, and add ``gain (w(t) - w(t - T))`` to the
+    command on the way down (module docstring)."""
+
+    kind = "scripted"
+    observes = "sensors"
+    period = 0.42
+    n_settle, t_settle, n_fast = 4.0, 14.0, 2.75
+
+    def __init__(self, cfg: Any, gain: float, rate: float) -> None:
+        self.cfg, self.gain, self.rate = cfg, gain, rate
+        self.t_fast = self.t_settle + (self.n_settle - self.n_fast) / cfg.rate_per_tau
+        self.name = f"delayed_feedback(gain {gain:g}, rate {rate:g})"
+        self.w: list[np.ndarray] = []
+        self.dw: list[np.ndarray] = []
+
+    def reset(self, venv: Any) -> None:
+        self.w, self.dw = [], []
+
+    def delayed(self) -> np.ndarray:
+        """``w(t - T)``: cubic Hermite between the two samples around it."""
+        h = self.cfg.control_interval
+        lag = self.period / h
+        i = int(np.floor(lag))
+        s = 1.0 - (lag - i)  # from the older sample towards the newer one
+        y0, d0, y1, d1 = self.w[-2 - i], self.dw[-2 - i], self.w[-1 - i], self.dw[-1 - i]
+        return (
+            (2 * s**3 - 3 * s**2 + 1) * y0
+            + (s**3 - 2 * s**2 + s) * h * d0
+            + (-2 * s**3 + 3 * s**2) * y1
+            + (s**3 - s**2) * h * d1
+        )
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        self.w.append(obs[:, MID].astype(float))
+        self.dw.append(10.0 * obs[:, MID + 3].astype(float))  # the observation holds w'/10
+        r = self.cfg.rate_per_tau
+        if tau < self.t_settle:
+            n = np.full(obs.shape[0], self.n_settle)
+        elif tau < self.t_fast:
+            n = np.full(obs.shape[0], self.n_settle - r * (tau - self.t_settle))
+        else:
+            ref = max(1.0, self.n_fast - self.rate * (tau - self.t_fast))
+            n = np.clip(ref + self.gain * (self.w[-1] - self.delayed()), self.cfg.n_min, self.cfg.n_max)
+        return self.cfg.action_of(n)
+
+
 class HoldInWindow:
     """Reference (true ``lam``): hold the load factor ``frac`` of the way across the small
     cycle's stable window at high ``n`` of each episode's ``lam`` (module docstring)."""
@@ -156,8 +210,12 @@ def families(cfg: Any) -> dict[str, list[Any]]:
         WaitAndDrop(cfg, n_wait, thr, retry)
         for n_wait, thr, retry in itertools.product((1.2, 1.25, 1.3, 1.5, 2.0), (0.3, 0.35, 0.4), (False, True))
     ]
+    delayed = [
+        DelayedFeedback(cfg, gain, rate)
+        for gain, rate in itertools.product((-3.0, -1.0, 0.0, 1.0, 3.0), (0.06, 0.1, 0.2))
+    ]
     hold = [HoldInWindow(cfg, frac) for frac in (0.1, 0.25, 0.5, 0.75, 0.9)]
-    return {"settle_descend": settle, "wait_drop": wait, "hold_in_window": hold}
+    return {"settle_descend": settle, "wait_drop": wait, "delayed_feedback": delayed, "hold_in_window": hold}
 
 
 def rank(row: dict[str, Any]) -> tuple[bool, float, float]:
