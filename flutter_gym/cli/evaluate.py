@@ -23,7 +23,7 @@ from ..evaluation.randomized import (
     load_randomized_scripted,
 )
 from ..evaluation.randomized_plots import save_randomized_plots
-from ..evaluation.robustness import robustness_rows, save_robustness_plot
+from ..evaluation.robustness import ROBUSTNESS_TASKS, robustness_rows, save_robustness_plot
 from ..paths import HELDOUT_SEED_BASE, RUNS_DIR
 from ..splits import split_of
 
@@ -260,8 +260,15 @@ def _robustness(args: argparse.Namespace) -> int:
                 f"{r['turn_met_fraction']:.2f} | {r['mean_return']:.1f} |"
             )
         return 0
+    for p in learned:
+        if p.entry.get("env_id", ENV_ID) not in ROBUSTNESS_TASKS:
+            print(
+                f"flutter-gym evaluate: {p.name} is a {p.entry['env_id']} policy, left out; its sweep is "
+                "--robustness --task landing",
+                file=sys.stderr,
+            )
     rows = robustness_rows(
-        learned,
+        [p for p in learned if p.entry.get("env_id", ENV_ID) in ROBUSTNESS_TASKS],
         args.robustness_episodes,
         HELDOUT_SEED_BASE if args.seed is None else args.seed,
         log=lambda m: print(m, file=sys.stderr, flush=True),

@@ -23,10 +23,10 @@ import numpy as np
 
 from ..envs.core import observation_map
 from ..envs.panel_env import parse_config
-from ..envs.registration import RANDOMIZED_ENV_ID
+from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
 from ..params import PanelParams
 from ..paths import HELDOUT_SEED_BASE
-from ..validation import integer
+from ..validation import InputError, integer
 from .episodes import SMALL_LCO_THRESHOLD, run_episodes
 from .learned import LearnedPolicy
 from .randomized import LearnedController, policy_task_kwargs, run_randomized
@@ -77,6 +77,10 @@ def _randomized_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[in
     }
 
 
+#: The tasks whose policies :func:`robustness_rows` flies.
+ROBUSTNESS_TASKS = (ENV_ID, RANDOMIZED_ENV_ID)
+
+
 def robustness_rows(
     policies: list[LearnedPolicy],
     episodes: int = 20,
@@ -88,6 +92,13 @@ def robustness_rows(
     """Every policy at every ``lam`` scale and noise level on the same held-out episodes."""
     episodes = integer("robustness: episodes", episodes, minimum=1)
     seeds = [(HELDOUT_SEED_BASE if seed is None else seed) + i for i in range(episodes)]
+    for pol in policies:
+        env_id = pol.entry.get("env_id", ENV_ID)
+        if env_id not in ROBUSTNESS_TASKS:
+            raise InputError(
+                f"robustness: policy {pol.name!r} is a {env_id} policy; this sweep flies policies of "
+                f"{list(ROBUSTNESS_TASKS)} (the landing task's sweep: evaluate --robustness --task landing)"
+            )
     rows = []
     for pol in policies:
         randomized = pol.entry.get("env_id") == RANDOMIZED_ENV_ID

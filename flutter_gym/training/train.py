@@ -426,8 +426,9 @@ def train(
     verbose: int = 0,
 ) -> dict[str, Any]:
     """Train ``algo`` on the task of the hyperparameter file (``PanelFlutterPullUp-v0``,
-    ``PanelFlutterPullUpRandomized-v1`` or ``-v0``, ``PanelFlutterPullUpLanding-v0``); returns the run record (also ``run.json``). The
-    EvalCallback, the best model and the recorded curve use the unshaped task return."""
+    ``PanelFlutterPullUpRandomized-v1`` or ``-v0``, ``PanelFlutterPullUpLanding-v0``); returns
+    the run record (also ``run.json``). The EvalCallback, the best model and the recorded curve
+    use the unshaped task return."""
     try:
         import stable_baselines3 as sb3
         import torch

@@ -55,3 +55,18 @@ def test_a_delta_point_flies_the_perturbed_lam_with_the_nominal_model_kept():
     Recorder.seen = []
     landing_robustness(lambda cfg: Recorder(cfg, 2.5), "probe", SEEDS[:1], deltas=(-0.04, 0.02), noises=())
     assert Recorder.seen == [(150.0, pytest.approx(144.0)), (150.0, pytest.approx(153.0))]
+
+
+def test_the_nominal_sweep_refuses_a_landing_policy_by_name():
+    import dataclasses
+
+    pytest.importorskip("stable_baselines3")
+    from flutter_gym.evaluation.learned import load_manifest
+    from flutter_gym.evaluation.robustness import robustness_rows
+
+    shipped = load_manifest()[0]
+    landing = dataclasses.replace(
+        shipped, name="lander", entry={**shipped.entry, "env_id": "PanelFlutterPullUpLanding-v0"}
+    )
+    with pytest.raises(ValueError, match=r"'lander' is a PanelFlutterPullUpLanding-v0 policy.*--task landing"):
+        robustness_rows([shipped, landing], episodes=1)

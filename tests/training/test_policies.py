@@ -131,7 +131,7 @@ def test_train_flies_the_landing_task_on_its_own_lanes(tmp_path):
         "PanelFlutterPullUpLanding-v0:\n  n_envs: 2\n  n_timesteps: 40\n  action_repeat: 5\n"
         "  env_kwargs:\n    context_in_obs: true\n    window: 2.0\n    coast_window: 0.0\n"
         "  policy: 'HiddenContextMlpPolicy'\n  learning_starts: 10\n  buffer_size: 1000\n"
-        "  policy_kwargs: \"dict(net_arch=[8, 8])\"\n"
+        '  policy_kwargs: "dict(net_arch=[8, 8])"\n'
     )
     assert hyperparams_env_id(hp, "sac") == "PanelFlutterPullUpLanding-v0"
     # `window` is a keyword of the landing task only: v0's lanes would refuse it
