@@ -1,8 +1,6 @@
-"""Ship a learned landing policy (a ``distill`` or ``finetune`` run directory) with a manifest
-entry: into ``flutter_gym/data/policies/`` when it met the targets of issue 20 item 3 on the
-test split (``results/learned_test.json``), else into ``experiments/landing/policies/`` (not
-shipped with the package), with the same manifest format so ``flutter-gym evaluate
---policy-dir`` can fly it.
+"""Ship a learned landing policy (a ``distill`` or ``finetune`` run directory) into the package
+(``flutter_gym/data/policies/``, or ``--dest``) with a manifest entry that records its row on
+the test split (``results/learned_test.json``) and which of the learned row's targets it meets.
 
     python experiments/landing/ship_learned.py runs/landing_dagger dagger_landing
 """
@@ -24,13 +22,14 @@ def main() -> None:
     ap.add_argument("run", type=Path)
     ap.add_argument("name")
     ap.add_argument("--results", type=Path, default=HERE / "results" / "learned_test.json")
+    ap.add_argument("--dest", type=Path, default=None, help="policy directory (default: the package's)")
     args = ap.parse_args()
     run = json.loads((args.run / "run.json").read_text())
     summary = json.loads(args.results.read_text())["summary"].get(args.run.name)
     if summary is None:
         raise SystemExit(f"ship_learned: {args.run.name!r} has no test row in {args.results}; run learned.py first")
     met = all(summary["checks"].values())
-    dest = default_ship_dir() if met else HERE / "policies"
+    dest = args.dest if args.dest is not None else default_ship_dir()
     record = {
         "algo": run["algo"],
         "env_id": run["env_id"],
@@ -52,7 +51,7 @@ def main() -> None:
                 "checks": summary["checks"]
             }
     (dest / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
-    print(f"shipped {path} ({'targets met' if met else 'targets NOT met: experiments only'})")
+    print(f"shipped {path} ({'every target met' if met else 'targets NOT all met: see its manifest entry'})")
 
 
 if __name__ == "__main__":
