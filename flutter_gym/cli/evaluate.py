@@ -23,7 +23,7 @@ from ..evaluation.randomized import (
     load_randomized_scripted,
 )
 from ..evaluation.randomized_plots import save_randomized_plots
-from ..evaluation.robustness import ROBUSTNESS_TASKS, robustness_rows, save_robustness_plot
+from ..evaluation.robustness import robustness_rows, save_robustness_plot
 from ..paths import HELDOUT_SEED_BASE, RUNS_DIR
 from ..splits import split_of
 
@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
             args.randomized_episodes,
             args.randomized_seed,
             rscripted,
-            learned,
+            _pullup_policies(learned),
             None,
             expert=args.expert,
             mpc=args.mpc,
@@ -214,6 +214,18 @@ def _warn_overlap(env_id: str, first: int, n: int) -> None:
         )
 
 
+def _pullup_policies(learned: list[Any], note: str = "its table is --task landing") -> list[Any]:
+    """The policies of the nominal and randomized tasks: the landing task's are left out, with a
+    note on stderr."""
+    keep = []
+    for p in learned:
+        if p.entry.get("env_id") != LANDING_ENV_ID:
+            keep.append(p)
+        else:
+            print(f"flutter-gym evaluate: {p.name} is a {p.entry['env_id']} policy, left out; {note}", file=sys.stderr)
+    return keep
+
+
 def _learned(args: argparse.Namespace) -> list[Any]:
     learned = [] if args.no_shipped else load_manifest()
     if args.policy_dir:
@@ -260,15 +272,8 @@ def _robustness(args: argparse.Namespace) -> int:
                 f"{r['turn_met_fraction']:.2f} | {r['mean_return']:.1f} |"
             )
         return 0
-    for p in learned:
-        if p.entry.get("env_id", ENV_ID) not in ROBUSTNESS_TASKS:
-            print(
-                f"flutter-gym evaluate: {p.name} is a {p.entry['env_id']} policy, left out; its sweep is "
-                "--robustness --task landing",
-                file=sys.stderr,
-            )
     rows = robustness_rows(
-        [p for p in learned if p.entry.get("env_id", ENV_ID) in ROBUSTNESS_TASKS],
+        _pullup_policies(learned, note="its sweep is --robustness --task landing"),
         args.robustness_episodes,
         HELDOUT_SEED_BASE if args.seed is None else args.seed,
         log=lambda m: print(m, file=sys.stderr, flush=True),

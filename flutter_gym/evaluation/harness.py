@@ -14,7 +14,7 @@ from typing import Any
 from ..controllers.phase_timed import PhaseTimedPullUp
 from ..controllers.scripted import ScriptedPolicy
 from ..envs.panel_env import parse_config
-from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
+from ..envs.registration import ENV_ID, LANDING_ENV_ID
 from ..paths import HELDOUT_SEED_BASE
 from ..splits import split_of
 from ..validation import integer
@@ -69,7 +69,7 @@ def evaluate(
     seeds = [seed + i for i in range(episodes)]
     scripted = load_best() if scripted is None else scripted
     if learned is None:  # the shipped policies of this task's family (not the landing task's)
-        learned = [p for p in load_manifest() if p.entry.get("env_id", ENV_ID) in (ENV_ID, RANDOMIZED_ENV_ID)]
+        learned = [p for p in load_manifest() if p.entry.get("env_id") != LANDING_ENV_ID]
     rows: list[dict[str, Any]] = []
     batches: dict[str, EpisodeBatch] = {}
     tobs = task_observes(parse_config(dict(task)))

@@ -33,7 +33,7 @@ from ..controllers.phase_timed import PhaseTimedPullUp
 from ..controllers.scripted import FAMILIES, ScriptedPolicy, family_grid
 from ..envs.panel_env import parse_config
 from ..envs.randomized import PanelFlutterPullUpRandomizedVectorEnv, parse_randomized
-from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
+from ..envs.registration import ENV_ID, LANDING_ENV_ID, RANDOMIZED_ENV_ID
 from ..maneuvers import ScheduledPullUp
 from ..paths import scripted_randomized_file
 from ..splits import grid_seeds, split_of
@@ -438,6 +438,10 @@ def evaluate_randomized(
             )
             eps[planner.name] = ep
     for pol in learned or []:
+        if pol.entry.get("env_id") == LANDING_ENV_ID:
+            raise InputError(
+                f"evaluate: policy {pol.name!r} is a {LANDING_ENV_ID} policy; its table is evaluate --task landing"
+            )
         kw = policy_task_kwargs(task, pol)
         ep = run_randomized(LearnedController(pol), seeds, kw, level_time)
         rows.append(

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..envs.core import observation_map
 from ..envs.panel_env import parse_config
-from ..envs.registration import ENV_ID, RANDOMIZED_ENV_ID
+from ..envs.registration import LANDING_ENV_ID, RANDOMIZED_ENV_ID
 from ..params import PanelParams
 from ..paths import HELDOUT_SEED_BASE
 from ..validation import InputError, integer
@@ -77,10 +77,6 @@ def _randomized_row(pol: LearnedPolicy, param: str, scale: float, seeds: list[in
     }
 
 
-#: The tasks whose policies :func:`robustness_rows` flies.
-ROBUSTNESS_TASKS = (ENV_ID, RANDOMIZED_ENV_ID)
-
-
 def robustness_rows(
     policies: list[LearnedPolicy],
     episodes: int = 20,
@@ -93,11 +89,10 @@ def robustness_rows(
     episodes = integer("robustness: episodes", episodes, minimum=1)
     seeds = [(HELDOUT_SEED_BASE if seed is None else seed) + i for i in range(episodes)]
     for pol in policies:
-        env_id = pol.entry.get("env_id", ENV_ID)
-        if env_id not in ROBUSTNESS_TASKS:
+        if pol.entry.get("env_id") == LANDING_ENV_ID:
             raise InputError(
-                f"robustness: policy {pol.name!r} is a {env_id} policy; this sweep flies policies of "
-                f"{list(ROBUSTNESS_TASKS)} (the landing task's sweep: evaluate --robustness --task landing)"
+                f"robustness: policy {pol.name!r} is a {LANDING_ENV_ID} policy; this sweep flies the "
+                "nominal and randomized tasks' policies (the landing task's: evaluate --robustness --task landing)"
             )
     rows = []
     for pol in policies:
