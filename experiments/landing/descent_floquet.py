@@ -22,6 +22,7 @@ deviation of at most ``|s| r T / (4 |mu|)`` along ``v`` (first order).
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -114,6 +115,9 @@ def authority(rate: float) -> list[dict[str, float]]:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=OUT, help="results file (JSON)")
+    args = ap.parse_args()
     rate = PanelFlutterPullUpLandingEnv().cfg.rate_per_tau
     rows = [branch_at(lam) for lam in LAMS]
     print(f"g-onset limit: {rate:.4f} load factor per tau")
@@ -140,8 +144,8 @@ def main() -> None:
     print("\nlam 150: | n | period | mu | s (per unit n over a period) | largest deviation one period cancels |")
     for a in auth:
         print(f"| {a['n']:.3f} | {a['period']:.3f} | {a['mu']:.2f} | {a['sensitivity']:+.2f} | {a['cancel']:.3f} |")
-    OUT.write_text(json.dumps({"rate_per_tau": rate, "branches": rows, "authority": auth}, indent=1))
-    print(f"saved {OUT}")
+    args.out.write_text(json.dumps({"rate_per_tau": rate, "branches": rows, "authority": auth}, indent=1))
+    print(f"saved {args.out}")
 
 
 if __name__ == "__main__":

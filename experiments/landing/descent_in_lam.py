@@ -13,6 +13,7 @@ runs of consecutive grid points on which one descent keeps landing.
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import json
 import time
@@ -69,6 +70,9 @@ def run_lengths(x: np.ndarray) -> list[int]:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=OUT, help="results file (JSON)")
+    args = ap.parse_args()
     rows = []
     for lo, hi, step in GRIDS:
         t0 = time.perf_counter()
@@ -93,8 +97,8 @@ def main() -> None:
             f"runs of consecutive landing points (length: count) "
             + ", ".join(f"{i}: {c}" for i, c in enumerate(counts) if c)
         )
-    OUT.write_text(json.dumps({"descents": DESCENTS, "grids": rows}, indent=1))
-    print(f"saved {OUT}")
+    args.out.write_text(json.dumps({"descents": DESCENTS, "grids": rows}, indent=1))
+    print(f"saved {args.out}")
 
 
 if __name__ == "__main__":

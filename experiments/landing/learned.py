@@ -152,7 +152,10 @@ def main() -> None:
         pol = load_run(p)
         key = f"test:learned:{pol.name}"
         data["rows"].pop(key, None)  # the run may have improved since
-        rows[pol.name] = fly(data, key, LearnedLandingController(pol), seeds, venv, args.out)
+        # a policy trained with other env kwargs (e.g. context_in_obs for an asymmetric critic,
+        # which the actor ignores) flies the same episodes in lanes built with them
+        pvenv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **pol.env_kwargs) if pol.env_kwargs else venv
+        rows[pol.name] = fly(data, key, LearnedLandingController(pol), seeds, pvenv, args.out)
         learned.append(pol.name)
     matched: dict[str, str] = {}
     for path in args.guided:
