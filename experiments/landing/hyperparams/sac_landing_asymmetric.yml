@@ -1,5 +1,5 @@
 # flutter-gym train only (action_repeat is not an RL Zoo key):
-#   flutter-gym train --algo sac --seed 0 --hyperparams experiments/landing/hyperparams/sac_landing_asymmetric.yml --out runs/landing_sac --eval-freq 20000 --eval-episodes 32
+#   flutter-gym train --algo sac --seed 0 --hyperparams experiments/landing/hyperparams/sac_landing_asymmetric.yml --out runs/landing_sac --eval-freq 25000 --eval-episodes 32
 # RL alone on the landing task: SAC on the task's own reward (limit-cycle character term
 # included), no shaping, no demonstrator. A decision every 5 control steps (0.5 tau), the last
 # 8 decisions' observations stacked (4 tau of sensors). Asymmetric actor-critic:
@@ -9,7 +9,7 @@ PanelFlutterPullUpLanding-v0:
   env_kwargs:
     context_in_obs: true
   n_envs: 8
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 1e6
   action_repeat: 5
   frame_stack: 8
   policy: 'HiddenContextMlpPolicy'
