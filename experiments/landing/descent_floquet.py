@@ -54,9 +54,14 @@ def small_cycle(lam: float):
     return fg.PanelParams(lam=lam, rx=RX), b.orbit(len(b.values) - 1)
 
 
-def branch_at(lam: float) -> dict[str, object]:
+def load_factor_branch(lam: float):
+    """``(params, small cycle at n = 1, its branch in the load factor up to the Hopf point)``."""
     p, small = small_cycle(lam)
-    b = continue_orbits(p, small, "load_factor", 3.0, max_points=400, ds_max=0.05)
+    return p, small, continue_orbits(p, small, "load_factor", 3.0, max_points=400, ds_max=0.05)
+
+
+def branch_row(lam: float, small, b) -> dict[str, object]:
+    """The branch's bifurcations and multipliers, ordered by load factor."""
     n = np.asarray(b.values, dtype=float)
     mu = np.asarray(b.max_multiplier, dtype=float)
     order = np.argsort(n)
@@ -87,10 +92,9 @@ def amplification(row: dict[str, object], rate: float) -> float:
 AUTHORITY_N = (1.3, 1.6, 2.0, 2.3)
 
 
-def authority(rate: float) -> list[dict[str, float]]:
-    """Sensitivity of the unstable coordinate to the load factor at ``AUTHORITY_N``, lam 150."""
-    p, small = small_cycle(150.0)
-    b = continue_orbits(p, small, "load_factor", 3.0, max_points=400, ds_max=0.05)
+def authority(p: fg.PanelParams, b, rate: float) -> list[dict[str, float]]:
+    """Sensitivity of the unstable coordinate to the load factor at ``AUTHORITY_N`` along the
+    branch ``b`` (of the condition ``p``)."""
     values = np.asarray(b.values, dtype=float)
     out = []
     for target in AUTHORITY_N:
@@ -119,7 +123,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=OUT, help="results file (JSON)")
     args = ap.parse_args()
     rate = PanelFlutterPullUpLandingEnv().cfg.rate_per_tau
-    rows = [branch_at(lam) for lam in LAMS]
+    branches = {lam: load_factor_branch(lam) for lam in LAMS}
+    rows = [branch_row(lam, small, b) for lam, (_, small, b) in branches.items()]
     print(f"g-onset limit: {rate:.4f} load factor per tau")
     print(
         "| lam | period doublings (n) | Hopf (n) | largest |mu| (at n) | "
@@ -140,7 +145,8 @@ def main() -> None:
             + " | ".join(f"{row['growth'][str(f)]:.1e}" for f in RATE_FRACTIONS)
             + " |"
         )
-    auth = authority(rate)
+    p150, _, b150 = branches[150.0]
+    auth = authority(p150, b150, rate)
     print("\nlam 150: | n | period | mu | s (per unit n over a period) | largest deviation one period cancels |")
     for a in auth:
         print(f"| {a['n']:.3f} | {a['period']:.3f} | {a['mu']:.2f} | {a['sensitivity']:+.2f} | {a['cancel']:.3f} |")

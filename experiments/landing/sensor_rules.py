@@ -250,7 +250,7 @@ def main() -> None:
         rows = {k: r for k, r in data["grid"].items() if r["family"] == fam}
         best = max(rows, key=lambda k: rank(rows[k]))
         print(f"{fam}: best on the grid episodes {best}, landed {rows[best]['landing_fraction']:.3f}")
-        ctrl = next(c for c in families(venv.cfg)[fam] if c.name == best)
+        ctrl = next(c for c in members if c.name == best)  # both envs fly the default task
         test = data["test"].get(fam)
         if test is None or test["name"] != best or test["seeds"] != seeds:
             test = fly_landing(ctrl, seeds, venv=venv).as_dict()

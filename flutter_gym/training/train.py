@@ -478,20 +478,15 @@ def train(
             raise InputError(f"train: action_values (a categorical head) need --algo ppo, got {algo!r}")
         wrappers = wrappers + [(DiscreteActionsVecEnv, {"values": values})]
     expert_spec = _expert_spec(run_cfg.get("expert"), values)
-    randomized = env_id in (RANDOMIZED_ENV_ID, RANDOMIZED_V0_ID)
-    # the landing task has lanes of its own; the others are named by ``randomized``
-    lanes_id = env_id if env_id == LANDING_ENV_ID else None
     # the eval env gets a pass-through in place of each shaping wrapper: the same wrapper
     # depth (SB3's sync_envs_normalization walks both stacks together), no shaping
     eval_shaping: list[tuple[Any, dict[str, Any]]] = [(_pass_through, {}) for _ in shaping]
     # VecMonitor records the task's return: shaping (training only) goes on top of it
-    lanes = make_sb3_vec_env(n_envs, seed=seed, randomized=randomized, env_id=lanes_id, **kwargs)
+    lanes = make_sb3_vec_env(n_envs, seed=seed, env_id=env_id, **kwargs)
     env = _wrap(VecMonitor(_wrap(lanes, wrappers)), shaping)
     # the evaluation env has no shaping: "best" and every reported number are the task return;
     # it re-seeds at every reset, so each evaluation flies the same episodes
-    eval_lanes = make_sb3_vec_env(
-        min(eval_episodes, 32), seed=validation.start, randomized=randomized, reseed=True, env_id=lanes_id, **kwargs
-    )
+    eval_lanes = make_sb3_vec_env(min(eval_episodes, 32), seed=validation.start, reseed=True, env_id=env_id, **kwargs)
     eval_env = _wrap(VecMonitor(_wrap(eval_lanes, wrappers)), eval_shaping)
     repeat = run_cfg.get("action_repeat")
     if repeat is not None:
