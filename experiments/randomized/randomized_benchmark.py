@@ -7,16 +7,21 @@ grid-search runs of a scripted family (``flutter_gym/data/scripted/randomized.js
 contexts) is one run of that family. Every run flies the same held-out episodes (seeds
 ``--seed + i``, contexts never seen in training). Scores: task returns (unshaped), a
 (runs x episodes) matrix per algorithm; rliable's ``get_interval_estimates`` with
-``aggregate_iqm`` (stratified bootstrap over runs within each episode). Also prints mean
-return, turn met, final-class fractions, chaotic time, max |w/h|, fatigue vs level flight.
+``aggregate_iqm`` (stratified bootstrap over runs within each episode). Every learned
+algorithm is also compared, paired on the same episodes, with the grid-searched constants
+(their per-episode return averaged over the grid-search runs): the mean and IQM differences
+with 95 % intervals of a bootstrap over runs and episodes
+(:func:`flutter_gym.evaluation.statistics.paired_difference`) and the verdict, "beats" only
+when the interval of the mean difference excludes zero. Also prints mean return, turn met,
+final-class fractions, chaotic time, max |w/h|, fatigue vs level flight.
 
-    python experiments/randomized/randomized_benchmark.py --runs ppo_stack=runs/ppo_stack_s0,runs/ppo_stack_s1 \
-        --episodes 64 --out experiments/randomized/results/randomized.json \
-        --plot experiments/randomized/figures/randomized_profiles.png
+    python experiments/randomized/randomized_benchmark.py --runs sac=runs/sac_s0,runs/sac_s1 \
+        --episodes 64 --out F.json --plot F.png
 
 A task variant (``--task``, env kwargs as JSON) needs its own grid search
 (``experiments/scripted_grid/grid_search_randomized.py --task ... --out F``, then ``--scripted F``), and runs
-trained on that variant.
+trained on that variant. The task itself has the benchmark protocol (``flutter-gym
+benchmark``: its test split, model selection on the validation split).
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from flutter_gym.evaluation.randomized import (
     same_task,
     summarize_randomized,
 )
+from flutter_gym.evaluation.statistics import paired_difference, verdict
 from flutter_gym.paths import EVAL_SEED_BASE, HELDOUT_SEED_BASE, scripted_randomized_file
 
 
@@ -74,6 +80,23 @@ def _learned(run_dir: Path, validation: list[int] | None, task: dict):
         print(f"  {run_dir.name}: {zp.relative_to(run_dir)} validation return {scored[-1][0]:.2f}", flush=True)
     best = max(scored, key=lambda t: t[0])
     return best[2], rec, {"chosen": best[1], "validation": {name: r for r, name, _ in scored}}
+
+
+def _paired_with_constant(scores: dict[str, np.ndarray], learned: list[str], reps: int) -> dict[str, dict]:
+    """Each learned algorithm (runs x episodes) minus the grid-searched constants' per-episode
+    mean return, resampled on the same runs and episodes."""
+    if "constant" not in scores:
+        return {}
+    base = scores["constant"].mean(axis=0)
+    out = {}
+    for name in learned:
+        d = paired_difference(scores[name], base, reps=reps)
+        out[name] = {
+            **{k: v.to_dict() for k, v in d.items()},
+            "verdict": verdict(d["mean"]),
+            "verdict_iqm": verdict(d["iqm"]),
+        }
+    return out
 
 
 def main() -> None:
@@ -162,6 +185,7 @@ def main() -> None:
             )
         scores[name] = np.stack(runs)
     agg, ci = rly.get_interval_estimates(scores, lambda x: np.array([metrics.aggregate_iqm(x)]), reps=args.reps)
+    paired = _paired_with_constant(scores, [spec.partition("=")[0] for spec in args.runs], args.reps)
     out = {
         "task": task,
         "episodes": args.episodes,
@@ -170,6 +194,7 @@ def main() -> None:
         "iqm": {k: float(agg[k][0]) for k in scores},
         "iqm_ci95": {k: [float(ci[k][0, 0]), float(ci[k][1, 0])] for k in scores},
         "runs": {k: int(v.shape[0]) for k, v in scores.items()},
+        "paired_with_constant": paired,
         "rows": rows,
         "seconds": round(time.perf_counter() - t0, 1),
     }
@@ -185,6 +210,12 @@ def main() -> None:
             f"{np.mean([r['small_lco_fraction'] for r in rs]):.2f} | "
             f"{np.mean([r['chaotic_time_fraction'] for r in rs]):.3f} | "
             f"{np.nanmean([np.nan if r['fatigue_vs_level'] is None else r['fatigue_vs_level'] for r in rs]):.2f} |"
+        )
+    for k, d in paired.items():
+        print(
+            f"{k} minus the grid-searched constants, paired on the {args.episodes} episodes: mean "
+            f"{d['mean']['point']:+.2f} [{d['mean']['low']:+.2f}, {d['mean']['high']:+.2f}] ({d['verdict']}), IQM "
+            f"{d['iqm']['point']:+.2f} [{d['iqm']['low']:+.2f}, {d['iqm']['high']:+.2f}] ({d['verdict_iqm']})"
         )
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,10 @@
 """Robustness of learned runs and the grid-searched constants on the randomized task or a variant:
 IQM and mean task return, turn met, against a relative perturbation of ``lam`` (the env's
 ``lam_scale``) and against the sensor noise level (``sensor_noise``), on the same held-out
-episodes.
+episodes. At every point the learned runs are compared, paired on the same episodes, with
+the grid-searched constants (their per-episode return averaged over the grid-search runs):
+mean and IQM differences with 95 % intervals of a bootstrap over runs and episodes, and the
+verdict ("beats" only when the interval of the mean difference excludes zero).
 
 Each run directory (``flutter-gym train`` output) flies its ``best_model.zip`` (the model the
 EvalCallback chose on the validation episodes); the scripted rows are the constant family's
@@ -34,7 +37,36 @@ from flutter_gym.evaluation.randomized import (
     run_randomized,
 )
 from flutter_gym.evaluation.robustness import LAM_SCALES, NOISE_LEVELS
+from flutter_gym.evaluation.statistics import paired_difference, verdict
 from flutter_gym.paths import HELDOUT_SEED_BASE, scripted_randomized_file
+
+
+def _label(row: dict) -> str:
+    if row["param"] == "lam":
+        return "nominal (`lam` x 1, noise 0.02)" if row["scale"] == 1.0 else f"`lam` x {row['scale']:g}"
+    names = {0.0: "no sensor noise", 0.02: "sensor noise 0.02 (training)", 0.1: "sensor noise 0.1 (5x training)"}
+    return names.get(row["scale"], f"sensor noise {row['scale']:g}")
+
+
+def markdown(rows: list[dict]) -> str:
+    """The README's table: learned and scripted side by side, and their paired difference."""
+
+    def ci(d: dict) -> str:
+        return f"{d['point']:+.2f} [{d['low']:+.2f}, {d['high']:+.2f}]"
+
+    out = [
+        "| flown with | learned: IQM / mean / turn met | constants: IQM / mean "
+        "| learned minus constants: mean [95 % CI] | IQM [95 % CI] |",
+        "|---|---|---|---|---|",
+    ]
+    for learned, scripted in zip(rows[0::2], rows[1::2], strict=True):
+        p = learned["paired_with_constant"]
+        out.append(
+            f"| {_label(learned)} | {learned['iqm']:.1f} / {learned['mean_return']:.1f} / "
+            f"{learned['turn_met_fraction']:.2f} | {scripted['iqm']:.1f} / {scripted['mean_return']:.1f} | "
+            f"{ci(p['mean'])} ({p['verdict']}) | {ci(p['iqm'])} |"
+        )
+    return "\n".join(out)
 
 
 def main() -> None:
@@ -45,11 +77,17 @@ def main() -> None:
         default=str(scripted_randomized_file()),
         help="grid-search JSON of the task (default the packaged one) or of the variant",
     )
-    ap.add_argument("--runs", required=True, help="comma-separated run directories")
+    ap.add_argument("--runs", default=None, help="comma-separated run directories")
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--seed", type=int, default=HELDOUT_SEED_BASE)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--table", default=None, help="instead of flying: print the table of this --out JSON")
     args = ap.parse_args()
+    if args.table:
+        print(markdown(json.loads(Path(args.table).read_text())["rows"]))
+        return
+    if not args.runs:
+        ap.error("--runs is required (or --table FILE)")
     t0 = time.perf_counter()
     task = dict(args.task)
     _, cfg = parse_randomized(task)
@@ -64,6 +102,7 @@ def main() -> None:
     for param, scales in (("lam", LAM_SCALES), ("noise", NOISE_LEVELS)):
         for s in scales:
             kw = {**task, ("lam_scale" if param == "lam" else "sensor_noise"): float(s)}
+            point = {}
             for kind, controllers in (
                 ("learned", [(p.name, LearnedController(p), policy_task_kwargs(kw, p)) for p in pols]),
                 ("scripted", [(c.name, ScriptedController([c], len(seeds), cfg), kw) for c in constants]),
@@ -81,11 +120,21 @@ def main() -> None:
                     "turn_met_fraction": float(turn),
                 }
                 rows.append(row)
+                point[kind] = (row, r)
                 print(
                     f"{param:5s} {s:6g}  {kind:8s} IQM {row['iqm']:6.1f}  mean {row['mean_return']:6.1f}  "
                     f"turn met {row['turn_met_fraction']:.2f}",
                     flush=True,
                 )
+            (learned_row, learned), (_, constant_returns) = point["learned"], point["scripted"]
+            d = paired_difference(learned, constant_returns.mean(axis=0))
+            learned_row["paired_with_constant"] = {
+                **{k: v.to_dict() for k, v in d.items()},
+                "verdict": verdict(d["mean"]),
+                "verdict_iqm": verdict(d["iqm"]),
+            }
+            print(f"{'':14s} learned minus constants: mean {d['mean']} ({verdict(d['mean'])}), IQM {d['iqm']}")
+    print(markdown(rows))
     if args.out:
         Path(args.out).write_text(
             json.dumps(
