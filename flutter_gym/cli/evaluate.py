@@ -14,7 +14,7 @@ from ..evaluation.fatigue import DEFAULT_SN, stress_per_unit_w
 from ..evaluation.grid_search import load_best
 from ..evaluation.harness import evaluate, format_table, overlapping_seed_ranges
 from ..evaluation.landing import format_landing_table, landing_robustness_rows, landing_rows
-from ..evaluation.learned import load_learned, load_manifest
+from ..evaluation.learned import load_manifest, load_named_zip
 from ..evaluation.plots import save_evaluation_plots
 from ..evaluation.randomized import (
     evaluate_randomized,
@@ -65,7 +65,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="ZIP[:VECNORMALIZE]",
-        help="an extra SB3 zip you trust (and its VecNormalize pickle); repeatable",
+        help="an extra SB3 zip you trust (and its VecNormalize pickle); repeatable. A zip of a "
+        "`flutter-gym train` run directory flies as the run's run.json trained it",
     )
     p.add_argument("--no-shipped", action="store_true", help="skip the shipped learned policies")
     p.add_argument(
@@ -232,7 +233,7 @@ def _learned(args: argparse.Namespace) -> list[Any]:
         learned += load_manifest(args.policy_dir)
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
-        learned.append(load_learned(zp, vn or None))
+        learned.append(load_named_zip(zp, vn or None))
     return learned
 
 

@@ -30,6 +30,7 @@ __all__ = [
     "PolicyActions",
     "load_learned",
     "load_manifest",
+    "load_named_zip",
     "load_run_model",
     "policy_env_kwargs",
 ]
@@ -273,9 +274,12 @@ def load_learned(
     return pol
 
 
-def load_run_model(run_dir: str | Path, model: str | Path, vecnormalize: str | Path | None = None) -> LearnedPolicy:
+def load_run_model(
+    run_dir: str | Path, model: str | Path, vecnormalize: str | Path | None = None, name: str | None = None
+) -> LearnedPolicy:
     """A saved model of a ``flutter-gym train`` run directory (its best, final or a checkpoint
-    zip), with the algorithm, env kwargs and decider settings of the run's ``run.json``."""
+    zip), with the algorithm, env kwargs and decider settings of the run's ``run.json``
+    (named ``name``, default the run directory's name)."""
     run_dir = Path(run_dir)
     rec = json.loads((run_dir / "run.json").read_text())
     entry = {
@@ -290,11 +294,25 @@ def load_run_model(run_dir: str | Path, model: str | Path, vecnormalize: str | P
     return load_learned(
         model,
         vecnormalize,
-        name=run_dir.name,
+        name=name or run_dir.name,
         algo=rec["algo"],
         env_kwargs=dict(rec.get("env_kwargs") or {}),
         entry=entry,
     )
+
+
+def load_named_zip(path: str | Path, vecnormalize: str | Path | None = None) -> LearnedPolicy:
+    """A zip the user named (``--policy ZIP[:VECNORMALIZE]``). Inside a ``flutter-gym train``
+    run directory (``run.json`` beside the zip, or one level up for a checkpoint) it flies as
+    the run trained it: the run's algorithm, env kwargs (e.g. a sensor observation), frame
+    stack, action repeat and discrete action values; named after the run (and the zip, unless
+    it is the run's ``best_model.zip``). Elsewhere it loads as a bare zip."""
+    p = Path(path)
+    for d in (p.parent, p.parent.parent):
+        if (d / "run.json").is_file():
+            name = d.name if p.name == "best_model.zip" else f"{d.name}/{p.stem}"
+            return load_run_model(d, p, vecnormalize, name=name)
+    return load_learned(p, vecnormalize)
 
 
 def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:

@@ -13,6 +13,7 @@ import pytest
 
 import flutter_gym  # noqa: F401
 from flutter_gym.evaluation.harness import load_learned, load_manifest, run_episodes
+from flutter_gym.evaluation.learned import policy_env_kwargs
 from flutter_gym.paths import policies_dir
 
 pytest.importorskip("stable_baselines3")
@@ -166,3 +167,53 @@ def test_action_fn_restarts_its_stack_and_decisions_at_each_episode():
             fn(np.full((1, 1), 10.0 * episode + k, dtype=np.float32), k, 0.1 * k)
     # decisions at k = 0, 2 of each episode; the stack holds the decision-time observations
     np.testing.assert_array_equal(np.concatenate(seen), [[0, 0], [0, 2], [0, 10], [10, 12]])
+
+
+def test_a_named_zip_of_a_train_run_flies_as_the_run_trained_it(tmp_path):
+    """``evaluate --policy RUN/best_model.zip:...`` reads the run's ``run.json``: the shipped
+    phase-timed clone (a categorical head over two exact commands) copied into a run directory
+    flies the shipped policy's returns, named after the run; a checkpoint one level down too."""
+    import shutil
+
+    from flutter_gym.evaluation.learned import load_named_zip
+
+    src = policies_dir()
+    entry = next(e for e in json.loads((src / "manifest.json").read_text()) if e["file"] == "ppo_phase_timed.zip")
+    run = tmp_path / "my_run"
+    (run / "checkpoints").mkdir(parents=True)
+    shutil.copy(src / entry["file"], run / "best_model.zip")
+    shutil.copy(src / entry["file"], run / "checkpoints" / "model_100_steps.zip")
+    shutil.copy(src / entry["vecnormalize"], run / "best_vecnormalize.pkl")
+    record = {"algo": "PPO", "env_id": entry["env_id"], "env_kwargs": {}, "seed": 0}
+    (run / "run.json").write_text(json.dumps({**record, "action_values": entry["action_values"]}))
+    seeds = [1_000_000, 1_000_001]
+    shipped = next(p for p in load_manifest() if p.name == "ppo_phase_timed")
+    want = run_episodes(shipped.action_fn(), seeds, {}, level_time=6.0).returns
+    best = load_named_zip(run / "best_model.zip", run / "best_vecnormalize.pkl")
+    ckpt = load_named_zip(run / "checkpoints" / "model_100_steps.zip", run / "best_vecnormalize.pkl")
+    assert (best.name, ckpt.name) == ("my_run", "my_run/model_100_steps")
+    for pol in (best, ckpt):
+        np.testing.assert_array_equal(run_episodes(pol.action_fn(), seeds, {}, level_time=6.0).returns, want)
+    (run / "run.json").write_text(json.dumps(record))  # the same zip without its action values
+    with pytest.raises(ValueError, match="discrete action space; its action_values"):
+        load_named_zip(run / "best_model.zip", run / "best_vecnormalize.pkl")
+
+
+def test_a_named_zip_of_a_sensor_run_flies_on_the_sensors(tmp_path):
+    """A run trained on ``observation: sensors`` keeps that observation when named by
+    ``--policy`` on the nominal task (the task's default is the full state)."""
+    import shutil
+
+    from flutter_gym.evaluation.learned import load_named_zip
+
+    run = tmp_path / "sensor_run"
+    run.mkdir()
+    shutil.copy(policies_dir() / "ppo_pullup.zip", run / "best_model.zip")
+    (run / "run.json").write_text(
+        json.dumps(
+            {"algo": "PPO", "env_id": "PanelFlutterPullUp-v0", "env_kwargs": {"observation": "sensors"}, "seed": 0}
+        )
+    )
+    pol = load_named_zip(run / "best_model.zip", policies_dir() / "ppo_pullup_vecnormalize.pkl")
+    assert pol.env_kwargs == {"observation": "sensors"}
+    assert pol.observes(policy_env_kwargs({}, pol.env_kwargs), "full") == "sensors"
