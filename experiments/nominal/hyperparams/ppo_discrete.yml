@@ -1,4 +1,4 @@
-# flutter-gym train only (action_values is not an RL Zoo key); run 11 of docs/training.md:
+# flutter-gym train only (action_values is not an RL Zoo key):
 #   flutter-gym train --algo ppo --seed 0 --hyperparams experiments/nominal/hyperparams/ppo_discrete.yml
 # ppo.yml (small-cycle shaping) with the categorical head of ppo_expert.yml and no demonstrator:
 # does pure RL find the phase timing once the commands are exact?

@@ -1,4 +1,6 @@
-# RL Zoo format; run 9 of docs/training.md: ppo.yml with the sensor-only observation.
+# RL Zoo format; also read by
+#   flutter-gym train --algo ppo --hyperparams experiments/nominal/hyperparams/ppo_sensors.yml
+# ppo.yml with the sensor-only observation.
 # One episode = 300 control steps (20 tau maneuver + 10 tau coast, 0.1 tau each).
 PanelFlutterPullUp-v0:
   n_envs: 32
