@@ -25,7 +25,8 @@ def save_randomized_plots(
 ) -> list[str]:
     """``randomized_profiles.png`` (performance profiles of every row) and
     ``randomized_adaptation.png`` (mean commanded n over the maneuver window against lam,
-    Rx/pi^2 and P, per episode, for the learned and MPC rows). Returns the paths."""
+    Rx/pi^2 and P, per episode, for the learned policies and the nominal-model MPC). Returns
+    the paths."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -55,7 +56,9 @@ def save_randomized_plots(
     fig.savefig(p, dpi=110)
     plt.close(fig)
     paths.append(str(p))
-    adaptive = [r for r in rows if r["kind"] == "learned" or r.get("family") == "mpc"]
+    # the closed-loop rows: every learned policy (a nominal-task one is a reference here) and the
+    # nominal-model MPC; scripted profiles and the phase-timed rule carry a family
+    adaptive = [r for r in rows if r["kind"] == "learned" or r.get("family") in (None, "mpc")]
     if adaptive:
         fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
         for r in adaptive:
