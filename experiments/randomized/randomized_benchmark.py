@@ -11,7 +11,7 @@ contexts) is one run of that family. Every run flies the same held-out episodes 
 algorithm is also compared, paired on the same episodes, with the grid-searched constants
 (their per-episode return averaged over the grid-search runs): the mean and IQM differences
 with 95 % intervals of a bootstrap over runs and episodes
-(:func:`flutter_gym.evaluation.statistics.paired_difference`) and the verdict, "beats" only
+(:func:`flutter_gym.evaluation.statistics.row_statistics`) and the verdict, "beats" only
 when the interval of the mean difference excludes zero. Also prints mean return, turn met,
 final-class fractions, chaotic time, max |w/h|, fatigue vs level flight.
 
@@ -44,7 +44,7 @@ from flutter_gym.evaluation.randomized import (
     same_task,
     summarize_randomized,
 )
-from flutter_gym.evaluation.statistics import paired_difference, verdict
+from flutter_gym.evaluation.statistics import row_statistics
 from flutter_gym.paths import EVAL_SEED_BASE, HELDOUT_SEED_BASE, scripted_randomized_file
 
 
@@ -88,15 +88,7 @@ def _paired_with_constant(scores: dict[str, np.ndarray], learned: list[str], rep
     if "constant" not in scores:
         return {}
     base = scores["constant"].mean(axis=0)
-    out = {}
-    for name in learned:
-        d = paired_difference(scores[name], base, reps=reps)
-        out[name] = {
-            **{k: v.to_dict() for k, v in d.items()},
-            "verdict": verdict(d["mean"]),
-            "verdict_iqm": verdict(d["iqm"]),
-        }
-    return out
+    return {name: row_statistics(scores[name], base, reps=reps)["paired"] for name in learned}
 
 
 def main() -> None:

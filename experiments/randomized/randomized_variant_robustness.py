@@ -37,7 +37,7 @@ from flutter_gym.evaluation.randomized import (
     run_randomized,
 )
 from flutter_gym.evaluation.robustness import LAM_SCALES, NOISE_LEVELS
-from flutter_gym.evaluation.statistics import paired_difference, verdict
+from flutter_gym.evaluation.statistics import row_statistics
 from flutter_gym.paths import HELDOUT_SEED_BASE, scripted_randomized_file
 
 
@@ -48,11 +48,12 @@ def _label(row: dict) -> str:
     return names.get(row["scale"], f"sensor noise {row['scale']:g}")
 
 
+def _ci(d: dict) -> str:
+    return f"{d['point']:+.2f} [{d['low']:+.2f}, {d['high']:+.2f}]"
+
+
 def markdown(rows: list[dict]) -> str:
     """The README's table: learned and scripted side by side, and their paired difference."""
-
-    def ci(d: dict) -> str:
-        return f"{d['point']:+.2f} [{d['low']:+.2f}, {d['high']:+.2f}]"
 
     out = [
         "| flown with | learned: IQM / mean / turn met | constants: IQM / mean "
@@ -64,7 +65,7 @@ def markdown(rows: list[dict]) -> str:
         out.append(
             f"| {_label(learned)} | {learned['iqm']:.1f} / {learned['mean_return']:.1f} / "
             f"{learned['turn_met_fraction']:.2f} | {scripted['iqm']:.1f} / {scripted['mean_return']:.1f} | "
-            f"{ci(p['mean'])} ({p['verdict']}) | {ci(p['iqm'])} |"
+            f"{_ci(p['mean'])} ({p['verdict']}) | {_ci(p['iqm'])} |"
         )
     return "\n".join(out)
 
@@ -127,13 +128,9 @@ def main() -> None:
                     flush=True,
                 )
             (learned_row, learned), (_, constant_returns) = point["learned"], point["scripted"]
-            d = paired_difference(learned, constant_returns.mean(axis=0))
-            learned_row["paired_with_constant"] = {
-                **{k: v.to_dict() for k, v in d.items()},
-                "verdict": verdict(d["mean"]),
-                "verdict_iqm": verdict(d["iqm"]),
-            }
-            print(f"{'':14s} learned minus constants: mean {d['mean']} ({verdict(d['mean'])}), IQM {d['iqm']}")
+            d = row_statistics(learned, constant_returns.mean(axis=0))["paired"]
+            learned_row["paired_with_constant"] = d
+            print(f"{'':14s} learned minus constants: mean {_ci(d['mean'])} ({d['verdict']}), IQM {_ci(d['iqm'])}")
     print(markdown(rows))
     if args.out:
         Path(args.out).write_text(

@@ -56,9 +56,9 @@ def save_randomized_plots(
     fig.savefig(p, dpi=110)
     plt.close(fig)
     paths.append(str(p))
-    # the closed-loop rows: every learned policy (a nominal-task one is a reference here) and the
-    # nominal-model MPC; scripted profiles and the phase-timed rule carry a family
-    adaptive = [r for r in rows if r["kind"] == "learned" or r.get("family") in (None, "mpc")]
+    # the closed-loop rows: every learned policy (no family; a nominal-task one is a reference
+    # here) and the nominal-model MPC; scripted profiles and the phase-timed rule carry a family
+    adaptive = [r for r in rows if r.get("family") in (None, "mpc")]
     if adaptive:
         fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
         for r in adaptive:
