@@ -196,7 +196,14 @@ def run_core(quick: bool) -> None:
     work = np.zeros((b, 6, 2 * n))
     plain_1 = lambda: plain_numba_rk4(G[0], P[0], D[0], V[0], cs[0].cubic, cs[0].s2, delta[0], gamma[0], om[0], x0,  # noqa: E731
                                       1e-3, steps_b, work[0])
-    t_plain_1 = best_time(plain_1, repeats=3)
+    t_plain_direct = best_time(plain_1, repeats=3)
+    # the same source as the callee of a prange over one panel: numba compiles it a second
+    # time inside the parfor's library, and on some CPUs that copy runs much faster; the
+    # baseline is the faster of the two, so that no ratio rests on the slower compile
+    plain_in_prange = lambda: plain_numba_rk4_batch(G[:1], P[:1], D[:1], V[:1], cs[0].cubic, cs[0].s2,  # noqa: E731
+                                                    delta[:1], gamma[:1], om[:1], x0s[:1], 1e-3, steps_b, work[:1])
+    t_plain_prange = best_time(plain_in_prange, repeats=3)
+    t_plain_1 = min(t_plain_direct, t_plain_prange)
     plain_b = lambda: plain_numba_rk4_batch(G, P, D, V, cs[0].cubic, cs[0].s2, delta, gamma, om, x0s, 1e-3,  # noqa: E731
                                             steps_b, work)
     t_plain_b = best_time(plain_b, repeats=3)
@@ -218,14 +225,16 @@ def run_core(quick: bool) -> None:
           f"{numba.get_num_threads()} threads; final states agree to {agree:.1e}")
     print(f"  {'implementation':<52}{'ns/panel-step':>14}{'Mpanel-steps/s':>16}")
     for label, per in (("flutter_gym single kernel (integrate_single)", ns_single),
-                       ("plain numba RK4, single trajectory", ns_plain_1),
+                       ("plain numba RK4, one trajectory, called directly", t_plain_direct / steps_b * 1e9),
+                       ("the same, inside a prange over one panel", t_plain_prange / steps_b * 1e9),
                        (f"flutter_gym batched kernel (integrate_batch), B = {b}", ns_panel),
                        (f"flutter_gym batched kernel, one thread, B = {b}", ns_panel_1),
                        (f"plain numba RK4 over B = {b} panels in a prange", ns_plain_b),
                        ("numba RK4 specialised to N, A, r^2 (reference)", t_spec_1 / steps_b * 1e9)):
         print(f"  {label:<52}{per:14.2f}{1e3 / per:16.1f}")
     r_single, r_batch = ns_single / ns_plain_1, ns_plain_b / ns_panel
-    print(f"  single trajectory: ours takes {r_single:.2f}x the plain kernel's time per step "
+    print(f"  single trajectory: ours takes {r_single:.2f}x the plain kernel's time per step, the faster "
+          f"of its two compiles "
           f"(target <= 0.3x: {'met' if r_single <= 0.3 else 'NOT met'})")
     print(f"  batch B = {b}: ours runs {r_batch:.1f}x the plain kernel's panel-steps per second "
           f"(target >= 12x: {'met' if r_batch >= 12.0 else 'NOT met'}); "
