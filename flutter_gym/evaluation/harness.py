@@ -30,6 +30,7 @@ from .episodes import (
 from .grid_search import evaluate_scripted_batch, load_best
 from .labels import row_kind, task_observes
 from .learned import LearnedPolicy, load_learned, load_manifest, policy_env_kwargs
+from .statistics import row_statistics
 
 __all__ = [
     "CHAOS_THRESHOLD",
@@ -43,6 +44,7 @@ __all__ = [
     "load_learned",
     "load_manifest",
     "overlapping_seed_ranges",
+    "pair_with_best_scripted",
     "run_episodes",
     "small_lco_amplitude",
     "summarize",
@@ -116,7 +118,34 @@ def evaluate(
         )
         rows.append(r)
         batches[pol.name] = b
+    pair_with_best_scripted(rows, batches)
     return rows, batches
+
+
+def pair_with_best_scripted(rows: list[dict[str, Any]], batches: dict[str, EpisodeBatch]) -> str | None:
+    """Pair every row with the best open-loop scripted row (highest mean return; the
+    ``phase_timed`` demonstrator is not one) on the same episodes: ``row["paired_with_best_scripted"]``
+    holds the baseline's name and, for the return and for ending on the small cycle, the
+    paired bootstrap interval of the difference of the means (percentile, over episodes), the
+    fraction of episodes won and the verdict. Returns the baseline's name (None: no scripted row)."""
+    open_loop = [r for r in rows if r["kind"] == "scripted" and r.get("family") != "phase_timed"]
+    if not open_loop:
+        return None
+    base = max(open_loop, key=lambda r: r["mean_return"])
+    bb = batches[base["name"]]
+    for r in rows:
+        if r is base:
+            continue
+        b = batches[r["name"]]
+        paired = {}
+        for key, a, z in (
+            ("return", b.returns, bb.returns),
+            ("small_lco", b.small_amplitude < SMALL_LCO_THRESHOLD, bb.small_amplitude < SMALL_LCO_THRESHOLD),
+        ):
+            st = row_statistics(a.astype(float), z.astype(float))["paired"]
+            paired[key] = {"mean": st["mean"], "win_fraction": st["win_fraction"], "verdict": st["verdict"]}
+        r["paired_with_best_scripted"] = {"baseline": base["name"], **paired}
+    return str(base["name"])
 
 
 def overlapping_seed_ranges(seed: int, episodes: int, env_id: str = ENV_ID) -> list[str]:
@@ -131,7 +160,7 @@ def overlapping_seed_ranges(seed: int, episodes: int, env_id: str = ENV_ID) -> l
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    head = (
+    head: tuple[str, ...] = (
         "policy",
         "kind",
         "observes",
@@ -142,6 +171,9 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         "max |w/h|",
         "damage/episode",
     )
+    base = next((r["paired_with_best_scripted"]["baseline"] for r in rows if "paired_with_best_scripted" in r), None)
+    if base is not None:
+        head += (f"return minus {base} [95 % CI]", "small LCO minus it [95 % CI]")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append(
@@ -157,8 +189,21 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                     f"{r['chaotic_time_fraction']:.3f}",
                     f"{r['max_abs_w']:.3f}",
                     f"{r['fatigue_damage']:.2e}",
+                    *(_paired_cells(r) if base is not None else ()),
                 )
             )
             + " |"
         )
     return "\n".join(lines)
+
+
+def _paired_cells(row: dict[str, Any]) -> tuple[str, str]:
+    """The two paired cells of a row: ``+d [lo, hi] verdict`` for the return and the small LCO."""
+    p = row.get("paired_with_best_scripted")
+    if p is None:
+        return ("(baseline)", "(baseline)")
+    ret, lco = p["return"], p["small_lco"]
+    return (
+        f"{ret['mean']['point']:+.1f} [{ret['mean']['low']:+.1f}, {ret['mean']['high']:+.1f}] {ret['verdict']}",
+        f"{lco['mean']['point']:+.2f} [{lco['mean']['low']:+.2f}, {lco['mean']['high']:+.2f}] {lco['verdict']}",
+    )

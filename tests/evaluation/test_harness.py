@@ -121,3 +121,31 @@ def test_evaluate_can_add_the_demonstrator_as_a_scripted_row():
     assert [(r["kind"], r["family"]) for r in rows] == [("scripted", "phase_timed")]
     assert rows[0]["params"] == {"n_peak": 2.0, "impulse_factor": 1.05, "margin": 3}
     assert rows[0]["small_lco_fraction"] == 1.0
+
+
+def test_every_row_is_paired_with_the_best_open_loop_scripted_row():
+    """The paired column: the baseline is the best grid-searched family (not the demonstrator),
+    the difference is the difference of the means on the same episodes, and the verdict
+    follows its interval."""
+    from flutter_gym.evaluation.harness import SMALL_LCO_THRESHOLD, evaluate, format_table
+
+    rows, batches = evaluate(episodes=6, learned=[], expert=True)
+    open_loop = [r for r in rows if r["kind"] == "scripted" and r["family"] != "phase_timed"]
+    base = max(open_loop, key=lambda r: r["mean_return"])
+    assert "paired_with_best_scripted" not in base
+    for r in rows:
+        if r is base:
+            continue
+        p = r["paired_with_best_scripted"]
+        assert p["baseline"] == base["name"]
+        d = p["return"]["mean"]
+        assert d["point"] == pytest.approx(r["mean_return"] - base["mean_return"], abs=1e-12)
+        assert d["low"] <= d["point"] <= d["high"]
+        assert p["return"]["verdict"] == ("beats" if d["low"] > 0 else "behind" if d["high"] < 0 else "tie")
+        lco = np.mean(batches[r["name"]].small_amplitude < SMALL_LCO_THRESHOLD)
+        assert p["small_lco"]["mean"]["point"] == pytest.approx(lco - base["small_lco_fraction"], abs=1e-12)
+    demo = next(r for r in rows if r["family"] == "phase_timed")
+    # the demonstrator lands every episode of the exact model, the best constant does not
+    assert demo["paired_with_best_scripted"]["small_lco"]["mean"]["point"] > 0
+    table = format_table(rows)
+    assert f"return minus {base['name']}" in table and "(baseline)" in table
