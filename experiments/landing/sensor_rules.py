@@ -212,7 +212,7 @@ def families(cfg: Any) -> dict[str, list[Any]]:
     ]
     delayed = [
         DelayedFeedback(cfg, gain, rate)
-        for gain, rate in itertools.product((-3.0, -1.0, 0.0, 1.0, 3.0), (0.06, 0.1, 0.2))
+        for gain, rate in itertools.product((-8.0, -5.0, -3.0, -1.0, 0.0, 1.0, 3.0), (0.06, 0.1, 0.2, 0.3, 0.365))
     ]
     hold = [HoldInWindow(cfg, frac) for frac in (0.1, 0.25, 0.5, 0.75, 0.9)]
     return {"settle_descend": settle, "wait_drop": wait, "delayed_feedback": delayed, "hold_in_window": hold}
