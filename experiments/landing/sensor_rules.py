@@ -1,4 +1,4 @@
-"""Two hand-made routes to the small cycle, grid-searched on training episodes and flown on the
+"""Hand-made routes to the small cycle, grid-searched on training episodes and flown on the
 landing task's test episodes beside the best constant and the DAgger student.
 
 * ``settle_descend`` (open loop): command ``n = 4`` until ``t_settle`` (the panel settles on
@@ -20,6 +20,13 @@ landing task's test episodes beside the best constant and the DAgger student.
   delayed value interpolated (cubic Hermite, with the sensed rate) between the samples. The
   term vanishes on any orbit of period ``T``; it asks whether that feedback holds the small
   cycle through the range where it is unstable.
+* ``kick_retry`` (sensor feedback, tried again while the window lasts): turn at ``n = 2.5``,
+  come down to level flight; while the 1-tau envelope of ``|w/h|`` at ``z/a = 0.75`` is above
+  0.5 (the large cycle) and more than 6 tau of the window are left, wait for a peak of ``w``
+  and a delay that changes with every attempt (golden-ratio steps over the period), then kick
+  up to ``n_kick`` at the g-onset limit, hold ``hold``, come down, and look again; stop trying
+  once the envelope has stayed in 0.30-0.45 (the small cycle) for 3 tau. It asks whether a
+  failed attempt, which the sensors show, can be made good by another while the window lasts.
 * ``hold_in_window`` (a reference: it reads the episode's true ``lam``): hold, for the whole
   window, the load factor a fraction ``frac`` of the way across the window in which the small
   cycle of *that* ``lam`` is stable (upper period doubling to Hopf point, interpolated from
@@ -174,6 +181,63 @@ class DelayedFeedback:
         return self.cfg.action_of(n)
 
 
+class KickAndRetry:
+    """Sensor feedback, tried again while the window lasts: turn at ``n = 2.5``, come down to
+    level flight, and when the panel is back on the large cycle kick it (up to ``n_kick`` at the
+    g-onset limit, hold ``hold``, back down) from a phase that changes with every attempt, until
+    the small cycle is seen (module docstring)."""
+
+    kind = "scripted"
+    observes = "sensors"
+    n_turn = 2.5
+    period = 0.69  # the large cycle's period in the box, tau
+    band = (0.30, 0.45)  # 1-tau envelope of |w/h| at z/a = 0.75 taken for the small cycle
+    seen_for = 3.0  # tau in the band before the rule stops trying
+    stop_before = 6.0  # no new kick this close to the window's end, tau
+
+    def __init__(self, cfg: Any, n_kick: float, hold: float) -> None:
+        self.cfg, self.n_kick, self.hold = cfg, n_kick, hold
+        self.kick_time = (n_kick - 1.0) / cfg.rate_per_tau + hold
+        self.name = f"kick_retry(n_kick {n_kick:g}, hold {hold:g})"
+
+    def reset(self, venv: Any) -> None:
+        b = venv.num_envs
+        self.env_steps = int(round(1.0 / self.cfg.control_interval))
+        self.hist = np.zeros((self.env_steps, b))
+        self.mode = np.zeros(b, dtype=int)  # 0 turn, 1 level flight, 2 waiting for the phase, 3 kick, 4 done
+        self.t_mode = np.zeros(b)
+        self.t_kick = np.full(b, np.inf)
+        self.attempts = np.zeros(b, dtype=int)
+        self.in_band = np.zeros(b)
+        self.prev_v = np.zeros(b)
+
+    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
+        cfg, h = self.cfg, self.cfg.control_interval
+        self.hist[k % self.env_steps] = np.abs(obs[:, 2])  # w/h at z/a = 0.75
+        env = self.hist.max(axis=0)
+        v = obs[:, MID + 3]
+        n_now = cfg.load_factor_of(obs[:, LOAD].astype(float))
+        level = n_now < 1.02
+        self.in_band = np.where(level & (env > self.band[0]) & (env < self.band[1]), self.in_band + h, 0.0)
+        m = self.mode
+        turned = (m == 0) & (obs[:, TURN] >= 1.02)
+        m[turned], self.t_mode[turned] = 1, tau
+        m[(m == 1) & (self.in_band >= self.seen_for)] = 4
+        room = cfg.maneuver_window - tau > self.stop_before
+        large = (m == 1) & level & (tau - self.t_mode > 1.0) & (env > 0.5) & room
+        m[large] = 2
+        peak = (m == 2) & (self.prev_v > 0) & (v <= 0) & ~np.isfinite(self.t_kick)
+        self.t_kick[peak] = tau + ((self.attempts[peak] * 0.6180339887) % 1.0) * self.period
+        go = (m == 2) & (tau >= self.t_kick)
+        m[go], self.t_mode[go], self.t_kick[go] = 3, tau, np.inf
+        self.attempts[go] += 1
+        back = (m == 3) & (tau - self.t_mode >= self.kick_time)
+        m[back], self.t_mode[back] = 1, tau
+        self.prev_v = v.astype(float)
+        n = np.where(m == 0, self.n_turn, np.where(m == 3, self.n_kick, 1.0))
+        return cfg.action_of(n)
+
+
 class HoldInWindow:
     """Reference (true ``lam``): hold the load factor ``frac`` of the way across the small
     cycle's stable window at high ``n`` of each episode's ``lam`` (module docstring)."""
@@ -214,8 +278,15 @@ def families(cfg: Any) -> dict[str, list[Any]]:
         DelayedFeedback(cfg, gain, rate)
         for gain, rate in itertools.product((-8.0, -5.0, -3.0, -1.0, 0.0, 1.0, 3.0), (0.06, 0.1, 0.2, 0.3, 0.365))
     ]
+    kick = [KickAndRetry(cfg, n_kick, hold) for n_kick, hold in itertools.product((1.0, 1.5, 2.0, 3.0, 4.0), (0.0, 1.0))]
     hold = [HoldInWindow(cfg, frac) for frac in (0.1, 0.25, 0.5, 0.75, 0.9)]
-    return {"settle_descend": settle, "wait_drop": wait, "delayed_feedback": delayed, "hold_in_window": hold}
+    return {
+        "settle_descend": settle,
+        "wait_drop": wait,
+        "delayed_feedback": delayed,
+        "kick_retry": kick,
+        "hold_in_window": hold,
+    }
 
 
 def rank(row: dict[str, Any]) -> tuple[bool, float, float]:
@@ -254,6 +325,8 @@ def main() -> None:
         test = data["test"].get(fam)
         if test is None or test["name"] != best or test["seeds"] != seeds:
             test = fly_landing(ctrl, seeds, venv=venv).as_dict()
+            if hasattr(ctrl, "attempts"):  # kick_retry: kicks flown per episode
+                test["attempts"] = ctrl.attempts.tolist()
             data["test"][fam] = test
         landed = np.asarray(test["landed"], dtype=float)
         bins = bin_fractions(np.asarray(test["lam"]), landed)
@@ -268,6 +341,13 @@ def main() -> None:
             f"  test: landed {test['landing_fraction']:.3f}, turn {test['turn_met_fraction']:.3f}, "
             f"worst 0.5 % bin {test['worst_bin']:.2f}"
         )
+        if "attempts" in test:
+            att, hit = np.asarray(test["attempts"]), landed.astype(bool)
+            med = {k: float(np.median(att[m])) if m.any() else 0.0 for k, m in (("landed", hit), ("not", ~hit))}
+            print(
+                f"  kicks per episode: median {np.median(att):g} (landed {med['landed']:g}, not landed "
+                f"{med['not']:g}); {int(att.sum())} kicks in all"
+            )
         for k, d in test["paired"].items():
             print(f"  minus {k.split(':')[-1]:24s} {d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]")
 
