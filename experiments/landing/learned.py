@@ -48,6 +48,8 @@ RESULTS = HERE / "results" / "learned_test.json"
 TEST_SEED_BASE = 3_000_000
 CONSTANTS = (1.3, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 MPCS = ("robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc")
+#: Env kwargs that change only the observation's layout: a learned row's test lanes keep these.
+OBS_LAYOUT = ("context_in_obs", "observation")
 TARGETS = {"landing_fraction": 0.8, "bin_landing_fraction": 0.6, "turn_met_fraction": 0.97, "beats_by": 0.4}
 
 
@@ -152,9 +154,16 @@ def main() -> None:
         pol = load_run(p)
         key = f"test:learned:{pol.name}"
         data["rows"].pop(key, None)  # the run may have improved since
-        # a policy trained with other env kwargs (e.g. context_in_obs for an asymmetric critic,
-        # which the actor ignores) flies the same episodes in lanes built with them
-        pvenv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **pol.env_kwargs) if pol.env_kwargs else venv
+        # a policy trained with another observation layout (context_in_obs for an asymmetric
+        # critic, which the actor ignores) flies the same episodes in lanes of that layout; every
+        # other training kwarg (reward weights, noise, ranges) is left out: the rows are the task's
+        layout = {k: v for k, v in pol.env_kwargs.items() if k in OBS_LAYOUT}
+        if set(pol.env_kwargs) - set(layout):
+            print(
+                f"{pol.name}: flown on the task itself, without its training kwargs "
+                f"{sorted(set(pol.env_kwargs) - set(layout))}"
+            )
+        pvenv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **layout) if layout else venv
         rows[pol.name] = fly(data, key, LearnedLandingController(pol), seeds, pvenv, args.out)
         learned.append(pol.name)
     matched: dict[str, str] = {}
