@@ -229,12 +229,31 @@ def _pullup_policies(learned: list[Any], note: str = "its table is --task landin
 
 def _learned(args: argparse.Namespace) -> list[Any]:
     learned = [] if args.no_shipped else load_manifest()
-    if args.policy_dir:
-        learned += load_manifest(args.policy_dir)
+    return learned + _named(args)
+
+
+def _named(args: argparse.Namespace) -> list[Any]:
+    """The policies the user named (``--policy-dir``, ``--policy``)."""
+    named = load_manifest(args.policy_dir) if args.policy_dir else []
     for spec in args.policy:
         zp, _, vn = spec.partition(":")
-        learned.append(load_named_zip(zp, vn or None))
-    return learned
+        named.append(load_named_zip(zp, vn or None))
+    return named
+
+
+def _landing_policies(args: argparse.Namespace) -> list[Any]:
+    """The landing task's policies: the shipped ones and those named; a named policy of
+    another task (or a bare zip, which names no task) is left out with a note on stderr."""
+    shipped = [] if args.no_shipped else [p for p in load_manifest() if p.entry.get("env_id") == LANDING_ENV_ID]
+    keep = []
+    for p in _named(args):
+        env_id = p.entry.get("env_id")
+        if env_id == LANDING_ENV_ID:
+            keep.append(p)
+        else:
+            what = f"a {env_id} policy" if env_id else "a zip outside a flutter-gym train run (no run.json)"
+            print(f"flutter-gym evaluate: {p.name} is {what}; left out of the {LANDING_ENV_ID} rows", file=sys.stderr)
+    return shipped + keep
 
 
 def _landing(args: argparse.Namespace) -> int:
@@ -242,7 +261,9 @@ def _landing(args: argparse.Namespace) -> int:
     n = test.size if args.episodes is None else args.episodes
     first = test.start if args.seed is None else args.seed
     _warn_overlap(LANDING_ENV_ID, first, n)
-    rows = landing_rows(n, first, _learned(args), mpc=args.mpc, log=lambda m: print(m, file=sys.stderr, flush=True))
+    rows = landing_rows(
+        n, first, _landing_policies(args), mpc=args.mpc, log=lambda m: print(m, file=sys.stderr, flush=True)
+    )
     if args.json:
         print(json.dumps({"policies": rows}, indent=2))
         return 0
@@ -256,8 +277,8 @@ def _landing(args: argparse.Namespace) -> int:
 
 
 def _robustness(args: argparse.Namespace) -> int:
-    learned = _learned(args)
     if args.task == "landing":
+        learned = _landing_policies(args)
         test = split_of(LANDING_ENV_ID).test
         first = test.start if args.seed is None else args.seed
         lrows = landing_robustness_rows(
@@ -273,6 +294,7 @@ def _robustness(args: argparse.Namespace) -> int:
                 f"{r['turn_met_fraction']:.2f} | {r['mean_return']:.1f} |"
             )
         return 0
+    learned = _learned(args)
     rows = robustness_rows(
         _pullup_policies(learned, note="its sweep is --robustness --task landing"),
         args.robustness_episodes,
