@@ -278,7 +278,9 @@ def families(cfg: Any) -> dict[str, list[Any]]:
         DelayedFeedback(cfg, gain, rate)
         for gain, rate in itertools.product((-8.0, -5.0, -3.0, -1.0, 0.0, 1.0, 3.0), (0.06, 0.1, 0.2, 0.3, 0.365))
     ]
-    kick = [KickAndRetry(cfg, n_kick, hold) for n_kick, hold in itertools.product((1.0, 1.5, 2.0, 3.0, 4.0), (0.0, 1.0))]
+    kick = [
+        KickAndRetry(cfg, n_kick, hold) for n_kick, hold in itertools.product((1.0, 1.5, 2.0, 3.0, 4.0), (0.0, 1.0))
+    ]
     hold = [HoldInWindow(cfg, frac) for frac in (0.1, 0.25, 0.5, 0.75, 0.9)]
     return {
         "settle_descend": settle,
