@@ -202,8 +202,8 @@ class KickAndRetry:
 
     def reset(self, venv: Any) -> None:
         b = venv.num_envs
-        self.env_steps = int(round(1.0 / self.cfg.control_interval))
-        self.hist = np.zeros((self.env_steps, b))
+        self.envelope_steps = int(round(1.0 / self.cfg.control_interval))
+        self.hist = np.zeros((self.envelope_steps, b))
         self.mode = np.zeros(b, dtype=int)  # 0 turn, 1 level flight, 2 waiting for the phase, 3 kick, 4 done
         self.t_mode = np.zeros(b)
         self.t_kick = np.full(b, np.inf)
@@ -213,18 +213,18 @@ class KickAndRetry:
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
         cfg, h = self.cfg, self.cfg.control_interval
-        self.hist[k % self.env_steps] = np.abs(obs[:, 2])  # w/h at z/a = 0.75
-        env = self.hist.max(axis=0)
+        self.hist[k % self.envelope_steps] = np.abs(obs[:, 2])  # w/h at z/a = 0.75
+        envelope = self.hist.max(axis=0)
         v = obs[:, MID + 3]
         n_now = cfg.load_factor_of(obs[:, LOAD].astype(float))
         level = n_now < 1.02
-        self.in_band = np.where(level & (env > self.band[0]) & (env < self.band[1]), self.in_band + h, 0.0)
+        self.in_band = np.where(level & (envelope > self.band[0]) & (envelope < self.band[1]), self.in_band + h, 0.0)
         m = self.mode
         turned = (m == 0) & (obs[:, TURN] >= 1.02)
         m[turned], self.t_mode[turned] = 1, tau
         m[(m == 1) & (self.in_band >= self.seen_for)] = 4
         room = cfg.maneuver_window - tau > self.stop_before
-        large = (m == 1) & level & (tau - self.t_mode > 1.0) & (env > 0.5) & room
+        large = (m == 1) & level & (tau - self.t_mode > 1.0) & (envelope > 0.5) & room
         m[large] = 2
         peak = (m == 2) & (self.prev_v > 0) & (v <= 0) & ~np.isfinite(self.t_kick)
         self.t_kick[peak] = tau + ((self.attempts[peak] * 0.6180339887) % 1.0) * self.period
