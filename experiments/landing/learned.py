@@ -39,7 +39,7 @@ from flutter_gym.controllers import landing_mpc
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_learned import LearnedLandingController, bin_fractions, paired_difference
 from flutter_gym.evaluation.landing_references import ConstantController, PhaseTimedController, fly_landing
-from flutter_gym.evaluation.learned import LearnedPolicy, load_learned
+from flutter_gym.evaluation.learned import LearnedPolicy, load_learned, observation_kwargs
 from flutter_gym.paths import GRID_SEED_BASE
 
 HERE = Path(__file__).resolve().parent
@@ -48,8 +48,6 @@ RESULTS = HERE / "results" / "learned_test.json"
 TEST_SEED_BASE = 3_000_000
 CONSTANTS = (1.3, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 MPCS = ("robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc")
-#: Env kwargs that change only the observation's layout: a learned row's test lanes keep these.
-OBS_LAYOUT = ("context_in_obs", "observation")
 TARGETS = {"landing_fraction": 0.8, "bin_landing_fraction": 0.6, "turn_met_fraction": 0.97, "beats_by": 0.4}
 
 
@@ -157,7 +155,7 @@ def main() -> None:
         # a policy trained with another observation layout (context_in_obs for an asymmetric
         # critic, which the actor ignores) flies the same episodes in lanes of that layout; every
         # other training kwarg (reward weights, noise, ranges) is left out: the rows are the task's
-        layout = {k: v for k, v in pol.env_kwargs.items() if k in OBS_LAYOUT}
+        layout = observation_kwargs(pol.env_kwargs)
         if set(pol.env_kwargs) - set(layout):
             print(
                 f"{pol.name}: flown on the task itself, without its training kwargs "

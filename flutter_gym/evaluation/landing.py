@@ -30,7 +30,7 @@ from .landing_references import (
     reference_controllers,
     summary_row,
 )
-from .learned import LearnedPolicy
+from .learned import LearnedPolicy, observation_kwargs
 
 __all__ = ["CONSTANTS", "best_constant", "format_landing_table", "landing_robustness_rows", "landing_rows"]
 
@@ -87,9 +87,14 @@ def landing_rows(
     controllers: list[Any] = [constant, PhaseTimedController(cfg)]
     if mpc:
         controllers += reference_controllers(cfg)
-    controllers += [LearnedLandingController(p) for p in learned if p.entry.get("env_id") == LANDING_ENV_ID]
+    flown = fly_controllers(controllers, seeds, env_kwargs)
+    for p in learned:  # each in lanes of its own observation layout, on the same episodes
+        if p.entry.get("env_id") == LANDING_ENV_ID:
+            controllers.append(LearnedLandingController(p))
+            kw = {**dict(env_kwargs or {}), **observation_kwargs(p.env_kwargs)}
+            flown.append(fly_landing(controllers[-1], seeds, kw))
     rows = []
-    for c, ep in zip(controllers, fly_controllers(controllers, seeds, env_kwargs)):
+    for c, ep in zip(controllers, flown):
         _log(log, f"landing: {c.name}: landed {np.mean(ep.landed):.2f} in {ep.seconds:.0f} s")
         rows.append(_row(ep))
     rows[0]["grid_search"] = record
@@ -139,14 +144,16 @@ def landing_robustness_rows(
     landing task's learned policies (and, with ``mpc``, its MPC references) against delta
     and sensor noise, on the same episodes at every point."""
     seeds = list(range(int(seed), int(seed) + int(episodes)))
-    makers: list[tuple[str, Callable[[Any], Any]]] = [
-        (p.name, _learned_maker(p)) for p in learned if p.entry.get("env_id") == LANDING_ENV_ID
+    makers: list[tuple[str, Callable[[Any], Any], dict[str, Any]]] = [
+        (p.name, _learned_maker(p), observation_kwargs(p.env_kwargs))
+        for p in learned
+        if p.entry.get("env_id") == LANDING_ENV_ID
     ]
     if mpc:
-        makers += [(f.__name__, f) for f in (robust_mpc, sensor_mpc, adaptive_mpc, oracle_mpc)]
+        makers += [(f.__name__, f, {}) for f in (robust_mpc, sensor_mpc, adaptive_mpc, oracle_mpc)]
     rows: list[dict[str, Any]] = []
-    for name, make in makers:
-        rows += landing_robustness(make, name, seeds, done=lambda r: _log(log, f"robustness: {r}"))
+    for name, make, kw in makers:
+        rows += landing_robustness(make, name, seeds, kw, done=lambda r: _log(log, f"robustness: {r}"))
     for r in rows:
         r["task"] = "landing"
     return rows

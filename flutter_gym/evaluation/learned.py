@@ -32,6 +32,7 @@ __all__ = [
     "load_manifest",
     "load_named_zip",
     "load_run_model",
+    "observation_kwargs",
     "policy_env_kwargs",
 ]
 
@@ -343,6 +344,16 @@ def load_manifest(policy_dir: str | Path | None = None) -> list[LearnedPolicy]:
             load_learned(f, vn, name=f.stem, algo=e["algo"], env_kwargs=_decode_env_kwargs(e["env_kwargs"]), entry=e)
         )
     return out
+
+
+#: Training kwargs that shape only a policy's observation (its layout), not the task it is judged on.
+OBSERVATION_KEYS = ("context_in_obs", "observation")
+
+
+def observation_kwargs(policy_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The part of a policy's training kwargs that shapes its observation: the lanes it flies
+    in on a task's own episodes need these, and none of its reward weights, noise or ranges."""
+    return {k: v for k, v in policy_kwargs.items() if k in OBSERVATION_KEYS}
 
 
 def policy_env_kwargs(task: dict[str, Any], policy_kwargs: dict[str, Any]) -> dict[str, Any]:

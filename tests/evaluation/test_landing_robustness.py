@@ -70,3 +70,25 @@ def test_the_nominal_sweep_refuses_a_landing_policy_by_name():
     )
     with pytest.raises(ValueError, match=r"'lander' is a PanelFlutterPullUpLanding-v0 policy.*--task landing"):
         robustness_rows([shipped, landing], episodes=1)
+
+
+def test_a_learned_policy_flies_the_landing_rows_in_lanes_of_its_observation(tmp_path):
+    """A policy trained with ``context_in_obs`` (an asymmetric critic's extra columns) and a
+    training-only reward weight flies the landing table in lanes with the context appended and
+    the task's own reward: the same episodes as every other row."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from flutter_gym.envs.registration import LANDING_ENV_ID
+    from flutter_gym.evaluation.landing import landing_rows
+    from flutter_gym.evaluation.learned import load_learned, observation_kwargs
+
+    kw = {"context_in_obs": True, "w_deflection": 0.0}
+    assert observation_kwargs(kw) == {"context_in_obs": True}
+    PPO("MlpPolicy", gym.make(LANDING_ENV_ID, **kw), seed=0).save(tmp_path / "ctx.zip")
+    pol = load_learned(tmp_path / "ctx.zip", name="ctx", algo="PPO", env_kwargs=kw, entry={"env_id": LANDING_ENV_ID})
+    rows = landing_rows(2, SEEDS[0], [pol], grid_episodes=2)
+    row = next(r for r in rows if r["name"] == "ctx")
+    assert row["episodes"] == 2 and row["kind"] == "learned"
+    assert row["mean_return"] < 0.0  # the task's deflection term, which the training kwargs switched off
