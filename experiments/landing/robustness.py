@@ -9,6 +9,7 @@ split). Rows ``{policy, param, scale, landing_fraction, turn_met_fraction, mean_
 skips the points already there.
 
     NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --policy runs/landing_dagger --episodes 64
+    NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --policy runs/landing_sac_reward --episodes 64
     NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --mpc oracle_mpc robust_mpc adaptive_mpc \
         sensor_mpc --episodes 32
 """
@@ -25,13 +26,16 @@ from learned import TEST_SEED_BASE, load_run
 
 from flutter_gym.controllers import landing_mpc
 from flutter_gym.evaluation.landing_learned import DELTAS, NOISES, LearnedLandingController, landing_robustness
+from flutter_gym.evaluation.learned import observation_kwargs
 
 RESULTS = Path(__file__).resolve().parent / "results" / "robustness.json"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", type=Path, nargs="*", default=[], help="distillation run directories")
+    ap.add_argument(
+        "--policy", type=Path, nargs="*", default=[], help="run directories (distillation or flutter-gym train)"
+    )
     ap.add_argument("--mpc", nargs="*", default=[], choices=["robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc"])
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--out", type=Path, default=RESULTS)
@@ -53,17 +57,20 @@ def main() -> None:
             flush=True,
         )
 
-    makers: list[tuple[str, Any]] = []
+    # a learned policy flies in lanes of its own observation layout (frames, context), on the
+    # task's own reward: none of its training run's reward weights reach the rows
+    makers: list[tuple[str, Any, dict[str, Any]]] = []
     for p in args.policy:
         pol = load_run(p)
-        makers.append((pol.name, lambda cfg, pol=pol: LearnedLandingController(pol)))
+        layout = observation_kwargs(pol.env_kwargs)
+        makers.append((pol.name, lambda cfg, pol=pol: LearnedLandingController(pol), layout))
     for name in args.mpc:
-        makers.append((name, lambda cfg, name=name: getattr(landing_mpc, name)(cfg)))
-    for name, make in makers:
+        makers.append((name, lambda cfg, name=name: getattr(landing_mpc, name)(cfg), {}))
+    for name, make, layout in makers:
         have = {(r["param"], r["scale"]) for r in data["rows"] if r["policy"] == name and r["episodes"] == len(seeds)}
         deltas = [d for d in DELTAS if ("delta", float(d)) not in have]
         noises = [s for s in NOISES if ("noise", float(s)) not in have]
-        landing_robustness(make, name, seeds, deltas=deltas, noises=noises, done=save)
+        landing_robustness(make, name, seeds, env_kwargs=layout, deltas=deltas, noises=noises, done=save)
 
 
 if __name__ == "__main__":
