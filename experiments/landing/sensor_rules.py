@@ -19,7 +19,9 @@ landing task's test episodes beside the best constant and the DAgger student.
   deflection, ``T = 0.42`` the small cycle's period (0.41-0.43 over n and the box) and the
   delayed value interpolated (cubic Hermite, with the sensed rate) between the samples. The
   term vanishes on any orbit of period ``T``; it asks whether that feedback holds the small
-  cycle through the range where it is unstable.
+  cycle through the range where it is unstable. The rule is the package's
+  :class:`~flutter_gym.controllers.delayed_feedback.DelayedFeedbackDescent`, which
+  ``flutter-gym evaluate --task landing`` flies as a scripted row.
 * ``kick_retry`` (sensor feedback, tried again while the window lasts): turn at ``n = 2.5``,
   come down to level flight; while the 1-tau envelope of ``|w/h|`` at ``z/a = 0.75`` is above
   0.5 (the large cycle) and more than 6 tau of the window are left, wait for a peak of ``w``
@@ -52,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from flutter_gym.controllers.delayed_feedback import DelayedFeedbackDescent
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_learned import bin_fractions, paired_difference
 from flutter_gym.evaluation.landing_references import fly_landing
@@ -132,53 +135,6 @@ class WaitAndDrop:
             self.since = np.where(back, -1, self.since)
         n = np.where(~self.turned, 4.0, np.where(self.dropped, 1.0, self.n_wait))
         return cfg.action_of(n)
-
-
-class DelayedFeedback:
-    """Sensor feedback: settle at n = 4, descend, and add ``gain (w(t) - w(t - T))`` to the
-    command on the way down (module docstring)."""
-
-    kind = "scripted"
-    observes = "sensors"
-    period = 0.42
-    n_settle, t_settle, n_fast = 4.0, 14.0, 2.75
-
-    def __init__(self, cfg: Any, gain: float, rate: float) -> None:
-        self.cfg, self.gain, self.rate = cfg, gain, rate
-        self.t_fast = self.t_settle + (self.n_settle - self.n_fast) / cfg.rate_per_tau
-        self.name = f"delayed_feedback(gain {gain:g}, rate {rate:g})"
-        self.w: list[np.ndarray] = []
-        self.dw: list[np.ndarray] = []
-
-    def reset(self, venv: Any) -> None:
-        self.w, self.dw = [], []
-
-    def delayed(self) -> np.ndarray:
-        """``w(t - T)``: cubic Hermite between the two samples around it."""
-        h = self.cfg.control_interval
-        lag = self.period / h
-        i = int(np.floor(lag))
-        s = 1.0 - (lag - i)  # from the older sample towards the newer one
-        y0, d0, y1, d1 = self.w[-2 - i], self.dw[-2 - i], self.w[-1 - i], self.dw[-1 - i]
-        return (
-            (2 * s**3 - 3 * s**2 + 1) * y0
-            + (s**3 - 2 * s**2 + s) * h * d0
-            + (-2 * s**3 + 3 * s**2) * y1
-            + (s**3 - s**2) * h * d1
-        )
-
-    def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-        self.w.append(obs[:, MID].astype(float))
-        self.dw.append(10.0 * obs[:, MID + 3].astype(float))  # the observation holds w'/10
-        r = self.cfg.rate_per_tau
-        if tau < self.t_settle:
-            n = np.full(obs.shape[0], self.n_settle)
-        elif tau < self.t_fast:
-            n = np.full(obs.shape[0], self.n_settle - r * (tau - self.t_settle))
-        else:
-            ref = max(1.0, self.n_fast - self.rate * (tau - self.t_fast))
-            n = np.clip(ref + self.gain * (self.w[-1] - self.delayed()), self.cfg.n_min, self.cfg.n_max)
-        return self.cfg.action_of(n)
 
 
 class KickAndRetry:
@@ -275,7 +231,7 @@ def families(cfg: Any) -> dict[str, list[Any]]:
         for n_wait, thr, retry in itertools.product((1.2, 1.25, 1.3, 1.5, 2.0), (0.3, 0.35, 0.4), (False, True))
     ]
     delayed = [
-        DelayedFeedback(cfg, gain, rate)
+        DelayedFeedbackDescent(cfg, gain, rate)
         for gain, rate in itertools.product((-8.0, -5.0, -3.0, -1.0, 0.0, 1.0, 3.0), (0.06, 0.1, 0.2, 0.3, 0.365))
     ]
     kick = [

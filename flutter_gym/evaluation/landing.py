@@ -2,8 +2,10 @@
 the same test episodes, with the landing fraction per 0.5 % bin of ``delta = lam/150 - 1``
 and each row's paired landing difference to the best scripted row.
 
-The rows: the constant pull-up grid-searched on training episodes (the best of
-:data:`CONSTANTS` by landing fraction, then mean return), the open-loop phase-timed rule,
+The rows: the constant pull-up and the time-delayed feedback descent from the sensors
+(:class:`~flutter_gym.controllers.delayed_feedback.DelayedFeedbackDescent`), each the best
+member of its grid (:data:`CONSTANTS`, :data:`DELAYED_FEEDBACK_GRID`) on training episodes by
+landing fraction, then mean return; the open-loop phase-timed rule;
 with ``mpc=True`` the MPC references of
 :func:`~flutter_gym.evaluation.landing_references.reference_controllers`, and every learned
 policy of the landing task. Every row carries ``kind`` and ``observes`` from its controller.
@@ -16,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..controllers.delayed_feedback import DelayedFeedbackDescent
 from ..controllers.landing_mpc import adaptive_mpc, oracle_mpc, robust_mpc, sensor_mpc
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..envs.registration import LANDING_ENV_ID
@@ -32,15 +35,37 @@ from .landing_references import (
 )
 from .learned import LearnedPolicy, observation_kwargs
 
-__all__ = ["CONSTANTS", "best_constant", "format_landing_table", "landing_robustness_rows", "landing_rows"]
+__all__ = [
+    "CONSTANTS",
+    "DELAYED_FEEDBACK_GRID",
+    "best_constant",
+    "best_delayed_feedback",
+    "format_landing_table",
+    "landing_robustness_rows",
+    "landing_rows",
+]
 
 #: The constant pull-ups of the grid search (load factors over the window).
 CONSTANTS = (1.3, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+#: The delayed feedback's grid: (gain, descent rate per tau) pairs.
+DELAYED_FEEDBACK_GRID = tuple((g, r) for g in (-5.0, -3.0, -1.0, 0.0) for r in (0.1, 0.2, 0.3))
 
 
 def _log(log: Callable[[str], None] | None, msg: str) -> None:
     if log is not None:
         log(msg)
+
+
+def _grid_search(members: list[Any], params: list[dict[str, float]], seeds: list[int], venv: Any) -> tuple[Any, dict]:
+    eps = [fly_landing(c, seeds, venv=venv) for c in members]
+    scores = [(float(np.mean(e.landed)), float(np.mean(e.returns))) for e in eps]
+    best = max(range(len(members)), key=lambda i: scores[i])
+    record = {
+        "seeds": [seeds[0], seeds[-1]],
+        "criterion": "max landing fraction, then mean return",
+        "grid": [p | {"landing_fraction": s[0], "mean_return": s[1]} for p, s in zip(params, scores)],
+    }
+    return members[best], record
 
 
 def best_constant(n_seeds: int = 64, env_kwargs: dict[str, Any] | None = None) -> tuple[ConstantController, dict]:
@@ -49,15 +74,19 @@ def best_constant(n_seeds: int = 64, env_kwargs: dict[str, Any] | None = None) -
     seeds = grid_seeds(LANDING_ENV_ID, n_seeds, owner="landing grid search")
     venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **dict(env_kwargs or {}))
     members = [ConstantController(venv.cfg, n) for n in CONSTANTS]
-    eps = [fly_landing(c, seeds, venv=venv) for c in members]
-    scores = [(float(np.mean(e.landed)), float(np.mean(e.returns))) for e in eps]
-    best = max(range(len(members)), key=lambda i: scores[i])
-    record = {
-        "seeds": [seeds[0], seeds[-1]],
-        "criterion": "max landing fraction, then mean return",
-        "grid": [{"n": n, "landing_fraction": s[0], "mean_return": s[1]} for n, s in zip(CONSTANTS, scores)],
-    }
-    return members[best], record
+    return _grid_search(members, [{"n": n} for n in CONSTANTS], seeds, venv)
+
+
+def best_delayed_feedback(
+    n_seeds: int = 64, env_kwargs: dict[str, Any] | None = None
+) -> tuple[DelayedFeedbackDescent, dict]:
+    """The member of :data:`DELAYED_FEEDBACK_GRID` that lands most often on ``n_seeds``
+    training episodes (the constant's episodes; ties: the higher mean return), and the record."""
+    seeds = grid_seeds(LANDING_ENV_ID, n_seeds, owner="landing grid search")
+    venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **dict(env_kwargs or {}))
+    members = [DelayedFeedbackDescent(venv.cfg, g, r) for g, r in DELAYED_FEEDBACK_GRID]
+    params = [{"gain": g, "rate": r} for g, r in DELAYED_FEEDBACK_GRID]
+    return _grid_search(members, params, seeds, venv)
 
 
 def _row(ep: LandingEpisodes) -> dict[str, Any]:
@@ -85,6 +114,11 @@ def landing_rows(
     _log(log, f"landing: grid search on training episodes: {constant.name}")
     cfg = constant.cfg
     controllers: list[Any] = [constant, PhaseTimedController(cfg)]
+    feedback_record = None
+    if cfg.observation == "sensors":  # the rule reads the sensors: no row on a full-state task
+        feedback, feedback_record = best_delayed_feedback(grid_episodes, env_kwargs)
+        _log(log, f"landing: grid search on training episodes: {feedback.name}")
+        controllers.insert(1, feedback)
     if mpc:
         controllers += reference_controllers(cfg)
     flown = fly_controllers(controllers, seeds, env_kwargs)
@@ -98,6 +132,8 @@ def landing_rows(
         _log(log, f"landing: {c.name}: landed {np.mean(ep.landed):.2f} in {ep.seconds:.0f} s")
         rows.append(_row(ep))
     rows[0]["grid_search"] = record
+    if feedback_record is not None:
+        rows[1]["grid_search"] = feedback_record
     scripted = [r for r in rows if r["kind"] == "scripted"]
     base = max(scripted, key=lambda r: (r["landing_fraction"], r["mean_return"]))
     for r in rows:
