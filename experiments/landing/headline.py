@@ -1,7 +1,8 @@
 """The README's landing table from the committed test-split results: landing fraction, the
 worst 0.5 % bin of delta, turn met, and the paired landing difference to the constant
 grid-searched on training episodes and to the phase-timed rule (95 % bootstrap CI over the
-same episodes).
+same episodes). The time-delayed feedback row comes from ``results/sensor_rules.json``
+(``sensor_rules.py``, the same test episodes).
 
     python experiments/landing/headline.py [--results experiments/landing/results/learned_test.json]
 """
@@ -17,15 +18,28 @@ import numpy as np
 from flutter_gym.evaluation.landing_learned import bin_fractions, paired_difference
 
 HERE = Path(__file__).resolve().parent
-ORDER = ("oracle_mpc", "adaptive_mpc", "robust_mpc", "sensor_mpc", "learned:landing_dagger", "phase_timed")
+ORDER = (
+    "oracle_mpc",
+    "adaptive_mpc",
+    "robust_mpc",
+    "sensor_mpc",
+    "learned:landing_dagger",
+    "delayed_feedback",
+    "phase_timed",
+)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", default=str(HERE / "results" / "learned_test.json"))
+    ap.add_argument("--sensor-rules", default=str(HERE / "results" / "sensor_rules.json"))
     args = ap.parse_args()
     d = json.loads(Path(args.results).read_text())
-    rows = d["rows"]
+    rows = dict(d["rows"])
+    feedback = json.loads(Path(args.sensor_rules).read_text())["test"]["delayed_feedback"]
+    if feedback["seeds"] != rows["test:phase_timed"]["seeds"]:
+        raise SystemExit("headline.py: the sensor rules flew other episodes than the learned rows")
+    rows["test:delayed_feedback"] = feedback
     grid = f"constant(n {float(d['grid_best_constant']):g})"
     base = rows[f"test:{grid}"]
     timed = rows["test:phase_timed"]
