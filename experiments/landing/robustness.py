@@ -10,6 +10,7 @@ skips the points already there.
 
     NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --policy runs/landing_dagger --episodes 64
     NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --policy runs/landing_sac_reward --episodes 64
+    NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --delayed-feedback -3 0.2 --episodes 64
     NUMBA_NUM_THREADS=1 python experiments/landing/robustness.py --mpc oracle_mpc robust_mpc adaptive_mpc \
         sensor_mpc --episodes 32
 """
@@ -25,6 +26,8 @@ from typing import Any
 from learned import TEST_SEED_BASE, load_run
 
 from flutter_gym.controllers import landing_mpc
+from flutter_gym.controllers.delayed_feedback import DelayedFeedbackDescent
+from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_learned import DELTAS, NOISES, LearnedLandingController, landing_robustness
 from flutter_gym.evaluation.learned import observation_kwargs
 
@@ -37,6 +40,13 @@ def main() -> None:
         "--policy", type=Path, nargs="*", default=[], help="run directories (distillation or flutter-gym train)"
     )
     ap.add_argument("--mpc", nargs="*", default=[], choices=["robust_mpc", "sensor_mpc", "adaptive_mpc", "oracle_mpc"])
+    ap.add_argument(
+        "--delayed-feedback",
+        nargs=2,
+        type=float,
+        metavar=("GAIN", "RATE"),
+        help="also sweep the time-delayed feedback descent (sensor_rules.py's best: -3 0.2)",
+    )
     ap.add_argument("--episodes", type=int, default=64)
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args()
@@ -66,6 +76,10 @@ def main() -> None:
         makers.append((pol.name, lambda cfg, pol=pol: LearnedLandingController(pol), layout))
     for name in args.mpc:
         makers.append((name, lambda cfg, name=name: getattr(landing_mpc, name)(cfg), {}))
+    if args.delayed_feedback is not None:
+        gain, rate = args.delayed_feedback
+        rule = DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, gain, rate)
+        makers.append((rule.name, lambda cfg: DelayedFeedbackDescent(cfg, gain, rate), {}))
     for name, make, layout in makers:
         have = {(r["param"], r["scale"]) for r in data["rows"] if r["policy"] == name and r["episodes"] == len(seeds)}
         deltas = [d for d in DELTAS if ("delta", float(d)) not in have]

@@ -177,14 +177,18 @@ def landing_robustness_rows(
     log: Callable[[str], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Rows ``{policy, param, scale, landing_fraction, turn_met_fraction, mean_return}`` of the
-    landing task's learned policies (and, with ``mpc``, its MPC references) against delta
-    and sensor noise, on the same episodes at every point."""
+    landing task's learned policies, the delayed feedback's grid-searched member (the
+    scripted row that reads the sensors) and, with ``mpc``, the MPC references, against
+    delta and sensor noise, on the same episodes at every point."""
     seeds = list(range(int(seed), int(seed) + int(episodes)))
     makers: list[tuple[str, Callable[[Any], Any], dict[str, Any]]] = [
         (p.name, _learned_maker(p), observation_kwargs(p.env_kwargs))
         for p in learned
         if p.entry.get("env_id") == LANDING_ENV_ID
     ]
+    feedback, _ = best_delayed_feedback()
+    _log(log, f"robustness: grid search on training episodes: {feedback.name}")
+    makers.append((feedback.name, lambda cfg: DelayedFeedbackDescent(cfg, feedback.gain, feedback.rate), {}))
     if mpc:
         makers += [(f.__name__, f, {}) for f in (robust_mpc, sensor_mpc, adaptive_mpc, oracle_mpc)]
     rows: list[dict[str, Any]] = []

@@ -22,3 +22,15 @@ def test_the_scripted_rows_are_the_grid_searched_constant_and_delayed_feedback()
     assert rows[2]["kind"] == "reference"  # the phase-timed rule reads the true state
     assert all(len(r["landed"]) == 4 for r in rows)
     assert "delayed_feedback(" in format_landing_table(rows)
+
+
+def test_the_robustness_sweep_has_the_delayed_feedback_at_every_point():
+    from flutter_gym.evaluation.landing import landing_robustness_rows
+    from flutter_gym.evaluation.landing_learned import DELTAS, NOISES
+
+    rows = landing_robustness_rows([], 2, 3_000_000)
+    assert {r["policy"] for r in rows} == {rows[0]["policy"]} and rows[0]["policy"].startswith("delayed_feedback(")
+    assert [(r["param"], r["scale"]) for r in rows] == [("delta", float(d)) for d in DELTAS] + [
+        ("noise", float(s)) for s in NOISES
+    ]
+    assert all(r["episodes"] == 2 and r["task"] == "landing" for r in rows)
