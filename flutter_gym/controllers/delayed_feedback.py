@@ -66,38 +66,51 @@ class DelayedFeedbackDescent:
         self.i_w = int(np.argmin(np.abs(points - 0.5)))  # the sensor nearest mid-panel
         self.i_rate = k + self.i_w  # its rate, scaled by 1/10 in the observation
         self.name = f"delayed_feedback(gain {gain:g}, rate {rate:g})"
-        self.w: list[np.ndarray] = []
-        self.dw: list[np.ndarray] = []
+        self._lag = int(np.floor(lag))  # the delayed value lies between samples lag and lag + 1 back
+        self._s = 1.0 - (lag - self._lag)  # from the older sample towards the newer one
+        self._ring = self._lag + 3
+        self.lanes(1)
+
+    def lanes(self, b: int) -> None:
+        """Start ``b`` lanes, each with its own clock and delay line."""
+        self.w = np.zeros((self._ring, b))
+        self.dw = np.zeros((self._ring, b))
+        self.k = np.zeros(b, dtype=np.int64)
 
     def reset(self, venv: Any) -> None:
-        self.w, self.dw = [], []
+        self.lanes(venv.num_envs)
 
-    def delayed(self) -> np.ndarray:
-        """``w(t - T)``: cubic Hermite between the two samples around it (``w(0)`` before
-        a whole period has been sensed)."""
-        h = self.cfg.control_interval
-        lag = self.period / h
-        i = int(np.floor(lag))
-        if len(self.w) < i + 2:
-            return self.w[0]
-        s = 1.0 - (lag - i)  # from the older sample towards the newer one
-        y0, d0, y1, d1 = self.w[-2 - i], self.dw[-2 - i], self.w[-1 - i], self.dw[-1 - i]
-        return (
-            (2 * s**3 - 3 * s**2 + 1) * y0
-            + (s**3 - 2 * s**2 + s) * h * d0
-            + (-2 * s**3 + 3 * s**2) * y1
-            + (s**3 - s**2) * h * d1
+    def restart(self, lanes: np.ndarray) -> None:
+        """Start the episodes of ``lanes`` anew (an auto-reset vector env's done lanes)."""
+        self.k[lanes] = 0
+
+    def command(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The load factor of every lane for this step's observation, and which lanes are in
+        the feedback descent; advances each lane's clock by one control step."""
+        cfg, k, lanes, h = self.cfg, self.k, np.arange(obs.shape[0]), self.cfg.control_interval
+        now = k % self._ring
+        self.w[now, lanes] = obs[:, self.i_w].astype(float)
+        self.dw[now, lanes] = 10.0 * obs[:, self.i_rate].astype(float)  # the observation holds w'/10
+        # w(t - T): cubic Hermite between the two samples around it
+        old, new, s = (k - 1 - self._lag) % self._ring, (k - self._lag) % self._ring, self._s
+        delayed = (
+            (2 * s**3 - 3 * s**2 + 1) * self.w[old, lanes]
+            + (s**3 - 2 * s**2 + s) * h * self.dw[old, lanes]
+            + (-2 * s**3 + 3 * s**2) * self.w[new, lanes]
+            + (s**3 - s**2) * h * self.dw[new, lanes]
         )
+        tau = k * h
+        active = tau >= self.t_fast
+        ref = np.maximum(cfg.n_min, self.n_fast - self.rate * (tau - self.t_fast))
+        feedback = np.clip(ref + self.gain * (self.w[now, lanes] - delayed), cfg.n_min, cfg.n_max)
+        turn = np.where(tau < self.t_settle, self.n_settle, self.n_settle - cfg.rate_per_tau * (tau - self.t_settle))
+        self.k = k + 1
+        return np.where(active, feedback, turn), active
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-        self.w.append(obs[:, self.i_w].astype(float))
-        self.dw.append(10.0 * obs[:, self.i_rate].astype(float))  # the observation holds w'/10
-        cfg, b = self.cfg, obs.shape[0]
-        if tau < self.t_settle:
-            n = np.full(b, self.n_settle)
-        elif tau < self.t_fast:
-            n = np.full(b, self.n_settle - cfg.rate_per_tau * (tau - self.t_settle))
-        else:
-            ref = max(cfg.n_min, self.n_fast - self.rate * (tau - self.t_fast))
-            n = np.clip(ref + self.gain * (self.w[-1] - self.delayed()), cfg.n_min, cfg.n_max)
-        return np.asarray(cfg.action_of(n))
+        """Actions of the lanes (``k`` and ``tau`` are the harness's; each lane keeps its own
+        clock, started by ``reset``)."""
+        if self.k.shape[0] != obs.shape[0]:
+            self.lanes(obs.shape[0])
+        n, _ = self.command(obs)
+        return np.asarray(self.cfg.action_of(n))

@@ -20,7 +20,7 @@ def cfg():
 
 def commands(ctrl, cfg, period, tau_end=30.0, amplitude=0.4):
     """Load factors the controller commands on a sensed ``amplitude sin(2 pi t / period)``."""
-    ctrl.reset(None)
+    ctrl.lanes(1)
     k_mid, k = ctrl.i_w, len(cfg.sensor_points)
     out = []
     for step in range(int(round(tau_end / cfg.control_interval))):
@@ -85,3 +85,21 @@ def test_a_full_state_task_is_refused():
     full = PanelFlutterPullUpLandingVectorEnv(1, observation="full").cfg
     with pytest.raises(ValueError, match="observation='sensors'"):
         DelayedFeedbackDescent(full, -3.0, 0.2)
+
+
+def test_each_lane_keeps_its_own_clock(cfg):
+    """An auto-reset lane restarts alone: its commands are those of a fresh controller."""
+    rng = np.random.default_rng(0)
+    k = len(cfg.sensor_points)
+    obs = rng.normal(0.0, 0.3, (400, 2, 2 * k + 4)).astype(np.float32)
+    two, fresh = DelayedFeedbackDescent(cfg, -3.0, 0.2), DelayedFeedbackDescent(cfg, -3.0, 0.2)
+    two.lanes(2)
+    fresh.lanes(1)
+    for step in range(400):
+        if step == 150:
+            two.restart(np.array([1]))
+        n, _ = two.command(obs[step])
+        if step >= 150:
+            m, _ = fresh.command(obs[step, 1:])
+            assert n[1] == m[0]
+    assert two.k.tolist() == [400, 250]
