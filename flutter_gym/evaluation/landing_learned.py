@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from ..controllers.residual import ResidualCommand, ResidualSpec
 from ..envs.landing import PanelFlutterPullUpLandingVectorEnv
 from ..validation import InputError, integer
 from .landing_references import LandingEpisodes, fly_landing
@@ -65,7 +66,8 @@ class FrameStack:
 
 class LearnedLandingController:
     """An SB3 policy flown as it was trained (observation statistics, frame stack, recurrent
-    state, decision rate), from the sensors."""
+    state, decision rate, and the rule under a residual policy: entry ``"residual"``,
+    :mod:`~flutter_gym.controllers.residual`), from the sensors."""
 
     kind = "learned"
     observes = "sensors"
@@ -74,12 +76,20 @@ class LearnedLandingController:
         self.pol = pol
         self.name = name or pol.name
         self._fn = pol.action_fn()
+        self._residual: ResidualCommand | None = None
 
     def reset(self, venv: Any) -> None:
         self._fn = self.pol.action_fn()
+        spec = self.pol.entry.get("residual")
+        self._residual = None if spec is None else ResidualCommand(venv.cfg, ResidualSpec.parse(spec))
+        if self._residual is not None:
+            self._residual.lanes(venv.num_envs)
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
-        return self._fn(obs, k, tau)
+        a = self._fn(obs, k, tau)
+        if self._residual is not None:  # the policy's action is a correction to its rule
+            return self._residual.actions(obs, a)
+        return a
 
 
 class StackController:

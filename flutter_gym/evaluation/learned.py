@@ -291,6 +291,7 @@ def load_run_model(
         "action_values": rec.get("action_values"),
         "file": str(model),
         "seed": rec["seed"],
+        **({"residual": rec["residual"]} if rec.get("residual") else {}),
     }
     return load_learned(
         model,

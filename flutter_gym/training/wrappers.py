@@ -35,6 +35,7 @@ __all__ = [
     "VEC_WRAPPERS",
     "ActionRepeatVecEnv",
     "DiscreteActionsVecEnv",
+    "ResidualVecEnv",
     "SmallCycleBonusVecEnv",
     "SmallCycleBonusWrapper",
     "check_action_repeat",
@@ -78,6 +79,7 @@ class _Lazy:
     cls: Any = None
     discrete: Any = None
     repeat: Any = None
+    residual: Any = None
 
 
 def DiscreteActionsVecEnv(venv: Any, values: Any):
@@ -210,3 +212,38 @@ def ActionRepeatVecEnv(venv: Any, repeat: int):
 
         _Lazy.repeat = _ActionRepeatVecEnv
     return _Lazy.repeat(venv, n)
+
+
+def ResidualVecEnv(venv: Any, command: Any):
+    """Lanes of the landing task whose action is a residual on a scripted rule: the env flies
+    ``command.actions(obs, a)`` (:class:`~flutter_gym.controllers.residual.ResidualCommand`);
+    an auto-reset lane restarts the rule's clock. The task and its reward are unchanged."""
+    if _Lazy.residual is None:
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+
+        class _ResidualVecEnv(VecEnvWrapper):
+            def __init__(self, venv: Any, command: Any) -> None:
+                super().__init__(venv)
+                self.command = command
+                self.command.lanes(venv.num_envs)
+                self._obs: Any = None
+
+            def reset(self):
+                self._obs = self.venv.reset()
+                self.command.restart(np.arange(self.num_envs))
+                return self._obs
+
+            def step_async(self, actions: np.ndarray) -> None:
+                if self._obs is None:
+                    raise RuntimeError("ResidualVecEnv: step_async() before reset()")
+                act = self.command.actions(self._obs, np.asarray(actions).reshape(self.num_envs, -1)[:, 0])
+                self.venv.step_async(act.reshape(-1, 1).astype(np.float32))
+
+            def step_wait(self):
+                obs, rew, done, info = self.venv.step_wait()
+                self.command.restart(np.flatnonzero(done))
+                self._obs = obs
+                return obs, rew, done, info
+
+        _Lazy.residual = _ResidualVecEnv
+    return _Lazy.residual(venv, command)
