@@ -5,9 +5,10 @@ issue 20 item 3 checked.
 Test episodes: seeds ``TEST_SEED_BASE + i`` (3 000 000 .., the landing task's test split of
 the protocol; disjoint from the distillation's training seeds 10 000 .. and its validation
 seeds 50 000 ..). The scripted rows: constant pull-ups (the grid of ``references.py``; the
-best member is chosen on 64 training episodes from ``GRID_SEED_BASE``) and the phase-timed
-rule. Rows are cached in ``results/learned_test.json`` (a rerun skips them) and every paired
-difference of landing fraction has its 95 % bootstrap CI.
+best member is chosen on 64 training episodes from ``GRID_SEED_BASE``), the phase-timed rule
+and the time-delayed feedback descent from the sensors. Rows are cached in
+``results/learned_test.json`` (a rerun skips them) and every paired difference of landing
+fraction has its 95 % bootstrap CI.
 
     NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger
     NUMBA_NUM_THREADS=1 python experiments/landing/learned.py --policy runs/landing_dagger --mpc oracle_mpc
@@ -36,6 +37,7 @@ from guided import PlanProposal, ProposalController, guided_mpc
 from plan_value import PlanValue, PlanValueController
 
 from flutter_gym.controllers import landing_mpc
+from flutter_gym.controllers.delayed_feedback import DelayedFeedbackDescent
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_learned import LearnedLandingController, bin_fractions, paired_difference
 from flutter_gym.evaluation.landing_references import ConstantController, PhaseTimedController, fly_landing
@@ -61,6 +63,7 @@ def load_run(path: Path, name: str | None = None) -> LearnedPolicy:
             "seed": run["seed"],
             "algo": run["algo"],
             "action_values": run.get("action_values"),
+            **({"residual": run["residual"]} if run.get("residual") else {}),
         }
         return load_learned(
             path / "best_model.zip",
@@ -102,7 +105,7 @@ def fly(data: dict[str, Any], key: str, ctrl: Any, seeds: list[int], venv: Any, 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", type=Path, nargs="*", default=[], help="distillation run directories")
+    ap.add_argument("--policy", type=Path, nargs="*", default=[], help="run directories (distill, train, residual_rl)")
     ap.add_argument("--episodes", type=int, default=256)
     ap.add_argument("--grid-episodes", type=int, default=64)
     ap.add_argument("--mpc", nargs="*", default=[], choices=MPCS)
@@ -141,6 +144,10 @@ def main() -> None:
             data, f"test:constant(n {n:g})", ConstantController(venv.cfg, n), seeds, venv, args.out
         )
     rows["phase_timed(n_peak 2)"] = fly(data, "test:phase_timed", PhaseTimedController(venv.cfg), seeds, venv, args.out)
+    # the scripted sensor rule: the best of its grid on the training episodes (sensor_rules.py and
+    # flutter_gym.evaluation.landing.best_delayed_feedback both choose gain -3, rate 0.2)
+    feedback = DelayedFeedbackDescent(venv.cfg, -3.0, 0.2)
+    rows[feedback.name] = fly(data, "test:delayed_feedback", feedback, seeds, venv, args.out)
     mpcs = sorted(
         set(args.mpc)
         | {k.split(":", 1)[1] for k in data["rows"] if k.split(":", 1)[1] in MPCS and k.startswith("test:")}

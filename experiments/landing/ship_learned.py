@@ -1,4 +1,4 @@
-"""Ship a learned landing policy (a ``distill`` or ``finetune`` run directory) into the package
+"""Ship a learned landing policy (a ``distill``, ``finetune`` or ``residual_rl.py`` run directory) into the package
 (``flutter_gym/data/policies/``, or ``--dest``) with a manifest entry that records its row on
 the test split (``results/learned_test.json``) and which of the learned row's targets it meets.
 
@@ -47,6 +47,8 @@ def main() -> None:
     for e in manifest:
         if e["file"] == f"{args.name}.zip":
             e["method"] = run["method"]
+            if run.get("residual"):  # the rule its actions correct (flutter_gym.controllers.residual)
+                e["residual"] = run["residual"]
             e["test"] = {k: summary[k] for k in ("landing_fraction", "turn_met_fraction", "worst_bin")} | {
                 "checks": summary["checks"]
             }

@@ -1,0 +1,214 @@
+"""Residual RL on the time-delayed feedback descent: PPO learns a bounded correction to the
+rule's load-factor command from stacked sensor frames, on the task's own reward; the result
+is flown on the landing task's test episodes and paired with the rule alone.
+
+The rule is :class:`~flutter_gym.controllers.delayed_feedback.DelayedFeedbackDescent` (gain -3,
+descent 0.2 per tau, the best of ``sensor_rules.py``'s grid); the residual is
+:mod:`flutter_gym.controllers.residual` (``rule + scale * a`` once the feedback descent has
+begun), trained through :func:`flutter_gym.training.wrappers.ResidualVecEnv` and flown by the
+package's :class:`~flutter_gym.evaluation.landing_learned.LearnedLandingController`, as a
+shipped residual policy is.
+
+Training lanes are seeded from 10 000 (the landing task's train split); every ``--chunk``
+steps the deterministic policy flies the 64 validation episodes (50 000 ..), and the run
+keeps its best (``best_model.zip``, ``best_vecnormalize.pkl``), resumes from ``last.zip`` and
+writes ``run.json`` (what ``learned.py --policy`` and ``ship_learned.py`` read).
+
+    NUMBA_NUM_THREADS=1 python experiments/landing/residual_rl.py --out runs/landing_residual_s04 --scale 0.4 \
+        --timesteps 8000000
+    NUMBA_NUM_THREADS=1 python experiments/landing/residual_rl.py --out runs/landing_residual_s04 --test
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
+
+from flutter_gym.controllers.delayed_feedback import DelayedFeedbackDescent
+from flutter_gym.controllers.residual import ResidualCommand, ResidualSpec
+from flutter_gym.envs import make_sb3_vec_env
+from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
+from flutter_gym.envs.registration import LANDING_ENV_ID
+from flutter_gym.evaluation.landing_learned import LearnedLandingController, bin_fractions, paired_difference
+from flutter_gym.evaluation.landing_references import fly_landing
+from flutter_gym.evaluation.learned import LearnedPolicy, load_run_model
+
+HERE = Path(__file__).resolve().parent
+TRAIN_SEED, VALIDATION_SEED, TEST_SEED = 10_000, 50_000, 3_000_000
+GAIN, RATE = -3.0, 0.2
+
+
+def spec_of(args: argparse.Namespace) -> ResidualSpec:
+    return ResidualSpec("delayed_feedback", GAIN, RATE, args.scale)
+
+
+def make_train_env(args: argparse.Namespace, n_envs: int) -> Any:
+    lanes = make_sb3_vec_env(n_envs, seed=TRAIN_SEED, env_id=LANDING_ENV_ID)
+    from flutter_gym.training.wrappers import ResidualVecEnv
+
+    command = ResidualCommand(PanelFlutterPullUpLandingVectorEnv(1).cfg, spec_of(args))
+    env = VecFrameStack(ResidualVecEnv(lanes, command), args.frames)
+    return VecNormalize(env, norm_obs=True, norm_reward=True, gamma=args.gamma)
+
+
+def policy_of(model: Any, norm: Any, args: argparse.Namespace, name: str) -> LearnedPolicy:
+    """The model as the package flies a shipped residual policy (float32 statistics)."""
+    entry = {"frame_stack": args.frames, "action_repeat": 1, "residual": spec_of(args).as_dict()}
+    return LearnedPolicy(
+        name,
+        model,
+        {},
+        obs_mean=np.asarray(norm.obs_rms.mean, dtype=np.float32),
+        obs_var=np.asarray(norm.obs_rms.var, dtype=np.float32),
+        clip_obs=float(norm.clip_obs),
+        epsilon=float(norm.epsilon),
+        entry=entry,
+    )
+
+
+def fly(controller: Any, seeds: list[int]) -> Any:
+    return fly_landing(controller, seeds, venv=PanelFlutterPullUpLandingVectorEnv(len(seeds)))
+
+
+def write_run(args: argparse.Namespace, steps: int, wall: float) -> None:
+    run = {
+        "algo": "PPO",
+        "env_id": LANDING_ENV_ID,
+        "env_kwargs": {},
+        "frame_stack": args.frames,
+        "action_repeat": 1,
+        "action_values": None,
+        "seed": args.seed,
+        "timesteps": steps,
+        "wall_seconds": wall,
+        "residual": spec_of(args).as_dict(),
+        "method": f"residual PPO on the time-delayed feedback descent (gain {GAIN:g}, rate {RATE:g}), "
+        f"correction up to {args.scale:g} in load factor",
+        "command": " ".join(["python", "experiments/landing/residual_rl.py", *sys.argv[1:]]),
+    }
+    (args.out / "run.json").write_text(json.dumps(run, indent=1))
+
+
+def train(args: argparse.Namespace) -> None:
+    out = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    state_path = out / "state.json"
+    state = json.loads(state_path.read_text()) if state_path.exists() else {"evaluations": [], "wall_seconds": 0.0}
+    env = make_train_env(args, args.n_envs)
+    if (out / "last.zip").exists():
+        env = VecNormalize.load(str(out / "last_vecnormalize.pkl"), env.venv)
+        model = PPO.load(out / "last.zip", env=env, device="cpu")
+    else:
+        model = PPO(
+            "MlpPolicy",
+            env,
+            n_steps=args.n_steps,
+            batch_size=args.batch_size,
+            n_epochs=10,
+            gamma=args.gamma,
+            gae_lambda=0.95,
+            learning_rate=3e-4,
+            clip_range=0.2,
+            ent_coef=0.0,
+            policy_kwargs={"net_arch": [128, 128], "log_std_init": args.log_std_init},
+            seed=args.seed,
+            device="cpu",
+            verbose=0,
+        )
+    val = list(range(VALIDATION_SEED, VALIDATION_SEED + args.validation_episodes))
+    if "rule_validation" not in state:
+        ep = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), val)
+        state["rule_validation"] = float(np.mean(ep.landed))
+    while model.num_timesteps < args.timesteps:
+        t0 = time.perf_counter()
+        model.learn(args.chunk, reset_num_timesteps=False)
+        ep = fly(LearnedLandingController(policy_of(model, env, args, out.name)), val)
+        landed = float(np.mean(ep.landed))
+        best = max([e["landed"] for e in state["evaluations"]], default=-1.0)
+        state["evaluations"].append(
+            {"steps": int(model.num_timesteps), "landed": landed, "return": float(np.mean(ep.returns))}
+        )
+        state["wall_seconds"] += time.perf_counter() - t0
+        if landed > best:
+            model.save(out / "best_model.zip")
+            env.save(str(out / "best_vecnormalize.pkl"))
+            state["best_steps"] = int(model.num_timesteps)
+        model.save(out / "last.zip")
+        env.save(str(out / "last_vecnormalize.pkl"))
+        write_run(args, int(model.num_timesteps), state["wall_seconds"])
+        tmp = state_path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(state, indent=1))
+        os.replace(tmp, state_path)
+        print(
+            f"{model.num_timesteps:8d} steps: validation landed {landed:.3f} (rule {state['rule_validation']:.3f}), "
+            f"return {np.mean(ep.returns):.1f}, {state['wall_seconds']:.0f} s",
+            flush=True,
+        )
+
+
+def test(args: argparse.Namespace) -> None:
+    pol = load_run_model(args.out, args.out / "best_model.zip", args.out / "best_vecnormalize.pkl")
+    seeds = list(range(TEST_SEED, TEST_SEED + args.test_episodes))
+    rule = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), seeds)
+    res = fly(LearnedLandingController(pol), seeds)
+    run = json.loads((args.out / "run.json").read_text())
+    state = json.loads((args.out / "state.json").read_text())
+    row = {
+        "run": args.out.name,
+        "residual": run["residual"],
+        "best_steps": state.get("best_steps"),
+        "timesteps": run["timesteps"],
+        "wall_seconds": run["wall_seconds"],
+        "episodes": len(seeds),
+        "rule_landed": float(np.mean(rule.landed)),
+        "landed_fraction": float(np.mean(res.landed)),
+        "worst_bin": min(b["landing_fraction"] for b in bin_fractions(res.lam, res.landed) if b["episodes"]),
+        "turn_met_fraction": float(np.mean(res.turn_met)),
+        "mean_return": float(np.mean(res.returns)),
+        "rule_return": float(np.mean(rule.returns)),
+        "minus_rule": paired_difference(res.landed.astype(float), rule.landed.astype(float)),
+        "landed": res.landed.astype(bool).tolist(),
+    }
+    print(json.dumps({k: v for k, v in row.items() if k != "landed"}, indent=1))
+    data = json.loads(args.results.read_text()) if args.results.exists() else {}
+    data[args.out.name] = row
+    args.results.write_text(json.dumps(data, indent=1))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True, help="run directory (resumed if it holds last.zip)")
+    ap.add_argument("--timesteps", type=int, default=8_000_000)
+    ap.add_argument("--chunk", type=int, default=131_072, help="steps between validation flights")
+    ap.add_argument("--n-envs", type=int, default=64)
+    ap.add_argument("--n-steps", type=int, default=256)
+    ap.add_argument("--batch-size", type=int, default=2048)
+    ap.add_argument("--gamma", type=float, default=0.995)
+    ap.add_argument("--frames", type=int, default=8)
+    ap.add_argument("--scale", type=float, default=0.4, help="largest residual, in load factor")
+    ap.add_argument("--log-std-init", type=float, default=-1.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--validation-episodes", type=int, default=64)
+    ap.add_argument("--test", action="store_true", help="fly the run's best on the test episodes, paired")
+    ap.add_argument("--test-episodes", type=int, default=256)
+    ap.add_argument("--results", type=Path, default=HERE / "results" / "residual_rl.json")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    if args.test:
+        test(args)
+    else:
+        train(args)
+
+
+if __name__ == "__main__":
+    main()
