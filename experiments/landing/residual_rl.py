@@ -120,7 +120,7 @@ def train(args: argparse.Namespace) -> None:
             learning_rate=3e-4,
             clip_range=0.2,
             ent_coef=0.0,
-            policy_kwargs={"net_arch": [128, 128], "log_std_init": args.log_std_init},
+            policy_kwargs={"net_arch": list(args.net_arch), "log_std_init": args.log_std_init},
             seed=args.seed,
             device="cpu",
             verbose=0,
@@ -197,6 +197,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=8)
     ap.add_argument("--scale", type=float, default=0.4, help="largest residual, in load factor")
     ap.add_argument("--log-std-init", type=float, default=-1.0)
+    ap.add_argument("--net-arch", type=int, nargs="+", default=[128, 128], help="hidden layers of actor and critic")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--validation-episodes", type=int, default=64)
     ap.add_argument("--test", action="store_true", help="fly the run's best on the test episodes, paired")
