@@ -17,6 +17,9 @@ writes ``run.json`` (what ``learned.py --policy`` and ``ship_learned.py`` read).
     NUMBA_NUM_THREADS=1 python experiments/landing/residual_rl.py --out runs/landing_residual_s04 --scale 0.4 \
         --timesteps 8000000
     NUMBA_NUM_THREADS=1 python experiments/landing/residual_rl.py --out runs/landing_residual_s04 --test
+
+``--test`` also flies the run's best on all 256 validation episodes (``validation_landed``):
+the runs are compared there, and only the chosen one's test row is the result.
 """
 
 from __future__ import annotations
@@ -159,6 +162,8 @@ def train(args: argparse.Namespace) -> None:
 def test(args: argparse.Namespace) -> None:
     pol = load_run_model(args.out, args.out / "best_model.zip", args.out / "best_vecnormalize.pkl")
     seeds = list(range(TEST_SEED, TEST_SEED + args.test_episodes))
+    # runs are compared on the whole validation split (its first 64 episodes chose each run's best)
+    validation = fly(LearnedLandingController(pol), list(range(VALIDATION_SEED, VALIDATION_SEED + 256)))
     rule = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), seeds)
     res = fly(LearnedLandingController(pol), seeds)
     run = json.loads((args.out / "run.json").read_text())
@@ -169,6 +174,7 @@ def test(args: argparse.Namespace) -> None:
         "best_steps": state.get("best_steps"),
         "timesteps": run["timesteps"],
         "wall_seconds": run["wall_seconds"],
+        "validation_landed": float(np.mean(validation.landed)),
         "episodes": len(seeds),
         "rule_landed": float(np.mean(rule.landed)),
         "landed_fraction": float(np.mean(res.landed)),
