@@ -191,9 +191,49 @@ def test(args: argparse.Namespace) -> None:
     args.results.write_text(json.dumps(data, indent=1))
 
 
+def table(args: argparse.Namespace) -> None:
+    """The runs of ``--results`` side by side, and the runs of one configuration (scale,
+    frames) pooled: landing with its interval over runs x episodes, paired with the rule."""
+    from flutter_gym.evaluation.statistics import interval_estimates
+    from flutter_gym.evaluation.statistics import paired_difference as paired_runs
+
+    data = json.loads(args.results.read_text())
+    seeds = list(range(TEST_SEED, TEST_SEED + args.test_episodes))
+    rule = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), seeds)
+    print(
+        "| run | scale | frames | seed | steps (best at) | wall | validation, 256 | test landed | worst 0.5 % bin "
+        "| minus the rule [95 % CI] |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    groups: dict[tuple[float, int], list[dict[str, Any]]] = {}
+    for name, r in data.items():
+        run = json.loads((Path("runs") / name / "run.json").read_text()) if (Path("runs") / name).is_dir() else {}
+        frames, seed = run.get("frame_stack", "?"), run.get("seed", "?")
+        d = r["minus_rule"]
+        print(
+            f"| {name} | {r['residual']['scale']:g} | {frames} | {seed} | {r['timesteps'] / 1e6:.1f} M "
+            f"({(r['best_steps'] or 0) / 1e6:.1f} M) | {r['wall_seconds']:.0f} s | {r['validation_landed']:.3f} "
+            f"| {r['landed_fraction']:.3f} | {r['worst_bin']:.2f} "
+            f"| {d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] |"
+        )
+        groups.setdefault((r["residual"]["scale"], frames), []).append(r)
+    base = np.asarray(rule.landed, dtype=float)[None, :]
+    for (scale, frames), rs in groups.items():
+        if len(rs) < 2:
+            continue
+        x = np.array([np.asarray(r["landed"], dtype=float) for r in rs])
+        est = interval_estimates(x)["mean"]
+        d = paired_runs(x, base)["mean"]
+        print(
+            f"\nscale {scale:g}, {frames} frames, {len(rs)} runs x {x.shape[1]} test episodes: landed {est.point:.3f} "
+            f"[{est.low:.3f}, {est.high:.3f}]; minus the rule {d.point:+.3f} [{d.low:+.3f}, {d.high:+.3f}] "
+            "(bootstrap over runs and episodes)"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, required=True, help="run directory (resumed if it holds last.zip)")
+    ap.add_argument("--out", type=Path, default=None, help="run directory (resumed if it holds last.zip)")
     ap.add_argument("--timesteps", type=int, default=8_000_000)
     ap.add_argument("--chunk", type=int, default=131_072, help="steps between validation flights")
     ap.add_argument("--n-envs", type=int, default=64)
@@ -208,10 +248,15 @@ def main() -> None:
     ap.add_argument("--validation-episodes", type=int, default=64)
     ap.add_argument("--test", action="store_true", help="fly the run's best on the test episodes, paired")
     ap.add_argument("--test-episodes", type=int, default=256)
+    ap.add_argument("--table", action="store_true", help="print the runs of --results as a Markdown table")
     ap.add_argument("--results", type=Path, default=HERE / "results" / "residual_rl.json")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    if args.test:
+    if args.out is None and not args.table:
+        ap.error("--out is needed to train or test a run")
+    if args.table:
+        table(args)
+    elif args.test:
         test(args)
     else:
         train(args)

@@ -95,3 +95,19 @@ def test_the_training_wrapper_flies_the_rule_on_its_lanes_and_restarts_them(cfg)
 def test_a_bad_spec_is_refused_by_name(spec, names):
     with pytest.raises(ValueError, match=names):
         ResidualSpec.parse(spec)
+
+
+def test_the_shipped_residual_policy_flies_from_the_manifest_and_lands():
+    """``residual_landing`` (manifest entry with its rule) flies through the harness's learned
+    controller; on the first 16 test episodes it lands far more often than its rule alone."""
+    pytest.importorskip("stable_baselines3")
+    from flutter_gym.evaluation.learned import load_manifest
+
+    shipped = next(p for p in load_manifest() if p.name == "residual_landing")
+    assert ResidualSpec.parse(shipped.entry["residual"]).base == "delayed_feedback"
+    seeds = list(range(3_000_000, 3_000_016))
+    venv = PanelFlutterPullUpLandingVectorEnv(len(seeds))
+    flown = fly_landing(LearnedLandingController(shipped), seeds, venv=venv)
+    rule = fly_landing(DelayedFeedbackDescent(venv.cfg, -3.0, 0.2), seeds, venv=venv)
+    assert flown.turn_met.all()
+    assert np.mean(flown.landed) >= 0.6 and np.mean(flown.landed) > np.mean(rule.landed) + 0.25
