@@ -1,10 +1,12 @@
 """The README's landing table from the committed test-split results: landing fraction, the
 worst 0.5 % bin of delta, turn met, and the paired landing difference to the constant
 grid-searched on training episodes and to the phase-timed rule (95 % bootstrap CI over the
-same episodes). The time-delayed feedback row comes from ``results/sensor_rules.json``
-(``sensor_rules.py``, the same test episodes).
+same episodes).
 
     python experiments/landing/headline.py [--results experiments/landing/results/learned_test.json]
+
+It also draws ``figures/landing_test_vs_delta.png``: the landing fraction per 0.5 % bin of
+delta of the table's main rows, with Wilson 95 % intervals.
 """
 
 from __future__ import annotations
@@ -18,11 +20,22 @@ import numpy as np
 from flutter_gym.evaluation.landing_learned import bin_fractions, paired_difference
 
 HERE = Path(__file__).resolve().parent
+#: Rows of the figure: the references, the learned rows, the sensor rule and the best constant.
+FIGURE = (
+    "adaptive_mpc",
+    "robust_mpc",
+    "sensor_mpc",
+    "learned:landing_residual_s08_seed1",
+    "learned:landing_dagger",
+    "delayed_feedback",
+    "constant(n 2.5)",
+)
 ORDER = (
     "oracle_mpc",
     "adaptive_mpc",
     "robust_mpc",
     "sensor_mpc",
+    "learned:landing_residual_s08_seed1",
     "learned:landing_dagger",
     "delayed_feedback",
     "phase_timed",
@@ -32,14 +45,9 @@ ORDER = (
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", default=str(HERE / "results" / "learned_test.json"))
-    ap.add_argument("--sensor-rules", default=str(HERE / "results" / "sensor_rules.json"))
     args = ap.parse_args()
     d = json.loads(Path(args.results).read_text())
-    rows = dict(d["rows"])
-    feedback = json.loads(Path(args.sensor_rules).read_text())["test"]["delayed_feedback"]
-    if feedback["seeds"] != rows["test:phase_timed"]["seeds"]:
-        raise SystemExit("headline.py: the sensor rules flew other episodes than the learned rows")
-    rows["test:delayed_feedback"] = feedback
+    rows = d["rows"]
     grid = f"constant(n {float(d['grid_best_constant']):g})"
     base = rows[f"test:{grid}"]
     timed = rows["test:phase_timed"]
@@ -66,6 +74,42 @@ def main() -> None:
             f"| {r['name']} | {r['kind']} | {r['observes']} | {landed.mean():.3f} | {worst:.2f} | {cells[0]} | "
             f"{cells[1]} | {np.mean(r['turn_met']):.3f} |"
         )
+    figure(rows, HERE / "figures" / "landing_test_vs_delta.png")
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    p = k / n
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    mid = (p + z * z / (2 * n)) / (1 + z * z / n)
+    return mid - half, mid + half
+
+
+def figure(rows: dict[str, dict], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
+    for j, key in enumerate(FIGURE):
+        r = rows[f"test:{key}"]
+        landed = np.asarray(r["landed"], dtype=float)
+        bins = [b for b in bin_fractions(np.asarray(r["lam"]), landed) if b["episodes"]]
+        x = np.array([50 * (b["lo"] + b["hi"]) for b in bins]) + 0.03 * (j - len(FIGURE) / 2)
+        y = np.array([b["landing_fraction"] for b in bins])
+        ci = np.array([wilson(round(b["landing_fraction"] * b["episodes"]), b["episodes"]) for b in bins])
+        err = [np.maximum(y - ci[:, 0], 0.0), np.maximum(ci[:, 1] - y, 0.0)]
+        ax.errorbar(x, y, yerr=err, marker="o", capsize=2, label=f"{r['name']} ({r['kind']})")
+    ax.set_xlabel("delta = lam / 150 - 1 (%), bins of 0.5 %")
+    ax.set_ylabel("landing fraction (256 test episodes)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=7)
+    ax.set_title("PanelFlutterPullUpLanding-v0: landing against delta")
+    out.parent.mkdir(exist_ok=True)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    print(out)
 
 
 if __name__ == "__main__":

@@ -201,8 +201,8 @@ def table(args: argparse.Namespace) -> None:
     seeds = list(range(TEST_SEED, TEST_SEED + args.test_episodes))
     rule = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), seeds)
     print(
-        "| run | scale | frames | seed | steps (best at) | wall | validation, 256 | test landed | worst 0.5 % bin "
-        "| minus the rule [95 % CI] |"
+        "| run | scale | frames | seed | steps (best at) | wall | validation, 256 | test landed [95 % CI] "
+        "| worst 0.5 % bin | minus the rule [95 % CI] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     groups: dict[tuple[float, int], list[dict[str, Any]]] = {}
@@ -210,10 +210,11 @@ def table(args: argparse.Namespace) -> None:
         run = json.loads((Path("runs") / name / "run.json").read_text()) if (Path("runs") / name).is_dir() else {}
         frames, seed = run.get("frame_stack", "?"), run.get("seed", "?")
         d = r["minus_rule"]
+        ci = interval_estimates(np.asarray(r["landed"], dtype=float))["mean"]
         print(
             f"| {name} | {r['residual']['scale']:g} | {frames} | {seed} | {r['timesteps'] / 1e6:.1f} M "
             f"({(r['best_steps'] or 0) / 1e6:.1f} M) | {r['wall_seconds']:.0f} s | {r['validation_landed']:.3f} "
-            f"| {r['landed_fraction']:.3f} | {r['worst_bin']:.2f} "
+            f"| {r['landed_fraction']:.3f} [{ci.low:.3f}, {ci.high:.3f}] | {r['worst_bin']:.2f} "
             f"| {d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] |"
         )
         groups.setdefault((r["residual"]["scale"], frames), []).append(r)
