@@ -1,5 +1,6 @@
-"""Phase plane of one landing: the adaptive sensor MPC walks the panel from the large limit
-cycle onto the small one (figures/landing_phase_plane.png).
+"""Phase plane of one landing: the adaptive sensor MPC (or a shipped learned policy,
+``--policy NAME``) walks the panel from the large limit cycle onto the small one
+(figures/landing_phase_plane.png).
 
 The episode is flown in the landing task's vector env (one lane, test seed ``--seed``); the
 load-factor history it flew (the rate-limited ramps between control steps, rebuilt from the
@@ -8,6 +9,8 @@ control step, recorded finely, with 30 tau of level flight after the episode. Th
 level-flight cycle at the episode's ``lam`` is drawn behind it.
 
     python experiments/landing/phase_plane.py [--seed 3000000] [--out figures/landing_phase_plane.png]
+    python experiments/landing/phase_plane.py --policy residual_landing \
+        --out experiments/landing/figures/landing_phase_plane_residual.png
 """
 
 from __future__ import annotations
@@ -29,11 +32,24 @@ from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv  # noqa:
 HERE = Path(__file__).resolve().parent
 
 
-def fly(seed: int) -> dict:
+def controller(name: str | None, cfg) -> tuple[object, str]:
+    """The adaptive MPC, or the shipped learned policy ``name`` flown as the harness flies it."""
+    if name is None:
+        return adaptive_mpc(cfg), "adaptive sensor MPC"
+    from flutter_gym.evaluation.landing_learned import LearnedLandingController
+    from flutter_gym.evaluation.learned import load_manifest
+
+    shipped = {p.name: p for p in load_manifest()}
+    if name not in shipped:
+        raise SystemExit(f"phase_plane.py: no shipped policy {name!r}; shipped: {sorted(shipped)}")
+    return LearnedLandingController(shipped[name]), f"learned policy {name}"
+
+
+def fly(seed: int, name: str | None = None) -> dict:
     """The episode's states, commands and load factors per control step."""
     venv = PanelFlutterPullUpLandingVectorEnv(1)
     cfg = venv.cfg
-    ctrl = adaptive_mpc(cfg)
+    ctrl, title = controller(name, cfg)
     obs, info = venv.reset(seed=[seed])
     lam = float(np.asarray(info["context"]["lam"])[0])
     ctrl.reset(venv)
@@ -55,6 +71,7 @@ def fly(seed: int) -> dict:
         "loads": np.array(loads),
         "cmds": cmds,
         "landed": landed,
+        "title": title,
     }
 
 
@@ -78,8 +95,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=3_000_000, help="test seed of the episode (default %(default)s)")
     ap.add_argument("--out", type=str, default=str(HERE / "figures" / "landing_phase_plane.png"))
+    ap.add_argument("--policy", default=None, help="a shipped learned landing policy (default: the adaptive MPC)")
     args = ap.parse_args()
-    ep = fly(args.seed)
+    ep = fly(args.seed, args.policy)
     cfg = ep["cfg"]
     params = dataclasses.replace(cfg.params, lam=ep["lam"])
     man = schedule(cfg, ep["loads"], ep["cmds"])
@@ -109,7 +127,7 @@ def main() -> None:
     ax.plot(tr.w[last], wdot[last], color="k", lw=1.2, label="last 5 tau: the small cycle", zorder=3)
     ax.set_xlabel("w/h at z/a = 0.75")
     ax.set_ylabel("(w/h)' at z/a = 0.75")
-    ax.set_title(f"adaptive sensor MPC, lam = {ep['lam']:.2f} (hidden), landed: {ep['landed']}")
+    ax.set_title(f"{ep['title']}, lam = {ep['lam']:.2f} (hidden), landed: {ep['landed']}")
     ax.legend(loc="upper right", fontsize=8)
     axn.plot(tr.t, tr.w, lw=0.4, color="tab:gray", label="w/h")
     axn2 = axn.twinx()
