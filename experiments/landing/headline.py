@@ -20,16 +20,7 @@ import numpy as np
 from flutter_gym.evaluation.landing_learned import bin_fractions, paired_difference
 
 HERE = Path(__file__).resolve().parent
-#: Rows of the figure: the references, the learned rows, the sensor rule and the best constant.
-FIGURE = (
-    "adaptive_mpc",
-    "robust_mpc",
-    "sensor_mpc",
-    "learned:landing_residual_s08_seed1",
-    "learned:landing_dagger",
-    "delayed_feedback",
-    "constant(n 2.5)",
-)
+#: The table's rows (then every constant), best first.
 ORDER = (
     "oracle_mpc",
     "adaptive_mpc",
@@ -40,6 +31,9 @@ ORDER = (
     "delayed_feedback",
     "phase_timed",
 )
+#: Rows of the figure: the table's deployable and reference rows without the oracle and the
+#: phase-timed rule, and the best constant.
+FIGURE = tuple(k for k in ORDER if k not in ("oracle_mpc", "phase_timed")) + ("constant(n 2.5)",)
 
 
 def main() -> None:
