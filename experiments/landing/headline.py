@@ -16,6 +16,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from summarize import wilson
 
 from flutter_gym.evaluation.landing_learned import bin_fractions, paired_difference
 
@@ -69,13 +70,6 @@ def main() -> None:
             f"{cells[1]} | {np.mean(r['turn_met']):.3f} |"
         )
     figure(rows, HERE / "figures" / "landing_test_vs_delta.png")
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    p = k / n
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    mid = (p + z * z / (2 * n)) / (1 + z * z / n)
-    return mid - half, mid + half
 
 
 def figure(rows: dict[str, dict], out: Path) -> None:

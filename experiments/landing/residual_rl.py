@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -44,7 +45,8 @@ from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.envs.registration import LANDING_ENV_ID
 from flutter_gym.evaluation.landing_learned import LearnedLandingController, bin_fractions, paired_difference
 from flutter_gym.evaluation.landing_references import fly_landing
-from flutter_gym.evaluation.learned import LearnedPolicy, load_run_model
+from flutter_gym.evaluation.learned import load_run_model
+from flutter_gym.training.wrappers import ResidualVecEnv
 
 HERE = Path(__file__).resolve().parent
 TRAIN_SEED, VALIDATION_SEED, TEST_SEED = 10_000, 50_000, 3_000_000
@@ -57,26 +59,9 @@ def spec_of(args: argparse.Namespace) -> ResidualSpec:
 
 def make_train_env(args: argparse.Namespace, n_envs: int) -> Any:
     lanes = make_sb3_vec_env(n_envs, seed=TRAIN_SEED, env_id=LANDING_ENV_ID)
-    from flutter_gym.training.wrappers import ResidualVecEnv
-
     command = ResidualCommand(PanelFlutterPullUpLandingVectorEnv(1).cfg, spec_of(args))
     env = VecFrameStack(ResidualVecEnv(lanes, command), args.frames)
     return VecNormalize(env, norm_obs=True, norm_reward=True, gamma=args.gamma)
-
-
-def policy_of(model: Any, norm: Any, args: argparse.Namespace, name: str) -> LearnedPolicy:
-    """The model as the package flies a shipped residual policy (float32 statistics)."""
-    entry = {"frame_stack": args.frames, "action_repeat": 1, "residual": spec_of(args).as_dict()}
-    return LearnedPolicy(
-        name,
-        model,
-        {},
-        obs_mean=np.asarray(norm.obs_rms.mean, dtype=np.float32),
-        obs_var=np.asarray(norm.obs_rms.var, dtype=np.float32),
-        clip_obs=float(norm.clip_obs),
-        epsilon=float(norm.epsilon),
-        entry=entry,
-    )
 
 
 def fly(controller: Any, seeds: list[int]) -> Any:
@@ -135,7 +120,12 @@ def train(args: argparse.Namespace) -> None:
     while model.num_timesteps < args.timesteps:
         t0 = time.perf_counter()
         model.learn(args.chunk, reset_num_timesteps=False)
-        ep = fly(LearnedLandingController(policy_of(model, env, args, out.name)), val)
+        model.save(out / "last.zip")
+        env.save(str(out / "last_vecnormalize.pkl"))
+        write_run(args, int(model.num_timesteps), state["wall_seconds"] + time.perf_counter() - t0)
+        # validated as saved and as the package flies a shipped residual policy
+        pol = load_run_model(out, out / "last.zip", out / "last_vecnormalize.pkl")
+        ep = fly(LearnedLandingController(pol), val)
         landed = float(np.mean(ep.landed))
         best = max([e["landed"] for e in state["evaluations"]], default=-1.0)
         state["evaluations"].append(
@@ -143,12 +133,9 @@ def train(args: argparse.Namespace) -> None:
         )
         state["wall_seconds"] += time.perf_counter() - t0
         if landed > best:
-            model.save(out / "best_model.zip")
-            env.save(str(out / "best_vecnormalize.pkl"))
+            shutil.copyfile(out / "last.zip", out / "best_model.zip")
+            shutil.copyfile(out / "last_vecnormalize.pkl", out / "best_vecnormalize.pkl")
             state["best_steps"] = int(model.num_timesteps)
-        model.save(out / "last.zip")
-        env.save(str(out / "last_vecnormalize.pkl"))
-        write_run(args, int(model.num_timesteps), state["wall_seconds"])
         tmp = state_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(state, indent=1))
         os.replace(tmp, state_path)

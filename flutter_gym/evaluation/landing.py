@@ -68,11 +68,16 @@ def _grid_search(members: list[Any], params: list[dict[str, float]], seeds: list
     return members[best], record
 
 
+def _grid_lanes(n_seeds: int, env_kwargs: dict[str, Any] | None) -> tuple[list[int], Any]:
+    """The grid search's training episodes and a vector env with a lane for each."""
+    seeds = grid_seeds(LANDING_ENV_ID, n_seeds, owner="landing grid search")
+    return seeds, PanelFlutterPullUpLandingVectorEnv(len(seeds), **dict(env_kwargs or {}))
+
+
 def best_constant(n_seeds: int = 64, env_kwargs: dict[str, Any] | None = None) -> tuple[ConstantController, dict]:
     """The constant of :data:`CONSTANTS` that lands most often on ``n_seeds`` training
     episodes (ties: the higher mean return), and the search's record."""
-    seeds = grid_seeds(LANDING_ENV_ID, n_seeds, owner="landing grid search")
-    venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **dict(env_kwargs or {}))
+    seeds, venv = _grid_lanes(n_seeds, env_kwargs)
     members = [ConstantController(venv.cfg, n) for n in CONSTANTS]
     return _grid_search(members, [{"n": n} for n in CONSTANTS], seeds, venv)
 
@@ -82,8 +87,7 @@ def best_delayed_feedback(
 ) -> tuple[DelayedFeedbackDescent, dict]:
     """The member of :data:`DELAYED_FEEDBACK_GRID` that lands most often on ``n_seeds``
     training episodes (the constant's episodes; ties: the higher mean return), and the record."""
-    seeds = grid_seeds(LANDING_ENV_ID, n_seeds, owner="landing grid search")
-    venv = PanelFlutterPullUpLandingVectorEnv(len(seeds), **dict(env_kwargs or {}))
+    seeds, venv = _grid_lanes(n_seeds, env_kwargs)
     members = [DelayedFeedbackDescent(venv.cfg, g, r) for g, r in DELAYED_FEEDBACK_GRID]
     params = [{"gain": g, "rate": r} for g, r in DELAYED_FEEDBACK_GRID]
     return _grid_search(members, params, seeds, venv)
