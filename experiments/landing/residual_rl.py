@@ -18,6 +18,13 @@ writes ``run.json`` (what ``learned.py --policy`` and ``ship_learned.py`` read).
         --timesteps 8000000
     NUMBA_NUM_THREADS=1 python experiments/landing/residual_rl.py --out runs/landing_residual_s04 --test
 
+A second stage fine-tunes a run's best with a smaller step and larger batches, validating on
+all 256 validation episodes (``run.json``'s command then chains the parent's and its own):
+
+    NUMBA_NUM_THREADS=1 python experiments/landing/residual_rl.py --out runs/landing_residual_ft1 \
+        --finetune-from runs/landing_residual_s08_seed1 --scale 0.8 --seed 1 --learning-rate 1e-4 \
+        --n-steps 512 --batch-size 4096 --validation-episodes 256 --chunk 262144 --timesteps 10750000
+
 ``--test`` also flies the run's best on all 256 validation episodes (``validation_landed``):
 the runs are compared there, and only the chosen one's test row is the result.
 """
@@ -68,7 +75,17 @@ def fly(controller: Any, seeds: list[int]) -> Any:
     return fly_landing(controller, seeds, venv=PanelFlutterPullUpLandingVectorEnv(len(seeds)))
 
 
-def write_run(args: argparse.Namespace, steps: int, wall: float) -> None:
+def write_run(args: argparse.Namespace, steps: int, wall: float, state: dict[str, Any]) -> None:
+    method = (
+        f"residual PPO on the time-delayed feedback descent (gain {GAIN:g}, rate {RATE:g}), "
+        f"correction up to {args.scale:g} in load factor"
+    )
+    if "finetuned_from" in state:
+        f = state["finetuned_from"]
+        method += f", fine-tuned from {f['run']} at {f['steps']} steps with learning rate {args.learning_rate:g}"
+    command = " ".join(["python", "experiments/landing/residual_rl.py", *sys.argv[1:]])
+    if "command" in state.get("finetuned_from", {}):
+        command = f"{state['finetuned_from']['command']} && {command}"
     run = {
         "algo": "PPO",
         "env_id": LANDING_ENV_ID,
@@ -80,9 +97,8 @@ def write_run(args: argparse.Namespace, steps: int, wall: float) -> None:
         "timesteps": steps,
         "wall_seconds": wall,
         "residual": spec_of(args).as_dict(),
-        "method": f"residual PPO on the time-delayed feedback descent (gain {GAIN:g}, rate {RATE:g}), "
-        f"correction up to {args.scale:g} in load factor",
-        "command": " ".join(["python", "experiments/landing/residual_rl.py", *sys.argv[1:]]),
+        "method": method,
+        "command": command,
     }
     (args.out / "run.json").write_text(json.dumps(run, indent=1))
 
@@ -91,11 +107,29 @@ def train(args: argparse.Namespace) -> None:
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     state_path = out / "state.json"
-    state = json.loads(state_path.read_text()) if state_path.exists() else {"evaluations": [], "wall_seconds": 0.0}
+    state: dict[str, Any] = (
+        json.loads(state_path.read_text()) if state_path.exists() else {"evaluations": [], "wall_seconds": 0.0}
+    )
     env = make_train_env(args, args.n_envs)
+    if args.finetune_from is not None and not (out / "last.zip").exists():
+        # a fine-tuning run starts from another run's best, with its own optimizer settings
+        shutil.copyfile(args.finetune_from / "best_model.zip", out / "last.zip")
+        shutil.copyfile(args.finetune_from / "best_vecnormalize.pkl", out / "last_vecnormalize.pkl")
+        parent = json.loads((args.finetune_from / "state.json").read_text())
+        state["finetuned_from"] = {"run": args.finetune_from.name, "steps": parent.get("best_steps")}
+        state["wall_seconds"] = float(json.loads((args.finetune_from / "run.json").read_text())["wall_seconds"])
+    if args.finetune_from is not None and "finetuned_from" in state:  # the recipe: the parent's command first
+        state["finetuned_from"]["command"] = json.loads((args.finetune_from / "run.json").read_text())["command"]
     if (out / "last.zip").exists():
         env = VecNormalize.load(str(out / "last_vecnormalize.pkl"), env.venv)
-        model = PPO.load(out / "last.zip", env=env, device="cpu")
+        model = PPO.load(
+            out / "last.zip",
+            env=env,
+            device="cpu",
+            learning_rate=args.learning_rate,
+            n_steps=args.n_steps,
+            batch_size=args.batch_size,
+        )
     else:
         model = PPO(
             "MlpPolicy",
@@ -105,7 +139,7 @@ def train(args: argparse.Namespace) -> None:
             n_epochs=10,
             gamma=args.gamma,
             gae_lambda=0.95,
-            learning_rate=3e-4,
+            learning_rate=args.learning_rate,
             clip_range=0.2,
             ent_coef=0.0,
             policy_kwargs={"net_arch": list(args.net_arch), "log_std_init": args.log_std_init},
@@ -117,33 +151,45 @@ def train(args: argparse.Namespace) -> None:
     if "rule_validation" not in state:
         ep = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), val)
         state["rule_validation"] = float(np.mean(ep.landed))
+    write_run(args, int(model.num_timesteps), state["wall_seconds"], state)
+    if args.finetune_from is not None and not state["evaluations"]:
+        checkpoint(args, model, env, state, val, time.perf_counter())  # the parent, validated as the first best
     while model.num_timesteps < args.timesteps:
         t0 = time.perf_counter()
         model.learn(args.chunk, reset_num_timesteps=False)
-        model.save(out / "last.zip")
-        env.save(str(out / "last_vecnormalize.pkl"))
-        write_run(args, int(model.num_timesteps), state["wall_seconds"] + time.perf_counter() - t0)
-        # validated as saved and as the package flies a shipped residual policy
-        pol = load_run_model(out, out / "last.zip", out / "last_vecnormalize.pkl")
-        ep = fly(LearnedLandingController(pol), val)
-        landed = float(np.mean(ep.landed))
-        best = max([e["landed"] for e in state["evaluations"]], default=-1.0)
-        state["evaluations"].append(
-            {"steps": int(model.num_timesteps), "landed": landed, "return": float(np.mean(ep.returns))}
-        )
-        state["wall_seconds"] += time.perf_counter() - t0
-        if landed > best:
-            shutil.copyfile(out / "last.zip", out / "best_model.zip")
-            shutil.copyfile(out / "last_vecnormalize.pkl", out / "best_vecnormalize.pkl")
-            state["best_steps"] = int(model.num_timesteps)
-        tmp = state_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(state, indent=1))
-        os.replace(tmp, state_path)
-        print(
-            f"{model.num_timesteps:8d} steps: validation landed {landed:.3f} (rule {state['rule_validation']:.3f}), "
-            f"return {np.mean(ep.returns):.1f}, {state['wall_seconds']:.0f} s",
-            flush=True,
-        )
+        checkpoint(args, model, env, state, val, t0)
+
+
+def checkpoint(
+    args: argparse.Namespace, model: Any, env: Any, state: dict[str, Any], val: list[int], t0: float
+) -> None:
+    """Save the model, fly it on the validation episodes, keep it if it is the best so far."""
+    out = args.out
+    model.save(out / "last.zip")
+    env.save(str(out / "last_vecnormalize.pkl"))
+    write_run(args, int(model.num_timesteps), state["wall_seconds"] + time.perf_counter() - t0, state)
+    # validated as saved and as the package flies a shipped residual policy
+    pol = load_run_model(out, out / "last.zip", out / "last_vecnormalize.pkl")
+    ep = fly(LearnedLandingController(pol), val)
+    landed = float(np.mean(ep.landed))
+    best = max([e["landed"] for e in state["evaluations"]], default=-1.0)
+    state["evaluations"].append(
+        {"steps": int(model.num_timesteps), "landed": landed, "return": float(np.mean(ep.returns))}
+    )
+    state["wall_seconds"] += time.perf_counter() - t0
+    if landed > best:
+        shutil.copyfile(out / "last.zip", out / "best_model.zip")
+        shutil.copyfile(out / "last_vecnormalize.pkl", out / "best_vecnormalize.pkl")
+        state["best_steps"] = int(model.num_timesteps)
+    state_path = out / "state.json"
+    tmp = state_path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(state, indent=1))
+    os.replace(tmp, state_path)
+    print(
+        f"{model.num_timesteps:8d} steps: validation landed {landed:.3f} (rule {state['rule_validation']:.3f}), "
+        f"return {np.mean(ep.returns):.1f}, {state['wall_seconds']:.0f} s",
+        flush=True,
+    )
 
 
 def test(args: argparse.Namespace) -> None:
@@ -159,6 +205,7 @@ def test(args: argparse.Namespace) -> None:
         "run": args.out.name,
         "residual": run["residual"],
         "best_steps": state.get("best_steps"),
+        "finetuned_from": state.get("finetuned_from", {}).get("run"),
         "timesteps": run["timesteps"],
         "wall_seconds": run["wall_seconds"],
         "validation_landed": float(np.mean(validation.landed)),
@@ -180,7 +227,8 @@ def test(args: argparse.Namespace) -> None:
 
 def table(args: argparse.Namespace) -> None:
     """The runs of ``--results`` side by side, and the runs of one configuration (scale,
-    frames) pooled: landing with its interval over runs x episodes, paired with the rule."""
+    frames, trained or fine-tuned) pooled: landing with its interval over runs x episodes,
+    paired with the rule."""
     from flutter_gym.evaluation.statistics import interval_estimates
     from flutter_gym.evaluation.statistics import paired_difference as paired_runs
 
@@ -192,31 +240,37 @@ def table(args: argparse.Namespace) -> None:
         "| worst 0.5 % bin | minus the rule [95 % CI] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
-    groups: dict[tuple[float, int], list[dict[str, Any]]] = {}
+    groups: dict[tuple[float, int, bool], list[dict[str, Any]]] = {}
     for name, r in data.items():
         run = json.loads((Path("runs") / name / "run.json").read_text()) if (Path("runs") / name).is_dir() else {}
         frames, seed = run.get("frame_stack", "?"), run.get("seed", "?")
         d = r["minus_rule"]
         ci = interval_estimates(np.asarray(r["landed"], dtype=float))["mean"]
+        label = f"{name} (from {r['finetuned_from']})" if r.get("finetuned_from") else name
         print(
-            f"| {name} | {r['residual']['scale']:g} | {frames} | {seed} | {r['timesteps'] / 1e6:.1f} M "
+            f"| {label} | {r['residual']['scale']:g} | {frames} | {seed} | {r['timesteps'] / 1e6:.1f} M "
             f"({(r['best_steps'] or 0) / 1e6:.1f} M) | {r['wall_seconds']:.0f} s | {r['validation_landed']:.3f} "
             f"| {r['landed_fraction']:.3f} [{ci.low:.3f}, {ci.high:.3f}] | {r['worst_bin']:.2f} "
             f"| {d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] |"
         )
-        groups.setdefault((r["residual"]["scale"], frames), []).append(r)
+        groups.setdefault((r["residual"]["scale"], frames, bool(r.get("finetuned_from"))), []).append(r)
     base = np.asarray(rule.landed, dtype=float)[None, :]
-    for (scale, frames), rs in groups.items():
+    for (scale, frames, finetuned), rs in groups.items():
         if len(rs) < 2:
             continue
         x = np.array([np.asarray(r["landed"], dtype=float) for r in rs])
         est = interval_estimates(x)["mean"]
         d = paired_runs(x, base)["mean"]
-        print(
-            f"\nscale {scale:g}, {frames} frames, {len(rs)} runs x {x.shape[1]} test episodes: landed {est.point:.3f} "
-            f"[{est.low:.3f}, {est.high:.3f}]; minus the rule {d.point:+.3f} [{d.low:+.3f}, {d.high:+.3f}] "
-            "(bootstrap over runs and episodes)"
+        line = (
+            f"\nscale {scale:g}, {frames} frames{', fine-tuned' if finetuned else ''}, {len(rs)} runs x "
+            f"{x.shape[1]} test episodes: landed {est.point:.3f} [{est.low:.3f}, {est.high:.3f}]; "
+            f"minus the rule {d.point:+.3f} [{d.low:+.3f}, {d.high:+.3f}]"
         )
+        if finetuned and all(r["finetuned_from"] in data for r in rs):  # each run paired with its parent
+            parents = np.array([np.asarray(data[r["finetuned_from"]]["landed"], dtype=float) for r in rs])
+            g = paired_runs(x, parents)["mean"]
+            line += f"; minus their parents {g.point:+.3f} [{g.low:+.3f}, {g.high:+.3f}]"
+        print(line + " (bootstrap over runs and episodes)")
 
 
 def main() -> None:
@@ -228,6 +282,13 @@ def main() -> None:
     ap.add_argument("--n-steps", type=int, default=256)
     ap.add_argument("--batch-size", type=int, default=2048)
     ap.add_argument("--gamma", type=float, default=0.995)
+    ap.add_argument("--learning-rate", type=float, default=3e-4)
+    ap.add_argument(
+        "--finetune-from",
+        type=Path,
+        default=None,
+        help="start from this run's best (its steps and wall time count); --timesteps is the total",
+    )
     ap.add_argument("--frames", type=int, default=8)
     ap.add_argument("--scale", type=float, default=0.4, help="largest residual, in load factor")
     ap.add_argument("--log-std-init", type=float, default=-1.0)
