@@ -27,7 +27,7 @@ ORDER = (
     "adaptive_mpc",
     "robust_mpc",
     "sensor_mpc",
-    "learned:landing_residual_s08_seed1",
+    "learned:landing_residual_ft1",
     "learned:landing_dagger",
     "delayed_feedback",
     "phase_timed",
