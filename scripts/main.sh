@@ -2,7 +2,7 @@
 # The main job on a fresh machine: set up .venv if missing, then evaluate every scripted
 # pull-up family's best member and every shipped learned policy on the test splits of the
 # nominal and randomized tasks (tables on stdout, plots under out/evaluate/), the landing
-# task's rows on 32 of its test episodes (MPC references and the shipped DAgger student
+# task's rows on 32 of its test episodes (MPC references and the shipped learned policies
 # included), and simulate the paper's base case (time history + phase plane in out/base_case.png).
 # Extra arguments go to the first `flutter-gym evaluate` (e.g. --json, --episodes 100).
 set -euo pipefail
