@@ -206,6 +206,8 @@ def test(args: argparse.Namespace) -> None:
         "residual": run["residual"],
         "best_steps": state.get("best_steps"),
         "finetuned_from": state.get("finetuned_from", {}).get("run"),
+        "frame_stack": run["frame_stack"],
+        "seed": run["seed"],
         "timesteps": run["timesteps"],
         "wall_seconds": run["wall_seconds"],
         "validation_landed": float(np.mean(validation.landed)),
@@ -227,8 +229,8 @@ def test(args: argparse.Namespace) -> None:
 
 def table(args: argparse.Namespace) -> None:
     """The runs of ``--results`` side by side, and the runs of one configuration (scale,
-    frames, trained or fine-tuned) pooled: landing with its interval over runs x episodes,
-    paired with the rule."""
+    frames, first-stage budget, trained or fine-tuned) pooled: landing with its interval over
+    runs x episodes, paired with the rule."""
     from flutter_gym.evaluation.statistics import interval_estimates
     from flutter_gym.evaluation.statistics import paired_difference as paired_runs
 
@@ -240,29 +242,33 @@ def table(args: argparse.Namespace) -> None:
         "| worst 0.5 % bin | minus the rule [95 % CI] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
-    groups: dict[tuple[float, int, bool], list[dict[str, Any]]] = {}
+    groups: dict[tuple[float, int, float, bool], list[dict[str, Any]]] = {}
     for name, r in data.items():
-        run = json.loads((Path("runs") / name / "run.json").read_text()) if (Path("runs") / name).is_dir() else {}
-        frames, seed = run.get("frame_stack", "?"), run.get("seed", "?")
         d = r["minus_rule"]
         ci = interval_estimates(np.asarray(r["landed"], dtype=float))["mean"]
-        label = f"{name} (from {r['finetuned_from']})" if r.get("finetuned_from") else name
+        parent = r.get("finetuned_from")
+        label = f"{name} (from {parent})" if parent else name
         print(
-            f"| {label} | {r['residual']['scale']:g} | {frames} | {seed} | {r['timesteps'] / 1e6:.1f} M "
+            f"| {label} | {r['residual']['scale']:g} | {r['frame_stack']} | {r['seed']} | {r['timesteps'] / 1e6:.1f} M "
             f"({(r['best_steps'] or 0) / 1e6:.1f} M) | {r['wall_seconds']:.0f} s | {r['validation_landed']:.3f} "
             f"| {r['landed_fraction']:.3f} [{ci.low:.3f}, {ci.high:.3f}] | {r['worst_bin']:.2f} "
             f"| {d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}] |"
         )
-        groups.setdefault((r["residual"]["scale"], frames, bool(r.get("finetuned_from"))), []).append(r)
+        first_stage = data[parent]["timesteps"] if parent in data else r["timesteps"]
+        key = (r["residual"]["scale"], r["frame_stack"], round(first_stage / 1e6, 1), bool(parent))
+        groups.setdefault(key, []).append(r)
     base = np.asarray(rule.landed, dtype=float)[None, :]
-    for (scale, frames, finetuned), rs in groups.items():
+    for (scale, frames, first_stage_m, finetuned), rs in groups.items():
         if len(rs) < 2:
             continue
         x = np.array([np.asarray(r["landed"], dtype=float) for r in rs])
         est = interval_estimates(x)["mean"]
         d = paired_runs(x, base)["mean"]
+        stage = (
+            f"fine-tuned from first stages of {first_stage_m:g} M steps" if finetuned else f"{first_stage_m:g} M steps"
+        )
         line = (
-            f"\nscale {scale:g}, {frames} frames{', fine-tuned' if finetuned else ''}, {len(rs)} runs x "
+            f"\nscale {scale:g}, {frames} frames, {stage}, {len(rs)} runs x "
             f"{x.shape[1]} test episodes: landed {est.point:.3f} [{est.low:.3f}, {est.high:.3f}]; "
             f"minus the rule {d.point:+.3f} [{d.low:+.3f}, {d.high:+.3f}]"
         )
