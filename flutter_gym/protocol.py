@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from .cpu import cpu_description
 from .evaluation.benchmark_report import markdown_table, save_profile, summarize_benchmark, write_benchmark
 from .evaluation.benchmark_rows import Task, baseline_rows, fly_learned, resolve_task, scripted_members
 from .evaluation.learned import LearnedPolicy, load_run_model
@@ -311,15 +312,7 @@ def _versions() -> dict[str, Any]:
             out[pkg] = md.version(pkg.replace("_", "-"))
         except md.PackageNotFoundError:
             out[pkg] = None
-    try:
-        cpu = [
-            ln.split(":", 1)[1].strip()
-            for ln in Path("/proc/cpuinfo").read_text().splitlines()
-            if ln.startswith("model name")
-        ]
-        out["cpu"] = f"{len(cpu)} x {cpu[0]}" if cpu else platform.processor()
-    except OSError:
-        out["cpu"] = platform.processor()
+    out["cpu"] = cpu_description()
     return out
 
 

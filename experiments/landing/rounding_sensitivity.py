@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from flutter_gym.cpu import cpu_description
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.envs.registration import LANDING_ENV_ID
 from flutter_gym.evaluation.landing_learned import LearnedLandingController
@@ -35,7 +36,7 @@ def main() -> None:
     args = ap.parse_args()
     seeds = list(range(TEST_SEED_BASE, TEST_SEED_BASE + args.episodes))
     venv = PanelFlutterPullUpLandingVectorEnv(len(seeds))
-    out = {"seeds": [seeds[0], seeds[-1]], "size": args.size, "policies": {}}
+    out = {"cpu": cpu_description(), "seeds": [seeds[0], seeds[-1]], "size": args.size, "policies": {}}
     for pol in (p for p in load_manifest() if p.entry.get("env_id") == LANDING_ENV_ID):
         base = fly_landing(LearnedLandingController(pol), seeds, venv=venv).landed
         rng = np.random.default_rng(0)

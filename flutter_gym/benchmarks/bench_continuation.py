@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import platform
 import sys
 import time
 
@@ -34,6 +33,7 @@ import flutter_gym as fg
 from flutter_gym.analysis import continue_orbits, periodic_orbit
 from flutter_gym.analysis.orbits import _System, orbit_at
 from flutter_gym.benchmarks.bench import numpy_rhs, numpy_rk4
+from flutter_gym.cpu import cpu_description
 from flutter_gym.simulate import default_initial_state
 
 BASE = fg.PanelParams(lam=150.0, rx=-3 * math.pi**2)
@@ -46,17 +46,6 @@ def best(fn, repeat: int) -> tuple[float, object]:
         out = fn()
         t_best = min(t_best, time.perf_counter() - t)
     return t_best, out
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def scipy_shooting(params: fg.PanelParams, x0: np.ndarray, period: float) -> tuple[np.ndarray, float, int]:
@@ -115,7 +104,7 @@ def main() -> int:
 def run(quick: bool = False) -> int:
     """The section ``flutter-gym bench --only continuation``."""
     rep = 2 if quick else 5
-    print(f"{cpu_model()}, {os.cpu_count()} CPUs; load average at start: {os.getloadavg()[0]:.2f}")
+    print(f"{cpu_description()}; load average at start: {os.getloadavg()[0]:.2f}")
 
     orbits(quick, rep)
     c = fg.coefficients(BASE)
