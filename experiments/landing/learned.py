@@ -28,7 +28,6 @@ import argparse
 import dataclasses
 import json
 import os
-import platform
 from pathlib import Path
 from typing import Any
 
@@ -38,6 +37,7 @@ from plan_value import PlanValue, PlanValueController
 
 from flutter_gym.controllers import landing_mpc
 from flutter_gym.controllers.delayed_feedback import DelayedFeedbackDescent
+from flutter_gym.cpu import cpu_description
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_learned import LearnedLandingController, bin_fractions, paired_difference
 from flutter_gym.evaluation.landing_references import ConstantController, PhaseTimedController, fly_landing
@@ -79,7 +79,7 @@ def load_run(path: Path, name: str | None = None) -> LearnedPolicy:
 def load(path: Path) -> dict[str, Any]:
     if path.exists():
         return json.loads(path.read_text())
-    return {"task": "PanelFlutterPullUpLanding-v0", "cpu": platform.processor() or platform.machine(), "rows": {}}
+    return {"task": "PanelFlutterPullUpLanding-v0", "cpu": cpu_description(), "rows": {}}
 
 
 def save(path: Path, data: dict[str, Any]) -> None:
@@ -92,7 +92,7 @@ def save(path: Path, data: dict[str, Any]) -> None:
 def fly(data: dict[str, Any], key: str, ctrl: Any, seeds: list[int], venv: Any, out: Path) -> dict[str, Any]:
     row = data["rows"].get(key)
     if row is None or row["seeds"] != seeds:
-        row = fly_landing(ctrl, seeds, venv=venv).as_dict()
+        row = fly_landing(ctrl, seeds, venv=venv).as_dict() | {"cpu": cpu_description()}
         data["rows"][key] = row
         save(out, data)
         print(

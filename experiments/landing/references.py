@@ -20,11 +20,11 @@ import argparse
 import dataclasses
 import json
 import os
-import platform
 from pathlib import Path
 from typing import Any
 
 from flutter_gym.controllers import landing_mpc
+from flutter_gym.cpu import cpu_description
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_references import ConstantController, PhaseTimedController, fly_landing
 from flutter_gym.paths import HELDOUT_SEED_BASE
@@ -37,7 +37,7 @@ CONSTANTS = (1.3, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 def load(path: Path) -> dict[str, Any]:
     if path.exists():
         return json.loads(path.read_text())
-    return {"task": "PanelFlutterPullUpLanding-v0", "cpu": platform.processor() or platform.machine(), "runs": []}
+    return {"task": "PanelFlutterPullUpLanding-v0", "cpu": cpu_description(), "runs": []}
 
 
 def save(path: Path, data: dict[str, Any]) -> None:

@@ -14,8 +14,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
-import os
-import platform
 import sys
 import time
 
@@ -25,6 +23,7 @@ from scipy.integrate import solve_ivp
 
 import flutter_gym as fg
 from flutter_gym import kernels
+from flutter_gym.cpu import cpu_description
 from flutter_gym.kernels.baselines import plain_numba_rk4, plain_numba_rk4_batch, specialised_numba_rk4
 from flutter_gym.maneuvers import encode_maneuvers
 from flutter_gym.params import aero_pattern
@@ -269,8 +268,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="smaller sizes (same comparisons)")
     ap.add_argument("--only", choices=sorted(SECTIONS), action="append", help="run only these sections")
     args = ap.parse_args(argv)
-    print(f"flutter_gym {fg.__version__} | {platform.processor() or platform.machine()} | "
-          f"{os.cpu_count()} cores | numpy {np.__version__} | numba {numba.__version__} | "
+    print(f"flutter_gym {fg.__version__} | {cpu_description()} | numpy {np.__version__} | numba {numba.__version__} | "
           f"python {sys.version.split()[0]}")
     t0 = time.perf_counter()
     for name, file in SECTIONS.items():
