@@ -41,7 +41,7 @@ from flutter_gym.cpu import cpu_description
 from flutter_gym.envs.landing import PanelFlutterPullUpLandingVectorEnv
 from flutter_gym.evaluation.landing_learned import LearnedLandingController, bin_fractions, paired_difference
 from flutter_gym.evaluation.landing_references import ConstantController, PhaseTimedController, fly_landing
-from flutter_gym.evaluation.learned import LearnedPolicy, load_learned, observation_kwargs
+from flutter_gym.evaluation.learned import LearnedPolicy, load_run_model, observation_kwargs
 from flutter_gym.paths import GRID_SEED_BASE
 
 HERE = Path(__file__).resolve().parent
@@ -54,25 +54,9 @@ TARGETS = {"landing_fraction": 0.8, "bin_landing_fraction": 0.6, "turn_met_fract
 
 
 def load_run(path: Path, name: str | None = None) -> LearnedPolicy:
-    """The best model of a distillation run directory (or a zip with its pickle beside it)."""
+    """The best model of a run directory (``distill``, ``flutter-gym train``, ``residual_rl.py``)."""
     if path.is_dir():
-        run = json.loads((path / "run.json").read_text())
-        entry = {
-            "frame_stack": run["frame_stack"],
-            "action_repeat": run["action_repeat"],
-            "seed": run["seed"],
-            "algo": run["algo"],
-            "action_values": run.get("action_values"),
-            **({"residual": run["residual"]} if run.get("residual") else {}),
-        }
-        return load_learned(
-            path / "best_model.zip",
-            path / "best_vecnormalize.pkl",
-            name=name or path.name,
-            algo=run["algo"],
-            env_kwargs=run["env_kwargs"],
-            entry=entry,
-        )
+        return load_run_model(path, path / "best_model.zip", path / "best_vecnormalize.pkl", name=name)
     raise ValueError(f"learned.py: {str(path)!r} is not a run directory")
 
 

@@ -64,6 +64,11 @@ def spec_of(args: argparse.Namespace) -> ResidualSpec:
     return ResidualSpec("delayed_feedback", GAIN, RATE, args.scale)
 
 
+def rule_alone() -> DelayedFeedbackDescent:
+    """The rule alone, the row every run is paired with."""
+    return DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE)
+
+
 def make_train_env(args: argparse.Namespace, n_envs: int) -> Any:
     lanes = make_sb3_vec_env(n_envs, seed=TRAIN_SEED, env_id=LANDING_ENV_ID)
     command = ResidualCommand(PanelFlutterPullUpLandingVectorEnv(1).cfg, spec_of(args))
@@ -149,7 +154,7 @@ def train(args: argparse.Namespace) -> None:
         )
     val = list(range(VALIDATION_SEED, VALIDATION_SEED + args.validation_episodes))
     if "rule_validation" not in state:
-        ep = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), val)
+        ep = fly(rule_alone(), val)
         state["rule_validation"] = float(np.mean(ep.landed))
     write_run(args, int(model.num_timesteps), state["wall_seconds"], state)
     if args.finetune_from is not None and not state["evaluations"]:
@@ -197,7 +202,7 @@ def test(args: argparse.Namespace) -> None:
     seeds = list(range(TEST_SEED, TEST_SEED + args.test_episodes))
     # runs are compared on the whole validation split (its first 64 episodes chose each run's best)
     validation = fly(LearnedLandingController(pol), list(range(VALIDATION_SEED, VALIDATION_SEED + 256)))
-    rule = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), seeds)
+    rule = fly(rule_alone(), seeds)
     res = fly(LearnedLandingController(pol), seeds)
     run = json.loads((args.out / "run.json").read_text())
     state = json.loads((args.out / "state.json").read_text())
@@ -236,7 +241,7 @@ def table(args: argparse.Namespace) -> None:
 
     data = json.loads(args.results.read_text())
     seeds = list(range(TEST_SEED, TEST_SEED + args.test_episodes))
-    rule = fly(DelayedFeedbackDescent(PanelFlutterPullUpLandingVectorEnv(1).cfg, GAIN, RATE), seeds)
+    rule = fly(rule_alone(), seeds)
     print(
         "| run | scale | frames | seed | steps (best at) | wall | validation, 256 | test landed [95 % CI] "
         "| worst 0.5 % bin | minus the rule [95 % CI] |"

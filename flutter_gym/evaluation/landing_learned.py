@@ -76,13 +76,14 @@ class LearnedLandingController:
         self.pol = pol
         self.name = name or pol.name
         self._fn = pol.action_fn()
+        spec = pol.entry.get("residual")
+        self._spec = None if spec is None else ResidualSpec.parse(spec)
         self._residual: ResidualCommand | None = None
 
     def reset(self, venv: Any) -> None:
         self._fn = self.pol.action_fn()
-        spec = self.pol.entry.get("residual")
-        self._residual = None if spec is None else ResidualCommand(venv.cfg, ResidualSpec.parse(spec))
-        if self._residual is not None:
+        if self._spec is not None:
+            self._residual = ResidualCommand(venv.cfg, self._spec)
             self._residual.lanes(venv.num_envs)
 
     def act(self, obs: np.ndarray, k: int, tau: float) -> np.ndarray:
